@@ -1,0 +1,85 @@
+"""The exceptions esec-lam raises, one hierarchy for every package.
+
+    EsecError
+    +-- ChainError            an event chain (or other input document) is invalid
+    +-- KnowledgeBaseError    rule files cannot be used
+    |   +-- UnknownDomain     a request names a domain that is not installed
+    |   +-- RuleError         parse errors or refused constructs, with file:line:column
+    +-- SolveError            the solver failed on valid input
+        +-- SolveTimeout      the solve ran past its time limit
+
+Third-party errors (pydantic, clingo) are translated where they arise, with the
+original chained as ``__cause__``.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+
+class EsecError(Exception):
+    """Base of every error esec-lam raises on purpose."""
+
+
+@dataclass(frozen=True)
+class Problem:
+    """One thing wrong with an input: where (a dotted/indexed path) and why."""
+
+    loc: str
+    msg: str
+
+    def __str__(self) -> str:
+        return f"{self.loc}: {self.msg}" if self.loc else self.msg
+
+
+class ChainError(EsecError, ValueError):
+    """An input document was rejected; ``problems`` names every field and reason."""
+
+    def __init__(self, problems: list[Problem]):
+        self.problems = problems
+        super().__init__("; ".join(str(p) for p in problems))
+
+
+class KnowledgeBaseError(EsecError):
+    """The knowledge base cannot be loaded or used."""
+
+
+class UnknownDomain(KnowledgeBaseError, LookupError):
+    def __init__(self, domain: str, available: list[str]):
+        self.domain = domain
+        self.available = available
+        super().__init__(f"unknown domain {domain!r}; installed: {', '.join(available) or 'none'}")
+
+
+@dataclass(frozen=True)
+class Diagnostic:
+    """A finding of the rule checker, located in a rule file."""
+
+    file: str
+    line: int
+    column: int
+    message: str
+    severity: str = "error"  # "error" or "warning"
+
+    def __str__(self) -> str:
+        return f"{self.file}:{self.line}:{self.column}: {self.severity}: {self.message}"
+
+
+class RuleError(KnowledgeBaseError):
+    """Rule files failed the check; ``diagnostics`` holds the errors (and warnings)."""
+
+    def __init__(self, diagnostics: list[Diagnostic]):
+        self.diagnostics = diagnostics
+        errors = [d for d in diagnostics if d.severity == "error"]
+        super().__init__("\n".join(str(d) for d in errors or diagnostics))
+
+
+class SolveError(EsecError):
+    """clingo failed on input that passed validation."""
+
+
+class SolveTimeout(SolveError, TimeoutError):
+    def __init__(self, seconds: float, k: int):
+        self.seconds = seconds
+        self.k = k
+        super().__init__(f"solving event k={k} exceeded the time limit of {seconds:g} s")

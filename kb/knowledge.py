@@ -1,0 +1,239 @@
+"""Loading and checking the rule files of a domain: the core rules plus the domain's overlay.
+
+A knowledge base is ``<root>/rules/*.lp`` followed by ``<root>/domains/<domain>/*.lp``,
+each folder in name order. Files are checked once, when loaded:
+
+* parse errors are reported as ``file:line:column``;
+* ``#script`` blocks are refused (they would run arbitrary code inside the service);
+* a relation value a rule names that the vocabulary does not know is a warning;
+* each primitive needs 1..10 pre-conditions and at most 10 post-conditions (the
+  integer scale of decide.lp is exact for up to 10), and a three-argument
+  primitive's conditions must connect its arguments.
+"""
+
+from __future__ import annotations
+
+import re
+from collections import defaultdict
+from dataclasses import dataclass, field
+from functools import cached_property
+from pathlib import Path
+
+import clingo
+from clingo import ast
+
+from kb.errors import Diagnostic, RuleError, UnknownDomain
+from kb.vocabulary import RELATION_VALUES, value_to_asp
+
+DEFAULT_ROOT = Path(__file__).resolve().parent
+MAX_CONDITIONS = 10
+
+_MESSAGE = re.compile(r"^(?P<file>.*?):(?P<line>\d+):(?P<col>\d+)(?:-[\d:]+)?: (?P<sev>\w+): (?P<msg>.*)$", re.S)
+_VALUE_SLOTS = {("pre", 5): (1, 4), ("post", 5): (1, 4), ("rel", 6): (1, 4),
+                ("obs", 6): (1, 4), ("holds", 6): (1, 4), ("val", 6): (1, 4)}
+_ASP_VALUES = {ty: {value_to_asp(v) for v in values} for ty, values in RELATION_VALUES.items()}
+
+
+def available_domains(root: Path = DEFAULT_ROOT) -> list[str]:
+    domains = root / "domains"
+    return sorted(p.name for p in domains.iterdir() if p.is_dir() and any(p.glob("*.lp"))) if domains.is_dir() else []
+
+
+def domain_files(domain: str, root: Path = DEFAULT_ROOT) -> list[Path]:
+    """The rule files of ``domain`` in load order; raises :class:`UnknownDomain`."""
+    available = available_domains(root)
+    if domain not in available:
+        raise UnknownDomain(domain, available)
+    return sorted((root / "rules").glob("*.lp")) + sorted((root / "domains" / domain).glob("*.lp"))
+
+
+# ---- the rule checker ---------------------------------------------------------------
+
+
+def _children(node: ast.AST):
+    for key in node.child_keys:
+        child = getattr(node, key)
+        if isinstance(child, ast.AST):
+            yield child
+        elif child is not None and not isinstance(child, str):
+            yield from (c for c in child if isinstance(c, ast.AST))
+
+
+def _walk(node: ast.AST):
+    yield node
+    for child in _children(node):
+        yield from _walk(child)
+
+
+def _constants(node: ast.AST) -> list[tuple[str, ast.AST]]:
+    """The plain constants a term may stand for (pools expanded)."""
+    if node.ast_type == ast.ASTType.Pool:
+        return [c for arg in node.arguments for c in _constants(arg)]
+    if node.ast_type == ast.ASTType.SymbolicTerm and node.symbol.type == clingo.SymbolType.Function \
+            and not node.symbol.arguments:
+        return [(node.symbol.name, node)]
+    if node.ast_type == ast.ASTType.Function and not node.arguments and not node.external:
+        return [(node.name, node)]
+    return []
+
+
+def _at(node: ast.AST, message: str, severity: str = "error") -> Diagnostic:
+    begin = node.location.begin
+    return Diagnostic(begin.filename, begin.line, begin.column, message, severity)
+
+
+def _statement_findings(stm: ast.AST) -> list[Diagnostic]:
+    if stm.ast_type == ast.ASTType.Script:
+        return [_at(stm, "#script blocks are refused: they would run arbitrary code in the service")]
+    if stm.ast_type == ast.ASTType.Program and stm.name not in ("base", "step"):
+        return [_at(stm, f"only the parts base and step(i) are grounded; statements under "
+                         f"#program {stm.name} are ignored", "warning")]
+    findings = []
+    for node in _walk(stm):
+        if node.ast_type != ast.ASTType.Function or (node.name, len(node.arguments)) not in _VALUE_SLOTS:
+            continue
+        type_slot, value_slot = _VALUE_SLOTS[(node.name, len(node.arguments))]
+        for rel_type, _ in _constants(node.arguments[type_slot]):
+            known = _ASP_VALUES.get(rel_type)
+            if known is None:
+                continue
+            for value, where in _constants(node.arguments[value_slot]):
+                if value not in known:
+                    findings.append(_at(where, f"unknown {rel_type} value {value!r} in {node.name}/"
+                                               f"{len(node.arguments)}; known: {', '.join(sorted(known))}",
+                                        "warning"))
+    return findings
+
+
+def check_files(paths: list[Path]) -> list[Diagnostic]:
+    """Parse and check rule files; returns every finding (errors and warnings)."""
+    findings: list[Diagnostic] = []
+    for path in paths:
+        messages: list[str] = []
+        try:
+            ast.parse_files([str(path)], lambda stm: findings.extend(_statement_findings(stm)),
+                            logger=lambda _code, msg: messages.append(msg), message_limit=50)
+        except RuntimeError:
+            if not messages:
+                raise
+        for msg in messages:
+            m = _MESSAGE.match(msg.strip())
+            if m:
+                findings.append(Diagnostic(m["file"], int(m["line"]), int(m["col"]),
+                                           m["msg"].strip().replace("\n", " "),
+                                           "error" if m["sev"] == "error" else "warning"))
+            else:
+                findings.append(Diagnostic(str(path), 0, 0, msg.strip()))
+    return findings
+
+
+# ---- the library a domain defines ------------------------------------------------------
+
+Condition = tuple[str, int, int, str]  # (type, slot i, slot j, value)
+
+
+@dataclass(frozen=True)
+class Library:
+    """What the rule files of a domain define, read back from clingo (no instance facts)."""
+
+    signatures: dict[str, tuple[str, ...]]
+    pre: dict[str, tuple[Condition, ...]]
+    post: dict[str, tuple[Condition, ...]]
+    cues: dict[str, tuple[tuple[int, str], ...]]
+    priors: dict[tuple[str, str], int]
+    category_affordances: dict[str, dict[str, int]]
+    category_roles: dict[str, frozenset[str]]
+    constants: dict[str, int | str] = field(default_factory=dict)
+
+    def problems(self) -> list[str]:
+        out = []
+        for name, slots in self.signatures.items():
+            pre, post = self.pre.get(name, ()), self.post.get(name, ())
+            if not pre or len(pre) > MAX_CONDITIONS or len(post) > MAX_CONDITIONS:
+                out.append(f"primitive {name} has {len(pre)} pre- and {len(post)} post-conditions; "
+                           f"1..{MAX_CONDITIONS} pre- and at most {MAX_CONDITIONS} post-conditions are supported")
+            pairs = {frozenset((i, j)) for _, i, j, _ in pre + post}
+            if len(slots) == 3 and sum(p <= {1, 2, 3} and len(p) == 2 for p in pairs) < 2:
+                out.append(f"primitive {name}: its conditions must relate at least two pairs of its three "
+                           f"arguments, or it is never instantiated")
+        return out
+
+
+_CONSTANTS = ("tau_feas", "gamma", "alpha", "effect_conf", "scale")
+
+
+def read_library(paths: list[Path]) -> Library:
+    ctl = clingo.Control(["--warn=none"])
+    for path in paths:
+        ctl.load(str(path))
+    probe = " ".join(f"const_value(\"{c}\", {c})." for c in _CONSTANTS)
+    ctl.add("base", [], probe)
+    ctl.ground([("base", [])])
+
+    def atoms(name: str, arity: int):
+        for atom in ctl.symbolic_atoms.by_signature(name, arity):
+            if atom.is_fact:
+                yield [_py(a) for a in atom.symbol.arguments]
+
+    signatures = {a[0]: tuple(a[1:]) for arity in (3, 4) for a in atoms("signature", arity)}
+    conditions: dict[str, dict[str, list[Condition]]] = {"pre": defaultdict(list), "post": defaultdict(list)}
+    for kind in conditions:
+        for p, ty, i, j, v in atoms(kind, 5):
+            conditions[kind][p].append((ty, i, j, v))
+    cues: dict[str, list[tuple[int, str]]] = defaultdict(list)
+    for p, i, f in atoms("cue", 3):
+        cues[p].append((i, f))
+    affordances: dict[str, dict[str, int]] = defaultdict(dict)
+    for c, f, w in atoms("affords_category", 3):
+        affordances[c][f] = max(w, affordances[c].get(f, 0))
+    roles: dict[str, set[str]] = defaultdict(set)
+    for c, r in atoms("role_category", 2):
+        roles[c].add(r)
+    return Library(
+        signatures=signatures,
+        pre={p: tuple(sorted(c)) for p, c in conditions["pre"].items()},
+        post={p: tuple(sorted(c)) for p, c in conditions["post"].items()},
+        cues={p: tuple(sorted(c)) for p, c in cues.items()},
+        priors={(a, b): w for a, b, w in atoms("prior", 3)},
+        category_affordances=dict(affordances),
+        category_roles={c: frozenset(r) for c, r in roles.items()},
+        constants={name: value for name, value in atoms("const_value", 2)},
+    )
+
+
+def _py(symbol: clingo.Symbol):
+    if symbol.type == clingo.SymbolType.Number:
+        return symbol.number
+    if symbol.type == clingo.SymbolType.String:
+        return symbol.string
+    return str(symbol)
+
+
+# ---- a loaded knowledge base ----------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class KnowledgeBase:
+    """The checked rule files of one domain, read once and reused by every decision."""
+
+    domain: str
+    files: tuple[Path, ...]
+    program: str
+    warnings: tuple[Diagnostic, ...]
+
+    @classmethod
+    def load(cls, domain: str, root: Path = DEFAULT_ROOT) -> KnowledgeBase:
+        files = domain_files(domain, root)
+        findings = check_files(files)
+        if any(d.severity == "error" for d in findings):
+            raise RuleError(findings)
+        kb = cls(domain, tuple(files), "\n".join(p.read_text() for p in files), tuple(findings))
+        problems = kb.library.problems()
+        if problems:
+            raise RuleError([Diagnostic(str(files[0].parent.parent / "domains" / domain), 0, 0, p)
+                             for p in problems])
+        return kb
+
+    @cached_property
+    def library(self) -> Library:
+        return read_library(list(self.files))

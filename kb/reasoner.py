@@ -1,0 +1,205 @@
+"""The reasoner: an event chain in, a decision out (CONTRACT section 3).
+
+Each event is decided by a fresh ``clingo.Control`` that sees only the states of
+events k-1 and k, so the cost of an event does not grow with the chain (a single
+long-lived Control accumulating events slows down and grows without bound).
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+from typing import Any, Literal
+
+import clingo
+
+from kb.errors import SolveError, SolveTimeout
+from kb.facts import decision_facts
+from kb.knowledge import KnowledgeBase
+from kb.schema import EventChain, SymbolTable
+from kb.vocabulary import IDLE, value_from_asp
+
+RolloutMode = Literal["greedy", "joint"]
+
+
+@dataclass(frozen=True)
+class Options:
+    horizon: int = 3
+    rollout: RolloutMode = "greedy"
+    top_k: int = 3
+    time_limit: float = 10.0  # seconds per event
+    per_event: bool = True
+
+    def __post_init__(self) -> None:
+        if not 0 <= self.horizon <= 10:
+            raise ValueError(f"horizon must be in 0..10, got {self.horizon}")
+        if self.rollout not in ("greedy", "joint"):
+            raise ValueError(f"rollout must be 'greedy' or 'joint', got {self.rollout!r}")
+        if not 0 <= self.top_k <= 50:
+            raise ValueError(f"top_k must be in 0..50, got {self.top_k}")
+        if self.time_limit <= 0:
+            raise ValueError(f"time_limit must be positive, got {self.time_limit}")
+
+
+@dataclass(frozen=True)
+class Answer:
+    """The shown atoms of the optimal answer set of one decision, grouped by name."""
+
+    atoms: dict[str, list[clingo.Symbol]]
+    cost: tuple[int, ...]
+    solve_ms: float
+
+    def of(self, name: str) -> list[clingo.Symbol]:
+        return self.atoms.get(name, [])
+
+
+def _best_model(ctl: clingo.Control, options: Options, k: int,
+                assumptions: list[tuple[clingo.Symbol, bool]]) -> tuple[list[clingo.Symbol], tuple[int, ...]]:
+    best: list[tuple[list[clingo.Symbol], tuple[int, ...]]] = []
+    with ctl.solve(on_model=lambda m: best.append((m.symbols(shown=True), tuple(m.cost))),
+                   assumptions=assumptions, async_=True) as handle:
+        if not handle.wait(options.time_limit):
+            handle.cancel()
+            raise SolveTimeout(options.time_limit, k)
+        result = handle.get()
+    if not result.satisfiable or not best:
+        raise SolveError(f"the knowledge base has no answer for event k={k} (unsatisfiable)")
+    return best[-1]
+
+
+def solve_event(kb: KnowledgeBase, facts: str, options: Options, k: int = 0) -> Answer:
+    """Ground and solve one decision in a fresh Control; translate clingo's failures into ours.
+
+    Greedy (default): base (current) with step 1 (next), solved; then each further step
+    is grounded in the state the committed steps predict, and solved with the earlier
+    choices assumed. Joint: every step grounded at once and solved once.
+    """
+    start = time.perf_counter()
+    steps = max(1, options.horizon)
+    try:
+        ctl = clingo.Control(["--warn=none", "-c", f"rollout={options.rollout}"])
+        ctl.add("base", [], kb.program)
+        ctl.add("base", [], facts)
+        if options.rollout == "joint":
+            ctl.ground([("base", [])] + [("step", [clingo.Number(t)]) for t in range(1, steps + 1)])
+            symbols, cost = _best_model(ctl, options, k, [])
+        else:
+            ctl.ground([("base", []), ("step", [clingo.Number(1)])])
+            symbols, cost = _best_model(ctl, options, k, [])
+            for t in range(2, steps + 1):
+                fixed = [s for s in symbols if s.name == "current" or
+                         (s.name == "choose" and s.arguments[0].number < t)]
+                last = next((s for s in fixed if s.name == "choose" and s.arguments[0].number == t - 1), None)
+                commit = (f"committed({t - 1}, {last.arguments[1]}, {last.arguments[2]})." if last
+                          else f"committed({t - 1}, idle, ()).")
+                ctl.add(f"commit{t}", [], commit)
+                ctl.ground([(f"commit{t}", []), ("step", [clingo.Number(t)])])
+                symbols, cost = _best_model(ctl, options, k, [(s, True) for s in fixed])
+    except RuntimeError as exc:
+        raise SolveError(f"clingo failed on event k={k}: {exc}") from exc
+    atoms: dict[str, list[clingo.Symbol]] = {}
+    for symbol in symbols:
+        atoms.setdefault(symbol.name, []).append(symbol)
+    return Answer(atoms, cost, (time.perf_counter() - start) * 1000)
+
+
+# ---- decoding ------------------------------------------------------------------------
+
+
+class _Decoder:
+    def __init__(self, kb: KnowledgeBase, table: SymbolTable):
+        self.unit = int(kb.library.constants["scale"]) * 1000
+        self.table = table
+
+    def args(self, args: clingo.Symbol) -> list[str]:
+        return [self.table.to_id[str(a)] for a in args.arguments]
+
+    def score(self, units: int) -> float:
+        return round(units / self.unit, 4)
+
+    def instance(self, name: clingo.Symbol, args: clingo.Symbol, **extra: Any) -> dict[str, Any]:
+        return {"primitive": name.name, "args": self.args(args), **extra}
+
+    def relation(self, ty: clingo.Symbol, a: clingo.Symbol, b: clingo.Symbol, v: clingo.Symbol) -> dict[str, str]:
+        return {"type": ty.name, "subject": self.table.to_id[str(a)], "object": self.table.to_id[str(b)],
+                "value": value_from_asp(v.name, ty.name)}
+
+
+def _idle(**extra: Any) -> dict[str, Any]:
+    return {"primitive": IDLE, "args": [], "score": 0.0, **extra}
+
+
+def decode(answer: Answer, kb: KnowledgeBase, table: SymbolTable, k: int, options: Options) -> dict[str, Any]:
+    """One event's decision: current, alternatives, next and the rollout."""
+    d = _Decoder(kb, table)
+    ranked = sorted(((x + 2 * y, str(s)), s) for s in answer.of("candidate") for x, y in
+                    [(s.arguments[2].number, s.arguments[3].number)])
+    ranked.reverse()
+    current = _idle(k=k)
+    chosen = answer.of("current")
+    for (total, _), s in ranked:
+        if chosen and s.arguments[:2] == chosen[0].arguments[:2]:
+            current = d.instance(*s.arguments[:2], score=d.score(total // 2), k=k,
+                                 sigma=d.score(s.arguments[2].number // 2))
+    alternatives = [d.instance(*s.arguments[:2], score=d.score(total // 2))
+                    for (total, _), s in ranked
+                    if not (chosen and s.arguments[:2] == chosen[0].arguments[:2])][: options.top_k]
+
+    gains: dict[int, dict[str, int]] = {}
+    for g in answer.of("gain"):
+        step, part, x = g.arguments[0].number, g.arguments[1], g.arguments[2].number
+        parts = gains.setdefault(step, {"sigma": 0, "prior": 0, "affordance": 0})
+        parts[part.name] += x
+    effects: dict[int, list[dict[str, str]]] = {}
+    for e in answer.of("effect"):
+        effects.setdefault(e.arguments[0].number, []).append(d.relation(*e.arguments[1:]))
+    steps = {c.arguments[0].number: c for c in answer.of("choose")}
+    last = max(1, options.horizon)
+    rollout = []
+    for step in range(1, last + 1):
+        if step not in steps:
+            rollout.append({"step": step, **_idle(), "effects": []})
+            continue
+        g = gains.get(step, {"sigma": 0, "prior": 0, "affordance": 0})
+        rollout.append({"step": step, **d.instance(*steps[step].arguments[1:],
+                        score=d.score(sum(g.values())), sigma=d.score(g["sigma"]), prior=d.score(g["prior"])),
+                        "effects": sorted(effects.get(step, []), key=lambda r: tuple(r.values()))})
+    nxt = {key: value for key, value in rollout[0].items() if key not in ("step", "effects")}
+    return {"current": current, "next": nxt, "alternatives": alternatives,
+            "rollout": rollout[: options.horizon]}
+
+
+def segments(per_event: list[dict[str, Any]]) -> list[dict[str, Any]]:
+    """The paper's Phi: consecutive events with the same current instance merged."""
+    out: list[dict[str, Any]] = []
+    for event in per_event:
+        cur = event["current"]
+        if out and out[-1]["primitive"] == cur["primitive"] and out[-1]["args"] == cur["args"]:
+            out[-1]["to_k"] = event["k"]
+        else:
+            out.append({"primitive": cur["primitive"], "args": cur["args"], "from_k": event["k"], "to_k": event["k"]})
+    return out
+
+
+class Reasoner:
+    """Decides event chains against one loaded knowledge base."""
+
+    def __init__(self, kb: KnowledgeBase):
+        self.kb = kb
+
+    def decide_event(self, chain: EventChain, k: int, options: Options = Options(),
+                     table: SymbolTable | None = None) -> dict[str, Any]:
+        table = table or SymbolTable.of(chain)
+        answer = solve_event(self.kb, decision_facts(chain, k, table), options, k)
+        return decode(answer, self.kb, table, k, options)
+
+    def decide(self, chain: EventChain, options: Options = Options()) -> dict[str, Any]:
+        """The response of CONTRACT section 3 (without `explanation`) for the last event."""
+        table = SymbolTable.of(chain)
+        last = len(chain.events) - 1
+        ks = range(last + 1) if options.per_event else [last]
+        decisions = [self.decide_event(chain, k, options, table) for k in ks]
+        final = decisions[-1]
+        per_event = [{"k": k, "current": dec["current"], "next": dec["next"]} for k, dec in zip(ks, decisions)]
+        return {**final, "segments": segments(per_event), "per_event": per_event,
+                "domain": chain.domain}

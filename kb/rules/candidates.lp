@@ -1,0 +1,70 @@
+% =============================================================================
+% esec-lam knowledge base :: candidate instances (relevance filtering)
+% -----------------------------------------------------------------------------
+% instance(P, Args): a binding of primitive P's argument slots to objects that is
+% worth scoring. A binding is built only along object pairs on which one of P's
+% conditions can hold, and only with objects that fit their slots:
+%   * a pre-condition value that is observed, or that the look-ahead can produce
+%     (the effect of another candidate among the engaged objects, see below);
+%   * a post-condition value that appeared between the two observed states.
+% Cost therefore grows with the relevant pairs, not with N^2.
+% =============================================================================
+
+primitive(P) :- signature(P, _, _).
+primitive(P) :- signature(P, _, _, _).
+
+% slot(P, I, R): argument I of P is of kind R
+slot(P, 1, R) :- signature(P, R, _).
+slot(P, 2, R) :- signature(P, _, R).
+slot(P, 1, R) :- signature(P, R, _, _).
+slot(P, 2, R) :- signature(P, _, R, _).
+slot(P, 3, R) :- signature(P, _, _, R).
+
+% ---- engagement: what the look-ahead follows ------------------------------------------
+% An object is engaged when a manipulator touches it or moves relative to it in a
+% telling way, or when it touches or contains such an object (its support, its
+% recipient). Effects are propagated only among engaged objects, so a scene's
+% resting distractors add candidates for what is observed of them, nothing more.
+engaging(contact, t).
+engaging(dsr, V) :- V = (getting_close; moving_apart; halting_together;
+                         moving_together; fixed_moving_together).
+related(contact, t).
+related(ssr, V) :- V = (on; inside; above; below; around).
+engaged(M) :- role(M, manipulator).
+focus(O) :- role(M, manipulator), holds(_, Ty, M, O, V, _), engaging(Ty, V), not role(O, manipulator).
+engaged(O) :- focus(O).
+engaged(X) :- focus(O), holds(_, Ty, O, X, V, _), related(Ty, V).
+
+% ---- values a pair can take within this decision ------------------------------------------
+possible(Ty, A, B, V) :- holds(_, Ty, A, B, V, _).
+possible(Ty, A, B, V) :- effect_of(_, _, Ty, A, B, V), engaged(A), engaged(B).
+
+% ---- links between argument slots -----------------------------------------------------------
+link(P, I, J, A, B) :- pre(P, Ty, I, J, V), possible(Ty, A, B, V),
+                       slot(P, I, R), fills(A, R), slot(P, J, S), fills(B, S).
+link(P, I, J, A, B) :- post(P, Ty, I, J, V), holds(0, Ty, A, B, V, _), has_previous,
+                       not holds(-1, Ty, A, B, V, _),
+                       slot(P, I, R), fills(A, R), slot(P, J, S), fills(B, S).
+link(P, J, I, B, A) :- link(P, I, J, A, B).
+
+% ---- bindings -------------------------------------------------------------------------------
+instance(P, (A, B)) :- signature(P, _, _), link(P, 1, 2, A, B), A != B.
+instance(P, (A, B, C)) :- signature(P, _, _, _), link(P, 1, 2, A, B), link(P, 2, 3, B, C), A != C.
+instance(P, (A, B, C)) :- signature(P, _, _, _), link(P, 1, 2, A, B), link(P, 1, 3, A, C), B != C.
+instance(P, (A, B, C)) :- signature(P, _, _, _), link(P, 1, 3, A, C), link(P, 2, 3, B, C), A != B.
+
+% pos(Args, I, O): the object in slot I
+pos((A, B), 1, A) :- instance(_, (A, B)).
+pos((A, B), 2, B) :- instance(_, (A, B)).
+pos((A, B, C), 1, A) :- instance(_, (A, B, C)).
+pos((A, B, C), 2, B) :- instance(_, (A, B, C)).
+pos((A, B, C), 3, C) :- instance(_, (A, B, C)).
+
+% ---- conditions of each instance, over objects ------------------------------------------------
+pre_of(P, Args, Ty, A, B, V)  :- instance(P, Args), pre(P, Ty, I, J, V),
+                                 pos(Args, I, A), pos(Args, J, B).
+post_of(P, Args, Ty, A, B, V) :- instance(P, Args), post(P, Ty, I, J, V),
+                                 pos(Args, I, A), pos(Args, J, B).
+% an effect also sets the converse relation of the other order
+effect_of(P, Args, Ty, A, B, V)  :- post_of(P, Args, Ty, A, B, V).
+effect_of(P, Args, Ty, B, A, V2) :- post_of(P, Args, Ty, A, B, V), converse(Ty, V, V2).

@@ -1,0 +1,39 @@
+% =============================================================================
+% esec-lam knowledge base :: the decision of `current`
+% -----------------------------------------------------------------------------
+% The paper's confidence-aware satisfaction, as integers. A satisfied condition of
+% a set of N conditions is worth W * scale / N, W its confidence in permille, so a
+% fully satisfied set with confidence 1 is worth scale*1000 (sigma = 1):
+%   sigma_u(S) = mean over Pre(u) of 1[r = r*] * p      (paper, section 3.5)
+% An absent relation is UNK with confidence 0: it still counts in N, so missing
+% evidence lowers sigma and never makes a primitive feasible.
+%   current at k: sigma = (sigma_pre(S_k-1) + sigma_post(S_k)) / 2, plus alpha * A_u
+% with A_u the mean of the affordance priors its cues name (a soft bias). At the
+% first event S_k stands in for S_k-1 (state.lp). Only instances with
+% sigma >= tau_feas are feasible; `idle` is what remains when none is.
+% `next` and the rollout are decided by the step parts of lookahead.lp.
+% =============================================================================
+
+% ---- units ----------------------------------------------------------------------------
+unit(P, pre, scale / N)  :- primitive(P), N = #count{ Ty, I, J, V : pre(P, Ty, I, J, V) }, N > 0.
+unit(P, post, scale / N) :- primitive(P), N = #count{ Ty, I, J, V : post(P, Ty, I, J, V) }, N > 0.
+cues(P, N) :- primitive(P), N = #count{ I, F : cue(P, I, F) }, N > 0.
+
+% ---- the affordance term alpha * A_u ---------------------------------------------------
+affordance_term(P, Args, Y) :- instance(P, Args),
+    Y = #sum{ alpha * W * scale / (1000 * N), I, F :
+              cue(P, I, F), pos(Args, I, O), affords(O, F, W), cues(P, N) }.
+
+% ---- current: the transition from S_k-1 to S_k -----------------------------------------
+% transition(P, Args, Ph, Ty, A, B, V, W): condition Ty(A, B) = V of phase Ph holds (conf. W)
+transition(P, Args, pre, Ty, A, B, V, W)  :- pre_of(P, Args, Ty, A, B, V), before(S),
+                                             holds(S, Ty, A, B, V, W).
+transition(P, Args, post, Ty, A, B, V, W) :- post_of(P, Args, Ty, A, B, V), holds(0, Ty, A, B, V, W).
+% candidate(P, Args, X, Y): X = sigma_pre + sigma_post (twice the mean), Y = alpha * A_u
+candidate(P, Args, X, Y) :- instance(P, Args), affordance_term(P, Args, Y),
+    X = #sum{ W * U, Ph, Ty, A, B : transition(P, Args, Ph, Ty, A, B, _, W), unit(P, Ph, U) },
+    X >= 2 * tau_feas * scale.
+
+{ current(P, Args) : candidate(P, Args, _, _) } 1.
+:~ current(P, Args), candidate(P, Args, X, Y). [-(X + 2 * Y)@1, current]
+evidence(0, Ph, Ty, A, B, V, W) :- current(P, Args), transition(P, Args, Ph, Ty, A, B, V, W).

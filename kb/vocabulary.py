@@ -1,0 +1,72 @@
+"""The fixed vocabulary of esec/1 (CONTRACT section 1) and its spelling inside the solver.
+
+Everything the schema validates and the knowledge base matches against is named here once.
+Contact values are spelled ``t``/``n``/``unk`` in ASP because upper-case names are variables there.
+"""
+
+from __future__ import annotations
+
+import re
+
+RELATION_VALUES: dict[str, tuple[str, ...]] = {
+    "contact": ("T", "N", "UNK"),
+    "ssr": ("inside", "on", "above", "below", "around", "none", "UNK"),
+    "dsr": (
+        "getting_close",
+        "moving_apart",
+        "stable",
+        "halting_together",
+        "moving_together",
+        "fixed_moving_together",
+        "UNK",
+    ),
+}
+RELATION_TYPES: tuple[str, ...] = tuple(RELATION_VALUES)
+
+#: Relation types whose value does not depend on the order of the pair.
+SYMMETRIC_TYPES: frozenset[str] = frozenset({"contact", "dsr"})
+
+ROLES: tuple[str, ...] = ("manipulator", "tool", "recipient", "support")
+AFFORDANCES: tuple[str, ...] = ("graspable", "pourable", "receiving", "cuttable", "openable")
+
+CORE_PRIMITIVES: tuple[str, ...] = (
+    "approach", "grasp", "lift", "move", "place", "release", "retreat", "push",
+    "tilt", "pour", "cut", "insert", "remove", "open", "close", "stir",
+)
+IDLE = "idle"
+
+DOMAINS: tuple[str, ...] = ("kitchen", "assembly", "tabletop")
+DEFAULT_DOMAIN = "kitchen"
+
+
+def value_to_asp(value: str) -> str:
+    """The solver constant for a relation value (``T`` -> ``t``, ``UNK`` -> ``unk``)."""
+    return value.lower()
+
+
+def value_from_asp(constant: str, relation_type: str) -> str:
+    """Inverse of :func:`value_to_asp` for a known relation type."""
+    for value in RELATION_VALUES[relation_type]:
+        if value.lower() == constant:
+            return value
+    raise ValueError(f"{constant!r} is not a {relation_type} value")
+
+
+#: Every value constant a rule may name, for the rule checker.
+ASP_VALUES: frozenset[str] = frozenset(
+    value_to_asp(v) for values in RELATION_VALUES.values() for v in values
+)
+
+_NOT_IDENT = re.compile(r"[^a-z0-9_]+")
+
+
+def to_constant(name: str, prefix: str = "c") -> str:
+    """A readable, safe clingo constant for a free-form name (``bean:green`` -> ``bean_green``).
+
+    Not injective (``a-b`` and ``a_b`` meet); callers that need a bijection
+    (object ids) resolve clashes themselves, see :class:`kb.schema.SymbolTable`.
+    """
+    constant = _NOT_IDENT.sub("_", name.strip().lower()).strip("_")
+    if not constant or not constant[0].isalpha():
+        constant = f"{prefix}_{constant}" if constant else prefix
+    return constant
