@@ -22,6 +22,7 @@ from pathlib import Path
 import clingo
 from clingo import ast
 
+from kb.compile import Compiled, compile_program
 from kb.errors import Diagnostic, RuleError, UnknownDomain
 from kb.vocabulary import RELATION_VALUES, value_to_asp
 
@@ -214,11 +215,10 @@ def _py(symbol: clingo.Symbol):
 
 @dataclass(frozen=True)
 class KnowledgeBase:
-    """The checked rule files of one domain, read once and reused by every decision."""
+    """The checked rule files of one domain, read and partially evaluated once for every decision."""
 
     domain: str
     files: tuple[Path, ...]
-    program: str
     warnings: tuple[Diagnostic, ...]
 
     @classmethod
@@ -227,7 +227,7 @@ class KnowledgeBase:
         findings = check_files(files)
         if any(d.severity == "error" for d in findings):
             raise RuleError(findings)
-        kb = cls(domain, tuple(files), "\n".join(p.read_text() for p in files), tuple(findings))
+        kb = cls(domain, tuple(files), tuple(findings))
         problems = kb.library.problems()
         if problems:
             raise RuleError([Diagnostic(str(files[0].parent.parent / "domains" / domain), 0, 0, p)
@@ -237,3 +237,9 @@ class KnowledgeBase:
     @cached_property
     def library(self) -> Library:
         return read_library(list(self.files))
+
+    @cached_property
+    def compiled(self) -> Compiled:
+        statements: list[ast.AST] = []
+        ast.parse_files([str(p) for p in self.files], statements.append)
+        return compile_program(statements)

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import time
 from dataclasses import dataclass
+from collections.abc import Iterable
 from typing import Any, Literal
 
 import clingo
@@ -16,7 +17,7 @@ import clingo
 from kb.errors import SolveError, SolveTimeout
 from kb.facts import decision_facts
 from kb.knowledge import KnowledgeBase
-from kb.schema import EventChain, SymbolTable
+from kb.schema import EventChain, SymbolTable, category_constant
 from kb.vocabulary import IDLE, value_from_asp
 
 RolloutMode = Literal["greedy", "joint"]
@@ -67,7 +68,8 @@ def _best_model(ctl: clingo.Control, options: Options, k: int,
     return best[-1]
 
 
-def solve_event(kb: KnowledgeBase, facts: str, options: Options, k: int = 0) -> Answer:
+def solve_event(kb: KnowledgeBase, facts: str, options: Options, k: int = 0,
+                categories: Iterable[str] | None = None) -> Answer:
     """Ground and solve one decision in a fresh Control; translate clingo's failures into ours.
 
     Greedy (default): base (current) with step 1 (next), solved; then each further step
@@ -78,7 +80,7 @@ def solve_event(kb: KnowledgeBase, facts: str, options: Options, k: int = 0) -> 
     steps = max(1, options.horizon)
     try:
         ctl = clingo.Control(["--warn=none", "-c", f"rollout={options.rollout}"])
-        ctl.add("base", [], kb.program)
+        kb.compiled.load_into(ctl, categories if categories is not None else kb.compiled.by_category)
         ctl.add("base", [], facts)
         if options.rollout == "joint":
             ctl.ground([("base", [])] + [("step", [clingo.Number(t)]) for t in range(1, steps + 1)])
@@ -120,9 +122,15 @@ class _Decoder:
     def instance(self, name: clingo.Symbol, args: clingo.Symbol, **extra: Any) -> dict[str, Any]:
         return {"primitive": name.name, "args": self.args(args), **extra}
 
-    def relation(self, ty: clingo.Symbol, a: clingo.Symbol, b: clingo.Symbol, v: clingo.Symbol) -> dict[str, str]:
+    def relation(self, ty: clingo.Symbol, a: clingo.Symbol, b: clingo.Symbol, v: clingo.Symbol) -> dict[str, Any]:
         return {"type": ty.name, "subject": self.table.to_id[str(a)], "object": self.table.to_id[str(b)],
                 "value": value_from_asp(v.name, ty.name)}
+
+    def evidence(self, atoms: list[clingo.Symbol], step: int) -> list[dict[str, Any]]:
+        """The satisfied conditions behind a decision: evidence(T, Ph, Ty, A, B, V, W)."""
+        found = [{"phase": e.arguments[1].name, **self.relation(*e.arguments[2:6]),
+                  "confidence": e.arguments[6].number / 1000} for e in atoms if e.arguments[0].number == step]
+        return sorted(found, key=lambda r: (r["phase"] != "pre", r["type"], r["subject"], r["object"]))
 
 
 def _idle(**extra: Any) -> dict[str, Any]:
@@ -140,7 +148,8 @@ def decode(answer: Answer, kb: KnowledgeBase, table: SymbolTable, k: int, option
     for (total, _), s in ranked:
         if chosen and s.arguments[:2] == chosen[0].arguments[:2]:
             current = d.instance(*s.arguments[:2], score=d.score(total // 2), k=k,
-                                 sigma=d.score(s.arguments[2].number // 2))
+                                 sigma=d.score(s.arguments[2].number // 2),
+                                 evidence=d.evidence(answer.of("evidence"), 0))
     alternatives = [d.instance(*s.arguments[:2], score=d.score(total // 2))
                     for (total, _), s in ranked
                     if not (chosen and s.arguments[:2] == chosen[0].arguments[:2])][: options.top_k]
@@ -162,7 +171,8 @@ def decode(answer: Answer, kb: KnowledgeBase, table: SymbolTable, k: int, option
             continue
         g = gains.get(step, {"sigma": 0, "prior": 0, "affordance": 0})
         rollout.append({"step": step, **d.instance(*steps[step].arguments[1:],
-                        score=d.score(sum(g.values())), sigma=d.score(g["sigma"]), prior=d.score(g["prior"])),
+                        score=d.score(sum(g.values())), sigma=d.score(g["sigma"]), prior=d.score(g["prior"]),
+                        evidence=d.evidence(answer.of("evidence"), step)),
                         "effects": sorted(effects.get(step, []), key=lambda r: tuple(r.values()))})
     nxt = {key: value for key, value in rollout[0].items() if key not in ("step", "effects")}
     return {"current": current, "next": nxt, "alternatives": alternatives,
@@ -190,7 +200,8 @@ class Reasoner:
     def decide_event(self, chain: EventChain, k: int, options: Options = Options(),
                      table: SymbolTable | None = None) -> dict[str, Any]:
         table = table or SymbolTable.of(chain)
-        answer = solve_event(self.kb, decision_facts(chain, k, table), options, k)
+        categories = {category_constant(o.category) for o in chain.objects}
+        answer = solve_event(self.kb, decision_facts(chain, k, table), options, k, categories)
         return decode(answer, self.kb, table, k, options)
 
     def decide(self, chain: EventChain, options: Options = Options()) -> dict[str, Any]:

@@ -8,9 +8,11 @@
 % =============================================================================
 
 % ---- derivation ----------------------------------------------------------------
+% a category named by several files gets the strongest of their priors
+category_affords(C, F, W) :- affords_category(C, F, _), W = #max{ X : affords_category(C, F, X) }.
 overridden(O, F) :- affordance_given(O, F, _).
 affords(O, F, W) :- affordance_given(O, F, W).
-affords(O, F, W) :- category(O, C), affords_category(C, F, W), not overridden(O, F).
+affords(O, F, W) :- category(O, C), category_affords(C, F, W), not overridden(O, F).
 
 % ---- generic household categories (EPIC-100 names are in kitchen/) --------------
 affords_category(C, graspable, 900) :- C = (cup; mug; glass; bowl; bottle; jar; can; jug;

@@ -35,16 +35,16 @@ focus(O) :- role(M, manipulator), holds(_, Ty, M, O, V, _), engaging(Ty, V), not
 engaged(O) :- focus(O).
 engaged(X) :- focus(O), holds(_, Ty, O, X, V, _), related(Ty, V).
 
-% ---- values a pair can take within this decision ------------------------------------------
-possible(Ty, A, B, V) :- holds(_, Ty, A, B, V, _).
-possible(Ty, A, B, V) :- effect_of(_, _, Ty, A, B, V), engaged(A), engaged(B).
+% ---- values the look-ahead can produce ------------------------------------------------------
+reachable(Ty, A, B, V) :- effect_of(_, _, Ty, A, B, V), engaged(A), engaged(B).
 
 % ---- links between argument slots -----------------------------------------------------------
-link(P, I, J, A, B) :- pre(P, Ty, I, J, V), possible(Ty, A, B, V),
-                       slot(P, I, R), fills(A, R), slot(P, J, S), fills(B, S).
-link(P, I, J, A, B) :- post(P, Ty, I, J, V), holds(0, Ty, A, B, V, _), has_previous,
-                       not holds(-1, Ty, A, B, V, _),
-                       slot(P, I, R), fills(A, R), slot(P, J, S), fills(B, S).
+link(P, I, J, A, B) :- pre(P, Ty, I, J, V), slot(P, I, R), fills(A, R), slot(P, J, S), fills(B, S),
+                       holds(_, Ty, A, B, V, _).
+link(P, I, J, A, B) :- pre(P, Ty, I, J, V), slot(P, I, R), fills(A, R), slot(P, J, S), fills(B, S),
+                       reachable(Ty, A, B, V).
+link(P, I, J, A, B) :- post(P, Ty, I, J, V), slot(P, I, R), fills(A, R), slot(P, J, S), fills(B, S),
+                       holds(0, Ty, A, B, V, _), has_previous, not holds(-1, Ty, A, B, V, _).
 link(P, J, I, B, A) :- link(P, I, J, A, B).
 
 % ---- bindings -------------------------------------------------------------------------------

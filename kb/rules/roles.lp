@@ -28,7 +28,7 @@ role(X, tool) :- role(M, manipulator), holds(T, contact, M, X, t, _),
 % manipulator: an object of a category without any prior that moves towards or away
 % from something while touching nothing (a free mover; hands and grippers do this).
 known(O) :- category(O, C), role_category(C, _).
-known(O) :- category(O, C), affords_category(C, _, _).
+known(O) :- category(O, C), category_affords(C, _, _).
 free_mover(O) :- holds(T, dsr, O, _, (getting_close; moving_apart), _),
                  object(O), not touches(T, O).
 touches(T, O) :- holds(T, contact, O, _, t, _).
