@@ -175,8 +175,11 @@ def decode(answer: Answer, kb: KnowledgeBase, table: SymbolTable, k: int, option
                         evidence=d.evidence(answer.of("evidence"), step)),
                         "effects": sorted(effects.get(step, []), key=lambda r: tuple(r.values()))})
     nxt = {key: value for key, value in rollout[0].items() if key not in ("step", "effects")}
+    roles: dict[str, list[str]] = {}
+    for r in answer.of("role"):
+        roles.setdefault(table.to_id[str(r.arguments[0])], []).append(r.arguments[1].name)
     return {"current": current, "next": nxt, "alternatives": alternatives,
-            "rollout": rollout[: options.horizon]}
+            "rollout": rollout[: options.horizon], "roles": {o: sorted(r) for o, r in sorted(roles.items())}}
 
 
 def segments(per_event: list[dict[str, Any]]) -> list[dict[str, Any]]:
@@ -212,5 +215,4 @@ class Reasoner:
         decisions = [self.decide_event(chain, k, options, table) for k in ks]
         final = decisions[-1]
         per_event = [{"k": k, "current": dec["current"], "next": dec["next"]} for k, dec in zip(ks, decisions)]
-        return {**final, "segments": segments(per_event), "per_event": per_event,
-                "domain": chain.domain}
+        return {**final, "segments": segments(per_event), "per_event": per_event, "domain": chain.domain}

@@ -1,13 +1,15 @@
 % =============================================================================
 % esec-lam knowledge base :: the decision of `current`
 % -----------------------------------------------------------------------------
-% The paper's confidence-aware satisfaction, as integers. A satisfied condition of
+% The paper's confidence-aware satisfaction, as integers (products are ordered so
+% that no intermediate term leaves clingo's 32-bit range). A satisfied condition of
 % a set of N conditions is worth W * scale / N, W its confidence in permille, so a
 % fully satisfied set with confidence 1 is worth scale*1000 (sigma = 1):
 %   sigma_u(S) = mean over Pre(u) of 1[r = r*] * p      (paper, section 3.5)
 % An absent relation is UNK with confidence 0: it still counts in N, so missing
 % evidence lowers sigma and never makes a primitive feasible.
 %   current at k: sigma = (sigma_pre(S_k-1) + sigma_post(S_k)) / 2, plus alpha * A_u
+% (priority 2; exact ties go to the more specific primitive, priority 1)
 % with A_u the mean of the affordance priors its cues name (a soft bias). At the
 % first event S_k stands in for S_k-1 (state.lp). Only instances with
 % sigma >= tau_feas are feasible; `idle` is what remains when none is.
@@ -18,10 +20,15 @@
 unit(P, pre, scale / N)  :- primitive(P), N = #count{ Ty, I, J, V : pre(P, Ty, I, J, V) }, N > 0.
 unit(P, post, scale / N) :- primitive(P), N = #count{ Ty, I, J, V : post(P, Ty, I, J, V) }, N > 0.
 cues(P, N) :- primitive(P), N = #count{ I, F : cue(P, I, F) }, N > 0.
+% specificity: how many relations a primitive speaks about; breaks exact ties only,
+% in favour of the instance that accounts for more of the scene (push over move)
+conditions(P, N) :- primitive(P), N = #count{ Ph, Ty, I, J, V : cond(P, Ph, Ty, I, J, V) }.
+cond(P, pre, Ty, I, J, V) :- pre(P, Ty, I, J, V).
+cond(P, post, Ty, I, J, V) :- post(P, Ty, I, J, V).
 
 % ---- the affordance term alpha * A_u ---------------------------------------------------
 affordance_term(P, Args, Y) :- instance(P, Args),
-    Y = #sum{ alpha * W * scale / (1000 * N), I, F :
+    Y = #sum{ alpha * W / 1000 * scale / N, I, F :
               cue(P, I, F), pos(Args, I, O), affords(O, F, W), cues(P, N) }.
 
 % ---- current: the transition from S_k-1 to S_k -----------------------------------------
@@ -35,5 +42,6 @@ candidate(P, Args, X, Y) :- instance(P, Args), affordance_term(P, Args, Y),
     X >= 2 * tau_feas * scale.
 
 { current(P, Args) : candidate(P, Args, _, _) } 1.
-:~ current(P, Args), candidate(P, Args, X, Y). [-(X + 2 * Y)@1, current]
+:~ current(P, Args), candidate(P, Args, X, Y). [-(X + 2 * Y)@2, current]
+:~ current(P, _), conditions(P, N). [-N@1, current]
 evidence(0, Ph, Ty, A, B, V, W) :- current(P, Args), transition(P, Args, Ph, Ty, A, B, V, W).

@@ -47,14 +47,15 @@
 % rollout     greedy: each step is decided in the state the steps before it predict;
 %             joint: all steps share one priority, the best plan as a whole wins.
 % tau_feas    feasibility threshold on sigma, permille (paper: tau_feas).
-% gamma       weight of the transition prior psi, permille (paper: gamma).
+% gamma       weight of the transition prior psi, permille (paper: gamma); 1000: psi counts
+%             as much as sigma, which the scenario table of the tests supports.
 % alpha       weight of the affordance cue term, permille (soft bias, never exclusion).
 % effect_conf confidence given to a relation predicted by a post-condition, permille.
 % scale       integer unit of one condition set: 2520 = lcm(1..10), so sigma is exact
 %             for up to 10 pre- (or post-) conditions per primitive (kb check enforces it).
 #const rollout = greedy.
 #const tau_feas = 600.
-#const gamma = 200.
+#const gamma = 1000.
 #const alpha = 100.
 #const effect_conf = 900.
 #const scale = 2520.

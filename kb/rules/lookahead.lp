@@ -50,11 +50,13 @@ previous(i, P) :- committed(i - 1, P, _).
 
 % ---- what step i scores; greedy: each step below the one before, joint: all steps level -------
 gain(i, sigma(Ty, A, B), W * U) :- choose(i, P, Args), sat(i, P, Args, Ty, A, B, _, W), unit(P, pre, U).
-gain(i, prior, W * gamma * scale / 1000) :- choose(i, P, _), previous(i, P0), prior(P0, P, W).
+gain(i, prior, W * gamma / 1000 * scale) :- choose(i, P, _), previous(i, P0), prior(P0, P, W).
 gain(i, affordance, Y) :- choose(i, P, Args), affordance_term(P, Args, Y), Y > 0.
-level(i, 1 - i) :- mode(greedy).
+% (below current's priorities 2 and 1; each level's ties go to the more specific primitive)
+level(i, -2 * i + 2) :- mode(greedy).
 level(i, 0) :- mode(joint).
 :~ gain(i, Part, X), level(i, L). [-X@L, i, Part]
+:~ choose(i, P, _), conditions(P, N), level(i, L). [-N@L-1, i, specificity]
 
 % joint mode: the step's own choice is what it committed to
 committed(i, P, Args) :- mode(joint), choose(i, P, Args).

@@ -24,6 +24,7 @@
 signature(approach, manipulator, patient).
 pre(approach,  contact, 1, 2, n).
 post(approach, dsr,     1, 2, getting_close).
+cue(approach, 2, graspable).
 
 % ---- grasp(M, O): the manipulator closes on the object it was approaching -----------
 signature(grasp, manipulator, patient).
@@ -78,6 +79,7 @@ pre(push,  contact, 1, 2, t).
 pre(push,  contact, 2, 3, t).
 pre(push,  dsr,     2, 3, halting_together).
 post(push, dsr,     2, 3, fixed_moving_together).
+cue(push, 2, graspable).
 
 % ---- tilt(M, O, C): the held object is brought to rest above a recipient ------------
 signature(tilt, manipulator, patient, recipient).

@@ -17,21 +17,27 @@ role(O, R) :- category(O, C), role_category(C, R).
 
 % ---- behaviour ------------------------------------------------------------------------
 % support: something rests on it (on, in contact).
-role(S, support) :- holds(T, ssr, X, S, on, _), holds(T, contact, X, S, t, _).
-% recipient: something is inside it, or its category can receive.
+bears(S) :- holds(T, ssr, X, S, on, _), holds(T, contact, X, S, t, _).
+role(S, support) :- bears(S).
+% recipient: something is inside it, its category can receive, or (for a category
+% without priors) a held object is brought above it while it is no support.
 role(C, recipient) :- holds(_, ssr, _, C, inside, _).
 role(C, recipient) :- affords(C, receiving, W), W >= 500.
+held(O) :- role(M, manipulator), holds(_, contact, M, O, t, _), not role(O, manipulator).
+supportive(S) :- bears(S).
+supportive(S) :- category(S, C), role_category(C, support).
+role(C, recipient) :- held(O), holds(_, ssr, O, C, above, _), not supportive(C), not known(C).
 % tool: held by a manipulator while touching a third object it does not rest on.
 role(X, tool) :- role(M, manipulator), holds(T, contact, M, X, t, _),
                  holds(T, contact, X, Y, t, _), Y != M, not role(Y, manipulator),
                  not holds(T, ssr, X, Y, on, _).
 % manipulator: an object of a category without any prior that moves towards or away
-% from something while touching nothing (a free mover; hands and grippers do this).
+% from something and touches nothing in either state (a free mover, as hands and
+% grippers are before they grasp; a resting or carried object always touches something).
 known(O) :- category(O, C), role_category(C, _).
 known(O) :- category(O, C), category_affords(C, _, _).
-free_mover(O) :- holds(T, dsr, O, _, (getting_close; moving_apart), _),
-                 object(O), not touches(T, O).
-touches(T, O) :- holds(T, contact, O, _, t, _).
+free_mover(O) :- holds(_, dsr, O, _, (getting_close; moving_apart), _), object(O), not touches(O).
+touches(O) :- holds(_, contact, O, _, t, _).
 role(O, manipulator) :- free_mover(O), not known(O).
 
 % ---- argument slots -----------------------------------------------------------------
