@@ -65,7 +65,14 @@ def _atoms(node: ast.AST | None) -> set[Signature]:
 
 
 def _names(node: ast.AST) -> set[str]:
-    return {n.name for n in _walk(node) if n.ast_type == ast.ASTType.Function and not n.arguments}
+    """The plain constants a statement names (where a #const may stand)."""
+    out = set()
+    for n in _walk(node):
+        if n.ast_type == ast.ASTType.Function and not n.arguments:
+            out.add(n.name)
+        elif n.ast_type == ast.ASTType.SymbolicTerm and n.symbol.type == clingo.SymbolType.Function:
+            out.add(n.symbol.name)
+    return out
 
 
 @dataclass
@@ -82,6 +89,8 @@ def _rules(statements: list[ast.AST]) -> list[_Rule]:
     for stm in statements:
         if stm.ast_type == ast.ASTType.Program:
             part = stm.name
+        elif stm.ast_type == ast.ASTType.Minimize:  # a weak constraint: a body, no head
+            out.append(_Rule(stm, part, set(), set().union(*(_atoms(b) for b in stm.body)), False))
         elif stm.ast_type == ast.ASTType.Rule:
             body = set().union(*(_atoms(b) for b in stm.body)) if stm.body else set()
             head = stm.head

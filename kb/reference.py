@@ -145,10 +145,13 @@ class ReferenceDecision:
         total = x + 2 * self.affordance
         return self._ranked(total, ok)
 
-    def step(self, state: State, previous: str) -> list[Choice]:
-        """Feasible instances for a step from ``state`` after ``previous``, best first."""
+    def step(self, state: State, previous: str, among: np.ndarray | None = None) -> list[Choice]:
+        """Feasible instances for a step from ``state`` after ``previous``, best first
+        (``among``: a mask restricting the instances considered)."""
         sigma = self._satisfied(self.pre, state)
         ok = (sigma >= self.tau * self.scale) & self._effective(state)
+        if among is not None:
+            ok &= among
         prior = np.array([self.lib.priors.get((previous, p), 0) * self.gamma // 1000 * self.scale
                           for p, _ in self.instances], dtype=np.int64)
         total = sigma + prior + self.affordance
@@ -180,18 +183,27 @@ def best(choices: list[Choice]) -> list[Choice]:
     return [c for c in choices if (c.units, c.specificity) == (top[0].units, top[0].specificity)] if top else []
 
 
-def greedy(ref: ReferenceDecision, k: int, steps: int, follow: list[Choice | None] | None = None
-           ) -> tuple[list[Choice], list[list[Choice]]]:
-    """current's ties and, per step, the tied best choices; ``follow`` picks among ties."""
+def greedy(ref: ReferenceDecision, k: int, steps: int, follow: list[tuple[str, tuple[str, ...]]] | None = None,
+           lookahead: set[tuple[str, tuple[str, ...]]] | None = None) -> tuple[list[Choice], list[list[Choice]]]:
+    """current's tied best choices and, per step, the tied best choices.
+
+    Among exact ties the rollout continues with the instance ``follow`` names for that
+    step (so that another implementation's tie-breaking can be followed), else the first.
+    Steps after the first consider only the instances in ``lookahead`` where given (the
+    knowledge base follows effects among engaged objects only; current and next are
+    brute force, so the relevance filter is checked where it must lose nothing).
+    """
+    among = None if lookahead is None else np.array([i in lookahead for i in ref.instances], dtype=bool)
     now = ref.observed(k)
     before = ref.observed(k - 1) if k > 0 else now
     current = best(ref.current(before, now))
     previous = current[0].primitive if current else IDLE
     state, plan = now, []
     for t in range(steps):
-        options = best(ref.step(state, previous))
+        options = best(ref.step(state, previous, among if t > 0 else None))
         plan.append(options)
-        pick = follow[t] if follow and t < len(follow) and follow[t] in options else (options[0] if options else None)
+        wanted = follow[t] if follow and t < len(follow) else None
+        pick = next((c for c in options if (c.primitive, c.args) == wanted), options[0] if options else None)
         if pick is None:
             previous = IDLE
             continue

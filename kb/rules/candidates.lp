@@ -13,6 +13,10 @@
 primitive(P) :- signature(P, _, _).
 primitive(P) :- signature(P, _, _, _).
 
+% cond(P, Ph, Ty, I, J, V): a condition of phase Ph (pre or post)
+cond(P, pre, Ty, I, J, V)  :- pre(P, Ty, I, J, V).
+cond(P, post, Ty, I, J, V) :- post(P, Ty, I, J, V).
+
 % slot(P, I, R): argument I of P is of kind R
 slot(P, 1, R) :- signature(P, R, _).
 slot(P, 2, R) :- signature(P, _, R).
@@ -48,10 +52,21 @@ link(P, I, J, A, B) :- post(P, Ty, I, J, V), slot(P, I, R), fills(A, R), slot(P,
 link(P, J, I, B, A) :- link(P, I, J, A, B).
 
 % ---- bindings -------------------------------------------------------------------------------
+% A three-argument primitive is bound through two linked pairs, or through one pair whose
+% conditions alone could reach tau_feas (then the third slot is any object that fits it):
+% bindings left out can never be feasible, so the filter loses nothing.
+share(P, Ph, I, J, M * 1000 / N) :- cond(P, Ph, _, I, J, _), I < J,
+    M = #count{ Ty, V : cond(P, Ph, Ty, I, J, V) }, N = #count{ Ty, X, Y, V : cond(P, Ph, Ty, X, Y, V) }.
+alone(P, I, J) :- share(P, pre, I, J, S), S >= tau_feas.
+alone(P, I, J) :- cond(P, _, _, I, J, _), I < J, signature(P, _, _, _),
+    #sum{ S, Ph : share(P, Ph, I, J, S) } >= 2 * tau_feas.
 instance(P, (A, B)) :- signature(P, _, _), link(P, 1, 2, A, B), A != B.
 instance(P, (A, B, C)) :- signature(P, _, _, _), link(P, 1, 2, A, B), link(P, 2, 3, B, C), A != C.
 instance(P, (A, B, C)) :- signature(P, _, _, _), link(P, 1, 2, A, B), link(P, 1, 3, A, C), B != C.
 instance(P, (A, B, C)) :- signature(P, _, _, _), link(P, 1, 3, A, C), link(P, 2, 3, B, C), A != B.
+instance(P, (A, B, C)) :- alone(P, 2, 3), link(P, 2, 3, B, C), slot(P, 1, R), fills(A, R), A != B, A != C.
+instance(P, (A, B, C)) :- alone(P, 1, 3), link(P, 1, 3, A, C), slot(P, 2, R), fills(B, R), B != A, B != C.
+instance(P, (A, B, C)) :- alone(P, 1, 2), link(P, 1, 2, A, B), slot(P, 3, R), fills(C, R), C != A, C != B.
 
 % pos(Args, I, O): the object in slot I
 pos((A, B), 1, A) :- instance(_, (A, B)).

@@ -23,8 +23,6 @@ cues(P, N) :- primitive(P), N = #count{ I, F : cue(P, I, F) }, N > 0.
 % specificity: how many relations a primitive speaks about; breaks exact ties only,
 % in favour of the instance that accounts for more of the scene (push over move)
 conditions(P, N) :- primitive(P), N = #count{ Ph, Ty, I, J, V : cond(P, Ph, Ty, I, J, V) }.
-cond(P, pre, Ty, I, J, V) :- pre(P, Ty, I, J, V).
-cond(P, post, Ty, I, J, V) :- post(P, Ty, I, J, V).
 
 % ---- the affordance term alpha * A_u ---------------------------------------------------
 affordance_term(P, Args, Y) :- instance(P, Args),

@@ -1,0 +1,160 @@
+"""The decision on the scenario table: expected current and next, the numpy reference, plain clingo."""
+
+from __future__ import annotations
+
+import re
+import subprocess
+import sys
+
+import pytest
+
+from kb import KnowledgeBase, Options, Reasoner, parse_chain
+from kb.facts import decision_facts
+from kb.reference import ReferenceDecision, greedy
+from kb.scenes import pick_and_place
+from kb.reasoner import solve_event
+from kb.schema import SymbolTable, category_constant
+from tests.conftest import REPO
+from tests.kb.scenarios import SCENES, VARIANTS, chain, instance
+
+CASES = [pytest.param(s, v, id=f"{s.name}-{v}") for s in SCENES for v in VARIANTS]
+
+
+@pytest.mark.parametrize(("scene", "variant"), CASES)
+def test_current_is_the_primitive_of_the_transition(reasoner, scene, variant):
+    decision = reasoner.decide(parse_chain(chain(scene, variant)), Options(horizon=3))
+    assert instance(decision["current"]) == scene.current
+    assert decision["current"]["k"] == 1
+    assert decision["current"]["score"] >= 0.6 * (0.8 if variant == "noisy" else 1.0) * 0.9
+    assert decision["rollout"][0]["primitive"] == decision["next"]["primitive"]
+    assert [s["step"] for s in decision["rollout"]] == [1, 2, 3]
+
+
+@pytest.mark.parametrize("scene", [s for s in SCENES if s.next], ids=lambda s: s.name)
+def test_next_follows_the_transition(reasoner, scene):
+    decision = reasoner.decide(parse_chain(chain(scene)), Options(horizon=1))
+    assert instance(decision["next"]) == scene.next
+
+
+def test_first_event_is_matched_by_its_whole_pattern(reasoner):
+    """At k=0 there is no previous state: a hand getting close to a cup is approaching it."""
+    document = chain(SCENES[1])  # grasp: event 0 has the hand getting close
+    decision = reasoner.decide(parse_chain(document), Options(horizon=1))
+    assert instance(decision["per_event"][0]["current"]) == "approach(hand, cup)"
+    assert [s["primitive"] for s in decision["segments"]] == ["approach", "grasp"]
+
+
+def test_static_scene_is_idle(reasoner):
+    document = chain(SCENES[0])
+    document["events"] = [document["events"][0], {**document["events"][0], "k": 1}]
+    decision = reasoner.decide(parse_chain(document), Options(horizon=0))
+    assert decision["current"]["primitive"] == "idle" and decision["current"]["args"] == []
+    assert decision["rollout"] == []
+
+
+def test_pick_and_place_segments(reasoner):
+    decision = reasoner.decide(parse_chain(pick_and_place(6)), Options(horizon=2))
+    assert [s["primitive"] for s in decision["segments"]] == [
+        "approach", "grasp", "lift", "move", "place", "release", "retreat"]
+    assert decision["segments"][2]["args"] == ["hand", "cup", "table"]
+
+
+def test_caller_ids_survive_the_solver(reasoner):
+    rename = {"hand": "Right Hand #1", "cup": "cup:blue", "table": "9-table"}
+    document = chain(SCENES[1])
+    for obj in document["objects"]:
+        obj["id"] = rename[obj["id"]]
+    for event in document["events"]:
+        for rel in event["relations"]:
+            rel["subject"], rel["object"] = rename[rel["subject"]], rename[rel["object"]]
+    decision = reasoner.decide(parse_chain(document), Options(horizon=1))
+    assert decision["current"]["args"] == ["Right Hand #1", "cup:blue"]
+    assert decision["next"]["args"] == ["Right Hand #1", "cup:blue", "9-table"]
+    assert decision["roles"]["Right Hand #1"] == ["manipulator"]
+
+
+def test_alternatives_are_ranked_and_exclude_the_choice(reasoner):
+    decision = reasoner.decide(parse_chain(chain(SCENES[7])), Options(top_k=5))  # push
+    scores = [a["score"] for a in decision["alternatives"]]
+    assert scores == sorted(scores, reverse=True) and scores
+    assert all(a["score"] <= decision["current"]["score"] for a in decision["alternatives"])
+    assert (decision["current"]["primitive"], decision["current"]["args"]) not in [
+        (a["primitive"], a["args"]) for a in decision["alternatives"]]
+
+
+def test_joint_rollout_plans_no_worse_than_greedy(reasoner):
+    doc = parse_chain(chain(SCENES[1]))
+    total = {mode: sum(s["score"] for s in reasoner.decide(doc, Options(horizon=3, rollout=mode))["rollout"])
+             for mode in ("greedy", "joint")}
+    assert total["joint"] >= total["greedy"] - 1e-6
+
+
+# ---- the numpy reference ------------------------------------------------------------------
+
+
+def _units(score: float, unit: int) -> int:
+    return round(score * unit)
+
+
+@pytest.mark.parametrize(("scene", "variant"), CASES)
+def test_numpy_reference_agrees(kitchen, reasoner, scene, variant):
+    """Same current, next and greedy rollout, with the same integer scores (ties: any of the tied)."""
+    doc = parse_chain(chain(scene, variant))
+    decision = reasoner.decide_event(doc, 1, Options(horizon=3))
+    table = SymbolTable.of(doc)
+    ref = ReferenceDecision(kitchen.library, doc, {table.to_asp[o]: set(r) for o, r in decision["roles"].items()})
+
+    def asp(d):
+        return d["primitive"], tuple(table.to_asp[a] for a in d["args"])
+
+    answer = solve_event(kitchen, decision_facts(doc, 1), Options(horizon=3), 1,
+                         {category_constant(o.category) for o in doc.objects})
+    lookahead = {(i.arguments[0].name, tuple(str(a) for a in i.arguments[1].arguments))
+                 for i in answer.of("instance")}
+    # the reference follows the reasoner's pick among exact ties; compare step by step
+    current, plan = greedy(ref, 1, 3, [asp(step) for step in decision["rollout"]], lookahead)
+    unit = int(kitchen.library.constants["scale"]) * 1000
+    if current:
+        assert asp(decision["current"]) in [(c.primitive, c.args) for c in current]
+        assert decision["current"]["score"] == pytest.approx(current[0].units / 2 / unit, abs=1e-4)
+    else:
+        assert decision["current"]["primitive"] == "idle"
+    for step, opts in zip(decision["rollout"], plan, strict=True):
+        if opts:
+            assert asp(step) in [(c.primitive, c.args) for c in opts], step
+            assert step["score"] == pytest.approx(opts[0].units / unit, abs=1e-4)
+        else:
+            assert step["primitive"] == "idle"
+
+
+# ---- plain clingo gives the same current -----------------------------------------------------
+
+
+def _plain_clingo(files: list[str], facts: str) -> str:
+    out = subprocess.run([sys.executable, "-m", "clingo", *files, "-", "--outf=0", "-V0"],
+                         input=facts, capture_output=True, text=True, cwd=REPO, timeout=60)
+    lines = out.stdout.splitlines()
+    assert "OPTIMUM FOUND" in lines, out.stdout + out.stderr
+    models = [line for line in lines[: lines.index("OPTIMUM FOUND")] if not line.startswith("Optimization")]
+    return models[-1]  # the last model before the verdict is the optimal one
+
+
+@pytest.mark.parametrize(("scene", "variant"), CASES[:: len(VARIANTS) // 2])
+def test_plain_clingo_yields_the_same_current(kitchen, reasoner, scene, variant):
+    doc = parse_chain(chain(scene, variant))
+    answer = _plain_clingo([str(p.relative_to(REPO)) for p in kitchen.files], decision_facts(doc, 1))
+    found = re.search(r"current\((\w+),\(([^)]*)\)\)", answer)
+    decision = reasoner.decide_event(doc, 1, Options(horizon=1))
+    table = SymbolTable.of(doc)
+    assert found, answer
+    assert (found[1], found[2].split(",")) == (decision["current"]["primitive"],
+                                               [table.to_asp[a] for a in decision["current"]["args"]])
+
+
+def test_per_event_cost_does_not_grow_with_the_chain(kitchen):
+    """Each event is decided on its own two states: event 60 grounds what event 4 does."""
+    reasoner = Reasoner(kitchen)
+    doc = parse_chain(pick_and_place(5, events=63))
+    early, late = (reasoner.decide_event(doc, k, Options(horizon=1)) for k in (4, 60))
+    assert instance(early["current"]) == instance(late["current"])  # the phases repeat every 7 events
+    assert early["current"]["score"] == late["current"]["score"]
