@@ -32,7 +32,8 @@ def decision_facts(chain: EventChain, k: int, table: SymbolTable | None = None) 
         if index < 0:
             continue
         event = chain.events[index]
-        lines.append(f"% state {state}: event k={index}" + (f", frame {event.frame}" if event.frame is not None else ""))
+        frame = f", frame {event.frame}" if event.frame is not None else ""
+        lines.append(f"% state {state}: event k={index}{frame}")
         lines.append(f"event({state}, {index}).")
         for rel in event.relations:
             lines.append(f"rel({state}, {rel.type}, {asp[rel.subject]}, {asp[rel.object]}, "

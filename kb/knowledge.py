@@ -113,7 +113,7 @@ def check_files(paths: list[Path]) -> list[Diagnostic]:
         messages: list[str] = []
         try:
             ast.parse_files([str(path)], lambda stm: findings.extend(_statement_findings(stm)),
-                            logger=lambda _code, msg: messages.append(msg), message_limit=50)
+                            logger=lambda _code, msg, out=messages: out.append(msg), message_limit=50)
         except RuntimeError:
             if not messages:
                 raise

@@ -17,6 +17,7 @@ are committed, so no data is needed at run time.
 from __future__ import annotations
 
 import csv
+import itertools
 import json
 from collections import Counter
 from collections.abc import Iterable, Iterator
@@ -158,7 +159,7 @@ class Transitions:
         for seq in sequences:
             n += 1
             unigrams.update(p for p in seq if p != IDLE)
-            pairs.update((a, b) for a, b in zip(seq, seq[1:]) if b != IDLE)
+            pairs.update((a, b) for a, b in itertools.pairwise(seq) if b != IDLE)
         unknown = {p for pair in pairs for p in pair} - set(primitives) - {IDLE}
         if unknown:
             raise ValueError(f"mapped primitives {sorted(unknown)} are not in the domain's library")

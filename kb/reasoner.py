@@ -8,8 +8,8 @@ long-lived Control accumulating events slows down and grows without bound).
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass
 from collections.abc import Iterable
+from dataclasses import dataclass
 from typing import Any, Literal
 
 import clingo

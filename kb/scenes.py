@@ -38,9 +38,9 @@ def pick_and_place(n: int = 10, events: int = len(_PHASES), confidence: float = 
     out = []
     for k in range(events):
         (hc, hd), (cc, cs, cd) = _PHASES[k % len(_PHASES)]
-        rel = []
+        rel: list[dict[str, Any]] = []
 
-        def add(ty, a, b, v, c=confidence):
+        def add(ty, a, b, v, c=confidence, rel=rel):
             rel.append({"type": ty, "subject": a, "object": b, "value": v, "confidence": c})
 
         add("contact", "hand", "cup", hc)

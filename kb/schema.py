@@ -91,7 +91,8 @@ class EventChain(_Strict):
             seen.setdefault(obj.id, i)
         for e, event in enumerate(self.events):
             if event.k != e:
-                problems.append(Problem(f"events[{e}].k", f"expected k={e} (k must be 0, 1, 2, ... in order), got {event.k}"))
+                problems.append(Problem(f"events[{e}].k",
+                                        f"expected k={e} (k must be 0, 1, 2, ... in order), got {event.k}"))
             keys: dict[tuple[str, str, str], int] = {}
             for r, rel in enumerate(event.relations):
                 where = f"events[{e}].relations[{r}]"

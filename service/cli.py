@@ -42,7 +42,8 @@ def _read_document(path: str | None) -> tuple[Any, str]:
     except (json.JSONDecodeError, UnicodeDecodeError) as exc:
         raise ChainError([Problem("FILE", f"{path} is not JSON: {exc}")]) from exc
     if isinstance(document, dict) and document.get("format") == "detections/1":
-        raise ChainError([Problem("format", "detections/1 input needs the perception pipeline, which is not built yet")])
+        raise ChainError([Problem("format",
+                                  "detections/1 input needs the perception pipeline, which is not built yet")])
     return document, path
 
 

@@ -155,7 +155,7 @@ def chain(scene: Scene, variant: str = "clean") -> dict[str, Any]:
             context += [f"contact hand {d} N .85", f"dsr hand {d} stable .75", f"ssr hand {d} none .7"]
     elif variant == "noisy":
         scale = 0.8
-        context = [r for r in context if not (r.split()[1:3] == ["hand", "table"])]
+        context = [r for r in context if r.split()[1:3] != ["hand", "table"]]
     elif variant == "unknown":
         objects.update(scene.unknown)
     elif variant != "clean":

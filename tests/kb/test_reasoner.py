@@ -8,11 +8,11 @@ import sys
 
 import pytest
 
-from kb import KnowledgeBase, Options, Reasoner, parse_chain
+from kb import Options, Reasoner, parse_chain
 from kb.facts import decision_facts
+from kb.reasoner import solve_event
 from kb.reference import ReferenceDecision, greedy
 from kb.scenes import pick_and_place
-from kb.reasoner import solve_event
 from kb.schema import SymbolTable, category_constant
 from tests.conftest import REPO
 from tests.kb.scenarios import SCENES, VARIANTS, chain, instance

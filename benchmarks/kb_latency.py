@@ -1,0 +1,68 @@
+"""Per-event decision latency of the clingo reasoner, next to the numpy reference.
+
+    python benchmarks/kb_latency.py [--reps 5] [--sizes 3 5 10 20 40] [--horizons 0 1 3 5]
+
+Scene: kb.scenes.pick_and_place(N): a hand picks a cup off a table among N-3 resting
+distractors, every pair carrying all three relations (the dense case); 7 events.
+Each event is timed end to end (facts, fresh Control, grounding, solving, decoding).
+The numpy reference is timed for its decision (states, sigma, argmax, greedy rollout)
+on bindings it prepared beforehand. Prints a table; nothing is asserted.
+"""
+
+from __future__ import annotations
+
+import argparse
+import statistics
+import sys
+import time
+from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
+
+from kb import KnowledgeBase, Options, Reasoner, parse_chain
+from kb.reference import ReferenceDecision, greedy
+from kb.scenes import pick_and_place
+from kb.schema import SymbolTable
+
+
+def percentile(values: list[float], q: float) -> float:
+    ordered = sorted(values)
+    return ordered[min(len(ordered) - 1, round(q * (len(ordered) - 1)))]
+
+
+def main() -> None:
+    p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("--reps", type=int, default=5, help="passes over the 7 events")
+    p.add_argument("--sizes", type=int, nargs="+", default=[3, 5, 10, 20, 40])
+    p.add_argument("--horizons", type=int, nargs="+", default=[0, 1, 3, 5])
+    args = p.parse_args()
+
+    kb = KnowledgeBase.load("kitchen")
+    reasoner = Reasoner(kb)
+    print(f"{'N':>3} {'H':>2} {'clingo p50':>11} {'p99':>8} {'numpy p50':>10} {'ratio':>6}")
+    for n in args.sizes:
+        chain = parse_chain(pick_and_place(n))
+        events = range(len(chain.events))
+        table = SymbolTable.of(chain)
+        roles = reasoner.decide_event(chain, 0, Options(horizon=1))["roles"]
+        reference = ReferenceDecision(kb.library, chain, {table.to_asp[o]: set(r) for o, r in roles.items()})
+        for h in args.horizons:
+            options = Options(horizon=h)
+            for k in events:  # warm-up
+                reasoner.decide_event(chain, k, options, table)
+            solver, numpy = [], []
+            for _ in range(args.reps):
+                for k in events:
+                    t = time.perf_counter()
+                    reasoner.decide_event(chain, k, options, table)
+                    solver.append((time.perf_counter() - t) * 1000)
+                    t = time.perf_counter()
+                    greedy(reference, k, max(1, h))
+                    numpy.append((time.perf_counter() - t) * 1000)
+            s50, n50 = statistics.median(solver), statistics.median(numpy)
+            print(f"{n:>3} {h:>2} {s50:>9.2f}ms {percentile(solver, 0.99):>6.2f}ms {n50:>8.2f}ms {s50 / n50:>6.1f}")
+            sys.stdout.flush()
+
+
+if __name__ == "__main__":
+    main()
