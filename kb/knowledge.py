@@ -7,7 +7,7 @@ each folder in name order. Files are checked once, when loaded:
 * ``#script`` blocks are refused (they would run arbitrary code inside the service);
 * a relation value a rule names that the vocabulary does not know is a warning;
 * each primitive needs 1..10 pre-conditions and at most 10 post-conditions (the
-  integer scale of decide.lp is exact for up to 10), and a three-argument
+  integer unit of decide.lp is exact for up to 10), and a three-argument
   primitive's conditions must connect its arguments.
 """
 
@@ -160,7 +160,7 @@ class Library:
         return out
 
 
-_CONSTANTS = ("tau_feas", "gamma", "alpha", "effect_conf", "scale")
+_CONSTANTS = ("tau_feas", "gamma", "alpha", "effect_conf", "sigma_unit")
 
 
 def read_library(paths: list[Path]) -> Library:

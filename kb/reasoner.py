@@ -110,7 +110,7 @@ def solve_event(kb: KnowledgeBase, facts: str, options: Options, k: int = 0,
 
 class _Decoder:
     def __init__(self, kb: KnowledgeBase, table: SymbolTable):
-        self.unit = int(kb.library.constants["scale"]) * 1000
+        self.unit = int(kb.library.constants["sigma_unit"]) * 1000
         self.table = table
 
     def args(self, args: clingo.Symbol) -> list[str]:

@@ -31,7 +31,7 @@ _CONVERSE = {"ssr": {"on": "below", "above": "below", "below": "above", "inside"
 class Choice:
     primitive: str
     args: tuple[str, ...]  # solver constants
-    units: int             # the objective, in units of scale * 1000
+    units: int             # the objective, in units of sigma_unit * 1000
     specificity: int       # |Pre| + |Post|, which breaks exact ties
 
 
@@ -71,7 +71,7 @@ class ReferenceDecision:
         self.chain = chain
         c = library.constants
         self.scale, self.tau, self.gamma, self.alpha, self.effect = (
-            int(c["scale"]), int(c["tau_feas"]), int(c["gamma"]), int(c["alpha"]), int(c["effect_conf"]))
+            int(c["sigma_unit"]), int(c["tau_feas"]), int(c["gamma"]), int(c["alpha"]), int(c["effect_conf"]))
         objects = [self.table.to_asp[o.id] for o in chain.objects]
         self.codes: dict[str, int] = {}
         for conds in list(library.pre.values()) + list(library.post.values()):

@@ -3,8 +3,8 @@
 % -----------------------------------------------------------------------------
 % The paper's confidence-aware satisfaction, as integers (products are ordered so
 % that no intermediate term leaves clingo's 32-bit range). A satisfied condition of
-% a set of N conditions is worth W * scale / N, W its confidence in permille, so a
-% fully satisfied set with confidence 1 is worth scale*1000 (sigma = 1):
+% a set of N conditions is worth W * sigma_unit / N, W its confidence in permille, so a
+% fully satisfied set with confidence 1 is worth sigma_unit*1000 (sigma = 1):
 %   sigma_u(S) = mean over Pre(u) of 1[r = r*] * p      (paper, section 3.5)
 % An absent relation is UNK with confidence 0: it still counts in N, so missing
 % evidence lowers sigma and never makes a primitive feasible.
@@ -17,8 +17,8 @@
 % =============================================================================
 
 % ---- units ----------------------------------------------------------------------------
-unit(P, pre, scale / N)  :- primitive(P), N = #count{ Ty, I, J, V : pre(P, Ty, I, J, V) }, N > 0.
-unit(P, post, scale / N) :- primitive(P), N = #count{ Ty, I, J, V : post(P, Ty, I, J, V) }, N > 0.
+unit(P, pre, sigma_unit / N)  :- primitive(P), N = #count{ Ty, I, J, V : pre(P, Ty, I, J, V) }, N > 0.
+unit(P, post, sigma_unit / N) :- primitive(P), N = #count{ Ty, I, J, V : post(P, Ty, I, J, V) }, N > 0.
 cues(P, N) :- primitive(P), N = #count{ I, F : cue(P, I, F) }, N > 0.
 % specificity: how many relations a primitive speaks about; breaks exact ties only,
 % in favour of the instance that accounts for more of the scene (push over move)
@@ -26,7 +26,7 @@ conditions(P, N) :- primitive(P), N = #count{ Ph, Ty, I, J, V : cond(P, Ph, Ty, 
 
 % ---- the affordance term alpha * A_u ---------------------------------------------------
 affordance_term(P, Args, Y) :- instance(P, Args),
-    Y = #sum{ alpha * W / 1000 * scale / N, I, F :
+    Y = #sum{ alpha * W / 1000 * sigma_unit / N, I, F :
               cue(P, I, F), pos(Args, I, O), affords(O, F, W), cues(P, N) }.
 
 % ---- current: the transition from S_k-1 to S_k -----------------------------------------
@@ -37,7 +37,7 @@ transition(P, Args, post, Ty, A, B, V, W) :- post_of(P, Args, Ty, A, B, V), hold
 % candidate(P, Args, X, Y): X = sigma_pre + sigma_post (twice the mean), Y = alpha * A_u
 candidate(P, Args, X, Y) :- instance(P, Args), affordance_term(P, Args, Y),
     X = #sum{ W * U, Ph, Ty, A, B : transition(P, Args, Ph, Ty, A, B, _, W), unit(P, Ph, U) },
-    X >= 2 * tau_feas * scale.
+    X >= 2 * tau_feas * sigma_unit.
 
 { current(P, Args) : candidate(P, Args, _, _) } 1.
 :~ current(P, Args), candidate(P, Args, X, Y). [-(X + 2 * Y)@2, current]

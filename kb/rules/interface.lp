@@ -51,19 +51,20 @@
 %             as much as sigma, which the scenario table of the tests supports.
 % alpha       weight of the affordance cue term, permille (soft bias, never exclusion).
 % effect_conf confidence given to a relation predicted by a post-condition, permille.
-% scale       integer unit of one condition set: 2520 = lcm(1..10), so sigma is exact
+% sigma_unit  integer unit of one condition set: 2520 = lcm(1..10), so sigma is exact
 %             for up to 10 pre- (or post-) conditions per primitive (kb check enforces it).
+% (Names of constants are replaced everywhere, so none may be a category: not `scale`.)
 #const rollout = greedy.
 #const tau_feas = 600.
 #const gamma = 1000.
 #const alpha = 100.
 #const effect_conf = 900.
-#const scale = 2520.
+#const sigma_unit = 2520.
 
 % ---- output -----------------------------------------------------------------
 %   current(P, Args)            the transition that just happened (idle: none shown)
 %   candidate(P, Args, X, Y)    every feasible current instance: X = 2*sigma, Y = affordance
-%                               term, both in units of scale*1000 (for alternatives)
+%                               term, both in units of sigma_unit*1000 (for alternatives)
 %   choose(T, P, Args)          the primitive of step T (T = 1 is `next`; step parts)
 %   gain(T, Part, X)            what step T scored: Part in {sigma, prior, affordance}
 %   effect(T, Ty, A, B, V)      the relations step T sets (its post-conditions)

@@ -39,7 +39,7 @@ effective(i, P, Args) :- post_of(P, Args, Ty, A, B, V), not already(i, Ty, A, B,
 
 % ---- the choice -------------------------------------------------------------------------------
 feasible(i, P, Args) :- effective(i, P, Args),
-    #sum{ W * U, Ty, A, B : sat(i, P, Args, Ty, A, B, _, W), unit(P, pre, U) } >= tau_feas * scale.
+    #sum{ W * U, Ty, A, B : sat(i, P, Args, Ty, A, B, _, W), unit(P, pre, U) } >= tau_feas * sigma_unit.
 { choose(i, P, Args) : feasible(i, P, Args) } 1.
 chose(i) :- choose(i, _, _).
 
@@ -50,7 +50,7 @@ previous(i, P) :- committed(i - 1, P, _).
 
 % ---- what step i scores; greedy: each step below the one before, joint: all steps level -------
 gain(i, sigma(Ty, A, B), W * U) :- choose(i, P, Args), sat(i, P, Args, Ty, A, B, _, W), unit(P, pre, U).
-gain(i, prior, W * gamma / 1000 * scale) :- choose(i, P, _), previous(i, P0), prior(P0, P, W).
+gain(i, prior, W * gamma / 1000 * sigma_unit) :- choose(i, P, _), previous(i, P0), prior(P0, P, W).
 gain(i, affordance, Y) :- choose(i, P, Args), affordance_term(P, Args, Y), Y > 0.
 % (below current's priorities 2 and 1; each level's ties go to the more specific primitive)
 level(i, -2 * i + 2) :- mode(greedy).

@@ -113,7 +113,7 @@ def test_numpy_reference_agrees(kitchen, reasoner, scene, variant):
                  for i in answer.of("instance")}
     # the reference follows the reasoner's pick among exact ties; compare step by step
     current, plan = greedy(ref, 1, 3, [asp(step) for step in decision["rollout"]], lookahead)
-    unit = int(kitchen.library.constants["scale"]) * 1000
+    unit = int(kitchen.library.constants["sigma_unit"]) * 1000
     if current:
         assert asp(decision["current"]) in [(c.primitive, c.args) for c in current]
         assert decision["current"]["score"] == pytest.approx(current[0].units / 2 / unit, abs=1e-4)

@@ -40,3 +40,11 @@ role_category(C, tool) :- C = (spatula; scissors; peeler_potato; grater; ladle; 
 role_category(C, support) :- C = (board_chopping; top; floor; shelf; stand; tray; mat;
                                   mat_sushi; rack_drying; plate; hob; table).
 affords_category(C, receiving, 500) :- C = (board_chopping; top; hob).
+% controls that are pressed or turned (EPIC's turn-on / turn-off / press)
+affords_category(C, pressable, 850) :- C = (tap; button; knob; switch; alarm; light; fan_extractor;
+                                            tv; heater; power; computer; camera; maker_coffee;
+                                            cooker_slow; machine_sous_vide; hoover; watch; cd; plug).
+affords_category(C, graspable, 700) :- C = (ice; candle; hoover; watch; camera; cd).
+role_category(C, support) :- C = (chair; ladder; airer; kitchen).
+% no manipulation affordance: named so that the table visibly covers every class
+inert(C) :- C = (heat; rest; air; face; wall).
