@@ -155,15 +155,11 @@ class SymbolTable:
     start with a letter get the prefix ``o_``.
     """
 
-    _RESERVED = frozenset({"not"})
-
     def __init__(self, ids: list[str]):
         self.to_asp: dict[str, str] = {}
         self.to_id: dict[str, str] = {}
         for object_id in ids:
             base = to_constant(object_id, prefix="o")
-            if base in self._RESERVED:
-                base = f"o_{base}"
             constant, n = base, 1
             while constant in self.to_id:
                 n += 1

@@ -57,6 +57,11 @@ ASP_VALUES: frozenset[str] = frozenset(
     value_to_asp(v) for values in RELATION_VALUES.values() for v in values
 )
 
+#: Names the rules use as #const (replaced everywhere by clingo) or as keywords: an object
+#: or category constant must never be one of them.
+RESERVED_CONSTANTS: frozenset[str] = frozenset(
+    {"not", "rollout", "tau_feas", "gamma", "alpha", "effect_conf", "sigma_unit"})
+
 _NOT_IDENT = re.compile(r"[^a-z0-9_]+")
 
 
@@ -67,6 +72,6 @@ def to_constant(name: str, prefix: str = "c") -> str:
     (object ids) resolve clashes themselves, see :class:`kb.schema.SymbolTable`.
     """
     constant = _NOT_IDENT.sub("_", name.strip().lower()).strip("_")
-    if not constant or not constant[0].isalpha():
+    if not constant or not constant[0].isalpha() or constant in RESERVED_CONSTANTS:
         constant = f"{prefix}_{constant}" if constant else prefix
     return constant

@@ -90,7 +90,7 @@ def test_ssr_may_be_given_in_both_orders():
 @pytest.mark.parametrize(("ids", "constants"), [
     (["hand", "cup"], ["hand", "cup"]),
     (["Right Hand", "right-hand", "right_hand"], ["right_hand", "right_hand_2", "right_hand_3"]),
-    (["9", "_x", "not", "ÄÖ"], ["o_9", "x", "o_not", "o"]),
+    (["9", "_x", "not", "ÄÖ", "gamma"], ["o_9", "x", "o_not", "o", "o_gamma"]),
 ])
 def test_symbol_table_is_a_safe_bijection(ids, constants):
     table = SymbolTable(ids)
