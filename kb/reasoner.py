@@ -30,6 +30,9 @@ class Options:
     top_k: int = 3
     time_limit: float = 10.0  # seconds per event
     per_event: bool = True
+    #: joint look-ahead only up to this many candidate instances, greedy above (its grounding
+    #: holds every state each plan could reach)
+    joint_limit: int = 60
 
     def __post_init__(self) -> None:
         if not 0 <= self.horizon <= 10:
@@ -49,6 +52,7 @@ class Answer:
     atoms: dict[str, list[clingo.Symbol]]
     cost: tuple[int, ...]
     solve_ms: float
+    rollout: RolloutMode
 
     def of(self, name: str) -> list[clingo.Symbol]:
         return self.atoms.get(name, [])
@@ -78,12 +82,22 @@ def solve_event(kb: KnowledgeBase, facts: str, options: Options, k: int = 0,
     """
     start = time.perf_counter()
     steps = max(1, options.horizon)
-    try:
-        ctl = clingo.Control(["--warn=none", "-c", f"rollout={options.rollout}"])
+    mode = options.rollout
+
+    def control(rollout: str) -> clingo.Control:
+        ctl = clingo.Control(["--warn=none", "-c", f"rollout={rollout}"])
         kb.compiled.load_into(ctl, categories if categories is not None else kb.compiled.by_category)
         ctl.add("base", [], facts)
-        if options.rollout == "joint":
-            ctl.ground([("base", [])] + [("step", [clingo.Number(t)]) for t in range(1, steps + 1)])
+        return ctl
+
+    try:
+        ctl = control(mode)
+        if mode == "joint":
+            ctl.ground([("base", [])])
+            if sum(1 for _ in ctl.symbolic_atoms.by_signature("instance", 2)) > options.joint_limit:
+                mode, ctl = "greedy", control("greedy")
+        if mode == "joint":
+            ctl.ground([("step", [clingo.Number(t)]) for t in range(1, steps + 1)])
             symbols, cost = _best_model(ctl, options, k, [])
         else:
             ctl.ground([("base", []), ("step", [clingo.Number(1)])])
@@ -102,7 +116,7 @@ def solve_event(kb: KnowledgeBase, facts: str, options: Options, k: int = 0,
     atoms: dict[str, list[clingo.Symbol]] = {}
     for symbol in symbols:
         atoms.setdefault(symbol.name, []).append(symbol)
-    return Answer(atoms, cost, (time.perf_counter() - start) * 1000)
+    return Answer(atoms, cost, (time.perf_counter() - start) * 1000, mode)
 
 
 # ---- decoding ------------------------------------------------------------------------
@@ -179,7 +193,8 @@ def decode(answer: Answer, kb: KnowledgeBase, table: SymbolTable, k: int, option
     for r in answer.of("role"):
         roles.setdefault(table.to_id[str(r.arguments[0])], []).append(r.arguments[1].name)
     return {"current": current, "next": nxt, "alternatives": alternatives,
-            "rollout": rollout[: options.horizon], "roles": {o: sorted(r) for o, r in sorted(roles.items())}}
+            "rollout": rollout[: options.horizon], "rollout_mode": answer.rollout,
+            "roles": {o: sorted(r) for o, r in sorted(roles.items())}}
 
 
 def segments(per_event: list[dict[str, Any]]) -> list[dict[str, Any]]:

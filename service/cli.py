@@ -165,6 +165,9 @@ def main(argv: list[str] | None = None) -> int:
     args = parser().parse_args(argv)
     try:
         return args.run(args)
+    except BrokenPipeError:  # e.g. piped into head: the reader has what it wanted
+        sys.stderr.close()
+        return 0
     except ChainError as exc:
         for problem in exc.problems:
             print(f"error: {problem}", file=sys.stderr)

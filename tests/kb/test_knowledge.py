@@ -122,7 +122,7 @@ def test_every_epic_noun_class_has_a_category():
         nouns = [category_constant(row["key"]) for row in csv.DictReader(f)]
     nouns_lp = (DEFAULT_ROOT / "domains" / "kitchen" / "nouns.lp").read_text()
     assert len(nouns) == 300 and all(f"epic_noun({n}, " in nouns_lp for n in nouns)
-    inert = set(re.findall(r"inert\(C\) :- C = \(([^)]*)\)", (DEFAULT_ROOT / "domains" / "kitchen" /
-                                                           "affordances.lp").read_text())[0].replace(" ", "").split(";"))
+    affordances_lp = (DEFAULT_ROOT / "domains" / "kitchen" / "affordances.lp").read_text()
+    inert = set(re.findall(r"inert\(C\) :- C = \(([^)]*)\)", affordances_lp)[0].replace(" ", "").split(";"))
     uncovered = [n for n in nouns if n not in library.category_affordances and n not in library.category_roles]
     assert set(uncovered) == inert

@@ -8,7 +8,7 @@ import sys
 
 import pytest
 
-from kb import Options, Reasoner, parse_chain
+from kb import Options, Reasoner, SolveTimeout, parse_chain
 from kb.facts import decision_facts
 from kb.reasoner import solve_event
 from kb.reference import ReferenceDecision, greedy
@@ -80,6 +80,24 @@ def test_alternatives_are_ranked_and_exclude_the_choice(reasoner):
     assert all(a["score"] <= decision["current"]["score"] for a in decision["alternatives"])
     assert (decision["current"]["primitive"], decision["current"]["args"]) not in [
         (a["primitive"], a["args"]) for a in decision["alternatives"]]
+
+
+def test_joint_falls_back_to_greedy_when_too_large(reasoner):
+    doc = parse_chain(pick_and_place(12))
+    assert reasoner.decide_event(doc, 2, Options(rollout="joint", joint_limit=5))["rollout_mode"] == "greedy"
+    assert reasoner.decide_event(doc, 2, Options(rollout="joint", joint_limit=500))["rollout_mode"] == "joint"
+
+
+def test_solve_time_limit_raises_our_timeout(reasoner):
+    with pytest.raises(SolveTimeout, match="k=3 exceeded the time limit"):
+        for _ in range(5):  # a solve that finishes within a microsecond would be no timeout
+            reasoner.decide_event(parse_chain(pick_and_place(40)), 3, Options(horizon=3, time_limit=1e-6))
+
+
+@pytest.mark.parametrize("field", ["horizon", "top_k", "time_limit"])
+def test_options_are_validated(field):
+    with pytest.raises(ValueError, match=field):
+        Options(**{field: -1})
 
 
 def test_joint_rollout_plans_no_worse_than_greedy(reasoner):
