@@ -61,8 +61,11 @@ class Answer:
 def _best_model(ctl: clingo.Control, options: Options, k: int,
                 assumptions: list[tuple[clingo.Symbol, bool]]) -> tuple[list[clingo.Symbol], tuple[int, ...]]:
     best: list[tuple[list[clingo.Symbol], tuple[int, ...]]] = []
-    with ctl.solve(on_model=lambda m: best.append((m.symbols(shown=True), tuple(m.cost))),
-                   assumptions=assumptions, async_=True) as handle:
+
+    def keep(model: clingo.Model) -> None:  # only the last (optimal) model is kept
+        best[:] = [(model.symbols(shown=True), tuple(model.cost))]
+
+    with ctl.solve(on_model=keep, assumptions=assumptions, async_=True) as handle:
         if not handle.wait(options.time_limit):
             handle.cancel()
             raise SolveTimeout(options.time_limit, k)
@@ -73,7 +76,7 @@ def _best_model(ctl: clingo.Control, options: Options, k: int,
 
 
 def solve_event(kb: KnowledgeBase, facts: str, options: Options, k: int = 0,
-                categories: Iterable[str] | None = None) -> Answer:
+                categories: Iterable[str] | None = None, show: str = "") -> Answer:
     """Ground and solve one decision in a fresh Control; translate clingo's failures into ours.
 
     Greedy (default): base (current) with step 1 (next), solved; then each further step
@@ -87,7 +90,7 @@ def solve_event(kb: KnowledgeBase, facts: str, options: Options, k: int = 0,
     def control(rollout: str) -> clingo.Control:
         ctl = clingo.Control(["--warn=none", "-c", f"rollout={rollout}"])
         kb.compiled.load_into(ctl, categories if categories is not None else kb.compiled.by_category)
-        ctl.add("base", [], facts)
+        ctl.add("base", [], facts + show)
         return ctl
 
     try:

@@ -71,7 +71,6 @@
 %   evidence(T, Ph, Ty, A, B, V, W)  the satisfied conditions behind current (T = 0) and
 %                               step T: Ty(A, B) = V held with confidence W (Ph: pre/post)
 %   role(O, R)                  roles inferred for this decision
-%   instance(P, Args)           the candidate bindings (candidates.lp)
 #show current/2.
 #show candidate/4.
 #show choose/3.
@@ -79,4 +78,3 @@
 #show effect/5.
 #show evidence/7.
 #show role/2.
-#show instance/2.

@@ -126,7 +126,7 @@ def test_numpy_reference_agrees(kitchen, reasoner, scene, variant):
         return d["primitive"], tuple(table.to_asp[a] for a in d["args"])
 
     answer = solve_event(kitchen, decision_facts(doc, 1), Options(horizon=3), 1,
-                         {category_constant(o.category) for o in doc.objects})
+                         {category_constant(o.category) for o in doc.objects}, show="#show instance/2.")
     lookahead = {(i.arguments[0].name, tuple(str(a) for a in i.arguments[1].arguments))
                  for i in answer.of("instance")}
     # the reference follows the reasoner's pick among exact ties; compare step by step
