@@ -36,6 +36,27 @@ def test_next_follows_the_transition(reasoner, scene):
     assert instance(decision["next"]) == scene.next
 
 
+ROLLOUTS = {  # the greedy rollout at event 1 (H = 3), clean variant
+    "approach": ["grasp(hand, cup)", "lift(hand, cup, table)", "place(hand, cup, table)"],
+    "grasp": ["lift(hand, cup, table)", "place(hand, cup, table)", "release(hand, cup)"],
+    "place": ["release(hand, cup)", "approach(hand, cup)", "grasp(hand, cup)"],
+    "release": ["approach(hand, cup)", "grasp(hand, cup)", "lift(hand, cup, table)"],
+    "tilt": ["pour(hand, bottle, cup)"],
+    "insert": ["remove(hand, carrot, pot)"],
+}
+
+
+@pytest.mark.parametrize("scene", [s for s in SCENES if s.name in ROLLOUTS], ids=lambda s: s.name)
+def test_rollout_continues_the_manipulation(reasoner, scene):
+    decision = reasoner.decide(parse_chain(chain(scene)), Options(horizon=3))
+    expected = ROLLOUTS[scene.name]
+    assert [instance(s) for s in decision["rollout"]][: len(expected)] == expected
+    # each step's effects are its primitive's post-conditions, in the caller's ids
+    lift = next((s for s in decision["rollout"] if s["primitive"] == "lift"), None)
+    if lift:
+        assert {"type": "contact", "subject": "cup", "object": "table", "value": "N"} in lift["effects"]
+
+
 def test_first_event_is_matched_by_its_whole_pattern(reasoner):
     """At k=0 there is no previous state: a hand getting close to a cup is approaching it."""
     document = chain(SCENES[1])  # grasp: event 0 has the hand getting close
