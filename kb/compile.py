@@ -6,8 +6,8 @@ grounding them again for every event would dominate the cost of a decision. At
 load time the rules are split by a dependency analysis over the clingo AST:
 
 * *dynamic* predicates are the inputs (``interface.lp``), the heads of choice rules,
-  of the ``step(i)`` part and of rules naming a per-request constant, and everything
-  that depends on them;
+  of program parts other than ``base`` (``step(i)``) and of rules naming a per-request
+  constant (``rollout``), and everything that depends on them;
 * every other rule is *static*: the static part is grounded once (it must be
   stratified, so all its atoms are facts) and the facts that dynamic rules use are
   kept as clingo symbols.
@@ -32,7 +32,7 @@ Signature = tuple[str, int]
 
 INPUTS: frozenset[Signature] = frozenset({
     ("event", 2), ("object", 1), ("category", 2), ("score", 2), ("rel", 6),
-    ("affordance_given", 3), ("committed", 3),
+    ("affordance_given", 3),
 })
 #: constants a request may set with -c; rules naming them are dynamic
 REQUEST_CONSTANTS: frozenset[str] = frozenset({"rollout"})

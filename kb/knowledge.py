@@ -86,8 +86,8 @@ def _at(node: ast.AST, message: str, severity: str = "error") -> Diagnostic:
 def _statement_findings(stm: ast.AST) -> list[Diagnostic]:
     if stm.ast_type == ast.ASTType.Script:
         return [_at(stm, "#script blocks are refused: they would run arbitrary code in the service")]
-    if stm.ast_type == ast.ASTType.Program and stm.name not in ("base", "step"):
-        return [_at(stm, f"only the parts base and step(i) are grounded; statements under "
+    if stm.ast_type == ast.ASTType.Program and stm.name not in ("base", "step", "carry"):
+        return [_at(stm, f"only the parts base, step(i, h) and carry(i) are grounded; statements under "
                          f"#program {stm.name} are ignored", "warning")]
     findings = []
     for node in _walk(stm):

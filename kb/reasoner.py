@@ -2,7 +2,9 @@
 
 Each event is decided by a fresh ``clingo.Control`` that sees only the states of
 events k-1 and k, so the cost of an event does not grow with the chain (a single
-long-lived Control accumulating events slows down and grows without bound).
+long-lived Control accumulating events slows down and grows without bound). Within
+one decision the look-ahead is grounded step by step (parts ``step(i, h)`` and
+``carry(i)`` of lookahead.lp) and solved once.
 """
 
 from __future__ import annotations
@@ -30,9 +32,9 @@ class Options:
     top_k: int = 3
     time_limit: float = 10.0  # seconds per event
     per_event: bool = True
-    #: joint look-ahead only up to this many candidate instances, greedy above (its grounding
-    #: holds every state each plan could reach)
-    joint_limit: int = 60
+    #: joint look-ahead only for scenes of at most this many objects, greedy above (its
+    #: grounding holds every state each plan could reach)
+    joint_limit: int = 8
 
     def __post_init__(self) -> None:
         if not 0 <= self.horizon <= 10:
@@ -58,14 +60,13 @@ class Answer:
         return self.atoms.get(name, [])
 
 
-def _best_model(ctl: clingo.Control, options: Options, k: int,
-                assumptions: list[tuple[clingo.Symbol, bool]]) -> tuple[list[clingo.Symbol], tuple[int, ...]]:
+def _best_model(ctl: clingo.Control, options: Options, k: int) -> tuple[list[clingo.Symbol], tuple[int, ...]]:
     best: list[tuple[list[clingo.Symbol], tuple[int, ...]]] = []
 
     def keep(model: clingo.Model) -> None:  # only the last (optimal) model is kept
         best[:] = [(model.symbols(shown=True), tuple(model.cost))]
 
-    with ctl.solve(on_model=keep, assumptions=assumptions, async_=True) as handle:
+    with ctl.solve(on_model=keep, async_=True) as handle:
         if not handle.wait(options.time_limit):
             handle.cancel()
             raise SolveTimeout(options.time_limit, k)
@@ -76,44 +77,25 @@ def _best_model(ctl: clingo.Control, options: Options, k: int,
 
 
 def solve_event(kb: KnowledgeBase, facts: str, options: Options, k: int = 0,
-                categories: Iterable[str] | None = None, show: str = "") -> Answer:
+                categories: Iterable[str] | None = None, show: str = "", rollout: RolloutMode | None = None) -> Answer:
     """Ground and solve one decision in a fresh Control; translate clingo's failures into ours.
 
-    Greedy (default): base (current) with step 1 (next), solved; then each further step
-    is grounded in the state the committed steps predict, and solved with the earlier
-    choices assumed. Joint: every step grounded at once and solved once.
+    Greedy: the base program, then each part step(i) in a ground call of its own, so that
+    the steps before it are facts and its state is known (lookahead.lp); one solve ranks
+    current and next at the end. Joint: all steps grounded together, one solve.
     """
     start = time.perf_counter()
-    steps = max(1, options.horizon)
-    mode = options.rollout
-
-    def control(rollout: str) -> clingo.Control:
-        ctl = clingo.Control(["--warn=none", "-c", f"rollout={rollout}"])
+    mode = rollout or options.rollout
+    try:
+        ctl = clingo.Control(["--warn=none", "-c", f"rollout={mode}"])
         kb.compiled.load_into(ctl, categories if categories is not None else kb.compiled.by_category)
         ctl.add("base", [], facts + show)
-        return ctl
-
-    try:
-        ctl = control(mode)
-        if mode == "joint":
-            ctl.ground([("base", [])])
-            if sum(1 for _ in ctl.symbolic_atoms.by_signature("instance", 2)) > options.joint_limit:
-                mode, ctl = "greedy", control("greedy")
-        if mode == "joint":
-            ctl.ground([("step", [clingo.Number(t)]) for t in range(1, steps + 1)])
-            symbols, cost = _best_model(ctl, options, k, [])
-        else:
-            ctl.ground([("base", []), ("step", [clingo.Number(1)])])
-            symbols, cost = _best_model(ctl, options, k, [])
-            for t in range(2, steps + 1):
-                fixed = [s for s in symbols if s.name == "current" or
-                         (s.name == "choose" and s.arguments[0].number < t)]
-                last = next((s for s in fixed if s.name == "choose" and s.arguments[0].number == t - 1), None)
-                commit = (f"committed({t - 1}, {last.arguments[1]}, {last.arguments[2]})." if last
-                          else f"committed({t - 1}, idle, ()).")
-                ctl.add(f"commit{t}", [], commit)
-                ctl.ground([(f"commit{t}", []), ("step", [clingo.Number(t)])])
-                symbols, cost = _best_model(ctl, options, k, [(s, True) for s in fixed])
+        ctl.ground([("base", [])])
+        parts = [p for i in range(1, max(1, options.horizon) + 1)
+                 for p in (("carry", [clingo.Number(i - 1)]), ("step", [clingo.Number(i), clingo.Number(i - 1)]))]
+        for part in [parts] if mode == "joint" else [[p] for p in parts]:
+            ctl.ground(part)
+        symbols, cost = _best_model(ctl, options, k)
     except RuntimeError as exc:
         raise SolveError(f"clingo failed on event k={k}: {exc}") from exc
     atoms: dict[str, list[clingo.Symbol]] = {}
@@ -222,7 +204,8 @@ class Reasoner:
                      table: SymbolTable | None = None) -> dict[str, Any]:
         table = table or SymbolTable.of(chain)
         categories = {category_constant(o.category) for o in chain.objects}
-        answer = solve_event(self.kb, decision_facts(chain, k, table), options, k, categories)
+        rollout = "greedy" if len(chain.objects) > options.joint_limit else options.rollout
+        answer = solve_event(self.kb, decision_facts(chain, k, table), options, k, categories, rollout=rollout)
         return decode(answer, self.kb, table, k, options)
 
     def decide(self, chain: EventChain, options: Options = Options()) -> dict[str, Any]:

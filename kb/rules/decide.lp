@@ -39,7 +39,23 @@ candidate(P, Args, X, Y) :- instance(P, Args), affordance_term(P, Args, Y),
     X = #sum{ W * U, Ph, Ty, A, B : transition(P, Args, Ph, Ty, A, B, _, W), unit(P, Ph, U) },
     X >= 2 * tau_feas * sigma_unit.
 
+% ---- the choice ------------------------------------------------------------------------
+% The weak constraints rank the candidates: the objective, then (on exact ties) the more
+% specific primitive, then the first in clingo's order of terms, which best/3 (below)
+% computes bottom-up so that the look-ahead can follow the same pick.
 { current(P, Args) : candidate(P, Args, _, _) } 1.
-:~ current(P, Args), candidate(P, Args, X, Y). [-(X + 2 * Y)@2, current]
-:~ current(P, _), conditions(P, N). [-N@1, current]
+:~ current(P, Args), candidate(P, Args, X, Y). [-(X + 2 * Y)@12, current]
+:~ current(P, _), conditions(P, N). [-N@11, current]
+:~ current(P, Args), not best(0, P, Args). [1@10, current]
+score(0, P, Args, X + 2 * Y) :- candidate(P, Args, X, Y).
 evidence(0, Ph, Ty, A, B, V, W) :- current(P, Args), transition(P, Args, Ph, Ty, A, B, V, W).
+
+% ---- argmax, bottom-up: best(T, P, Args) is the top-ranked instance of decision T --------
+% (T = 0: current; T > 0: the steps of lookahead.lp)
+top(T, X) :- score(T, _, _, _), X = #max{ Y : score(T, _, _, Y) }.
+tied(T, P, Args, N) :- score(T, P, Args, X), top(T, X), conditions(P, N).
+most(T, N) :- tied(T, _, _, _), N = #max{ M : tied(T, _, _, M) }.
+best(T, P, Args) :- tied(T, P, Args, N), most(T, N),
+                    #count{ Q, B : tied(T, Q, B, N), (Q, B) < (P, Args) } = 0.
+% current is what precedes step 1; its effects are already observed (state 0)
+did(0, P, ()) :- best(0, P, _).

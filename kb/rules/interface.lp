@@ -2,10 +2,9 @@
 % esec-lam knowledge base :: interface
 % -----------------------------------------------------------------------------
 % The contract between the facts of one decision (written by `esec-lam kb facts`
-% or kb/facts.py) and the rules. Decide `current` by hand (the base program;
-% `next` and the rollout are the step parts of lookahead.lp, which the reasoner
-% grounds one step at a time) with
+% or kb/facts.py) and the rules. Decide `current` by hand, as the reasoner does, with
 %   python -m clingo kb/rules/*.lp kb/domains/kitchen/*.lp facts.lp
+% (`next` and the rollout are the parts step(i) of lookahead.lp, grounded by the reasoner).
 % =============================================================================
 
 % ---- input: one decision, two observed states -------------------------------
@@ -30,7 +29,6 @@
 %   pre(P, Ty, I, J, V) / post(P, Ty, I, J, V)        Ty(arg I, arg J) = V before / after P
 %   cue(P, I, F)                                      affordance F of arg I makes P more plausible
 %   prior(P0, P, W)                                   psi: P(P follows P0), permille (generated)
-%   committed(T, P, Args)                             the primitive step T settled on (lookahead.lp)
 %   affords_category(C, F, W)                         affordance prior of a category, permille
 %   role_category(C, R)                               role prior of a category
 #defined signature/3.
@@ -39,7 +37,6 @@
 #defined post/5.
 #defined cue/3.
 #defined prior/3.
-#defined committed/3.
 #defined affords_category/3.
 #defined role_category/2.
 
@@ -65,7 +62,7 @@
 %   current(P, Args)            the transition that just happened (idle: none shown)
 %   candidate(P, Args, X, Y)    every feasible current instance: X = 2*sigma, Y = affordance
 %                               term, both in units of sigma_unit*1000 (for alternatives)
-%   choose(T, P, Args)          the primitive of step T (T = 1 is `next`; step parts)
+%   choose(T, P, Args)          the primitive of step T (T = 1 is `next`)
 %   gain(T, Part, X)            what step T scored: Part in {sigma, prior, affordance}
 %   effect(T, Ty, A, B, V)      the relations step T sets (its post-conditions)
 %   evidence(T, Ph, Ty, A, B, V, W)  the satisfied conditions behind current (T = 0) and

@@ -1,33 +1,37 @@
 % =============================================================================
 % esec-lam knowledge base :: next and the look-ahead
 % -----------------------------------------------------------------------------
-% Part step(i) decides step i: i = 1 is `next` (the best feasible primitive in
-% S_k, biased by the prior psi given `current`), i > 1 continue the rollout in
-% the state that the post-conditions of the steps before i predict (set with
-% confidence effect_conf; every other relation keeps its value: inertia).
+% Step T = 1 is `next`: the best feasible primitive in S_k, biased by the prior psi
+% given `current`; steps i = 2..H continue the rollout in the state the
+% post-conditions of the steps before i predict (set with confidence effect_conf;
+% every other relation keeps its value: inertia).
 %   score of step i = sigma_pre(state before i) + gamma * psi(u | u_i-1) + alpha * A_u
 % Feasible: sigma_pre >= tau_feas and the primitive changes the state (one whose
 % effects all hold already is no step).
-% committed(i, P, Args) is the primitive step i settled on:
-%   greedy (default): the reasoner solves after each step and adds it as a fact, so
-%                     every state is known when its step is grounded;
-%   joint:            all steps are grounded together and committed follows choose,
-%                     so the best plan as a whole wins (for small problems).
+%   greedy (default): `next` is chosen by the weak constraints; every later step is the
+%     argmax of its state (best/3, ranked as the weak constraints rank), so each step's
+%     state is known when part step(i) is grounded: the reasoner grounds the parts one
+%     after the other and solves once;
+%   joint: every step is chosen, all steps weigh the same, the best plan as a whole wins
+%     (all parts grounded at once; for small scenes: the grounding holds every reachable state).
+% Part step(i, h) is step i, h = i - 1 its predecessor; part carry(h) hands step h's
+% choice and state on (done/3, carried/6). No part reads a predicate it writes, so gringo
+% grounds each greedy step as plain facts. (The parameter is i, not t: t is a contact value.) `python -m clingo` grounds the
+% base program only, so it shows current (decide.lp) but not these steps.
 % =============================================================================
 
 mode(rollout).
 
-% (The step parameter is i, not t: t is a contact value.)
-#program step(i).
+#program step(i, h).
 
-% ---- the state before step i ----------------------------------------------------------------
+% ---- the state before step i ---------------------------------------------------------------
 % changed(i, Ty, A, B, V, W): the latest value the steps before i set on (A, B)
-reset(i, Ty, A, B) :- committed(i - 1, P, Args), effect_of(P, Args, Ty, A, B, _).
-changed(i, Ty, A, B, V, effect_conf) :- committed(i - 1, P, Args), effect_of(P, Args, Ty, A, B, V).
-changed(i, Ty, A, B, V, W) :- changed(i - 1, Ty, A, B, V, W), not reset(i, Ty, A, B).
+reset(i, Ty, A, B) :- done(h, P, Args), effect_of(P, Args, Ty, A, B, _).
+changed(i, Ty, A, B, V, effect_conf) :- done(h, P, Args), effect_of(P, Args, Ty, A, B, V).
+changed(i, Ty, A, B, V, W) :- carried(h, Ty, A, B, V, W), not reset(i, Ty, A, B).
 touched(i, Ty, A, B) :- changed(i, Ty, A, B, _, _).
 
-% ---- pre-conditions and effects in that state -----------------------------------------------
+% ---- pre-conditions and effects in that state ----------------------------------------------
 % sat(i, P, Args, Ty, A, B, V, W): pre-condition Ty(A, B) = V holds with confidence W
 sat(i, P, Args, Ty, A, B, V, W) :- pre_of(P, Args, Ty, A, B, V), changed(i, Ty, A, B, V, W).
 sat(i, P, Args, Ty, A, B, V, W) :- pre_of(P, Args, Ty, A, B, V), holds(0, Ty, A, B, V, W),
@@ -36,32 +40,49 @@ already(i, Ty, A, B, V) :- post_of(_, _, Ty, A, B, V), changed(i, Ty, A, B, V, _
 already(i, Ty, A, B, V) :- post_of(_, _, Ty, A, B, V), holds(0, Ty, A, B, V, _),
                            not touched(i, Ty, A, B).
 effective(i, P, Args) :- post_of(P, Args, Ty, A, B, V), not already(i, Ty, A, B, V).
-
-% ---- the choice -------------------------------------------------------------------------------
 feasible(i, P, Args) :- effective(i, P, Args),
     #sum{ W * U, Ty, A, B : sat(i, P, Args, Ty, A, B, _, W), unit(P, pre, U) } >= tau_feas * sigma_unit.
-{ choose(i, P, Args) : feasible(i, P, Args) } 1.
-chose(i) :- choose(i, _, _).
 
 % previous(i, P): the primitive before step i (idle where there was none)
-previous(i, P) :- i = 1, current(P, _).
-previous(i, idle) :- i = 1, not current(_, _).
-previous(i, P) :- committed(i - 1, P, _).
+previous(i, P) :- done(h, P, _).
+previous(i, idle) :- not acted(h).
 
-% ---- what step i scores; greedy: each step below the one before, joint: all steps level -------
+% ---- the choice --------------------------------------------------------------------------------
+weighs(i) :- i = 1.
+weighs(i) :- mode(joint).
+{ choose(i, P, Args) : feasible(i, P, Args) } 1 :- weighs(i).
+choose(i, P, Args) :- best(i, P, Args), i > 1, mode(greedy).
+score(i, P, Args, X) :- feasible(i, P, Args), mode(greedy),
+    X = #sum{ W * U, sigma, Ty, A, B : sat(i, P, Args, Ty, A, B, _, W), unit(P, pre, U);
+              W * gamma / 1000 * sigma_unit, prior : previous(i, P0), prior(P0, P, W);
+              Y, affordance : affordance_term(P, Args, Y) }.
+
+% the argmax of step i, ranked as the weak constraints rank (the same four rules as for
+% current in decide.lp: base rules are not grounded again for a part's new atoms)
+top(i, X) :- score(i, _, _, _), X = #max{ Y : score(i, _, _, Y) }.
+tied(i, P, Args, N) :- score(i, P, Args, X), top(i, X), conditions(P, N).
+most(i, N) :- tied(i, _, _, _), N = #max{ M : tied(i, _, _, M) }.
+best(i, P, Args) :- tied(i, P, Args, N), most(i, N),
+                    #count{ Q, B : tied(i, Q, B, N), (Q, B) < (P, Args) } = 0.
+
+% did(i, P, Args): the primitive step i settled on
+did(i, P, Args) :- best(i, P, Args), mode(greedy).
+did(i, P, Args) :- choose(i, P, Args), mode(joint).
+
+% ---- what a step scores; the weak constraints (below current's, 12..10) -------------------------
 gain(i, sigma(Ty, A, B), W * U) :- choose(i, P, Args), sat(i, P, Args, Ty, A, B, _, W), unit(P, pre, U).
 gain(i, prior, W * gamma / 1000 * sigma_unit) :- choose(i, P, _), previous(i, P0), prior(P0, P, W).
 gain(i, affordance, Y) :- choose(i, P, Args), affordance_term(P, Args, Y), Y > 0.
-% (below current's priorities 2 and 1; each level's ties go to the more specific primitive)
-level(i, -2 * i + 2) :- mode(greedy).
-level(i, 0) :- mode(joint).
-:~ gain(i, Part, X), level(i, L). [-X@L, i, Part]
-:~ choose(i, P, _), conditions(P, N), level(i, L). [-N@L-1, i, specificity]
+:~ gain(i, Part, X), weighs(i). [-X@6, i, Part]
+:~ choose(i, P, _), conditions(P, N), weighs(i). [-N@5, i, specificity]
+:~ choose(i, P, Args), weighs(i), mode(greedy), not best(i, P, Args). [1@4, i, order]
 
-% joint mode: the step's own choice is what it committed to
-committed(i, P, Args) :- mode(joint), choose(i, P, Args).
-committed(i, idle, ()) :- mode(joint), not chose(i).
-
-% ---- the rollout's effects, as the post-conditions name them --------------------------------
+% ---- the rollout's effects, as the post-conditions name them -------------------------------------
 effect(i, Ty, A, B, V) :- choose(i, P, Args), post_of(P, Args, Ty, A, B, V).
 evidence(i, pre, Ty, A, B, V, W) :- choose(i, P, Args), sat(i, P, Args, Ty, A, B, V, W).
+
+#program carry(i).
+% what step i (0: current) hands on to step i + 1
+done(i, P, Args) :- did(i, P, Args).
+acted(i) :- did(i, _, _).
+carried(i, Ty, A, B, V, W) :- changed(i, Ty, A, B, V, W).

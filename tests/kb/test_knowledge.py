@@ -33,7 +33,7 @@ CHECKS = [
     ("unknown value", "pre(grasp, ssr, 1, 2, ontop).\n", "warning", 1, "unknown ssr value 'ontop'"),
     ("unknown value in a pool", "x :- holds(0, dsr, A, B, (getting_close; nearing), W).\n", "warning", 1,
      "unknown dsr value 'nearing'"),
-    ("other program part", "#program other.\nq.\n", "warning", 1, "only the parts base and step"),
+    ("other program part", "#program other.\nq.\n", "warning", 1, "only the parts base, step"),
 ]
 
 

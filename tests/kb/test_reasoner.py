@@ -105,8 +105,8 @@ def test_alternatives_are_ranked_and_exclude_the_choice(reasoner):
 
 def test_joint_falls_back_to_greedy_when_too_large(reasoner):
     doc = parse_chain(pick_and_place(12))
-    assert reasoner.decide_event(doc, 2, Options(rollout="joint", joint_limit=5))["rollout_mode"] == "greedy"
-    assert reasoner.decide_event(doc, 2, Options(rollout="joint", joint_limit=500))["rollout_mode"] == "joint"
+    assert reasoner.decide_event(doc, 2, Options(rollout="joint"))["rollout_mode"] == "greedy"
+    assert reasoner.decide_event(doc, 2, Options(rollout="joint", joint_limit=12))["rollout_mode"] == "joint"
 
 
 def test_solve_time_limit_raises_our_timeout(reasoner):
