@@ -139,19 +139,17 @@ def _idle(**extra: Any) -> dict[str, Any]:
 def decode(answer: Answer, kb: KnowledgeBase, table: SymbolTable, k: int, options: Options) -> dict[str, Any]:
     """One event's decision: current, alternatives, next and the rollout."""
     d = _Decoder(kb, table)
-    ranked = sorted(((x + 2 * y, str(s)), s) for s in answer.of("candidate") for x, y in
-                    [(s.arguments[2].number, s.arguments[3].number)])
-    ranked.reverse()
-    current = _idle(k=k)
-    chosen = answer.of("current")
-    for (total, _), s in ranked:
-        if chosen and s.arguments[:2] == chosen[0].arguments[:2]:
-            current = d.instance(*s.arguments[:2], score=d.score(total // 2), k=k,
-                                 sigma=d.score(s.arguments[2].number // 2),
-                                 evidence=d.evidence(answer.of("evidence"), 0))
-    alternatives = [d.instance(*s.arguments[:2], score=d.score(total // 2))
-                    for (total, _), s in ranked
-                    if not (chosen and s.arguments[:2] == chosen[0].arguments[:2])][: options.top_k]
+
+    def objective(c: clingo.Symbol) -> int:  # candidate(P, Args, X, Y): X = 2 sigma, Y = alpha A_u
+        return c.arguments[2].number + 2 * c.arguments[3].number
+
+    ranked = sorted(answer.of("candidate"), key=lambda c: (-objective(c), str(c)))
+    chosen = answer.of("current")[0].arguments[:2] if answer.of("current") else None
+    current = next((d.instance(*c.arguments[:2], score=d.score(objective(c) // 2), k=k,
+                               sigma=d.score(c.arguments[2].number // 2), evidence=d.evidence(answer.of("evidence"), 0))
+                    for c in ranked if c.arguments[:2] == chosen), _idle(k=k))
+    alternatives = [d.instance(*c.arguments[:2], score=d.score(objective(c) // 2))
+                    for c in ranked if c.arguments[:2] != chosen][: options.top_k]
 
     gains: dict[int, dict[str, int]] = {}
     for g in answer.of("gain"):
