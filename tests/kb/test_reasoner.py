@@ -178,7 +178,7 @@ def _plain_clingo(files: list[str], facts: str) -> str:
     return models[-1]  # the last model before the verdict is the optimal one
 
 
-@pytest.mark.parametrize(("scene", "variant"), CASES[:: len(VARIANTS) // 2])
+@pytest.mark.parametrize(("scene", "variant"), CASES)
 def test_plain_clingo_yields_the_same_current(kitchen, reasoner, scene, variant):
     doc = parse_chain(chain(scene, variant))
     answer = _plain_clingo([str(p.relative_to(REPO)) for p in kitchen.files], decision_facts(doc, 1))
