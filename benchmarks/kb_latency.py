@@ -6,7 +6,8 @@ Scene: kb.scenes.pick_and_place(N): a hand picks a cup off a table among N-3 res
 distractors, every pair carrying all three relations (the dense case); 7 events.
 Each event is timed end to end (facts, fresh Control, grounding, solving, decoding).
 The numpy reference is timed for its decision (states, sigma, argmax, greedy rollout)
-on bindings it prepared beforehand. Prints a table; nothing is asserted.
+on bindings it prepared beforehand. Then the same events early and late in a 700-event
+chain, to show that history does not cost. Prints figures; nothing is asserted.
 """
 
 from __future__ import annotations
@@ -62,6 +63,19 @@ def main() -> None:
             s50, n50 = statistics.median(solver), statistics.median(numpy)
             print(f"{n:>3} {h:>2} {s50:>9.2f}ms {percentile(solver, 0.99):>6.2f}ms {n50:>8.2f}ms {s50 / n50:>6.1f}")
             sys.stdout.flush()
+
+    # the cost of an event does not depend on how many came before it
+    long = parse_chain(pick_and_place(10, events=700))
+    table = SymbolTable.of(long)
+    for first in (0, 693):
+        times = []
+        for _ in range(args.reps):
+            for k in range(first, first + 7):
+                t = time.perf_counter()
+                reasoner.decide_event(long, k, Options(horizon=3), table)
+                times.append((time.perf_counter() - t) * 1000)
+        print(f"history: events {first}..{first + 6} of a 700-event chain (N=10, H=3): "
+              f"p50 {statistics.median(times):.2f}ms")
 
 
 if __name__ == "__main__":
