@@ -21,7 +21,7 @@ import numpy as np
 from kb.facts import permille
 from kb.knowledge import Library
 from kb.schema import EventChain, SymbolTable, category_constant
-from kb.vocabulary import IDLE, value_to_asp
+from kb.vocabulary import ASP_VALUES, IDLE, RELATION_TYPES, value_to_asp
 
 _CONVERSE = {"ssr": {"on": "below", "above": "below", "below": "above", "inside": "around",
                      "around": "inside", "none": "none"}}
@@ -73,19 +73,11 @@ class ReferenceDecision:
         self.scale, self.tau, self.gamma, self.alpha, self.effect = (
             int(c["sigma_unit"]), int(c["tau_feas"]), int(c["gamma"]), int(c["alpha"]), int(c["effect_conf"]))
         objects = [self.table.to_asp[o.id] for o in chain.objects]
-        self.codes: dict[str, int] = {}
-        for conds in list(library.pre.values()) + list(library.post.values()):
-            for _, _, _, v in conds:
-                self.codes.setdefault(v, len(self.codes))
-        for values in (["t", "n"], list(_CONVERSE["ssr"].values()) + list(_CONVERSE["ssr"])):
-            for v in values:
-                self.codes.setdefault(v, len(self.codes))
-        self.codes.setdefault("getting_close", len(self.codes))
-        types = ("contact", "ssr", "dsr")
+        # one integer code per relation value: the vocabulary's and any a domain's rules name
+        named = {v for conds in (*library.pre.values(), *library.post.values()) for *_, v in conds}
+        self.codes = {v: i for i, v in enumerate(sorted(ASP_VALUES | named))}
         self.index = {(ty, a, b): i for i, (ty, a, b) in enumerate(
-            (ty, a, b) for ty in types for a in objects for b in objects if a != b)}
-        for r in (r for e in chain.events for r in e.relations):
-            self.codes.setdefault(value_to_asp(r.value), len(self.codes))
+            (ty, a, b) for ty in RELATION_TYPES for a in objects for b in objects if a != b)}
 
         def fits(o: str, slot: str) -> bool:
             return "manipulator" not in roles.get(o, set()) if slot == "patient" else slot in roles.get(o, set())

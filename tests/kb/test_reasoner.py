@@ -131,10 +131,6 @@ def test_joint_rollout_plans_no_worse_than_greedy(reasoner):
 # ---- the numpy reference ------------------------------------------------------------------
 
 
-def _units(score: float, unit: int) -> int:
-    return round(score * unit)
-
-
 @pytest.mark.parametrize(("scene", "variant"), CASES)
 def test_numpy_reference_agrees(kitchen, reasoner, scene, variant):
     """Same current, next and greedy rollout, with the same integer scores (ties: any of the tied)."""
