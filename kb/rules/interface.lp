@@ -4,7 +4,7 @@
 % The contract between the facts of one decision (written by `esec-lam kb facts`
 % or kb/facts.py) and the rules. Decide `current` by hand, as the reasoner does, with
 %   python -m clingo kb/rules/*.lp kb/domains/kitchen/*.lp facts.lp
-% (`next` and the rollout are the parts step(i) of lookahead.lp, grounded by the reasoner).
+% (`next` and the rollout are the parts step(i, h) of lookahead.lp, grounded by the reasoner).
 % =============================================================================
 
 % ---- input: one decision, two observed states -------------------------------

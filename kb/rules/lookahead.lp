@@ -1,7 +1,7 @@
 % =============================================================================
 % esec-lam knowledge base :: next and the look-ahead
 % -----------------------------------------------------------------------------
-% Step T = 1 is `next`: the best feasible primitive in S_k, biased by the prior psi
+% Step i = 1 is `next`: the best feasible primitive in S_k, biased by the prior psi
 % given `current`; steps i = 2..H continue the rollout in the state the
 % post-conditions of the steps before i predict (set with confidence effect_conf;
 % every other relation keeps its value: inertia).
@@ -16,8 +16,8 @@
 %     (all parts grounded at once; for small scenes: the grounding holds every reachable state).
 % Part step(i, h) is step i, h = i - 1 its predecessor; part carry(h) hands step h's
 % choice and state on (done/3, carried/6). No part reads a predicate it writes, so gringo
-% grounds each greedy step as plain facts. (The parameter is i, not t: t is a contact value.) `python -m clingo` grounds the
-% base program only, so it shows current (decide.lp) but not these steps.
+% grounds each greedy step as plain facts. (The parameter is i, not t: t is a contact value.)
+% `python -m clingo` grounds the base program only: it shows current, not these steps.
 % =============================================================================
 
 mode(rollout).
