@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import time
 from collections.abc import Iterable
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Any, Literal
 
 import clingo
@@ -211,7 +211,10 @@ class Reasoner:
         table = SymbolTable.of(chain)
         last = len(chain.events) - 1
         ks = range(last + 1) if options.per_event else [last]
-        decisions = [self.decide_event(chain, k, options, table) for k in ks]
+        # earlier events report current and next only; a greedy next does not depend on the
+        # steps after it, so they need no look-ahead beyond step 1
+        early = replace(options, horizon=1) if options.rollout == "greedy" else options
+        decisions = [self.decide_event(chain, k, options if k == last else early, table) for k in ks]
         final = decisions[-1]
         per_event = [{"k": k, "current": dec["current"], "next": dec["next"]} for k, dec in zip(ks, decisions)]
         return {**final, "segments": segments(per_event), "per_event": per_event, "domain": chain.domain}

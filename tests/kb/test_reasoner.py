@@ -186,6 +186,12 @@ def test_plain_clingo_yields_the_same_current(kitchen, reasoner, scene, variant)
                                                [table.to_asp[a] for a in decision["current"]["args"]])
 
 
+def test_per_event_next_does_not_depend_on_the_horizon(reasoner):
+    doc = parse_chain(pick_and_place(6))
+    deep, shallow = (reasoner.decide(doc, Options(horizon=h))["per_event"] for h in (4, 1))
+    assert deep == shallow
+
+
 def test_per_event_cost_does_not_grow_with_the_chain(kitchen):
     """Each event is decided on its own two states: event 60 grounds what event 4 does."""
     reasoner = Reasoner(kitchen)
