@@ -126,3 +126,35 @@ def test_every_epic_noun_class_has_a_category():
     inert = set(re.findall(r"inert\(C\) :- C = \(([^)]*)\)", affordances_lp)[0].replace(" ", "").split(";"))
     uncovered = [n for n in nouns if n not in library.category_affordances and n not in library.category_roles]
     assert set(uncovered) == inert
+
+
+def test_caller_affordances_override_the_category_priors():
+    """A recipient that only the caller knows: the pot-like `thing_x` receives because the input says so."""
+    scene = next(s for s in SCENES if s.name == "tilt")
+    doc = chain(scene, "unknown")
+    reasoner = Reasoner(KnowledgeBase.load("kitchen"))
+    plain = reasoner.decide(parse_chain(doc), Options(horizon=1))
+    for obj in doc["objects"]:
+        if obj["id"] == "bottle":
+            obj["affordances"] = {"pourable": 1.0}
+        if obj["id"] == "cup":
+            obj["affordances"] = {"receiving": 1.0}
+    told = reasoner.decide(parse_chain(doc), Options(horizon=1))
+    assert instance(told["current"]) == instance(plain["current"]) == "tilt(hand, bottle, cup)"
+    assert told["current"]["score"] > plain["current"]["score"]  # the cues now hold: alpha * A_u = 0.1
+    assert told["current"]["score"] - plain["current"]["score"] == pytest.approx(0.1, abs=1e-3)
+
+
+def test_tabletop_gripper_presses_a_button():
+    def rel(ty, a, b, v, c=0.9):
+        return {"type": ty, "subject": a, "object": b, "value": v, "confidence": c}
+
+    doc = {"format": "esec/1", "domain": "tabletop",
+           "objects": [{"id": "gripper", "category": "gripper"}, {"id": "button", "category": "button"}],
+           "events": [{"k": 0, "relations": [rel("contact", "gripper", "button", "N"),
+                                             rel("dsr", "gripper", "button", "getting_close")]},
+                      {"k": 1, "relations": [rel("contact", "gripper", "button", "T"),
+                                             rel("dsr", "gripper", "button", "fixed_moving_together")]}]}
+    decision = Reasoner(KnowledgeBase.load("tabletop")).decide(parse_chain(doc), Options(horizon=1))
+    assert instance(decision["current"]) == "press(gripper, button)"
+    assert decision["roles"]["gripper"] == ["manipulator"]
