@@ -35,34 +35,17 @@ def pick_and_place(n: int = 10, events: int = len(_PHASES), confidence: float = 
     objects += [{"id": f"{DISTRACTORS[i % len(DISTRACTORS)]}_{i}", "category": DISTRACTORS[i % len(DISTRACTORS)],
                  "score": 0.8} for i in range(n - 3)]
     distractors = [o["id"] for o in objects[3:]]
+    resting = [(d, "table", ("T", "on", "halting_together"), (0.85, 0.85, 0.8)) for d in distractors]
+    far = [(o, d) for d in distractors for o in ("hand", "cup")] + list(itertools.combinations(distractors, 2))
+    apart = [(a, b, ("N", "none", "stable"), (0.8, 0.7, 0.7)) for a, b in far]
     out = []
     for k in range(events):
         (hc, hd), (cc, cs, cd) = _PHASES[k % len(_PHASES)]
-        rel: list[dict[str, Any]] = []
-
-        def add(ty, a, b, v, c=confidence, rel=rel):
-            rel.append({"type": ty, "subject": a, "object": b, "value": v, "confidence": c})
-
-        add("contact", "hand", "cup", hc)
-        add("dsr", "hand", "cup", hd)
-        add("ssr", "hand", "cup", "above" if hc == "T" else "none")
-        add("contact", "cup", "table", cc)
-        add("ssr", "cup", "table", cs)
-        add("dsr", "cup", "table", cd)
-        add("contact", "hand", "table", "N")
-        add("ssr", "hand", "table", "above")
-        add("dsr", "hand", "table", "stable")
-        for d in distractors:
-            add("contact", d, "table", "T", 0.85)
-            add("ssr", d, "table", "on", 0.85)
-            add("dsr", d, "table", "halting_together", 0.8)
-            for other in ("hand", "cup"):
-                add("contact", other, d, "N", 0.8)
-                add("ssr", other, d, "none", 0.7)
-                add("dsr", other, d, "stable", 0.7)
-        for a, b in itertools.combinations(distractors, 2):
-            add("contact", a, b, "N", 0.8)
-            add("ssr", a, b, "none", 0.7)
-            add("dsr", a, b, "stable", 0.7)
-        out.append({"k": k, "frame": 10 * k, "relations": rel})
+        c = (confidence,) * 3
+        pairs = [("hand", "cup", (hc, "above" if hc == "T" else "none", hd), c), ("cup", "table", (cc, cs, cd), c),
+                 ("hand", "table", ("N", "above", "stable"), c), *resting, *apart]
+        relations = [{"type": ty, "subject": a, "object": b, "value": v, "confidence": p}
+                     for a, b, values, conf in pairs
+                     for ty, v, p in zip(("contact", "ssr", "dsr"), values, conf)]
+        out.append({"k": k, "frame": 10 * k, "relations": relations})
     return {"format": "esec/1", "domain": "kitchen", "objects": objects, "events": out}
