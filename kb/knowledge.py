@@ -223,15 +223,18 @@ class KnowledgeBase:
 
     @classmethod
     def load(cls, domain: str, root: Path = DEFAULT_ROOT) -> KnowledgeBase:
-        files = domain_files(domain, root)
+        return cls.from_files(domain, domain_files(domain, root))
+
+    @classmethod
+    def from_files(cls, domain: str, files: list[Path]) -> KnowledgeBase:
+        """Check ``files`` (core rules first, the domain's last) and load them; raises RuleError."""
         findings = check_files(files)
         if any(d.severity == "error" for d in findings):
             raise RuleError(findings)
         kb = cls(domain, tuple(files), tuple(findings))
         problems = kb.library.problems()
         if problems:
-            raise RuleError([Diagnostic(str(files[0].parent.parent / "domains" / domain), 0, 0, p)
-                             for p in problems])
+            raise RuleError([Diagnostic(str(files[-1].parent), 0, 0, p) for p in problems] + findings)
         return kb
 
     @cached_property

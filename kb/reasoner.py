@@ -52,7 +52,6 @@ class Answer:
     """The shown atoms of the optimal answer set of one decision, grouped by name."""
 
     atoms: dict[str, list[clingo.Symbol]]
-    cost: tuple[int, ...]
     solve_ms: float
     rollout: RolloutMode
 
@@ -60,11 +59,11 @@ class Answer:
         return self.atoms.get(name, [])
 
 
-def _best_model(ctl: clingo.Control, options: Options, k: int) -> tuple[list[clingo.Symbol], tuple[int, ...]]:
-    best: list[tuple[list[clingo.Symbol], tuple[int, ...]]] = []
+def _best_model(ctl: clingo.Control, options: Options, k: int) -> list[clingo.Symbol]:
+    best: list[list[clingo.Symbol]] = []
 
     def keep(model: clingo.Model) -> None:  # only the last (optimal) model is kept
-        best[:] = [(model.symbols(shown=True), tuple(model.cost))]
+        best[:] = [model.symbols(shown=True)]
 
     with ctl.solve(on_model=keep, async_=True) as handle:
         if not handle.wait(options.time_limit):
@@ -95,13 +94,13 @@ def solve_event(kb: KnowledgeBase, facts: str, options: Options, k: int = 0,
                  for p in (("carry", [clingo.Number(i - 1)]), ("step", [clingo.Number(i), clingo.Number(i - 1)]))]
         for part in [parts] if mode == "joint" else [[p] for p in parts]:
             ctl.ground(part)
-        symbols, cost = _best_model(ctl, options, k)
+        symbols = _best_model(ctl, options, k)
     except RuntimeError as exc:
         raise SolveError(f"clingo failed on event k={k}: {exc}") from exc
     atoms: dict[str, list[clingo.Symbol]] = {}
     for symbol in symbols:
         atoms.setdefault(symbol.name, []).append(symbol)
-    return Answer(atoms, cost, (time.perf_counter() - start) * 1000, mode)
+    return Answer(atoms, (time.perf_counter() - start) * 1000, mode)
 
 
 # ---- decoding ------------------------------------------------------------------------

@@ -18,7 +18,6 @@ from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_valida
 
 from kb.errors import ChainError, Problem
 from kb.vocabulary import (
-    AFFORDANCES,
     DEFAULT_DOMAIN,
     RELATION_VALUES,
     SYMMETRIC_TYPES,
@@ -178,7 +177,6 @@ def category_constant(category: str) -> str:
 
 
 __all__ = [
-    "AFFORDANCES",
     "Event",
     "EventChain",
     "ObjectSpec",

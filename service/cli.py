@@ -21,7 +21,7 @@ from typing import Any
 from kb import ChainError, EsecError, KnowledgeBase, Options, Reasoner, parse_chain
 from kb.errors import Problem, RuleError
 from kb.facts import decision_facts
-from kb.knowledge import DEFAULT_ROOT, available_domains, check_files, domain_files
+from kb.knowledge import DEFAULT_ROOT, available_domains, domain_files
 from kb.priors import write_generated
 from kb.schema import SymbolTable
 
@@ -99,12 +99,10 @@ def cmd_kb_check(args: argparse.Namespace) -> int:
     status = 0
     seen: set[str] = set()
     for domain, files in targets.items():
-        findings = check_files(files)
-        if not any(d.severity == "error" for d in findings):
-            try:
-                KnowledgeBase.load(domain, root) if (root / "rules").is_dir() else None
-            except RuleError as exc:
-                findings += exc.diagnostics
+        try:
+            findings = list(KnowledgeBase.from_files(domain, files).warnings)
+        except RuleError as exc:
+            findings = exc.diagnostics
         for d in findings:
             if str(d) not in seen:
                 seen.add(str(d))

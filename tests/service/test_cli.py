@@ -92,3 +92,10 @@ def test_console_script_entry_point():
                          capture_output=True, text=True, cwd=REPO, timeout=120)
     assert out.returncode == 0, out.stderr
     assert json.loads(out.stdout)["current"]["primitive"] == "retreat"
+
+
+def test_kb_check_applies_the_library_limits_to_an_overlay_folder(capsys, tmp_path):
+    (tmp_path / "float.lp").write_text("signature(float, manipulator, patient, patient).\n"
+                                       "pre(float, contact, 1, 2, t).\n")
+    code, _, err = run(capsys, "kb", "check", str(tmp_path))
+    assert code == 1 and "primitive float: its conditions must relate at least two pairs" in err
