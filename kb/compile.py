@@ -131,6 +131,7 @@ class Compiled:
     statements: tuple[ast.AST, ...]                # dynamic statements and all directives
     facts: tuple[clingo.Symbol, ...]               # static facts used by dynamic rules
     by_category: dict[str, tuple[clingo.Symbol, ...]]  # category-keyed static facts
+    static: tuple[ast.AST, ...] = ()               # the static rules and all directives (for proofs)
 
     def load_into(self, ctl: clingo.Control, categories: Iterable[str]) -> None:
         with ast.ProgramBuilder(ctl) as builder:
@@ -175,9 +176,10 @@ def compile_program(statements: list[ast.AST]) -> Compiled:
             continue
         if not atom.is_fact:
             # not stratified: fall back to grounding everything per decision
-            return Compiled(tuple(statements), (), {})
+            return Compiled(tuple(statements), (), {}, ())
         if sig in keyed:
             by_category[str(atom.symbol.arguments[keyed[sig]])].append(atom.symbol)
         else:
             facts.append(atom.symbol)
-    return Compiled(tuple(kept), tuple(facts), {c: tuple(s) for c, s in by_category.items()})
+    static = tuple(directives + [s for s in statements if id(s) in static_ids])
+    return Compiled(tuple(kept), tuple(facts), {c: tuple(s) for c, s in by_category.items()}, static)

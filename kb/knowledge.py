@@ -24,6 +24,7 @@ from clingo import ast
 
 from kb.compile import Compiled, compile_program
 from kb.errors import Diagnostic, RuleError, UnknownDomain
+from kb.explain import Proofs
 from kb.vocabulary import RELATION_VALUES, value_to_asp
 
 DEFAULT_ROOT = Path(__file__).resolve().parent
@@ -145,6 +146,7 @@ class Library:
     category_affordances: dict[str, dict[str, int]]
     category_roles: dict[str, frozenset[str]]
     constants: dict[str, int | str] = field(default_factory=dict)
+    templates: dict[str, str] = field(default_factory=dict)  # primitive (or `default`) -> text
 
     def problems(self) -> list[str]:
         out = []
@@ -199,6 +201,7 @@ def read_library(paths: list[Path]) -> Library:
         category_affordances=dict(affordances),
         category_roles={c: frozenset(r) for c, r in roles.items()},
         constants={name: value for name, value in atoms("const_value", 2)},
+        templates={p: text for p, text in atoms("template", 2)},
     )
 
 
@@ -240,6 +243,11 @@ class KnowledgeBase:
     @cached_property
     def library(self) -> Library:
         return read_library(list(self.files))
+
+    @cached_property
+    def proofs(self) -> Proofs:
+        """The rewriting that explanations ground (made on the first explained decision)."""
+        return Proofs.of(self.compiled)
 
     @cached_property
     def compiled(self) -> Compiled:

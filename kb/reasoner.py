@@ -10,15 +10,17 @@ one decision the look-ahead is grounded step by step (parts ``step(i, h)`` and
 from __future__ import annotations
 
 import time
-from collections.abc import Iterable
+from collections.abc import Callable, Iterable
 from dataclasses import dataclass, replace
 from typing import Any, Literal
 
 import clingo
 
 from kb.errors import SolveError, SolveTimeout
+from kb.explain import explain
 from kb.facts import decision_facts
 from kb.knowledge import KnowledgeBase
+from kb.proof import Supports
 from kb.schema import EventChain, SymbolTable, category_constant
 from kb.vocabulary import IDLE, value_from_asp
 
@@ -35,6 +37,8 @@ class Options:
     #: joint look-ahead only for scenes of at most this many objects, greedy above (its
     #: grounding holds every state each plan could reach)
     joint_limit: int = 8
+    #: add the explanation (proof trees, trace, text) of the decided event; never changes it
+    explain: bool = False
 
     def __post_init__(self) -> None:
         if not 0 <= self.horizon <= 10:
@@ -54,16 +58,21 @@ class Answer:
     atoms: dict[str, list[clingo.Symbol]]
     solve_ms: float
     rollout: RolloutMode
+    supports: Supports | None = None  # the rules that fired, where an explanation was asked for
+    explain_ms: float = 0.0
 
     def of(self, name: str) -> list[clingo.Symbol]:
         return self.atoms.get(name, [])
 
 
-def _best_model(ctl: clingo.Control, options: Options, k: int) -> list[clingo.Symbol]:
-    best: list[list[clingo.Symbol]] = []
+def _best_model(ctl: clingo.Control, options: Options, k: int,
+                chosen: Callable[[clingo.Model], list[clingo.Symbol]] | None = None,
+                ) -> tuple[list[clingo.Symbol], list[clingo.Symbol]]:
+    """The shown atoms of the optimal answer, and the atoms ``chosen`` picks of it."""
+    best: list[tuple[list[clingo.Symbol], list[clingo.Symbol]]] = []
 
     def keep(model: clingo.Model) -> None:  # only the last (optimal) model is kept
-        best[:] = [model.symbols(shown=True)]
+        best[:] = [(model.symbols(shown=True), chosen(model) if chosen else [])]
 
     with ctl.solve(on_model=keep, async_=True) as handle:
         if not handle.wait(options.time_limit):
@@ -94,13 +103,28 @@ def solve_event(kb: KnowledgeBase, facts: str, options: Options, k: int = 0,
                  for p in (("carry", [clingo.Number(i - 1)]), ("step", [clingo.Number(i), clingo.Number(i - 1)]))]
         for part in [parts] if mode == "joint" else [[p] for p in parts]:
             ctl.ground(part)
-        symbols = _best_model(ctl, options, k)
+        symbols, chosen = _best_model(ctl, options, k, kb.proofs.program.chosen(ctl) if options.explain else None)
+        solved = time.perf_counter()
+        atoms: dict[str, list[clingo.Symbol]] = {}
+        for symbol in symbols:
+            atoms.setdefault(symbol.name, []).append(symbol)
+        supports = None
+        if options.explain:
+            grounded = [clingo.Function(name, [clingo.Tuple_(args)]) for name, args in parts]
+            supports = kb.proofs.supports(ctl, chosen, _goals(atoms), grounded)
     except RuntimeError as exc:
         raise SolveError(f"clingo failed on event k={k}: {exc}") from exc
-    atoms: dict[str, list[clingo.Symbol]] = {}
-    for symbol in symbols:
-        atoms.setdefault(symbol.name, []).append(symbol)
-    return Answer(atoms, (time.perf_counter() - start) * 1000, mode)
+    end = time.perf_counter()
+    return Answer(atoms, (solved - start) * 1000, mode, supports, (end - solved) * 1000)
+
+
+def _goals(atoms: dict[str, list[clingo.Symbol]]) -> dict[str, clingo.Symbol]:
+    """The atoms that prove `current` and `next` (step 1 of the look-ahead)."""
+    out = {"current": atoms["current"][0]} if atoms.get("current") else {}
+    for c in atoms.get("choose", []):
+        if c.arguments[0].number == 1:
+            out["next"] = c
+    return out
 
 
 # ---- decoding ------------------------------------------------------------------------
@@ -203,16 +227,20 @@ class Reasoner:
         categories = {category_constant(o.category) for o in chain.objects}
         rollout = "greedy" if len(chain.objects) > options.joint_limit else options.rollout
         answer = solve_event(self.kb, decision_facts(chain, k, table), options, k, categories, rollout=rollout)
-        return decode(answer, self.kb, table, k, options)
+        decision = decode(answer, self.kb, table, k, options)
+        if answer.supports is not None:
+            decision["explanation"] = explain(self.kb.proofs, answer.supports, decision, _goals(answer.atoms),
+                                              chain, table, k, self.kb.library)
+        return decision
 
     def decide(self, chain: EventChain, options: Options = Options()) -> dict[str, Any]:
-        """The response of CONTRACT section 3 (without `explanation`) for the last event."""
+        """The response of CONTRACT section 3 for the last event (`explanation` where asked for)."""
         table = SymbolTable.of(chain)
         last = len(chain.events) - 1
         ks = range(last + 1) if options.per_event else [last]
         # earlier events report current and next only; a greedy next does not depend on the
         # steps after it, so they need no look-ahead beyond step 1
-        early = replace(options, horizon=1) if options.rollout == "greedy" else options
+        early = replace(options, horizon=1 if options.rollout == "greedy" else options.horizon, explain=False)
         decisions = [self.decide_event(chain, k, options if k == last else early, table) for k in ks]
         final = decisions[-1]
         per_event = [{"k": k, "current": dec["current"], "next": dec["next"]} for k, dec in zip(ks, decisions)]

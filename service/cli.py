@@ -23,6 +23,7 @@ from kb.errors import Problem, RuleError
 from kb.facts import decision_facts
 from kb.knowledge import DEFAULT_ROOT, available_domains, domain_files
 from kb.priors import write_generated
+from kb.proof import tree_size as proof_size
 from kb.schema import SymbolTable
 
 EXAMPLE = "pick_and_place.json"
@@ -79,12 +80,18 @@ def render(decision: dict[str, Any], source: str) -> str:
         lines.append(f"rollout step {step['step']}   : {_instance(step)}  score {step['score']:.2f}  -> {effects}")
     lines.append("segments         : " + "  ".join(
         f"[{s['from_k']}..{s['to_k']}] {_instance(s)}" for s in decision["segments"]))
+    if "explanation" in decision:
+        lines += ["", "explanation      : " + decision["explanation"]["text"]]
+        proof = decision["explanation"]["proof"]
+        if proof is not None:
+            lines.append(f"proof of current : {proof_size(proof)} nodes, from {proof['rule']}"
+                         " (--json prints the tree)")
     return "\n".join(lines)
 
 
 def cmd_infer(args: argparse.Namespace) -> int:
     chain, source = _load_chain(args.file, args.domain)
-    options = Options(horizon=args.horizon, rollout=args.rollout, top_k=args.top_k)
+    options = Options(horizon=args.horizon, rollout=args.rollout, top_k=args.top_k, explain=args.explain)
     decision = Reasoner(KnowledgeBase.load(chain.domain, Path(args.kb))).decide(chain, options)
     print(json.dumps(decision, indent=2) if args.json else render(decision, source))
     return 0
@@ -143,6 +150,8 @@ def parser() -> argparse.ArgumentParser:
     infer.add_argument("--rollout", choices=["greedy", "joint"], default="greedy")
     infer.add_argument("--top-k", type=int, default=3)
     infer.add_argument("--json", action="store_true", help="print the CONTRACT section 3 response only")
+    infer.add_argument("--explain", action=argparse.BooleanOptionalAction, default=True,
+                       help="add the explanation: proof trees, saliency trace, text (default: on)")
     infer.set_defaults(run=cmd_infer)
 
     kb = sub.add_parser("kb", help="knowledge base tools").add_subparsers(dest="kb_command", required=True)

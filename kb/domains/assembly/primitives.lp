@@ -25,3 +25,8 @@ pre(unscrew,  contact, 2, 3, t).
 pre(unscrew,  ssr,     2, 3, inside).
 post(unscrew, ssr,     2, 3, on).
 post(unscrew, dsr,     2, 3, fixed_moving_together).
+
+% ---- how they are said (templates.lp) ----
+template(position, "the {r1} {a1} positions {a2} on {a3}").
+template(screw,    "the {r1} {a1} screws {a2} into {a3}").
+template(unscrew,  "the {r1} {a1} unscrews {a2} from {a3}").

@@ -1,0 +1,218 @@
+"""The explanation of a decision (CONTRACT section 3 `explanation`; paper, section 3.6).
+
+    explanation = {
+      "proof":      tree of `current` (its atom, the rule that derived it, the body atoms
+                    that made that rule instance fire, down to the request's facts),
+      "proof_next": the same for `next` (step 1 of the look-ahead),
+      "weak_constraints": the weak-constraint instances that hold in the answer, weights,
+      "margin":     score of the decided instance minus the runner-up's (current, next),
+      "trace":      the saliency-guided trace T(u*) (kb.trace), "events": w_k,
+      "primitive_saliency": omega_u of the chosen instance and its alternatives,
+      "idle":       for an idle `current`: the closest instance and what it lacked,
+      "text":       the template verbalisation (kb.verbalise),
+    }
+
+Trees are cut from the rule instances that fired (kb.proof); their leaves are the
+input facts, which carry the event index and the confidences exactly as the request
+gave them. Explaining does not change the decision: it adds a part to the decided
+Control and reproduces the same answer with its choices fixed.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterable, Mapping
+from dataclasses import dataclass
+from typing import Any
+
+import clingo
+from clingo import ast
+
+from kb.compile import Compiled
+from kb.proof import MAX_DEPTH, MAX_NODES, ROOTS, ProofProgram, Support, Supports, TreeBuilder
+from kb.schema import EventChain, SymbolTable
+from kb.trace import TAU_SAL, entries, event_saliency, primitive_saliency
+from kb.verbalise import decision_text, idle_text
+from kb.vocabulary import IDLE, value_from_asp, value_to_asp
+
+
+@dataclass(frozen=True)
+class Proofs:
+    """What explaining needs of one knowledge base, prepared once: the rewriting of its
+    dynamic rules, and the supports of the atoms its static part derived at load time."""
+
+    program: ProofProgram
+    static: Mapping[clingo.Symbol, list[Support]]
+    static_levels: Mapping[clingo.Symbol, int]
+
+    @classmethod
+    def of(cls, compiled: Compiled) -> Proofs:
+        program = ProofProgram.of(compiled.statements, roots=ROOTS)
+        if not compiled.static:
+            return cls(program, {}, {})
+        ctl = clingo.Control(["--warn=none"])
+        with ast.ProgramBuilder(ctl) as builder:
+            for stm in compiled.static:
+                builder.add(stm)
+        ctl.ground([("base", [])])
+        goals = [*compiled.facts, *(s for group in compiled.by_category.values() for s in group)]
+        supports = ProofProgram.of(compiled.static).supports(ctl, (), goals, ())
+        return cls(program, supports.of, supports.levels({}))
+
+    def supports(self, ctl: clingo.Control, chosen: Iterable[clingo.Symbol], goals: dict[str, clingo.Symbol],
+                 parts: Iterable[clingo.Symbol]) -> Supports:
+        """The rule instances behind ``goals`` in the decided answer of ``ctl`` (kb.proof)."""
+        keep = KEEP if len(goals) == 2 else KEEP + KEEP_IDLE
+        return self.program.supports(ctl, chosen, goals.values(), parts, keep)
+
+
+#: atoms of the answer the explanation reads besides the proofs: the step scores (for the
+#: margin of `next`), and where `current` or `next` is idle, the units and the matched and
+#: unmatched conditions
+KEEP = (("score", 4),)
+KEEP_IDLE = (("unit", 3), ("transition", 8), ("sat", 8), ("pre_of", 6), ("post_of", 6))
+
+
+class InputFacts:
+    """Reads the request's facts back from the atoms the solver saw: a proof's leaves carry
+    the event index and the confidences exactly as the request gave them (not permille)."""
+
+    def __init__(self, chain: EventChain, table: SymbolTable, k: int):
+        self.chain, self.table, self.k = chain, table, k
+        self.objects = {o.id: o for o in chain.objects}
+
+    def __call__(self, atom: clingo.Symbol) -> dict[str, Any] | None:
+        name = atom.name
+        if name not in _INPUTS:
+            return None
+        args = atom.arguments
+        if name == "event":
+            return {"k": args[1].number}
+        obj = self.objects[self.table.to_id[str(args[0])]] if name != "rel" else None
+        if name == "object":
+            return {"object": obj.id}
+        if name == "category":
+            return {"object": obj.id, "category": obj.category}
+        if name == "score":
+            return {"object": obj.id, "score": obj.score}
+        if name == "affordance_given":
+            given = obj.affordances or {}
+            return {"object": obj.id, "affordance": args[1].name, "confidence": given.get(args[1].name)}
+        state, ty, a, b, v, _ = args
+        at = self.k + state.number
+        subject, other = self.table.to_id[str(a)], self.table.to_id[str(b)]
+        for rel in self.chain.events[at].relations:
+            if (rel.type, rel.subject, rel.object) == (ty.name, subject, other) and value_to_asp(rel.value) == v.name:
+                return {"k": at, "type": rel.type, "subject": subject, "object": other, "value": rel.value,
+                        "confidence": rel.confidence}
+        return {"k": at, "type": ty.name, "subject": subject, "object": other,
+                "value": value_from_asp(v.name, ty.name), "confidence": None}
+
+
+_INPUTS = frozenset({"rel", "object", "category", "score", "event", "affordance_given"})
+
+
+def _observed(chain: EventChain, at: int, ty: str, a: str, b: str) -> tuple[str, float | None]:
+    for rel in chain.events[at].relations:
+        if rel.type == ty and {rel.subject, rel.object} == {a, b} and (rel.subject == a or ty in ("contact", "dsr")):
+            return rel.value, rel.confidence
+    return "UNK", None
+
+
+class _Explainer:
+    def __init__(self, proofs: Proofs, supports: Supports, chain: EventChain, table: SymbolTable, k: int,
+                 unit: int):
+        self.chain, self.table, self.k, self.unit = chain, table, k, unit
+        self.leaves = InputFacts(chain, table, k)
+        # merged copies (dict copies keep the stored hashes: cheaper than a ChainMap's lookups)
+        self.supports = {**proofs.static, **supports.of}
+        self.level = {**proofs.static_levels, **supports.levels(proofs.static_levels)}
+        self.model = supports.model
+
+    def tree(self, goal: clingo.Symbol | None) -> dict[str, Any] | None:
+        if goal is None:
+            return None
+        return TreeBuilder(self.supports, self.level, self.leaves).node(goal)
+
+    def ids(self, args: clingo.Symbol) -> list[str]:
+        return [self.table.to_id[str(a)] for a in args.arguments]
+
+    def closest(self, step: int, tau: float) -> dict[str, Any] | None:
+        """The instance nearest to feasibility, and its unmet conditions (for an idle decision).
+
+        step 0 is `current` (pre-conditions at k-1, post-conditions at k, sigma their mean);
+        step 1 is `next` (pre-conditions at k).
+        """
+        units = {(a.arguments[0], a.arguments[1].name): a.arguments[2].number
+                 for a in self.model if a.name == "unit"}
+        wanted: dict[tuple[clingo.Symbol, clingo.Symbol], list[tuple[str, clingo.Symbol]]] = {}
+        for a in self.model:
+            if a.name in ("pre_of", "post_of") and (step == 0 or a.name == "pre_of"):
+                wanted.setdefault((a.arguments[0], a.arguments[1]), []).append((a.name[:-3], a))
+        met: dict[tuple[clingo.Symbol, clingo.Symbol], set[tuple[str, tuple]]] = {}
+        total: dict[tuple[clingo.Symbol, clingo.Symbol], int] = {}
+        for a in self.model:
+            if step == 0 and a.name == "transition":
+                p, args, ph, *cond, w = a.arguments
+            elif step > 0 and a.name == "sat" and a.arguments[0].number == step:
+                _, p, args, *cond, w = a.arguments
+                ph = clingo.Function("pre")
+            else:
+                continue
+            key = (p, args)
+            met.setdefault(key, set()).add((ph.name, tuple(cond)))
+            total[key] = total.get(key, 0) + w.number * units.get((p, ph.name), 0)
+        if not wanted:
+            return None
+        halves = 2 if step == 0 else 1
+        key = max(wanted, key=lambda key: (total.get(key, 0), str(key)))
+        p, args = key
+        failed = []
+        for phase, cond in sorted(wanted[key], key=lambda c: str(c[1])):
+            ty, a, b, v = cond.arguments[2:6]
+            if (phase, (ty, a, b, v)) in met.get(key, set()):
+                continue
+            at = self.k - 1 if phase == "pre" and step == 0 and self.k > 0 else self.k
+            subject, obj = self.table.to_id[str(a)], self.table.to_id[str(b)]
+            observed, confidence = _observed(self.chain, at, ty.name, subject, obj)
+            failed.append({"phase": phase, "k": at, "type": ty.name, "subject": subject, "object": obj,
+                           "value": value_from_asp(v.name, ty.name), "observed": observed, "confidence": confidence})
+        sigma = round(total.get(key, 0) / halves / self.unit, 4)
+        return {"primitive": p.name, "args": self.ids(args), "sigma": sigma, "short": round(max(0.0, tau - sigma), 4),
+                "failed": failed}
+
+
+def explain(proofs: Proofs, supports: Supports, decision: dict[str, Any], goals: dict[str, clingo.Symbol | None],
+            chain: EventChain, table: SymbolTable, k: int, library: Any) -> dict[str, Any]:
+    """The explanation of one decided event (see the module doc)."""
+    unit = int(library.constants["sigma_unit"]) * 1000
+    tau = int(library.constants["tau_feas"]) / 1000
+    ex = _Explainer(proofs, supports, chain, table, k, unit)
+    cur, nxt = decision["current"], decision["next"]
+    trace = entries(chain, k, cur.get("evidence", []), "current") + entries(chain, k, nxt.get("evidence", []), "next")
+    idle = ex.closest(0, tau) if cur["primitive"] == IDLE else None
+    margin: dict[str, float | None] = {"current": None, "next": None}
+    if cur["primitive"] != IDLE:
+        runner = max((a["score"] for a in decision["alternatives"]), default=None)
+        margin["current"] = None if runner is None else round(cur["score"] - runner, 4)
+    next_scores = sorted((a.arguments[3].number for a in supports.model
+                          if a.name == "score" and len(a.arguments) == 4 and a.arguments[0] == clingo.Number(1)),
+                         reverse=True)
+    if nxt["primitive"] != IDLE and len(next_scores) > 1:
+        margin["next"] = round((next_scores[0] - next_scores[1]) / unit, 4)
+    signatures = library.signatures
+    text = decision_text(decision, trace, library.templates, signatures,
+                         idle_text(k, tau, idle, library.templates, signatures) if cur["primitive"] == IDLE else None)
+    return {
+        "text": text,
+        "proof": ex.tree(goals.get("current")),
+        "proof_next": ex.tree(goals.get("next")),
+        "weak_constraints": [{"rule": source.where, "text": source.text, "weight": w, "priority": p,
+                              "terms": [str(t) for t in terms]}
+                             for source, w, p, terms in sorted(supports.weak, key=lambda x: (-x[2], x[0].line))],
+        "margin": margin,
+        "trace": trace,
+        "events": event_saliency(trace),
+        "primitive_saliency": primitive_saliency(cur, decision["alternatives"]) if cur["primitive"] != IDLE else [],
+        "idle": idle,
+        "limits": {"tau_sal": TAU_SAL, "max_depth": MAX_DEPTH, "max_nodes": MAX_NODES},
+    }

@@ -1,0 +1,502 @@
+"""Proof trees from the rules that fired in the solver's answer.
+
+The explanation is derived mechanically from the program and the optimal answer set,
+so a rule a domain expert adds tomorrow is explained without anyone writing text for it.
+At load time every statement of the knowledge base is rewritten once (``ProofProgram``):
+
+* a rule ``H :- B.`` of source location L becomes ``__fired(L, H, Vars) :- __need(H), B.``
+  with Vars the tuple of its variables, plus one ``__child`` rule per positive body atom,
+  per negative literal (``__absent``) and per atom of an aggregate element's condition;
+* a choice element ``{ H : C }`` fires like ``H :- C, B.``;
+* a weak constraint ``:~ B. [W@P, T]`` becomes ``__weak(L, W, P, (T))`` :- B.``;
+* the parameters of a part (``step(i, h)``, ``carry(i)``) become variables bound by
+  ``__part(Name, (I, H))`` facts for the parts the decision grounded.
+
+Explaining an answer grounds that program over the answer's atoms as facts, seeded with
+``__need`` for the atoms to explain, in a fresh Control: body literals, negation and
+aggregates are evaluated by clingo itself against the answer, and only rule instances
+whose body holds are produced, on demand from the goals down. ``__need`` spreads to the
+children, so the grounding touches the support of the goals only.
+
+A tree is then cut out of the supports: each atom is given the level of its
+well-founded support (inputs and facts 0; a rule instance one more than its highest
+positive child), and each atom is expanded by a support of least level, so no atom
+supports itself and the tree is finite. It is bounded further: nodes below ``max_depth``
+and beyond ``max_nodes`` are marked ``"cut": true``, and an atom met a second time is
+marked ``"shared": true`` (its support is where it was first met).
+"""
+
+from __future__ import annotations
+
+import heapq
+import itertools
+from collections import defaultdict
+from collections.abc import Callable, Iterable, Iterator, Mapping
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import clingo
+from clingo import ast
+
+FIRED, COUNTED, NEED, WEAK, PART = "__fired", "__counted", "__need", "__weak", "__part"
+#: what a rule instance's body needs is explained in turn: walk the lists of __fired
+_GENERIC = f"""
+__list(L) :- {FIRED}(_, _, _, L, _, _).
+__list(T) :- __list((_, T)).
+{NEED}(A) :- __list((A, _)).
+{NEED}(A) :- {COUNTED}(_, _, _, A).
+"""
+MAX_DEPTH = 12
+MAX_NODES = 250
+
+
+@dataclass(frozen=True)
+class Source:
+    """Where a rule is written: what a proof node cites."""
+
+    file: str
+    line: int
+    text: str
+
+    @property
+    def where(self) -> str:
+        return f"{self.file}:{self.line}"
+
+
+def _display_path(filename: str) -> str:
+    path = Path(filename)
+    try:  # kb/rules/decide.lp for the bundled rules, the path as given otherwise
+        return path.resolve().relative_to(Path(__file__).resolve().parent.parent).as_posix()
+    except ValueError:
+        return filename
+
+
+class _SourceText:
+    def __init__(self) -> None:
+        self.files: dict[str, list[str]] = {}
+
+    def of(self, location: ast.Location) -> Source:
+        begin, end = location.begin, location.end
+        if begin.filename not in self.files:
+            try:
+                self.files[begin.filename] = Path(begin.filename).read_text().splitlines()
+            except OSError:
+                self.files[begin.filename] = []
+        lines = self.files[begin.filename][begin.line - 1: end.line]
+        if lines:
+            lines[-1] = lines[-1][: end.column - 1]
+            lines[0] = lines[0][begin.column - 1:]
+        text = " ".join(line.strip() for line in lines)
+        return Source(_display_path(begin.filename), begin.line, text)
+
+
+# ---- the rewriting -----------------------------------------------------------------------
+
+
+def _fn(name: str, *args: ast.AST) -> ast.AST:
+    return ast.Function(_LOC, name, list(args), 0)
+
+
+def _atom(name: str, *args: ast.AST) -> ast.AST:
+    return ast.Literal(_LOC, ast.Sign.NoSign, ast.SymbolicAtom(_fn(name, *args)))
+
+
+def _tuple(items: Iterable[ast.AST]) -> ast.AST:
+    return ast.Function(_LOC, "", list(items), 0)
+
+
+def _num(n: int) -> ast.AST:
+    return ast.SymbolicTerm(_LOC, clingo.Number(n))
+
+
+_LOC = ast.Location(ast.Position("<proof>", 1, 1), ast.Position("<proof>", 1, 1))
+
+
+class _Params(ast.Transformer):
+    """Part parameters (constants in the rule text) become variables."""
+
+    def __init__(self, params: dict[str, str]):
+        self.params = params
+
+    def visit_SymbolicTerm(self, node: ast.AST) -> ast.AST:
+        s = node.symbol
+        if s.type == clingo.SymbolType.Function and not s.arguments and s.name in self.params:
+            return ast.Variable(node.location, self.params[s.name])
+        return node
+
+    def visit_Function(self, node: ast.AST) -> ast.AST:
+        if not node.arguments and node.name in self.params:
+            return ast.Variable(node.location, self.params[node.name])
+        return node.update(**self.visit_children(node))
+
+
+
+class _Anonymous(ast.Transformer):
+    """Anonymous variables of positive literals get names (the literal reaches a head)..."""
+
+    def __init__(self, fresh: Iterator[int]):
+        self.fresh = fresh
+
+    def visit_Variable(self, node: ast.AST) -> ast.AST:
+        return ast.Variable(node.location, f"Anon{next(self.fresh)}_") if node.name == "_" else node
+
+
+class _Marker(ast.Transformer):
+    """... while in a negative literal they stay anonymous, shown as "_" in its child term."""
+
+    def visit_Variable(self, node: ast.AST) -> ast.AST:
+        return ast.SymbolicTerm(node.location, clingo.String("_")) if node.name == "_" else node
+
+
+def _positive(lit: ast.AST) -> bool:
+    return (lit.ast_type == ast.ASTType.Literal and lit.sign == ast.Sign.NoSign
+            and lit.atom.ast_type == ast.ASTType.SymbolicAtom)
+
+
+def _name_anonymous(literals: Iterable[ast.AST], fresh: Iterator[int]) -> list[ast.AST]:
+    return [_Anonymous(fresh).visit(lit) if _positive(lit) else lit for lit in literals]
+
+
+def _variables(nodes: Iterable[ast.AST], skip_elements: bool) -> list[str]:
+    found: dict[str, None] = {}
+
+    def walk(node: Any) -> None:
+        if isinstance(node, ast.AST):
+            if skip_elements and node.ast_type in (ast.ASTType.BodyAggregateElement, ast.ASTType.ConditionalLiteral):
+                return
+            if node.ast_type == ast.ASTType.Variable and node.name != "_":
+                found[node.name] = None
+            for key in node.child_keys:
+                walk(getattr(node, key))
+        elif node is not None and not isinstance(node, str):  # a sequence of nodes
+            for item in node:
+                walk(item)
+
+    for n in nodes:
+        walk(n)
+    return list(found)
+
+
+def _var(name: str) -> ast.AST:
+    return ast.Variable(_LOC, name)
+
+
+def _literal_atom(lit: ast.AST) -> ast.AST | None:
+    """The atom term of a plain (non-comparison) literal."""
+    if lit.ast_type == ast.ASTType.Literal and lit.atom.ast_type == ast.ASTType.SymbolicAtom:
+        return lit.atom.symbol
+    return None
+
+
+Signature = tuple[str, int]
+#: where a proof starts: the decision's choices (current, and the steps of the look-ahead)
+ROOTS: frozenset[Signature] = frozenset({("current", 2), ("choose", 3)})
+
+
+@dataclass
+class ProofProgram:
+    """Rules of the knowledge base rewritten to report which of their instances fire (module doc)."""
+
+    statements: list[ast.AST] = field(default_factory=list)
+    sources: list[Source] = field(default_factory=list)
+    choices: set[Signature] = field(default_factory=set)  # heads of choice rules
+    show_cache: dict[tuple[Signature, ...], list[ast.AST]] = field(default_factory=dict, repr=False)
+
+    @classmethod
+    def of(cls, statements: Iterable[ast.AST], roots: Iterable[Signature] | None = None) -> ProofProgram:
+        """Rewrite ``statements``; with ``roots``, only rules the proofs of those predicates can reach."""
+        statements = list(statements)
+        reach = _reachable(statements, set(roots)) if roots is not None else None
+        out = cls()
+        ast.parse_string(_GENERIC, lambda s: s.ast_type != ast.ASTType.Program and out.statements.append(s))
+        text = _SourceText()
+        params: dict[str, str] = {}
+        part = "base"
+        for stm in statements:
+            kind = stm.ast_type
+            if kind == ast.ASTType.Program:
+                part = stm.name
+                params = {p.name: f"Param{j}_" for j, p in enumerate(stm.parameters)}
+            elif kind in (ast.ASTType.Rule, ast.ASTType.Minimize):
+                if kind == ast.ASTType.Rule and stm.head.ast_type != ast.ASTType.Literal:
+                    out.choices |= _heads(stm)
+                if reach is not None and kind == ast.ASTType.Rule and not _heads(stm) & reach:
+                    continue
+                rid = len(out.sources)
+                out.sources.append(text.of(stm.location))
+                stm = _Params(params).visit(stm)
+                guard = [_atom(PART, _fn(part), _tuple(_var(v) for v in params.values()))] if params else []
+                out.statements.extend(_rewrite(stm, rid, guard))
+        return out
+
+    def add_to(self, ctl: clingo.Control, goals: Iterable[clingo.Symbol], parts: Iterable[clingo.Symbol],
+               keep: Iterable[Signature] = ()) -> None:
+        """Ground the rewriting as part ``explain`` of ``ctl``, which holds the decided program;
+        shown are the rule instances and the atoms of the ``keep`` predicates."""
+        facts = itertools.chain((clingo.Function(NEED, [g]) for g in goals),
+                                (clingo.Function(PART, [clingo.Function(p.name), *p.arguments]) for p in parts))
+        with ast.ProgramBuilder(ctl) as builder:  # (a backend here would cost more than these few facts)
+            builder.add(ast.Program(_LOC, "explain", []))
+            for stm in itertools.chain(self.statements, self._shows(tuple(keep))):
+                builder.add(stm)
+            for fact in facts:
+                builder.add(ast.Rule(_LOC, ast.Literal(_LOC, ast.Sign.NoSign, ast.SymbolicAtom(
+                    ast.SymbolicTerm(_LOC, fact))), []))
+        ctl.ground([("explain", [])])
+
+    def _shows(self, keep: tuple[Signature, ...]) -> list[ast.AST]:
+        if keep not in self.show_cache:
+            shown = [(FIRED, 6), (COUNTED, 4), (WEAK, 4), *keep]
+            text = " ".join(f"#show {n}({a}) : {n}({a})." for n, a in
+                            ((name, ",".join(f"X{i}" for i in range(arity))) for name, arity in shown))
+            statements: list[ast.AST] = []
+            ast.parse_string(text, lambda s: s.ast_type != ast.ASTType.Program and statements.append(s))
+            self.show_cache[keep] = statements
+        return self.show_cache[keep]
+
+    def chosen(self, ctl: clingo.Control) -> Callable[[clingo.Model], list[clingo.Symbol]]:
+        """A function of a model: its atoms of choice rules' heads (what fixes an answer)."""
+        atoms = [a.symbol for sig in self.choices for a in ctl.symbolic_atoms.by_signature(*sig)]
+        return lambda model: [a for a in atoms if model.contains(a)]
+
+    def supports(self, ctl: clingo.Control, chosen: Iterable[clingo.Symbol], goals: Iterable[clingo.Symbol],
+                 parts: Iterable[clingo.Symbol], keep: Iterable[Signature] = ()) -> Supports:
+        """The rule instances that fire below ``goals`` in the answer that ``chosen`` fixes.
+
+        ``ctl`` holds the decided program, ``chosen`` the true atoms of its choice rules in
+        the optimal answer. With them fixed by assumptions, the one answer of the program
+        with part ``explain`` added is the decided answer plus the instances it satisfies.
+        """
+        self.add_to(ctl, goals, parts, keep)
+        true = set(chosen)
+        assumptions = [(a.symbol, a.symbol in true) for sig in self.choices
+                       for a in ctl.symbolic_atoms.by_signature(*sig)]
+        ctl.configuration.solve.opt_mode = "ignore"
+        found: list[list[clingo.Symbol]] = []
+        result = ctl.solve(assumptions=assumptions, on_model=lambda m: found.append(m.symbols(shown=True)))
+        if not result.satisfiable or not found:
+            raise RuntimeError("the decided answer set could not be reproduced to explain it")
+        return Supports.read(found[-1], self.sources, set(keep))
+
+
+def _heads(stm: ast.AST) -> set[Signature]:
+    head = stm.head
+    atoms = [head] if head.ast_type == ast.ASTType.Literal else \
+        [e.literal for e in getattr(head, "elements", ()) if hasattr(e, "literal")]
+    out = set()
+    for lit in atoms:
+        term = _literal_atom(lit)
+        if term is not None and term.ast_type == ast.ASTType.Function:
+            out.add((term.name, len(term.arguments)))
+    return out
+
+
+def _reachable(statements: list[ast.AST], roots: set[Signature]) -> set[Signature]:
+    """The predicates a proof of ``roots`` can meet: heads to body atoms, transitively."""
+    edges: dict[Signature, set[Signature]] = defaultdict(set)
+    for stm in statements:
+        if stm.ast_type == ast.ASTType.Rule:
+            body = _signatures(stm.body) | _signatures([stm.head])
+            for h in _heads(stm):
+                edges[h] |= body
+    seen, todo = set(roots), list(roots)
+    while todo:
+        for nxt in edges.get(todo.pop(), ()):
+            if nxt not in seen:
+                seen.add(nxt)
+                todo.append(nxt)
+    return seen
+
+
+def _signatures(nodes: Iterable[ast.AST]) -> set[Signature]:
+    out: set[Signature] = set()
+
+    def walk(node: Any) -> None:
+        if isinstance(node, ast.AST):
+            if node.ast_type == ast.ASTType.SymbolicAtom and node.symbol.ast_type == ast.ASTType.Function:
+                out.add((node.symbol.name, len(node.symbol.arguments)))
+            for key in node.child_keys:
+                walk(getattr(node, key))
+        elif node is not None and not isinstance(node, str):
+            for item in node:
+                walk(item)
+
+    for n in nodes:
+        walk(n)
+    return out
+
+
+def _cons(items: list[ast.AST]) -> ast.AST:
+    """A list as nested pairs, (A, (B, ())), so that three generic rules can walk it."""
+    out = _tuple([])
+    for item in reversed(items):
+        out = _tuple([item, out])
+    return out
+
+
+def _rewrite(stm: ast.AST, rid: int, guard: list[ast.AST]) -> Iterator[ast.AST]:
+    rule_id = _num(rid)
+    fresh = itertools.count()
+    body = _name_anonymous(stm.body, fresh)
+    if stm.ast_type == ast.ASTType.Minimize:
+        yield ast.Rule(_LOC, _atom(WEAK, rule_id, stm.weight, stm.priority, _tuple(stm.terms)), guard + body)
+        return
+    head = stm.head
+    if head.ast_type == ast.ASTType.Literal:
+        atom = _literal_atom(head)
+        if atom is None or head.sign != ast.Sign.NoSign:
+            return  # an integrity constraint or a classically negated head: derives nothing to explain
+        heads = [(atom, [])]
+    elif head.ast_type in (ast.ASTType.Aggregate, ast.ASTType.Disjunction):
+        heads = [(a, _name_anonymous(e.condition, fresh)) for e in head.elements
+                 if (a := _literal_atom(e.literal)) is not None]
+    else:
+        return  # head aggregates and theory atoms are not explained
+    for atom, condition in heads:
+        full = condition + body
+        aggregates = [lit for lit in full if lit.ast_type == ast.ASTType.Literal
+                      and lit.atom.ast_type == ast.ASTType.BodyAggregate]
+        # the variables tell instances apart for the aggregates' counted atoms; without
+        # aggregates, instances with the same children are the same support
+        bound = _tuple(_var(v) for v in _variables([atom, *full], skip_elements=True)) if aggregates else _tuple([])
+        positive = [lit.atom.symbol for lit in full if _positive(lit)]
+        negative = [_Marker().visit(lit.atom.symbol) for lit in full if lit.ast_type == ast.ASTType.Literal
+                    and lit.sign != ast.Sign.NoSign and lit.atom.ast_type == ast.ASTType.SymbolicAtom]
+        yield ast.Rule(_LOC, _atom(FIRED, rule_id, atom, bound, _cons(positive), _tuple(positive), _tuple(negative)),
+                       [_atom(NEED, atom), *guard, *full])
+        fired = _atom(FIRED, rule_id, atom, bound, _var("_"), _var("_"), _var("_"))
+        for lit in aggregates:  # the atoms an aggregate of the body counted
+            for element in lit.atom.elements:
+                condition = _name_anonymous(element.condition, fresh)
+                for cond in condition:
+                    if _positive(cond):
+                        yield ast.Rule(_LOC, _atom(COUNTED, rule_id, atom, bound, cond.atom.symbol),
+                                       [fired, *condition])
+
+
+# ---- the supports and the tree ---------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class Support:
+    rule: Source
+    children: tuple[clingo.Symbol, ...]
+    absent: tuple[clingo.Symbol, ...]
+
+
+@dataclass
+class Supports:
+    """Every rule instance that fired for an atom on the way down from the goals."""
+
+    of: dict[clingo.Symbol, list[Support]]
+    weak: list[tuple[Source, int, int, tuple[clingo.Symbol, ...]]]
+    model: list[clingo.Symbol]  # the answer set, as reproduced
+
+    @classmethod
+    def read(cls, atoms: list[clingo.Symbol], sources: list[Source], keep: set[Signature]) -> Supports:
+        counted: dict[tuple, list[clingo.Symbol]] = defaultdict(list)
+        fired, weak = [], []
+        for a in atoms:
+            if a.name == FIRED:
+                fired.append(a.arguments)
+            elif a.name == COUNTED:
+                rid, head, bound, child = a.arguments
+                counted[(rid.number, head, bound)].append(child)
+            elif a.name == WEAK:
+                rid, w, p, terms = a.arguments
+                weak.append((sources[rid.number], w.number, p.number, tuple(terms.arguments)))
+        of: dict[clingo.Symbol, list[Support]] = defaultdict(list)
+        for rid, head, bound, _, positive, negative in fired:
+            children = positive.arguments + counted.get((rid.number, head, bound), [])
+            of[head].append(Support(sources[rid.number], tuple(dict.fromkeys(children)), tuple(negative.arguments)))
+        names = {name for name, _ in keep}
+        return cls(dict(of), weak, [a for a in atoms if a.name in names])
+
+    def levels(self, known: Mapping[clingo.Symbol, int]) -> dict[clingo.Symbol, int]:
+        """The well-founded level of every supported atom: the least fixpoint, as in the reduct.
+
+        Knuth's generalisation of Dijkstra's algorithm: a rule instance is worth one more than
+        its highest positive child, an atom the least of its instances. ``known`` gives the
+        levels of the atoms these supports do not derive (inputs 0, static atoms theirs).
+        """
+        flat = [(head, s) for head, supports in self.of.items() for s in supports]
+        level: dict[clingo.Symbol, int] = {}
+        waiting: dict[clingo.Symbol, list[int]] = defaultdict(list)
+        missing, highest, heap = [], [], []
+        for j, (_, s) in enumerate(flat):
+            derived = {c for c in s.children if c in self.of}
+            missing.append(len(derived))
+            highest.append(max((known.get(c, 0) for c in s.children if c not in self.of), default=0))
+            for c in derived:
+                waiting[c].append(j)
+            if not derived:
+                heapq.heappush(heap, (1 + highest[j], j))
+        while heap:
+            value, j = heapq.heappop(heap)
+            head = flat[j][0]
+            if head in level:
+                continue
+            level[head] = value
+            for i in waiting.get(head, ()):
+                highest[i] = max(highest[i], value)
+                missing[i] -= 1
+                if missing[i] == 0 and flat[i][0] not in level:
+                    heapq.heappush(heap, (1 + highest[i], i))
+        return level
+
+
+@dataclass
+class TreeBuilder:
+    """Cuts a bounded, well-founded tree out of the supports."""
+
+    supports: Mapping[clingo.Symbol, list[Support]]
+    level: Mapping[clingo.Symbol, int]
+    leaf: Callable[[clingo.Symbol], dict[str, Any] | None]  # an input atom -> what the request said
+    max_depth: int = MAX_DEPTH
+    max_nodes: int = MAX_NODES
+    seen: set[clingo.Symbol] = field(default_factory=set)
+    nodes: int = 0
+
+    def best(self, atom: clingo.Symbol) -> Support | None:
+        # inputs (in no support) are level 0; a child of lower level than its parent is well-founded
+        level = self.level.get
+        mine = level(atom, 0)
+        options = [s for s in self.supports.get(atom, ()) if all(level(c, 0) < mine for c in s.children)]
+        return min(options, key=lambda s: (max((level(c, 0) for c in s.children), default=0),
+                                           s.rule.file, s.rule.line), default=None)
+
+    def node(self, atom: clingo.Symbol, depth: int = 0) -> dict[str, Any]:
+        self.nodes += 1
+        out: dict[str, Any] = {"atom": str(atom)}
+        given = self.leaf(atom)
+        if given is not None:
+            out["input"] = given
+            return out
+        support = self.best(atom)
+        if support is None:
+            out["rule"] = None  # no rule derived it: a fact of the answer the tree cannot see into
+            return out
+        out["rule"], out["text"] = support.rule.where, support.rule.text
+        if atom in self.seen and (support.children or support.absent):
+            out["shared"] = True
+            return out
+        self.seen.add(atom)
+        if depth >= self.max_depth or self.nodes >= self.max_nodes:
+            if support.children or support.absent:
+                out["cut"] = True
+            return out
+        kids = [self.node(c, depth + 1) for c in support.children]  # in the order of the rule's body
+        kids += [{"atom": "not " + str(a).replace('"_"', "_"), "negative": True} for a in support.absent]
+        self.nodes += len(support.absent)
+        if kids:
+            out["children"] = kids
+        return out
+
+
+def tree_size(node: dict[str, Any]) -> int:
+    return 1 + sum(tree_size(c) for c in node.get("children", ()))
+
+
+def tree_depth(node: dict[str, Any]) -> int:
+    return 1 + max((tree_depth(c) for c in node.get("children", ())), default=0)

@@ -1,0 +1,122 @@
+"""The paper's saliency-guided trace T(u*) (section 3.6) and its temporal consistency.
+
+A trace entry is a relation tuple of the request that a decided primitive's conditions
+matched: (k, type, subject, object, value, confidence), with saliency
+
+    w = p * lambda,   lambda = 1 if the pair's relation of that type changed value between
+                      events k-1 and k (the transition the decision rests on), 1/2 if not.
+
+High-confidence relations that changed are the most salient (the paper: "relations with
+high confidence values and strong alignment with Pre(u*) are assigned higher saliency";
+approach -> grasp raises the saliency of contact). At the first event nothing has changed
+yet: lambda = 1/2. The trace keeps the entries with w >= TAU_SAL; an event column's
+saliency w_k is the highest of its entries. The per-primitive saliency omega_u of an
+alternative is its score relative to the chosen instance's (1 for the chosen).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterable, Sequence
+from typing import Any
+
+from kb.schema import EventChain, Relation
+
+#: saliency threshold tau_sal: a relation that held throughout is kept from confidence 0.5 on
+TAU_SAL = 0.25
+UNCHANGED = 0.5
+
+Pair = tuple[str, str, str]  # (type, subject, object), subject/object in request order
+
+
+def _pairs(relations: Iterable[Relation]) -> dict[Pair, Relation]:
+    """Relations of an event by pair, reachable in both orders."""
+    out: dict[Pair, Relation] = {}
+    for rel in relations:
+        out[(rel.type, rel.subject, rel.object)] = rel
+        out.setdefault((rel.type, rel.object, rel.subject), rel)
+    return out
+
+
+def changed_pairs(chain: EventChain, k: int) -> set[tuple[str, frozenset[str]]]:
+    """The relations (type, {a, b}) whose value differs between events k-1 and k."""
+    if k <= 0:
+        return set()
+    before = {(r.type, frozenset((r.subject, r.object))): r.value for r in chain.events[k - 1].relations}
+    now = {(r.type, frozenset((r.subject, r.object))): r.value for r in chain.events[k].relations}
+    return {key for key in before.keys() | now.keys() if before.get(key, "UNK") != now.get(key, "UNK")}
+
+
+def entries(chain: EventChain, k: int, evidence: Iterable[dict[str, Any]], decided: str) -> list[dict[str, Any]]:
+    """Trace entries for the evidence of one decision (``decided``: "current" or "next").
+
+    ``evidence`` are the satisfied conditions the reasoner reported (phase, type, subject,
+    object, value): a pre-condition of `current` was matched at event k-1, everything
+    else at k.
+    """
+    changed = changed_pairs(chain, k)
+    out = []
+    for e in evidence:
+        at = k - 1 if decided == "current" and e["phase"] == "pre" and k > 0 else k
+        rel = _pairs(chain.events[at].relations).get((e["type"], e["subject"], e["object"]))
+        if rel is None:  # the value was predicted by the look-ahead, not observed
+            continue
+        moved = (e["type"], frozenset((e["subject"], e["object"]))) in changed
+        out.append({"k": at, "for": decided, "phase": e["phase"], "type": e["type"], "subject": e["subject"],
+                    "object": e["object"], "value": e["value"], "confidence": rel.confidence, "changed": moved,
+                    "saliency": round(rel.confidence * (1.0 if moved else UNCHANGED), 4)})
+    return [e for e in sorted(out, key=lambda e: (-e["saliency"], e["k"], e["type"], e["subject"], e["object"]))
+            if e["saliency"] >= TAU_SAL]
+
+
+def event_saliency(trace: Iterable[dict[str, Any]]) -> list[dict[str, Any]]:
+    """w_k: the saliency of each event column of the trace."""
+    best: dict[int, float] = {}
+    for e in trace:
+        best[e["k"]] = max(best.get(e["k"], 0.0), e["saliency"])
+    return [{"k": k, "saliency": w} for k, w in sorted(best.items())]
+
+
+def primitive_saliency(chosen: dict[str, Any], alternatives: Iterable[dict[str, Any]]) -> list[dict[str, Any]]:
+    """omega_u: each alternative's score relative to the chosen instance's."""
+    top = chosen.get("score", 0.0)
+    out = [{"primitive": chosen["primitive"], "args": chosen["args"], "omega": 1.0 if top > 0 else 0.0}]
+    for alt in alternatives:
+        out.append({"primitive": alt["primitive"], "args": alt["args"],
+                    "omega": round(min(1.0, alt["score"] / top), 4) if top > 0 else 0.0})
+    return out
+
+
+# ---- temporal consistency ---------------------------------------------------------------
+
+
+def _identity(e: dict[str, Any]) -> tuple[str, str, frozenset[str]]:
+    return e["phase"], e["type"], frozenset((e["subject"], e["object"]))
+
+
+def consistency(chain: EventChain, decisions: Sequence[dict[str, Any]]) -> dict[str, Any]:
+    """How far consecutive traces change only where the relations changed.
+
+    ``decisions`` are per-event decisions k = 0..K with an ``explanation.trace``. For each
+    pair (k, k+1) the trace entries of `current` are compared by relation (phase, type,
+    pair): one that is in both, or (when the same instance is decided at both events) in
+    either, and whose relation changed neither at k nor at k+1, must be identical (value,
+    confidence, saliency). consistency = 1 - unstable / compared; 1.0 is perfectly stable.
+    """
+    compared = unstable = 0
+    for k in range(len(decisions) - 1):
+        a, b = decisions[k], decisions[k + 1]
+        changed = changed_pairs(chain, k) | changed_pairs(chain, k + 1)
+        ta = {_identity(e): e for e in a["explanation"]["trace"] if e["for"] == "current"}
+        tb = {_identity(e): e for e in b["explanation"]["trace"] if e["for"] == "current"}
+        same = (a["current"]["primitive"], a["current"]["args"]) == (b["current"]["primitive"], b["current"]["args"])
+        keys = (ta.keys() | tb.keys()) if same else (ta.keys() & tb.keys())
+        for key in keys:
+            if (key[1], key[2]) in changed:
+                continue
+            compared += 1
+            ea, eb = ta.get(key), tb.get(key)
+            fields = ("value", "confidence", "saliency")
+            if ea is None or eb is None or any(ea[f] != eb[f] for f in fields):
+                unstable += 1
+    return {"compared": compared, "unstable": unstable,
+            "consistency": 1.0 if compared == 0 else round(1 - unstable / compared, 4)}
