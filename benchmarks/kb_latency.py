@@ -1,13 +1,17 @@
 """Per-event decision latency of the clingo reasoner, next to the numpy reference.
 
     python benchmarks/kb_latency.py [--reps 5] [--sizes 3 5 10 20 40] [--horizons 0 1 3 5]
+                                    [--explain-sizes 3 10 40]
 
 Scene: kb.scenes.pick_and_place(N): a hand picks a cup off a table among N-3 resting
 distractors, every pair carrying all three relations (the dense case); 7 events.
 Each event is timed end to end (facts, fresh Control, grounding, solving, decoding).
 The numpy reference is timed for its decision (states, sigma, argmax, greedy rollout)
 on bindings it prepared beforehand. Then the same events early and late in a 700-event
-chain, to show that history does not cost. Prints figures; nothing is asserted.
+chain, to show that history does not cost. Last, the cost of the explanation (proof
+trees, trace, text) at H=3: decisions with and without it, alternated in one loop, the
+added latency as a share of the decision, and the proof size in nodes (current + next).
+Prints figures; nothing is asserted.
 """
 
 from __future__ import annotations
@@ -21,6 +25,7 @@ from pathlib import Path
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 
 from kb import KnowledgeBase, Options, Reasoner, parse_chain
+from kb.proof import tree_size
 from kb.reference import ReferenceDecision, greedy
 from kb.scenes import pick_and_place
 from kb.schema import SymbolTable
@@ -36,6 +41,7 @@ def main() -> None:
     p.add_argument("--reps", type=int, default=5, help="passes over the 7 events")
     p.add_argument("--sizes", type=int, nargs="+", default=[3, 5, 10, 20, 40])
     p.add_argument("--horizons", type=int, nargs="+", default=[0, 1, 3, 5])
+    p.add_argument("--explain-sizes", type=int, nargs="+", default=[3, 10, 40])
     args = p.parse_args()
 
     kb = KnowledgeBase.load("kitchen")
@@ -76,6 +82,37 @@ def main() -> None:
                 times.append((time.perf_counter() - t) * 1000)
         print(f"history: events {first}..{first + 6} of a 700-event chain (N=10, H=3): "
               f"p50 {statistics.median(times):.2f}ms")
+
+    explain_table(reasoner, args.explain_sizes, args.reps)
+
+
+def explain_table(reasoner: Reasoner, sizes: list[int], reps: int) -> None:
+    kb = reasoner.kb
+    t = time.perf_counter()
+    kb.proofs  # noqa: B018 -- prepared once per knowledge base, on the first explained decision
+    print(f"\nexplanation (H=3); prepared once per KB in {(time.perf_counter() - t) * 1000:.0f}ms")
+    print(f"{'N':>3} {'decision p50':>13} {'explained p50':>14} {'added':>7} {'nodes p50':>10} {'max':>5}")
+    plain, explained = Options(horizon=3), Options(horizon=3, explain=True)
+    for n in sizes:
+        chain = parse_chain(pick_and_place(n))
+        table = SymbolTable.of(chain)
+        events = range(len(chain.events))
+        for k in events:  # warm-up
+            reasoner.decide_event(chain, k, explained, table)
+        without, with_, nodes = [], [], []
+        for _ in range(reps):
+            for k in events:
+                t = time.perf_counter()
+                reasoner.decide_event(chain, k, plain, table)
+                without.append((time.perf_counter() - t) * 1000)
+                t = time.perf_counter()
+                ex = reasoner.decide_event(chain, k, explained, table)["explanation"]
+                with_.append((time.perf_counter() - t) * 1000)
+                nodes.append(sum(tree_size(ex[key]) for key in ("proof", "proof_next") if ex[key]))
+        a, b = statistics.median(without), statistics.median(with_)
+        print(f"{n:>3} {a:>11.2f}ms {b:>12.2f}ms {(b - a) / a:>6.0%} {statistics.median(nodes):>10.0f} "
+              f"{max(nodes):>5}")
+        sys.stdout.flush()
 
 
 if __name__ == "__main__":

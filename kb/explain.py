@@ -164,21 +164,22 @@ class _Explainer:
         if not wanted:
             return None
         halves = 2 if step == 0 else 1
-        key = max(wanted, key=lambda key: (total.get(key, 0), str(key)))
+        key = min(wanted, key=lambda key: (-total.get(key, 0), str(key)))  # ties: the first by name
         p, args = key
-        failed = []
+        conditions = []
         for phase, cond in sorted(wanted[key], key=lambda c: str(c[1])):
             ty, a, b, v = cond.arguments[2:6]
-            if (phase, (ty, a, b, v)) in met.get(key, set()):
-                continue
             at = self.k - 1 if phase == "pre" and step == 0 and self.k > 0 else self.k
             subject, obj = self.table.to_id[str(a)], self.table.to_id[str(b)]
             observed, confidence = _observed(self.chain, at, ty.name, subject, obj)
-            failed.append({"phase": phase, "k": at, "type": ty.name, "subject": subject, "object": obj,
-                           "value": value_from_asp(v.name, ty.name), "observed": observed, "confidence": confidence})
+            conditions.append({"phase": phase, "k": at, "type": ty.name, "subject": subject, "object": obj,
+                               "value": value_from_asp(v.name, ty.name), "observed": observed,
+                               "confidence": confidence, "met": (phase, (ty, a, b, v)) in met.get(key, set())})
         sigma = round(total.get(key, 0) / halves / self.unit, 4)
+        # unmet conditions first, then the met ones from the least confident up
+        conditions.sort(key=lambda c: (c["met"], c["confidence"] or 0.0))
         return {"primitive": p.name, "args": self.ids(args), "sigma": sigma, "short": round(max(0.0, tau - sigma), 4),
-                "failed": failed}
+                "conditions": conditions}
 
 
 def explain(proofs: Proofs, supports: Supports, decision: dict[str, Any], goals: dict[str, clingo.Symbol | None],

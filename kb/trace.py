@@ -89,34 +89,40 @@ def primitive_saliency(chosen: dict[str, Any], alternatives: Iterable[dict[str, 
 # ---- temporal consistency ---------------------------------------------------------------
 
 
-def _identity(e: dict[str, Any]) -> tuple[str, str, frozenset[str]]:
-    return e["phase"], e["type"], frozenset((e["subject"], e["object"]))
+def _identity(e: dict[str, Any]) -> tuple[str, str, str, frozenset[str]]:
+    return e["for"], e["phase"], e["type"], frozenset((e["subject"], e["object"]))
+
+
+def _instance(decision: dict[str, Any], decided: str) -> tuple[str, list[str]]:
+    return decision[decided]["primitive"], decision[decided]["args"]
 
 
 def consistency(chain: EventChain, decisions: Sequence[dict[str, Any]]) -> dict[str, Any]:
     """How far consecutive traces change only where the relations changed.
 
     ``decisions`` are per-event decisions k = 0..K with an ``explanation.trace``. For each
-    pair (k, k+1) the trace entries of `current` are compared by relation (phase, type,
-    pair): one that is in both, or (when the same instance is decided at both events) in
-    either, and whose relation changed neither at k nor at k+1, must be identical (value,
-    confidence, saliency). consistency = 1 - unstable / compared; 1.0 is perfectly stable.
+    pair (k, k+1), and for `current` and `next` apart, the trace entries are compared by
+    relation (phase, type, pair): an entry that is in both traces, or in either when the
+    same instance is decided at both events, and whose relation changed neither at k nor
+    at k+1, must be identical (value, confidence, saliency).
+    consistency = 1 - unstable / compared: 1.0 is perfectly stable.
     """
     compared = unstable = 0
     for k in range(len(decisions) - 1):
         a, b = decisions[k], decisions[k + 1]
         changed = changed_pairs(chain, k) | changed_pairs(chain, k + 1)
-        ta = {_identity(e): e for e in a["explanation"]["trace"] if e["for"] == "current"}
-        tb = {_identity(e): e for e in b["explanation"]["trace"] if e["for"] == "current"}
-        same = (a["current"]["primitive"], a["current"]["args"]) == (b["current"]["primitive"], b["current"]["args"])
-        keys = (ta.keys() | tb.keys()) if same else (ta.keys() & tb.keys())
-        for key in keys:
-            if (key[1], key[2]) in changed:
-                continue
-            compared += 1
-            ea, eb = ta.get(key), tb.get(key)
-            fields = ("value", "confidence", "saliency")
-            if ea is None or eb is None or any(ea[f] != eb[f] for f in fields):
-                unstable += 1
+        ta = {_identity(e): e for e in a["explanation"]["trace"]}
+        tb = {_identity(e): e for e in b["explanation"]["trace"]}
+        for decided in ("current", "next"):
+            same = _instance(a, decided) == _instance(b, decided)
+            mine_a = {key for key in ta if key[0] == decided}
+            mine_b = {key for key in tb if key[0] == decided}
+            for key in (mine_a | mine_b) if same else (mine_a & mine_b):
+                if (key[2], key[3]) in changed:
+                    continue
+                compared += 1
+                ea, eb = ta.get(key), tb.get(key)
+                if ea is None or eb is None or any(ea[f] != eb[f] for f in ("value", "confidence", "saliency")):
+                    unstable += 1
     return {"compared": compared, "unstable": unstable,
             "consistency": 1.0 if compared == 0 else round(1 - unstable / compared, 4)}

@@ -56,10 +56,14 @@ def idle_text(k: int, tau: float, best: dict[str, Any] | None, templates: dict[s
     if best is None:
         return text + ": no object pair matches any primitive's conditions."
     failed = [f"{c['type']}({c['subject']}, {c['object']}) = {c['value']} at event {c['k']} "
-              f"(observed {c['observed']}{_confidence(c['confidence'])})" for c in best["failed"]][:4]
+              f"(observed {c['observed']}{_confidence(c['confidence'])})" for c in best["conditions"] if not c["met"]]
+    weak = [f"{c['type']}({c['subject']}, {c['object']}) = {c['value']} at event {c['k']} ({c['confidence']:.2f})"
+            for c in best["conditions"] if c["met"] and c["confidence"] < tau]
     text += (f"; the closest, where {sentence(templates, signatures.get(best['primitive'], ()), best)}, "
              f"scores {best['sigma']:.2f} ({best['short']:.2f} short)")
-    return text + (f": it lacks {_join(failed)}." if failed else ".")
+    if failed:
+        return text + f": it lacks {_join(failed[:4])}."
+    return text + (f": {_join(weak[:4])} {'is' if len(weak) == 1 else 'are'} too uncertain." if weak else ".")
 
 
 def decision_text(decision: dict[str, Any], trace: list[dict[str, Any]], templates: dict[str, str],

@@ -25,6 +25,8 @@ def test_infer_bundled_example(capsys):
     assert code == 0
     assert "current  (k=6): retreat(hand, cup)" in out
     assert "segments" in out and "[1..1] grasp(hand, cup)" in out
+    assert "explanation      : At event 6 the manipulator hand withdraws from cup" in out
+    assert "proof of current : " in out
 
 
 def test_infer_json_is_the_response_only(capsys, tmp_path):
@@ -34,7 +36,10 @@ def test_infer_json_is_the_response_only(capsys, tmp_path):
     assert code == 0
     response = json.loads(out)
     assert response["current"]["primitive"] == "grasp" and len(response["rollout"]) == 2
-    assert {"current", "next", "alternatives", "rollout", "segments", "per_event"} <= set(response)
+    assert {"current", "next", "alternatives", "rollout", "segments", "per_event", "explanation"} <= set(response)
+    assert response["explanation"]["proof"]["atom"] == "current(grasp,(hand,cup))"
+    code, out, _ = run(capsys, "infer", str(path), "--json", "--no-explain")
+    assert "explanation" not in json.loads(out)
 
 
 @pytest.mark.parametrize(("content", "message"), [
