@@ -2,13 +2,15 @@
 
     EsecError
     +-- ChainError            an event chain (or other input document) is invalid
+    |   +-- MediaError        a video that cannot be opened or decoded
     +-- KnowledgeBaseError    rule files cannot be used
     |   +-- UnknownDomain     a request names a domain that is not installed
     |   +-- RuleError         parse errors or refused constructs, with file:line:column
     +-- SolveError            the solver failed on valid input
-        +-- SolveTimeout      the solve ran past its time limit
+    |   +-- SolveTimeout      the solve ran past its time limit
+    +-- PerceptionError       a detector backend cannot run (model missing, bad export)
 
-Third-party errors (pydantic, clingo) are translated where they arise, with the
+Third-party errors (pydantic, clingo, OpenCV, torch) are translated where they arise, with the
 original chained as ``__cause__``.
 """
 
@@ -83,3 +85,14 @@ class SolveTimeout(SolveError, TimeoutError):
         self.seconds = seconds
         self.k = k
         super().__init__(f"solving event k={k} exceeded the time limit of {seconds:g} s")
+
+
+class MediaError(ChainError):
+    """A video input was rejected: it cannot be opened or decoded (the reason is named)."""
+
+    def __init__(self, source: str, reason: str):
+        super().__init__([Problem(source, reason)])
+
+
+class PerceptionError(EsecError):
+    """A detector backend cannot run on valid input (its model is missing or malformed)."""
