@@ -1,0 +1,256 @@
+"""The ``detections/1`` document (CONTRACT section 2) to and from a :class:`Recording`.
+
+    {"format": "detections/1", "domain": "kitchen", "width": 640, "height": 480, "fps": 30,
+     "frames": [{"frame": 0, "detections": [
+        {"track": "hand_1", "category": "hand", "box": [12, 40.5, 130, 170], "score": 0.97,
+         "keypoints": [[50.1, 60.2, 0.9]]},
+        {"track": "cup_1", "category": "cup", "box": [200, 150, 260, 230], "score": 0.91,
+         "mask": {"size": [480, 640], "counts": "<COCO RLE>"}},
+        {"category": "table", "box": [0, 220, 640, 480], "score": 0.99,
+         "polygon": [[0, 220], [640, 220], [640, 480], [0, 480]]}]}]}
+
+``box`` is ``[x1, y1, x2, y2]`` in pixels; ``track``, ``mask`` (COCO RLE, its size ``[height, width]``),
+``polygon`` (rasterised to a mask of the frame size) and ``keypoints`` (``[x, y, score]`` each) are
+optional. Frame numbers increase but may skip (frames without detections may be left out); a
+frame's time is ``frame / fps`` where ``fps`` is given. Unknown fields are refused, so a typo is
+an error rather than a silently missing value.
+
+The readers of the other formats share :func:`load`, :func:`validate` and :func:`unique_tracks`.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+from collections import Counter
+from collections.abc import Iterable, Sequence
+from functools import cache
+from pathlib import Path
+from typing import Annotated, Any, Literal, TypeVar
+
+import numpy as np
+from pydantic import (
+    BaseModel,
+    ConfigDict,
+    Field,
+    NonNegativeInt,
+    PositiveInt,
+    TypeAdapter,
+    ValidationError,
+    field_validator,
+    model_validator,
+)
+
+from kb.errors import ChainError, Problem
+from kb.vocabulary import DEFAULT_DOMAIN
+from perception.detections import Detections, Frame, Recording
+from perception.formats.masks import polygons_to_mask, rle_decode, rle_encode
+
+FORMAT = "detections/1"
+T = TypeVar("T")
+
+
+def load(source: Any) -> Any:
+    """Decoded JSON: a ``str`` or path is read as a file, anything else is taken as decoded already."""
+    if not isinstance(source, str | os.PathLike):
+        return source
+    try:
+        return json.loads(Path(source).read_text(encoding="utf-8"))
+    except OSError as exc:
+        raise ChainError([Problem(str(source), f"cannot be read: {exc.strerror or exc}")]) from exc
+    except ValueError as exc:  # JSONDecodeError, UnicodeDecodeError
+        raise ChainError([Problem(str(source), f"is not a JSON file: {exc}")]) from exc
+
+
+def _loc(parts: Iterable[Any], out: str = "") -> str:
+    """``frames[3].detections[1].box`` from pydantic's ``('frames', 3, 'detections', 1, 'box')``, after ``out``."""
+    for part in parts:
+        out += f"[{part}]" if isinstance(part, int) else (f".{part}" if out else str(part))
+    return out
+
+
+@cache
+def _adapter(kind: Any) -> TypeAdapter:
+    return TypeAdapter(kind)
+
+
+def validate(kind: type[T], data: Any, where: str = "") -> T:
+    """``data`` validated as ``kind`` (a model, or a type of them), or a ChainError naming each field under ``where``.
+
+    As in :func:`kb.schema.parse_chain`, pydantic's internal tags (``function-after[...]``) are
+    dropped from the location and the ``Value error,`` prefix from the message.
+    """
+    try:
+        return _adapter(kind).validate_python(data)
+    except ValidationError as exc:
+        problems = [Problem(_loc((p for p in err["loc"] if not (isinstance(p, str) and "[" in p)), where),
+                            err["msg"].removeprefix("Value error, ")) for err in exc.errors()]
+        raise ChainError(problems) from exc
+
+
+def unique_tracks(names: Iterable[str]) -> list[str]:
+    """``names`` with repeats numbered (``plate``, ``plate_2``), since track ids must differ within a frame."""
+    seen: Counter[str] = Counter()
+    out = []
+    for name in names:
+        seen[name] += 1
+        out.append(name if seen[name] == 1 else f"{name}_{seen[name]}")
+    return out
+
+
+class _Strict(BaseModel):
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+
+Score = Annotated[float, Field(ge=0.0, le=1.0)]
+Coordinate = Annotated[float, Field(allow_inf_nan=False)]
+
+
+class Rle(_Strict):
+    """A COCO run-length encoding; ``counts`` a compressed string or a list of run lengths."""
+
+    size: tuple[NonNegativeInt, NonNegativeInt]
+    counts: Any
+
+    @field_validator("counts")
+    @classmethod
+    def _counts(cls, counts: Any) -> str | list[int]:
+        # checked by hand: a str | list[int] union would report one error per member
+        if isinstance(counts, str) or (isinstance(counts, list) and all(
+                isinstance(c, int) and not isinstance(c, bool) and c >= 0 for c in counts)):
+            return counts
+        raise ValueError("counts must be a COCO RLE string or a list of non-negative run lengths")
+
+
+class Detection(_Strict):
+    track: str = ""
+    category: Annotated[str, Field(min_length=1)]
+    box: list[Coordinate]
+    score: Score
+    keypoints: list[tuple[Coordinate, Coordinate, Score]] | None = None
+    mask: Rle | None = None
+    polygon: Annotated[list[tuple[Coordinate, Coordinate]], Field(min_length=3)] | None = None
+
+    @field_validator("box")
+    @classmethod
+    def _box(cls, box: list[float]) -> list[float]:
+        if len(box) != 4:
+            raise ValueError(f"box must be 4 numbers [x1, y1, x2, y2], got {len(box)}")
+        if box[2] < box[0] or box[3] < box[1]:
+            raise ValueError(f"box must have x1 <= x2 and y1 <= y2, got {box}")
+        return box
+
+    @model_validator(mode="after")
+    def _one_shape(self) -> Detection:
+        if self.mask is not None and self.polygon is not None:
+            raise ValueError("give a mask or a polygon, not both")
+        return self
+
+
+class FrameEntry(_Strict):
+    frame: NonNegativeInt
+    detections: list[Detection] = []
+
+
+class Document(_Strict):
+    format: Literal["detections/1"]
+    domain: Annotated[str, Field(pattern=r"^[a-z][a-z0-9_]*$", max_length=64)] = DEFAULT_DOMAIN
+    width: PositiveInt
+    height: PositiveInt
+    fps: Annotated[float, Field(gt=0, allow_inf_nan=False)] | None = None
+    frames: list[FrameEntry] = []
+
+
+def decode_mask(rle: Rle, height: int, width: int, where: str, problems: list[Problem]) -> np.ndarray | None:
+    """The mask of ``rle`` for a ``height`` x ``width`` image, or None with the reason added to ``problems``."""
+    if list(rle.size) != [height, width]:
+        problems.append(Problem(f"{where}.size",
+                                f"must equal [height, width] = [{height}, {width}], got {list(rle.size)}"))
+        return None
+    try:
+        return rle_decode(rle.model_dump())
+    except ValueError as exc:
+        problems.append(Problem(f"{where}.counts", str(exc)))
+        return None
+
+
+def _mask(det: Detection, height: int, width: int, where: str, problems: list[Problem]) -> np.ndarray | None:
+    if det.polygon is not None:
+        return polygons_to_mask([det.polygon], height, width)
+    return None if det.mask is None else decode_mask(det.mask, height, width, f"{where}.mask", problems)
+
+
+def detections_of(boxes: Sequence[Any], scores: Sequence[float], categories: Sequence[str], tracks: Sequence[str], *,
+                  masks: Sequence[np.ndarray | None] | None = None,
+                  keypoints: Sequence[Any] | None = None) -> Detections:
+    """One frame's :class:`Detections` from per-detection lists; a mask or keypoints may be None.
+
+    Rows without a mask get an empty one and rows without keypoints NaN points, as long as any
+    row of the frame has them; the point count is the largest given.
+    """
+    if not boxes:
+        return Detections.empty()
+    mask = None
+    if masks is not None and any(m is not None for m in masks):
+        shape = next(m.shape for m in masks if m is not None)
+        mask = np.stack([np.zeros(shape, bool) if m is None else m for m in masks])
+    points = None
+    if keypoints is not None and any(k is not None and len(k) for k in keypoints):
+        points = np.full((len(boxes), max(len(k) for k in keypoints if k is not None), 3), np.nan, np.float32)
+        for row, given in zip(points, keypoints, strict=True):
+            if given is not None and len(given):
+                row[: len(given)] = given
+    return Detections(np.asarray(boxes, np.float32), np.asarray(scores, np.float32), np.asarray(categories, str),
+                      np.asarray(tracks, str), mask, points)
+
+
+def read_detections_json(source: Any) -> Recording:
+    """A ``detections/1`` document (a path or the decoded JSON) as a :class:`Recording`."""
+    doc = validate(Document, load(source))
+    problems: list[Problem] = []
+    frames = []
+    for i, entry in enumerate(doc.frames):
+        if i and entry.frame <= doc.frames[i - 1].frame:
+            problems.append(Problem(f"frames[{i}].frame", f"frames must increase, got {entry.frame} "
+                                                          f"after {doc.frames[i - 1].frame}"))
+        dets = entry.detections
+        masks = [_mask(d, doc.height, doc.width, f"frames[{i}].detections[{j}]", problems) for j, d in enumerate(dets)]
+        detections = detections_of([d.box for d in dets], [d.score for d in dets], [d.category for d in dets],
+                                   [d.track for d in dets], masks=masks, keypoints=[d.keypoints for d in dets])
+        frames.append(Frame(entry.frame, detections, None if doc.fps is None else entry.frame / doc.fps))
+    if problems:
+        raise ChainError(problems)
+    return Recording(doc.width, doc.height, frames, doc.fps, doc.domain)
+
+
+def _short(values: Any) -> Any:
+    """float32 values as the shortest decimals that read back the same (0.97, not 0.9700000286102295)."""
+    values = np.asarray(values, np.float32)
+    decimals = [float(np.format_float_positional(v)) for v in values.ravel()]
+    return np.array(decimals).reshape(values.shape).tolist()
+
+
+def _entry(dets: Detections, k: int) -> dict[str, Any]:
+    out: dict[str, Any] = {"track": str(dets.track[k])} if dets.track[k] else {}
+    out |= {"category": str(dets.category[k]), "box": _short(dets.xyxy[k]), "score": _short(dets.confidence[k])}
+    if dets.keypoints is not None:
+        given = np.flatnonzero(~np.isnan(dets.keypoints[k]).all(axis=1))
+        if given.size:  # trailing NaN points are the frame's padding
+            out["keypoints"] = _short(dets.keypoints[k, : given[-1] + 1])
+    if dets.mask is not None and dets.mask[k].any():  # an empty mask is the padding of a row without one
+        out["mask"] = rle_encode(dets.mask[k])
+    return out
+
+
+def write_detections_json(recording: Recording) -> dict[str, Any]:
+    """The ``detections/1`` document of ``recording``, masks as compressed RLE (``json.dump`` it).
+
+    Reading it back gives the same recording; frame times are not written, they follow from ``fps``.
+    """
+    doc: dict[str, Any] = {"format": FORMAT, "domain": recording.domain,
+                           "width": recording.width, "height": recording.height}
+    if recording.fps is not None:
+        doc["fps"] = recording.fps
+    doc["frames"] = [{"frame": f.index, "detections": [_entry(f.detections, k) for k in range(len(f.detections))]}
+                     for f in recording]
+    return doc
