@@ -14,45 +14,36 @@ from __future__ import annotations
 import argparse
 import json
 import sys
-from importlib import resources
 from pathlib import Path
 from typing import Any
 
-from kb import ChainError, EsecError, KnowledgeBase, Options, Reasoner, parse_chain
+from kb import ChainError, EsecError, KnowledgeBase, Options, Reasoner
 from kb.errors import Problem, RuleError
 from kb.facts import decision_facts
 from kb.knowledge import DEFAULT_ROOT, available_domains, domain_files
 from kb.priors import write_generated
 from kb.proof import tree_size as proof_size
 from kb.schema import SymbolTable
-
-EXAMPLE = "pick_and_place.json"
-
-
-def _read_document(path: str | None) -> tuple[Any, str]:
-    if path is None:
-        text = resources.files("kb").joinpath("examples", EXAMPLE).read_text()
-        return json.loads(text), f"(bundled example {EXAMPLE})"
-    file = Path(path)
-    if file.suffix.lower() in (".mp4", ".avi", ".webm", ".mkv"):
-        raise ChainError([Problem("FILE", "video input needs the perception pipeline, which is not built yet")])
-    try:
-        document = json.loads(file.read_text())
-    except FileNotFoundError as exc:
-        raise ChainError([Problem("FILE", f"{path}: no such file")]) from exc
-    except (json.JSONDecodeError, UnicodeDecodeError) as exc:
-        raise ChainError([Problem("FILE", f"{path} is not JSON: {exc}")]) from exc
-    if isinstance(document, dict) and document.get("format") == "detections/1":
-        raise ChainError([Problem("format",
-                                  "detections/1 input needs the perception pipeline, which is not built yet")])
-    return document, path
+from service.pipeline import PerceptionOptions, read_input
+from service.render import render_input
 
 
-def _load_chain(path: str | None, domain: str | None):
-    document, name = _read_document(path)
-    if domain is not None and isinstance(document, dict):
-        document = {**document, "domain": domain}
-    return parse_chain(document), name
+
+def _progress(done: int, total: int | None) -> None:
+    if sys.stderr.isatty():
+        print(f"\rperceiving: frame {done}" + (f" of {total}" if total else ""), end="", file=sys.stderr, flush=True)
+
+
+def _perception(args: argparse.Namespace) -> PerceptionOptions:
+    return PerceptionOptions(stride=args.stride, fps=args.fps, profile=Path(args.profile) if args.profile else None,
+                             hands=args.hands)
+
+
+def _load(args: argparse.Namespace):
+    source = read_input(args.file, _perception(args), getattr(args, "domain", None), progress=_progress)
+    if sys.stderr.isatty() and source.recording is not None:
+        print(file=sys.stderr)
+    return source
 
 
 def _instance(d: dict[str, Any]) -> str:
@@ -90,10 +81,37 @@ def render(decision: dict[str, Any], source: str) -> str:
 
 
 def cmd_infer(args: argparse.Namespace) -> int:
-    chain, source = _load_chain(args.file, args.domain)
+    source = _load(args)
     options = Options(horizon=args.horizon, rollout=args.rollout, top_k=args.top_k, explain=args.explain)
-    decision = Reasoner(KnowledgeBase.load(chain.domain, Path(args.kb))).decide(chain, options)
-    print(json.dumps(decision, indent=2) if args.json else render(decision, source))
+    decision = Reasoner(KnowledgeBase.load(source.chain.domain, Path(args.kb))).decide(source.chain, options)
+    if source.perceived:
+        decision["chain"] = source.document
+    print(json.dumps(decision, indent=2) if args.json else render(decision, source.name))
+    return 0
+
+
+def cmd_perceive(args: argparse.Namespace) -> int:
+    source = _load(args)
+    if not source.perceived:
+        raise ChainError([Problem("INPUT", "already an esec/1 event chain: nothing to perceive")])
+    text = json.dumps(source.document, indent=1)
+    if args.output in (None, "-"):
+        print(text)
+    else:
+        out = Path(args.output)
+        tmp = out.with_name(f".{out.name}.tmp")
+        tmp.write_text(text + "\n")
+        tmp.replace(out)
+        print(f"{source.name}: {len(source.document['objects'])} objects, {len(source.document['events'])} events "
+              f"-> {out}", file=sys.stderr)
+    return 0
+
+
+def cmd_render(args: argparse.Namespace) -> int:
+    written = render_input(args.file, Path(args.output), _perception(args), args.domain, Path(args.kb),
+                           Path(args.matrix) if args.matrix else None, progress=_progress)
+    for path in written:
+        print(f"wrote {path}", file=sys.stderr)
     return 0
 
 
@@ -121,7 +139,8 @@ def cmd_kb_check(args: argparse.Namespace) -> int:
 
 
 def cmd_kb_facts(args: argparse.Namespace) -> int:
-    chain, source = _load_chain(args.file, None)
+    loaded = _load(args)
+    chain, source = loaded.chain, loaded.name
     k = len(chain.events) - 1 if args.event is None else args.event
     if not 0 <= k < len(chain.events):
         raise ChainError([Problem("--event", f"k={k} is not an event of the chain (0..{len(chain.events) - 1})")])
@@ -138,13 +157,23 @@ def cmd_kb_priors(args: argparse.Namespace) -> int:
     return 0
 
 
+def _perception_arguments(p: argparse.ArgumentParser) -> None:
+    group = p.add_argument_group("perception (video and detections input)")
+    sampling = group.add_mutually_exclusive_group()
+    sampling.add_argument("--stride", type=int, help="keep every n-th frame")
+    sampling.add_argument("--fps", type=float, help="sample this many frames per second")
+    group.add_argument("--profile", help="category profile (JSON colour ranges) for the object segmenter")
+    group.add_argument("--hands", action=argparse.BooleanOptionalAction, default=True,
+                       help="detect hands with MediaPipe (default: on)")
+
+
 def parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="esec-lam", description="eSEC-LAM: manipulation understanding over event chains")
     p.add_argument("--kb", default=str(DEFAULT_ROOT), help="knowledge base root (rules/ and domains/)")
     sub = p.add_subparsers(dest="command", required=True)
 
     infer = sub.add_parser("infer", help="decide current, next and the rollout for an event chain")
-    infer.add_argument("file", nargs="?", help="esec/1 JSON (default: the bundled example)")
+    infer.add_argument("file", nargs="?", help="a video, detections JSON or esec/1 JSON (default: the bundled example)")
     infer.add_argument("--domain", help="override the document's domain")
     infer.add_argument("--horizon", type=int, default=3)
     infer.add_argument("--rollout", choices=["greedy", "joint"], default="greedy")
@@ -152,7 +181,23 @@ def parser() -> argparse.ArgumentParser:
     infer.add_argument("--json", action="store_true", help="print the CONTRACT section 3 response only")
     infer.add_argument("--explain", action=argparse.BooleanOptionalAction, default=True,
                        help="add the explanation: proof trees, saliency trace, text (default: on)")
+    _perception_arguments(infer)
     infer.set_defaults(run=cmd_infer)
+
+    perceive = sub.add_parser("perceive", help="video or detections -> esec/1 event chain")
+    perceive.add_argument("file", help="a video (mp4, avi, webm, mkv) or detections JSON")
+    perceive.add_argument("-o", "--output", help="where to write the chain (default: standard output)")
+    perceive.add_argument("--domain", help="the chain's domain (default: kitchen, or the detections' own)")
+    _perception_arguments(perceive)
+    perceive.set_defaults(run=cmd_perceive)
+
+    draw = sub.add_parser("render", help="draw boxes, tracks, keypoints, relations and primitives on the video")
+    draw.add_argument("file", help="a video")
+    draw.add_argument("-o", "--output", required=True, help="the annotated video (mp4, avi, mkv, webm)")
+    draw.add_argument("--matrix", help="also write the eSEC matrix as a PNG here")
+    draw.add_argument("--domain")
+    _perception_arguments(draw)
+    draw.set_defaults(run=cmd_render)
 
     kb = sub.add_parser("kb", help="knowledge base tools").add_subparsers(dest="kb_command", required=True)
     check = kb.add_parser("check", help="parse and validate .lp rule files")
@@ -160,6 +205,7 @@ def parser() -> argparse.ArgumentParser:
     check.set_defaults(run=cmd_kb_check)
     facts = kb.add_parser("facts", help="write the ASP facts of an event chain's decision")
     facts.add_argument("file")
+    _perception_arguments(facts)
     facts.add_argument("--event", type=int, help="event k (default: the last)")
     facts.set_defaults(run=cmd_kb_facts)
     priors = kb.add_parser("priors", help="regenerate the data-derived rule files")

@@ -45,7 +45,8 @@ def test_infer_json_is_the_response_only(capsys, tmp_path):
 @pytest.mark.parametrize(("content", "message"), [
     ("{", "is not JSON"),
     ('{"format": "esec/1", "objects": [], "events": []}', "error: objects: List should have at least 1 item"),
-    ('{"format": "detections/1", "frames": []}', "detections/1 input needs the perception pipeline"),
+    ('{"format": "detections/1", "frames": []}', "error: width: Field required"),
+    ('{"format": "detections/1", "width": 64, "height": 48, "frames": []}', "error: frames: no frames to perceive"),
 ])
 def test_infer_bad_input_exits_2_naming_the_problem(capsys, tmp_path, content, message):
     path = tmp_path / "bad.json"

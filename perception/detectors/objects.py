@@ -1,0 +1,92 @@
+"""Objects by classical segmentation: colour profiles where configured, motion otherwise.
+
+With a *category profile* (category -> HSV ranges), each category is found by thresholding
+in HSV, cleaning the mask morphologically and taking the external contours: it finds
+objects whether they move or not, and names them. Without one, the moving foreground of a
+MOG2 background model (OpenCV's Gaussian-mixture subtractor, learning the background
+over the first frames) gives category ``object``: objects that never move are background
+and are not found; a profile is the way to name and find them.
+
+Confidence: the share of the contour's box that the mask fills, scaled into [0.5, 1]
+(a solid blob is more likely one object than a ragged one). Regions smaller than
+`min_area` of the frame are dropped. All sizes are fractions of the frame, so a profile
+works at any resolution.
+"""
+
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import cv2
+import numpy as np
+
+from kb.errors import ChainError, Problem
+from perception.detections import Detections
+
+HSV = tuple[int, int, int]
+
+
+@dataclass(frozen=True)
+class ColourRange:
+    low: HSV     # OpenCV HSV: hue 0..179, saturation and value 0..255
+    high: HSV
+
+
+@dataclass(frozen=True)
+class Profile:
+    """category -> the HSV ranges its pixels fall in (a union), plus how many to expect."""
+
+    ranges: dict[str, tuple[ColourRange, ...]]
+    max_per_category: dict[str, int] = field(default_factory=dict)
+
+    @classmethod
+    def read(cls, path: str | Path) -> Profile:
+        """A JSON profile: {"cup": {"hsv": [[[100, 120, 60], [130, 255, 255]]], "max": 1}, ...}."""
+        try:
+            data = json.loads(Path(path).read_text())
+            ranges = {name: tuple(ColourRange(tuple(lo), tuple(hi)) for lo, hi in spec["hsv"])
+                      for name, spec in data.items()}
+            return cls(ranges, {name: int(spec["max"]) for name, spec in data.items() if "max" in spec})
+        except (OSError, ValueError, KeyError, TypeError) as exc:
+            raise ChainError([Problem(str(path), f"not a category profile ({exc})")]) from exc
+
+
+class ObjectSegmenter:
+    def __init__(self, profile: Profile | None = None, min_area: float = 0.002, history: int = 60):
+        self.profile = profile
+        self.min_area = min_area
+        self.subtractor = None if profile else cv2.createBackgroundSubtractorMOG2(history=history,
+                                                                                  detectShadows=False)
+
+    def detect(self, frame_bgr: np.ndarray, timestamp_ms: int | None = None) -> Detections:
+        h, w = frame_bgr.shape[:2]
+        kernel = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (max(3, w // 160) | 1,) * 2)
+        if self.profile is None:
+            foreground = self.subtractor.apply(frame_bgr)
+            masks = {"object": (cv2.morphologyEx(foreground, cv2.MORPH_OPEN, kernel) > 0)}
+        else:
+            hsv = cv2.cvtColor(frame_bgr, cv2.COLOR_BGR2HSV)
+            masks = {}
+            for name, ranges in self.profile.ranges.items():
+                mask = np.zeros((h, w), np.uint8)
+                for r in ranges:
+                    mask |= cv2.inRange(hsv, np.array(r.low, np.uint8), np.array(r.high, np.uint8))
+                mask = cv2.morphologyEx(cv2.morphologyEx(mask, cv2.MORPH_OPEN, kernel), cv2.MORPH_CLOSE, kernel)
+                masks[name] = mask > 0
+        boxes, scores, names, regions = [], [], [], []
+        for name, mask in masks.items():
+            count, labels, stats, _ = cv2.connectedComponentsWithStats(mask.astype(np.uint8), connectivity=8)
+            found = [i for i in range(1, count) if stats[i, cv2.CC_STAT_AREA] >= self.min_area * w * h]
+            found.sort(key=lambda i: -stats[i, cv2.CC_STAT_AREA])
+            limit = self.profile.max_per_category.get(name) if self.profile else None
+            for i in found[:limit]:
+                x, y, bw, bh, area = stats[i]
+                boxes.append([x, y, x + bw, y + bh])
+                scores.append(0.5 + 0.5 * area / max(1, bw * bh))
+                names.append(name)
+                regions.append(labels == i)
+        if not boxes:
+            return Detections.empty()
+        return Detections(np.array(boxes, np.float32), np.array(scores), np.array(names), mask=np.stack(regions))

@@ -1,0 +1,51 @@
+"""The perception pipeline end to end: video or detections -> tracks -> relations -> esec/1.
+
+    chain = perceive(recording)                                 # replayed detections
+    recording = detect_video("clip.mp4", detector, fps=15)      # a video through detectors
+    chain = perceive(recording)
+
+`perceive` returns an esec/1 document (a dict) whose events keep their `frame` and `time`,
+ready for `kb.parse_chain` and the reasoner.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any
+
+from perception.config import DEFAULT_CONFIG, PerceptionConfig
+from perception.detections import Frame, Recording
+from perception.detectors import Detector
+from perception.events import event_chain
+from perception.relations import extract
+from perception.tracking import build_tracks
+from perception.video import Video
+
+Progress = Callable[[int, int | None], None]  # (frames done, frames in all or None)
+
+
+def perceive(recording: Recording, config: PerceptionConfig = DEFAULT_CONFIG) -> dict[str, Any]:
+    """The esec/1 event chain of a recording of detections."""
+    if not recording.frames:
+        from kb.errors import ChainError, Problem
+        raise ChainError([Problem("frames", "no frames to perceive")])
+    tracks = build_tracks(recording, config)
+    if not tracks.ids:
+        from kb.errors import ChainError, Problem
+        raise ChainError([Problem("frames", "nothing was detected in any frame")])
+    return event_chain(tracks, extract(tracks, config), config, recording.domain)
+
+
+def detect_video(path: str | Path, detector: Detector, *, stride: int | None = None, fps: float | None = None,
+                 domain: str = "kitchen", progress: Progress | None = None) -> Recording:
+    """Run ``detector`` on the sampled frames of a video."""
+    with Video.open(path) as video:
+        frames = []
+        total = video.frame_count
+        for index, time, image in video.frames(stride=stride, fps=fps):
+            frames.append(Frame(index, detector.detect(image, round(time * 1000)), time))
+            if progress is not None:
+                progress(index + 1, total)
+        sampled = video.fps if fps is None and stride is None else (fps or video.fps / (stride or 1))
+        return Recording(video.width, video.height, frames, min(sampled, video.fps), domain)

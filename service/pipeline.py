@@ -1,0 +1,118 @@
+"""The whole pipeline composed: any input (video, detections, event chain) -> esec/1 -> decision.
+
+The CLI and the HTTP service both call this; neither holds pipeline logic of its own.
+
+    source = read_input("clip.mp4", PerceptionOptions(fps=15))
+    decision = Reasoner(kb).decide(source.chain, Options(explain=True))
+"""
+
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass, field
+from importlib import resources
+from pathlib import Path
+from typing import Any
+
+from kb import EventChain, parse_chain
+from kb.errors import ChainError, Problem
+from perception.config import DEFAULT_CONFIG, PerceptionConfig
+from perception.detections import Recording
+from perception.detectors import Detector, Stack
+from perception.detectors.objects import ObjectSegmenter, Profile
+from perception.formats import read_detections
+from perception.pipeline import Progress, detect_video, perceive
+from perception.video import SUFFIXES
+
+EXAMPLE_CHAIN = "pick_and_place.json"
+EXAMPLE_CLIP = "pick_and_place.mp4"
+
+
+@dataclass(frozen=True)
+class PerceptionOptions:
+    stride: int | None = None
+    fps: float | None = None
+    profile: Path | None = None       # a category profile for the object segmenter
+    hands: bool = True                # the MediaPipe hand landmarker
+    config: PerceptionConfig = field(default=DEFAULT_CONFIG)
+    #: options for replayed formats (width/height for COCO results, video_id for Something-Else)
+    replay: dict[str, Any] = field(default_factory=dict)
+
+
+@dataclass
+class Source:
+    """An input read to the point of an event chain."""
+
+    chain: EventChain
+    document: dict[str, Any]                # the esec/1 document (for `chain` in responses)
+    name: str
+    recording: Recording | None = None      # the detections, for video and detections inputs
+    perceived: bool = False
+
+
+DEFAULT_OPTIONS = PerceptionOptions()
+
+
+def example_clip() -> Path:
+    return Path(str(resources.files("perception").joinpath("examples", EXAMPLE_CLIP)))
+
+
+def default_detector(options: PerceptionOptions, video: Path) -> Detector:
+    """Hands (MediaPipe) and objects (the colour profile given, the clip's own where it ships
+    one as NAME.profile.json beside it, else motion)."""
+    profile = options.profile or (video.with_suffix(".profile.json") if video.with_suffix(".profile.json").is_file()
+                                  else None)
+    detectors: list[Detector] = []
+    if options.hands:
+        from perception.detectors.hands import HandDetector
+        detectors.append(HandDetector())
+    detectors.append(ObjectSegmenter(Profile.read(profile) if profile else None))
+    return Stack(detectors)
+
+
+def read_input(path: str | Path | None, options: PerceptionOptions = DEFAULT_OPTIONS, domain: str | None = None,
+               detector: Detector | None = None, progress: Progress | None = None) -> Source:
+    """Read a file of any supported kind (None: the bundled example chain)."""
+    if path is None:
+        text = resources.files("kb").joinpath("examples", EXAMPLE_CHAIN).read_text()
+        return _from_document(json.loads(text), f"(bundled example {EXAMPLE_CHAIN})", domain)
+    file = Path(path)
+    if not file.is_file():
+        raise ChainError([Problem("FILE", f"{path}: no such file")])
+    if file.suffix.lower() in SUFFIXES:
+        detector = detector or default_detector(options, file)
+        try:
+            recording = detect_video(file, detector, stride=options.stride, fps=options.fps,
+                                     domain=domain or "kitchen", progress=progress)
+        finally:
+            close = getattr(detector, "close", None)
+            if close is not None:
+                close()
+        return _perceived(recording, str(path), options, domain)
+    try:
+        document = json.loads(file.read_text())
+    except (json.JSONDecodeError, UnicodeDecodeError) as exc:
+        raise ChainError([Problem("FILE", f"{path} is not JSON: {exc}")]) from exc
+    return read_document(document, str(path), options, domain)
+
+
+def read_document(document: Any, name: str, options: PerceptionOptions = DEFAULT_OPTIONS,
+                  domain: str | None = None) -> Source:
+    """An already decoded JSON input: an esec/1 chain, or detections in any replayed format."""
+    if isinstance(document, dict) and document.get("format") == "esec/1":
+        return _from_document(document, name, domain)
+    recording = read_detections(document, **options.replay)
+    return _perceived(recording, name, options, domain)
+
+
+def _perceived(recording: Recording, name: str, options: PerceptionOptions, domain: str | None) -> Source:
+    if domain is not None:
+        recording.domain = domain
+    document = perceive(recording, options.config)
+    return Source(parse_chain(document), document, name, recording, perceived=True)
+
+
+def _from_document(document: Any, name: str, domain: str | None) -> Source:
+    if domain is not None and isinstance(document, dict):
+        document = {**document, "domain": domain}
+    return Source(parse_chain(document), document, name)
