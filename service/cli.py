@@ -28,7 +28,6 @@ from service.pipeline import PerceptionOptions, read_input
 from service.render import render_input
 
 
-
 def _progress(done: int, total: int | None) -> None:
     if sys.stderr.isatty():
         print(f"\rperceiving: frame {done}" + (f" of {total}" if total else ""), end="", file=sys.stderr, flush=True)

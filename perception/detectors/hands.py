@@ -2,16 +2,15 @@
 
 The model bundle is built once by ``python -m perception.detectors.hand_model`` (that module says why it is
 built rather than downloaded). mediapipe is imported only when a HandDetector is made, so this module imports
-without it. It is installed as ``pip install --no-deps 'mediapipe>=1.2,<1.3'`` plus ``pip install certifi
-matplotlib``: the wheel declares opencv-contrib-python, a second OpenCV that would shadow
-opencv-python-headless, and sounddevice, used by the audio tasks only; ``mediapipe.tasks.python.vision``
-imports certifi and matplotlib, and nothing else outside numpy.
+without it. Install it as ``pip install --no-deps 'mediapipe>=1.2,<1.3'`` plus ``pip install certifi
+matplotlib``: its wheel declares opencv-contrib-python, a second OpenCV that would shadow
+opencv-python-headless, and sounddevice, absl-py and flatbuffers, which the hand landmarker never imports;
+what ``mediapipe.tasks.python.vision`` does import is numpy, cv2 (the headless OpenCV), certifi and matplotlib.
 
-The landmarker runs in VIDEO mode: a hand found in one frame is followed into the next from its landmarks, so
-hands that close around an object, which the palm detector misses, stay found, and when ``max_hands`` hands
-are followed the palm detector is skipped (21 instead of 26 ms a 640x480 frame for 2 of 2 hands on 2 Xeon
-cores). The price is that a detector is stateful: use one per video, frames in order, with increasing
-timestamps.
+The landmarker runs in VIDEO mode: a hand found in one frame is followed into the next from its landmarks
+rather than searched for again, and once ``max_hands`` hands are followed the palm detector is skipped (two
+hands in a 640x480 frame: 17 ms in VIDEO mode, 29 ms in IMAGE mode, on 2 Xeon cores). The price is state:
+use one detector per video, frames in order, with increasing timestamps.
 """
 
 from __future__ import annotations

@@ -22,20 +22,25 @@ from collections.abc import Sequence
 from typing import Annotated, Any
 
 import numpy as np
-from pydantic import BaseModel, ConfigDict, Field, NonNegativeInt, field_validator
+from pydantic import Field, NonNegativeInt, field_validator
 
 from kb.errors import ChainError, Problem
 from kb.vocabulary import DEFAULT_DOMAIN
 from perception.detections import Frame, Recording
-from perception.formats.detections_json import Coordinate, Rle, Score, decode_mask, detections_of, load, validate
+from perception.formats.detections_json import (
+    Coordinate,
+    Lenient,
+    Rle,
+    Score,
+    decode_mask,
+    detections_of,
+    load,
+    validate,
+)
 from perception.formats.masks import polygons_to_mask
 
 
-class _Lenient(BaseModel):
-    model_config = ConfigDict(extra="ignore", frozen=True)
-
-
-class Result(_Lenient):
+class Result(Lenient):
     image_id: NonNegativeInt
     category_id: int
     bbox: list[Coordinate]
@@ -53,11 +58,11 @@ class Result(_Lenient):
         return bbox
 
 
-class Image(_Lenient):
+class Image(Lenient):
     id: int
 
 
-class Category(_Lenient):
+class Category(Lenient):
     id: int
     name: Annotated[str, Field(min_length=1)]
 

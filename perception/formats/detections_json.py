@@ -102,6 +102,12 @@ class _Strict(BaseModel):
     model_config = ConfigDict(extra="forbid", frozen=True)
 
 
+class Lenient(BaseModel):
+    """Base of the dataset formats' models: their fields beyond those read are ignored, not refused."""
+
+    model_config = ConfigDict(extra="ignore", frozen=True)
+
+
 Score = Annotated[float, Field(ge=0.0, le=1.0)]
 Coordinate = Annotated[float, Field(allow_inf_nan=False)]
 
@@ -165,7 +171,7 @@ def decode_mask(rle: Rle, height: int, width: int, where: str, problems: list[Pr
     """The mask of ``rle`` for a ``height`` x ``width`` image, or None with the reason added to ``problems``."""
     if list(rle.size) != [height, width]:
         problems.append(Problem(f"{where}.size",
-                                f"must equal [height, width] = [{height}, {width}], got {list(rle.size)}"))
+                                f"size must equal [height, width] = [{height}, {width}], got {list(rle.size)}"))
         return None
     try:
         return rle_decode(rle.model_dump())
