@@ -10,6 +10,12 @@ A track that misses frames keeps its id for up to `max_gap` seconds; the frames 
 get the linearly interpolated box with half the score, so motion windows stay intact and
 the relations there carry less confidence. Detections that arrive with track ids (replayed
 detectors, datasets) keep them: association is skipped.
+
+Why not OpenCV's trackers: opencv-python-headless 5.x has no CSRT or KCF (they live in
+contrib); MIL remains, but it follows one object per instance at several ms a frame and
+drifts without re-detection; Nano, Vit and DaSiamRPN need model files from a download.
+Every frame is detected anyway, so tracking by detection with an optimal assignment is
+both cheaper and exact where detections are.
 """
 
 from __future__ import annotations

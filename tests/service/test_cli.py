@@ -105,3 +105,69 @@ def test_kb_check_applies_the_library_limits_to_an_overlay_folder(capsys, tmp_pa
                                        "pre(float, contact, 1, 2, t).\n")
     code, _, err = run(capsys, "kb", "check", str(tmp_path))
     assert code == 1 and "primitive float: its conditions must relate at least two pairs" in err
+
+
+# ---- perception from the command line ---------------------------------------------------------
+
+CARTOON_PROFILE = {"hand": {"hsv": [[[5, 60, 190], [20, 130, 255]]], "max": 1},
+                   "cup": {"hsv": [[[100, 180, 90], [115, 240, 200]]], "max": 1},
+                   "table": {"hsv": [[[10, 135, 130], [20, 185, 190]]], "max": 1}}
+
+
+@pytest.fixture(scope="module")
+def cartoon(tmp_path_factory):
+    from perception.scenes import Scene
+    from perception.video import write_video
+    folder = tmp_path_factory.mktemp("clip")
+    scene = Scene(320, 240)
+    video = write_video(folder / "scene.avi", (scene.render(i / scene.fps) for i in range(scene.frame_count)),
+                        scene.fps)
+    profile = folder / "cartoon.profile.json"
+    profile.write_text(json.dumps(CARTOON_PROFILE))
+    return video, profile
+
+
+def test_perceive_writes_the_chain_and_infer_reads_video(capsys, cartoon, tmp_path):
+    video, profile = cartoon
+    out = tmp_path / "chain.json"
+    code, _, err = run(capsys, "perceive", str(video), "-o", str(out), "--no-hands", "--profile", str(profile))
+    assert code == 0 and "-> " in err
+    chain = json.loads(out.read_text())
+    assert chain["format"] == "esec/1" and {o["id"] for o in chain["objects"]} == {"hand_1", "cup_1", "table_1"}
+    code, out_text, _ = run(capsys, "infer", str(video), "--json", "--no-hands", "--profile", str(profile))
+    response = json.loads(out_text)
+    assert code == 0 and response["chain"]["events"] and response["explanation"]["text"]
+    assert [s["primitive"] for s in response["segments"] if s["primitive"] != "idle"][:3] == \
+        ["approach", "grasp", "lift"]
+
+
+def test_infer_detections_json(capsys, tmp_path):
+    from perception.formats import write_detections_json
+    from perception.scenes import Scene
+    path = tmp_path / "detections.json"
+    path.write_text(json.dumps(write_detections_json(Scene().recording())))
+    code, out, _ = run(capsys, "infer", str(path), "--json", "--no-explain")
+    assert code == 0 and json.loads(out)["chain"]["objects"]
+
+
+def test_render_draws_the_video_and_the_matrix(capsys, cartoon, tmp_path):
+    import cv2
+
+    from perception.video import Video
+    video, profile = cartoon
+    out, matrix = tmp_path / "annotated.mp4", tmp_path / "matrix.png"
+    code, _, err = run(capsys, "render", str(video), "-o", str(out), "--matrix", str(matrix), "--no-hands",
+                       "--profile", str(profile))
+    assert code == 0 and f"wrote {out}" in err
+    with Video.open(out) as annotated, Video.open(video) as source:
+        assert (annotated.width, annotated.height) == (320, 240)
+        assert sum(1 for _ in annotated.frames()) == sum(1 for _ in source.frames())
+    picture = cv2.imread(str(matrix))
+    assert picture is not None and picture.shape[0] > 100 and picture.shape[1] > 300
+
+
+def test_a_corrupt_video_exits_2_naming_the_file(capsys, tmp_path):
+    path = tmp_path / "broken.mp4"
+    path.write_bytes(b"\x00" * 1000)
+    code, out, err = run(capsys, "infer", str(path), "--no-hands")
+    assert code == 2 and out == "" and "broken.mp4: not a decodable video" in err
