@@ -4,11 +4,15 @@ Used for the bundled example clip (scripts/make_example_clip.py renders it), the
 the benchmarks. Geometry is given at 640x480 and scaled to any size, so the same scene
 can be made at 320x240 or 1280x960; `detections()` gives the ground-truth boxes (and
 masks) that a perfect detector would return, `render()` draws a frame of it.
+
+The hand is drawn as a cartoon (a skin-coloured ellipse), or, given a `hand_sprite` (a real
+photo of a hand cut out by `hand_sprite()`), as that photo: a real hand detector finds no hand
+in an ellipse, so the clip that is run through the whole pipeline uses the photo.
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import cv2
 import numpy as np
@@ -35,6 +39,11 @@ KEYS: list[tuple[float, tuple[float, float], bool]] = [
     (7.2, (60.0, 150.0), False),    # retreat
     (7.8, (60.0, 150.0), False),
 ]
+#: The hand sprite's width in hand-box widths. MediaPipe's box (the 21 keypoints' extent padded by 10%) comes
+#: out ~1.2 sprite widths wide, reaching left past the wrist (the wrist keypoint lies at the cut), so a
+#: narrower sprite would match the box better (0.9: IoU 0.88 against 0.84 at 1.0); but below ~0.97 the palm
+#: detector does not find the hand at rest on the wall (a 60 px hand in 640 px), and the first 0.7 s are lost.
+SPRITE_SCALE = 1.0
 PHASES = [("idle", 0.0), ("approach", 0.6), ("grasp", 1.8), ("lift", 2.4), ("move", 3.2), ("place", 4.4),
           ("release", 5.6), ("retreat", 6.0), ("idle", 7.2)]
 
@@ -44,6 +53,8 @@ class Scene:
     width: int = BASE_W
     height: int = BASE_H
     fps: float = 30.0
+    #: BGRA photo of a hand, fingers pointing right (see `hand_sprite`); None draws the cartoon hand
+    hand_sprite: np.ndarray | None = field(default=None, compare=False, repr=False)
 
     @property
     def duration(self) -> float:
@@ -105,7 +116,7 @@ class Scene:
         return Recording(self.width, self.height, frames, self.fps, domain)
 
     def render(self, t: float) -> np.ndarray:
-        """A BGR frame: a wooden table, a blue cup, a skin-coloured hand (with fingers)."""
+        """A BGR frame: a wooden table, a blue cup, and a skin-coloured cartoon hand or the hand sprite."""
         img = np.full((self.height, self.width, 3), (235, 232, 228), np.uint8)  # a pale wall
         boxes = self.state(t)
         x1, y1, x2, y2 = np.round(boxes["table"]).astype(int)
@@ -113,7 +124,61 @@ class Scene:
         x1, y1, x2, y2 = np.round(boxes["cup"]).astype(int)
         img[y1:y2, x1:x2] = (170, 90, 30)
         cv2.rectangle(img, (x1, y1), (x2 - 1, y2 - 1), (120, 60, 20), max(1, self.width // 320))
+        if self.hand_sprite is not None:
+            _paste_hand(img, self.hand_sprite, boxes["hand"])
+            return img
         x1, y1, x2, y2 = np.round(boxes["hand"]).astype(int)
         skin = (140, 170, 225)
         cv2.ellipse(img, ((x1 + x2) // 2, (y1 + y2) // 2), ((x2 - x1) // 2, (y2 - y1) // 2), 0, 0, 360, skin, -1)
         return img
+
+
+def hand_sprite(photo_bgr: np.ndarray, min_saturation: int = 30) -> np.ndarray:
+    """The hand in a photo of a hand on a pale, unsaturated surface, cut out as a BGRA image cropped to it.
+
+    Skin is told from a grey or white table by its saturation and reddish hue, which needs no model and
+    gives the same mask on every machine (GrabCut would depend on OpenCV's random state). The largest
+    skin region is the hand; its holes (pale spots on the palm) are filled. The mask is eroded a
+    little so that no rim of the table's colour is carried along the outline onto another background.
+    The sprite must show the fingers pointing right, the hand cut at the wrist on the left.
+    """
+    hsv = cv2.cvtColor(photo_bgr, cv2.COLOR_BGR2HSV)
+    hue, sat, val = (hsv[..., i] for i in range(3))
+    skin = ((sat > min_saturation) & ((hue < 25) | (hue > 170)) & (val > 90)).astype(np.uint8)
+    size = max(3, round(min(photo_bgr.shape[:2]) / 70)) | 1
+    kernel = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (size, size))
+    skin = cv2.morphologyEx(cv2.morphologyEx(skin, cv2.MORPH_OPEN, kernel), cv2.MORPH_CLOSE, kernel)
+    count, labels, stats, _ = cv2.connectedComponentsWithStats(skin, connectivity=8)
+    if count < 2:
+        raise ValueError("no skin-coloured region in the photo: not a hand on a pale surface")
+    largest = 1 + int(np.argmax(stats[1:, cv2.CC_STAT_AREA]))
+    contours, _ = cv2.findContours((labels == largest).astype(np.uint8), cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_NONE)
+    mask = cv2.drawContours(np.zeros(skin.shape, np.uint8), contours, -1, 255, cv2.FILLED)
+    mask = cv2.erode(mask, cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (3, 3)))
+    x, y, w, h = cv2.boundingRect(mask)
+    return np.dstack([photo_bgr, mask])[y:y + h, x:x + w].copy()
+
+
+def _paste_hand(img: np.ndarray, sprite: np.ndarray, box: np.ndarray) -> None:
+    """Blend the sprite into img (in place): SPRITE_SCALE box widths wide, fingertips at the box's right edge.
+
+    Aligning the fingertips with the box's right edge makes the fingers touch the cup exactly when the
+    scene's hand box touches the cup's box (the cup is always on the hand's right); the sprite is centred
+    on the box vertically. Colour is premultiplied by alpha before shrinking, so the anti-aliased outline
+    blends with the frame's background rather than with the photo's.
+    """
+    box_w = float(box[2] - box[0])
+    sw = max(1, round(box_w * SPRITE_SCALE))
+    sh = max(1, round(sw * sprite.shape[0] / sprite.shape[1]))
+    alpha = sprite[..., 3:].astype(np.float32) / 255.0
+    premultiplied = np.dstack([sprite[..., :3].astype(np.float32) * alpha, alpha])
+    small = cv2.resize(premultiplied, (sw, sh), interpolation=cv2.INTER_AREA)
+    x1 = round(float(box[2])) - sw
+    y1 = round(float(box[1] + box[3]) / 2 - sh / 2)
+    h, w = img.shape[:2]
+    xa, ya, xb, yb = max(x1, 0), max(y1, 0), min(x1 + sw, w), min(y1 + sh, h)
+    if xb <= xa or yb <= ya:
+        return
+    part = small[ya - y1:yb - y1, xa - x1:xb - x1]
+    under = img[ya:yb, xa:xb].astype(np.float32)
+    img[ya:yb, xa:xb] = np.clip(np.round(under * (1.0 - part[..., 3:]) + part[..., :3]), 0, 255).astype(np.uint8)
