@@ -80,6 +80,8 @@ def render(decision: dict[str, Any], source: str) -> str:
 
 
 def cmd_infer(args: argparse.Namespace) -> int:
+    if args.domain is not None:  # before any perception: a wrong name fails at once
+        domain_files(args.domain, Path(args.kb))
     source = _load(args)
     options = Options(horizon=args.horizon, rollout=args.rollout, top_k=args.top_k, explain=args.explain)
     decision = Reasoner(KnowledgeBase.load(source.chain.domain, Path(args.kb))).decide(source.chain, options)

@@ -70,13 +70,17 @@ def default_detector(options: PerceptionOptions, video: Path) -> Detector:
     return Stack(detectors)
 
 
+def example_chain() -> Source:
+    """The bundled example event chain (kb/examples), for use without perception."""
+    text = resources.files("kb").joinpath("examples", EXAMPLE_CHAIN).read_text()
+    return _from_document(json.loads(text), f"(bundled example {EXAMPLE_CHAIN})", None)
+
+
 def read_input(path: str | Path | None, options: PerceptionOptions = DEFAULT_OPTIONS, domain: str | None = None,
                detector: Detector | None = None, progress: Progress | None = None) -> Source:
-    """Read a file of any supported kind (None: the bundled example chain)."""
-    if path is None:
-        text = resources.files("kb").joinpath("examples", EXAMPLE_CHAIN).read_text()
-        return _from_document(json.loads(text), f"(bundled example {EXAMPLE_CHAIN})", domain)
-    file = Path(path)
+    """Read a file of any supported kind (None: the bundled example clip)."""
+    file = example_clip() if path is None else Path(path)
+    name = f"(bundled example {EXAMPLE_CLIP})" if path is None else str(path)
     if not file.is_file():
         raise ChainError([Problem("FILE", f"{path}: no such file")])
     if file.suffix.lower() in SUFFIXES:
@@ -88,7 +92,7 @@ def read_input(path: str | Path | None, options: PerceptionOptions = DEFAULT_OPT
             close = getattr(detector, "close", None)
             if close is not None:
                 close()
-        return _perceived(recording, str(path), options, domain)
+        return _perceived(recording, name, options, domain)
     try:
         document = json.loads(file.read_text())
     except (json.JSONDecodeError, UnicodeDecodeError) as exc:

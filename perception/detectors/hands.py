@@ -15,6 +15,9 @@ use one detector per video, frames in order, with increasing timestamps.
 
 from __future__ import annotations
 
+import contextlib
+import os
+from collections.abc import Iterator
 from pathlib import Path
 
 import numpy as np
@@ -22,6 +25,25 @@ import numpy as np
 from kb.errors import PerceptionError
 from perception.detections import HAND, Detections
 from perception.detectors.hand_model import default_bundle_path
+
+
+@contextlib.contextmanager
+def _native_stderr_silenced() -> Iterator[None]:
+    """LiteRT logs a dozen INFO lines to the process's stderr when a graph starts and stops, and
+    no environment variable quiets them; the C-level stderr goes to /dev/null meanwhile."""
+    try:
+        saved = os.dup(2)
+    except OSError:  # no usable stderr: nothing to silence
+        yield
+        return
+    try:
+        with open(os.devnull, "wb") as null:
+            os.dup2(null.fileno(), 2)
+            yield
+    finally:
+        os.dup2(saved, 2)
+        os.close(saved)
+
 
 KEYPOINTS = 21
 BOX_PADDING = 0.1  # a box is the keypoints' extent grown by this fraction of its size on each side
@@ -55,7 +77,8 @@ class HandDetector:
             min_hand_detection_confidence=min_confidence, min_hand_presence_confidence=min_confidence,
             min_tracking_confidence=min_confidence)
         try:
-            self._landmarker = vision.HandLandmarker.create_from_options(options)
+            with _native_stderr_silenced():
+                self._landmarker = vision.HandLandmarker.create_from_options(options)
         except (OSError, RuntimeError, ValueError) as exc:
             raise PerceptionError(f"cannot load the hand landmarker bundle {path}: {exc}; "
                                   f"rebuild it with: {BUILD} --dest {path}") from exc
@@ -83,7 +106,11 @@ class HandDetector:
         # mediapipe copies from the array's data pointer, so the RGB view must be made contiguous.
         image = self._image(self._srgb, np.ascontiguousarray(frame[:, :, ::-1]))
         try:
-            result = self._landmarker.detect_for_video(image, timestamp)
+            if self._last_timestamp < 0:  # the first frames log the graph's start-up warnings
+                with _native_stderr_silenced():
+                    result = self._landmarker.detect_for_video(image, timestamp)
+            else:
+                result = self._landmarker.detect_for_video(image, timestamp)
         except (RuntimeError, ValueError) as exc:
             raise PerceptionError(f"hand landmarker failed on a {frame.shape} frame: {exc}") from exc
         self._last_timestamp = timestamp
@@ -92,7 +119,8 @@ class HandDetector:
     def close(self) -> None:
         """Release the MediaPipe graph; the detector cannot be used afterwards."""
         if self._landmarker is not None:
-            self._landmarker.close()
+            with _native_stderr_silenced():
+                self._landmarker.close()
             self._landmarker = None
 
     def __enter__(self) -> HandDetector:

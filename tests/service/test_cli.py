@@ -20,8 +20,22 @@ def run(capsys, *argv: str) -> tuple[int, str, str]:
     return code, out.out, out.err
 
 
-def test_infer_bundled_example(capsys):
+def test_infer_bundled_example_clip(capsys):
+    """The README's main job: the bundled clip through MediaPipe hands and the colour profile."""
+    pytest.importorskip("mediapipe")
+    from perception.detectors.hand_model import default_bundle_path
+    if not default_bundle_path().is_file():
+        pytest.skip("the hand landmarker bundle is not built")
     code, out, _ = run(capsys, "infer")
+    assert code == 0 and "(bundled example pick_and_place.mp4)" in out
+    for part in ("approach(hand_1, cup_1)", "grasp(hand_1, cup_1)", "lift(hand_1, cup_1, table_1)",
+                 "place(hand_1, cup_1, table_1)", "release(hand_1, cup_1)", "retreat(hand_1, cup_1)"):
+        assert part in out.split("segments")[1]
+    assert "explanation      : " in out
+
+
+def test_infer_bundled_example_chain(capsys):
+    code, out, _ = run(capsys, "infer", str(DEFAULT_ROOT / "examples" / "pick_and_place.json"))
     assert code == 0
     assert "current  (k=6): retreat(hand, cup)" in out
     assert "segments" in out and "[1..1] grasp(hand, cup)" in out
@@ -94,7 +108,8 @@ def test_kb_facts_rejects_a_missing_event(capsys, tmp_path):
 
 
 def test_console_script_entry_point():
-    out = subprocess.run([sys.executable, "-m", "service.cli", "infer", "--json", "--horizon", "1"],
+    example = str(DEFAULT_ROOT / "examples" / "pick_and_place.json")
+    out = subprocess.run([sys.executable, "-m", "service.cli", "infer", example, "--json", "--horizon", "1"],
                          capture_output=True, text=True, cwd=REPO, timeout=120)
     assert out.returncode == 0, out.stderr
     assert json.loads(out.stdout)["current"]["primitive"] == "retreat"
