@@ -23,7 +23,7 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 
-from perception.detections import Frame, Recording
+from perception.detections import Detections, Frame, Recording
 from perception.detectors.objects import ColourRange, ObjectSegmenter, Profile
 from perception.events import event_chain
 from perception.relations import extract
@@ -101,22 +101,32 @@ def main() -> None:
         return Recording(640, 480, [Frame(i, detector.detect(f, round(t * 1000)), t) for i, t, f in decoded], 30.0)
 
     stages["objects"], recording = best(lambda: run(ObjectSegmenter(profile)), args.reps)
+    merged = None
     if hands is not None:
         hands.close()
         from perception.detectors.hands import HandDetector
-        stages["hands"], _ = best(lambda: run(HandDetector()), 1)
-    stages["tracking"], tracks = best(lambda: build_tracks(recording), args.reps)
-    stages["predicates"], relations = best(lambda: extract(tracks), args.reps)
-    stages["events"], chain = best(lambda: event_chain(tracks, relations), args.reps)
-    rest = stages["tracking"] + stages["predicates"] + stages["events"]
+        stages["hands"], with_hands = best(lambda: run(HandDetector()), 1)
+        merged = Recording(640, 480, [Frame(o.index, Detections.merge([h.detections, o.detections]), o.time)
+                                      for o, h in zip(recording.frames, with_hands.frames)], 30.0)
+
+    def rest(rec: Recording, label: str) -> tuple[float, dict]:
+        t_track, tracks = best(lambda: build_tracks(rec), args.reps)
+        t_pred, relations = best(lambda: extract(tracks), args.reps)
+        t_events, chain = best(lambda: event_chain(tracks, relations), args.reps)
+        stages[f"tracking{label}"], stages[f"predicates{label}"], stages[f"events{label}"] = t_track, t_pred, t_events
+        return t_track + t_pred + t_events, chain
+
+    after, chain = rest(recording, "")
+    if merged is not None:
+        after_hands, chain = rest(merged, " (+hands)")
     print(f"{'stage':<22} {'ms/frame':>9} {'frames/s':>10}")
     for name, seconds in stages.items():
         print(f"{name:<22} {seconds / n_frames * 1000:>9.3f} {n_frames / seconds:>10.0f}")
-    without = stages["decode"] + stages["objects"] + rest
+    without = stages["decode"] + stages["objects"] + after
     print(f"{'end to end, no hands':<22} {without / n_frames * 1000:>9.3f} {n_frames / without:>10.0f}")
-    if "hands" in stages:
-        with_hands = without + stages["hands"]
-        print(f"{'end to end, hands':<22} {with_hands / n_frames * 1000:>9.3f} {n_frames / with_hands:>10.0f}")
+    if merged is not None:
+        total = stages["decode"] + stages["objects"] + stages["hands"] + after_hands
+        print(f"{'end to end, hands':<22} {total / n_frames * 1000:>9.3f} {n_frames / total:>10.0f}")
     print(f"(events found: {len(chain['events'])}, objects: {[o['id'] for o in chain['objects']]})")
 
     print(f"\npredicates alone (300 frames of N objects moving at random)\n{'N':>4} {'frames/s':>10} {'pairs':>7}")
