@@ -41,6 +41,9 @@ class ChainError(EsecError, ValueError):
         self.problems = problems
         super().__init__("; ".join(str(p) for p in problems))
 
+    def __reduce__(self):  # errors cross process boundaries (the service's workers) intact
+        return ChainError, (self.problems,)
+
 
 class KnowledgeBaseError(EsecError):
     """The knowledge base cannot be loaded or used."""
@@ -51,6 +54,9 @@ class UnknownDomain(KnowledgeBaseError, LookupError):
         self.domain = domain
         self.available = available
         super().__init__(f"unknown domain {domain!r}; installed: {', '.join(available) or 'none'}")
+
+    def __reduce__(self):
+        return UnknownDomain, (self.domain, self.available)
 
 
 @dataclass(frozen=True)
@@ -75,6 +81,9 @@ class RuleError(KnowledgeBaseError):
         errors = [d for d in diagnostics if d.severity == "error"]
         super().__init__("\n".join(str(d) for d in errors or diagnostics))
 
+    def __reduce__(self):
+        return RuleError, (self.diagnostics,)
+
 
 class SolveError(EsecError):
     """clingo failed on input that passed validation."""
@@ -86,12 +95,19 @@ class SolveTimeout(SolveError, TimeoutError):
         self.k = k
         super().__init__(f"solving event k={k} exceeded the time limit of {seconds:g} s")
 
+    def __reduce__(self):
+        return SolveTimeout, (self.seconds, self.k)
+
 
 class MediaError(ChainError):
     """A video input was rejected: it cannot be opened or decoded (the reason is named)."""
 
     def __init__(self, source: str, reason: str):
+        self.source, self.reason = source, reason
         super().__init__([Problem(source, reason)])
+
+    def __reduce__(self):
+        return MediaError, (self.source, self.reason)
 
 
 class PerceptionError(EsecError):

@@ -116,6 +116,20 @@ def cmd_render(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_serve(args: argparse.Namespace) -> int:
+    import logging
+
+    import uvicorn
+
+    from service.app import create_app
+    from service.settings import Settings
+    overrides = {k: v for k, v in (("host", args.host), ("port", args.port), ("workers", args.workers)) if v}
+    settings = Settings(**overrides, kb_dir=Path(args.kb))
+    logging.basicConfig(level=logging.INFO, format="%(asctime)s %(levelname)s %(name)s %(message)s")
+    uvicorn.run(create_app(settings), host=settings.host, port=settings.port, log_level="info")
+    return 0
+
+
 def cmd_kb_check(args: argparse.Namespace) -> int:
     root = Path(args.dir) if args.dir else DEFAULT_ROOT
     if (root / "rules").is_dir():
@@ -199,6 +213,12 @@ def parser() -> argparse.ArgumentParser:
     draw.add_argument("--domain")
     _perception_arguments(draw)
     draw.set_defaults(run=cmd_render)
+
+    serve = sub.add_parser("serve", help="the HTTP service (settings from ESEC_LAM_* variables)")
+    serve.add_argument("--host", help="default 127.0.0.1 (ESEC_LAM_HOST)")
+    serve.add_argument("--port", type=int, help="default 8000 (ESEC_LAM_PORT)")
+    serve.add_argument("--workers", type=int, help="worker processes (ESEC_LAM_WORKERS, default 2)")
+    serve.set_defaults(run=cmd_serve)
 
     kb = sub.add_parser("kb", help="knowledge base tools").add_subparsers(dest="kb_command", required=True)
     check = kb.add_parser("check", help="parse and validate .lp rule files")

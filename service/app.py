@@ -1,0 +1,143 @@
+"""The FastAPI application: `create_app(settings)`; `uvicorn service.app:app` serves the default.
+
+The lifespan validates the knowledge base and starts the worker pool once; routers are thin
+(service/routes/), the pipeline lives in service/pipeline.py and the workers. Every response
+carries an `X-Request-ID` (the client's own, or a new one), also in the access log; every
+error is JSON {"detail": ..., "request_id": ...}, and no client input makes a 500.
+"""
+
+from __future__ import annotations
+
+import logging
+import time
+import uuid
+from collections.abc import AsyncIterator
+from concurrent.futures.process import BrokenProcessPool
+from contextlib import asynccontextmanager
+
+from fastapi import FastAPI, Request
+from fastapi.exceptions import RequestValidationError
+from fastapi.responses import JSONResponse
+
+from kb.errors import ChainError, EsecError, PerceptionError, RuleError, SolveError, SolveTimeout, UnknownDomain
+from kb.schema import EventChain
+from service.body import HTTPProblem
+from service.routes import health, infer, kb, sessions
+from service.settings import Settings
+from service.state import ServiceState
+
+log = logging.getLogger("esec_lam.http")
+
+
+def _error(request: Request, status: int, detail, headers: dict[str, str] | None = None) -> JSONResponse:
+    rid = getattr(request.state, "request_id", "")
+    return JSONResponse({"detail": detail, "request_id": rid}, status_code=status,
+                        headers={**(headers or {}), "X-Request-ID": rid})
+
+
+def _handlers(app: FastAPI) -> None:
+    @app.exception_handler(HTTPProblem)
+    async def http_problem(request: Request, exc: HTTPProblem):
+        return _error(request, exc.status, exc.reason, exc.headers)
+
+    @app.exception_handler(ChainError)
+    async def chain_error(request: Request, exc: ChainError):
+        return _error(request, 422, [{"loc": p.loc, "msg": p.msg} for p in exc.problems])
+
+    @app.exception_handler(RequestValidationError)
+    async def validation_error(request: Request, exc: RequestValidationError):
+        return _error(request, 422, [{"loc": ".".join(str(p) for p in e["loc"]), "msg": e["msg"]}
+                                     for e in exc.errors()])
+
+    @app.exception_handler(RuleError)
+    async def rule_error(request: Request, exc: RuleError):
+        return _error(request, 422, [{"loc": f"{d.file}:{d.line}:{d.column}", "msg": d.message,
+                                      "severity": d.severity} for d in exc.diagnostics])
+
+    @app.exception_handler(UnknownDomain)
+    async def unknown_domain(request: Request, exc: UnknownDomain):
+        return _error(request, 422, [{"loc": "domain", "msg": str(exc)}])
+
+    @app.exception_handler(SolveTimeout)
+    async def timeout(request: Request, exc: SolveTimeout):
+        return _error(request, 504, str(exc))
+
+    @app.exception_handler(PerceptionError)
+    async def perception(request: Request, exc: PerceptionError):
+        return _error(request, 503, str(exc))
+
+    @app.exception_handler(BrokenProcessPool)
+    async def broken_pool(request: Request, exc: BrokenProcessPool):
+        # a worker died (killed, out of memory): start a fresh pool; this request may be retried
+        await request.app.state.service.start_pool()
+        return _error(request, 503, "a worker process died; the pool was restarted", {"Retry-After": "1"})
+
+    @app.exception_handler(ValueError)
+    async def value_error(request: Request, exc: ValueError):  # e.g. Options rejecting a value
+        return _error(request, 422, [{"loc": "", "msg": str(exc)}])
+
+    @app.exception_handler(SolveError)
+    async def solve_error(request: Request, exc: SolveError):
+        return _error(request, 500, str(exc))
+
+    @app.exception_handler(EsecError)
+    async def esec_error(request: Request, exc: EsecError):
+        return _error(request, 500, str(exc))
+
+
+def create_app(settings: Settings | None = None) -> FastAPI:
+    settings = settings or Settings()
+
+    @asynccontextmanager
+    async def lifespan(app: FastAPI) -> AsyncIterator[None]:
+        state = ServiceState(settings)
+        app.state.service = state
+        await state.start_pool()
+        try:
+            yield
+        finally:
+            state.shutdown()
+
+    app = FastAPI(title="esec-lam", version="1.0", lifespan=lifespan,
+                  description="Manipulation understanding over enriched Semantic Event Chains: video, detections or "
+                              "esec/1 event chains in; current and next primitive, rollout, segments and "
+                              "explanations out (CONTRACT section 3).")
+    for router in (infer.router, sessions.router, kb.router, health.router):
+        app.include_router(router)
+    _handlers(app)
+
+    @app.middleware("http")
+    async def request_id(request: Request, call_next):
+        rid = request.headers.get("x-request-id") or uuid.uuid4().hex[:16]
+        request.state.request_id = rid
+        start = time.perf_counter()
+        response = await call_next(request)
+        elapsed = time.perf_counter() - start
+        response.headers["X-Request-ID"] = rid
+        route = request.scope.get("route")
+        endpoint = getattr(route, "path", "unmatched")
+        service = getattr(request.app.state, "service", None)
+        if service is not None:
+            service.metrics.requests.labels(endpoint, request.method, str(response.status_code)).inc()
+            service.metrics.latency.labels(endpoint).observe(elapsed)
+        log.info("%s %s %s %d %.1fms", rid, request.method, request.url.path, response.status_code, elapsed * 1000)
+        return response
+
+    def openapi():
+        if app.openapi_schema is None:
+            from fastapi.openapi.utils import get_openapi
+            schema = get_openapi(title=app.title, version=app.version, description=app.description, routes=app.routes)
+            definitions = EventChain.model_json_schema(ref_template="#/components/schemas/{model}")
+            components = schema.setdefault("components", {}).setdefault("schemas", {})
+            components.update(definitions.pop("$defs", {}))
+            components["EventChain"] = definitions
+            app.openapi_schema = schema
+        return app.openapi_schema
+
+    app.openapi = openapi
+    return app
+
+
+def app() -> FastAPI:
+    """For `uvicorn --factory service.app:app`."""
+    return create_app()

@@ -1,0 +1,81 @@
+"""POST /v1/infer: an esec/1 chain, detections, or a video in; the decision out (CONTRACT section 3)."""
+
+from __future__ import annotations
+
+import tempfile
+from pathlib import Path
+from typing import Annotated, Any
+
+from fastapi import APIRouter, Query, Request
+from fastapi.responses import JSONResponse
+
+from kb.schema import EventChain
+from service.body import read_json, save_video
+from service.deps import Decision, State
+from service.workers import decide_document, decide_video
+
+router = APIRouter(prefix="/v1", tags=["inference"])
+
+EXAMPLE = {"format": "esec/1", "domain": "kitchen",
+           "objects": [{"id": "hand", "category": "hand", "score": 0.97}, {"id": "cup", "category": "cup"},
+                       {"id": "table", "category": "table"}],
+           "events": [{"k": 0, "relations": [
+               {"type": "contact", "subject": "hand", "object": "cup", "value": "N", "confidence": 0.9},
+               {"type": "dsr", "subject": "hand", "object": "cup", "value": "getting_close", "confidence": 0.8},
+               {"type": "contact", "subject": "cup", "object": "table", "value": "T", "confidence": 0.95},
+               {"type": "ssr", "subject": "cup", "object": "table", "value": "on", "confidence": 0.9}]},
+               {"k": 1, "relations": [
+               {"type": "contact", "subject": "hand", "object": "cup", "value": "T", "confidence": 0.92},
+               {"type": "dsr", "subject": "hand", "object": "cup", "value": "halting_together", "confidence": 0.8},
+               {"type": "contact", "subject": "cup", "object": "table", "value": "T", "confidence": 0.95},
+               {"type": "ssr", "subject": "cup", "object": "table", "value": "on", "confidence": 0.9}]}]}
+
+BODY = {"requestBody": {"required": True, "content": {
+    "application/json": {"schema": {"oneOf": [{"$ref": "#/components/schemas/EventChain"},
+                                              {"type": "object", "description": "detections/1 (CONTRACT section 2), "
+                                               "COCO results, Something-Else or VISOR annotations"}]},
+                         "example": EXAMPLE},
+    "multipart/form-data": {"schema": {"type": "object", "properties": {
+        "file": {"type": "string", "format": "binary", "description": "mp4, avi, webm or mkv"}}}},
+    "video/mp4": {"schema": {"type": "string", "format": "binary"}}}}}
+
+
+def respond(decision: dict[str, Any], version: str) -> JSONResponse:
+    return JSONResponse(decision, headers={"X-KB-Version": version})
+
+
+@router.post("/infer", openapi_extra=BODY, summary="Decide current, next and the rollout",
+             responses={413: {"description": "body or upload too large"}, 415: {"description": "unsupported media"},
+                        422: {"description": "invalid input, naming the field"},
+                        429: {"description": "queue full (Retry-After)"}, 504: {"description": "solve timed out"}})
+async def infer(request: Request, state: State, decision: Decision,
+                domain: Annotated[str | None, Query(description="override the input's domain")] = None,
+                fps: Annotated[float | None, Query(gt=0, le=240, description="video: frames sampled a second")]
+                = None) -> JSONResponse:
+    s = state.settings
+    options = decision.as_dict(s.solve_timeout)
+    kind = request.headers.get("content-type", "").split(";")[0].strip().lower()
+    if kind in ("application/json", ""):
+        body = await read_json(request, int(s.max_body_mb * 1e6))
+        if domain is not None and isinstance(body, dict):
+            body = {**body, "domain": domain}
+        version = state.pool.version if state.pool else ""
+        key = state.cache.key(version, "infer", options, body)
+        cached = state.cache.get(key)
+        state.metrics.cache.labels("hit" if cached is not None else "miss").inc()
+        if cached is not None:
+            return respond(cached, version)
+        answer, pool = await state.submit(decide_document, body, options)
+        if pool.version == version:
+            state.cache.put(key, answer)
+        return respond(answer, pool.version)
+    with tempfile.TemporaryDirectory(prefix="esec-lam-upload-") as folder:
+        path = await save_video(request, int(s.max_upload_mb * 1e6), Path(folder))
+        perception = {"fps": fps}
+        answer, pool = await state.submit(decide_video, str(path), options, perception, domain, kind="video")
+    return respond(answer, pool.version)
+
+
+@router.get("/schema/esec", summary="The esec/1 event chain's JSON Schema")
+async def esec_schema() -> dict[str, Any]:
+    return EventChain.model_json_schema()

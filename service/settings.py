@@ -1,0 +1,40 @@
+"""Service settings, from the environment (prefix ``ESEC_LAM_``) or a ``.env`` file.
+
+    ESEC_LAM_PORT=8000 ESEC_LAM_WORKERS=2 ESEC_LAM_TOKEN=secret esec-lam serve
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from pydantic import Field
+from pydantic_settings import BaseSettings, SettingsConfigDict
+
+from kb.knowledge import DEFAULT_ROOT
+
+
+class Settings(BaseSettings):
+    model_config = SettingsConfigDict(env_prefix="ESEC_LAM_", env_file=".env", extra="ignore")
+
+    host: str = "127.0.0.1"
+    port: int = Field(8000, ge=1, le=65535)
+    #: worker processes that solve and perceive; each is replaced after `max_tasks_per_worker`
+    #: tasks, because clingo never frees the symbols it interns and a long-lived process grows
+    workers: int = Field(2, ge=1, le=64)
+    max_tasks_per_worker: int = Field(2000, ge=1)
+    #: requests waiting for or running on a worker; beyond it: 429 with Retry-After
+    queue_limit: int = Field(64, ge=1)
+    #: seconds one event may take to solve (504 beyond)
+    solve_timeout: float = Field(10.0, gt=0)
+    max_upload_mb: float = Field(50.0, gt=0)
+    max_body_mb: float = Field(10.0, gt=0)
+    #: sessions: idle expiry, how many at once, how many events each
+    session_ttl: float = Field(600.0, gt=0)
+    max_sessions: int = Field(1000, ge=1)
+    max_session_events: int = Field(10_000, ge=1)
+    #: bearer token for changing the knowledge base; none configured = changes disabled
+    token: str | None = None
+    kb_dir: Path = DEFAULT_ROOT
+    default_domain: str = "kitchen"
+    #: identical requests answered from memory (a decision is a pure function of KB and input)
+    cache_entries: int = Field(512, ge=0)

@@ -1,0 +1,129 @@
+"""What the service holds while it runs: the worker pool of the current KB, the response cache,
+the sessions, the admission count and the metrics. One per app, made in its lifespan."""
+
+from __future__ import annotations
+
+import asyncio
+import hashlib
+import json
+import time
+from collections import OrderedDict
+from pathlib import Path
+from typing import Any
+
+from prometheus_client import CollectorRegistry, Counter, Gauge, Histogram
+
+from kb import KnowledgeBase
+from kb.knowledge import available_domains
+from service.body import HTTPProblem
+from service.sessions import SessionStore
+from service.settings import Settings
+from service.workers import Pool, kb_digest, warm
+
+
+class Metrics:
+    def __init__(self) -> None:
+        self.registry = CollectorRegistry()
+        self.requests = Counter("esec_lam_requests", "HTTP requests", ["endpoint", "method", "status"],
+                                registry=self.registry)
+        self.latency = Histogram("esec_lam_request_seconds", "HTTP request latency", ["endpoint"],
+                                 registry=self.registry,
+                                 buckets=(0.005, 0.01, 0.025, 0.05, 0.1, 0.25, 0.5, 1, 2.5, 5, 10, 30))
+        self.solve = Histogram("esec_lam_solve_seconds", "time a worker took for one inference", ["kind"],
+                               registry=self.registry, buckets=(0.005, 0.01, 0.025, 0.05, 0.1, 0.25, 0.5, 1, 5, 30))
+        self.queue = Gauge("esec_lam_queue_depth", "requests waiting for or running on a worker",
+                           registry=self.registry)
+        self.cache = Counter("esec_lam_cache", "response cache lookups", ["result"], registry=self.registry)
+        self.reloads = Counter("esec_lam_kb_reloads", "knowledge base reloads", ["result"], registry=self.registry)
+
+
+class ResponseCache:
+    """Answers to identical requests under the same KB version (LRU, bounded in entries)."""
+
+    def __init__(self, entries: int):
+        self.entries = entries
+        self.store: OrderedDict[str, Any] = OrderedDict()
+
+    @staticmethod
+    def key(version: str, kind: str, options: dict[str, Any], body: Any) -> str:
+        blob = json.dumps([version, kind, options, body], sort_keys=True, separators=(",", ":")).encode()
+        return hashlib.sha256(blob).hexdigest()
+
+    def get(self, key: str) -> Any | None:
+        if key in self.store:
+            self.store.move_to_end(key)
+            return self.store[key]
+        return None
+
+    def put(self, key: str, value: Any) -> None:
+        if self.entries == 0:
+            return
+        self.store[key] = value
+        self.store.move_to_end(key)
+        while len(self.store) > self.entries:
+            self.store.popitem(last=False)
+
+
+class ServiceState:
+    def __init__(self, settings: Settings):
+        self.settings = settings
+        self.metrics = Metrics()
+        self.cache = ResponseCache(settings.cache_entries)
+        self.sessions = SessionStore(settings.session_ttl, settings.max_sessions)
+        self.inflight = 0
+        self.generation = 0
+        self.pool: Pool | None = None
+        self.reload_lock = asyncio.Lock()
+        self.started = time.time()
+
+    @property
+    def root(self) -> Path:
+        return Path(self.settings.kb_dir)
+
+    def validate_kb(self) -> tuple[list[str], str]:
+        """Load every domain of the KB directory in this process (raises RuleError, ...)."""
+        domains = available_domains(self.root)
+        for domain in domains:
+            KnowledgeBase.load(domain, self.root).compiled  # noqa: B018 -- checks and compiles
+        return domains, kb_digest(self.root, domains)
+
+    async def start_pool(self) -> Pool:
+        """Validate the KB, start a pool for it and make it current; the previous pool finishes
+        what it has and stops. On any failure the previous pool stays."""
+        async with self.reload_lock:
+            domains, version = await asyncio.to_thread(self.validate_kb)
+            s = self.settings
+            pool = Pool.start(self.root, s.workers, s.max_tasks_per_worker, self.generation + 1, version)
+            try:  # every worker loads the default domain before the pool takes requests
+                await asyncio.gather(*(pool.run(warm, s.default_domain if s.default_domain in domains
+                                                else domains[0]) for _ in range(s.workers)))
+            except BaseException:
+                pool.retire()
+                raise
+            old, self.pool, self.generation = self.pool, pool, pool.generation
+            if old is not None:
+                old.retire()
+            return pool
+
+    async def submit(self, fn, *args: Any, kind: str = "infer") -> tuple[Any, Pool]:
+        """Run ``fn`` on the current pool, within the admission limit (429 beyond it)."""
+        if self.pool is None:
+            raise HTTPProblem(503, "the service is starting: no worker pool yet", {"Retry-After": "1"})
+        if self.inflight >= self.settings.queue_limit:
+            raise HTTPProblem(429, f"{self.inflight} requests are queued or running (limit "
+                                   f"{self.settings.queue_limit}); retry later", {"Retry-After": "1"})
+        pool = self.pool  # the whole answer comes from this generation
+        self.inflight += 1
+        self.metrics.queue.set(self.inflight)
+        start = time.perf_counter()
+        try:
+            return await pool.run(fn, *args), pool
+        finally:
+            self.inflight -= 1
+            self.metrics.queue.set(self.inflight)
+            self.metrics.solve.labels(kind).observe(time.perf_counter() - start)
+
+    def shutdown(self) -> None:
+        if self.pool is not None:
+            self.pool.executor.shutdown(wait=True, cancel_futures=True)
+            self.pool = None
