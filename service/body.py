@@ -50,8 +50,12 @@ async def read_json(request: Request, limit: int) -> Any:
         raise ChainError([Problem("body", f"not JSON: {exc}")]) from exc
 
 
-async def save_video(request: Request, limit: int, folder: Path) -> Path:
-    """Stream an uploaded video to a file in ``folder``; returns its path."""
+FIELD_LIMIT = 64 * 1024  # other form fields (a colour profile) are small text
+
+
+async def save_video(request: Request, limit: int, folder: Path) -> tuple[Path, dict[str, bytes]]:
+    """Stream an uploaded video to a file in ``folder``; returns its path and the form's other
+    (small) fields."""
     content_type, params = parse_options_header(request.headers.get("content-type", ""))
     kind = content_type.decode().lower()
     declared = request.headers.get("content-length")
@@ -70,16 +74,18 @@ async def save_video(request: Request, limit: int, folder: Path) -> Path:
                 if size > limit:
                     raise _too_large(limit)
                 out.write(chunk)
-        return path
+        return path, {}
     if kind != "multipart/form-data" or b"boundary" not in params:
         raise HTTPProblem(415, f"unsupported media type {kind or '(none)'}; send application/json (esec/1 or "
                                "detections/1) or a video as multipart/form-data (field 'file') or video/*")
     return await _save_multipart(request, params[b"boundary"], limit, folder)
 
 
-async def _save_multipart(request: Request, boundary: bytes, limit: int, folder: Path) -> Path:
+async def _save_multipart(request: Request, boundary: bytes, limit: int,
+                          folder: Path) -> tuple[Path, dict[str, bytes]]:
     state: dict[str, Any] = {"name": b"", "filename": None, "out": None, "path": None, "size": 0, "header": b"",
                              "value": b""}
+    fields: dict[str, bytearray] = {}
 
     def on_header_field(data: bytes, start: int, end: int) -> None:
         state["header"] = data[start:end].lower()
@@ -110,6 +116,12 @@ async def _save_multipart(request: Request, boundary: bytes, limit: int, folder:
             if state["size"] > limit:
                 raise _too_large(limit)
             state["out"].write(data[start:end])
+        elif state["name"]:
+            value = fields.setdefault(state["name"].decode(errors="replace"), bytearray())
+            value += data[start:end]
+            if len(value) > FIELD_LIMIT:
+                raise HTTPProblem(413, f"form field {state['name'].decode(errors='replace')!r} exceeds "
+                                       f"{FIELD_LIMIT // 1024} KB")
 
     def on_part_end() -> None:
         if state["out"] is not None:
@@ -129,4 +141,4 @@ async def _save_multipart(request: Request, boundary: bytes, limit: int, folder:
             state["out"].close()
     if state["path"] is None:
         raise ChainError([Problem("file", "the form has no field 'file' with a video")])
-    return state["path"]
+    return state["path"], {name: bytes(value) for name, value in fields.items()}

@@ -22,7 +22,7 @@ from perception.detectors import Detector, Stack
 from perception.detectors.objects import ObjectSegmenter, Profile
 from perception.formats import read_detections
 from perception.pipeline import Progress, detect_video, perceive
-from perception.video import SUFFIXES
+from perception.video import SUFFIXES, Video
 
 EXAMPLE_CHAIN = "pick_and_place.json"
 EXAMPLE_CLIP = "pick_and_place.mp4"
@@ -84,6 +84,7 @@ def read_input(path: str | Path | None, options: PerceptionOptions = DEFAULT_OPT
     if not file.is_file():
         raise ChainError([Problem("FILE", f"{path}: no such file")])
     if file.suffix.lower() in SUFFIXES:
+        Video.open(file).close()  # a bad video is the client's error, before any model loads
         detector = detector or default_detector(options, file)
         try:
             recording = detect_video(file, detector, stride=options.stride, fps=options.fps,

@@ -71,6 +71,7 @@ def decide_tail(document: dict[str, Any], options: dict[str, Any], from_k: int) 
 
 def decide_video(path: str, options: dict[str, Any], perception: dict[str, Any], domain: str | None) -> dict[str, Any]:
     from service.pipeline import PerceptionOptions, read_input
+    perception = {**perception, "profile": Path(perception["profile"]) if perception.get("profile") else None}
     source = read_input(path, PerceptionOptions(**perception), domain)
     return _decide(source, options, last_only=False)
 

@@ -35,8 +35,9 @@ BODY = {"requestBody": {"required": True, "content": {
                                               {"type": "object", "description": "detections/1 (CONTRACT section 2), "
                                                "COCO results, Something-Else or VISOR annotations"}]},
                          "example": EXAMPLE},
-    "multipart/form-data": {"schema": {"type": "object", "properties": {
-        "file": {"type": "string", "format": "binary", "description": "mp4, avi, webm or mkv"}}}},
+    "multipart/form-data": {"schema": {"type": "object", "required": ["file"], "properties": {
+        "file": {"type": "string", "format": "binary", "description": "mp4, avi, webm or mkv"},
+        "profile": {"type": "string", "description": "a colour profile (JSON) for the object segmenter"}}}},
     "video/mp4": {"schema": {"type": "string", "format": "binary"}}}}}
 
 
@@ -51,7 +52,9 @@ def respond(decision: dict[str, Any], version: str) -> JSONResponse:
 async def infer(request: Request, state: State, decision: Decision,
                 domain: Annotated[str | None, Query(description="override the input's domain")] = None,
                 fps: Annotated[float | None, Query(gt=0, le=240, description="video: frames sampled a second")]
-                = None) -> JSONResponse:
+                = None,
+                hands: Annotated[bool, Query(description="video: detect hands with MediaPipe")] = True,
+                ) -> JSONResponse:
     s = state.settings
     options = decision.as_dict(s.solve_timeout)
     kind = request.headers.get("content-type", "").split(";")[0].strip().lower()
@@ -70,8 +73,12 @@ async def infer(request: Request, state: State, decision: Decision,
             state.cache.put(key, answer)
         return respond(answer, pool.version)
     with tempfile.TemporaryDirectory(prefix="esec-lam-upload-") as folder:
-        path = await save_video(request, int(s.max_upload_mb * 1e6), Path(folder))
-        perception = {"fps": fps}
+        path, fields = await save_video(request, int(s.max_upload_mb * 1e6), Path(folder))
+        perception: dict[str, Any] = {"fps": fps, "hands": hands}
+        if "profile" in fields:  # a colour profile for the object segmenter, as a form field
+            profile = Path(folder) / "profile.json"
+            profile.write_bytes(fields["profile"])
+            perception["profile"] = str(profile)
         answer, pool = await state.submit(decide_video, str(path), options, perception, domain, kind="video")
     return respond(answer, pool.version)
 

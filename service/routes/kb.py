@@ -8,6 +8,7 @@ previous rules stay, on disk and in service.
 
 from __future__ import annotations
 
+import asyncio
 import secrets
 import shutil
 import tempfile
@@ -60,33 +61,45 @@ def _write(folder: Path, files: dict[str, str]) -> list[Path]:
     return paths
 
 
-@router.get("", summary="Domains, rule files and primitives with their pre/post-conditions")
-async def describe(state: State) -> dict[str, Any]:
+def _describe(root: Path) -> dict[str, Any]:
     domains = {}
-    for name in available_domains(state.root):
-        kb = KnowledgeBase.load(name, state.root)
+    for name in available_domains(root):
+        kb = KnowledgeBase.load(name, root)
         lib = kb.library
-        domains[name] = {"files": [str(p.relative_to(state.root)) for p in kb.files],
+        domains[name] = {"files": [str(p.relative_to(root)) for p in kb.files],
                          "primitives": {p: {"slots": list(slots), "pre": [list(c) for c in lib.pre.get(p, ())],
                                             "post": [list(c) for c in lib.post.get(p, ())]}
                                         for p, slots in sorted(lib.signatures.items())}}
+    return domains
+
+
+# (loading and checking rules takes a while: off the event loop, so health checks stay answered)
+
+
+@router.get("", summary="Domains, rule files and primitives with their pre/post-conditions")
+async def describe(state: State) -> dict[str, Any]:
     pool = state.pool
-    return {"version": pool.version if pool else None, "generation": state.generation, "domains": domains}
+    return {"version": pool.version if pool else None, "generation": state.generation,
+            "domains": await asyncio.to_thread(_describe, state.root)}
 
 
-@router.post("/check", summary="Check rule text without installing it")
-async def check(body: RuleFiles, state: State) -> dict[str, Any]:
+def _check(root: Path, body: RuleFiles):
     with tempfile.TemporaryDirectory() as tmp:
         paths = _write(Path(tmp), body.files)
-        core = sorted((state.root / "rules").glob("*.lp"))
-        base = core if body.domain is None else core + sorted((state.root / "domains" / body.domain).glob("*.lp"))
+        core = sorted((root / "rules").glob("*.lp"))
+        base = core if body.domain is None else core + sorted((root / "domains" / body.domain).glob("*.lp"))
         findings = check_files(base + paths)
-        errors = [d for d in findings if d.severity == "error"]
-        if not errors:
+        if not any(d.severity == "error" for d in findings):
             try:
                 KnowledgeBase.from_files(body.domain or "check", base + paths).compiled  # noqa: B018
             except RuleError as exc:
                 findings = exc.diagnostics
+    return findings
+
+
+@router.post("/check", summary="Check rule text without installing it")
+async def check(body: RuleFiles, state: State) -> dict[str, Any]:
+    findings = await asyncio.to_thread(_check, state.root, body)
     return {"ok": not any(d.severity == "error" for d in findings), "diagnostics": _diagnostics(findings)}
 
 
@@ -99,7 +112,8 @@ async def install(name: Annotated[str, PathParam(pattern=NAME)], body: RuleFiles
     target, backup = domains / name, domains / f".{name}.previous"
     try:
         paths = _write(staged, body.files)
-        KnowledgeBase.from_files(name, sorted((state.root / "rules").glob("*.lp")) + paths).compiled  # noqa: B018
+        core = sorted((state.root / "rules").glob("*.lp"))
+        await asyncio.to_thread(lambda: KnowledgeBase.from_files(name, core + paths).compiled)
         shutil.rmtree(backup, ignore_errors=True)
         if target.exists():
             target.rename(backup)

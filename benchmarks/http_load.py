@@ -1,0 +1,410 @@
+"""Throughput, latency and memory of the HTTP service (`esec-lam serve`) under a fixed concurrency.
+
+    python benchmarks/http_load.py [--concurrency 1 4 16] [--workers 1 2] [--repeated 300] [--distinct 80]
+                                   [--long 20000] [--long-distinct 2000] [--no-long] [--cache-entries 512]
+
+What it does, on 127.0.0.1 only:
+
+* For each worker count it starts the server as a subprocess
+  (``python -m service.cli serve --port P --workers W``, ``ESEC_LAM_CACHE_ENTRIES`` from
+  ``--cache-entries``) on a free port, waits for ``GET /readyz`` and, at the end, stops it
+  (SIGTERM, then SIGKILL after a grace period; also on Ctrl-C and on errors). The server's log
+  goes to a temporary file, whose tail is printed if it fails to start.
+* The load generator is one ``httpx.AsyncClient`` with ``C`` connections and ``C`` tasks, each
+  sending its next request as soon as its previous one is answered (a closed loop at
+  concurrency ``C``), until ``N`` requests are done or a time bound passes. Every request is
+  ``POST /v1/infer?horizon=3`` with the 10-object pick-and-place chain of
+  ``kb.scenes.pick_and_place(10)`` (7 events, every pair with 3 relations, ~90 kB of JSON).
+  Latency is measured per request on the client, from sending to the whole body read; any
+  status other than 200 (or a transport error) counts as an error.
+* Two modes: ``repeated`` sends the same body every time, so the response cache answers every
+  request after the first (the cost of the HTTP layer, JSON parsing and the cache key);
+  ``distinct`` changes one relation's confidence by the request's index (a counter over the
+  whole run, so no two bodies are ever equal and the cache never hits): every request is
+  solved by a worker process. Each cell starts with ``C`` warm-up requests that are not counted.
+* Memory: the resident set (``VmRSS`` of ``/proc/PID/status``) of the server and of every
+  process under it (the solver workers, multiprocessing's resource tracker; children read from
+  ``/proc/PID/task/*/children``), before and after ``--long`` repeated requests at concurrency 16
+  with ``--rss-workers`` workers, and after ``--long-distinct`` distinct requests that exercise the
+  solvers. Growth is reported per process; a worker that was replaced (``max_tasks_per_worker``)
+  shows as a process that went and one that came.
+
+Figures only; nothing is asserted. The targets of the service's issue are printed beside them:
+>= 200 req/s and p99 <= 100 ms at concurrency 16, RSS growth <= 50 MB over 20,000 requests, no
+errors. The load generator runs on the same machine as the server and its workers, so on a
+small machine it takes CPU from them: the figures are a lower bound of what the server alone
+does.
+"""
+
+from __future__ import annotations
+
+import argparse
+import asyncio
+import contextlib
+import json
+import os
+import signal
+import socket
+import subprocess
+import sys
+import tempfile
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import httpx
+
+ROOT = Path(__file__).resolve().parent.parent
+sys.path.insert(0, str(ROOT))
+
+from kb.scenes import pick_and_place  # noqa: E402
+
+HOST = "127.0.0.1"
+MARKER = 0.123456789  # a confidence that appears once in the serialised chain and is replaced per request
+TARGET_RPS, TARGET_P99_MS, TARGET_RSS_MB = 200.0, 100.0, 50.0
+
+
+# ---- the request bodies ---------------------------------------------------------------------------
+
+
+class Bodies:
+    """The chain serialised once; a distinct body is the template with one confidence changed."""
+
+    def __init__(self, n_objects: int):
+        document = pick_and_place(n_objects)
+        self.repeated = json.dumps(document, separators=(",", ":")).encode()
+        # the last relation of the last event (a pair of distractors far apart) carries the marker
+        document["events"][-1]["relations"][-1]["confidence"] = MARKER
+        text = json.dumps(document, separators=(",", ":"))
+        assert text.count(repr(MARKER)) == 1
+        prefix, suffix = text.split(repr(MARKER))
+        self.prefix, self.suffix = prefix.encode(), suffix.encode()
+        self.counter = 0
+
+    def distinct(self) -> bytes:
+        """A body never sent before in this run: confidence 0.7 - i * 1e-6 for the i-th one."""
+        i, self.counter = self.counter, self.counter + 1
+        return self.prefix + f"{0.7 - i * 1e-6:.6f}".encode() + self.suffix
+
+
+# ---- the server -------------------------------------------------------------------------------------
+
+
+def free_port() -> int:
+    with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as s:
+        s.bind((HOST, 0))
+        return s.getsockname()[1]
+
+
+class Server:
+    """``esec-lam serve`` as a subprocess on a free port of 127.0.0.1."""
+
+    def __init__(self, workers: int, cache_entries: int, ready_timeout: float):
+        self.workers = workers
+        self.port = free_port()
+        self.url = f"http://{HOST}:{self.port}"
+        self.log = tempfile.NamedTemporaryFile(prefix="esec-lam-http-load-", suffix=".log", delete=False)  # noqa: SIM115
+        env = {**os.environ, "ESEC_LAM_HOST": HOST, "ESEC_LAM_CACHE_ENTRIES": str(cache_entries)}
+        command = [sys.executable, "-m", "service.cli", "serve", "--host", HOST, "--port", str(self.port),
+                   "--workers", str(workers)]
+        self.process = subprocess.Popen(command, cwd=ROOT, env=env, stdout=self.log, stderr=subprocess.STDOUT,
+                                        stdin=subprocess.DEVNULL)
+        try:
+            self._wait_ready(ready_timeout)
+        except BaseException:
+            self.stop()
+            raise
+
+    def _wait_ready(self, timeout: float) -> None:
+        deadline = time.monotonic() + timeout
+        with httpx.Client(timeout=2.0) as client:
+            while time.monotonic() < deadline:
+                if self.process.poll() is not None:
+                    raise RuntimeError(f"the server exited with status {self.process.returncode}:\n{self.tail()}")
+                with contextlib.suppress(httpx.HTTPError):
+                    if client.get(self.url + "/readyz").status_code == 200:
+                        return
+                time.sleep(0.2)
+        raise RuntimeError(f"the server was not ready within {timeout:g} s:\n{self.tail()}")
+
+    def tail(self, lines: int = 20) -> str:
+        self.log.flush()
+        return "\n".join(Path(self.log.name).read_text(errors="replace").splitlines()[-lines:])
+
+    def stop(self, grace: float = 10.0) -> None:
+        if self.process.poll() is None:
+            self.process.send_signal(signal.SIGTERM)
+            try:
+                self.process.wait(grace)
+            except subprocess.TimeoutExpired:
+                self.process.kill()
+                self.process.wait(5)
+        self.log.close()
+        with contextlib.suppress(OSError):
+            os.unlink(self.log.name)
+
+    def __enter__(self) -> Server:
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.stop()
+
+
+# ---- resident memory from /proc ----------------------------------------------------------------------
+
+
+def _rss_kb(pid: int) -> int | None:
+    try:
+        for line in Path(f"/proc/{pid}/status").read_text().splitlines():
+            if line.startswith("VmRSS:"):
+                return int(line.split()[1])
+    except OSError:
+        return None
+    return None
+
+
+def _children(pid: int) -> list[int]:
+    out: list[int] = []
+    for task in Path(f"/proc/{pid}/task").glob("*"):
+        with contextlib.suppress(OSError):
+            out += [int(c) for c in (task / "children").read_text().split()]
+    return out
+
+
+def _name(pid: int) -> str:
+    try:
+        argv = Path(f"/proc/{pid}/cmdline").read_bytes().split(b"\0")
+    except OSError:
+        return "?"
+    text = " ".join(a.decode(errors="replace") for a in argv if a)
+    if "resource_tracker" in text:
+        return "resource tracker"
+    if "multiprocessing" in text or "spawn_main" in text:
+        return "worker"
+    return "server" if "service.cli" in text else text[:40]
+
+
+def process_tree(root: int) -> dict[int, tuple[str, int]]:
+    """pid -> (role, VmRSS kB) for ``root`` and every process below it."""
+    tree, todo = {}, [root]
+    while todo:
+        pid = todo.pop()
+        rss = _rss_kb(pid)
+        if rss is None:  # gone meanwhile
+            continue
+        tree[pid] = (_name(pid), rss)
+        todo += _children(pid)
+    return tree
+
+
+def show_tree(label: str, tree: dict[int, tuple[str, int]]) -> None:
+    parts = ", ".join(f"{role} {pid} {kb / 1024:.1f}" for pid, (role, kb) in sorted(tree.items()))
+    print(f"RSS {label}: total {sum(kb for _, kb in tree.values()) / 1024:.1f} MB  ({parts})")
+
+
+def show_growth(label: str, before: dict[int, tuple[str, int]], after: dict[int, tuple[str, int]]) -> float:
+    growth = (sum(kb for _, kb in after.values()) - sum(kb for _, kb in before.values())) / 1024
+    rows = []
+    for pid in sorted(before.keys() | after.keys()):
+        role = (after.get(pid) or before[pid])[0]
+        if pid in before and pid in after:
+            rows.append(f"{role} {pid} {(after[pid][1] - before[pid][1]) / 1024:+.1f}")
+        elif pid in after:
+            rows.append(f"{role} {pid} new ({after[pid][1] / 1024:.1f})")
+        else:
+            rows.append(f"{role} {pid} gone (was {before[pid][1] / 1024:.1f})")
+    verdict = "meets" if growth <= TARGET_RSS_MB else "MISSES"
+    print(f"RSS growth {label}: total {growth:+.1f} MB [target <= {TARGET_RSS_MB:g} MB: {verdict}]  "
+          f"per process MB: {', '.join(rows)}")
+    return growth
+
+
+# ---- the load generator ------------------------------------------------------------------------------
+
+
+@dataclass
+class Result:
+    mode: str
+    workers: int
+    concurrency: int
+    latencies: list[float] = field(default_factory=list)  # seconds, of the answered requests
+    errors: int = 0
+    statuses: dict[str, int] = field(default_factory=dict)
+    elapsed: float = 0.0
+    bounded: bool = False  # stopped by the time bound before N requests
+
+    @property
+    def requests(self) -> int:
+        return len(self.latencies) + self.errors
+
+    def percentile_ms(self, q: float) -> float:
+        if not self.latencies:
+            return float("nan")
+        ordered = sorted(self.latencies)
+        return 1000 * ordered[min(len(ordered) - 1, round(q * (len(ordered) - 1)))]
+
+    @property
+    def rps(self) -> float:
+        return self.requests / self.elapsed if self.elapsed else float("nan")
+
+
+async def _load(url: str, bodies: Bodies, mode: str, concurrency: int, n: int, max_seconds: float,
+                request_timeout: float, result: Result, warmup: int) -> None:
+    limits = httpx.Limits(max_connections=concurrency, max_keepalive_connections=concurrency)
+    headers = {"content-type": "application/json"}
+    target = url + "/v1/infer?horizon=3"
+    body = bodies.repeated if mode == "repeated" else None
+
+    async with httpx.AsyncClient(limits=limits, timeout=request_timeout) as client:
+        async def one(record: bool) -> None:
+            content = body if body is not None else bodies.distinct()
+            start = time.perf_counter()
+            try:
+                response = await client.post(target, content=content, headers=headers)
+                status = str(response.status_code)
+            except httpx.HTTPError as exc:
+                status = type(exc).__name__
+            elapsed = time.perf_counter() - start
+            if record:
+                result.statuses[status] = result.statuses.get(status, 0) + 1
+                if status == "200":
+                    result.latencies.append(elapsed)
+                else:
+                    result.errors += 1
+
+        await asyncio.gather(*(one(False) for _ in range(warmup)))  # connections opened, cache filled
+        issued = 0
+        start = time.perf_counter()
+        deadline = start + max_seconds
+
+        async def loop() -> None:
+            nonlocal issued
+            while issued < n:
+                if time.perf_counter() >= deadline:
+                    result.bounded = True
+                    return
+                issued += 1
+                await one(True)
+
+        await asyncio.gather(*(loop() for _ in range(concurrency)))
+        result.elapsed = time.perf_counter() - start
+
+
+def run_cell(server: Server, bodies: Bodies, mode: str, concurrency: int, n: int, args: argparse.Namespace) -> Result:
+    result = Result(mode, server.workers, concurrency)
+    asyncio.run(_load(server.url, bodies, mode, concurrency, n, args.max_seconds, args.request_timeout, result,
+                      warmup=concurrency))
+    if server.process.poll() is not None:
+        raise RuntimeError(f"the server exited with status {server.process.returncode} during the "
+                           f"{mode} run:\n{server.tail()}")
+    return result
+
+
+HEADER = (f"| {'mode':<8} | {'workers':>7} | {'concurrency':>11} | {'requests':>8} | {'req/s':>7} | "
+          f"{'p50 ms':>7} | {'p99 ms':>7} | {'errors':>6} |")
+
+
+def row(r: Result) -> str:
+    note = ""
+    if r.concurrency == 16:
+        ok = r.rps >= TARGET_RPS and r.percentile_ms(0.99) <= TARGET_P99_MS and r.errors == 0
+        note = f" target >= {TARGET_RPS:g} req/s, p99 <= {TARGET_P99_MS:g} ms, 0 errors: {'meets' if ok else 'MISSES'}"
+    if r.bounded:
+        note += f" (time bound {r.elapsed:.0f} s reached)"
+    if r.errors:
+        note += " statuses " + ", ".join(f"{k}: {v}" for k, v in sorted(r.statuses.items()))
+    return (f"| {r.mode:<8} | {r.workers:>7} | {r.concurrency:>11} | {r.requests:>8} | {r.rps:>7.1f} | "
+            f"{r.percentile_ms(0.5):>7.1f} | {r.percentile_ms(0.99):>7.1f} | {r.errors:>6} |{note}")
+
+
+def memory(server: Server, bodies: Bodies, args: argparse.Namespace) -> None:
+    print()
+    print(f"Memory: server and its processes, {server.workers} workers, concurrency {args.long_concurrency}")
+    before = process_tree(server.process.pid)
+    show_tree("before", before)
+    saved = args.max_seconds
+    try:
+        args.max_seconds = args.long_seconds
+        long = run_cell(server, bodies, "repeated", args.long_concurrency, args.long, args)
+        print(HEADER)
+        print(row(long))
+        after = process_tree(server.process.pid)
+        show_tree(f"after {long.requests} repeated", after)
+        show_growth(f"over {long.requests} repeated requests", before, after)
+        if args.long_distinct:
+            distinct = run_cell(server, bodies, "distinct", args.long_concurrency, args.long_distinct, args)
+            print(row(distinct))
+            solved = process_tree(server.process.pid)
+            show_tree(f"after {distinct.requests} distinct", solved)
+            show_growth(f"over {distinct.requests} distinct requests (solved)", after, solved)
+            show_growth(f"over both runs ({long.requests + distinct.requests} requests)", before, solved)
+    finally:
+        args.max_seconds = saved
+
+
+def main() -> None:
+    p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("--concurrency", type=int, nargs="+", default=[1, 4, 16])
+    p.add_argument("--workers", type=int, nargs="+", default=[1, 2], help="solver processes (ESEC_LAM_WORKERS)")
+    p.add_argument("--repeated", type=int, default=300, help="requests per repeated cell")
+    p.add_argument("--distinct", type=int, default=80, help="requests per distinct cell")
+    p.add_argument("--objects", type=int, default=10, help="objects of the pick-and-place chain")
+    p.add_argument("--cache-entries", type=int, default=512, help="ESEC_LAM_CACHE_ENTRIES of the server")
+    p.add_argument("--max-seconds", type=float, default=60.0, help="time bound of one table cell")
+    p.add_argument("--request-timeout", type=float, default=60.0, help="client timeout of one request, seconds")
+    p.add_argument("--ready-timeout", type=float, default=120.0, help="seconds to wait for /readyz")
+    p.add_argument("--long", type=int, default=20_000, help="repeated requests of the memory run")
+    p.add_argument("--long-distinct", type=int, default=2000, help="distinct requests after it (0: none)")
+    p.add_argument("--long-concurrency", type=int, default=16)
+    p.add_argument("--long-seconds", type=float, default=240.0, help="time bound of each memory run")
+    p.add_argument("--rss-workers", type=int, default=2, help="workers of the server of the memory runs")
+    p.add_argument("--no-long", dest="run_long", action="store_false", help="skip the memory runs")
+    args = p.parse_args()
+
+    def terminated(signum, frame):  # a kill ends the run like Ctrl-C: the server is stopped too
+        raise KeyboardInterrupt
+
+    signal.signal(signal.SIGTERM, terminated)
+    bodies = Bodies(args.objects)
+    began = time.perf_counter()
+    print(f"esec-lam HTTP load: POST /v1/infer?horizon=3, pick_and_place({args.objects}) "
+          f"({len(bodies.repeated) / 1000:.0f} kB body), {HOST}, cache {args.cache_entries} entries, "
+          f"{os.cpu_count()} CPUs shared by client and server, Python {sys.version.split()[0]}")
+    print(f"targets at concurrency 16: >= {TARGET_RPS:g} req/s, p99 <= {TARGET_P99_MS:g} ms, 0 errors; "
+          f"RSS growth <= {TARGET_RSS_MB:g} MB over 20,000 requests")
+    print()
+    print(HEADER)
+    print("|" + "|".join("-" * (len(c)) for c in HEADER.split("|")[1:-1]) + "|")
+    all_errors = 0
+    last: Server | None = None
+    try:
+        for w in args.workers:
+            server = Server(w, args.cache_entries, args.ready_timeout)
+            try:
+                for mode, n in (("repeated", args.repeated), ("distinct", args.distinct)):
+                    for c in args.concurrency:
+                        r = run_cell(server, bodies, mode, c, n, args)
+                        all_errors += r.errors
+                        print(row(r), flush=True)
+            except BaseException:
+                server.stop()
+                raise
+            if args.run_long and w == args.rss_workers and w == args.workers[-1]:
+                last = server  # the memory runs reuse it (warm: what it holds after the table is the baseline)
+            else:
+                server.stop()
+        if args.run_long:
+            server = last or Server(args.rss_workers, args.cache_entries, args.ready_timeout)
+            last = server
+            memory(server, bodies, args)
+    except KeyboardInterrupt:
+        print("\ninterrupted", file=sys.stderr)
+    finally:
+        if last is not None:
+            last.stop()
+    print()
+    print(f"table errors: {all_errors}; wall time {time.perf_counter() - began:.0f} s")
+
+
+if __name__ == "__main__":
+    main()
