@@ -107,10 +107,33 @@ def _statement_findings(stm: ast.AST) -> list[Diagnostic]:
     return findings
 
 
+def _characters(path: Path) -> list[Diagnostic]:
+    """Rule files are UTF-8 text whose code is ASCII (non-ASCII only in % comments): clingo
+    quotes offending text in its messages byte by byte, and a message that cuts a multi-byte
+    character in two aborts the whole process in clingo's Python logger."""
+    try:
+        text = path.read_bytes().decode("utf-8")
+    except UnicodeDecodeError as exc:
+        return [Diagnostic(str(path), 0, 0, f"not UTF-8 text ({exc.reason} at byte {exc.start})")]
+    except OSError as exc:
+        return [Diagnostic(str(path), 0, 0, f"cannot read: {exc.strerror}")]
+    for number, line in enumerate(text.splitlines(), start=1):
+        code = line.split("%", 1)[0]
+        for column, char in enumerate(code, start=1):
+            if not (char.isascii() and (char.isprintable() or char == "\t")):
+                return [Diagnostic(str(path), number, column,
+                                   f"character {char!r} outside a comment (rule code is ASCII)")]
+    return []
+
+
 def check_files(paths: list[Path]) -> list[Diagnostic]:
     """Parse and check rule files; returns every finding (errors and warnings)."""
     findings: list[Diagnostic] = []
     for path in paths:
+        bad = _characters(path)
+        if bad:
+            findings.extend(bad)
+            continue
         messages: list[str] = []
         try:
             ast.parse_files([str(path)], lambda stm: findings.extend(_statement_findings(stm)),

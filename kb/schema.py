@@ -14,12 +14,13 @@ from __future__ import annotations
 
 from typing import Annotated, Any, Literal
 
-from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
+from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
 
 from kb.errors import ChainError, Problem
 from kb.vocabulary import (
     DEFAULT_DOMAIN,
     RELATION_VALUES,
+    RESERVED_CONSTANTS,
     SYMMETRIC_TYPES,
     to_constant,
 )
@@ -65,6 +66,14 @@ class ObjectSpec(_Strict):
     score: Confidence = 1.0
     #: overrides of the category's affordance priors, name -> confidence
     affordances: dict[Name, Confidence] | None = None
+
+    @field_validator("affordances")
+    @classmethod
+    def _no_reserved_names(cls, value: dict[str, float] | None) -> dict[str, float] | None:
+        reserved = sorted(set(value or ()) & RESERVED_CONSTANTS)
+        if reserved:  # they are keywords or constants of the rules, not affordances
+            raise ValueError(f"reserved names cannot be affordances: {', '.join(reserved)}")
+        return value
 
 
 class Event(_Strict):

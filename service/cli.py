@@ -28,6 +28,10 @@ from service.pipeline import PerceptionOptions, read_input
 from service.render import render_input
 
 
+def _root(args: argparse.Namespace) -> Path:
+    return Path(args.kb) if args.kb else DEFAULT_ROOT
+
+
 def _progress(done: int, total: int | None) -> None:
     if sys.stderr.isatty():
         print(f"\rperceiving: frame {done}" + (f" of {total}" if total else ""), end="", file=sys.stderr, flush=True)
@@ -81,10 +85,10 @@ def render(decision: dict[str, Any], source: str) -> str:
 
 def cmd_infer(args: argparse.Namespace) -> int:
     if args.domain is not None:  # before any perception: a wrong name fails at once
-        domain_files(args.domain, Path(args.kb))
+        domain_files(args.domain, _root(args))
     source = _load(args)
     options = Options(horizon=args.horizon, rollout=args.rollout, top_k=args.top_k, explain=args.explain)
-    decision = Reasoner(KnowledgeBase.load(source.chain.domain, Path(args.kb))).decide(source.chain, options)
+    decision = Reasoner(KnowledgeBase.load(source.chain.domain, _root(args))).decide(source.chain, options)
     if source.perceived:
         decision["chain"] = source.document
     print(json.dumps(decision, indent=2) if args.json else render(decision, source.name))
@@ -109,7 +113,7 @@ def cmd_perceive(args: argparse.Namespace) -> int:
 
 
 def cmd_render(args: argparse.Namespace) -> int:
-    written = render_input(args.file, Path(args.output), _perception(args), args.domain, Path(args.kb),
+    written = render_input(args.file, Path(args.output), _perception(args), args.domain, _root(args),
                            Path(args.matrix) if args.matrix else None, progress=_progress)
     for path in written:
         print(f"wrote {path}", file=sys.stderr)
@@ -124,7 +128,9 @@ def cmd_serve(args: argparse.Namespace) -> int:
     from service.app import create_app
     from service.settings import Settings
     overrides = {k: v for k, v in (("host", args.host), ("port", args.port), ("workers", args.workers)) if v}
-    settings = Settings(**overrides, kb_dir=Path(args.kb))
+    if args.kb is not None:  # else ESEC_LAM_KB_DIR, else the bundled rules
+        overrides["kb_dir"] = Path(args.kb)
+    settings = Settings(**overrides)
     logging.basicConfig(level=logging.INFO, format="%(asctime)s %(levelname)s %(name)s %(message)s")
     uvicorn.run(create_app(settings), host=settings.host, port=settings.port, log_level="info")
     return 0
@@ -167,7 +173,7 @@ def cmd_kb_facts(args: argparse.Namespace) -> int:
 
 
 def cmd_kb_priors(args: argparse.Namespace) -> int:
-    for path in write_generated(Path(args.data), Path(args.kb)):
+    for path in write_generated(Path(args.data), _root(args)):
         print(f"wrote {path}")
     return 0
 
@@ -184,7 +190,8 @@ def _perception_arguments(p: argparse.ArgumentParser) -> None:
 
 def parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="esec-lam", description="eSEC-LAM: manipulation understanding over event chains")
-    p.add_argument("--kb", default=str(DEFAULT_ROOT), help="knowledge base root (rules/ and domains/)")
+    p.add_argument("--kb", help="knowledge base root (rules/ and domains/; default: the bundled one, or "
+                                "ESEC_LAM_KB_DIR for serve)")
     sub = p.add_subparsers(dest="command", required=True)
 
     infer = sub.add_parser("infer", help="decide current, next and the rollout for an event chain")

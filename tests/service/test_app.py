@@ -50,7 +50,8 @@ ENDPOINTS = [
     ("GET", "/openapi.json", None, 200, lambda r: "EventChain" in r.json()["components"]["schemas"]),
     ("POST", "/v1/infer", CHAIN, 200, lambda r: r.json()["current"]["primitive"] == "retreat"),
     ("POST", "/v1/infer?explain=true&horizon=1", CHAIN, 200,
-     lambda r: r.json()["explanation"]["proof"]["atom"].startswith("current(retreat") and len(r.json()["rollout"]) == 1),
+     lambda r: r.json()["explanation"]["proof"]["atom"].startswith("current(retreat")
+     and len(r.json()["rollout"]) == 1),
 ]
 
 
