@@ -8,6 +8,7 @@ error is JSON {"detail": ..., "request_id": ...}, and no client input makes a 50
 
 from __future__ import annotations
 
+import gc
 import logging
 import time
 import uuid
@@ -93,6 +94,10 @@ def create_app(settings: Settings | None = None) -> FastAPI:
         state = ServiceState(settings)
         app.state.service = state
         await state.start_pool()
+        # what was loaded at start-up lives as long as the server: keep it out of the cyclic
+        # collector's generations, whose full passes over it showed up as latency spikes
+        gc.collect()
+        gc.freeze()
         try:
             yield
         finally:

@@ -34,7 +34,7 @@ def _too_large(limit: int) -> HTTPProblem:
     return HTTPProblem(413, f"the body exceeds the limit of {limit / 1e6:g} MB")
 
 
-async def read_json(request: Request, limit: int) -> Any:
+async def read_bytes(request: Request, limit: int) -> bytes:
     declared = request.headers.get("content-length")
     if declared is not None and declared.isdigit() and int(declared) > limit:
         raise _too_large(limit)
@@ -44,10 +44,18 @@ async def read_json(request: Request, limit: int) -> Any:
         if size > limit:
             raise _too_large(limit)
         chunks.append(chunk)
+    return b"".join(chunks)
+
+
+def parse_json(raw: bytes) -> Any:
     try:
-        return json.loads(b"".join(chunks))
+        return json.loads(raw)
     except (json.JSONDecodeError, UnicodeDecodeError) as exc:
         raise ChainError([Problem("body", f"not JSON: {exc}")]) from exc
+
+
+async def read_json(request: Request, limit: int) -> Any:
+    return parse_json(await read_bytes(request, limit))
 
 
 FIELD_LIMIT = 64 * 1024  # other form fields (a colour profile) are small text

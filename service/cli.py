@@ -132,7 +132,8 @@ def cmd_serve(args: argparse.Namespace) -> int:
         overrides["kb_dir"] = Path(args.kb)
     settings = Settings(**overrides)
     logging.basicConfig(level=logging.INFO, format="%(asctime)s %(levelname)s %(name)s %(message)s")
-    uvicorn.run(create_app(settings), host=settings.host, port=settings.port, log_level="info")
+    # the app logs each request itself (with its request id): uvicorn's access log would repeat it
+    uvicorn.run(create_app(settings), host=settings.host, port=settings.port, log_level="info", access_log=False)
     return 0
 
 

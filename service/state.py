@@ -38,24 +38,25 @@ class Metrics:
 
 
 class ResponseCache:
-    """Answers to identical requests under the same KB version (LRU, bounded in entries)."""
+    """Answers (serialised) to byte-identical requests under the same KB version (LRU, bounded
+    in entries). The key is the raw body's hash: looking it up costs no JSON parsing."""
 
     def __init__(self, entries: int):
         self.entries = entries
-        self.store: OrderedDict[str, Any] = OrderedDict()
+        self.store: OrderedDict[str, bytes] = OrderedDict()
 
     @staticmethod
-    def key(version: str, kind: str, options: dict[str, Any], body: Any) -> str:
-        blob = json.dumps([version, kind, options, body], sort_keys=True, separators=(",", ":")).encode()
-        return hashlib.sha256(blob).hexdigest()
+    def key(version: str, kind: str, options: dict[str, Any], body: bytes) -> str:
+        head = json.dumps([version, kind, options], sort_keys=True).encode()
+        return hashlib.sha256(head + b"\0" + body).hexdigest()
 
-    def get(self, key: str) -> Any | None:
+    def get(self, key: str) -> bytes | None:
         if key in self.store:
             self.store.move_to_end(key)
             return self.store[key]
         return None
 
-    def put(self, key: str, value: Any) -> None:
+    def put(self, key: str, value: bytes) -> None:
         if self.entries == 0:
             return
         self.store[key] = value
@@ -69,6 +70,8 @@ class ServiceState:
         self.settings = settings
         self.metrics = Metrics()
         self.cache = ResponseCache(settings.cache_entries)
+        #: requests being answered, by cache key: identical ones arriving meanwhile wait for them
+        self.pending: dict[str, asyncio.Future] = {}
         self.sessions = SessionStore(settings.session_ttl, settings.max_sessions)
         self.inflight = 0
         self.generation = 0

@@ -2,15 +2,17 @@
 
 from __future__ import annotations
 
+import asyncio
+import json
 import tempfile
 from pathlib import Path
 from typing import Annotated, Any
 
 from fastapi import APIRouter, Query, Request
-from fastapi.responses import JSONResponse
+from fastapi.responses import Response
 
 from kb.schema import EventChain
-from service.body import read_json, save_video
+from service.body import parse_json, read_bytes, save_video
 from service.deps import Decision, State
 from service.workers import decide_document, decide_video
 
@@ -41,8 +43,12 @@ BODY = {"requestBody": {"required": True, "content": {
     "video/mp4": {"schema": {"type": "string", "format": "binary"}}}}}
 
 
-def respond(decision: dict[str, Any], version: str) -> JSONResponse:
-    return JSONResponse(decision, headers={"X-KB-Version": version})
+def respond(content: bytes, version: str) -> Response:
+    return Response(content, media_type="application/json", headers={"X-KB-Version": version})
+
+
+def serialise(decision: dict[str, Any]) -> bytes:
+    return json.dumps(decision, separators=(",", ":"), allow_nan=False).encode()
 
 
 @router.post("/infer", openapi_extra=BODY, summary="Decide current, next and the rollout",
@@ -54,24 +60,40 @@ async def infer(request: Request, state: State, decision: Decision,
                 fps: Annotated[float | None, Query(gt=0, le=240, description="video: frames sampled a second")]
                 = None,
                 hands: Annotated[bool, Query(description="video: detect hands with MediaPipe")] = True,
-                ) -> JSONResponse:
+                ) -> Response:
     s = state.settings
     options = decision.as_dict(s.solve_timeout)
     kind = request.headers.get("content-type", "").split(";")[0].strip().lower()
     if kind in ("application/json", ""):
-        body = await read_json(request, int(s.max_body_mb * 1e6))
-        if domain is not None and isinstance(body, dict):
-            body = {**body, "domain": domain}
+        raw = await read_bytes(request, int(s.max_body_mb * 1e6))
         version = state.pool.version if state.pool else ""
-        key = state.cache.key(version, "infer", options, body)
+        key = state.cache.key(version, f"infer:{domain}", options, raw)
         cached = state.cache.get(key)
         state.metrics.cache.labels("hit" if cached is not None else "miss").inc()
         if cached is not None:
             return respond(cached, version)
-        answer, pool = await state.submit(decide_document, body, options)
+        pending = state.pending.get(key)
+        if pending is not None:  # the same request is being answered: share its answer
+            content, served = await asyncio.shield(pending)
+            return respond(content, served)
+        future: asyncio.Future = asyncio.get_running_loop().create_future()
+        state.pending[key] = future
+        try:
+            body = parse_json(raw)
+            if domain is not None and isinstance(body, dict):
+                body = {**body, "domain": domain}
+            answer, pool = await state.submit(decide_document, body, options)
+            content = serialise(answer)
+            future.set_result((content, pool.version))
+        except BaseException as exc:
+            future.set_exception(exc)
+            future.exception()  # retrieved: waiters re-raise it, nobody else needs to
+            raise
+        finally:
+            del state.pending[key]
         if pool.version == version:
-            state.cache.put(key, answer)
-        return respond(answer, pool.version)
+            state.cache.put(key, content)
+        return respond(content, pool.version)
     with tempfile.TemporaryDirectory(prefix="esec-lam-upload-") as folder:
         path, fields = await save_video(request, int(s.max_upload_mb * 1e6), Path(folder))
         perception: dict[str, Any] = {"fps": fps, "hands": hands}
@@ -80,7 +102,7 @@ async def infer(request: Request, state: State, decision: Decision,
             profile.write_bytes(fields["profile"])
             perception["profile"] = str(profile)
         answer, pool = await state.submit(decide_video, str(path), options, perception, domain, kind="video")
-    return respond(answer, pool.version)
+    return respond(serialise(answer), pool.version)
 
 
 @router.get("/schema/esec", summary="The esec/1 event chain's JSON Schema")
