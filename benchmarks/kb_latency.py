@@ -25,10 +25,10 @@ from pathlib import Path
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 
 from kb import KnowledgeBase, Options, Reasoner, parse_chain
-from kb.proof import tree_size
 from kb.reference import ReferenceDecision, greedy
 from kb.scenes import pick_and_place
 from kb.schema import SymbolTable
+from kb.supports import tree_size
 
 
 def percentile(values: list[float], q: float) -> float:

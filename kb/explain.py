@@ -28,8 +28,9 @@ import clingo
 from clingo import ast
 
 from kb.compile import Compiled
-from kb.proof import MAX_DEPTH, MAX_NODES, ROOTS, ProofProgram, Support, Supports, TreeBuilder
+from kb.proof import ROOTS, ProofProgram
 from kb.schema import EventChain, SymbolTable
+from kb.supports import MAX_DEPTH, MAX_NODES, Support, Supports, TreeBuilder, collect
 from kb.trace import TAU_SAL, entries, event_saliency, primitive_saliency
 from kb.verbalise import decision_text, idle_text
 from kb.vocabulary import IDLE, value_from_asp, value_to_asp
@@ -55,14 +56,14 @@ class Proofs:
                 builder.add(stm)
         ctl.ground([("base", [])])
         goals = [*compiled.facts, *(s for group in compiled.by_category.values() for s in group)]
-        supports = ProofProgram.of(compiled.static).supports(ctl, (), goals, ())
+        supports = collect(ProofProgram.of(compiled.static), ctl, (), goals, ())
         return cls(program, supports.of, supports.levels({}))
 
     def supports(self, ctl: clingo.Control, chosen: Iterable[clingo.Symbol], goals: dict[str, clingo.Symbol],
                  parts: Iterable[clingo.Symbol]) -> Supports:
         """The rule instances behind ``goals`` in the decided answer of ``ctl`` (kb.proof)."""
         keep = KEEP if len(goals) == 2 else KEEP + KEEP_IDLE
-        return self.program.supports(ctl, chosen, goals.values(), parts, keep)
+        return collect(self.program, ctl, chosen, goals.values(), parts, keep)
 
 
 #: atoms of the answer the explanation reads besides the proofs: the step scores (for the

@@ -20,8 +20,8 @@ from kb.errors import SolveError, SolveTimeout
 from kb.explain import explain
 from kb.facts import decision_facts
 from kb.knowledge import KnowledgeBase
-from kb.proof import Supports
 from kb.schema import EventChain, SymbolTable, category_constant
+from kb.supports import Supports
 from kb.vocabulary import IDLE, value_from_asp
 
 RolloutMode = Literal["greedy", "joint"]

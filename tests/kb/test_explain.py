@@ -13,8 +13,8 @@ from clingo import ast
 
 from kb import KnowledgeBase, Options, Reasoner, parse_chain
 from kb.facts import decision_facts
-from kb.proof import MAX_DEPTH, MAX_NODES, tree_depth, tree_size
 from kb.scenes import pick_and_place
+from kb.supports import MAX_DEPTH, MAX_NODES, tree_depth, tree_size
 from kb.trace import TAU_SAL, consistency
 from tests.conftest import REPO
 from tests.kb.scenarios import SCENES, VARIANTS, chain

@@ -1,0 +1,167 @@
+"""Supports and proof trees: what the rewritten rules of kb.proof reported, cut into trees.
+
+Each atom is given the level of its well-founded support (inputs and facts 0; a rule
+instance one more than its highest positive child), and each atom is expanded by a support
+of least level, so no atom supports itself and the tree is finite. It is bounded further:
+nodes below ``MAX_DEPTH`` and beyond ``MAX_NODES`` are marked ``"cut": true``, and an atom
+met a second time is marked ``"shared": true`` (its support is where it was first met).
+"""
+
+from __future__ import annotations
+
+import heapq
+from collections import defaultdict
+from collections.abc import Callable, Iterable, Mapping
+from dataclasses import dataclass, field
+from typing import Any
+
+import clingo
+
+from kb.proof import COUNTED, FIRED, WEAK, ProofProgram, Signature, Source
+
+MAX_DEPTH = 12
+MAX_NODES = 250
+
+
+@dataclass(frozen=True)
+class Support:
+    rule: Source
+    children: tuple[clingo.Symbol, ...]
+    absent: tuple[clingo.Symbol, ...]
+
+
+@dataclass
+class Supports:
+    """Every rule instance that fired for an atom on the way down from the goals."""
+
+    of: dict[clingo.Symbol, list[Support]]
+    weak: list[tuple[Source, int, int, tuple[clingo.Symbol, ...]]]
+    model: list[clingo.Symbol]  # the answer set, as reproduced
+
+    @classmethod
+    def read(cls, atoms: list[clingo.Symbol], sources: list[Source], keep: set[Signature]) -> Supports:
+        counted: dict[tuple, list[clingo.Symbol]] = defaultdict(list)
+        fired, weak = [], []
+        for a in atoms:
+            if a.name == FIRED:
+                fired.append(a.arguments)
+            elif a.name == COUNTED:
+                rid, head, bound, child = a.arguments
+                counted[(rid.number, head, bound)].append(child)
+            elif a.name == WEAK:
+                rid, w, p, terms = a.arguments
+                weak.append((sources[rid.number], w.number, p.number, tuple(terms.arguments)))
+        of: dict[clingo.Symbol, list[Support]] = defaultdict(list)
+        for rid, head, bound, _, positive, negative in fired:
+            children = positive.arguments + counted.get((rid.number, head, bound), [])
+            of[head].append(Support(sources[rid.number], tuple(dict.fromkeys(children)), tuple(negative.arguments)))
+        names = {name for name, _ in keep}
+        return cls(dict(of), weak, [a for a in atoms if a.name in names])
+
+    def levels(self, known: Mapping[clingo.Symbol, int]) -> dict[clingo.Symbol, int]:
+        """The well-founded level of every supported atom: the least fixpoint, as in the reduct.
+
+        Knuth's generalisation of Dijkstra's algorithm: a rule instance is worth one more than
+        its highest positive child, an atom the least of its instances. ``known`` gives the
+        levels of the atoms these supports do not derive (inputs 0, static atoms theirs).
+        """
+        flat = [(head, s) for head, supports in self.of.items() for s in supports]
+        level: dict[clingo.Symbol, int] = {}
+        waiting: dict[clingo.Symbol, list[int]] = defaultdict(list)
+        missing, highest, heap = [], [], []
+        for j, (_, s) in enumerate(flat):
+            derived = {c for c in s.children if c in self.of}
+            missing.append(len(derived))
+            highest.append(max((known.get(c, 0) for c in s.children if c not in self.of), default=0))
+            for c in derived:
+                waiting[c].append(j)
+            if not derived:
+                heapq.heappush(heap, (1 + highest[j], j))
+        while heap:
+            value, j = heapq.heappop(heap)
+            head = flat[j][0]
+            if head in level:
+                continue
+            level[head] = value
+            for i in waiting.get(head, ()):
+                highest[i] = max(highest[i], value)
+                missing[i] -= 1
+                if missing[i] == 0 and flat[i][0] not in level:
+                    heapq.heappush(heap, (1 + highest[i], i))
+        return level
+
+
+def collect(program: ProofProgram, ctl: clingo.Control, chosen: Iterable[clingo.Symbol],
+            goals: Iterable[clingo.Symbol], parts: Iterable[clingo.Symbol], keep: Iterable[Signature] = ()) -> Supports:
+    """The rule instances that fire below ``goals`` in the answer that ``chosen`` fixes.
+
+    ``ctl`` holds the decided program, ``chosen`` the true atoms of its choice rules in the
+    optimal answer. With them fixed by assumptions, the one answer of the program with part
+    ``explain`` (the rewriting) added is the decided answer plus the instances it satisfies.
+    """
+    program.add_to(ctl, goals, parts, keep)
+    true = set(chosen)
+    assumptions = [(a.symbol, a.symbol in true) for sig in program.choices
+                   for a in ctl.symbolic_atoms.by_signature(*sig)]
+    ctl.configuration.solve.opt_mode = "ignore"
+    found: list[list[clingo.Symbol]] = []
+    result = ctl.solve(assumptions=assumptions, on_model=lambda m: found.append(m.symbols(shown=True)))
+    if not result.satisfiable or not found:
+        raise RuntimeError("the decided answer set could not be reproduced to explain it")
+    return Supports.read(found[-1], program.sources, set(keep))
+
+
+@dataclass
+class TreeBuilder:
+    """Cuts a bounded, well-founded tree out of the supports."""
+
+    supports: Mapping[clingo.Symbol, list[Support]]
+    level: Mapping[clingo.Symbol, int]
+    leaf: Callable[[clingo.Symbol], dict[str, Any] | None]  # an input atom -> what the request said
+    max_depth: int = MAX_DEPTH
+    max_nodes: int = MAX_NODES
+    seen: set[clingo.Symbol] = field(default_factory=set)
+    nodes: int = 0
+
+    def best(self, atom: clingo.Symbol) -> Support | None:
+        # inputs (in no support) are level 0; a child of lower level than its parent is well-founded
+        level = self.level.get
+        mine = level(atom, 0)
+        options = [s for s in self.supports.get(atom, ()) if all(level(c, 0) < mine for c in s.children)]
+        return min(options, key=lambda s: (max((level(c, 0) for c in s.children), default=0),
+                                           s.rule.file, s.rule.line), default=None)
+
+    def node(self, atom: clingo.Symbol, depth: int = 0) -> dict[str, Any]:
+        self.nodes += 1
+        out: dict[str, Any] = {"atom": str(atom)}
+        given = self.leaf(atom)
+        if given is not None:
+            out["input"] = given
+            return out
+        support = self.best(atom)
+        if support is None:
+            out["rule"] = None  # no rule derived it: a fact of the answer the tree cannot see into
+            return out
+        out["rule"], out["text"] = support.rule.where, support.rule.text
+        if atom in self.seen and (support.children or support.absent):
+            out["shared"] = True
+            return out
+        self.seen.add(atom)
+        if depth >= self.max_depth or self.nodes >= self.max_nodes:
+            if support.children or support.absent:
+                out["cut"] = True
+            return out
+        kids = [self.node(c, depth + 1) for c in support.children]  # in the order of the rule's body
+        kids += [{"atom": "not " + str(a).replace('"_"', "_"), "negative": True} for a in support.absent]
+        self.nodes += len(support.absent)
+        if kids:
+            out["children"] = kids
+        return out
+
+
+def tree_size(node: dict[str, Any]) -> int:
+    return 1 + sum(tree_size(c) for c in node.get("children", ()))
+
+
+def tree_depth(node: dict[str, Any]) -> int:
+    return 1 + max((tree_depth(c) for c in node.get("children", ())), default=0)
