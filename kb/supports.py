@@ -41,22 +41,30 @@ class Supports:
     @classmethod
     def read(cls, atoms: list[clingo.Symbol], sources: list[Source], keep: set[Signature]) -> Supports:
         counted: dict[tuple, list[clingo.Symbol]] = defaultdict(list)
-        fired, weak = [], []
+        fired, weak, kept = [], [], []
+        names = {name for name, _ in keep}
         for a in atoms:
-            if a.name == FIRED:
+            name = a.name
+            if name == FIRED:
                 fired.append(a.arguments)
-            elif a.name == COUNTED:
+            elif name == COUNTED:
                 rid, head, bound, child = a.arguments
                 counted[(rid.number, head, bound)].append(child)
-            elif a.name == WEAK:
+            elif name == WEAK:
                 rid, w, p, terms = a.arguments
                 weak.append((sources[rid.number], w.number, p.number, tuple(terms.arguments)))
+            elif name in names:
+                kept.append(a)
+        aggregating = {key[0] for key in counted}  # only their instances have counted children
         of: dict[clingo.Symbol, list[Support]] = defaultdict(list)
         for rid, head, bound, _, positive, negative in fired:
-            children = positive.arguments + counted.get((rid.number, head, bound), [])
-            of[head].append(Support(sources[rid.number], tuple(dict.fromkeys(children)), tuple(negative.arguments)))
-        names = {name for name, _ in keep}
-        return cls(dict(of), weak, [a for a in atoms if a.name in names])
+            r = rid.number
+            children = tuple(positive.arguments)
+            if r in aggregating:
+                children = tuple(dict.fromkeys(children + tuple(counted.get((r, head, bound), ()))))
+            neg = negative.arguments
+            of[head].append(Support(sources[r], children, tuple(neg) if neg else ()))
+        return cls(dict(of), weak, kept)
 
     def levels(self, known: Mapping[clingo.Symbol, int]) -> dict[clingo.Symbol, int]:
         """The well-founded level of every supported atom: the least fixpoint, as in the reduct.

@@ -54,10 +54,13 @@ def entries(chain: EventChain, k: int, evidence: Iterable[dict[str, Any]], decid
     else at k.
     """
     changed = changed_pairs(chain, k)
+    pairs: dict[int, dict[Pair, Relation]] = {}
     out = []
     for e in evidence:
         at = k - 1 if decided == "current" and e["phase"] == "pre" and k > 0 else k
-        rel = _pairs(chain.events[at].relations).get((e["type"], e["subject"], e["object"]))
+        if at not in pairs:
+            pairs[at] = _pairs(chain.events[at].relations)
+        rel = pairs[at].get((e["type"], e["subject"], e["object"]))
         if rel is None:  # the value was predicted by the look-ahead, not observed
             continue
         moved = (e["type"], frozenset((e["subject"], e["object"]))) in changed
