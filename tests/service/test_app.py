@@ -258,3 +258,23 @@ def test_hot_reload_under_load_answers_from_one_kb_or_the_other(client, kb_copy)
     assert {v for v, _ in seen} <= {old, new} and new != old
     assert all(p == ("grasp" if v == old else "grab") for v, p in seen), sorted(set(seen))
     assert any(v == new for v, _ in seen)
+
+
+def test_a_session_fed_frames_of_detections(client):
+    from perception.formats import write_detections_json
+    from perception.scenes import Scene
+    document = write_detections_json(Scene().recording())
+    size = {k: document[k] for k in ("width", "height", "fps")}
+    sid = client.post("/v1/sessions", json={"horizon": 1}).json()["id"]
+    frames = document["frames"]
+    half = len(frames) // 2
+    first = client.post(f"/v1/sessions/{sid}/events", json={**size, "frames": frames[:half]})
+    assert first.status_code == 200, first.text
+    mixed = client.post(f"/v1/sessions/{sid}/events", json={"events": [{"relations": []}]})
+    assert mixed.status_code == 422 and "fed detections" in mixed.text
+    second = client.post(f"/v1/sessions/{sid}/events", json={"frames": frames[half:]})
+    assert second.status_code == 200
+    state = client.get(f"/v1/sessions/{sid}").json()
+    assert state["chain"]["format"] == "esec/1" and len(state["per_event"]) == len(state["chain"]["events"])
+    steps = [s["primitive"] for s in state["segments"] if s["primitive"] != "idle"]
+    assert steps == ["approach", "grasp", "lift", "move", "place", "release", "retreat"]
