@@ -1,0 +1,1 @@
+"""Experiments of the paper, measured on the real annotations in ../shared/data."""
