@@ -1,0 +1,1 @@
+"""Data sets recorded or read for the experiments: Meta-World expert episodes (``metaworld``)."""

@@ -1,0 +1,390 @@
+"""Meta-World expert episodes as perception input, with simulator ground truth (issue 6, data sets).
+
+    episode = record_episode("pick-place", seed=0)     # cached under ~/.cache/esec-lam/metaworld/
+    chain = perception.pipeline.perceive(episode.recording)
+    episode.phases[i], episode.contacts[i], episode.positions["puck"][i]
+
+An episode is the task's stock scripted policy (``metaworld.policies``) run on the
+goal-observable environment seeded with ``seed`` until the task is done (Meta-World's
+``success``; pick-place: the puck back on the table at the goal), at most ``steps`` control
+steps, followed by a scripted tail: *release* (gripper opened, hand still, RELEASE_STEPS;
+only where the closed gripper touches the target) and *retreat* (hand up and back, RETREAT_STEPS). The stock
+pick-place goal floats in the air and its policy never lets go, so for pick-place the goal is
+moved onto the table, the hand's lowest mocap height (0.05 m, which keeps a held puck 1.7 cm
+up) is lowered to the table, and the policy goes up, across at 0.1 m and down onto the goal.
+
+Per frame (every FRAME_STRIDE-th control step of 12.5 ms: 40 frames per simulated second):
+  frames     RGB (H, W, 3) uint8 from ``camera``: "front" (default; a free camera in front and
+             to the left of the robot, looking down 30 degrees at the table) or a camera of the
+             model ("corner", rotated 180 degrees because it is mounted upside down, "topview", ...)
+  recording  Detections from MuJoCo's segmentation rendering: geom -> body -> entity (a body
+             belongs to the entity of its nearest listed ancestor), one row per entity with at
+             least MIN_PIXELS pixels: box [x1, y1, x2, y2) in pixels, mask, category, track = the
+             entity's name, confidence 1. Entities: "hand" (the gripper: hand, claws and pads;
+             category hand, the knowledge base's manipulator), the task's objects (TASKS), "table"
+             (table top and rim). The arm and the background are not entities.
+  contacts   the entity pairs (sorted names) with a contact in ``data.contact`` (dist <= 1 mm)
+  positions  entity centres, metres, world frame: the hand is Meta-World's tcp_center (between
+             the pads), any other entity the mean centre of mass of its bodies
+  phases     the primitive the expert performs, from the simulator state (see ``_phases``)
+"""
+
+from __future__ import annotations
+
+import json
+import os
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from kb.errors import PerceptionError
+from perception.detections import Detections, Frame, Recording
+
+VERSION = 1
+INSTALL = "pip install metaworld==3.1.1"
+FRAME_STRIDE = 2
+MAX_STEPS = 250
+RELEASE_STEPS, RETREAT_STEPS = 10, 30
+MIN_PIXELS = 4
+V_REST = 0.03        # m/s: an object slower than this rests
+V_PART = 0.1         # m/s: a part on a joint faster than this is being operated (slower: settling)
+LIFT_OFF = 0.003     # m above its resting height: a held object has left its support
+LIFT_HEIGHT = 0.04   # m above lift-off: lifting becomes moving
+LIFT_SHIFT = 0.02    # m sideways from lift-off: lifting becomes moving
+GRASP_DIST = 0.03    # m from the hand's centre: a closing gripper is grasping the object
+PLACE_HEIGHT = 0.04  # m above its resting height: a held object coming down is being placed
+HELD = ("grasp", "lift", "move", "place", "insert")
+MIN_RUN = 3          # control steps: shorter phase runs merge into the run before
+FRONT = {"lookat": (0.0, 0.65, 0.12), "azimuth": -60.0, "elevation": -30.0, "distance": 1.2}
+UPSIDE_DOWN = {"corner"}
+CACHE = Path(os.environ.get("ESEC_LAM_CACHE", Path.home() / ".cache" / "esec-lam")) / "metaworld"
+
+
+def _peg_aligned(o: dict) -> bool:
+    """peg-insert-side's policy starts its insert stroke once the peg is level with the hole."""
+    return bool(np.linalg.norm(o["peg_pos"][1:] - [o["goal_pos"][1], 0.16]) <= 0.03)
+
+
+class DataMissing(PerceptionError):
+    """A data set or the software that produces it is not available here (the message says how to get it)."""
+
+
+@dataclass(frozen=True)
+class TaskSpec:
+    """A Meta-World task: its environment, its objects as {entity: (category, bodies)}, how phases are read."""
+
+    env: str
+    kind: str                 # "free" (a loose object), "articulated" (a part on a joint), "reach"
+    target: str               # the entity the expert acts on
+    objects: dict[str, tuple[str, tuple[str, ...]]]
+    action: str | None = None     # articulated: the primitive while the part moves (open, close, press)
+    recipient: str | None = None  # free: touching it while held is insert
+    #: free: the policy's own test, on its parsed observation, for its insert stroke
+    inserting: Callable[[dict], bool] | None = None
+    place_on_table: bool = False
+
+
+HAND_BODIES = ("right_hand",)  # the end link, which carries the gripper (hand, claws, pads)
+TABLE_BODIES = ("tablelink", "RetainingWall")
+TASKS: dict[str, TaskSpec] = {
+    "reach": TaskSpec("reach-v3", "reach", "puck", {"puck": ("puck", ("obj",))}),
+    "push": TaskSpec("push-v3", "free", "puck", {"puck": ("puck", ("obj",))}),
+    "pick-place": TaskSpec("pick-place-v3", "free", "puck", {"puck": ("puck", ("obj",))}, place_on_table=True),
+    "sweep": TaskSpec("sweep-v3", "free", "block", {"block": ("block", ("obj",))}),
+    "coffee-push": TaskSpec("coffee-push-v3", "free", "mug", {"mug": ("mug", ("obj",)),
+                                                              "coffee_machine": ("object", ("coffee_machine",))}),
+    "basketball": TaskSpec("basketball-v3", "free", "ball", {"ball": ("ball", ("bsktball",)),
+                                                             "basket": ("basket", ("basket_goal",))}),
+    "peg-insert-side": TaskSpec("peg-insert-side-v3", "free", "peg", {"peg": ("peg", ("peg",)),
+                                                                      "box": ("box", ("box",))}, recipient="box",
+                                inserting=_peg_aligned),
+    "drawer-open": TaskSpec("drawer-open-v3", "articulated", "drawer",
+                            {"drawer": ("drawer", ("drawer_link",)), "cabinet": ("object", ("drawer",))}, "open"),
+    "drawer-close": TaskSpec("drawer-close-v3", "articulated", "drawer",
+                             {"drawer": ("drawer", ("drawer_link",)), "cabinet": ("object", ("drawer",))}, "close"),
+    "door-open": TaskSpec("door-open-v3", "articulated", "door",
+                          {"door": ("door", ("door_link",)), "frame": ("object", ("door",))}, "open"),
+    "window-open": TaskSpec("window-open-v3", "articulated", "window",
+                            {"window": ("window", ("windowb_a",)), "frame": ("object", ("window",))}, "open"),
+    "button-press-topdown": TaskSpec("button-press-topdown-v3", "articulated", "button",
+                                     {"button": ("button", ("button",)),
+                                      "button_box": ("button_box", ("box",))}, "press"),
+}
+
+
+@dataclass
+class Episode:
+    task: str
+    seed: int
+    recording: Recording
+    frames: list[np.ndarray]                      # RGB (H, W, 3) uint8
+    contacts: list[set[tuple[str, str]]]
+    positions: dict[str, np.ndarray]              # entity -> (F, 3)
+    phases: list[str]
+    success: bool
+    entities: dict[str, str] = field(default_factory=dict)   # entity -> category
+    camera: str = "front"
+
+    @property
+    def fps(self) -> float:
+        return float(self.recording.fps)
+
+    def write_video(self, path: str | Path) -> Path:
+        from perception.video import write_video
+        return write_video(path, (f[..., ::-1] for f in self.frames), self.fps)
+
+
+def _import():
+    os.environ.setdefault("MUJOCO_GL", "egl")  # headless; osmesa also works where libosmesa6 is installed
+    try:
+        import metaworld  # noqa: F401
+        import mujoco
+        from metaworld import policies
+        from metaworld.env_dict import ALL_V3_ENVIRONMENTS_GOAL_OBSERVABLE
+    except ImportError as exc:
+        raise DataMissing(f"Meta-World is not installed ({exc}); install it with `{INSTALL}`") from exc
+    return mujoco, policies, ALL_V3_ENVIRONMENTS_GOAL_OBSERVABLE
+
+
+def _body_entities(model, bodies: list[tuple[str, ...]]) -> np.ndarray:
+    """(nbody,) entity index of every body (-1: none): that of its nearest listed ancestor."""
+    listed = {b: k for k, group in enumerate(bodies) for b in group}
+    body_entity = np.full(model.nbody, -1, np.int16)
+    for b in range(1, model.nbody):  # parents come before their children in MuJoCo's body order
+        name = model.body(b).name
+        body_entity[b] = listed.get(name, body_entity[model.body_parentid[b]])
+    return body_entity
+
+
+def boxes_from_labels(labels: np.ndarray, names: list[str], categories: list[str]) -> Detections:
+    """The Detections of a (H, W) entity label image (-1: no entity), vectorised over pixels."""
+    h, w = labels.shape
+    masks = labels[None] == np.arange(len(names), dtype=labels.dtype)[:, None, None]
+    present = masks.sum((1, 2)) >= MIN_PIXELS
+    masks = masks[present]
+    rows, cols = masks.any(2), masks.any(1)
+    x1, x2 = cols.argmax(1), w - cols[:, ::-1].argmax(1)
+    y1, y2 = rows.argmax(1), h - rows[:, ::-1].argmax(1)
+    keep = np.flatnonzero(present)
+    return Detections(np.stack([x1, y1, x2, y2], 1), np.ones(len(keep)), np.asarray(categories)[keep],
+                      np.asarray(names)[keep], mask=masks)
+
+
+class _PlaceOnTable:
+    """The stock pick-place policy, but up, across at 0.1 m and down onto a goal that lies on the table."""
+
+    def __init__(self, policy, goal: np.ndarray):
+        self.policy, self.goal = policy, np.asarray(goal, float)  # the observation clips the goal's z to 0.05
+
+    def get_action(self, obs: np.ndarray) -> np.ndarray:
+        o = self.policy._parse_obs(obs)
+        hand, puck, goal = o["hand_pos"], o["puck_pos"], self.goal
+        target = type(self.policy)._desired_pos(o)
+        if np.array_equal(target, o["goal_pos"]):  # the stock policy heads straight for the goal
+            if np.linalg.norm(hand[:2] - goal[:2]) > 0.015:
+                target = goal + [0, 0, 0.1] if hand[2] >= goal[2] + 0.08 else np.array([*hand[:2], goal[2] + 0.1])
+            else:
+                target = goal + [0, 0, hand[2] - puck[2]]
+        return np.clip(np.append(10.0 * (target - hand), self.policy._grab_effort(o)), -1, 1)
+
+
+def _simulate(spec: TaskSpec, seed: int, size: tuple[int, int], steps: int, camera: str):
+    mujoco, policies, envs = _import()
+    env = envs[f"{spec.env}-goal-observable"](seed=seed)
+    if spec.place_on_table:
+        env._last_rand_vec = env._last_rand_vec.copy()
+        env._last_rand_vec[5] = env._last_rand_vec[2]  # goal z = the puck's resting z
+        env.mocap_low = np.array([*env.mocap_low[:2], 0.0])  # at 0.05 the hand cannot set the puck down
+    policy = policies.ENV_POLICY_MAP[spec.env]()
+    if spec.place_on_table:
+        env.reset()
+        policy = _PlaceOnTable(policy, env._target_pos.copy())
+    names = ["hand", *spec.objects, "table"]
+    categories = ["hand", *(c for c, _ in spec.objects.values()), "table"]
+    bodies = [HAND_BODIES, *(b for _, b in spec.objects.values()), TABLE_BODIES]
+    model, data = env.model, env.data
+    body_entity = _body_entities(model, bodies)
+    geom_entity = body_entity[model.geom_bodyid]
+    com_bodies = [np.flatnonzero((body_entity == k) & (model.body_mass > 0)) for k in range(len(names))]
+    w, h = size
+    model.vis.global_.offwidth, model.vis.global_.offheight = max(w, 640), max(h, 480)
+    try:
+        renderer = mujoco.Renderer(model, h, w)
+    except Exception as exc:
+        raise PerceptionError(f"MuJoCo cannot render here (MUJOCO_GL={os.environ.get('MUJOCO_GL')}): {exc}; "
+                              "try MUJOCO_GL=egl or MUJOCO_GL=osmesa (apt-get install libosmesa6)") from exc
+    option = mujoco.MjvOption()
+    option.sitegroup[:] = 0  # goal markers and other sites are not in the scene
+    cam = camera
+    if camera == "front":
+        cam = mujoco.MjvCamera()
+        cam.type = mujoco.mjtCamera.mjCAMERA_FREE
+        cam.lookat[:], cam.azimuth, cam.elevation, cam.distance = (FRONT["lookat"], FRONT["azimuth"],
+                                                                   FRONT["elevation"], FRONT["distance"])
+    rgb, labels, trace = [], [], {"contacts": [], "positions": [], "effort": [], "tail": [], "insert": []}
+
+    def observe(step: int, effort: float, tail: str | None, inserting: bool = False) -> None:
+        ncon = data.ncon
+        pairs = geom_entity[data.contact.geom[:ncon]][data.contact.dist[:ncon] <= 1e-3]
+        pairs = np.unique(np.sort(pairs[(pairs >= 0).all(1) & (pairs[:, 0] != pairs[:, 1])], 1), axis=0)
+        trace["contacts"].append({tuple(sorted((names[a], names[b]))) for a, b in pairs})
+        trace["positions"].append([env.tcp_center if k == 0 else data.xipos[com_bodies[k]].mean(0)
+                                   for k in range(len(names))])
+        trace["effort"].append(effort)
+        trace["tail"].append(tail)
+        trace["insert"].append(inserting)
+        if step % FRAME_STRIDE:
+            return
+        renderer.update_scene(data, camera=cam, scene_option=option)
+        image = renderer.render().copy()
+        renderer.enable_segmentation_rendering()
+        seg = renderer.render()
+        renderer.disable_segmentation_rendering()
+        lab = np.where(seg[..., 1] == mujoco.mjtObj.mjOBJ_GEOM, geom_entity[np.clip(seg[..., 0], 0, None)], -1)
+        if camera in UPSIDE_DOWN:
+            image, lab = image[::-1, ::-1], lab[::-1, ::-1]
+        rgb.append(np.ascontiguousarray(image))
+        labels.append(np.ascontiguousarray(lab.astype(np.int8)))
+
+    try:
+        obs, _ = env.reset()
+        success, step, effort = False, 0, 0.0
+        observe(0, 0.0, None)
+        while step < steps:
+            action = policy.get_action(obs)
+            inserting = bool(spec.inserting and spec.inserting(policy._parse_obs(obs)))
+            obs, _, _, _, info = env.step(action)
+            step, effort = step + 1, float(action[3])
+            observe(step, effort, None, inserting)
+            puck_done = not spec.place_on_table or (np.linalg.norm(obs[4:6] - policy.goal[:2]) < 0.02
+                                                    and obs[6] < policy.goal[2] + 0.005)
+            if info["success"] and puck_done:
+                success = True
+                break
+        if success:  # the scripted tail: open the gripper where it was closed, then move up and back
+            start = obs[:3] + [0, -0.1, 0.15]
+            holding = effort > 0 and tuple(sorted(("hand", spec.target))) in trace["contacts"][-1]
+            tail = [("release", None)] * (RELEASE_STEPS if holding else 0) + [("retreat", start)] * RETREAT_STEPS
+            for name, target in tail:
+                move = np.zeros(3) if target is None else np.clip(10.0 * (target - obs[:3]), -1, 1)
+                obs, *_ = env.step(np.append(move, -1.0))
+                step += 1
+                observe(step, -1.0, name)
+    finally:
+        renderer.close()
+        env.close()
+    return names, categories, rgb, labels, trace, success, float(env.dt)
+
+
+def _runs_merged(labels: list[str], min_run: int) -> list[str]:
+    """Runs shorter than ``min_run`` take the label of the run before them (the first run is kept)."""
+    out = list(labels)
+    i = 0
+    while i < len(out):
+        j = i
+        while j < len(out) and out[j] == out[i]:
+            j += 1
+        if i > 0 and j - i < min_run:
+            out[i:j] = [out[i - 1]] * (j - i)
+        i = j
+    return out
+
+
+def _phases(spec: TaskSpec, names: list[str], trace: dict, dt: float) -> list[str]:
+    """The expert's primitive at every control step, read from the simulator state.
+
+    free:  approach until the hand touches the object; grasp (the gripper closing within
+           GRASP_DIST of the object, or touching it, while it rests); push (touching, the object
+           sliding on the table); lift (held LIFT_OFF or more above its resting height, less than
+           LIFT_HEIGHT above and LIFT_SHIFT aside from where it left it); move (held off the
+           table); place (held, coming down, within PLACE_HEIGHT of its resting height); insert (held and
+           touching the recipient, or in the policy's insert stroke); release (the policy opens
+           the gripper on it). articulated: approach until the part moves with the hand
+           touching it (10 steps before to 5 after: contacts with a pushed handle flicker), then
+           the task's action (open, close, press). reach: approach. All: release and retreat
+           in the scripted tail; short runs merge into the run before.
+    """
+    k = names.index(spec.target)
+    pos, hand = np.array(trace["positions"])[:, k], np.array(trace["positions"])[:, 0]
+    speed = np.r_[0.0, np.linalg.norm(np.diff(pos, axis=0), axis=1) / dt]
+    vz = np.r_[0.0, np.diff(pos[:, 2]) / dt]
+    rest_z = pos[0, 2]
+    pair = tuple(sorted(("hand", spec.target)))
+    touched = np.array([pair in c for c in trace["contacts"]])
+    out, state, liftoff = [], "approach", None
+    for t, contacts in enumerate(trace["contacts"]):
+        touch = touched[t]
+        on_table = tuple(sorted(("table", spec.target))) in contacts
+        moving = speed[t] > V_REST
+        if trace["tail"][t]:
+            state = trace["tail"][t]
+        elif spec.kind == "free" and state == "approach" and trace["effort"][t] > 0 and not moving \
+                and np.linalg.norm(hand[t] - pos[t]) < GRASP_DIST:
+            state = "grasp"  # the gripper closes on the object before the pads touch it
+        elif spec.kind == "articulated":  # contacts with a pushed handle flicker: any touch close in time
+            operated = speed[t] > V_PART and touched[max(0, t - 10):t + 6].any()
+            state = spec.action if operated or state == spec.action else state
+        elif spec.kind == "free" and state in HELD and trace["effort"][t] <= 0:
+            state = "release"  # the policy opens the gripper itself
+        elif spec.kind == "free" and touch:
+            if (spec.recipient and tuple(sorted((spec.recipient, spec.target))) in contacts) or trace["insert"][t] \
+                    or state == "insert":
+                state = "insert"
+            elif pos[t, 2] - rest_z < LIFT_OFF and (state == "grasp" or (trace["effort"][t] > 0 and not moving)):
+                state = "grasp"  # closing fingers may roll or shift the object: still grasping
+            elif pos[t, 2] - rest_z < LIFT_OFF and on_table:
+                state = "push" if moving else state
+            else:
+                liftoff = pos[t] if liftoff is None else liftoff
+                if state in ("approach", "grasp", "push", "lift") and pos[t, 2] - liftoff[2] < LIFT_HEIGHT \
+                        and np.linalg.norm(pos[t, :2] - liftoff[:2]) < LIFT_SHIFT:
+                    state = "lift"
+                elif (vz[t] < -V_REST and pos[t, 2] - rest_z < PLACE_HEIGHT) or state == "place":
+                    state = "place"
+                else:
+                    state = "move"
+        if state == "approach":
+            rest_z = pos[t, 2]  # objects settle after the reset: their height when the hand gets there
+        out.append(state)
+    return _runs_merged(out, MIN_RUN)
+
+
+def _episode(task: str, seed: int, camera: str, names, categories, rgb, labels, meta) -> Episode:
+    fps = meta["fps"]
+    frames = [Frame(i, boxes_from_labels(lab, names, categories), i / fps) for i, lab in enumerate(labels)]
+    h, w = labels[0].shape
+    return Episode(task, seed, Recording(w, h, frames, fps, domain="tabletop"), list(rgb),
+                   [{tuple(p) for p in c} for c in meta["contacts"]],
+                   {n: np.asarray(p, float) for n, p in meta["positions"].items()}, meta["phases"],
+                   meta["success"], dict(zip(names, categories)), camera)
+
+
+def record_episode(task: str, seed: int, *, size: tuple[int, int] = (320, 240), steps: int | None = None,
+                   camera: str = "front", cache: bool | str | Path = True) -> Episode:
+    """One seeded, deterministic expert episode of ``task`` (a key of TASKS), from the cache where recorded."""
+    if task not in TASKS:
+        raise ValueError(f"unknown Meta-World task {task!r}; recorded tasks: {', '.join(TASKS)}")
+    spec, steps = TASKS[task], MAX_STEPS if steps is None else steps
+    directory = CACHE if cache is True else Path(cache) if cache else None
+    key = f"{task}_s{seed}_{size[0]}x{size[1]}_{camera}_n{steps}_v{VERSION}"
+    if directory is not None and (directory / f"{key}.json").is_file() and (directory / f"{key}.npz").is_file():
+        meta = json.loads((directory / f"{key}.json").read_text())
+        with np.load(directory / f"{key}.npz") as arrays:
+            return _episode(task, seed, camera, meta["names"], meta["categories"], list(arrays["rgb"]),
+                            list(arrays["labels"]), meta)
+    names, categories, rgb, labels, trace, success, dt = _simulate(spec, seed, size, steps, camera)
+    phases = _phases(spec, names, trace, dt)[::FRAME_STRIDE]
+    picked = slice(None, None, FRAME_STRIDE)
+    positions = np.array(trace["positions"])[picked]
+    meta = {"task": task, "seed": seed, "env": spec.env, "camera": camera, "fps": 1.0 / (dt * FRAME_STRIDE),
+            "names": names, "categories": categories, "success": success, "phases": phases,
+            "contacts": [sorted(c) for c in trace["contacts"][picked]],
+            "positions": {n: positions[:, k].tolist() for k, n in enumerate(names)}, "version": VERSION}
+    if directory is not None:
+        directory.mkdir(parents=True, exist_ok=True)
+        np.savez_compressed(directory / f".{key}.tmp.npz", rgb=np.stack(rgb), labels=np.stack(labels))
+        (directory / f".{key}.tmp.npz").replace(directory / f"{key}.npz")
+        (directory / f"{key}.json").write_text(json.dumps(meta))
+    return _episode(task, seed, camera, names, categories, rgb, labels, meta)

@@ -1,0 +1,127 @@
+"""Meta-World expert episodes as perception input (evaluation/datasets/metaworld.py).
+
+Skipped where Meta-World is not installed (``pip install metaworld==3.1.1``) or MuJoCo
+cannot render here (no EGL/OSMesa). Episodes are small (160x120) and recorded once per module.
+"""
+
+from __future__ import annotations
+
+import sys
+
+import numpy as np
+import pytest
+
+from evaluation.datasets import metaworld as mw
+from kb.errors import PerceptionError
+
+SIZE = (160, 120)
+
+
+def _record(task: str, seed: int = 0, **kwargs) -> mw.Episode:
+    pytest.importorskip("metaworld")
+    try:
+        return mw.record_episode(task, seed, size=SIZE, **kwargs)
+    except PerceptionError as exc:  # DataMissing, or MuJoCo cannot render on this machine
+        pytest.skip(str(exc))
+
+
+@pytest.fixture(scope="module")
+def cache(tmp_path_factory) -> object:
+    return tmp_path_factory.mktemp("metaworld")
+
+
+@pytest.fixture(scope="module")
+def pick_place(cache) -> mw.Episode:
+    return _record("pick-place", cache=cache)
+
+
+@pytest.fixture(scope="module")
+def drawer_open(cache) -> mw.Episode:
+    return _record("drawer-open", cache=cache)
+
+
+def _in_order(phases: list[str], expected: list[str]) -> bool:
+    runs = [p for i, p in enumerate(phases) if i == 0 or phases[i - 1] != p]
+    return runs == expected
+
+
+def test_boxes_lie_inside_the_image(pick_place, drawer_open):
+    for episode in (pick_place, drawer_open):
+        w, h = episode.recording.width, episode.recording.height
+        assert (w, h) == SIZE
+        assert len(episode.frames) == len(episode.recording) == len(episode.phases) == len(episode.contacts)
+        for frame in episode.recording:
+            d = frame.detections
+            assert np.all(d.xyxy[:, :2] >= 0) and np.all(d.xyxy[:, 2] <= w) and np.all(d.xyxy[:, 3] <= h)
+            assert np.all(d.xyxy[:, 2] > d.xyxy[:, 0]) and np.all(d.confidence == 1.0)
+            assert d.mask is not None and d.mask.shape == (len(d), h, w)
+            # the box is the mask's extent
+            for box, mask in zip(d.xyxy.astype(int), d.mask):
+                ys, xs = np.nonzero(mask)
+                assert (xs.min(), ys.min(), xs.max() + 1, ys.max() + 1) == tuple(box)
+
+
+def test_gripper_object_and_table_are_found(pick_place):
+    assert pick_place.recording.domain == "tabletop"
+    seen = [set(f.detections.track) for f in pick_place.recording]
+    assert sum("hand" in s for s in seen) >= 0.9 * len(seen)
+    assert sum("puck" in s for s in seen) >= 0.9 * len(seen)
+    assert all("table" in s for s in seen)
+    categories = {t: c for f in pick_place.recording for t, c in zip(f.detections.track, f.detections.category)}
+    assert categories == {"hand": "hand", "puck": "puck", "table": "table"}
+
+
+def test_pick_place_phases_and_contacts(pick_place):
+    assert pick_place.success
+    assert _in_order(pick_place.phases, ["approach", "grasp", "lift", "move", "place", "release", "retreat"])
+    held = [c for p, c in zip(pick_place.phases, pick_place.contacts) if p in ("lift", "move", "place")]
+    assert all(("hand", "puck") in c for c in held)
+    grasp = [c for p, c in zip(pick_place.phases, pick_place.contacts) if p == "grasp"]
+    assert any(("hand", "puck") in c for c in grasp)  # the pads close on the puck at the end of grasp
+    assert not any(("hand", "puck") in c for c in pick_place.contacts[:3])
+    assert ("puck", "table") in pick_place.contacts[-1] and ("hand", "puck") not in pick_place.contacts[-1]
+    # ground-truth positions: the puck ends on the table, where it was lifted from, away from where it started
+    puck = pick_place.positions["puck"]
+    assert puck.shape == (len(pick_place.frames), 3)
+    assert abs(puck[-1, 2] - puck[0, 2]) < 0.01 and np.linalg.norm(puck[-1, :2] - puck[0, :2]) > 0.1
+    lifted = np.array([p in ("move",) for p in pick_place.phases])
+    assert puck[lifted, 2].min() > puck[0, 2] + 0.02
+
+
+def test_drawer_open_phases(drawer_open):
+    assert drawer_open.success
+    assert _in_order(drawer_open.phases, ["approach", "open", "retreat"])
+    opened = [c for p, c in zip(drawer_open.phases, drawer_open.contacts) if p == "open"]
+    assert any(("drawer", "hand") in c for c in opened)
+    assert any("drawer" in f.detections.track for f in drawer_open.recording)
+
+
+def test_same_seed_same_episode_and_cache(cache, pick_place):
+    again = _record("pick-place", cache=False)
+    assert again.phases == pick_place.phases and again.contacts == pick_place.contacts
+    for a, b in zip(again.recording, pick_place.recording):
+        assert list(a.detections.track) == list(b.detections.track)
+        np.testing.assert_array_equal(a.detections.xyxy, b.detections.xyxy)
+    cached = _record("pick-place", cache=cache)
+    assert cached.phases == pick_place.phases and cached.contacts == pick_place.contacts
+    np.testing.assert_array_equal(cached.frames[10], pick_place.frames[10])
+    np.testing.assert_array_equal(cached.positions["puck"], pick_place.positions["puck"])
+    other = _record("pick-place", seed=1, steps=20, cache=False)
+    assert not np.allclose(other.positions["puck"][0], pick_place.positions["puck"][0])
+
+
+def test_button_press_is_pressed(cache):
+    episode = _record("button-press-topdown", cache=cache)
+    assert "press" in episode.phases and episode.phases[0] == "approach" and episode.phases[-1] == "retreat"
+    assert {"hand", "button", "button_box", "table"} <= set(episode.entities)
+
+
+def test_missing_metaworld_names_the_install_command(monkeypatch):
+    monkeypatch.setitem(sys.modules, "metaworld", None)  # makes `import metaworld` fail
+    with pytest.raises(mw.DataMissing, match="pip install metaworld"):
+        mw.record_episode("push", 0, cache=False)
+
+
+def test_unknown_task():
+    with pytest.raises(ValueError, match="pick-place"):
+        mw.record_episode("juggle", 0)
