@@ -193,6 +193,7 @@ class ProofProgram:
     statements: list[ast.AST] = field(default_factory=list)
     sources: list[Source] = field(default_factory=list)
     choices: set[Signature] = field(default_factory=set)  # heads of choice rules
+    shown: set[Signature] = field(default_factory=set)    # #show signatures
     show_cache: dict[tuple[Signature, ...], list[ast.AST]] = field(default_factory=dict, repr=False)
 
     @classmethod
@@ -210,6 +211,8 @@ class ProofProgram:
             if kind == ast.ASTType.Program:
                 part = stm.name
                 params = {p.name: f"Param{j}_" for j, p in enumerate(stm.parameters)}
+            elif kind == ast.ASTType.ShowSignature:
+                out.shown.add((stm.name, stm.arity))
             elif kind in (ast.ASTType.Rule, ast.ASTType.Minimize):
                 if kind == ast.ASTType.Rule and stm.head.ast_type != ast.ASTType.Literal:
                     out.choices |= _heads(stm)
@@ -247,10 +250,14 @@ class ProofProgram:
             self.show_cache[keep] = statements
         return self.show_cache[keep]
 
-    def chosen(self, ctl: clingo.Control) -> Callable[[clingo.Model], list[clingo.Symbol]]:
-        """A function of a model: its atoms of choice rules' heads (what fixes an answer)."""
+    def chosen(self, ctl: clingo.Control) -> Callable[[clingo.Model], list[clingo.Symbol]] | None:
+        """A function of a model: its atoms of choice rules' heads (what fixes an answer); None
+        where every choice is shown anyway (then the shown atoms say it, at no cost)."""
+        if self.choices <= self.shown:
+            return None
         atoms = [a.symbol for sig in self.choices for a in ctl.symbolic_atoms.by_signature(*sig)]
         return lambda model: [a for a in atoms if model.contains(a)]
+
 
 def _heads(stm: ast.AST) -> set[Signature]:
     head = stm.head

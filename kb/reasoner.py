@@ -103,7 +103,10 @@ def solve_event(kb: KnowledgeBase, facts: str, options: Options, k: int = 0,
                  for p in (("carry", [clingo.Number(i - 1)]), ("step", [clingo.Number(i), clingo.Number(i - 1)]))]
         for part in [parts] if mode == "joint" else [[p] for p in parts]:
             ctl.ground(part)
-        symbols, chosen = _best_model(ctl, options, k, kb.proofs.program.chosen(ctl) if options.explain else None)
+        pick = kb.proofs.program.chosen(ctl) if options.explain else None
+        symbols, chosen = _best_model(ctl, options, k, pick)
+        if options.explain and pick is None:  # every choice is shown: the shown atoms fix the answer
+            chosen = [s for s in symbols if (s.name, len(s.arguments)) in kb.proofs.program.choices]
         solved = time.perf_counter()
         atoms: dict[str, list[clingo.Symbol]] = {}
         for symbol in symbols:
