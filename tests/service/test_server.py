@@ -26,17 +26,20 @@ def _free_port() -> int:
 
 
 @pytest.fixture(scope="module")
-def server():
+def server(tmp_path_factory):
     port = _free_port()
     env = {**os.environ, "ESEC_LAM_WORKERS": "1", "ESEC_LAM_QUEUE_LIMIT": "64"}
+    # the log goes to a file: a pipe nobody reads fills up and blocks the server mid-run
+    log = (tmp_path_factory.mktemp("server") / "server.log").open("w+")
     process = subprocess.Popen([sys.executable, "-m", "service.cli", "serve", "--port", str(port)], cwd=REPO, env=env,
-                               stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+                               stdout=log, stderr=subprocess.STDOUT, text=True)
     url = f"http://127.0.0.1:{port}"
     try:
         deadline = time.monotonic() + 90
         while time.monotonic() < deadline:
             if process.poll() is not None:
-                pytest.fail(f"the server exited: {process.stderr.read()[-2000:]}")
+                log.seek(0)
+                pytest.fail(f"the server exited: {log.read()[-2000:]}")
             try:
                 if httpx.get(f"{url}/readyz", timeout=1).status_code == 200:
                     break
@@ -52,6 +55,7 @@ def server():
             process.wait(20)
         except subprocess.TimeoutExpired:
             process.kill()
+        log.close()
 
 
 def test_end_to_end_over_http(server):
