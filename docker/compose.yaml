@@ -31,9 +31,6 @@ services:
       ESEC_LAM_TOKEN: ${ESEC_LAM_TOKEN:-}
       # the writable knowledge base copy on the `kb` volume below
       ESEC_LAM_KB_DIR: /data/kb
-    # `--kb` names the same folder: `esec-lam serve` passes the global --kb option (default: the
-    # packaged KB) over ESEC_LAM_KB_DIR, so the variable alone is not enough (service/cli.py, cmd_serve).
-    command: ["esec-lam", "--kb", "/data/kb", "serve"]
     volumes:
       # A named volume: empty on first use, Docker fills it from the image's /data/kb (the rules/
       # and domains/ shipped with the package). Domains installed over HTTP live here and survive
