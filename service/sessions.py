@@ -9,6 +9,7 @@ length; the store is in the server process (sessions do not survive a restart).
 
 from __future__ import annotations
 
+import asyncio
 import secrets
 import time
 from dataclasses import dataclass, field
@@ -32,6 +33,8 @@ class Session:
     size: dict[str, Any] = field(default_factory=dict)                # width/height/fps of those frames
     per_event: list[dict[str, Any]] = field(default_factory=list)
     perceived: dict[str, Any] | None = None                            # the chain last perceived from frames
+    #: appends to one session are answered one at a time, in order
+    lock: asyncio.Lock = field(default_factory=asyncio.Lock, repr=False)
     created: float = field(default_factory=time.monotonic)
     used: float = field(default_factory=time.monotonic)
 

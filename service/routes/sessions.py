@@ -51,6 +51,11 @@ async def append(sid: str, request: Request, state: State) -> dict[str, Any]:
     body = await read_json(request, int(state.settings.max_body_mb * 1e6))
     if not isinstance(body, dict):
         raise ChainError([Problem("body", "an object with `events` (and new `objects`) or `frames`")])
+    async with session.lock:
+        return await _append(session, sid, body, state)
+
+
+async def _append(session, sid: str, body: dict[str, Any], state) -> dict[str, Any]:
     sizes = len(session.objects), len(session.events), len(session.frames)
     session.append(body, state.settings.max_session_events)
     from_k = 0 if session.frames else sizes[1]
