@@ -24,7 +24,7 @@ kb.supports turns what the grounding reports into bounded, well-founded trees.
 from __future__ import annotations
 
 import itertools
-from collections import defaultdict
+from collections import Counter, defaultdict
 from collections.abc import Callable, Iterable, Iterator
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -201,6 +201,8 @@ class ProofProgram:
         """Rewrite ``statements``; with ``roots``, only rules the proofs of those predicates can reach."""
         statements = list(statements)
         reach = _reachable(statements, set(roots)) if roots is not None else None
+        defined = Counter(sig for stm in statements if stm.ast_type == ast.ASTType.Rule for sig in _heads(stm))
+        sole = {sig for sig, n in defined.items() if n == 1}
         out = cls()
         ast.parse_string(_GENERIC, lambda s: s.ast_type != ast.ASTType.Program and out.statements.append(s))
         text = _SourceText()
@@ -222,7 +224,7 @@ class ProofProgram:
                 out.sources.append(text.of(stm.location))
                 stm = _Params(params).visit(stm)
                 guard = [_atom(PART, _fn(part), _tuple(_var(v) for v in params.values()))] if params else []
-                out.statements.extend(_rewrite(stm, rid, guard))
+                out.statements.extend(_rewrite(stm, rid, guard, sole))
         return out
 
     def add_to(self, ctl: clingo.Control, goals: Iterable[clingo.Symbol], parts: Iterable[clingo.Symbol],
@@ -257,6 +259,10 @@ class ProofProgram:
             return None
         atoms = [a.symbol for sig in self.choices for a in ctl.symbolic_atoms.by_signature(*sig)]
         return lambda model: [a for a in atoms if model.contains(a)]
+
+
+def _signature_of(term: ast.AST) -> Signature | None:
+    return (term.name, len(term.arguments)) if term.ast_type == ast.ASTType.Function else None
 
 
 def _heads(stm: ast.AST) -> set[Signature]:
@@ -314,7 +320,28 @@ def _cons(items: list[ast.AST]) -> ast.AST:
     return out
 
 
-def _rewrite(stm: ast.AST, rid: int, guard: list[ast.AST]) -> Iterator[ast.AST]:
+def _bindable(term: ast.AST) -> set[str]:
+    """The variables a match of ``term`` binds (not those under arithmetic, pools or intervals)."""
+    found: set[str] = set()
+
+    def walk(node: Any) -> None:
+        if isinstance(node, ast.AST):
+            if node.ast_type in (ast.ASTType.BinaryOperation, ast.ASTType.UnaryOperation, ast.ASTType.Interval,
+                                 ast.ASTType.Pool):
+                return
+            if node.ast_type == ast.ASTType.Variable:
+                found.add(node.name)
+            for key in node.child_keys:
+                walk(getattr(node, key))
+        elif node is not None and not isinstance(node, str):
+            for item in node:
+                walk(item)
+
+    walk(term)
+    return found
+
+
+def _rewrite(stm: ast.AST, rid: int, guard: list[ast.AST], sole: set[Signature]) -> Iterator[ast.AST]:
     rule_id = _num(rid)
     fresh = itertools.count()
     body = _name_anonymous(stm.body, fresh)
@@ -342,8 +369,14 @@ def _rewrite(stm: ast.AST, rid: int, guard: list[ast.AST]) -> Iterator[ast.AST]:
         positive = [lit.atom.symbol for lit in full if _positive(lit)]
         negative = [_Marker().visit(lit.atom.symbol) for lit in full if lit.ast_type == ast.ASTType.Literal
                     and lit.sign != ast.Sign.NoSign and lit.atom.ast_type == ast.ASTType.SymbolicAtom]
+        # A needed atom is true. When this rule alone defines it and its head fixes every variable
+        # of the body, the one instance of the rule for that atom is its support, and its body
+        # holds: nothing needs joining, the children follow from the head.
+        names = set(_variables(full, skip_elements=True))
+        fixed = _bindable(atom) | set(_variables(guard, skip_elements=True))
+        determined = _signature_of(atom) in sole and names <= fixed
         yield ast.Rule(_LOC, _atom(FIRED, rule_id, atom, bound, _cons(positive), _tuple(positive), _tuple(negative)),
-                       [_atom(NEED, atom), *guard, *full])
+                       [_atom(NEED, atom), *guard, *([] if determined else full)])
         fired = _atom(FIRED, rule_id, atom, bound, _var("_"), _var("_"), _var("_"))
         for lit in aggregates:  # the atoms an aggregate of the body counted
             for element in lit.atom.elements:
