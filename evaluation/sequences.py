@@ -13,20 +13,16 @@ gets the key ``sha256(SALT + ":" + video_id)``; videos are sorted by that key an
 first ``round(TEST_FRACTION * n)`` form the test split. Sorting (rather than a threshold
 on the key) gives exactly 20% test on Assembly101's 31 recordings as well.
 
-The primitive sequences themselves come from kb/priors.py: its verb -> primitive
-mappings and its ``epic_100_sequences`` / ``assembly101_sequences`` readers (given the
-split's video ids). To score "verb boundaries only" we additionally need to know which
-step starts a new annotated action, which those readers flatten away; the per-action
-verbs are therefore read once more here (video, start, verb only) and expanded with the
-same mapping tables, and the result is checked step by step against kb/priors.py's
-sequences, so the two can never drift apart.
+The primitive sequences come from kb/priors.py: its per-video verb readers
+(``epic_100_actions`` / ``assembly101_actions``, the same ones its priors are learned from)
+and its verb -> primitive mappings. They are expanded here, action by action, because
+scoring "verb boundaries only" needs to know which step starts a new annotated action.
 """
 
 from __future__ import annotations
 
-import csv
 import hashlib
-from collections.abc import Callable, Iterator
+from collections.abc import Iterator
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -34,8 +30,9 @@ from kb.priors import (
     ASSEMBLY101_VERBS,
     EPIC_100_VERBS,
     DataMissing,
-    assembly101_sequences,
-    epic_100_sequences,
+    assembly101_actions,
+    epic_100_actions,
+    expand,
 )
 
 __all__ = ["DEFAULT_DATA", "SALT", "TEST_FRACTION", "DataMissing", "Split", "VideoSequence",
@@ -93,55 +90,29 @@ def split_videos(videos: set[str] | list[str], fraction: float = TEST_FRACTION) 
     return sorted(ranked[n_test:]), sorted(ranked[:n_test])
 
 
-def _sequences(actions: dict[str, list[tuple[int, str]]], mapping: dict[str, tuple[str, ...]],
+def _sequences(actions: dict[str, list[str]], mapping: dict[str, tuple[str, ...]],
                videos: list[str]) -> Iterator[VideoSequence]:
     for video in videos:
         primitives: list[str] = []
         starts: list[bool] = []
-        # the same order as kb/priors.py: by start frame, then by verb
-        verbs = [verb for _, verb in sorted(actions[video])]
-        for verb in verbs:
-            steps = mapping[verb]  # kb/priors.py raises on an unmapped verb before we get here
+        for verb in actions[video]:
+            steps = expand([verb], mapping)  # raises on an unmapped verb, as the priors do
             primitives.extend(steps)
             starts.extend(i == 0 for i in range(len(steps)))
-        yield VideoSequence(video, tuple(primitives), tuple(starts), len(verbs))
+        yield VideoSequence(video, tuple(primitives), tuple(starts), len(actions[video]))
 
 
-def _build(dataset: str, domain: str, actions: dict[str, list[tuple[int, str]]],
-           mapping: dict[str, tuple[str, ...]], reader: Callable[..., Iterator[list[str]]], data: Path) -> Split:
+def _build(dataset: str, domain: str, actions: dict[str, list[str]], mapping: dict[str, tuple[str, ...]]) -> Split:
     train_ids, test_ids = split_videos(actions)
-    parts = []
-    for ids in (train_ids, test_ids):
-        ours = tuple(_sequences(actions, mapping, ids))
-        theirs = list(reader(data, set(ids)))  # kb/priors.py's sequences: the source of truth
-        if [list(s.primitives) for s in ours] != theirs:
-            raise RuntimeError(f"{dataset}: the per-action expansion disagrees with kb/priors.py")
-        parts.append(ours)
-    return Split(dataset, domain, parts[0], parts[1])
-
-
-def _require(path: Path) -> Path:
-    if not path.is_file():
-        raise DataMissing(f"{path} is missing; point --data at the shared data folder")
-    return path
+    return Split(dataset, domain, tuple(_sequences(actions, mapping, train_ids)),
+                 tuple(_sequences(actions, mapping, test_ids)))
 
 
 def epic_100_split(data: Path = DEFAULT_DATA) -> Split:
     """EPIC-KITCHENS-100 train (RULSTM labels, 495 videos), split 80/20 by video; domain kitchen."""
-    root = data / "epic-kitchens-100"
-    with _require(root / "EPIC_100_verb_classes.csv").open() as f:
-        verbs = {int(row["id"]): row["key"] for row in csv.DictReader(f)}
-    actions: dict[str, list[tuple[int, str]]] = {}
-    with _require(root / "rulstm_ek100" / "training.csv").open() as f:
-        for _, video, start, _, verb, *_ in csv.reader(f):
-            actions.setdefault(video, []).append((int(start), verbs[int(verb)]))
-    return _build("EPIC-100", "kitchen", actions, EPIC_100_VERBS, epic_100_sequences, data)
+    return _build("EPIC-100", "kitchen", epic_100_actions(data), EPIC_100_VERBS)
 
 
 def assembly101_split(data: Path = DEFAULT_DATA) -> Split:
     """Assembly101 fine-grained validation_dev (31 recordings), split 80/20 by recording; domain assembly."""
-    actions: dict[str, list[tuple[int, str]]] = {}
-    with _require(data / "assembly101" / "fine-grained" / "validation_dev.csv").open() as f:
-        for row in csv.DictReader(f):
-            actions.setdefault(row["video"], []).append((int(row["start_frame"]), row["verb_cls"]))
-    return _build("Assembly101", "assembly", actions, ASSEMBLY101_VERBS, assembly101_sequences, data)
+    return _build("Assembly101", "assembly", assembly101_actions(data), ASSEMBLY101_VERBS)

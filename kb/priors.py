@@ -94,7 +94,8 @@ def _require(path: Path) -> Path:
     return path
 
 
-def _expand(labels: Iterable[str], mapping: dict[str, tuple[str, ...]]) -> Sequence:
+def expand(labels: Iterable[str], mapping: dict[str, tuple[str, ...]]) -> Sequence:
+    """The primitives of a sequence of verb labels (an unmapped verb is an error, never skipped)."""
     out: Sequence = []
     for label in labels:
         if label not in mapping:
@@ -106,29 +107,37 @@ def _expand(labels: Iterable[str], mapping: dict[str, tuple[str, ...]]) -> Seque
 # ---- the datasets as sequences of primitives -------------------------------------------
 
 
-def epic_100_sequences(data: Path, videos: set[str] | None = None) -> Iterator[Sequence]:
-    """One sequence per EPIC-100 training video (RULSTM full train labels), in time order."""
+def epic_100_actions(data: Path) -> dict[str, list[str]]:
+    """Per EPIC-100 training video (RULSTM full train labels), its verbs in time order."""
     root = data / "epic-kitchens-100"
     with _require(root / "EPIC_100_verb_classes.csv").open() as f:
         verbs = {int(row["id"]): row["key"] for row in csv.DictReader(f)}
     by_video: dict[str, list[tuple[int, str]]] = {}
     with _require(root / "rulstm_ek100" / "training.csv").open() as f:
         for _, video, start, _, verb, *_ in csv.reader(f):
-            if videos is None or video in videos:
-                by_video.setdefault(video, []).append((int(start), verbs[int(verb)]))
-    for video in sorted(by_video):
-        yield _expand((v for _, v in sorted(by_video[video])), EPIC_100_VERBS)
+            by_video.setdefault(video, []).append((int(start), verbs[int(verb)]))
+    return {video: [v for _, v in sorted(by_video[video])] for video in sorted(by_video)}
 
 
-def assembly101_sequences(data: Path, videos: set[str] | None = None) -> Iterator[Sequence]:
-    """One sequence per Assembly101 recording of ``validation_dev.csv``, in time order."""
+def assembly101_actions(data: Path) -> dict[str, list[str]]:
+    """Per Assembly101 recording of ``validation_dev.csv``, its verbs in time order."""
     by_video: dict[str, list[tuple[int, str]]] = {}
     with _require(data / "assembly101" / "fine-grained" / "validation_dev.csv").open() as f:
         for row in csv.DictReader(f):
-            if videos is None or row["video"] in videos:
-                by_video.setdefault(row["video"], []).append((int(row["start_frame"]), row["verb_cls"]))
-    for video in sorted(by_video):
-        yield _expand((v for _, v in sorted(by_video[video])), ASSEMBLY101_VERBS)
+            by_video.setdefault(row["video"], []).append((int(row["start_frame"]), row["verb_cls"]))
+    return {video: [v for _, v in sorted(by_video[video])] for video in sorted(by_video)}
+
+
+def epic_100_sequences(data: Path) -> Iterator[Sequence]:
+    """One sequence of primitives per EPIC-100 training video, in time order."""
+    for verbs in epic_100_actions(data).values():
+        yield expand(verbs, EPIC_100_VERBS)
+
+
+def assembly101_sequences(data: Path) -> Iterator[Sequence]:
+    """One sequence of primitives per Assembly101 recording, in time order."""
+    for verbs in assembly101_actions(data).values():
+        yield expand(verbs, ASSEMBLY101_VERBS)
 
 
 def kit_bimanual_sequences(data: Path) -> Iterator[Sequence]:
@@ -138,7 +147,7 @@ def kit_bimanual_sequences(data: Path) -> Iterator[Sequence]:
         for hand in ("left_hand", "right_hand"):
             actions = sorted((a["start_frame"], a["action"]) for a in take["actions"]
                              if a["actor"] == hand and a["action"] is not None)
-            yield _expand((a for _, a in actions), KIT_BIMANUAL_ACTIONS)
+            yield expand((a for _, a in actions), KIT_BIMANUAL_ACTIONS)
 
 
 # ---- counting ------------------------------------------------------------------------------

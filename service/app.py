@@ -36,6 +36,10 @@ def _error(request: Request, status: int, detail, headers: dict[str, str] | None
                         headers={**(headers or {}), "X-Request-ID": rid})
 
 
+#: errors answered with their message alone (the most specific class decides the status)
+MESSAGE_STATUS: dict[type[Exception], int] = {SolveTimeout: 504, PerceptionError: 503, SolveError: 500, EsecError: 500}
+
+
 def _handlers(app: FastAPI) -> None:
     @app.exception_handler(HTTPProblem)
     async def http_problem(request: Request, exc: HTTPProblem):
@@ -59,14 +63,6 @@ def _handlers(app: FastAPI) -> None:
     async def unknown_domain(request: Request, exc: UnknownDomain):
         return _error(request, 422, [{"loc": "domain", "msg": str(exc)}])
 
-    @app.exception_handler(SolveTimeout)
-    async def timeout(request: Request, exc: SolveTimeout):
-        return _error(request, 504, str(exc))
-
-    @app.exception_handler(PerceptionError)
-    async def perception(request: Request, exc: PerceptionError):
-        return _error(request, 503, str(exc))
-
     @app.exception_handler(BrokenProcessPool)
     async def broken_pool(request: Request, exc: BrokenProcessPool):
         # a worker died (killed, out of memory): start a fresh pool; this request may be retried
@@ -77,13 +73,12 @@ def _handlers(app: FastAPI) -> None:
     async def value_error(request: Request, exc: ValueError):  # e.g. Options rejecting a value
         return _error(request, 422, [{"loc": "", "msg": str(exc)}])
 
-    @app.exception_handler(SolveError)
-    async def solve_error(request: Request, exc: SolveError):
-        return _error(request, 500, str(exc))
+    async def message(request: Request, exc: Exception):
+        status = next(MESSAGE_STATUS[c] for c in type(exc).__mro__ if c in MESSAGE_STATUS)
+        return _error(request, status, str(exc))
 
-    @app.exception_handler(EsecError)
-    async def esec_error(request: Request, exc: EsecError):
-        return _error(request, 500, str(exc))
+    for kind in MESSAGE_STATUS:
+        app.add_exception_handler(kind, message)
 
 
 def create_app(settings: Settings | None = None) -> FastAPI:

@@ -76,6 +76,20 @@ def example_chain() -> Source:
     return _from_document(json.loads(text), f"(bundled example {EXAMPLE_CHAIN})", None)
 
 
+def detect_file(file: Path, options: PerceptionOptions, domain: str | None = None, detector: Detector | None = None,
+                progress: Progress | None = None) -> Recording:
+    """The detections of a video file (the default detectors unless one is given, closed after)."""
+    Video.open(file).close()  # a bad video is the client's error, before any model loads
+    detector = detector or default_detector(options, file)
+    try:
+        return detect_video(file, detector, stride=options.stride, fps=options.fps, domain=domain or "kitchen",
+                            progress=progress)
+    finally:
+        close = getattr(detector, "close", None)
+        if close is not None:
+            close()
+
+
 def read_input(path: str | Path | None, options: PerceptionOptions = DEFAULT_OPTIONS, domain: str | None = None,
                detector: Detector | None = None, progress: Progress | None = None) -> Source:
     """Read a file of any supported kind (None: the bundled example clip)."""
@@ -84,16 +98,7 @@ def read_input(path: str | Path | None, options: PerceptionOptions = DEFAULT_OPT
     if not file.is_file():
         raise ChainError([Problem("FILE", f"{path}: no such file")])
     if file.suffix.lower() in SUFFIXES:
-        Video.open(file).close()  # a bad video is the client's error, before any model loads
-        detector = detector or default_detector(options, file)
-        try:
-            recording = detect_video(file, detector, stride=options.stride, fps=options.fps,
-                                     domain=domain or "kitchen", progress=progress)
-        finally:
-            close = getattr(detector, "close", None)
-            if close is not None:
-                close()
-        return _perceived(recording, name, options, domain)
+        return _perceived(detect_file(file, options, domain, detector, progress), name, options, domain)
     try:
         document = json.loads(file.read_text())
     except (json.JSONDecodeError, UnicodeDecodeError) as exc:

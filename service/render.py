@@ -14,13 +14,12 @@ import cv2
 
 from kb import KnowledgeBase, Options, Reasoner, parse_chain
 from kb.errors import ChainError, Problem
-from perception.config import DEFAULT_CONFIG
 from perception.detections import Detections
-from perception.pipeline import Progress, detect_video, perceive
+from perception.pipeline import Progress, perceive
 from perception.render import annotate, matrix_image
 from perception.tracking import assign_ids
 from perception.video import SUFFIXES, Video, write_video
-from service.pipeline import PerceptionOptions, default_detector
+from service.pipeline import PerceptionOptions, detect_file
 
 
 def _name(d: dict) -> str:
@@ -32,15 +31,8 @@ def render_input(path: str | Path, output: Path, options: PerceptionOptions, dom
     video_path = Path(path)
     if video_path.suffix.lower() not in SUFFIXES:
         raise ChainError([Problem("FILE", f"render draws on a video ({', '.join(SUFFIXES)}), got {video_path.name}")])
-    detector = default_detector(options, video_path)
-    try:
-        recording = detect_video(video_path, detector, stride=options.stride, fps=options.fps,
-                                 domain=domain or "kitchen", progress=progress)
-    finally:
-        close = getattr(detector, "close", None)
-        if close is not None:
-            close()
-    for frame, ids in zip(recording.frames, assign_ids(recording, options.config or DEFAULT_CONFIG)):
+    recording = detect_file(video_path, options, domain, progress=progress)
+    for frame, ids in zip(recording.frames, assign_ids(recording, options.config)):
         frame.detections.track = ids
     document = perceive(recording, options.config)
     chain = parse_chain(document)

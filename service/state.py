@@ -72,6 +72,8 @@ class ServiceState:
         self.cache = ResponseCache(settings.cache_entries)
         #: requests being answered, by cache key: identical ones arriving meanwhile wait for them
         self.pending: dict[str, asyncio.Future] = {}
+        #: GET /v1/kb's answer for the generation it was made for
+        self.described: dict[str, Any] = {}
         self.sessions = SessionStore(settings.session_ttl, settings.max_sessions)
         self.inflight = 0
         self.generation = 0

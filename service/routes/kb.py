@@ -79,8 +79,11 @@ def _describe(root: Path) -> dict[str, Any]:
 @router.get("", summary="Domains, rule files and primitives with their pre/post-conditions")
 async def describe(state: State) -> dict[str, Any]:
     pool = state.pool
-    return {"version": pool.version if pool else None, "generation": state.generation,
-            "domains": await asyncio.to_thread(_describe, state.root)}
+    generation = state.generation
+    if state.described.get("generation") != generation:  # loading every domain costs seconds: once per KB
+        state.described = {"generation": generation, "domains": await asyncio.to_thread(_describe, state.root)}
+    return {"version": pool.version if pool else None, "generation": generation,
+            "domains": state.described["domains"]}
 
 
 def _check(root: Path, body: RuleFiles):
