@@ -51,11 +51,10 @@ score(0, P, Args, X + 2 * Y) :- candidate(P, Args, X, Y).
 evidence(0, Ph, Ty, A, B, V, W) :- current(P, Args), transition(P, Args, Ph, Ty, A, B, V, W).
 
 % ---- argmax, bottom-up: best(T, P, Args) is the top-ranked instance of decision T --------
-% (T = 0: current; T > 0: the steps of lookahead.lp)
-top(T, X) :- score(T, _, _, _), X = #max{ Y : score(T, _, _, Y) }.
-tied(T, P, Args, N) :- score(T, P, Args, X), top(T, X), conditions(P, N).
-most(T, N) :- tied(T, _, _, _), N = #max{ M : tied(T, _, _, M) }.
-best(T, P, Args) :- tied(T, P, Args, N), most(T, N),
-                    #count{ Q, B : tied(T, Q, B, N), (Q, B) < (P, Args) } = 0.
+% (T = 0: current; T > 0: the steps of lookahead.lp). Tuples compare lexicographically:
+% top is the best (score, specificity), best the first instance in term order that has it.
+top(T, R) :- score(T, _, _, _), R = #max{ (X, N) : score(T, P, Args, X), conditions(P, N) }.
+best(T, P, Args) :- top(T, (X, N)), (P, Args) = B,
+                    B = #min{ (Q, A) : score(T, Q, A, X), conditions(Q, N) }.
 % current is what precedes step 1; its effects are already observed (state 0)
 did(0, P, ()) :- best(0, P, _).

@@ -57,13 +57,11 @@ score(i, P, Args, X) :- feasible(i, P, Args), mode(greedy),
               W * gamma / 1000 * sigma_unit, prior : previous(i, P0), prior(P0, P, W);
               Y, affordance : affordance_term(P, Args, Y) }.
 
-% the argmax of step i, ranked as the weak constraints rank (the same four rules as for
+% the argmax of step i, ranked as the weak constraints rank (the same two rules as for
 % current in decide.lp: base rules are not grounded again for a part's new atoms)
-top(i, X) :- score(i, _, _, _), X = #max{ Y : score(i, _, _, Y) }.
-tied(i, P, Args, N) :- score(i, P, Args, X), top(i, X), conditions(P, N).
-most(i, N) :- tied(i, _, _, _), N = #max{ M : tied(i, _, _, M) }.
-best(i, P, Args) :- tied(i, P, Args, N), most(i, N),
-                    #count{ Q, B : tied(i, Q, B, N), (Q, B) < (P, Args) } = 0.
+top(i, R) :- score(i, _, _, _), R = #max{ (X, N) : score(i, P, Args, X), conditions(P, N) }.
+best(i, P, Args) :- top(i, (X, N)), (P, Args) = B,
+                    B = #min{ (Q, A) : score(i, Q, A, X), conditions(Q, N) }.
 
 % did(i, P, Args): the primitive step i settled on
 did(i, P, Args) :- best(i, P, Args), mode(greedy).

@@ -99,11 +99,11 @@ def test_evaluate_counts_boundaries_apart():
 
 # ---- psi: the reasoner's own tie-breaking -------------------------------------------------------------
 
-_ARGMAX = re.compile(r"^top\(T, X\) :-.*?^best\(T, P, Args\) :-.*?\.\n", re.S | re.M)
+_ARGMAX = re.compile(r"^top\(T, R\) :-.*?^best\(T, P, Args\) :-.*?\.\n", re.S | re.M)
 
 
 def _clingo_ranking(psi: PsiPrior, before: str) -> list[str]:
-    """Rank by solving decide.lp's own argmax rules (top/tied/most/best) over the prior term
+    """Rank by solving decide.lp's own argmax rules (top/best) over the prior term
     alone, removing the winner each time."""
     rules = _ARGMAX.search((DEFAULT_ROOT / "rules" / "decide.lp").read_text()).group(0)
     left, ranking = list(psi.primitives), []
