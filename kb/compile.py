@@ -7,7 +7,7 @@ load time the rules are split by a dependency analysis over the clingo AST:
 
 * *dynamic* predicates are the inputs (``interface.lp``), the heads of choice rules,
   of program parts other than ``base`` (``step(i)``) and of rules naming a per-request
-  constant (``rollout``), and everything that depends on them;
+  constant (``rollout`` and the ablation switches), and everything that depends on them;
 * every other rule is *static*: the static part is grounded once (it must be
   stratified, so all its atoms are facts) and the facts that dynamic rules use are
   kept as clingo symbols.
@@ -35,7 +35,7 @@ INPUTS: frozenset[Signature] = frozenset({
     ("affordance_given", 3),
 })
 #: constants a request may set with -c; rules naming them are dynamic
-REQUEST_CONSTANTS: frozenset[str] = frozenset({"rollout"})
+REQUEST_CONSTANTS: frozenset[str] = frozenset({"rollout", "alpha", "roles", "reasoning"})
 _KEY: Signature = ("category", 2)  # static facts joined on category(_, C) are filtered by C
 
 

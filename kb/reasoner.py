@@ -25,6 +25,15 @@ from kb.supports import Supports
 from kb.vocabulary import IDLE, value_from_asp
 
 RolloutMode = Literal["greedy", "joint"]
+#: the switches of the paper's ablation (evaluation, experiment 4): what each turns off
+ABLATIONS: dict[str, str] = {
+    "confidence": "every observed relation and object counts with confidence 1",
+    "affordance": "no affordance cue term (alpha = 0)",
+    "roles": "every object fills every argument slot (roles=off)",
+    "primitives": "current is the primitive whose post-conditions the observed change matches, "
+                  "pre-conditions unused (reasoning=off): a direct relation -> action mapping",
+}
+_SWITCHES = {"affordance": "alpha=0", "roles": "roles=off", "primitives": "reasoning=off"}
 
 
 @dataclass(frozen=True)
@@ -39,8 +48,13 @@ class Options:
     joint_limit: int = 8
     #: add the explanation (proof trees, trace, text) of the decided event; never changes it
     explain: bool = False
+    #: parts of the model switched off (keys of ABLATIONS); for the evaluation's ablation
+    ablate: frozenset[str] = frozenset()
 
     def __post_init__(self) -> None:
+        object.__setattr__(self, "ablate", frozenset(self.ablate))
+        if unknown := sorted(self.ablate - ABLATIONS.keys()):
+            raise ValueError(f"unknown ablation {', '.join(unknown)}; known: {', '.join(ABLATIONS)}")
         if not 0 <= self.horizon <= 10:
             raise ValueError(f"horizon must be in 0..10, got {self.horizon}")
         if self.rollout not in ("greedy", "joint"):
@@ -95,7 +109,8 @@ def solve_event(kb: KnowledgeBase, facts: str, options: Options, k: int = 0,
     start = time.perf_counter()
     mode = rollout or options.rollout
     try:
-        ctl = clingo.Control(["--warn=none", "-c", f"rollout={mode}"])
+        constants = [f"rollout={mode}", *(_SWITCHES[a] for a in sorted(options.ablate) if a in _SWITCHES)]
+        ctl = clingo.Control(["--warn=none", *(arg for c in constants for arg in ("-c", c))])
         kb.compiled.load_into(ctl, categories if categories is not None else kb.compiled.by_category)
         ctl.add("base", [], facts + show)
         ctl.ground([("base", [])])
@@ -229,7 +244,8 @@ class Reasoner:
         table = table or SymbolTable.of(chain)
         categories = {category_constant(o.category) for o in chain.objects}
         rollout = "greedy" if len(chain.objects) > options.joint_limit else options.rollout
-        answer = solve_event(self.kb, decision_facts(chain, k, table), options, k, categories, rollout=rollout)
+        answer = solve_event(self.kb, decision_facts(chain, k, table, confidence="confidence" not in options.ablate),
+                             options, k, categories, rollout=rollout)
         decision = decode(answer, self.kb, table, k, options)
         if answer.supports is not None:
             decision["explanation"] = explain(self.kb.proofs, answer.supports, decision, _goals(answer.atoms),

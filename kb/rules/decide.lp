@@ -35,8 +35,12 @@ transition(P, Args, pre, Ty, A, B, V, W)  :- pre_of(P, Args, Ty, A, B, V), befor
                                              holds(S, Ty, A, B, V, W).
 transition(P, Args, post, Ty, A, B, V, W) :- post_of(P, Args, Ty, A, B, V), holds(0, Ty, A, B, V, W).
 % candidate(P, Args, X, Y): X = sigma_pre + sigma_post (twice the mean), Y = alpha * A_u
+% (phase(Ph, F): phase Ph counts F times; with reasoning=off only the observed change counts)
+phase(pre, 1) :- reasoning != off.
+phase(post, 1) :- reasoning != off.
+phase(post, 2) :- reasoning = off.
 candidate(P, Args, X, Y) :- instance(P, Args), affordance_term(P, Args, Y),
-    X = #sum{ W * U, Ph, Ty, A, B : transition(P, Args, Ph, Ty, A, B, _, W), unit(P, Ph, U) },
+    X = #sum{ W * U * F, Ph, Ty, A, B : transition(P, Args, Ph, Ty, A, B, _, W), unit(P, Ph, U), phase(Ph, F) },
     X >= 2 * tau_feas * sigma_unit.
 
 % ---- the choice ------------------------------------------------------------------------

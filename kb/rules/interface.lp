@@ -48,6 +48,11 @@
 %             as much as sigma, which the scenario table of the tests supports.
 % alpha       weight of the affordance cue term, permille (soft bias, never exclusion).
 % effect_conf confidence given to a relation predicted by a post-condition, permille.
+% roles       on: argument slots are filled by the inferred roles; off (ablation, evaluation
+%             experiment 4): every object fills every slot.
+% reasoning   on: current is scored on its pre-conditions before and post-conditions after;
+%             off (ablation): on the observed change alone (post-conditions, counted twice),
+%             a direct relation -> action mapping.
 % sigma_unit  integer unit of one condition set: 2520 = lcm(1..10), so sigma is exact
 %             for up to 10 pre- (or post-) conditions per primitive (kb check enforces it).
 % (Names of constants are replaced everywhere, so none may be a category: not `scale`.)
@@ -57,6 +62,8 @@
 #const alpha = 100.
 #const effect_conf = 900.
 #const sigma_unit = 2520.
+#const roles = on.
+#const reasoning = on.
 
 % ---- output -----------------------------------------------------------------
 %   current(P, Args)            the transition that just happened (idle: none shown)

@@ -45,3 +45,5 @@ role(O, manipulator) :- free_mover(O), not known(O).
 % that is not a manipulator.
 fills(O, R) :- role(O, R).
 fills(O, patient) :- object(O), not role(O, manipulator).
+% ablation (roles=off, interface.lp): roles no longer decide who fills a slot
+fills(O, R) :- object(O), slot(_, _, R), roles = off.

@@ -199,3 +199,22 @@ def test_per_event_cost_does_not_grow_with_the_chain(kitchen):
     early, late = (reasoner.decide_event(doc, k, Options(horizon=1)) for k in (4, 60))
     assert instance(early["current"]) == instance(late["current"])  # the phases repeat every 7 events
     assert early["current"]["score"] == late["current"]["score"]
+
+
+# ---- ablation switches (evaluation, experiment 4) -------------------------------------------
+
+
+def test_ablations_are_switches_of_the_one_reasoner(kitchen):
+    reasoner = Reasoner(kitchen)
+    chain = parse_chain(pick_and_place(5))
+    full = [s["primitive"] for s in reasoner.decide(chain, Options(horizon=1))["segments"]]
+    assert full == ["approach", "grasp", "lift", "move", "place", "release", "retreat"]
+    # pre-conditions unused: a change is read as the primitive whose post-conditions it matches
+    direct = reasoner.decide(chain, Options(horizon=1, ablate={"primitives"}))
+    assert [s["primitive"] for s in direct["segments"]] != full
+    # all relations at confidence 1: the pick-and-place scene is clean, the decisions stay
+    flat = reasoner.decide(chain, Options(horizon=1, ablate={"confidence"}))
+    assert [s["primitive"] for s in flat["segments"]] == full
+    assert flat["current"]["score"] >= reasoner.decide(chain, Options(horizon=1))["current"]["score"]
+    with pytest.raises(ValueError, match="unknown ablation memory"):
+        Options(ablate={"memory"})

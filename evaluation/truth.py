@@ -1,0 +1,88 @@
+"""Ground-truth relations of a Meta-World episode, from the simulator (experiment 0 and the GT path).
+
+The simulator knows what the camera can only suggest: which bodies touch (MuJoCo's contact
+list) and where everything is in 3D. From them this module derives the three relation types
+in perception's format (``perception.relations.Relations``, (T, M, M) value indices), with
+confidence 1, for the tracks of the episode's ground-truth detections:
+
+* contact   T where MuJoCo reports a contact between the two entities (dist <= 1 mm), else N;
+* SSR       in contact: ``on`` for the higher of the two, ``below`` for the lower; apart:
+            ``above`` / ``below`` where one is over the other (horizontal distance under
+            OVER_RADIUS and height difference over ABOVE_HEIGHT), ``around`` within
+            AROUND_DIST, else ``none``. The table is an extended surface: everything is over it;
+* DSR       from the 3D centre distance over perception's trend window: ``getting_close`` /
+            ``moving_apart`` where it changes faster than APPROACH_SPEED, ``moving_together``
+            where both move (faster than MOVE_SPEED) with a relative speed under
+            TOGETHER_SPEED (``fixed_moving_together`` where they also touch and neither is the
+            hand), else ``stable``.
+
+Speeds are in m/s, distances in metres; they are this module's definitions, not tuned on
+the results.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from evaluation.datasets.metaworld import Episode
+from perception.config import DEFAULT_CONFIG, PerceptionConfig
+from perception.relations import CONTACT, DSR, SSR, Relations
+from perception.tracks import Tracks
+
+OVER_RADIUS = 0.06   # m: one entity is over the other within this horizontal distance
+ABOVE_HEIGHT = 0.02  # m: and at least this much higher
+AROUND_DIST = 0.12   # m: near each other
+MOVE_SPEED = 0.03    # m/s: an entity moves above this speed
+APPROACH_SPEED = 0.05  # m/s: the distance of a pair changes at least this fast
+TOGETHER_SPEED = 0.03  # m/s: two moving entities move together below this relative speed
+SURFACES = frozenset({"table"})
+
+
+def ground_truth(episode: Episode, tracks: Tracks, config: PerceptionConfig = DEFAULT_CONFIG) -> Relations:
+    """The simulator's relations for ``tracks`` (whose ids are the episode's entity names)."""
+    frames = tracks.frames
+    names = list(tracks.ids)
+    m, t = len(names), len(frames)
+    pos = np.stack([episode.positions[n][frames] for n in names], axis=1)          # (T, M, 3)
+    touching = np.zeros((t, m, m), bool)
+    index = {n: j for j, n in enumerate(names)}
+    for row, f in enumerate(frames):
+        for a, b in episode.contacts[f]:
+            if a in index and b in index:
+                touching[row, index[a], index[b]] = touching[row, index[b], index[a]] = True
+    off = ~np.eye(m, dtype=bool)[None]
+    surface = np.array([tracks.category[j] in SURFACES for j in range(m)])
+
+    contact = np.where(touching, CONTACT["T"], CONTACT["N"])
+
+    dz = pos[:, :, None, 2] - pos[:, None, :, 2]                                   # (T, M, M) a above b > 0
+    horizontal = np.linalg.norm(pos[:, :, None, :2] - pos[:, None, :, :2], axis=-1)
+    horizontal = np.where(surface[None, :, None] | surface[None, None, :], 0.0, horizontal)
+    distance = np.linalg.norm(pos[:, :, None] - pos[:, None, :], axis=-1)
+    over = horizontal <= OVER_RADIUS
+    ssr = np.select([touching & (dz > 0), touching & (dz <= 0),
+                     over & (dz >= ABOVE_HEIGHT), over & (dz <= -ABOVE_HEIGHT),
+                     distance <= AROUND_DIST],
+                    [SSR["on"], SSR["below"], SSR["above"], SSR["below"], SSR["around"]], SSR["none"])
+
+    lag = max(1, config.frames(config.window, tracks.fps))
+    dt = lag / tracks.fps
+    past = np.concatenate([np.repeat(pos[:1], lag, 0), pos[:-lag]])[:t]
+    velocity = (pos - past) / dt                                                   # (T, M, 3)
+    moving = np.linalg.norm(velocity, axis=-1) > MOVE_SPEED
+    past_distance = np.linalg.norm(past[:, :, None] - past[:, None, :], axis=-1)
+    rate = (distance - past_distance) / dt
+    relative = np.linalg.norm(velocity[:, :, None] - velocity[:, None, :], axis=-1)
+    together = moving[:, :, None] & moving[:, None, :] & (relative < TOGETHER_SPEED)
+    hand = np.asarray(tracks.is_hand)
+    fixed = together & touching & ~hand[None, :, None] & ~hand[None, None, :]
+    dsr = np.select([fixed, together, rate <= -APPROACH_SPEED, rate >= APPROACH_SPEED],
+                    [DSR["fixed_moving_together"], DSR["moving_together"], DSR["getting_close"],
+                     DSR["moving_apart"]], DSR["stable"])
+
+    def typed(values: np.ndarray, unknown: int) -> tuple[np.ndarray, np.ndarray]:
+        values = np.where(off, values, unknown).astype(np.int8)
+        return values, np.where(off, 1.0, 0.0).astype(np.float32) * np.ones((t, 1, 1), np.float32)
+
+    (c, cc), (s, sc), (d, dc) = typed(contact, CONTACT["UNK"]), typed(ssr, SSR["UNK"]), typed(dsr, DSR["UNK"])
+    return Relations(c, cc, s, sc, d, dc)
