@@ -14,7 +14,8 @@ confidence 1, for the tracks of the episode's ground-truth detections:
             ``moving_apart`` where it changes faster than APPROACH_SPEED, ``moving_together``
             where both move (faster than MOVE_SPEED) with a relative speed under
             TOGETHER_SPEED (``fixed_moving_together`` where they also touch and neither is the
-            hand), else ``stable``.
+            hand), ``halting_together`` where a touching pair comes to rest within perception's
+            halt_time of approaching or moving together (and while it stays so), else ``stable``.
 
 Speeds are in m/s, distances in metres; they are this module's definitions, not tuned on
 the results.
@@ -26,7 +27,7 @@ import numpy as np
 
 from evaluation.datasets.metaworld import Episode
 from perception.config import DEFAULT_CONFIG, PerceptionConfig
-from perception.relations import CONTACT, DSR, SSR, Relations
+from perception.relations import CONTACT, DSR, SSR, Relations, halting, recent
 from perception.tracks import Tracks
 
 OVER_RADIUS = 0.06   # m: one entity is over the other within this horizontal distance
@@ -76,9 +77,12 @@ def ground_truth(episode: Episode, tracks: Tracks, config: PerceptionConfig = DE
     together = moving[:, :, None] & moving[:, None, :] & (relative < TOGETHER_SPEED)
     hand = np.asarray(tracks.is_hand)
     fixed = together & touching & ~hand[None, :, None] & ~hand[None, None, :]
-    dsr = np.select([fixed, together, rate <= -APPROACH_SPEED, rate >= APPROACH_SPEED],
+    closing, apart = rate <= -APPROACH_SPEED, rate >= APPROACH_SPEED
+    rest = ~together & ~closing & ~apart & touching
+    halts = halting(rest, recent(closing | together, config.frames(config.halt_time, tracks.fps)))
+    dsr = np.select([fixed, together, closing, apart, halts],
                     [DSR["fixed_moving_together"], DSR["moving_together"], DSR["getting_close"],
-                     DSR["moving_apart"]], DSR["stable"])
+                     DSR["moving_apart"], DSR["halting_together"]], DSR["stable"])
 
     def typed(values: np.ndarray, unknown: int) -> tuple[np.ndarray, np.ndarray]:
         values = np.where(off, values, unknown).astype(np.int8)

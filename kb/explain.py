@@ -33,7 +33,7 @@ from kb.schema import EventChain, SymbolTable
 from kb.supports import MAX_DEPTH, MAX_NODES, Support, Supports, TreeBuilder, collect
 from kb.trace import TAU_SAL, entries, event_saliency, primitive_saliency
 from kb.verbalise import decision_text, idle_text
-from kb.vocabulary import IDLE, value_from_asp, value_to_asp
+from kb.vocabulary import IDLE, SSR_CONVERSE, SYMMETRIC_TYPES, value_from_asp, value_to_asp
 
 
 @dataclass(frozen=True)
@@ -113,9 +113,14 @@ _INPUTS = frozenset({"rel", "object", "category", "score", "event", "affordance_
 
 
 def _observed(chain: EventChain, at: int, ty: str, a: str, b: str) -> tuple[str, float | None]:
-    for rel in chain.events[at].relations:
-        if rel.type == ty and {rel.subject, rel.object} == {a, b} and (rel.subject == a or ty in ("contact", "dsr")):
+    """What event ``at`` says of ty(a, b): as given, else from the other order (an SSR's converse)."""
+    relations = [rel for rel in chain.events[at].relations if rel.type == ty]
+    for rel in relations:
+        if (rel.subject, rel.object) == (a, b):
             return rel.value, rel.confidence
+    for rel in relations:
+        if (rel.subject, rel.object) == (b, a):
+            return (rel.value if ty in SYMMETRIC_TYPES else SSR_CONVERSE.get(rel.value, rel.value)), rel.confidence
     return "UNK", None
 
 

@@ -21,10 +21,9 @@ import numpy as np
 from kb.facts import permille
 from kb.knowledge import Library
 from kb.schema import EventChain, SymbolTable, category_constant
-from kb.vocabulary import ASP_VALUES, IDLE, RELATION_TYPES, value_to_asp
+from kb.vocabulary import ASP_VALUES, IDLE, RELATION_TYPES, SSR_CONVERSE, value_to_asp
 
-_CONVERSE = {"ssr": {"on": "below", "above": "below", "below": "above", "inside": "around",
-                     "around": "inside", "none": "none"}}
+_CONVERSE = {"ssr": SSR_CONVERSE}
 
 
 @dataclass(frozen=True)

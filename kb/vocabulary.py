@@ -25,6 +25,9 @@ RELATION_TYPES: tuple[str, ...] = tuple(RELATION_VALUES)
 
 #: Relation types whose value does not depend on the order of the pair.
 SYMMETRIC_TYPES: frozenset[str] = frozenset({"contact", "dsr"})
+#: The SSR value of (b, a) that an SSR value of (a, b) implies (kb/rules/state.lp says the same).
+SSR_CONVERSE: dict[str, str] = {"on": "below", "above": "below", "below": "above", "inside": "around",
+                                "around": "inside", "none": "none"}
 
 ROLES: tuple[str, ...] = ("manipulator", "tool", "recipient", "support")
 AFFORDANCES: tuple[str, ...] = ("graspable", "pourable", "receiving", "cuttable", "openable")

@@ -66,10 +66,12 @@ def debounce(values: np.ndarray, conf: np.ndarray, unknown: int, min_frames: int
 
 def _merge(boundaries: np.ndarray, within: int) -> tuple[np.ndarray, np.ndarray]:
     """Boundaries closer than ``within`` frames are one event (the parts of one transition
-    rarely change on the same frame): its frame is the first, its values are read at the last."""
+    rarely change on the same frame): its frame is the first, its values are read at the last.
+    An event spans at most twice ``within``, so that a steady run of changes is a run of
+    events, not one event that swallows them all."""
     starts, reads = [int(boundaries[0])], [int(boundaries[0])]
     for b in boundaries[1:]:
-        if b - reads[-1] < within and len(starts) > 1:
+        if b - reads[-1] < within and b - starts[-1] < 2 * within and len(starts) > 1:
             reads[-1] = int(b)
         else:
             starts.append(int(b))

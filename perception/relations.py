@@ -86,7 +86,7 @@ def _moving(speed: np.ndarray, threshold: float) -> np.ndarray:
     return moving
 
 
-def _recent(flag: np.ndarray, frames: int) -> np.ndarray:
+def recent(flag: np.ndarray, frames: int) -> np.ndarray:
     """(T, ...) whether flag held at any of the `frames` frames before t (t excluded)."""
     c = np.cumsum(flag, axis=0, dtype=np.int32)
     before = np.concatenate([np.zeros_like(c[:1]), c[:-1]])
@@ -95,7 +95,7 @@ def _recent(flag: np.ndarray, frames: int) -> np.ndarray:
     return (before - start) > 0
 
 
-def _halting(rest: np.ndarray, recent: np.ndarray) -> np.ndarray:
+def halting(rest: np.ndarray, recent: np.ndarray) -> np.ndarray:
     """A pair halts together when it comes to rest, touching, soon after approaching or moving
     together, and stays so while it remains at rest and touching (a grasped object before the lift)."""
     out = np.zeros(rest.shape, bool)
@@ -230,8 +230,8 @@ def extract(tracks: Tracks, config: PerceptionConfig = DEFAULT_CONFIG) -> Relati
     apart = rate >= cfg.approach_speed
     active = closing | together
     rest = ~together & ~apart & ~closing & ((contact == CONTACT["T"]) | (gap <= cfg.contact_gap))
-    halting = _halting(rest, _recent(active, cfg.frames(cfg.halt_time, fps)))
-    choice = [fixed, together, closing, apart, halting]
+    halts = halting(rest, recent(active, cfg.frames(cfg.halt_time, fps)))
+    choice = [fixed, together, closing, apart, halts]
     values = [DSR["fixed_moving_together"], DSR["moving_together"], DSR["getting_close"], DSR["moving_apart"],
               DSR["halting_together"]]
     a = cfg.approach_speed
