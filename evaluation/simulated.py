@@ -40,6 +40,7 @@ from evaluation.predicates import confusions, summarise
 from perception.noise import LEVELS
 
 ABLATIONS = ("confidence", "affordance", "roles", "primitives")
+EXPERIMENTS = ("predicates", "recognition", "next", "robustness", "ablation", "explanation")
 
 
 @dataclass(frozen=True)
@@ -51,6 +52,8 @@ class Protocol:
     noise: tuple[str, ...] = tuple(LEVELS)
     ablations: tuple[str, ...] = ABLATIONS
     workers: int = field(default_factory=lambda: os.cpu_count() or 1)
+    experiments: tuple[str, ...] = EXPERIMENTS
+    label: str = "full"  # or "quick"
 
     @classmethod
     def full(cls) -> Protocol:
@@ -59,7 +62,7 @@ class Protocol:
     @classmethod
     def quick(cls) -> Protocol:
         return cls(("pick-place", "drawer-open", "push"), (0,), (1,), noise=("clean", "high"),
-                   ablations=("primitives",))
+                   ablations=("primitives",), label="quick")
 
 
 # ---- jobs (run in the pool's processes) -------------------------------------------------------
@@ -191,12 +194,15 @@ def run(protocol: Protocol) -> dict[str, Any]:
         return {"task": t, "seed": s, "path": path, "noise": noise, "ablate": tuple(ablate), "explain": explain,
                 "profile": profile if path == "video" else None}
 
+    want = set(protocol.experiments)
     jobs = [job(t, s, p) for p in protocol.paths for t, s in train + test]
-    jobs += [job(t, s, "masks", n) for n in protocol.noise if n != "clean" for t, s in test]
-    jobs += [job(t, s, p, ablate=(a,)) for a in protocol.ablations for p in ("truth", "masks") for t, s in test]
-    jobs += [job(t, s, p, explain=True) for p in ("truth", "masks") for t, s in test]
+    if "robustness" in want:
+        jobs += [job(t, s, "masks", n) for n in protocol.noise if n != "clean" for t, s in test]
+    if "ablation" in want:
+        jobs += [job(t, s, p, ablate=(a,)) for a in protocol.ablations for p in ("truth", "masks") for t, s in test]
+    if "explanation" in want:
+        jobs += [job(t, s, p, explain=True) for p in ("truth", "masks") for t, s in test]
     done = _pool_map(decide, jobs, protocol.workers, "decide")
-    counts = _pool_map(predicates, test, protocol.workers, "predicates")
 
     def pick(path, seeds, noise="clean", ablate=(), explain=False):
         return [r for r in done if r["path"] == path and r["seed"] in seeds and r["noise"] == noise
@@ -204,27 +210,35 @@ def run(protocol: Protocol) -> dict[str, Any]:
 
     tests, trains = set(protocol.test_seeds), set(protocol.train_seeds)
     classical = {p: ClassicalESEC().fit((r["chain"], r["labels"]) for r in pick(p, trains)) for p in protocol.paths}
-    summed = {k: sum(c[k] for c in counts) for k in counts[0]}
     primitives = sorted(set(_reasoner().kb.library.signatures) | {"idle"})
     out: dict[str, Any] = {
         "protocol": {"tasks": list(protocol.tasks), "train_seeds": list(protocol.train_seeds),
                      "test_seeds": list(protocol.test_seeds), "noise_seeds": "the episode's seed",
+                     "run": protocol.label, "workers": protocol.workers,
                      "episodes": len(episodes), "frames": sum(f for _, _, f in frames),
                      "test_events": {p: top1(pick(p, tests))["n"] for p in protocol.paths}},
-        "predicates": summarise(summed),
-        "recognition": {p: {"esec-lam": top1(pick(p, tests)), "classical eSEC": classical_top1(classical[p],
-                                                                                              pick(p, tests))}
-                        for p in protocol.paths},
-        "next": {p: {"esec-lam": {"top1": top1(pick(p, tests), "next")["top1"], "n": top1(pick(p, tests), "next")["n"]},
-                     **_next_baselines(pick(p, trains), pick(p, tests), primitives)} for p in ("truth", "masks")},
-        "robustness": {n: {"esec-lam": top1(pick("masks", tests, n))["top1"],
-                           "classical eSEC": classical_top1(classical["masks"], pick("masks", tests, n))["top1"]}
-                       for n in protocol.noise},
-        "ablation": {p: {"full": top1(pick(p, tests))["top1"],
-                         **{f"w/o {a}": top1(pick(p, tests, ablate=(a,)))["top1"] for a in protocol.ablations}}
-                     for p in ("truth", "masks")},
-        "explanation": {p: _explanation(pick(p, tests, explain=True)) for p in ("truth", "masks")},
     }
+    if "predicates" in want:
+        counts = _pool_map(predicates, test, protocol.workers, "predicates")
+        out["predicates"] = summarise({k: sum(c[k] for c in counts) for k in counts[0]})
+    if "recognition" in want:
+        out["recognition"] = {p: {"esec-lam": top1(pick(p, tests)),
+                                  "classical eSEC": classical_top1(classical[p], pick(p, tests))}
+                              for p in protocol.paths}
+    if "next" in want:
+        out["next"] = {p: {"esec-lam": {k: v for k, v in top1(pick(p, tests), "next").items() if k != "confusion"},
+                           **_next_baselines(pick(p, trains), pick(p, tests), primitives)}
+                       for p in ("truth", "masks") if p in protocol.paths}
+    if "robustness" in want:
+        out["robustness"] = {n: {"esec-lam": top1(pick("masks", tests, n))["top1"],
+                                 "classical eSEC": classical_top1(classical["masks"], pick("masks", tests, n))["top1"]}
+                             for n in protocol.noise}
+    if "ablation" in want:
+        out["ablation"] = {p: {"full": top1(pick(p, tests))["top1"],
+                               **{f"w/o {a}": top1(pick(p, tests, ablate=(a,)))["top1"] for a in protocol.ablations}}
+                           for p in ("truth", "masks")}
+    if "explanation" in want:
+        out["explanation"] = {p: _explanation(pick(p, tests, explain=True)) for p in ("truth", "masks")}
     out["seconds"] = round(time.perf_counter() - began, 1)
     return out
 

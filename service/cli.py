@@ -240,7 +240,28 @@ def parser() -> argparse.ArgumentParser:
     priors = kb.add_parser("priors", help="regenerate the data-derived rule files")
     priors.add_argument("--data", default="../shared/data")
     priors.set_defaults(run=cmd_kb_priors)
+
+    evaluate = sub.add_parser("eval", help="the paper's experiments (Meta-World needs the `sim` extra)")
+    evaluate.add_argument("experiment", choices=["all", "predicates", "recognition", "next", "robustness",
+                                                 "ablation", "explanation"])
+    evaluate.add_argument("--quick", action="store_true", help="a few episodes and a sample of sequences")
+    evaluate.add_argument("--out", type=Path, default=Path("eval-report"), help="folder for report.md, JSON, plots")
+    evaluate.add_argument("--data", type=Path, help="the shared annotation data (default: ../shared/data)")
+    evaluate.add_argument("--workers", type=int, help="processes (default: one per core)")
+    evaluate.set_defaults(run=cmd_eval)
     return p
+
+
+def cmd_eval(args: argparse.Namespace) -> int:
+    # the evaluation is a separate layer, imported on use: serving never loads it
+    from evaluation.report import EXPERIMENTS, run
+    from evaluation.sequences import DEFAULT_DATA
+
+    experiments = EXPERIMENTS if args.experiment == "all" else (args.experiment,)
+    run(args.out, args.data or DEFAULT_DATA, quick=args.quick, workers=args.workers, experiments=experiments)
+    print((args.out / "report.md").read_text())
+    print(f"written: {args.out / 'report.md'}, {args.out / 'results.json'}", file=sys.stderr)
+    return 0
 
 
 def main(argv: list[str] | None = None) -> int:

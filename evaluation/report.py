@@ -1,0 +1,242 @@
+"""The paper's section 4, measured here: one Markdown report with its tables, plots and JSON.
+
+    esec-lam eval all [--quick] [--out eval-report] [--data ../shared/data]
+
+Runs experiment 2 on EPIC-100 / Assembly101 (evaluation.next_primitive) and every Meta-World
+experiment (evaluation.simulated), then writes ``report.md``, ``results.json`` and the PNG
+plots into the output folder. A part whose data or software is missing is reported as
+skipped, with the reason, and the rest still runs. The paper's numbers stand beside ours;
+its protocol differs (see PROTOCOL_NOTES), so they are context, not a like-for-like match.
+"""
+
+from __future__ import annotations
+
+import json
+import platform
+import time
+from dataclasses import replace
+from pathlib import Path
+from typing import Any
+
+from evaluation import next_primitive, simulated
+from evaluation.datasets.metaworld import DataMissing as SimulatorMissing
+from evaluation.sequences import DEFAULT_DATA
+from evaluation.sequences import DataMissing as SequencesMissing
+
+EXPERIMENTS = simulated.EXPERIMENTS  # "next" also runs EPIC-100 / Assembly101
+
+#: Tables 2-5 of the paper (Top-1 %), EPIC-KITCHENS-100 / Assembly101
+PAPER = {
+    "recognition": {"eSEC-LAM": (42.5, 43.0), "classical eSEC": (27.3, 31.5)},
+    "next": {"eSEC-LAM": (51.0, 54.5)},
+    "robustness": {"eSEC-LAM": (42.5, 40.8, 37.1, 31.5), "classical eSEC": (27.3, 22.1, 16.4, 10.2)},
+    "ablation": {"full": (42.5, 43.0), "w/o confidence": (39.1, 40.2), "w/o affordance": (40.3, 41.1),
+                 "w/o roles": (39.8, 40.6), "w/o primitives": (37.5, 38.9)},
+}
+PROTOCOL_NOTES = {
+    "recognition": "The paper recognises EPIC-100 / Assembly101 actions from perceived video; here recognition "
+                   "is measured on Meta-World expert episodes whose phases are known from the simulator, "
+                   "zero-shot for esec-lam (hand-written rules) and from labelled train-seed templates for the "
+                   "classical eSEC.",
+    "next": "Same datasets as the paper, but the history is the annotated primitives (no perception), and "
+            "esec-lam's next is its prior term alone (no scene evidence in annotation-only sequences).",
+    "robustness": "The paper perturbs EPIC-100 perception; here perception.noise's levels perturb the "
+                  "ground-truth detections of the Meta-World episodes (the masks path).",
+    "ablation": "The paper ablates on EPIC-100 / Assembly101; here on Meta-World, each ablation a switch "
+                "of the one reasoner (kb.reasoner.ABLATIONS).",
+    "explanation": "The paper's explanation study is qualitative; here two numbers: grounding and stability "
+                   "(evaluation.simulated).",
+}
+AIMS = {"recognition masks": 0.90, "recognition video": 0.80, "next margin": 0.05, "robustness share": 0.5}
+
+
+def _pct(x: float | None) -> str:
+    return "-" if x is None else f"{100 * x:.1f}"
+
+
+def _table(head: list[str], rows: list[list[str]]) -> str:
+    return "\n".join(["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
+                     + ["| " + " | ".join(r) + " |" for r in rows])
+
+
+def run(out: Path, data: Path = DEFAULT_DATA, quick: bool = False, workers: int | None = None,
+        experiments: tuple[str, ...] = EXPERIMENTS) -> dict[str, Any]:
+    """Run ``experiments`` (all by default) and write the report, the JSON and the plots into ``out``."""
+    if unknown := sorted(set(experiments) - set(EXPERIMENTS)):
+        raise ValueError(f"unknown experiment {', '.join(unknown)}; experiments: {', '.join(EXPERIMENTS)}")
+    began = time.perf_counter()
+    results: dict[str, Any] = {"quick": quick, "python": platform.python_version(), "skipped": {}}
+    if "next" in experiments:
+        try:
+            results["sequences"] = next_primitive.run(data, quick=quick)
+        except SequencesMissing as exc:
+            results["skipped"]["EPIC-100 / Assembly101"] = str(exc)
+    protocol = simulated.Protocol.quick() if quick else simulated.Protocol.full()
+    protocol = replace(protocol, experiments=tuple(experiments), workers=workers or protocol.workers)
+    try:
+        results["metaworld"] = simulated.run(protocol)
+    except SimulatorMissing as exc:
+        results["skipped"]["Meta-World"] = str(exc)
+    results["seconds"] = round(time.perf_counter() - began, 1)
+    out.mkdir(parents=True, exist_ok=True)
+    plots = _plots(results, out)
+    (out / "results.json").write_text(json.dumps(results, indent=1, default=str) + "\n")
+    (out / "report.md").write_text(markdown(results, plots))
+    return results
+
+
+# ---- the report ----------------------------------------------------------------------------------
+
+def markdown(r: dict[str, Any], plots: dict[str, str]) -> str:
+    lines = ["# esec-lam evaluation report", "",
+             f"{'Quick run (a sample)' if r['quick'] else 'Full run'}, {r['seconds']} s, Python {r['python']}. "
+             "Generated by `esec-lam eval all`; figures are Top-1 % unless marked.", ""]
+    for part, why in r["skipped"].items():
+        lines += [f"> **Skipped: {part}.** {why}", ""]
+    m, seq = r.get("metaworld"), r.get("sequences")
+    if m:
+        p = m["protocol"]
+        lines += ["## Data", "",
+                  f"Meta-World: {len(p['tasks'])} tasks ({', '.join(p['tasks'])}), train seeds {p['train_seeds']}, "
+                  f"test seeds {p['test_seeds']}; {p['episodes']} episodes, {p['frames']} frames; test events "
+                  f"(k >= 1) per path: {p['test_events']}. Noise seed: {p['noise_seeds']}.", ""]
+    if seq:
+        for name, ds in seq["datasets"].items():
+            lines.append(f"{name}: {ds['sizes']}, {ds['evaluated_test_videos']} test videos evaluated.")
+        lines.append("")
+    if m and "predicates" in m:
+        lines += ["## Experiment 0: predicate accuracy (2D from ground-truth masks vs the simulator)", "",
+                  _table(["Relation", "Cells", "Coverage", "Accuracy", "Macro-F1"],
+                         [[k, str(v["cells"]), _pct(v["coverage"]), _pct(v["accuracy"]), _pct(v["macro_f1"])]
+                          for k, v in m["predicates"].items()]), "",
+                  "Coverage: share of cells where perception gives a value (not UNK); accuracy and F1 over those.",
+                  ""]
+    if m and "recognition" in m:
+        rec = m["recognition"]
+        rows = [[path, _pct(v["esec-lam"]["top1"]), _pct(v["classical eSEC"]["top1"]), str(v["esec-lam"]["n"])]
+                for path, v in rec.items()]
+        lines += ["## Experiment 1: action recognition (event-level `current`, Meta-World)", "",
+                  _table(["Path", "esec-lam", "classical eSEC", "Events"], rows), "",
+                  f"Paper (EPIC-100 / Assembly101): eSEC-LAM {PAPER['recognition']['eSEC-LAM']}, classical eSEC "
+                  f"{PAPER['recognition']['classical eSEC']}. {PROTOCOL_NOTES['recognition']}", ""]
+        for path in rec:
+            if f"confusion_{path}" in plots:
+                lines += [f"![confusion, {path} path]({plots[f'confusion_{path}']})", ""]
+        ours = {path: v["esec-lam"]["top1"] for path, v in rec.items()}
+        lines += [_aim("recognition on the ground-truth-mask path", ours.get("masks"), AIMS["recognition masks"]),
+                  _aim("recognition on the video path", ours.get("video"), AIMS["recognition video"]), ""]
+    lines += _next_section(seq, m)
+    if m and "robustness" in m:
+        rob = m["robustness"]
+        levels = list(rob)
+        lines += ["## Experiment 3: robustness to perception noise (masks path)", "",
+                  _table(["Method", *levels], [[meth, *(_pct(rob[n][meth]) for n in levels)]
+                                               for meth in ("esec-lam", "classical eSEC")]), "",
+                  f"Paper (EPIC-100, clean/low/medium/high): eSEC-LAM {PAPER['robustness']['eSEC-LAM']}, classical "
+                  f"{PAPER['robustness']['classical eSEC']}. {PROTOCOL_NOTES['robustness']}", ""]
+        if "robustness" in plots:
+            lines += [f"![robustness]({plots['robustness']})", ""]
+        top = levels[-1]
+        lost = {meth: rob["clean"][meth] - rob[top][meth] for meth in ("esec-lam", "classical eSEC")}
+        met = lost["esec-lam"] <= AIMS["robustness share"] * max(lost["classical eSEC"], 0)
+        lines += [f"Loss clean -> {top}: esec-lam {_pct(lost['esec-lam'])} points, classical eSEC "
+                  f"{_pct(lost['classical eSEC'])} points (aim: esec-lam loses at most half of the classical loss: "
+                  f"{'met' if met else 'missed'}).", ""]
+    if m and "ablation" in m:
+        ab = m["ablation"]
+        variants = list(next(iter(ab.values())))
+        lines += ["## Experiment 4: ablation (switches of the one reasoner)", "",
+                  _table(["Variant", *ab, "Paper EPIC-100 / Assembly101"],
+                         [[v, *(_pct(ab[p][v]) for p in ab), str(PAPER["ablation"].get(v, "-"))] for v in variants]),
+                  "", PROTOCOL_NOTES["ablation"], ""]
+    if m and "explanation" in m:
+        ex = m["explanation"]
+        lines += ["## Experiment 5: explanation consistency", "",
+                  _table(["Path", "Grounding", "Correct events", "Stability", "Trace entries compared"],
+                         [[p, _pct(v["grounding"]), str(v["correct_events"]), _pct(v["stability"]), str(v["compared"])]
+                          for p, v in ex.items()]), "",
+                  "Grounding: share of correctly recognised events whose `current` trace holds a relation that "
+                  "changed at the event with a type and value among the primitive's post-conditions. Stability: "
+                  "kb.trace.consistency (trace entries of unchanged relations identical at consecutive events). "
+                  + PROTOCOL_NOTES["explanation"], ""]
+    return "\n".join(lines)
+
+
+def _aim(what: str, value: float | None, aim: float) -> str:
+    if value is None:
+        return f"- Aim, {what} >= {_pct(aim)}: not measured here."
+    verdict = "met" if value >= aim else f"missed by {_pct(aim - value)} points"
+    return f"- Aim, {what} >= {_pct(aim)}: {_pct(value)}, {verdict}."
+
+
+def _next_section(seq: dict[str, Any] | None, m: dict[str, Any] | None) -> list[str]:
+    if not seq and not (m and "next" in m):
+        return []
+    lines = ["## Experiment 2: next-primitive prediction", ""]
+    rows = []
+    if seq:
+        for name, ds in seq["datasets"].items():
+            for method, v in ds["methods"].items():
+                rows.append([name, method, _pct(v["all"]["top1"]), _pct(v["all"]["top5"]),
+                             _pct(v["boundaries"]["top1"]), _pct(v["boundaries"]["top5"])])
+    if m and "next" in m:
+        for path, methods in m["next"].items():
+            for method, v in methods.items():
+                rows.append([f"Meta-World ({path})", method, _pct(v["top1"]), _pct(v.get("top5")), "-", "-"])
+    lines += [_table(["Dataset", "Method", "Top-1", "Top-5", "Top-1 (boundaries)", "Top-5 (boundaries)"], rows), "",
+              f"Paper (EPIC-100 / Assembly101, Top-1): eSEC-LAM {PAPER['next']['eSEC-LAM']}. "
+              f"{PROTOCOL_NOTES['next']}", ""]
+    if seq:
+        for name, ds in seq["datasets"].items():
+            ours = ds["methods"].get("esec-lam psi", {}).get("boundaries", {}).get("top1")
+            best = max((v["boundaries"]["top1"], k) for k, v in ds["methods"].items() if k != "esec-lam psi")
+            if ours is not None:
+                margin = ours - best[0]
+                lines.append(f"- Aim, {name}: above the best baseline ({best[1]}) by >= 5 points at boundaries: "
+                             f"{'+' if margin >= 0 else ''}{100 * margin:.1f} points, "
+                             f"{'met' if margin >= AIMS['next margin'] else 'missed'}.")
+        lines.append("")
+    return lines
+
+
+# ---- plots ----------------------------------------------------------------------------------------
+
+def _plots(r: dict[str, Any], out: Path) -> dict[str, str]:
+    m = r.get("metaworld")
+    if not m:
+        return {}
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    made = {}
+    if "robustness" in m:
+        levels = list(m["robustness"])
+        fig, ax = plt.subplots(figsize=(5, 3.2))
+        for meth in ("esec-lam", "classical eSEC"):
+            ax.plot(levels, [100 * m["robustness"][n][meth] for n in levels], marker="o", label=meth)
+        ax.set(xlabel="noise level", ylabel="Top-1 %", title="Recognition under perception noise", ylim=(0, 100))
+        ax.legend()
+        fig.tight_layout()
+        fig.savefig(out / "robustness.png", dpi=110)
+        plt.close(fig)
+        made["robustness"] = "robustness.png"
+    for path, v in m.get("recognition", {}).items():
+        conf = v["esec-lam"]["confusion"]
+        if not conf["labels"]:
+            continue
+        fig, ax = plt.subplots(figsize=(5.5, 4.5))
+        ax.imshow(conf["counts"], cmap="Blues")
+        ax.set_xticks(range(len(conf["labels"])), conf["labels"], rotation=60, ha="right")
+        ax.set_yticks(range(len(conf["labels"])), conf["labels"])
+        for i, row in enumerate(conf["counts"]):
+            for j, c in enumerate(row):
+                if c:
+                    ax.text(j, i, str(c), ha="center", va="center", fontsize=7)
+        ax.set(xlabel="esec-lam current", ylabel="expert phase", title=f"Recognition, {path} path")
+        fig.tight_layout()
+        fig.savefig(out / f"confusion_{path}.png", dpi=110)
+        plt.close(fig)
+        made[f"confusion_{path}"] = f"confusion_{path}.png"
+    return made
