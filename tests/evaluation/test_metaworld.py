@@ -12,7 +12,13 @@ import numpy as np
 import pytest
 
 from evaluation.datasets import metaworld as mw
+from evaluation.episodes import detect_frames, event_chain_of, event_labels, fit_profile
+from evaluation.predicates import confusions, summarise
+from evaluation.truth import ground_truth
+from kb import parse_chain
 from kb.errors import PerceptionError
+from perception.relations import CONTACT, DSR, SSR
+from perception.tracking import build_tracks
 
 SIZE = (160, 120)
 
@@ -125,3 +131,51 @@ def test_missing_metaworld_names_the_install_command(monkeypatch):
 def test_unknown_task():
     with pytest.raises(ValueError, match="pick-place"):
         mw.record_episode("juggle", 0)
+
+
+# ---- the simulator's relations and the input paths (evaluation/truth.py, episodes.py) -------------
+
+
+def test_ground_truth_relations_follow_the_simulator(pick_place):
+    tracks = build_tracks(pick_place.recording)
+    gt = ground_truth(pick_place, tracks)
+    hand, puck, table = (tracks.ids.index(n) for n in ("hand", "puck", "table"))
+    touching = gt.contact[:, hand, puck] == CONTACT["T"]
+    assert touching.tolist() == [("hand", "puck") in c for c in pick_place.contacts]
+    assert (gt.contact[:, hand, hand] == CONTACT["UNK"]).all() and (gt.contact_conf[:, hand, puck] == 1).all()
+    # the puck rests on the table at the start and at the end, and is above it while moved
+    assert gt.ssr[0, puck, table] == SSR["on"] and gt.ssr[-1, puck, table] == SSR["on"]
+    moved = np.array([p == "move" for p in pick_place.phases])
+    assert (gt.ssr[moved, puck, table] == SSR["above"]).all()
+    # carried: the hand and the puck move together; the hand comes close before it touches
+    assert (gt.dsr[moved, hand, puck] == DSR["moving_together"]).mean() > 0.8
+    first = int(np.argmax(touching))
+    assert (gt.dsr[:first, hand, puck] == DSR["getting_close"]).any()
+
+
+def test_every_path_gives_a_labelled_event_chain(pick_place):
+    for path, noise in (("truth", "clean"), ("masks", "clean"), ("masks", "high")):
+        chain = event_chain_of(pick_place, path, noise=noise, seed=1)
+        assert parse_chain(chain).domain == "tabletop"
+        labels = event_labels(chain, pick_place)
+        assert len(labels) == len(chain["events"]) >= 3 and set(labels) <= set(pick_place.phases)
+    with pytest.raises(ValueError, match="colour profile"):
+        event_chain_of(pick_place, "video")
+    with pytest.raises(ValueError, match="unknown path"):
+        event_chain_of(pick_place, "lidar")
+
+
+def test_the_video_path_finds_the_gripper_by_its_fitted_colours(pick_place, drawer_open):
+    profile = fit_profile([drawer_open])  # fitted on another episode
+    assert {"hand", "table"} <= set(profile.ranges)
+    found = detect_frames(pick_place, profile)
+    assert sum("hand" in f.detections.category for f in found) >= 0.8 * len(found)
+
+
+def test_predicate_confusions_count_every_ordered_pair_and_frame(pick_place):
+    counts = confusions(pick_place)
+    frames, m = len(pick_place.recording), 3
+    assert all(c.sum() == frames * m * (m - 1) for c in counts.values())
+    summary = summarise(counts)
+    for kind, s in summary.items():
+        assert 0 < s["coverage"] <= 1 and 0 <= s["accuracy"] <= 1, kind

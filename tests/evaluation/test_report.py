@@ -1,0 +1,55 @@
+"""`esec-lam eval`: the report of the paper's experiments (evaluation/report.py), through the CLI."""
+
+from __future__ import annotations
+
+import json
+
+import pytest
+
+from evaluation.report import markdown, run
+from service.cli import main
+
+
+def test_eval_all_quick_writes_the_report(tmp_path, capsys):
+    out = tmp_path / "report"
+    assert main(["eval", "all", "--quick", "--out", str(out), "--workers", "2"]) == 0
+    text = (out / "report.md").read_text()
+    assert capsys.readouterr().out.strip() == text.strip()
+    results = json.loads((out / "results.json").read_text())
+    assert results["quick"] is True
+    # each part ran or says why not: the data sets are not in the repository, Meta-World is an extra
+    if "sequences" in results:
+        assert "## Experiment 2: next-primitive prediction" in text and "EPIC-100" in text
+    else:
+        assert "Skipped: EPIC-100 / Assembly101" in text
+    if "metaworld" in results:
+        for section in ("Experiment 0", "Experiment 1", "Experiment 3", "Experiment 4", "Experiment 5"):
+            assert f"## {section}" in text
+        assert (out / "robustness.png").stat().st_size > 1000
+        assert "Aim, recognition on the ground-truth-mask path" in text
+    else:
+        assert "Skipped: Meta-World" in text and "pip install metaworld" in text
+
+
+def test_a_missing_data_folder_is_reported_not_raised(tmp_path):
+    results = run(tmp_path / "out", data=tmp_path / "nowhere", quick=True, experiments=("next",))
+    assert "EPIC-100 / Assembly101" in results["skipped"]
+    assert "Skipped: EPIC-100 / Assembly101" in (tmp_path / "out" / "report.md").read_text()
+
+
+def test_unknown_experiment():
+    with pytest.raises(ValueError, match="unknown experiment juggling"):
+        run(None, experiments=("juggling",))
+
+
+def test_the_report_puts_the_papers_numbers_beside_ours():
+    results = {"quick": False, "python": "3.11", "seconds": 1.0, "skipped": {}, "metaworld": {
+        "protocol": {"tasks": ["push"], "train_seeds": [0], "test_seeds": [1], "episodes": 2, "frames": 100,
+                     "test_events": {"masks": 4}, "noise_seeds": "the episode's seed"},
+        "robustness": {"clean": {"esec-lam": 0.5, "classical eSEC": 0.6},
+                       "high": {"esec-lam": 0.4, "classical eSEC": 0.2}},
+        "ablation": {"masks": {"full": 0.5, "w/o roles": 0.25}}}}
+    text = markdown(results, {})
+    assert "| esec-lam | 50.0 | 40.0 |" in text and "| classical eSEC | 60.0 | 20.0 |" in text
+    assert "esec-lam 10.0 points, classical eSEC 40.0 points" in text and "classical loss: met" in text
+    assert "| w/o roles | 25.0 | (39.8, 40.6) |" in text

@@ -1,0 +1,40 @@
+"""Scoring of the Meta-World experiments (evaluation/simulated.py), on hand-made results."""
+
+from __future__ import annotations
+
+import pytest
+
+from evaluation.simulated import Protocol, _next_baselines, top1
+
+RESULTS = [
+    {"labels": ["approach", "approach", "grasp", "lift"], "current": ["idle", "approach", "grasp", "move"],
+     "next": ["approach", "grasp", "lift", "move"]},
+    {"labels": ["approach", "grasp"], "current": ["idle", "idle"], "next": ["grasp", "lift"]},
+]
+
+
+def test_recognition_leaves_out_event_zero_and_counts_a_confusion_matrix():
+    r = top1(RESULTS)
+    assert (r["top1"], r["n"]) == (pytest.approx(2 / 4), 4)
+    labels, counts = r["confusion"]["labels"], r["confusion"]["counts"]
+    assert counts[labels.index("lift")][labels.index("move")] == 1
+    assert counts[labels.index("grasp")][labels.index("idle")] == 1
+
+
+def test_next_is_scored_against_the_next_events_label():
+    # event k's next against label k+1, for 1 <= k < K: (grasp vs grasp), (lift vs lift); the second has none
+    r = top1(RESULTS, "next")
+    assert (r["top1"], r["n"]) == (1.0, 2)
+
+
+def test_count_baselines_are_fitted_on_train_and_ranked():
+    out = _next_baselines(RESULTS[:1], RESULTS[:1], ["approach", "grasp", "lift", "move", "idle"])
+    assert out["bigram"]["top1"] == 1.0 and out["bigram"]["n"] == 2
+    assert 0 <= out["majority"]["top1"] <= out["majority"]["top5"] == 1.0
+
+
+def test_protocols():
+    full, quick = Protocol.full(), Protocol.quick()
+    assert len(full.tasks) >= 10 and len(full.test_seeds) == 5
+    assert not set(full.train_seeds) & set(full.test_seeds) and not set(quick.train_seeds) & set(quick.test_seeds)
+    assert quick.label == "quick" and len(quick.tasks) < len(full.tasks)
