@@ -40,7 +40,7 @@ from perception.tracking import build_tracks
 PATHS = ("truth", "masks", "video")
 DOMAIN = "tabletop"
 #: the simulator's relations change exactly when the physics does: nothing to debounce
-TRUTH_CONFIG = replace(DEFAULT_CONFIG, merge_window=0.25)
+TRUTH_CONFIG = replace(DEFAULT_CONFIG, merge_window=0.1)
 
 
 def event_chain_of(episode: Episode, path: str, *, noise: str = "clean", seed: int = 0,

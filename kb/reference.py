@@ -78,8 +78,13 @@ class ReferenceDecision:
         self.index = {(ty, a, b): i for i, (ty, a, b) in enumerate(
             (ty, a, b) for ty in RELATION_TYPES for a in objects for b in objects if a != b)}
 
-        def fits(o: str, slot: str) -> bool:
-            return "manipulator" not in roles.get(o, set()) if slot == "patient" else slot in roles.get(o, set())
+        category = {self.table.to_asp[o.id]: category_constant(o.category) for o in chain.objects}
+
+        def fits(o: str, slot: str) -> bool:  # the slot kinds of kb/rules/roles.lp
+            patient = "manipulator" not in roles.get(o, set())
+            if slot == "target":
+                return patient and "support" not in library.category_roles.get(category[o], frozenset())
+            return patient if slot == "patient" else slot in roles.get(o, set())
 
         self.instances: list[tuple[str, tuple[str, ...]]] = [
             (p, args) for p, slots in sorted(library.signatures.items())

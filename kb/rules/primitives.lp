@@ -3,8 +3,9 @@
 % -----------------------------------------------------------------------------
 % One block per primitive:
 %   signature(P, R1, R2[, R3])   argument slots, manipulator first; a slot is a role
-%                                (manipulator, tool, recipient, support) or `patient`
-%                                (any object that is not a manipulator)
+%                                (manipulator, tool, recipient, support), `patient`
+%                                (any object that is not a manipulator) or `target`
+%                                (a patient that is no surface: roles.lp)
 %   pre(P, Ty, I, J, V)          before P: Ty(arg I, arg J) = V
 %   post(P, Ty, I, J, V)         what P establishes (effects only: relations P leaves
 %                                unchanged carry over by inertia and are not repeated)
@@ -21,7 +22,7 @@
 % =============================================================================
 
 % ---- approach(M, O): the manipulator moves towards an object it does not touch ----
-signature(approach, manipulator, patient).
+signature(approach, manipulator, target).
 pre(approach,  contact, 1, 2, n).
 post(approach, dsr,     1, 2, getting_close).
 cue(approach, 2, graspable).
@@ -69,7 +70,7 @@ pre(release,  dsr,     1, 2, halting_together).
 post(release, contact, 1, 2, n).
 
 % ---- retreat(M, O): the manipulator moves away from an object it does not touch -----
-signature(retreat, manipulator, patient).
+signature(retreat, manipulator, target).
 pre(retreat,  contact, 1, 2, n).
 post(retreat, dsr,     1, 2, moving_apart).
 

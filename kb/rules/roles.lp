@@ -31,19 +31,25 @@ role(C, recipient) :- held(O), holds(_, ssr, O, C, above, _), not supportive(C),
 role(X, tool) :- role(M, manipulator), holds(T, contact, M, X, t, _),
                  holds(T, contact, X, Y, t, _), Y != M, not role(Y, manipulator),
                  not holds(T, ssr, X, Y, on, _).
-% manipulator: an object of a category without any prior that moves towards or away
-% from something and touches nothing in either state (a free mover, as hands and
-% grippers are before they grasp; a resting or carried object always touches something).
+% manipulator: in a scene without a manipulator by category, an object of a category
+% without any prior that moves towards or away from something and touches nothing in
+% either state (a free mover, as hands and grippers are before they grasp; a resting or
+% carried object always touches something). Where a hand is known, a distance that changes
+% is its doing: dsr is symmetric and cannot say which of the two moves.
 known(O) :- category(O, C), role_category(C, _).
 known(O) :- category(O, C), category_affords(C, _, _).
 free_mover(O) :- holds(_, dsr, O, _, (getting_close; moving_apart), _), object(O), not touches(O).
 touches(O) :- holds(_, contact, O, _, t, _).
-role(O, manipulator) :- free_mover(O), not known(O).
+handed :- category(_, C), role_category(C, manipulator).
+role(O, manipulator) :- free_mover(O), not known(O), not handed.
 
 % ---- argument slots -----------------------------------------------------------------
 % fills(O, R): O may stand in an argument slot of kind R; `patient` is any object
-% that is not a manipulator.
+% that is not a manipulator; `target` a patient that is no surface by category (a hand
+% approaches or leaves what it may manipulate, not the table under it).
 fills(O, R) :- role(O, R).
 fills(O, patient) :- object(O), not role(O, manipulator).
+fills(O, target) :- fills(O, patient), not surface(O).
+surface(O) :- category(O, C), role_category(C, support).
 % ablation (roles=off, interface.lp): roles no longer decide who fills a slot
 fills(O, R) :- object(O), slot(_, _, R), roles = off.
