@@ -1,4 +1,4 @@
-"""Experiment 2 of the paper: next-primitive prediction on EPIC-100 and Assembly101.
+"""Experiment 2 of the paper: next-primitive prediction on EPIC-100, Assembly101 and KIT Bimanual.
 
 For every test video and every position t >= 1 the primitive at t is predicted from the
 history of primitives up to t - 1 (of the same video); Top-1 / Top-5 accuracy per
@@ -55,6 +55,7 @@ from evaluation.sequences import (
     VideoSequence,
     assembly101_split,
     epic_100_split,
+    kit_bimanual_split,
     split_key,
 )
 from kb import KnowledgeBase
@@ -149,7 +150,7 @@ def _actions(split: Split) -> dict[str, int]:
 
 
 def run(data: Path = DEFAULT_DATA, quick: bool = False,
-        loaders: Iterable[Callable[[Path], Split]] = (epic_100_split, assembly101_split)) -> dict:
+        loaders: Iterable[Callable[[Path], Split]] = (epic_100_split, assembly101_split, kit_bimanual_split)) -> dict:
     """The experiment as a JSON-ready dict (raises kb.priors.DataMissing without the data)."""
     began = time.perf_counter()
     out: dict = {

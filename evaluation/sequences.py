@@ -1,7 +1,8 @@
 """Train/test primitive sequences for the next-primitive experiment (paper, experiment 2).
 
 The annotations are the ones kb/priors.py learns psi from: EPIC-KITCHENS-100's full
-train labels (``rulstm_ek100/training.csv``) and Assembly101's ``validation_dev.csv``.
+train labels (``rulstm_ek100/training.csv``), Assembly101's ``validation_dev.csv`` and
+KIT Bimanual Actions' per-hand segments (split by take, both hands together).
 Neither ships a test split we may use here (both held-out splits are kept aside on
 purpose), so each is split *by video* (Assembly101: by recording), never by action:
 consecutive actions of one video are strongly correlated, and an action-level split
@@ -22,21 +23,23 @@ scoring "verb boundaries only" needs to know which step starts a new annotated a
 from __future__ import annotations
 
 import hashlib
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from dataclasses import dataclass
 from pathlib import Path
 
 from kb.priors import (
     ASSEMBLY101_VERBS,
     EPIC_100_VERBS,
+    KIT_BIMANUAL_ACTIONS,
     DataMissing,
     assembly101_actions,
     epic_100_actions,
     expand,
+    kit_bimanual_actions,
 )
 
 __all__ = ["DEFAULT_DATA", "SALT", "TEST_FRACTION", "DataMissing", "Split", "VideoSequence",
-           "assembly101_split", "epic_100_split", "split_key", "split_videos"]
+           "assembly101_split", "epic_100_split", "kit_bimanual_split", "split_key", "split_videos"]
 
 #: ../shared/data next to the repository (the CLI's default).
 DEFAULT_DATA = Path(__file__).resolve().parent.parent.parent / "shared" / "data"
@@ -102,8 +105,12 @@ def _sequences(actions: dict[str, list[str]], mapping: dict[str, tuple[str, ...]
         yield VideoSequence(video, tuple(primitives), tuple(starts), len(actions[video]))
 
 
-def _build(dataset: str, domain: str, actions: dict[str, list[str]], mapping: dict[str, tuple[str, ...]]) -> Split:
-    train_ids, test_ids = split_videos(actions)
+def _build(dataset: str, domain: str, actions: dict[str, list[str]], mapping: dict[str, tuple[str, ...]],
+           group: Callable[[str], str] = lambda video: video) -> Split:
+    """Split by ``group`` of the video id (sequences of one group go to the same side)."""
+    train_groups, _ = split_videos({group(v) for v in actions})
+    train_ids = [v for v in actions if group(v) in set(train_groups)]
+    test_ids = [v for v in actions if group(v) not in set(train_groups)]
     return Split(dataset, domain, tuple(_sequences(actions, mapping, train_ids)),
                  tuple(_sequences(actions, mapping, test_ids)))
 
@@ -116,3 +123,11 @@ def epic_100_split(data: Path = DEFAULT_DATA) -> Split:
 def assembly101_split(data: Path = DEFAULT_DATA) -> Split:
     """Assembly101 fine-grained validation_dev (31 recordings), split 80/20 by recording; domain assembly."""
     return _build("Assembly101", "assembly", assembly101_actions(data), ASSEMBLY101_VERBS)
+
+
+def kit_bimanual_split(data: Path = DEFAULT_DATA) -> Split:
+    """KIT Bimanual Actions (540 takes, one sequence per hand), split 80/20 by take (both hands of
+    a take on one side); domain tabletop. ``idle`` maps to no primitive here: the next primitive
+    after a pause is the next action."""
+    return _build("KIT Bimanual", "tabletop", kit_bimanual_actions(data), {**KIT_BIMANUAL_ACTIONS, "idle": ()},
+                  group=lambda video: video.rsplit("/", 1)[0])

@@ -140,14 +140,22 @@ def assembly101_sequences(data: Path) -> Iterator[Sequence]:
         yield expand(verbs, ASSEMBLY101_VERBS)
 
 
-def kit_bimanual_sequences(data: Path) -> Iterator[Sequence]:
-    """One sequence per KIT Bimanual take and hand, in time order."""
+def kit_bimanual_actions(data: Path) -> dict[str, list[str]]:
+    """Per KIT Bimanual take and hand (``subject/task/take/hand``), its actions in time order."""
     takes = json.loads(_require(data / "kit-bimanual-actions" / "transformed_full_data_fixed.json").read_text())
+    out = {}
     for take in takes:
         for hand in ("left_hand", "right_hand"):
             actions = sorted((a["start_frame"], a["action"]) for a in take["actions"]
                              if a["actor"] == hand and a["action"] is not None)
-            yield expand((a for _, a in actions), KIT_BIMANUAL_ACTIONS)
+            out[f"{take['subject']}/{take['task']}/{take['take']}/{hand}"] = [a for _, a in actions]
+    return out
+
+
+def kit_bimanual_sequences(data: Path) -> Iterator[Sequence]:
+    """One sequence per KIT Bimanual take and hand, in time order."""
+    for actions in kit_bimanual_actions(data).values():
+        yield expand(actions, KIT_BIMANUAL_ACTIONS)
 
 
 # ---- counting ------------------------------------------------------------------------------

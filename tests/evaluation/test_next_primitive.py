@@ -10,7 +10,14 @@ import pytest
 
 from evaluation.baselines import Bigram, Majority, Trigram
 from evaluation.next_primitive import PsiPrior, evaluate, run
-from evaluation.sequences import DataMissing, VideoSequence, assembly101_split, epic_100_split, split_videos
+from evaluation.sequences import (
+    DataMissing,
+    VideoSequence,
+    assembly101_split,
+    epic_100_split,
+    kit_bimanual_split,
+    split_videos,
+)
 from kb.knowledge import DEFAULT_ROOT
 from kb.priors import DOMAIN_PRIMITIVES
 from tests.conftest import SHARED_DATA
@@ -43,7 +50,8 @@ def test_split_is_pinned():
     assert split_videos([f"v{i:02d}" for i in range(10)])[1] == ["v02", "v04"]
 
 
-@pytest.mark.parametrize(("load", "sizes"), [(epic_100_split, (396, 99)), (assembly101_split, (25, 6))])
+@pytest.mark.parametrize(("load", "sizes"), [(epic_100_split, (396, 99)), (assembly101_split, (25, 6)),
+                                             (kit_bimanual_split, (864, 216))])
 def test_real_splits_are_by_video_and_stable(load, sizes):
     split = _real(load)
     train, test = {s.video for s in split.train}, {s.video for s in split.test}
@@ -51,6 +59,14 @@ def test_real_splits_are_by_video_and_stable(load, sizes):
     assert [s.video for s in _real(load).test] == [s.video for s in split.test]
     for seq in split.train + split.test:
         assert len(seq.primitives) == len(seq.starts) and (not seq.starts or seq.starts[0])
+
+
+def test_kit_bimanual_keeps_both_hands_of_a_take_on_one_side():
+    split = _real(kit_bimanual_split)
+    take = lambda s: s.video.rsplit("/", 1)[0]  # noqa: E731
+    train, test = {take(s) for s in split.train}, {take(s) for s in split.test}
+    assert not train & test and len(test) == round(0.2 * 540)
+    assert all("idle" not in s.primitives for s in split.train + split.test)
 
 
 # ---- the baselines, on a hand-made train set -------------------------------------------------------
@@ -136,7 +152,7 @@ def test_quick_run_on_the_real_data():
         result = run(SHARED_DATA, quick=True)
     except DataMissing as e:
         pytest.skip(str(e))
-    assert set(result["datasets"]) == {"EPIC-100", "Assembly101"}
+    assert set(result["datasets"]) == {"EPIC-100", "Assembly101", "KIT Bimanual"}
     for ds in result["datasets"].values():
         methods = ds["methods"]
         for scores in methods.values():
