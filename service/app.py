@@ -10,8 +10,6 @@ from __future__ import annotations
 
 import gc
 import logging
-import time
-import uuid
 from collections.abc import AsyncIterator
 from concurrent.futures.process import BrokenProcessPool
 from contextlib import asynccontextmanager
@@ -23,6 +21,7 @@ from fastapi.responses import JSONResponse
 from kb.errors import ChainError, EsecError, PerceptionError, RuleError, SolveError, SolveTimeout, UnknownDomain
 from kb.schema import EventChain
 from service.body import HTTPProblem
+from service.middleware import RequestContext
 from service.routes import health, infer, kb, sessions
 from service.settings import Settings
 from service.state import ServiceState
@@ -109,22 +108,7 @@ def create_app(settings: Settings | None = None) -> FastAPI:
         app.include_router(router)
     _handlers(app)
 
-    @app.middleware("http")
-    async def request_id(request: Request, call_next):
-        rid = request.headers.get("x-request-id") or uuid.uuid4().hex[:16]
-        request.state.request_id = rid
-        start = time.perf_counter()
-        response = await call_next(request)
-        elapsed = time.perf_counter() - start
-        response.headers["X-Request-ID"] = rid
-        route = request.scope.get("route")
-        endpoint = getattr(route, "path", "unmatched")
-        service = getattr(request.app.state, "service", None)
-        if service is not None:
-            service.metrics.requests.labels(endpoint, request.method, str(response.status_code)).inc()
-            service.metrics.latency.labels(endpoint).observe(elapsed)
-        log.info("%s %s %s %d %.1fms", rid, request.method, request.url.path, response.status_code, elapsed * 1000)
-        return response
+    app.add_middleware(RequestContext)
 
     def openapi():
         if app.openapi_schema is None:
