@@ -6,7 +6,7 @@ roles in a fixed order, so that matrices of different scenes line up (the classi
 assign the roles by hand; here they are read off the chain by fixed rules, ``roles_of``):
 
     hand      the object of category hand (the first, where several)
-    support   the largest-surface category present (table), by name
+    support   the first object (by id) of a support category (table, counter, ...)
     main      the first object the hand touches (else the first it gets close to)
     other     the first remaining object
 
@@ -73,14 +73,19 @@ def matrix(chain: dict[str, Any]) -> np.ndarray:
     out = np.tile(np.array(unknown, np.int8), (len(ROWS), len(chain["events"]), 1))
     row_of = {(roles[a], roles[b]): (i, False) for i, (a, b) in enumerate(ROWS) if a in roles and b in roles}
     row_of.update({(roles[b], roles[a]): (i, True) for i, (a, b) in enumerate(ROWS) if a in roles and b in roles})
-    for k, event in enumerate(chain["events"]):
-        for r in event["relations"]:
-            found = row_of.get((r["subject"], r["object"]))
-            if found is None:
-                continue
-            row, flipped = found
-            value = SSR_CONVERSE.get(r["value"], r["value"]) if flipped and r["type"] == "ssr" else r["value"]
-            out[row, k, RELATION_TYPES.index(r["type"])] = _INDEX[r["type"]][value]
+    # a cell is read from the pair's own order first; the other order fills it only where the
+    # chain gave none (an SSR through its converse; `around`, written for both orders, is kept)
+    for flipped in (False, True):
+        for k, event in enumerate(chain["events"]):
+            for r in event["relations"]:
+                found = row_of.get((r["subject"], r["object"]))
+                if found is None or found[1] != flipped:
+                    continue
+                t = RELATION_TYPES.index(r["type"])
+                if flipped and out[found[0], k, t] != unknown[t]:
+                    continue
+                value = SSR_CONVERSE.get(r["value"], r["value"]) if flipped and r["type"] == "ssr" else r["value"]
+                out[found[0], k, t] = _INDEX[r["type"]][value]
     return out
 
 

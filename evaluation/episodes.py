@@ -5,8 +5,8 @@
 
 Paths (the paper's "ground-truth masks" and "video" paths, and the simulator's own relations):
 
-* ``truth``  the simulator's relations (evaluation.truth) of the ground-truth tracks: an upper
-             bound that isolates the reasoning from perception;
+* ``truth``  the simulator's relations (evaluation.truth) of the ground-truth tracks: isolates
+             the reasoning from perception (except ``inside``, which it does not derive);
 * ``masks``  perception's 2D relations from the ground-truth detections (MuJoCo's segmentation:
              perfect boxes and masks, confidence 1);
 * ``video``  perception on the rendered RGB frames: the colour-profile segmenter with a profile

@@ -38,8 +38,10 @@ PROTOCOL_NOTES = {
                    "is measured on Meta-World expert episodes whose phases are known from the simulator, "
                    "zero-shot for esec-lam (hand-written rules) and from labelled train-seed templates for the "
                    "classical eSEC.",
-    "next": "Same datasets as the paper, but the history is the annotated primitives (no perception), and "
-            "esec-lam's next is its prior term alone (no scene evidence in annotation-only sequences).",
+    "next": "EPIC-100 / Assembly101 / KIT Bimanual: the history is the annotated primitives (no perception) "
+            "and esec-lam's next is its prior term alone (no scene evidence in annotation-only sequences). "
+            "Meta-World: the target is the next different expert phase; esec-lam decides from the perceived "
+            "chain, the count baselines are given the true phase history.",
     "robustness": "The paper perturbs EPIC-100 perception; here perception.noise's levels perturb the "
                   "ground-truth detections of the Meta-World episodes (the masks path).",
     "ablation": "The paper ablates on EPIC-100 / Assembly101; here on Meta-World, each ablation a switch "

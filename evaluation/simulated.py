@@ -11,8 +11,9 @@ first time is a job too (episodes are cached, evaluation/datasets/metaworld.py).
 Scores are event-level (evaluation.episodes: an event's label is the expert's phase at its
 first frame; event 0 is left out):
   recognition  Top-1 of `current`, and its confusion matrix (experiments 1, 3, 4);
-  next         Top-1 of `next` against the label of event k+1 (experiment 2; the reasoner
-               returns one `next`, so no Top-5 for it);
+  next         Top-1 of `next` against the next different expert phase after event k's own
+               (experiment 2; the reasoner returns one `next`, so no Top-5 for it; the count
+               baselines are given the true phase history, esec-lam the perceived chain only);
   explanation  grounding: the share of correctly recognised events whose trace for `current`
                holds a relation that changed at that event with a type and value among the
                primitive's post-conditions (the transition that defines it); stability: the
@@ -119,7 +120,7 @@ def _grounded(chain, decisions, labels, library) -> list[bool]:
             continue
         posts = {(ty, value_from_asp(v, ty)) for ty, _i, _j, v in library.post.get(cur["primitive"], ())}
         changed = changed_pairs(chain, k)
-        out.append(any(e["for"] == "current" and (e["type"], str(e["value"])) in posts
+        out.append(any(e["for"] == "current" and e["phase"] == "post" and (e["type"], str(e["value"])) in posts
                        and (e["type"], frozenset((e["subject"], e["object"]))) in changed
                        for e in decisions[k]["explanation"]["trace"]))
     return out
@@ -127,14 +128,29 @@ def _grounded(chain, decisions, labels, library) -> list[bool]:
 
 # ---- scoring -------------------------------------------------------------------------------------
 
+def _next_targets(labels: list[str]) -> list[tuple[int, str]]:
+    """(k, the next expert phase after event k's own) for every event k >= 1 that has one."""
+    out = []
+    for k in range(1, len(labels)):
+        following = next((label for label in labels[k + 1:] if label != labels[k]), None)
+        if following is not None:
+            out.append((k, following))
+    return out
+
+
+def _runs(labels: list[str]) -> list[str]:
+    return [label for i, label in enumerate(labels) if i == 0 or labels[i - 1] != label]
+
+
 def top1(results: Iterable[dict[str, Any]], key: str = "current") -> dict[str, Any]:
-    """Event-level Top-1 (k >= 1) of ``key`` ("current", or "next" against the label of k+1)."""
+    """Event-level Top-1 over events k >= 1: of `current` against event k's label, or of `next`
+    against the next different label after it (what the expert does next)."""
     hits = total = 0
     confusion: Counter[tuple[str, str]] = Counter()
     for r in results:
-        gold = r["labels"][1:] if key == "current" else r["labels"][2:]
-        guess = r[key][1:] if key == "current" else r[key][1:-1]
-        for g, p in zip(gold, guess):
+        pairs = (zip(r["labels"][1:], r["current"][1:]) if key == "current"
+                 else ((gold, r["next"][k]) for k, gold in _next_targets(r["labels"])))
+        for g, p in pairs:
             hits += g == p
             total += 1
             confusion[(g, p)] += 1
@@ -152,14 +168,15 @@ def classical_top1(model: ClassicalESEC, results: Iterable[dict[str, Any]]) -> d
 
 
 def _next_baselines(train: list[dict[str, Any]], test: list[dict[str, Any]], primitives: list[str]) -> dict:
+    """The count baselines on the same targets as `next`, fitted on the train episodes' phase
+    sequences (runs collapsed) and given the true phase history up to event k (an oracle)."""
     out = {}
     for method in (Majority(primitives), Bigram(primitives)):
-        method.fit([r["labels"][1:] for r in train])
+        method.fit([_runs(r["labels"]) for r in train])
         hits1 = hits5 = n = 0
         for r in test:
-            for k in range(1, len(r["labels"]) - 1):
-                ranking = method.rank(r["labels"][1:k + 1])
-                gold = r["labels"][k + 1]
+            for k, gold in _next_targets(r["labels"]):
+                ranking = method.rank(_runs(r["labels"][:k + 1]))
                 hits1 += ranking[0] == gold
                 hits5 += gold in ranking[:5]
                 n += 1
@@ -195,13 +212,16 @@ def run(protocol: Protocol) -> dict[str, Any]:
                 "profile": profile if path == "video" else None}
 
     want = set(protocol.experiments)
-    jobs = [job(t, s, p) for p in protocol.paths for t, s in train + test]
-    if "robustness" in want:
+    both = [p for p in ("truth", "masks") if p in protocol.paths]  # the paths ablation and explanation use
+    jobs = []
+    if want & {"recognition", "next", "robustness", "ablation"}:  # the clean decisions, train and test
+        jobs += [job(t, s, p) for p in protocol.paths for t, s in train + test]
+    if "robustness" in want and "masks" in protocol.paths:
         jobs += [job(t, s, "masks", n) for n in protocol.noise if n != "clean" for t, s in test]
     if "ablation" in want:
-        jobs += [job(t, s, p, ablate=(a,)) for a in protocol.ablations for p in ("truth", "masks") for t, s in test]
+        jobs += [job(t, s, p, ablate=(a,)) for a in protocol.ablations for p in both for t, s in test]
     if "explanation" in want:
-        jobs += [job(t, s, p, explain=True) for p in ("truth", "masks") for t, s in test]
+        jobs += [job(t, s, p, explain=True) for p in both for t, s in test]
     done = _pool_map(decide, jobs, protocol.workers, "decide")
 
     def pick(path, seeds, noise="clean", ablate=(), explain=False):
@@ -228,17 +248,17 @@ def run(protocol: Protocol) -> dict[str, Any]:
     if "next" in want:
         out["next"] = {p: {"esec-lam": {k: v for k, v in top1(pick(p, tests), "next").items() if k != "confusion"},
                            **_next_baselines(pick(p, trains), pick(p, tests), primitives)}
-                       for p in ("truth", "masks") if p in protocol.paths}
-    if "robustness" in want:
+                       for p in both}
+    if "robustness" in want and "masks" in protocol.paths:
         out["robustness"] = {n: {"esec-lam": top1(pick("masks", tests, n))["top1"],
                                  "classical eSEC": classical_top1(classical["masks"], pick("masks", tests, n))["top1"]}
                              for n in protocol.noise}
     if "ablation" in want:
         out["ablation"] = {p: {"full": top1(pick(p, tests))["top1"],
                                **{f"w/o {a}": top1(pick(p, tests, ablate=(a,)))["top1"] for a in protocol.ablations}}
-                           for p in ("truth", "masks")}
+                           for p in both}
     if "explanation" in want:
-        out["explanation"] = {p: _explanation(pick(p, tests, explain=True)) for p in ("truth", "masks")}
+        out["explanation"] = {p: _explanation(pick(p, tests, explain=True)) for p in both}
     out["seconds"] = round(time.perf_counter() - began, 1)
     return out
 

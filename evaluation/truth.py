@@ -18,7 +18,11 @@ confidence 1, for the tracks of the episode's ground-truth detections:
             halt_time of approaching or moving together (and while it stays so), else ``stable``.
 
 Speeds are in m/s, distances in metres; they are this module's definitions, not tuned on
-the results.
+the results. Not derived: ``inside`` (the simulator's centres of mass do not say whether a peg
+is in its hole or a ball in its basket), so on this path insert's post-condition never holds
+and experiment 0 counts a perceived ``inside`` as wrong; and, as in perception,
+``fixed_moving_together`` never for a pair with the hand (so tabletop's press cannot be
+completed on either path: a limit of that rule, reported, not worked around).
 """
 
 from __future__ import annotations

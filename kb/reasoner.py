@@ -30,8 +30,8 @@ ABLATIONS: dict[str, str] = {
     "confidence": "every observed relation and object counts with confidence 1",
     "affordance": "no affordance cue term (alpha = 0)",
     "roles": "every object fills every argument slot (roles=off)",
-    "primitives": "current is the primitive whose post-conditions the observed change matches, "
-                  "pre-conditions unused (reasoning=off): a direct relation -> action mapping",
+    "primitives": "current is scored on the post-conditions that hold at k alone, pre-conditions "
+                  "unused (reasoning=off): a direct state -> action mapping",
 }
 _SWITCHES = {"affordance": "alpha=0", "roles": "roles=off", "primitives": "reasoning=off"}
 
@@ -52,6 +52,8 @@ class Options:
     ablate: frozenset[str] = frozenset()
 
     def __post_init__(self) -> None:
+        if isinstance(self.ablate, str):
+            raise ValueError(f"ablate takes a set of names, got the string {self.ablate!r}")
         object.__setattr__(self, "ablate", frozenset(self.ablate))
         if unknown := sorted(self.ablate - ABLATIONS.keys()):
             raise ValueError(f"unknown ablation {', '.join(unknown)}; known: {', '.join(ABLATIONS)}")

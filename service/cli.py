@@ -247,9 +247,16 @@ def parser() -> argparse.ArgumentParser:
     evaluate.add_argument("--quick", action="store_true", help="a few episodes and a sample of sequences")
     evaluate.add_argument("--out", type=Path, default=Path("eval-report"), help="folder for report.md, JSON, plots")
     evaluate.add_argument("--data", type=Path, help="the shared annotation data (default: ../shared/data)")
-    evaluate.add_argument("--workers", type=int, help="processes (default: one per core)")
+    evaluate.add_argument("--workers", type=_positive, help="processes (default: one per core)")
     evaluate.set_defaults(run=cmd_eval)
     return p
+
+
+def _positive(text: str) -> int:
+    value = int(text)
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"must be at least 1, got {value}")
+    return value
 
 
 def cmd_eval(args: argparse.Namespace) -> int:

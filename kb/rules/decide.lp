@@ -35,7 +35,7 @@ transition(P, Args, pre, Ty, A, B, V, W)  :- pre_of(P, Args, Ty, A, B, V), befor
                                              holds(S, Ty, A, B, V, W).
 transition(P, Args, post, Ty, A, B, V, W) :- post_of(P, Args, Ty, A, B, V), holds(0, Ty, A, B, V, W).
 % candidate(P, Args, X, Y): X = sigma_pre + sigma_post (twice the mean), Y = alpha * A_u
-% (phase(Ph, F): phase Ph counts F times; with reasoning=off only the observed change counts)
+% (phase(Ph, F): phase Ph counts F times; with reasoning=off only the post-conditions count)
 phase(pre, 1) :- reasoning != off.
 phase(post, 1) :- reasoning != off.
 phase(post, 2) :- reasoning = off.

@@ -51,8 +51,8 @@
 % roles       on: argument slots are filled by the inferred roles; off (ablation, evaluation
 %             experiment 4): every object fills every slot.
 % reasoning   on: current is scored on its pre-conditions before and post-conditions after;
-%             off (ablation): on the observed change alone (post-conditions, counted twice),
-%             a direct relation -> action mapping.
+%             off (ablation): on the post-conditions that hold at k alone (counted twice),
+%             a direct state -> action mapping.
 % sigma_unit  integer unit of one condition set: 2520 = lcm(1..10), so sigma is exact
 %             for up to 10 pre- (or post-) conditions per primitive (kb check enforces it).
 % (Names of constants are replaced everywhere, so none may be a category: not `scale`.)

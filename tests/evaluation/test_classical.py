@@ -31,6 +31,14 @@ def test_the_matrix_lines_up_rows_by_role_and_converts_ssr_for_the_other_order()
                 r["subject"], r["object"], r["value"] = "table", "cup", "below"
     # given for (table, cup), the row (cup, table) reads the converse, as kb/rules/state.lp does
     assert RELATION_VALUES["ssr"][matrix(flipped)[main_support, 1, 1]] == SSR_CONVERSE["below"] == "above"
+    # `around`, written for both orders, stays around (the other order never overwrites a given cell)
+    near = copy.deepcopy(chain)
+    for event in near["events"]:
+        event["relations"] = [r for r in event["relations"] if not (r["type"] == "ssr" and
+                              {r["subject"], r["object"]} == {"cup", "table"})]
+        event["relations"] += [{"type": "ssr", "subject": a, "object": b, "value": "around", "confidence": 0.9}
+                               for a, b in (("cup", "table"), ("table", "cup"))]
+    assert {RELATION_VALUES["ssr"][v] for v in matrix(near)[main_support, :, 1]} == {"around"}
     # a role without an object: its rows stay UNK
     assert (matrix({**chain, "objects": chain["objects"][:3]})[ROWS.index(("hand", "other"))] ==
             [len(RELATION_VALUES[t]) - 1 for t in ("contact", "ssr", "dsr")]).all()

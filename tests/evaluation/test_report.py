@@ -37,6 +37,12 @@ def test_a_missing_data_folder_is_reported_not_raised(tmp_path):
     assert "Skipped: EPIC-100 / Assembly101" in (tmp_path / "out" / "report.md").read_text()
 
 
+def test_workers_must_be_positive(capsys):
+    with pytest.raises(SystemExit):
+        main(["eval", "next", "--workers", "0"])
+    assert "must be at least 1" in capsys.readouterr().err
+
+
 def test_unknown_experiment():
     with pytest.raises(ValueError, match="unknown experiment juggling"):
         run(None, experiments=("juggling",))

@@ -21,15 +21,19 @@ def test_recognition_leaves_out_event_zero_and_counts_a_confusion_matrix():
     assert counts[labels.index("grasp")][labels.index("idle")] == 1
 
 
-def test_next_is_scored_against_the_next_events_label():
-    # event k's next against label k+1, for 1 <= k < K: (grasp vs grasp), (lift vs lift); the second has none
+def test_next_is_scored_against_the_next_different_phase():
+    # first episode: k=1 (approach) -> grasp, guessed grasp; k=2 (grasp) -> lift, guessed lift; k=3 has
+    # no later phase; the second episode's k=1 (grasp) has none either
     r = top1(RESULTS, "next")
     assert (r["top1"], r["n"]) == (1.0, 2)
+    runs = [{"labels": ["approach", "approach", "approach", "grasp"], "next": ["x", "approach", "grasp", "y"]}]
+    r = top1(runs, "next")  # both approach events target grasp
+    assert (r["top1"], r["n"]) == (0.5, 2)
 
 
 def test_count_baselines_are_fitted_on_train_and_ranked():
     out = _next_baselines(RESULTS[:1], RESULTS[:1], ["approach", "grasp", "lift", "move", "idle"])
-    assert out["bigram"]["top1"] == 1.0 and out["bigram"]["n"] == 2
+    assert out["bigram"]["top1"] == 1.0 and out["bigram"]["n"] == 2  # runs collapsed: approach -> grasp
     assert 0 <= out["majority"]["top1"] <= out["majority"]["top5"] == 1.0
 
 

@@ -218,3 +218,5 @@ def test_ablations_are_switches_of_the_one_reasoner(kitchen):
     assert flat["current"]["score"] >= reasoner.decide(chain, Options(horizon=1))["current"]["score"]
     with pytest.raises(ValueError, match="unknown ablation memory"):
         Options(ablate={"memory"})
+    with pytest.raises(ValueError, match="a set of names"):
+        Options(ablate="roles")
