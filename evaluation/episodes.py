@@ -69,33 +69,63 @@ def event_labels(chain: dict[str, Any], episode: Episode) -> list[str]:
 
 # ---- the video path -------------------------------------------------------------------------------
 
-#: HSV percentiles a category's range spans (a few outlying pixels of a mask, e.g. its
-#: shaded rim, would otherwise widen the range over the background)
+#: HSV percentiles a colour cluster's range spans (outlying pixels, e.g. a shaded rim, would
+#: otherwise widen it over the background)
 SPAN = (5, 95)
+CLUSTERS = 4     # colour clusters per category (a gripper is cyan claws, white pads, black joints)
+PURITY = 0.5     # a cluster's range is kept if at least this share of the pixels it selects is the category's
+COVER = 0.1      # ... and it selects at least this share of the category's pixels
+MARGIN = np.array([4, 40, 40])  # widens a cluster's range (hue, saturation, value): shading varies by pose
 
 
 def fit_profile(episodes: list[Episode], every: int = 5) -> Profile:
-    """A colour profile per category, from the HSV of the pixels of its ground-truth masks."""
+    """A colour profile from the ground-truth masks: per category, the HSV ranges of its colour
+    clusters (k-means) that pick out mostly its own pixels in the training frames. A category
+    whose every colour is shared with the scene (grey on grey) gets no range: colour cannot find it."""
     import cv2
 
-    pixels: dict[str, list[np.ndarray]] = {}
+    frames: list[tuple[np.ndarray, dict[str, np.ndarray]]] = []
     for episode in episodes:
         for image, frame in list(zip(episode.frames, episode.recording.frames))[::every]:
-            hsv = cv2.cvtColor(np.ascontiguousarray(image), cv2.COLOR_RGB2HSV)
-            d = frame.detections
-            for category, mask in zip(d.category, d.mask):
-                pixels.setdefault(str(category), []).append(hsv[mask])
-    ranges = {}
-    for category, chunks in sorted(pixels.items()):
-        values = np.concatenate(chunks)
-        low, high = np.percentile(values, SPAN[0], axis=0), np.percentile(values, SPAN[1], axis=0)
-        ranges[category] = (ColourRange(tuple(int(v) for v in np.floor(low)), tuple(int(v) for v in np.ceil(high))),)
+            masks: dict[str, np.ndarray] = {}
+            for category, mask in zip(frame.detections.category, frame.detections.mask):
+                masks[str(category)] = masks.get(str(category), False) | mask
+            frames.append((cv2.cvtColor(np.ascontiguousarray(image), cv2.COLOR_RGB2HSV), masks))
+    cv2.setRNGSeed(0)
+    criteria = (cv2.TERM_CRITERIA_EPS + cv2.TERM_CRITERIA_MAX_ITER, 20, 1.0)
+    ranges: dict[str, tuple[ColourRange, ...]] = {}
+    for category in sorted({c for _, masks in frames for c in masks}):
+        pixels = np.concatenate([hsv[masks[category]] for hsv, masks in frames if category in masks])
+        own = sum(int(masks[category].sum()) for _, masks in frames if category in masks)
+        k = min(CLUSTERS, len(pixels))
+        _, labels, _ = cv2.kmeans(pixels.astype(np.float32), k, None, criteria, 1, cv2.KMEANS_PP_CENTERS)
+        kept = []
+        for j in range(k):
+            cluster = pixels[labels.ravel() == j]
+            if len(cluster) < COVER * len(pixels):
+                continue
+            low = np.clip(np.floor(np.percentile(cluster, SPAN[0], axis=0)) - MARGIN, 0, 255).astype(np.uint8)
+            high = np.clip(np.ceil(np.percentile(cluster, SPAN[1], axis=0)) + MARGIN, 0, [179, 255, 255]).astype(np.uint8)
+            selected = inside = 0
+            for hsv, masks in frames:
+                hit = cv2.inRange(hsv, low, high) > 0
+                selected += int(hit.sum())
+                inside += int((hit & masks[category]).sum()) if category in masks else 0
+            if selected and inside / selected >= PURITY and inside >= COVER * own:
+                kept.append(ColourRange(tuple(int(v) for v in low), tuple(int(v) for v in high)))
+        if kept:
+            ranges[category] = tuple(kept)
     return Profile(ranges, {c: 1 for c in ranges})
+
+
+#: smallest region the video path keeps, as a share of the frame: Meta-World's objects are small
+#: (a puck covers 0.07 % of a 320x240 frame; the segmenter's default, 0.2 %, would drop it)
+MIN_AREA = 0.0003
 
 
 def detect_frames(episode: Episode, profile: Profile) -> Recording:
     """The episode's RGB frames through the colour-profile segmenter."""
-    segmenter = ObjectSegmenter(profile)
+    segmenter = ObjectSegmenter(profile, min_area=MIN_AREA)
     frames = []
     for image, frame in zip(episode.frames, episode.recording.frames):
         found = segmenter.detect(np.ascontiguousarray(image[..., ::-1]), int(frame.time * 1000))

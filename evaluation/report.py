@@ -151,6 +151,8 @@ def markdown(r: dict[str, Any], plots: dict[str, str]) -> str:
                   _table(["Variant", *ab, "Paper EPIC-100 / Assembly101"],
                          [[v, *(_pct(ab[p][v]) for p in ab), str(PAPER["ablation"].get(v, "-"))] for v in variants]),
                   "", PROTOCOL_NOTES["ablation"], ""]
+    if m:
+        lines += _why(m)
     if m and "explanation" in m:
         ex = m["explanation"]
         lines += ["## Experiment 5: explanation consistency", "",
@@ -162,6 +164,53 @@ def markdown(r: dict[str, Any], plots: dict[str, str]) -> str:
                   "kb.trace.consistency (trace entries of unchanged relations identical at consecutive events). "
                   + PROTOCOL_NOTES["explanation"], ""]
     return "\n".join(lines)
+
+
+def _top_confusions(confusion: dict[str, Any], n: int = 4) -> list[tuple[str, str, int, int]]:
+    """The largest off-diagonal cells: (expert phase, decided, count, events of that phase)."""
+    labels, counts = confusion["labels"], confusion["counts"]
+    cells = [(labels[i], labels[j], c, sum(row)) for i, row in enumerate(counts) for j, c in enumerate(row)
+             if i != j and c]
+    return sorted(cells, key=lambda x: -x[2])[:n]
+
+
+def _why(m: dict[str, Any]) -> list[str]:
+    """Why the aims are missed: the measured confusions, and what the other experiments show."""
+    lines = ["## Why the aims are missed", ""]
+    for path, v in m.get("recognition", {}).items():
+        cells = "; ".join(f"{gold} read as {got} {c}/{total}" for gold, got, c, total
+                          in _top_confusions(v["esec-lam"]["confusion"]))
+        lines.append(f"- Recognition, {path} path, the largest confusions: {cells}.")
+    rec = m.get("recognition", {})
+    if "truth" in rec:
+        lines.append(f"- Even with the simulator's relations (truth path) esec-lam reaches "
+                     f"{_pct(rec['truth']['esec-lam']['top1'])}: the rules are written for the kitchen and the "
+                     "paper's definitions, not fitted to Meta-World's phase machine (e.g. `open`/`close` are read "
+                     "from the hand against the fixed box, while a drawer moves with the hand; `approach`'s effect, "
+                     "getting close, still holds at the event where contact starts, so it competes with `grasp`). "
+                     "The classical eSEC learns templates from the train seeds of the same tasks: supervised where "
+                     "esec-lam is zero-shot.")
+    if "predicates" in m:
+        c = m["predicates"]["contact"]
+        lines.append(f"- From masks alone (one camera, no depth) contact is right in {_pct(c['accuracy'])} % of the "
+                     "cells: a gripper in front of an object overlaps it in the image long before it touches it, "
+                     "so events come early and carry the wrong contacts.")
+    rob = m.get("robustness", {})
+    if rob and "idle_share" in next(iter(rob.values())):
+        top = list(rob)[-1]
+        lines.append(f"- Noise: at {top} noise the relations' mean confidence is {rob[top]['mean_confidence']:.2f} "
+                     f"(clean {rob['clean']['mean_confidence']:.2f}) and `current` is idle at "
+                     f"{_pct(rob[top]['idle_share'])} % of the events: sigma weighs each condition by its "
+                     "confidence against a fixed tau_feas, so esec-lam abstains where the classical eSEC, which "
+                     "ignores confidences, still guesses.")
+    if "video" in rec:
+        lines.append("- Video path: colour alone segments the scene. The profile fitted on the train masks finds the "
+                     "cyan gripper and the table, but a red puck shares its hue with the red arm: its track breaks "
+                     "into pieces (8 tracks for one puck on pick-place, seed 1) whose relations are noise.")
+    lines += ["- Next (annotation sequences): esec-lam's next without scene evidence is its prior, a smoothed "
+              "bigram of the train split, so it ranks as the bigram does; beating it needs the relations that "
+              "these annotations lack.", ""]
+    return lines
 
 
 def _aim(what: str, value: float | None, aim: float) -> str:

@@ -251,7 +251,8 @@ def run(protocol: Protocol) -> dict[str, Any]:
                        for p in both}
     if "robustness" in want and "masks" in protocol.paths:
         out["robustness"] = {n: {"esec-lam": top1(pick("masks", tests, n))["top1"],
-                                 "classical eSEC": classical_top1(classical["masks"], pick("masks", tests, n))["top1"]}
+                                 "classical eSEC": classical_top1(classical["masks"], pick("masks", tests, n))["top1"],
+                                 **_abstention(pick("masks", tests, n))}
                              for n in protocol.noise}
     if "ablation" in want:
         out["ablation"] = {p: {"full": top1(pick(p, tests))["top1"],
@@ -261,6 +262,16 @@ def run(protocol: Protocol) -> dict[str, Any]:
         out["explanation"] = {p: _explanation(pick(p, tests, explain=True)) for p in both}
     out["seconds"] = round(time.perf_counter() - began, 1)
     return out
+
+
+def _abstention(results: list[dict[str, Any]]) -> dict[str, float]:
+    """How often `current` is idle (k >= 1), and the mean confidence of the chains' relations:
+    sigma weighs every matched condition by its confidence, so uniformly low confidences keep
+    every primitive under tau_feas."""
+    currents = [c for r in results for c in r["current"][1:]]
+    confidences = [rel["confidence"] for r in results for e in r["chain"]["events"] for rel in e["relations"]]
+    return {"idle_share": sum(c == "idle" for c in currents) / len(currents) if currents else 0.0,
+            "mean_confidence": sum(confidences) / len(confidences) if confidences else 0.0}
 
 
 def _explanation(results: list[dict[str, Any]]) -> dict[str, Any]:
