@@ -75,6 +75,7 @@ SPAN = (5, 95)
 CLUSTERS = 4     # colour clusters per category (a gripper is cyan claws, white pads, black joints)
 PURITY = 0.5     # a cluster's range is kept if at least this share of the pixels it selects is the category's
 COVER = 0.1      # ... and it selects at least this share of the category's pixels
+HSV_MAX = (179, 255, 255)       # OpenCV's 8-bit HSV
 MARGIN = np.array([4, 40, 40])  # widens a cluster's range (hue, saturation, value): shading varies by pose
 
 
@@ -104,8 +105,9 @@ def fit_profile(episodes: list[Episode], every: int = 5) -> Profile:
             cluster = pixels[labels.ravel() == j]
             if len(cluster) < COVER * len(pixels):
                 continue
-            low = np.clip(np.floor(np.percentile(cluster, SPAN[0], axis=0)) - MARGIN, 0, 255).astype(np.uint8)
-            high = np.clip(np.ceil(np.percentile(cluster, SPAN[1], axis=0)) + MARGIN, 0, [179, 255, 255]).astype(np.uint8)
+            low, high = np.percentile(cluster, SPAN, axis=0)
+            low = np.clip(np.floor(low) - MARGIN, 0, 255).astype(np.uint8)
+            high = np.clip(np.ceil(high) + MARGIN, 0, HSV_MAX).astype(np.uint8)
             selected = inside = 0
             for hsv, masks in frames:
                 hit = cv2.inRange(hsv, low, high) > 0
