@@ -204,9 +204,12 @@ def _why(m: dict[str, Any]) -> list[str]:
                      "confidence against a fixed tau_feas, so esec-lam abstains where the classical eSEC, which "
                      "ignores confidences, still guesses.")
     if "video" in rec:
+        video = rec["video"]["esec-lam"]
         lines.append("- Video path: colour alone segments the scene. The profile fitted on the train masks finds the "
                      "cyan gripper and the table, but a red puck shares its hue with the red arm: its track breaks "
-                     "into pieces (8 tracks for one puck on pick-place, seed 1) whose relations are noise.")
+                     "into pieces (8 tracks for one puck on pick-place, seed 1) whose relations are noise. Their mean "
+                     f"confidence is {video.get('mean_confidence', 0):.2f} and `current` is idle at "
+                     f"{_pct(video.get('idle_share'))} % of the events: the same abstention as under noise.")
     lines += ["- Next (annotation sequences): esec-lam's next without scene evidence is its prior, a smoothed "
               "bigram of the train split, so it ranks as the bigram does; beating it needs the relations that "
               "these annotations lack.", ""]

@@ -242,7 +242,7 @@ def run(protocol: Protocol) -> dict[str, Any]:
         counts = _pool_map(predicates, test, protocol.workers, "predicates")
         out["predicates"] = summarise({k: sum(c[k] for c in counts) for k in counts[0]})
     if "recognition" in want:
-        out["recognition"] = {p: {"esec-lam": top1(pick(p, tests)),
+        out["recognition"] = {p: {"esec-lam": {**top1(pick(p, tests)), **_abstention(pick(p, tests))},
                                   "classical eSEC": classical_top1(classical[p], pick(p, tests))}
                               for p in protocol.paths}
     if "next" in want:
