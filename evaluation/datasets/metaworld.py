@@ -60,6 +60,10 @@ MIN_RUN = 3          # control steps: shorter phase runs merge into the run befo
 FRONT = {"lookat": (0.0, 0.65, 0.12), "azimuth": -60.0, "elevation": -30.0, "distance": 1.2}
 UPSIDE_DOWN = {"corner"}
 CACHE = Path(os.environ.get("ESEC_LAM_CACHE", Path.home() / ".cache" / "esec-lam")) / "metaworld"
+# headless rendering (osmesa also works where libosmesa6 is installed). MuJoCo reads this when it
+# is first imported, so it is set when this module is, before anything imports mujoco or metaworld.
+os.environ.setdefault("MUJOCO_GL", "egl")
+_RENDER_FAILED: list[str] = []  # why MuJoCo could not render in this process, once it could not
 
 
 def _peg_aligned(o: dict) -> bool:
@@ -137,7 +141,6 @@ class Episode:
 
 
 def _import():
-    os.environ.setdefault("MUJOCO_GL", "egl")  # headless; osmesa also works where libosmesa6 is installed
     try:
         import metaworld  # noqa: F401
         import mujoco
@@ -210,11 +213,14 @@ def _simulate(spec: TaskSpec, seed: int, size: tuple[int, int], steps: int, came
     com_bodies = [np.flatnonzero((body_entity == k) & (model.body_mass > 0)) for k in range(len(names))]
     w, h = size
     model.vis.global_.offwidth, model.vis.global_.offheight = max(w, 640), max(h, 480)
+    if _RENDER_FAILED:  # a second GL context after a failed one aborts the process: fail as the first did
+        raise PerceptionError(_RENDER_FAILED[0])
     try:
         renderer = mujoco.Renderer(model, h, w)
     except Exception as exc:
-        raise PerceptionError(f"MuJoCo cannot render here (MUJOCO_GL={os.environ.get('MUJOCO_GL')}): {exc}; "
-                              "try MUJOCO_GL=egl or MUJOCO_GL=osmesa (apt-get install libosmesa6)") from exc
+        _RENDER_FAILED.append(f"MuJoCo cannot render here (MUJOCO_GL={os.environ.get('MUJOCO_GL')}): {exc}; "
+                              "try MUJOCO_GL=egl or MUJOCO_GL=osmesa (apt-get install libosmesa6)")
+        raise PerceptionError(_RENDER_FAILED[0]) from exc
     option = mujoco.MjvOption()
     option.sitegroup[:] = 0  # goal markers and other sites are not in the scene
     cam = camera
