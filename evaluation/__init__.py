@@ -1,1 +1,2 @@
-"""Experiments of the paper, measured on the real annotations in ../shared/data."""
+"""The paper's experiments (section 4) on Meta-World episodes and the real annotations in
+../shared/data: `esec-lam eval` (evaluation/report.py)."""

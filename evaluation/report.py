@@ -19,9 +19,9 @@ from pathlib import Path
 from typing import Any
 
 from evaluation import next_primitive, simulated
-from evaluation.datasets.metaworld import DataMissing as SimulatorMissing
 from evaluation.sequences import DEFAULT_DATA
 from evaluation.sequences import DataMissing as SequencesMissing
+from kb.errors import PerceptionError
 
 EXPERIMENTS = simulated.EXPERIMENTS  # "next" also runs EPIC-100 / Assembly101
 
@@ -77,7 +77,7 @@ def run(out: Path, data: Path = DEFAULT_DATA, quick: bool = False, workers: int 
     protocol = replace(protocol, experiments=tuple(experiments), workers=workers or protocol.workers)
     try:
         results["metaworld"] = simulated.run(protocol)
-    except SimulatorMissing as exc:
+    except PerceptionError as exc:  # Meta-World not installed (DataMissing), or MuJoCo cannot render here
         results["skipped"]["Meta-World"] = str(exc)
     results["seconds"] = round(time.perf_counter() - began, 1)
     out.mkdir(parents=True, exist_ok=True)
