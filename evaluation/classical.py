@@ -17,6 +17,11 @@ shorter of two matrices is padded by repeating its last column; the distance of 
 is the share of the three relation types whose values differ; the distance of two matrices
 the mean over cells; the query takes the label of the nearest template (ties: the label
 with more templates, then by name).
+
+Prediction (Ziaeetabar et al. 2018 predict from partial eSECs the same way): each template
+also keeps the primitive that followed its occurrence in its train chain; the next primitive
+at event k is that of the nearest template, and the ranking (Top-5) the distinct followers
+of the templates in order of distance.
 """
 
 from __future__ import annotations
@@ -101,6 +106,7 @@ class ClassicalESEC:
     """Nearest-template recognition of the primitive at each event."""
 
     templates: list[tuple[str, np.ndarray]] = field(default_factory=list)
+    following: list[str | None] = field(default_factory=list)  # per template: the primitive after it
 
     def fit(self, chains: Iterable[tuple[dict[str, Any], Sequence[str]]]) -> ClassicalESEC:
         """``chains``: (esec/1 document, the label of each of its events)."""
@@ -112,18 +118,27 @@ class ClassicalESEC:
                 while end + 1 < len(labels) and labels[end + 1] == labels[k]:
                     end += 1
                 self.templates.append((labels[k], m[:, k - 1:end + 1]))
+                self.following.append(labels[end + 1] if end + 1 < len(labels) else None)
                 k = end + 1
         self.counts = Counter(label for label, _ in self.templates)
         return self
 
-    def recognise(self, chain: dict[str, Any]) -> list[str | None]:
-        """The label of each event k >= 1 (None at event 0, which has no transition)."""
+    def _ranked(self, chain: dict[str, Any]) -> list[list[tuple[float, int, str, int]]]:
+        """Per event k >= 1: every template as (distance, -count of its label, label, index), nearest first."""
         if not self.templates:
             raise ValueError("the classical eSEC has no templates: fit it on labelled chains first")
         m = matrix(chain)
-        out: list[str | None] = [None]
-        for k in range(1, m.shape[1]):
-            query = m[:, k - 1:k + 1]
-            scored = [(distance(query, t), -self.counts[label], label) for label, t in self.templates]
-            out.append(min(scored)[2])
+        return [sorted((distance(m[:, k - 1:k + 1], t), -self.counts[label], label, i)
+                       for i, (label, t) in enumerate(self.templates)) for k in range(1, m.shape[1])]
+
+    def recognise(self, chain: dict[str, Any]) -> list[str | None]:
+        """The label of each event k >= 1 (None at event 0, which has no transition)."""
+        return [None, *(ranked[0][2] for ranked in self._ranked(chain))]
+
+    def predict(self, chain: dict[str, Any], top: int = 5) -> list[list[str]]:
+        """The next primitive at each event k >= 1, ranked (empty at event 0)."""
+        out: list[list[str]] = [[]]
+        for ranked in self._ranked(chain):
+            followers = (self.following[i] for *_, i in ranked)
+            out.append(list(dict.fromkeys(f for f in followers if f is not None))[:top])
         return out

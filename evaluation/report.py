@@ -223,6 +223,13 @@ def _aim(what: str, value: float | None, aim: float) -> str:
     return f"- Aim, {what} >= {_pct(aim)}: {_pct(value)}, {verdict}."
 
 
+def _margin_aim(where: str, ours: float, best: float, baseline: str) -> str:
+    margin = ours - best
+    verdict = "met" if margin >= AIMS["next margin"] else "missed"
+    return (f"- Aim, {where}: above the best baseline ({baseline}) by >= 5 points: "
+            f"{100 * margin:+.1f} points, {verdict}.")
+
+
 def _next_section(seq: dict[str, Any] | None, m: dict[str, Any] | None) -> list[str]:
     if not seq and not (m and "next" in m):
         return []
@@ -240,16 +247,15 @@ def _next_section(seq: dict[str, Any] | None, m: dict[str, Any] | None) -> list[
     lines += [_table(["Dataset", "Method", "Top-1", "Top-5", "Top-1 (boundaries)", "Top-5 (boundaries)"], rows), "",
               f"Paper (EPIC-100 / Assembly101, Top-1): eSEC-LAM {PAPER['next']['eSEC-LAM']}. "
               f"{PROTOCOL_NOTES['next']}", ""]
-    if seq:
-        for name, ds in seq["datasets"].items():
-            ours = ds["methods"].get("esec-lam psi", {}).get("boundaries", {}).get("top1")
+    for name, ds in (seq or {}).get("datasets", {}).items():
+        ours = ds["methods"].get("esec-lam psi", {}).get("boundaries", {}).get("top1")
+        if ours is not None:
             best = max((v["boundaries"]["top1"], k) for k, v in ds["methods"].items() if k != "esec-lam psi")
-            if ours is not None:
-                margin = ours - best[0]
-                lines.append(f"- Aim, {name}: above the best baseline ({best[1]}) by >= 5 points at boundaries: "
-                             f"{'+' if margin >= 0 else ''}{100 * margin:.1f} points, "
-                             f"{'met' if margin >= AIMS['next margin'] else 'missed'}.")
-        lines.append("")
+            lines.append(_margin_aim(f"{name}, at boundaries", ours, *best))
+    for path, methods in ((m or {}).get("next") or {}).items():
+        best = max((v["top1"], k) for k, v in methods.items() if k != "esec-lam")
+        lines.append(_margin_aim(f"Meta-World ({path})", methods["esec-lam"]["top1"], *best))
+    lines.append("")
     return lines
 
 

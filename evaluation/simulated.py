@@ -167,6 +167,18 @@ def classical_top1(model: ClassicalESEC, results: Iterable[dict[str, Any]]) -> d
     return top1(as_decided)
 
 
+def classical_next(model: ClassicalESEC, results: Iterable[dict[str, Any]]) -> dict[str, Any]:
+    """The classical eSEC's next (nearest template's follower) on the same targets as `next`."""
+    hits1 = hits5 = n = 0
+    for r in results:
+        ranked = model.predict(r["chain"])
+        for k, gold in _next_targets(r["labels"]):
+            hits1 += bool(ranked[k]) and ranked[k][0] == gold
+            hits5 += gold in ranked[k][:5]
+            n += 1
+    return {"top1": hits1 / n if n else 0.0, "top5": hits5 / n if n else 0.0, "n": n}
+
+
 def _next_baselines(train: list[dict[str, Any]], test: list[dict[str, Any]], primitives: list[str]) -> dict:
     """The count baselines on the same targets as `next`, fitted on the train episodes' phase
     sequences (runs collapsed) and given the true phase history up to event k (an oracle)."""
@@ -247,7 +259,8 @@ def run(protocol: Protocol) -> dict[str, Any]:
                               for p in protocol.paths}
     if "next" in want:
         out["next"] = {p: {"esec-lam": {k: v for k, v in top1(pick(p, tests), "next").items() if k != "confusion"},
-                           **_next_baselines(pick(p, trains), pick(p, tests), primitives)}
+                           **_next_baselines(pick(p, trains), pick(p, tests), primitives),
+                           "classical eSEC": classical_next(classical[p], pick(p, tests))}
                        for p in both}
     if "robustness" in want and "masks" in protocol.paths:
         out["robustness"] = {n: {"esec-lam": top1(pick("masks", tests, n))["top1"],

@@ -65,3 +65,15 @@ def test_nearest_template_recognises_the_scene_it_was_fitted_on():
 def test_an_unfitted_model_says_so():
     with pytest.raises(ValueError, match="no templates"):
         ClassicalESEC().recognise(pick_and_place(3))
+
+
+def test_prediction_ranks_the_followers_of_the_nearest_templates():
+    chain = pick_and_place(4)
+    model = ClassicalESEC().fit([(chain, LABELS)])
+    predicted = model.predict(chain)
+    assert predicted[0] == []
+    # at each event the nearest template is its own occurrence, whose follower is the next label;
+    # the last occurrence (release) has none: the next nearest template (place's) gives its follower
+    assert [p[0] for p in predicted[1:6]] == ["grasp", "lift", "move", "place", "release"]
+    assert predicted[6][0] == "release"
+    assert all(len(p) == len(set(p)) <= 5 for p in predicted)
