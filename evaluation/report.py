@@ -210,9 +210,14 @@ def _why(m: dict[str, Any]) -> list[str]:
                      "into pieces (8 tracks for one puck on pick-place, seed 1) whose relations are noise. Their mean "
                      f"confidence is {video.get('mean_confidence', 0):.2f} and `current` is idle at "
                      f"{_pct(video.get('idle_share'))} % of the events: the same abstention as under noise.")
-    lines += ["- Next (annotation sequences): esec-lam's next without scene evidence is its prior, a smoothed "
-              "bigram of the train split, so it ranks as the bigram does; beating it needs the relations that "
-              "these annotations lack.", ""]
+    lines.append("- Next (annotation sequences): esec-lam's next without scene evidence is its prior, a smoothed "
+                 "bigram of the train split, so it ranks as the bigram does; beating it needs the relations that "
+                 "these annotations lack.")
+    if "next" in m:
+        lines.append("- Next (Meta-World): esec-lam predicts what follows the primitive it recognised, so its "
+                     "recognition errors carry over; the classical eSEC's templates and the bigram are fitted on "
+                     "the same tasks' train episodes, and the bigram is given the true phase history.")
+    lines.append("")
     return lines
 
 
