@@ -43,7 +43,7 @@ class Proofs:
 
     program: ProofProgram
     static: Mapping[clingo.Symbol, list[Support]]
-    static_levels: Mapping[clingo.Symbol, int]
+    static_levels: Mapping[int, int]  # by kb.supports.key
 
     @classmethod
     def of(cls, compiled: Compiled) -> Proofs:

@@ -40,7 +40,7 @@ class Supports:
 
     @classmethod
     def read(cls, atoms: list[clingo.Symbol], sources: list[Source], keep: set[Signature]) -> Supports:
-        counted: dict[tuple, list[clingo.Symbol]] = defaultdict(list)
+        counted: dict[tuple[int, int, int], list[clingo.Symbol]] = defaultdict(list)
         fired, weak, kept = [], [], []
         names = {name for name, _ in keep}
         for a in atoms:
@@ -49,7 +49,7 @@ class Supports:
                 fired.append(a.arguments)
             elif name == COUNTED:
                 rid, head, bound, child = a.arguments
-                counted[(rid.number, head, bound)].append(child)
+                counted[(rid.number, key(head), key(bound))].append(child)
             elif name == WEAK:
                 rid, w, p, terms = a.arguments
                 weak.append((sources[rid.number], w.number, p.number, tuple(terms.arguments)))
@@ -61,26 +61,31 @@ class Supports:
             r = rid.number
             children = tuple(positive.arguments)
             if r in aggregating:
-                children = tuple(dict.fromkeys(children + tuple(counted.get((r, head, bound), ()))))
+                extra = counted.get((r, key(head), key(bound)), ())
+                children = tuple({key(c): c for c in children + tuple(extra)}.values())
             neg = negative.arguments
             of[head].append(Support(sources[r], children, tuple(neg) if neg else ()))
         return cls(dict(of), weak, kept)
 
-    def levels(self, known: Mapping[clingo.Symbol, int]) -> dict[clingo.Symbol, int]:
+    def levels(self, known: Mapping[int, int]) -> dict[int, int]:
         """The well-founded level of every supported atom: the least fixpoint, as in the reduct.
 
         Knuth's generalisation of Dijkstra's algorithm: a rule instance is worth one more than
         its highest positive child, an atom the least of its instances. ``known`` gives the
         levels of the atoms these supports do not derive (inputs 0, static atoms theirs).
+        Keyed by ``key(atom)``: clingo interns symbols, so equal atoms share one 64-bit handle,
+        and an int hashes without the two C calls a Symbol's hash and equality make.
         """
-        flat = [(head, s) for head, supports in self.of.items() for s in supports]
-        level: dict[clingo.Symbol, int] = {}
-        waiting: dict[clingo.Symbol, list[int]] = defaultdict(list)
+        flat = [(key(head), tuple(key(c) for c in s.children)) for head, supports in self.of.items()
+                for s in supports]
+        derives = {head for head, _ in flat}
+        level: dict[int, int] = {}
+        waiting: dict[int, list[int]] = defaultdict(list)
         missing, highest, heap = [], [], []
-        for j, (_, s) in enumerate(flat):
-            derived = {c for c in s.children if c in self.of}
+        for j, (_, children) in enumerate(flat):
+            derived = {c for c in children if c in derives}
             missing.append(len(derived))
-            highest.append(max((known.get(c, 0) for c in s.children if c not in self.of), default=0))
+            highest.append(max((known.get(c, 0) for c in children if c not in derives), default=0))
             for c in derived:
                 waiting[c].append(j)
             if not derived:
@@ -97,6 +102,11 @@ class Supports:
                 if missing[i] == 0 and flat[i][0] not in level:
                     heapq.heappush(heap, (1 + highest[i], i))
         return level
+
+
+def key(atom: clingo.Symbol) -> int:
+    """The interned handle of a symbol: equal for equal symbols (see Supports.levels)."""
+    return atom._rep
 
 
 def collect(program: ProofProgram, ctl: clingo.Control, chosen: Iterable[clingo.Symbol],
@@ -124,7 +134,7 @@ class TreeBuilder:
     """Cuts a bounded, well-founded tree out of the supports."""
 
     supports: Mapping[clingo.Symbol, list[Support]]
-    level: Mapping[clingo.Symbol, int]
+    level: Mapping[int, int]  # by key(atom)
     leaf: Callable[[clingo.Symbol], dict[str, Any] | None]  # an input atom -> what the request said
     max_depth: int = MAX_DEPTH
     max_nodes: int = MAX_NODES
@@ -134,9 +144,9 @@ class TreeBuilder:
     def best(self, atom: clingo.Symbol) -> Support | None:
         # inputs (in no support) are level 0; a child of lower level than its parent is well-founded
         level = self.level.get
-        mine = level(atom, 0)
-        options = [s for s in self.supports.get(atom, ()) if all(level(c, 0) < mine for c in s.children)]
-        return min(options, key=lambda s: (max((level(c, 0) for c in s.children), default=0),
+        mine = level(key(atom), 0)
+        options = [s for s in self.supports.get(atom, ()) if all(level(key(c), 0) < mine for c in s.children)]
+        return min(options, key=lambda s: (max((level(key(c), 0) for c in s.children), default=0),
                                            s.rule.file, s.rule.line), default=None)
 
     def node(self, atom: clingo.Symbol, depth: int = 0) -> dict[str, Any]:

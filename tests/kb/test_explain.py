@@ -14,7 +14,7 @@ from clingo import ast
 from kb import KnowledgeBase, Options, Reasoner, parse_chain
 from kb.facts import decision_facts
 from kb.scenes import pick_and_place
-from kb.supports import MAX_DEPTH, MAX_NODES, tree_depth, tree_size
+from kb.supports import MAX_DEPTH, MAX_NODES, key, tree_depth, tree_size
 from kb.trace import TAU_SAL, consistency
 from tests.conftest import REPO
 from tests.kb.scenarios import SCENES, VARIANTS, chain
@@ -272,3 +272,12 @@ def test_a_primitive_without_template_uses_the_default(overlay):
     decision = Reasoner(kb).decide_event(parse_chain(doc), 1, EXPLAIN)
     assert decision["current"]["primitive"] == "tap"
     assert "manipulator hand performs the primitive on bell (tap)" in decision["explanation"]["text"]
+
+
+def test_symbol_keys_are_equal_exactly_for_equal_symbols():
+    """kb.supports keys atoms by clingo's interned handle: a clingo upgrade that broke this breaks proofs."""
+    made = clingo.Function("holds", [clingo.Number(0), clingo.Function("contact"), clingo.Tuple_([])])
+    parsed = clingo.parse_term("holds(0, contact, ())")
+    other = clingo.parse_term("holds(0, contact, (a,))")
+    assert made == parsed and key(made) == key(parsed) and isinstance(key(made), int)
+    assert made != other and key(made) != key(other)
