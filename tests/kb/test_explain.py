@@ -14,7 +14,8 @@ from clingo import ast
 from kb import KnowledgeBase, Options, Reasoner, parse_chain
 from kb.facts import decision_facts
 from kb.scenes import pick_and_place
-from kb.supports import MAX_DEPTH, MAX_NODES, key, tree_depth, tree_size
+from kb import supports
+from kb.supports import MAX_DEPTH, MAX_NODES, tree_depth, tree_size
 from kb.trace import TAU_SAL, consistency
 from tests.conftest import REPO
 from tests.kb.scenarios import SCENES, VARIANTS, chain
@@ -279,5 +280,6 @@ def test_symbol_keys_are_equal_exactly_for_equal_symbols():
     made = clingo.Function("holds", [clingo.Number(0), clingo.Function("contact"), clingo.Tuple_([])])
     parsed = clingo.parse_term("holds(0, contact, ())")
     other = clingo.parse_term("holds(0, contact, (a,))")
+    key = supports.key
     assert made == parsed and key(made) == key(parsed) and isinstance(key(made), int)
     assert made != other and key(made) != key(other)
