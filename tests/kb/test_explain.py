@@ -11,10 +11,9 @@ import clingo
 import pytest
 from clingo import ast
 
-from kb import KnowledgeBase, Options, Reasoner, parse_chain
+from kb import KnowledgeBase, Options, Reasoner, parse_chain, supports
 from kb.facts import decision_facts
 from kb.scenes import pick_and_place
-from kb import supports
 from kb.supports import MAX_DEPTH, MAX_NODES, tree_depth, tree_size
 from kb.trace import TAU_SAL, consistency
 from tests.conftest import REPO
