@@ -32,12 +32,16 @@ from multiprocessing import get_context
 from typing import Any
 
 import numpy as np
+from tqdm import tqdm
 
 from evaluation.baselines import Bigram, Majority
 from evaluation.classical import ClassicalESEC
 from evaluation.datasets import metaworld as mw
 from evaluation.episodes import event_chain_of, event_labels, fit_profile
 from evaluation.predicates import confusions, summarise
+from kb import KnowledgeBase, Options, Reasoner, parse_chain
+from kb.trace import changed_pairs, consistency
+from kb.vocabulary import value_from_asp
 from perception.noise import LEVELS
 
 ABLATIONS = ("confidence", "affordance", "roles", "primitives")
@@ -74,7 +78,6 @@ _REASONER = None
 def _reasoner():
     global _REASONER
     if _REASONER is None:
-        from kb import KnowledgeBase, Reasoner
         _REASONER = Reasoner(KnowledgeBase.load("tabletop"))
     return _REASONER
 
@@ -86,9 +89,6 @@ def record(task: str, seed: int) -> tuple[str, int, int]:
 
 def decide(job: dict[str, Any]) -> dict[str, Any]:
     """One episode through one path, noise level and ablation: its chain, labels and decisions."""
-    from kb import Options, parse_chain
-    from kb.trace import consistency
-
     episode = mw.record_episode(job["task"], job["seed"])
     chain = event_chain_of(episode, job["path"], noise=job["noise"], seed=job["seed"], profile=job.get("profile"))
     labels = event_labels(chain, episode)
@@ -110,9 +110,6 @@ def predicates(task: str, seed: int) -> dict[str, np.ndarray]:
 
 def _grounded(chain, decisions, labels, library) -> list[bool]:
     """For every correctly recognised event k >= 1: does its trace hold the defining transition?"""
-    from kb.trace import changed_pairs
-    from kb.vocabulary import value_from_asp
-
     out = []
     for k in range(1, len(decisions)):
         cur = decisions[k]["current"]
@@ -199,8 +196,6 @@ def _next_baselines(train: list[dict[str, Any]], test: list[dict[str, Any]], pri
 # ---- the run ---------------------------------------------------------------------------------------
 
 def _pool_map(fn, jobs: list, workers: int, label: str) -> list:
-    from tqdm import tqdm
-
     if workers <= 1:
         return [fn(*j) if isinstance(j, tuple) else fn(j) for j in tqdm(jobs, desc=label, leave=False)]
     # spawn: MuJoCo's GL context does not survive a fork

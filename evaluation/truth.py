@@ -88,9 +88,10 @@ def ground_truth(episode: Episode, tracks: Tracks, config: PerceptionConfig = DE
                     [DSR["fixed_moving_together"], DSR["moving_together"], DSR["getting_close"],
                      DSR["moving_apart"], DSR["halting_together"]], DSR["stable"])
 
+    certain = np.broadcast_to(off, (t, m, m)).astype(np.float32)  # confidence 1, 0 on the diagonal
+
     def typed(values: np.ndarray, unknown: int) -> tuple[np.ndarray, np.ndarray]:
-        values = np.where(off, values, unknown).astype(np.int8)
-        return values, np.where(off, 1.0, 0.0).astype(np.float32) * np.ones((t, 1, 1), np.float32)
+        return np.where(off, values, unknown).astype(np.int8), certain
 
     (c, cc), (s, sc), (d, dc) = typed(contact, CONTACT["UNK"]), typed(ssr, SSR["UNK"]), typed(dsr, DSR["UNK"])
     return Relations(c, cc, s, sc, d, dc)

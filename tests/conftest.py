@@ -1,6 +1,8 @@
 from __future__ import annotations
 
+import copy
 from pathlib import Path
+from typing import Any
 
 import pytest
 
@@ -26,3 +28,20 @@ def shared_data(*parts: str) -> Path:
     if not path.exists():
         pytest.skip(f"{path} is not available")
     return path
+
+
+def edited(document: dict, path: str, value: Any) -> dict:
+    """A deep copy of ``document`` with the field at dotted ``path`` ("frames.0.box") set to
+    ``value``, or removed where ``value`` is KeyError: table-driven bad-input cases."""
+    doc = copy.deepcopy(document)
+    *parents, last = path.split(".")
+    node = doc
+    for key in parents:
+        node = node[int(key)] if key.isdigit() else node[key]
+    if value is KeyError:
+        del node[last]
+    elif last.isdigit():
+        node[int(last)] = value
+    else:
+        node[last] = value
+    return doc

@@ -9,6 +9,7 @@ import pytest
 from kb import ChainError, parse_chain
 from kb.facts import decision_facts
 from kb.schema import SymbolTable
+from tests.conftest import edited
 
 GOOD = {
     "format": "esec/1", "domain": "kitchen",
@@ -19,18 +20,7 @@ GOOD = {
 
 
 def edit(path: str, value):
-    doc = copy.deepcopy(GOOD)
-    *parents, last = path.split(".")
-    node = doc
-    for key in parents:
-        node = node[int(key)] if key.isdigit() else node[key]
-    if value is KeyError:
-        del node[last]
-    elif last.isdigit():
-        node[int(last)] = value
-    else:
-        node[last] = value
-    return doc
+    return edited(GOOD, path, value)
 
 
 REL = "events.0.relations.0"

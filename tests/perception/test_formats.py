@@ -27,7 +27,7 @@ from perception.formats.masks import (
     rle_decode,
     rle_encode,
 )
-from tests.conftest import shared_data
+from tests.conftest import edited, shared_data
 
 # --- masks -------------------------------------------------------------------------------------
 
@@ -143,18 +143,7 @@ def test_round_trip(tmp_path):
 
 
 def edit(path: str, value):
-    doc = copy.deepcopy(DOC)
-    *parents, last = path.split(".")
-    node = doc
-    for key in parents:
-        node = node[int(key)] if key.isdigit() else node[key]
-    if value is KeyError:
-        del node[last]
-    elif last.isdigit():
-        node[int(last)] = value
-    else:
-        node[last] = value
-    return doc
+    return edited(DOC, path, value)
 
 
 D0 = "frames.0.detections.0"
