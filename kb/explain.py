@@ -129,15 +129,14 @@ class _Explainer:
                  unit: int):
         self.chain, self.table, self.k, self.unit = chain, table, k, unit
         self.leaves = InputFacts(chain, table, k)
-        # merged copies (dict copies keep the stored hashes: cheaper than a ChainMap's lookups)
-        self.supports = {**proofs.static, **supports.of}
-        self.level = {**proofs.static_levels, **supports.levels(proofs.static_levels)}
+        self.supports, self.static = supports.of, proofs.static
+        self.level = {**proofs.static_levels, **supports.levels(proofs.static_levels)}  # int keys: cheap
         self.model = supports.model
 
     def tree(self, goal: clingo.Symbol | None) -> dict[str, Any] | None:
         if goal is None:
             return None
-        return TreeBuilder(self.supports, self.level, self.leaves).node(goal)
+        return TreeBuilder(self.supports, self.level, self.leaves, static=self.static).node(goal)
 
     def ids(self, args: clingo.Symbol) -> list[str]:
         return [self.table.to_id[str(a)] for a in args.arguments]

@@ -199,7 +199,10 @@ class ProofProgram:
     @classmethod
     def of(cls, statements: Iterable[ast.AST], roots: Iterable[Signature] | None = None) -> ProofProgram:
         """Rewrite ``statements``; with ``roots``, only rules the proofs of those predicates can reach."""
-        statements = list(statements)
+        # pools unfolded first: gringo would unfold each pool of the rewriting (head, body,
+        # children) on its own, into combinations that can never fire
+        statements = [variant for stm in statements for variant in
+                      (stm.unpool() if stm.ast_type in (ast.ASTType.Rule, ast.ASTType.Minimize) else [stm])]
         reach = _reachable(statements, set(roots)) if roots is not None else None
         defined = Counter(sig for stm in statements if stm.ast_type == ast.ASTType.Rule for sig in _heads(stm))
         sole = {sig for sig, n in defined.items() if n == 1}

@@ -136,6 +136,9 @@ class TreeBuilder:
     supports: Mapping[clingo.Symbol, list[Support]]
     level: Mapping[int, int]  # by key(atom)
     leaf: Callable[[clingo.Symbol], dict[str, Any] | None]  # an input atom -> what the request said
+    #: supports of the atoms no request changes (kb.explain.Proofs.static): looked up second,
+    #: not merged into ``supports``, since merging two Symbol-keyed dicts compares keys in Python
+    static: Mapping[clingo.Symbol, list[Support]] = field(default_factory=dict)
     max_depth: int = MAX_DEPTH
     max_nodes: int = MAX_NODES
     seen: set[clingo.Symbol] = field(default_factory=set)
@@ -145,7 +148,8 @@ class TreeBuilder:
         # inputs (in no support) are level 0; a child of lower level than its parent is well-founded
         level = self.level.get
         mine = level(key(atom), 0)
-        options = [s for s in self.supports.get(atom, ()) if all(level(key(c), 0) < mine for c in s.children)]
+        known = self.supports.get(atom) or self.static.get(atom, ())
+        options = [s for s in known if all(level(key(c), 0) < mine for c in s.children)]
         return min(options, key=lambda s: (max((level(key(c), 0) for c in s.children), default=0),
                                            s.rule.file, s.rule.line), default=None)
 
