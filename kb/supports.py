@@ -13,18 +13,18 @@ import heapq
 from collections import defaultdict
 from collections.abc import Callable, Iterable, Mapping
 from dataclasses import dataclass, field
-from typing import Any
+from typing import Any, NamedTuple
 
 import clingo
 
 from kb.proof import COUNTED, FIRED, WEAK, ProofProgram, Signature, Source
 
+_EMPTY = clingo.Tuple_([])
 MAX_DEPTH = 12
 MAX_NODES = 250
 
 
-@dataclass(frozen=True)
-class Support:
+class Support(NamedTuple):  # (a tuple: hundreds are made per explanation)
     rule: Source
     children: tuple[clingo.Symbol, ...]
     absent: tuple[clingo.Symbol, ...]
@@ -57,14 +57,16 @@ class Supports:
                 kept.append(a)
         aggregating = {key[0] for key in counted}  # only their instances have counted children
         of: dict[clingo.Symbol, list[Support]] = defaultdict(list)
+        # each attribute of a Symbol is a C call: compare interned handles where that will do
+        none = key(_EMPTY)
         for rid, head, bound, _, positive, negative in fired:
             r = rid.number
-            children = tuple(positive.arguments)
+            children = tuple(positive.arguments) if key(positive) != none else ()
             if r in aggregating:
                 extra = counted.get((r, key(head), key(bound)), ())
                 children = tuple({key(c): c for c in children + tuple(extra)}.values())
-            neg = negative.arguments
-            of[head].append(Support(sources[r], children, tuple(neg) if neg else ()))
+            neg = tuple(negative.arguments) if key(negative) != none else ()
+            of[head].append(Support(sources[r], children, neg))
         return cls(dict(of), weak, kept)
 
     def levels(self, known: Mapping[int, int]) -> dict[int, int]:
