@@ -10,15 +10,16 @@ What it does, on 127.0.0.1 only:
   ``--cache-entries``) on a free port, waits for ``GET /readyz`` and, at the end, stops it
   (SIGTERM, then SIGKILL after a grace period; also on Ctrl-C and on errors). The server's log
   goes to a temporary file, whose tail is printed if it fails to start.
-* The load generator is one ``httpx.AsyncClient`` with ``C`` connections and ``C`` tasks, each
-  sending its next request as soon as its previous one is answered (a closed loop at
-  concurrency ``C``), until ``N`` requests are done or a time bound passes. Every request is
+* The load generator is ``C`` keep-alive HTTP/1.1 connections (plain asyncio streams sending
+  prepared bytes: see ``Connection``) and ``C`` tasks, each sending its next request as soon as
+  its previous one is answered (a closed loop at concurrency ``C``), until ``N`` requests are done
+  or a time bound passes. Every request is
   ``POST /v1/infer?horizon=3`` with the 10-object pick-and-place chain of
   ``kb.scenes.pick_and_place(10)`` (7 events, every pair with 3 relations, ~90 kB of JSON).
   Latency is measured per request on the client, from sending to the whole body read; any
   status other than 200 (or a transport error) counts as an error.
 * Two modes: ``repeated`` sends the same body every time, so the response cache answers every
-  request after the first (the cost of the HTTP layer, JSON parsing and the cache key);
+  request after the first (the cost of the HTTP layer and the cache key, which hashes the raw body);
   ``distinct`` changes one relation's confidence by the request's index (a counter over the
   whole run, so no two bodies are ever equal and the cache never hits): every request is
   solved by a worker process. Each cell starts with ``C`` warm-up requests that are not counted.
@@ -248,51 +249,97 @@ class Result:
         return self.requests / self.elapsed if self.elapsed else float("nan")
 
 
-async def _load(url: str, bodies: Bodies, mode: str, concurrency: int, n: int, max_seconds: float,
+class Connection:
+    """One keep-alive HTTP/1.1 connection that sends prepared request bytes and reads the answer by
+    its Content-Length. A full client library (httpx) spends more CPU per request than the
+    server's cached path: on a 2-core machine it took that CPU from the server and tripled the
+    measured p99 (174 vs 60-76 ms at concurrency 16, same server, same run)."""
+
+    def __init__(self, port: int, timeout: float):
+        self.port, self.timeout = port, timeout
+        self.reader: asyncio.StreamReader | None = None
+        self.writer: asyncio.StreamWriter | None = None
+
+    async def send(self, request: bytes) -> str:
+        """The answer's status code, or the name of what went wrong (the connection is then closed)."""
+        try:
+            return await asyncio.wait_for(self._exchange(request), self.timeout)
+        except TimeoutError:  # (an OSError: first)
+            self.close()
+            return "timeout"
+        except (OSError, asyncio.IncompleteReadError, asyncio.LimitOverrunError, ValueError) as exc:
+            self.close()
+            return type(exc).__name__
+
+    async def _exchange(self, request: bytes) -> str:
+        if self.writer is None:
+            self.reader, self.writer = await asyncio.open_connection(HOST, self.port)
+        self.writer.write(request)
+        await self.writer.drain()
+        head = (await self.reader.readuntil(b"\r\n\r\n")).decode("latin-1").split("\r\n")
+        status = head[0].split(" ")[1]
+        fields = dict(line.lower().split(":", 1) for line in head[1:] if ":" in line)
+        if "content-length" not in fields:
+            raise ValueError("an answer without Content-Length")
+        await self.reader.readexactly(int(fields["content-length"]))
+        if fields.get("connection", "").strip() == "close":
+            self.close()
+        return status
+
+    def close(self) -> None:
+        if self.writer is not None:
+            self.writer.close()
+        self.reader = self.writer = None
+
+
+def _request(body: bytes) -> bytes:
+    return (f"POST /v1/infer?horizon=3 HTTP/1.1\r\nHost: {HOST}\r\nContent-Type: application/json\r\n"
+            f"Content-Length: {len(body)}\r\n\r\n").encode() + body
+
+
+async def _load(port: int, bodies: Bodies, mode: str, concurrency: int, n: int, max_seconds: float,
                 request_timeout: float, result: Result, warmup: int) -> None:
-    limits = httpx.Limits(max_connections=concurrency, max_keepalive_connections=concurrency)
-    headers = {"content-type": "application/json"}
-    target = url + "/v1/infer?horizon=3"
-    body = bodies.repeated if mode == "repeated" else None
+    repeated = _request(bodies.repeated) if mode == "repeated" else None
+    connections = [Connection(port, request_timeout) for _ in range(concurrency)]
 
-    async with httpx.AsyncClient(limits=limits, timeout=request_timeout) as client:
-        async def one(record: bool) -> None:
-            content = body if body is not None else bodies.distinct()
-            start = time.perf_counter()
-            try:
-                response = await client.post(target, content=content, headers=headers)
-                status = str(response.status_code)
-            except httpx.HTTPError as exc:
-                status = type(exc).__name__
-            elapsed = time.perf_counter() - start
-            if record:
-                result.statuses[status] = result.statuses.get(status, 0) + 1
-                if status == "200":
-                    result.latencies.append(elapsed)
-                else:
-                    result.errors += 1
+    async def one(connection: Connection, record: bool) -> None:
+        request = repeated if repeated is not None else _request(bodies.distinct())
+        start = time.perf_counter()
+        status = await connection.send(request)
+        elapsed = time.perf_counter() - start
+        if record:
+            result.statuses[status] = result.statuses.get(status, 0) + 1
+            if status == "200":
+                result.latencies.append(elapsed)
+            else:
+                result.errors += 1
 
-        await asyncio.gather(*(one(False) for _ in range(warmup)))  # connections opened, cache filled
+    try:
+        # connections opened, cache filled
+        await asyncio.gather(*(one(connections[i % concurrency], False) for i in range(warmup)))
         issued = 0
         start = time.perf_counter()
         deadline = start + max_seconds
 
-        async def loop() -> None:
+        async def loop(connection: Connection) -> None:
             nonlocal issued
             while issued < n:
                 if time.perf_counter() >= deadline:
                     result.bounded = True
                     return
                 issued += 1
-                await one(True)
+                await one(connection, True)
 
-        await asyncio.gather(*(loop() for _ in range(concurrency)))
+        await asyncio.gather(*(loop(c) for c in connections))
         result.elapsed = time.perf_counter() - start
+    finally:
+        for connection in connections:
+            connection.close()
 
 
 def run_cell(server: Server, bodies: Bodies, mode: str, concurrency: int, n: int, args: argparse.Namespace) -> Result:
     result = Result(mode, server.workers, concurrency)
-    asyncio.run(_load(server.url, bodies, mode, concurrency, n, args.max_seconds, args.request_timeout, result,
+    asyncio.run(_load(server.port, bodies, mode, concurrency, n, args.max_seconds, args.request_timeout, result,
                       warmup=concurrency))
     if server.process.poll() is not None:
         raise RuntimeError(f"the server exited with status {server.process.returncode} during the "
