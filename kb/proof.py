@@ -2,21 +2,29 @@
 
 The explanation is derived mechanically from the program and the optimal answer set,
 so a rule a domain expert adds tomorrow is explained without anyone writing text for it.
-At load time every statement of the knowledge base is rewritten once (``ProofProgram``):
+At load time every statement of the knowledge base is rewritten once (``ProofProgram``),
+its pools unfolded first:
 
-* a rule ``H :- B.`` of source location L becomes ``__fired(L, H, Vars) :- __need(H), B.``
-  with Vars the tuple of its variables, plus one ``__child`` rule per positive body atom,
-  per negative literal (``__absent``) and per atom of an aggregate element's condition;
+* a rule ``H :- B.`` of source location L becomes
+  ``__fired(L, H, Vars, List, Positive, Negative) :- __need(H), B.``: Positive is the tuple of
+  its positive body atoms (what the proof reads), List the same atoms as a list ``(A, (B, ()))``
+  that three generic rules walk to spread ``__need`` to them, Negative its negative literals
+  (shown as "not ..."), Vars its variables where the body has an aggregate (to tell instances
+  apart);
+* each element of a body aggregate adds ``__counted(L, H, Vars, List) :- __fired(L, H, Vars, ...),
+  Condition.``, List the positive atoms of the element's condition (what the aggregate counted);
 * a choice element ``{ H : C }`` fires like ``H :- C, B.``;
 * a weak constraint ``:~ B. [W@P, T]`` becomes ``__weak(L, W, P, (T))`` :- B.``;
 * the parameters of a part (``step(i, h)``, ``carry(i)``) become variables bound by
   ``__part(Name, (I, H))`` facts for the parts the decision grounded.
 
-Explaining an answer grounds that program over the answer's atoms as facts, seeded with
-``__need`` for the atoms to explain, in a fresh Control: body literals, negation and
-aggregates are evaluated by clingo itself against the answer, and only rule instances
-whose body holds are produced, on demand from the goals down. ``__need`` spreads to the
-children, so the grounding touches the support of the goals only.
+Explaining an answer grounds that program as part ``explain`` of the decided Control, seeded
+with ``__need`` for the atoms to explain, and solves it once more with the decided choices fixed
+(kb.supports.collect): body literals, negation and aggregates are evaluated by clingo itself
+against the answer, and only rule instances whose body holds are reported, on demand from the
+goals down. ``__need`` spreads to the children, so the grounding touches the support of the
+goals only. Its cost is mostly gringo's preparation of the rewritten rules, the same for every
+decision: one rule per aggregate element, not per counted atom, keeps it down.
 
 kb.supports turns what the grounding reports into bounded, well-founded trees.
 """
@@ -34,12 +42,13 @@ import clingo
 from clingo import ast
 
 FIRED, COUNTED, NEED, WEAK, PART = "__fired", "__counted", "__need", "__weak", "__part"
-#: what a rule instance's body needs is explained in turn: walk the lists of __fired
+#: what a rule instance's body needs, and what its aggregates counted, is explained in turn:
+#: walk the lists of __fired and __counted
 _GENERIC = f"""
 __list(L) :- {FIRED}(_, _, _, L, _, _).
+__list(L) :- {COUNTED}(_, _, _, L).
 __list(T) :- __list((_, T)).
 {NEED}(A) :- __list((A, _)).
-{NEED}(A) :- {COUNTED}(_, _, _, A).
 """
 
 
@@ -384,7 +393,6 @@ def _rewrite(stm: ast.AST, rid: int, guard: list[ast.AST], sole: set[Signature])
         for lit in aggregates:  # the atoms an aggregate of the body counted
             for element in lit.atom.elements:
                 condition = _name_anonymous(element.condition, fresh)
-                for cond in condition:
-                    if _positive(cond):
-                        yield ast.Rule(_LOC, _atom(COUNTED, rule_id, atom, bound, cond.atom.symbol),
-                                       [fired, *condition])
+                counted = [cond.atom.symbol for cond in condition if _positive(cond)]
+                if counted:  # one rule per element, its atoms a list (gringo prepares each rule anew)
+                    yield ast.Rule(_LOC, _atom(COUNTED, rule_id, atom, bound, _cons(counted)), [fired, *condition])

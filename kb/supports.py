@@ -40,6 +40,8 @@ class Supports:
 
     @classmethod
     def read(cls, atoms: list[clingo.Symbol], sources: list[Source], keep: set[Signature]) -> Supports:
+        # each attribute of a Symbol is a C call: compare interned handles where that will do
+        none = key(_EMPTY)
         counted: dict[tuple[int, int, int], list[clingo.Symbol]] = defaultdict(list)
         fired, weak, kept = [], [], []
         names = {name for name, _ in keep}
@@ -47,9 +49,12 @@ class Supports:
             name = a.name
             if name == FIRED:
                 fired.append(a.arguments)
-            elif name == COUNTED:
-                rid, head, bound, child = a.arguments
-                counted[(rid.number, key(head), key(bound))].append(child)
+            elif name == COUNTED:  # the atoms of one aggregate element, as a list (A, (B, ()))
+                rid, head, bound, cells = a.arguments
+                found = counted[(rid.number, key(head), key(bound))]
+                while key(cells) != none:
+                    child, cells = cells.arguments
+                    found.append(child)
             elif name == WEAK:
                 rid, w, p, terms = a.arguments
                 weak.append((sources[rid.number], w.number, p.number, tuple(terms.arguments)))
@@ -57,8 +62,6 @@ class Supports:
                 kept.append(a)
         aggregating = {key[0] for key in counted}  # only their instances have counted children
         of: dict[clingo.Symbol, list[Support]] = defaultdict(list)
-        # each attribute of a Symbol is a C call: compare interned handles where that will do
-        none = key(_EMPTY)
         for rid, head, bound, _, positive, negative in fired:
             r = rid.number
             children = tuple(positive.arguments) if key(positive) != none else ()
