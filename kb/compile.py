@@ -12,7 +12,17 @@ load time the rules are split by a dependency analysis over the clingo AST:
   stratified, so all its atoms are facts) and the facts that dynamic rules use are
   kept as clingo symbols.
 
-A decision then adds the dynamic statements (as parsed ASTs, never re-parsed), the
+The look-ahead's parts ``step(i, h)`` and ``carry(i)`` are unrolled: for each step i their
+statements with the parameters replaced by numbers, and every predicate the parts define renamed
+per step (``sat(1, ...)`` becomes ``__s1_sat(1, ...)``; step 0 keeps the base name), so that no
+step reads a predicate it writes. gringo's dependency analysis goes by predicate name: shared
+names across steps make one recursive component whose aggregates it cannot evaluate, so the
+steps had to be ground one call each; unrolled, the base program and every step are one
+stratified program and one ground call (-15 % per decision at N=10, H=3). The parts take the
+step as the first argument of every atom they define (kb.knowledge checks it); ``displayed``
+gives the written name back.
+
+A decision then adds the dynamic statements and its steps (as parsed ASTs, never re-parsed), the
 static facts through the backend and its own facts as text. Static facts that
 dynamic rules only ever join with ``category(O, C)`` on C are added for the chain's
 categories alone. The answer is the same as grounding the files as written, which
@@ -21,6 +31,7 @@ categories alone. The answer is the same as grounding the files as written, whic
 
 from __future__ import annotations
 
+import re
 from collections import defaultdict
 from collections.abc import Iterable
 from dataclasses import dataclass
@@ -37,6 +48,20 @@ INPUTS: frozenset[Signature] = frozenset({
 #: constants a request may set with -c; rules naming them are dynamic
 REQUEST_CONSTANTS: frozenset[str] = frozenset({"rollout", "alpha", "roles", "reasoning"})
 _KEY: Signature = ("category", 2)  # static facts joined on category(_, C) are filtered by C
+#: the look-ahead's parts as the reasoner grounds them: name -> its parameters' values at step i
+PARTS: dict[tuple[str, int], object] = {("carry", 1): lambda i: (i - 1,), ("step", 2): lambda i: (i, i - 1)}
+MAX_STEPS = 10  # the largest horizon (kb.reasoner.Options)
+_MANGLED = re.compile(r"^__s[0-9]+_")
+
+
+def step_name(name: str, step: int) -> str:
+    """The predicate ``name`` of the look-ahead's step ``step`` as the unrolled program spells it."""
+    return f"__s{step}_{name}" if step > 0 else name
+
+
+def displayed(text: str) -> str:
+    """An atom of the unrolled program as the rule files write it."""
+    return _MANGLED.sub("", text)
 
 
 def _walk(node: ast.AST):
@@ -128,15 +153,20 @@ def _keyed_position(rules: Iterable[_Rule], predicate: Signature) -> int | None:
 class Compiled:
     """A knowledge base split into what each decision grounds and what was grounded once."""
 
-    statements: tuple[ast.AST, ...]                # dynamic statements and all directives
+    statements: tuple[ast.AST, ...]                # dynamic base statements and all directives
     facts: tuple[clingo.Symbol, ...]               # static facts used by dynamic rules
     by_category: dict[str, tuple[clingo.Symbol, ...]]  # category-keyed static facts
     static: tuple[ast.AST, ...] = ()               # the static rules and all directives (for proofs)
+    steps: tuple[tuple[ast.AST, ...], ...] = ()    # step i at i - 1: carry(i - 1) and step(i, i - 1), unrolled
 
-    def load_into(self, ctl: clingo.Control, categories: Iterable[str]) -> None:
+    def load_into(self, ctl: clingo.Control, categories: Iterable[str], steps: int = 0) -> None:
+        """Add the dynamic rules, the first ``steps`` steps of the look-ahead and the static facts."""
         with ast.ProgramBuilder(ctl) as builder:
             for stm in self.statements:
                 builder.add(stm)
+            for step in self.steps[:steps]:
+                for stm in step:
+                    builder.add(stm)
         with ctl.backend() as backend:
             for symbol in self.facts:
                 backend.add_rule([backend.add_atom(symbol)])
@@ -176,10 +206,103 @@ def compile_program(statements: list[ast.AST]) -> Compiled:
             continue
         if not atom.is_fact:
             # not stratified: fall back to grounding everything per decision
-            return Compiled(tuple(statements), (), {}, ())
+            base, steps = unroll(statements)
+            return Compiled(tuple(base), (), {}, (), steps)
         if sig in keyed:
             by_category[str(atom.symbol.arguments[keyed[sig]])].append(atom.symbol)
         else:
             facts.append(atom.symbol)
     static = tuple(directives + [s for s in statements if id(s) in static_ids])
-    return Compiled(tuple(kept), tuple(facts), {c: tuple(s) for c, s in by_category.items()}, static)
+    base, steps = unroll(kept)
+    return Compiled(tuple(base), tuple(facts), {c: tuple(s) for c, s in by_category.items()}, static, steps)
+
+
+# ---- the look-ahead, unrolled ------------------------------------------------------------------
+
+
+Part = list[tuple[tuple[str, ...], ast.AST]]  # a part's statements, each with its #program's parameters
+_PART_STATEMENTS = frozenset({ast.ASTType.Rule, ast.ASTType.Minimize, ast.ASTType.ShowTerm, ast.ASTType.External})
+
+
+def split_parts(statements: Iterable[ast.AST]) -> tuple[list[ast.AST], dict[tuple[str, int], Part], set[Signature]]:
+    """The base statements, the look-ahead's parts by name and arity, and the predicates those
+    parts define. Parts the reasoner does not ground (kb check warns of them) are dropped."""
+    base: list[ast.AST] = []
+    parts: dict[tuple[str, int], Part] = defaultdict(list)
+    key: tuple[str, int] | None = None
+    params: tuple[str, ...] = ()
+    for stm in statements:
+        if stm.ast_type == ast.ASTType.Program:
+            key = None if stm.name == "base" else (stm.name, len(stm.parameters))
+            params = tuple(p.name for p in stm.parameters)
+        elif key is None or stm.ast_type not in _PART_STATEMENTS:  # directives hold everywhere
+            base.append(stm)
+        elif key in PARTS:
+            parts[key].append((params, stm))
+    defined = {sig for r in _rules([stm for part in parts.values() for _, stm in part]) for sig in r.heads}
+    return base, dict(parts), defined
+
+
+class _Substitute(ast.Transformer):
+    """A part's parameters (constants in its text) replaced by their values, as clingo does."""
+
+    def __init__(self, values: dict[str, int]):
+        self.values = values
+
+    def visit_SymbolicTerm(self, node: ast.AST) -> ast.AST:
+        s = node.symbol
+        if s.type == clingo.SymbolType.Function and not s.arguments and s.name in self.values:
+            return ast.SymbolicTerm(node.location, clingo.Number(self.values[s.name]))
+        return node
+
+    def visit_Function(self, node: ast.AST) -> ast.AST:
+        if not node.arguments and not node.external and node.name in self.values:
+            return ast.SymbolicTerm(node.location, clingo.Number(self.values[node.name]))
+        return node.update(**self.visit_children(node))
+
+
+class _StepNames(ast.Transformer):
+    """Atoms of the predicates the parts define get the name of the step their first argument is."""
+
+    def __init__(self, defined: set[Signature]):
+        self.defined = defined
+
+    def visit_SymbolicAtom(self, node: ast.AST) -> ast.AST:
+        term = node.symbol
+        if term.ast_type != ast.ASTType.Function or (term.name, len(term.arguments)) not in self.defined:
+            return node
+        step = step_of(term)
+        if step is None:
+            raise ValueError(f"{term}: an atom the look-ahead defines must take its step first")
+        return node.update(symbol=term.update(name=step_name(term.name, step)))
+
+
+def step_of(term: ast.AST) -> int | None:
+    """The step an atom of the parts stands for: its first argument, a number once substituted."""
+    first = term.arguments[0] if term.arguments else None
+    if first is None or first.ast_type != ast.ASTType.SymbolicTerm:
+        return None
+    return first.symbol.number if first.symbol.type == clingo.SymbolType.Number else None
+
+
+def unroll(statements: Iterable[ast.AST]) -> tuple[list[ast.AST], tuple[tuple[ast.AST, ...], ...]]:
+    """The base statements, and for each step 1..MAX_STEPS the unrolled statements of its parts
+    (with ``#show`` terms for what the base program shows of the renamed predicates)."""
+    base, parts, defined = split_parts(statements)
+    if not parts:
+        return base, ()
+    shown = sorted({(s.name, s.arity) for s in base if s.ast_type == ast.ASTType.ShowSignature} & defined)
+    rename = _StepNames(defined)
+    steps = []
+    for i in range(1, MAX_STEPS + 1):
+        out: list[ast.AST] = []
+        for key, part in sorted(parts.items()):
+            for params, stm in part:
+                values = dict(zip(params, PARTS[key](i), strict=True))
+                out.append(rename.visit(_Substitute(values).visit(stm)))
+        shows = [f"#show {name}({xs}) : {step_name(name, i)}({xs})."
+                 for name, arity in shown for xs in [",".join(f"X{j}" for j in range(arity))]]
+        found: list[ast.AST] = []
+        ast.parse_string(" ".join(shows), found.append)
+        steps.append(tuple(out + [stm for stm in found if stm.ast_type != ast.ASTType.Program]))
+    return base, tuple(steps)

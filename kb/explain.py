@@ -21,56 +21,69 @@ Control and reproduces the same answer with its choices fixed.
 from __future__ import annotations
 
 from collections.abc import Iterable, Mapping
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Any
 
 import clingo
 from clingo import ast
 
-from kb.compile import Compiled
-from kb.proof import ROOTS, ProofProgram
+from kb.compile import Compiled, step_name
+from kb.proof import ProofProgram
 from kb.schema import EventChain, SymbolTable
 from kb.supports import MAX_DEPTH, MAX_NODES, Support, Supports, TreeBuilder, collect
 from kb.trace import TAU_SAL, entries, event_saliency, primitive_saliency
 from kb.verbalise import decision_text, idle_text
 from kb.vocabulary import IDLE, SSR_CONVERSE, SYMMETRIC_TYPES, value_from_asp, value_to_asp
 
+#: what the proofs explain: `current`, and `next` (step 1's choice, named apart: kb.compile)
+ROOTS = frozenset({("current", 2), (step_name("choose", 1), 3)})
+
 
 @dataclass(frozen=True)
 class Proofs:
     """What explaining needs of one knowledge base, prepared once: the rewriting of its
-    dynamic rules, and the supports of the atoms its static part derived at load time."""
+    dynamic rules (per number of look-ahead steps, made on first use), and the supports of the
+    atoms its static part derived at load time."""
 
-    program: ProofProgram
+    compiled: Compiled
     static: Mapping[clingo.Symbol, list[Support]]
     static_levels: Mapping[int, int]  # by kb.supports.key
+    programs: dict[int, ProofProgram] = field(default_factory=dict, repr=False)
 
     @classmethod
     def of(cls, compiled: Compiled) -> Proofs:
-        program = ProofProgram.of(compiled.statements, roots=ROOTS)
         if not compiled.static:
-            return cls(program, {}, {})
+            return cls(compiled, {}, {})
         ctl = clingo.Control(["--warn=none"])
         with ast.ProgramBuilder(ctl) as builder:
             for stm in compiled.static:
                 builder.add(stm)
         ctl.ground([("base", [])])
         goals = [*compiled.facts, *(s for group in compiled.by_category.values() for s in group)]
-        supports = collect(ProofProgram.of(compiled.static), ctl, (), goals, ())
-        return cls(program, supports.of, supports.levels({}))
+        supports = collect(ProofProgram.of(compiled.static), ctl, (), goals)
+        return cls(compiled, supports.of, supports.levels({}))
 
-    def supports(self, ctl: clingo.Control, chosen: Iterable[clingo.Symbol], goals: dict[str, clingo.Symbol],
-                 parts: Iterable[clingo.Symbol]) -> Supports:
+    def program(self, steps: int) -> ProofProgram:
+        """The rewriting of a decision with ``steps`` look-ahead steps: the rules a proof of the
+        roots can reach, and every weak constraint (steps after the first weigh in joint mode)."""
+        if steps not in self.programs:
+            statements = [*self.compiled.statements, *(s for step in self.compiled.steps[:steps] for s in step)]
+            self.programs[steps] = ProofProgram.of(statements, roots=ROOTS)
+        return self.programs[steps]
+
+    def supports(self, ctl: clingo.Control, program: ProofProgram, chosen: Iterable[clingo.Symbol],
+                 goals: dict[str, clingo.Symbol]) -> Supports:
         """The rule instances behind ``goals`` in the decided answer of ``ctl`` (kb.proof)."""
         keep = KEEP if len(goals) == 2 else KEEP + KEEP_IDLE
-        return collect(self.program, ctl, chosen, goals.values(), parts, keep)
+        return collect(program, ctl, chosen, goals.values(), keep)
 
 
-#: atoms of the answer the explanation reads besides the proofs: the step scores (for the
+#: atoms of the answer the explanation reads besides the proofs: the scores of step 1 (for the
 #: margin of `next`), and where `current` or `next` is idle, the units and the matched and
-#: unmatched conditions
-KEEP = (("score", 4),)
-KEEP_IDLE = (("unit", 3), ("transition", 8), ("sat", 8), ("pre_of", 6), ("post_of", 6))
+#: unmatched conditions (of `current`, and of step 1)
+NEXT_SCORE, NEXT_SAT = step_name("score", 1), step_name("sat", 1)
+KEEP = ((NEXT_SCORE, 4),)
+KEEP_IDLE = (("unit", 3), ("transition", 8), (NEXT_SAT, 8), ("pre_of", 6), ("post_of", 6))
 
 
 class InputFacts:
@@ -158,7 +171,7 @@ class _Explainer:
         for a in self.model:
             if step == 0 and a.name == "transition":
                 p, args, ph, *cond, w = a.arguments
-            elif step > 0 and a.name == "sat" and a.arguments[0].number == step:
+            elif step == 1 and a.name == NEXT_SAT:
                 _, p, args, *cond, w = a.arguments
                 ph = clingo.Function("pre")
             else:
@@ -200,9 +213,7 @@ def explain(proofs: Proofs, supports: Supports, decision: dict[str, Any], goals:
     if cur["primitive"] != IDLE:
         runner = max((a["score"] for a in decision["alternatives"]), default=None)
         margin["current"] = None if runner is None else round(cur["score"] - runner, 4)
-    next_scores = sorted((a.arguments[3].number for a in supports.model
-                          if a.name == "score" and len(a.arguments) == 4 and a.arguments[0] == clingo.Number(1)),
-                         reverse=True)
+    next_scores = sorted((a.arguments[3].number for a in supports.model if a.name == NEXT_SCORE), reverse=True)
     if nxt["primitive"] != IDLE and len(next_scores) > 1:
         margin["next"] = round((next_scores[0] - next_scores[1]) / unit, 4)
     signatures = library.signatures

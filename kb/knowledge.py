@@ -22,7 +22,7 @@ from pathlib import Path
 import clingo
 from clingo import ast
 
-from kb.compile import Compiled, compile_program
+from kb.compile import Compiled, compile_program, split_parts
 from kb.errors import Diagnostic, RuleError, UnknownDomain
 from kb.explain import Proofs
 from kb.vocabulary import RELATION_VALUES, value_to_asp
@@ -126,9 +126,36 @@ def _characters(path: Path) -> list[Diagnostic]:
     return []
 
 
+def _step_findings(statements: list[ast.AST]) -> list[Diagnostic]:
+    """The look-ahead is unrolled step by step (kb.compile): in its parts, every atom of a predicate
+    the parts define must take the step, a parameter of the part, as its first argument."""
+    _, parts, defined = split_parts(statements)
+    findings = []
+    for part in parts.values():
+        for params, stm in part:
+            for node in _walk(stm):
+                if node.ast_type != ast.ASTType.SymbolicAtom or node.symbol.ast_type != ast.ASTType.Function:
+                    continue
+                term = node.symbol
+                if (term.name, len(term.arguments)) not in defined:
+                    continue
+                first = [name for name, _ in _constants(term.arguments[0])] if term.arguments else []
+                if len(first) != 1 or first[0] not in params:
+                    findings.append(_at(term, f"{term.name}/{len(term.arguments)} is defined in the look-ahead's "
+                                              f"parts, so each of its atoms there must take the step, one of the "
+                                              f"parameters {', '.join(params)}, as its first argument"))
+    return findings
+
+
 def check_files(paths: list[Path]) -> list[Diagnostic]:
     """Parse and check rule files; returns every finding (errors and warnings)."""
     findings: list[Diagnostic] = []
+    statements: list[ast.AST] = []
+
+    def check(stm: ast.AST) -> None:
+        statements.append(stm)
+        findings.extend(_statement_findings(stm))
+
     for path in paths:
         bad = _characters(path)
         if bad:
@@ -136,7 +163,7 @@ def check_files(paths: list[Path]) -> list[Diagnostic]:
             continue
         messages: list[str] = []
         try:
-            ast.parse_files([str(path)], lambda stm: findings.extend(_statement_findings(stm)),
+            ast.parse_files([str(path)], check,
                             logger=lambda _code, msg, out=messages: out.append(msg), message_limit=50)
         except RuntimeError:
             if not messages:
@@ -149,6 +176,8 @@ def check_files(paths: list[Path]) -> list[Diagnostic]:
                                            "error" if m["sev"] == "error" else "warning"))
             else:
                 findings.append(Diagnostic(str(path), 0, 0, msg.strip()))
+    if not any(d.severity == "error" for d in findings):
+        findings.extend(_step_findings(statements))
     return findings
 
 

@@ -15,8 +15,7 @@ its pools unfolded first:
   Condition.``, List the positive atoms of the element's condition (what the aggregate counted);
 * a choice element ``{ H : C }`` fires like ``H :- C, B.``;
 * a weak constraint ``:~ B. [W@P, T]`` becomes ``__weak(L, W, P, (T))`` :- B.``;
-* the parameters of a part (``step(i, h)``, ``carry(i)``) become variables bound by
-  ``__part(Name, (I, H))`` facts for the parts the decision grounded.
+* the look-ahead's parts arrive unrolled (kb.compile): a step's rules are rules of their own.
 
 Explaining an answer grounds that program as part ``explain`` of the decided Control, seeded
 with ``__need`` for the atoms to explain, and solves it once more with the decided choices fixed
@@ -41,7 +40,7 @@ from typing import Any
 import clingo
 from clingo import ast
 
-FIRED, COUNTED, NEED, WEAK, PART = "__fired", "__counted", "__need", "__weak", "__part"
+FIRED, COUNTED, NEED, WEAK = "__fired", "__counted", "__need", "__weak"
 #: what a rule instance's body needs, and what its aggregates counted, is explained in turn:
 #: walk the lists of __fired and __counted
 _GENERIC = f"""
@@ -114,25 +113,6 @@ def _num(n: int) -> ast.AST:
 _LOC = ast.Location(ast.Position("<proof>", 1, 1), ast.Position("<proof>", 1, 1))
 
 
-class _Params(ast.Transformer):
-    """Part parameters (constants in the rule text) become variables."""
-
-    def __init__(self, params: dict[str, str]):
-        self.params = params
-
-    def visit_SymbolicTerm(self, node: ast.AST) -> ast.AST:
-        s = node.symbol
-        if s.type == clingo.SymbolType.Function and not s.arguments and s.name in self.params:
-            return ast.Variable(node.location, self.params[s.name])
-        return node
-
-    def visit_Function(self, node: ast.AST) -> ast.AST:
-        if not node.arguments and node.name in self.params:
-            return ast.Variable(node.location, self.params[node.name])
-        return node.update(**self.visit_children(node))
-
-
-
 class _Anonymous(ast.Transformer):
     """Anonymous variables of positive literals get names (the literal reaches a head)..."""
 
@@ -192,9 +172,6 @@ def _literal_atom(lit: ast.AST) -> ast.AST | None:
 
 Signature = tuple[str, int]
 #: where a proof starts: the decision's choices (current, and the steps of the look-ahead)
-ROOTS: frozenset[Signature] = frozenset({("current", 2), ("choose", 3)})
-
-
 @dataclass
 class ProofProgram:
     """Rules of the knowledge base rewritten to report which of their instances fire (module doc)."""
@@ -218,14 +195,9 @@ class ProofProgram:
         out = cls()
         ast.parse_string(_GENERIC, lambda s: s.ast_type != ast.ASTType.Program and out.statements.append(s))
         text = _SourceText()
-        params: dict[str, str] = {}
-        part = "base"
         for stm in statements:
             kind = stm.ast_type
-            if kind == ast.ASTType.Program:
-                part = stm.name
-                params = {p.name: f"Param{j}_" for j, p in enumerate(stm.parameters)}
-            elif kind == ast.ASTType.ShowSignature:
+            if kind == ast.ASTType.ShowSignature:
                 out.shown.add((stm.name, stm.arity))
             elif kind in (ast.ASTType.Rule, ast.ASTType.Minimize):
                 if kind == ast.ASTType.Rule and stm.head.ast_type != ast.ASTType.Literal:
@@ -234,17 +206,13 @@ class ProofProgram:
                     continue
                 rid = len(out.sources)
                 out.sources.append(text.of(stm.location))
-                stm = _Params(params).visit(stm)
-                guard = [_atom(PART, _fn(part), _tuple(_var(v) for v in params.values()))] if params else []
-                out.statements.extend(_rewrite(stm, rid, guard, sole))
+                out.statements.extend(_rewrite(stm, rid, sole))
         return out
 
-    def add_to(self, ctl: clingo.Control, goals: Iterable[clingo.Symbol], parts: Iterable[clingo.Symbol],
-               keep: Iterable[Signature] = ()) -> None:
+    def add_to(self, ctl: clingo.Control, goals: Iterable[clingo.Symbol], keep: Iterable[Signature] = ()) -> None:
         """Ground the rewriting as part ``explain`` of ``ctl``, which holds the decided program;
         shown are the rule instances and the atoms of the ``keep`` predicates."""
-        facts = itertools.chain((clingo.Function(NEED, [g]) for g in goals),
-                                (clingo.Function(PART, [clingo.Function(p.name), *p.arguments]) for p in parts))
+        facts = [clingo.Function(NEED, [g]) for g in goals]
         with ast.ProgramBuilder(ctl) as builder:  # (a backend here would cost more than these few facts)
             builder.add(ast.Program(_LOC, "explain", []))
             for stm in itertools.chain(self.statements, self._shows(tuple(keep))):
@@ -353,12 +321,12 @@ def _bindable(term: ast.AST) -> set[str]:
     return found
 
 
-def _rewrite(stm: ast.AST, rid: int, guard: list[ast.AST], sole: set[Signature]) -> Iterator[ast.AST]:
+def _rewrite(stm: ast.AST, rid: int, sole: set[Signature]) -> Iterator[ast.AST]:
     rule_id = _num(rid)
     fresh = itertools.count()
     body = _name_anonymous(stm.body, fresh)
     if stm.ast_type == ast.ASTType.Minimize:
-        yield ast.Rule(_LOC, _atom(WEAK, rule_id, stm.weight, stm.priority, _tuple(stm.terms)), guard + body)
+        yield ast.Rule(_LOC, _atom(WEAK, rule_id, stm.weight, stm.priority, _tuple(stm.terms)), body)
         return
     head = stm.head
     if head.ast_type == ast.ASTType.Literal:
@@ -385,10 +353,10 @@ def _rewrite(stm: ast.AST, rid: int, guard: list[ast.AST], sole: set[Signature])
         # of the body, the one instance of the rule for that atom is its support, and its body
         # holds: nothing needs joining, the children follow from the head.
         names = set(_variables(full, skip_elements=True))
-        fixed = _bindable(atom) | set(_variables(guard, skip_elements=True))
+        fixed = _bindable(atom)
         determined = _signature_of(atom) in sole and names <= fixed
         yield ast.Rule(_LOC, _atom(FIRED, rule_id, atom, bound, _cons(positive), _tuple(positive), _tuple(negative)),
-                       [_atom(NEED, atom), *guard, *([] if determined else full)])
+                       [_atom(NEED, atom), *([] if determined else full)])
         fired = _atom(FIRED, rule_id, atom, bound, _var("_"), _var("_"), _var("_"))
         for lit in aggregates:  # the atoms an aggregate of the body counted
             for element in lit.atom.elements:

@@ -3,8 +3,8 @@
 Each event is decided by a fresh ``clingo.Control`` that sees only the states of
 events k-1 and k, so the cost of an event does not grow with the chain (a single
 long-lived Control accumulating events slows down and grows without bound). Within
-one decision the look-ahead is grounded step by step (parts ``step(i, h)`` and
-``carry(i)`` of lookahead.lp) and solved once.
+one decision the look-ahead (parts ``step(i, h)`` and ``carry(i)`` of lookahead.lp,
+unrolled by kb.compile) is grounded with the base program in one call and solved once.
 """
 
 from __future__ import annotations
@@ -16,6 +16,7 @@ from typing import Any, Literal
 
 import clingo
 
+from kb.compile import step_name
 from kb.errors import SolveError, SolveTimeout
 from kb.explain import explain
 from kb.facts import decision_facts
@@ -104,34 +105,31 @@ def solve_event(kb: KnowledgeBase, facts: str, options: Options, k: int = 0,
                 categories: Iterable[str] | None = None, show: str = "", rollout: RolloutMode | None = None) -> Answer:
     """Ground and solve one decision in a fresh Control; translate clingo's failures into ours.
 
-    Greedy: the base program, then each part step(i) in a ground call of its own, so that
-    the steps before it are facts and its state is known (lookahead.lp); one solve ranks
-    current and next at the end. Joint: all steps grounded together, one solve.
+    The base program and the look-ahead's steps, unrolled (kb.compile), are one ground call:
+    in greedy mode each step's state follows from the steps before it, in joint mode every
+    step chooses; one solve ranks current and next.
     """
     start = time.perf_counter()
     mode = rollout or options.rollout
+    steps = max(1, options.horizon)
     try:
         constants = [f"rollout={mode}", *(_SWITCHES[a] for a in sorted(options.ablate) if a in _SWITCHES)]
         ctl = clingo.Control(["--warn=none", *(arg for c in constants for arg in ("-c", c))])
-        kb.compiled.load_into(ctl, categories if categories is not None else kb.compiled.by_category)
+        kb.compiled.load_into(ctl, categories if categories is not None else kb.compiled.by_category, steps)
         ctl.add("base", [], facts + show)
         ctl.ground([("base", [])])
-        parts = [p for i in range(1, max(1, options.horizon) + 1)
-                 for p in (("carry", [clingo.Number(i - 1)]), ("step", [clingo.Number(i), clingo.Number(i - 1)]))]
-        for part in [parts] if mode == "joint" else [[p] for p in parts]:
-            ctl.ground(part)
-        pick = kb.proofs.program.chosen(ctl) if options.explain else None
+        program = kb.proofs.program(steps) if options.explain else None
+        pick = program.chosen(ctl) if program else None
         symbols, chosen = _best_model(ctl, options, k, pick)
-        if options.explain and pick is None:  # every choice is shown: the shown atoms fix the answer
-            chosen = [s for s in symbols if (s.name, len(s.arguments)) in kb.proofs.program.choices]
+        if program and pick is None:  # every choice is shown: the shown atoms fix the answer
+            chosen = [s for s in symbols if (s.name, len(s.arguments)) in program.choices]
         solved = time.perf_counter()
         atoms: dict[str, list[clingo.Symbol]] = {}
         for symbol in symbols:
             atoms.setdefault(symbol.name, []).append(symbol)
         supports = None
-        if options.explain:
-            grounded = [clingo.Function(name, [clingo.Tuple_(args)]) for name, args in parts]
-            supports = kb.proofs.supports(ctl, chosen, _goals(atoms), grounded)
+        if program:
+            supports = kb.proofs.supports(ctl, program, chosen, _goals(atoms))
     except RuntimeError as exc:
         raise SolveError(f"clingo failed on event k={k}: {exc}") from exc
     end = time.perf_counter()
@@ -139,11 +137,12 @@ def solve_event(kb: KnowledgeBase, facts: str, options: Options, k: int = 0,
 
 
 def _goals(atoms: dict[str, list[clingo.Symbol]]) -> dict[str, clingo.Symbol]:
-    """The atoms that prove `current` and `next` (step 1 of the look-ahead)."""
+    """The atoms that prove `current` and `next` (step 1 of the look-ahead, which the unrolled
+    program names apart and shows as choose/3)."""
     out = {"current": atoms["current"][0]} if atoms.get("current") else {}
     for c in atoms.get("choose", []):
         if c.arguments[0].number == 1:
-            out["next"] = c
+            out["next"] = clingo.Function(step_name("choose", 1), c.arguments)
     return out
 
 

@@ -17,6 +17,7 @@ from typing import Any, NamedTuple
 
 import clingo
 
+from kb.compile import displayed
 from kb.proof import COUNTED, FIRED, WEAK, ProofProgram, Signature, Source
 
 _EMPTY = clingo.Tuple_([])
@@ -115,14 +116,14 @@ def key(atom: clingo.Symbol) -> int:
 
 
 def collect(program: ProofProgram, ctl: clingo.Control, chosen: Iterable[clingo.Symbol],
-            goals: Iterable[clingo.Symbol], parts: Iterable[clingo.Symbol], keep: Iterable[Signature] = ()) -> Supports:
+            goals: Iterable[clingo.Symbol], keep: Iterable[Signature] = ()) -> Supports:
     """The rule instances that fire below ``goals`` in the answer that ``chosen`` fixes.
 
     ``ctl`` holds the decided program, ``chosen`` the true atoms of its choice rules in the
     optimal answer. With them fixed by assumptions, the one answer of the program with part
     ``explain`` (the rewriting) added is the decided answer plus the instances it satisfies.
     """
-    program.add_to(ctl, goals, parts, keep)
+    program.add_to(ctl, goals, keep)
     true = set(chosen)
     assumptions = [(a.symbol, a.symbol in true) for sig in program.choices
                    for a in ctl.symbolic_atoms.by_signature(*sig)]
@@ -160,7 +161,7 @@ class TreeBuilder:
 
     def node(self, atom: clingo.Symbol, depth: int = 0) -> dict[str, Any]:
         self.nodes += 1
-        out: dict[str, Any] = {"atom": str(atom)}
+        out: dict[str, Any] = {"atom": displayed(str(atom))}
         given = self.leaf(atom)
         if given is not None:
             out["input"] = given
@@ -179,7 +180,7 @@ class TreeBuilder:
                 out["cut"] = True
             return out
         kids = [self.node(c, depth + 1) for c in support.children]  # in the order of the rule's body
-        kids += [{"atom": "not " + str(a).replace('"_"', "_"), "negative": True} for a in support.absent]
+        kids += [{"atom": "not " + displayed(str(a)).replace('"_"', "_"), "negative": True} for a in support.absent]
         self.nodes += len(support.absent)
         if kids:
             out["children"] = kids

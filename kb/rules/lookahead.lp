@@ -10,13 +10,16 @@
 % effects all hold already is no step).
 %   greedy (default): `next` is chosen by the weak constraints; every later step is the
 %     argmax of its state (best/3, ranked as the weak constraints rank), so each step's
-%     state is known when part step(i) is grounded: the reasoner grounds the parts one
-%     after the other and solves once;
+%     state follows from the steps before it;
 %   joint: every step is chosen, all steps weigh the same, the best plan as a whole wins
-%     (all parts grounded at once; for small scenes: the grounding holds every reachable state).
+%     (for small scenes: the grounding holds every reachable state).
 % Part step(i, h) is step i, h = i - 1 its predecessor; part carry(h) hands step h's
-% choice and state on (done/3, carried/6). No part reads a predicate it writes, so gringo
-% grounds each greedy step as plain facts. (The parameter is i, not t: t is a contact value.)
+% choice and state on (done/3, carried/6). The reasoner unrolls the parts for i = 1..H
+% (kb/compile.py): each step's copy of a predicate defined here is named apart, so no step
+% reads what it writes, gringo grounds each greedy step as plain facts, and the base
+% program and all steps are one ground call. Hence the one convention of these parts:
+% every atom of a predicate they define takes the step (i, or h for the step before) as
+% its first argument; `kb check` enforces it. (The parameter is i, not t: t is a contact value.)
 % `python -m clingo` grounds the base program only: it shows current, not these steps.
 % =============================================================================
 

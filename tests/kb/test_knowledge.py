@@ -34,6 +34,8 @@ CHECKS = [
     ("unknown value in a pool", "x :- holds(0, dsr, A, B, (getting_close; nearing), W).\n", "warning", 1,
      "unknown dsr value 'nearing'"),
     ("other program part", "#program other.\nq.\n", "warning", 1, "only the parts base, step"),
+    ("look-ahead atom without its step", "#program step(i, h).\nlater(P) :- choose(i, P, _).\n", "error", 2,
+     "must take the step, one of the parameters i, h, as its first argument"),
 ]
 
 

@@ -6,9 +6,10 @@ import re
 import subprocess
 import sys
 
+import clingo
 import pytest
 
-from kb import Options, Reasoner, SolveTimeout, parse_chain
+from kb import KnowledgeBase, Options, Reasoner, SolveTimeout, parse_chain
 from kb.facts import decision_facts
 from kb.reasoner import solve_event
 from kb.reference import ReferenceDecision, greedy
@@ -184,6 +185,32 @@ def test_plain_clingo_yields_the_same_current(kitchen, reasoner, scene, variant)
     assert found, answer
     assert (found[1], found[2].split(",")) == (decision["current"]["primitive"],
                                                [table.to_asp[a] for a in decision["current"]["args"]])
+
+
+def _part_by_part(kb: KnowledgeBase, facts: str, horizon: int) -> set[str]:
+    """The shown atoms of the rule files as written, the look-ahead's parts ground one call each."""
+    ctl = clingo.Control(["--warn=none", "-c", "rollout=greedy"])
+    for path in kb.files:
+        ctl.load(str(path))
+    ctl.add("base", [], facts)
+    ctl.ground([("base", [])])
+    for i in range(1, horizon + 1):
+        ctl.ground([("carry", [clingo.Number(i - 1)])])
+        ctl.ground([("step", [clingo.Number(i), clingo.Number(i - 1)])])
+    found: list[set[str]] = []
+    ctl.solve(on_model=lambda m: found.append({str(a) for a in m.symbols(shown=True)}))
+    return found[-1]
+
+
+@pytest.mark.parametrize(("scene", "variant"), CASES)
+def test_unrolled_lookahead_answers_as_the_parts_ground_one_by_one(kitchen, scene, variant):
+    """kb.compile unrolls step(i, h) and carry(i) into one program: same shown answer, atom for atom."""
+    doc = parse_chain(chain(scene, variant))
+    categories = {category_constant(o.category) for o in doc.objects}
+    for k in (0, 1):
+        facts = decision_facts(doc, k)
+        answer = solve_event(kitchen, facts, Options(horizon=3), k, categories)
+        assert {str(a) for atoms in answer.atoms.values() for a in atoms} == _part_by_part(kitchen, facts, 3)
 
 
 def test_per_event_next_does_not_depend_on_the_horizon(reasoner):
