@@ -18,7 +18,7 @@ per step (``sat(1, ...)`` becomes ``__s1_sat(1, ...)``; step 0 keeps the base na
 step reads a predicate it writes. gringo's dependency analysis goes by predicate name: shared
 names across steps make one recursive component whose aggregates it cannot evaluate, so the
 steps had to be ground one call each; unrolled, the base program and every step are one
-stratified program and one ground call (-15 % per decision at N=10, H=3). The parts take the
+stratified program and one ground call (10-15 % less per decision at N=10, H=3). The parts take the
 step as the first argument of every atom they define (kb.knowledge checks it); ``displayed``
 gives the written name back.
 
@@ -33,7 +33,7 @@ from __future__ import annotations
 
 import re
 from collections import defaultdict
-from collections.abc import Iterable
+from collections.abc import Callable, Iterable
 from dataclasses import dataclass
 
 import clingo
@@ -49,7 +49,10 @@ INPUTS: frozenset[Signature] = frozenset({
 REQUEST_CONSTANTS: frozenset[str] = frozenset({"rollout", "alpha", "roles", "reasoning"})
 _KEY: Signature = ("category", 2)  # static facts joined on category(_, C) are filtered by C
 #: the look-ahead's parts as the reasoner grounds them: name -> its parameters' values at step i
-PARTS: dict[tuple[str, int], object] = {("carry", 1): lambda i: (i - 1,), ("step", 2): lambda i: (i, i - 1)}
+PARTS: dict[tuple[str, int], Callable[[int], tuple[int, ...]]] = {
+    ("carry", 1): lambda i: (i - 1,),
+    ("step", 2): lambda i: (i, i - 1),
+}
 MAX_STEPS = 10  # the largest horizon (kb.reasoner.Options)
 _MANGLED = re.compile(r"^__s[0-9]+_")
 

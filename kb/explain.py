@@ -171,7 +171,7 @@ class _Explainer:
         for a in self.model:
             if step == 0 and a.name == "transition":
                 p, args, ph, *cond, w = a.arguments
-            elif step == 1 and a.name == NEXT_SAT:
+            elif step > 0 and a.name == step_name("sat", step):
                 _, p, args, *cond, w = a.arguments
                 ph = clingo.Function("pre")
             else:

@@ -16,7 +16,7 @@ from typing import Any, Literal
 
 import clingo
 
-from kb.compile import step_name
+from kb.compile import MAX_STEPS, step_name
 from kb.errors import SolveError, SolveTimeout
 from kb.explain import explain
 from kb.facts import decision_facts
@@ -58,8 +58,8 @@ class Options:
         object.__setattr__(self, "ablate", frozenset(self.ablate))
         if unknown := sorted(self.ablate - ABLATIONS.keys()):
             raise ValueError(f"unknown ablation {', '.join(unknown)}; known: {', '.join(ABLATIONS)}")
-        if not 0 <= self.horizon <= 10:
-            raise ValueError(f"horizon must be in 0..10, got {self.horizon}")
+        if not 0 <= self.horizon <= MAX_STEPS:
+            raise ValueError(f"horizon must be in 0..{MAX_STEPS}, got {self.horizon}")
         if self.rollout not in ("greedy", "joint"):
             raise ValueError(f"rollout must be 'greedy' or 'joint', got {self.rollout!r}")
         if not 0 <= self.top_k <= 50:

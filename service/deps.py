@@ -6,6 +6,7 @@ from typing import Annotated, Literal
 
 from fastapi import Depends, Query, Request
 
+from kb.reasoner import MAX_STEPS
 from service.state import ServiceState
 
 
@@ -20,7 +21,7 @@ class DecisionOptions:
     """The decision's options, as query parameters of every endpoint that decides."""
 
     def __init__(self,
-                 horizon: Annotated[int, Query(ge=0, le=10, description="look-ahead steps")] = 3,
+                 horizon: Annotated[int, Query(ge=0, le=MAX_STEPS, description="look-ahead steps")] = 3,
                  top_k: Annotated[int, Query(ge=0, le=50, description="alternatives reported")] = 3,
                  explain: Annotated[bool, Query(description="add proof trees, trace and text")] = False,
                  rollout: Annotated[Literal["greedy", "joint"], Query(description="look-ahead mode")] = "greedy"):

@@ -8,7 +8,7 @@ from fastapi import APIRouter, Request, Response
 from pydantic import BaseModel, ConfigDict, Field
 
 from kb.errors import ChainError, Problem
-from kb.reasoner import segments
+from kb.reasoner import MAX_STEPS, segments
 from service.body import HTTPProblem, read_json
 from service.deps import State
 from service.sessions import SessionsFull
@@ -20,7 +20,7 @@ router = APIRouter(prefix="/v1/sessions", tags=["sessions"])
 class NewSession(BaseModel):
     model_config = ConfigDict(extra="forbid")
     domain: str = "kitchen"
-    horizon: Annotated[int, Field(ge=0, le=10)] = 3
+    horizon: Annotated[int, Field(ge=0, le=MAX_STEPS)] = 3
     top_k: Annotated[int, Field(ge=0, le=50)] = 3
     explain: bool = False
     rollout: Literal["greedy", "joint"] = "greedy"
