@@ -20,7 +20,7 @@ names across steps make one recursive component whose aggregates it cannot evalu
 steps had to be ground one call each; unrolled, the base program and every step are one
 stratified program and one ground call (10-15 % less per decision at N=10, H=3). The parts take the
 step as the first argument of every atom they define (kb.knowledge checks it); ``displayed``
-gives the written name back.
+gives the written name back. A step is unrolled the first time a decision needs it (``LookAhead``).
 
 A decision then adds the dynamic statements and its steps (as parsed ASTs, never re-parsed), the
 static facts through the backend and its own facts as text. Static facts that
@@ -34,7 +34,7 @@ from __future__ import annotations
 import re
 from collections import defaultdict
 from collections.abc import Callable, Iterable
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import clingo
 from clingo import ast
@@ -160,16 +160,17 @@ class Compiled:
     facts: tuple[clingo.Symbol, ...]               # static facts used by dynamic rules
     by_category: dict[str, tuple[clingo.Symbol, ...]]  # category-keyed static facts
     static: tuple[ast.AST, ...] = ()               # the static rules and all directives (for proofs)
-    steps: tuple[tuple[ast.AST, ...], ...] = ()    # step i at i - 1: carry(i - 1) and step(i, i - 1), unrolled
+    lookahead: LookAhead | None = None             # step(i, h) and carry(i), unrolled on demand
+
+    def unrolled(self, steps: int) -> list[ast.AST]:
+        """The statements of the look-ahead's steps 1..``steps``."""
+        return [stm for i in range(1, steps + 1) for stm in self.lookahead.step(i)] if self.lookahead else []
 
     def load_into(self, ctl: clingo.Control, categories: Iterable[str], steps: int = 0) -> None:
         """Add the dynamic rules, the first ``steps`` steps of the look-ahead and the static facts."""
         with ast.ProgramBuilder(ctl) as builder:
-            for stm in self.statements:
+            for stm in [*self.statements, *self.unrolled(steps)]:
                 builder.add(stm)
-            for step in self.steps[:steps]:
-                for stm in step:
-                    builder.add(stm)
         with ctl.backend() as backend:
             for symbol in self.facts:
                 backend.add_rule([backend.add_atom(symbol)])
@@ -209,15 +210,15 @@ def compile_program(statements: list[ast.AST]) -> Compiled:
             continue
         if not atom.is_fact:
             # not stratified: fall back to grounding everything per decision
-            base, steps = unroll(statements)
-            return Compiled(tuple(base), (), {}, (), steps)
+            base, lookahead = LookAhead.of(statements)
+            return Compiled(tuple(base), (), {}, (), lookahead)
         if sig in keyed:
             by_category[str(atom.symbol.arguments[keyed[sig]])].append(atom.symbol)
         else:
             facts.append(atom.symbol)
     static = tuple(directives + [s for s in statements if id(s) in static_ids])
-    base, steps = unroll(kept)
-    return Compiled(tuple(base), tuple(facts), {c: tuple(s) for c, s in by_category.items()}, static, steps)
+    base, lookahead = LookAhead.of(kept)
+    return Compiled(tuple(base), tuple(facts), {c: tuple(s) for c, s in by_category.items()}, static, lookahead)
 
 
 # ---- the look-ahead, unrolled ------------------------------------------------------------------
@@ -274,13 +275,13 @@ class _StepNames(ast.Transformer):
         term = node.symbol
         if term.ast_type != ast.ASTType.Function or (term.name, len(term.arguments)) not in self.defined:
             return node
-        step = step_of(term)
+        step = _step_of(term)
         if step is None:
             raise ValueError(f"{term}: an atom the look-ahead defines must take its step first")
         return node.update(symbol=term.update(name=step_name(term.name, step)))
 
 
-def step_of(term: ast.AST) -> int | None:
+def _step_of(term: ast.AST) -> int | None:
     """The step an atom of the parts stands for: its first argument, a number once substituted."""
     first = term.arguments[0] if term.arguments else None
     if first is None or first.ast_type != ast.ASTType.SymbolicTerm:
@@ -288,24 +289,38 @@ def step_of(term: ast.AST) -> int | None:
     return first.symbol.number if first.symbol.type == clingo.SymbolType.Number else None
 
 
-def unroll(statements: Iterable[ast.AST]) -> tuple[list[ast.AST], tuple[tuple[ast.AST, ...], ...]]:
-    """The base statements, and for each step 1..MAX_STEPS the unrolled statements of its parts
-    (with ``#show`` terms for what the base program shows of the renamed predicates)."""
-    base, parts, defined = split_parts(statements)
-    if not parts:
-        return base, ()
-    shown = sorted({(s.name, s.arity) for s in base if s.ast_type == ast.ASTType.ShowSignature} & defined)
-    rename = _StepNames(defined)
-    steps = []
-    for i in range(1, MAX_STEPS + 1):
-        out: list[ast.AST] = []
-        for key, part in sorted(parts.items()):
-            for params, stm in part:
-                values = dict(zip(params, PARTS[key](i), strict=True))
-                out.append(rename.visit(_Substitute(values).visit(stm)))
-        shows = [f"#show {name}({xs}) : {step_name(name, i)}({xs})."
-                 for name, arity in shown for xs in [",".join(f"X{j}" for j in range(arity))]]
-        found: list[ast.AST] = []
-        ast.parse_string(" ".join(shows), found.append)
-        steps.append(tuple(out + [stm for stm in found if stm.ast_type != ast.ASTType.Program]))
-    return base, tuple(steps)
+@dataclass(frozen=True)
+class LookAhead:
+    """The look-ahead's parts, unrolled one step at a time on first use: rewriting a step's
+    statements costs about 27 ms, so steps no request has asked for are never made."""
+
+    parts: dict[tuple[str, int], Part]
+    defined: set[Signature]
+    shown: list[Signature]  # what the base program shows of the parts' predicates
+    built: dict[int, tuple[ast.AST, ...]] = field(default_factory=dict, repr=False)
+
+    @classmethod
+    def of(cls, statements: Iterable[ast.AST]) -> tuple[list[ast.AST], LookAhead | None]:
+        """The base statements, and the look-ahead of the parts among ``statements`` (None without)."""
+        base, parts, defined = split_parts(statements)
+        if not parts:
+            return base, None
+        shown = sorted({(s.name, s.arity) for s in base if s.ast_type == ast.ASTType.ShowSignature} & defined)
+        return base, cls(parts, defined, shown)
+
+    def step(self, i: int) -> tuple[ast.AST, ...]:
+        """Step i (1..MAX_STEPS): carry(i - 1) and step(i, i - 1) with their parameters as numbers
+        and the parts' predicates named for their step, and ``#show`` terms for the shown ones."""
+        if not 1 <= i <= MAX_STEPS:
+            raise ValueError(f"look-ahead step {i} is not in 1..{MAX_STEPS}")
+        if i not in self.built:
+            rename = _StepNames(self.defined)
+            out: list[ast.AST] = []
+            for key, part in sorted(self.parts.items()):
+                for params, stm in part:
+                    out.append(rename.visit(_Substitute(dict(zip(params, PARTS[key](i), strict=True))).visit(stm)))
+            shows = [f"#show {name}({xs}) : {step_name(name, i)}({xs})."
+                     for name, arity in self.shown for xs in [",".join(f"X{j}" for j in range(arity))]]
+            ast.parse_string(" ".join(shows), lambda stm: stm.ast_type != ast.ASTType.Program and out.append(stm))
+            self.built[i] = tuple(out)
+        return self.built[i]

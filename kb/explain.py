@@ -67,7 +67,7 @@ class Proofs:
         """The rewriting of a decision with ``steps`` look-ahead steps: the rules a proof of the
         roots can reach, and every weak constraint (steps after the first weigh in joint mode)."""
         if steps not in self.programs:
-            statements = [*self.compiled.statements, *(s for step in self.compiled.steps[:steps] for s in step)]
+            statements = [*self.compiled.statements, *self.compiled.unrolled(steps)]
             self.programs[steps] = ProofProgram.of(statements, roots=ROOTS)
         return self.programs[steps]
 

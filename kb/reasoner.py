@@ -119,16 +119,16 @@ def solve_event(kb: KnowledgeBase, facts: str, options: Options, k: int = 0,
         ctl.add("base", [], facts + show)
         ctl.ground([("base", [])])
         program = kb.proofs.program(steps) if options.explain else None
-        pick = program.chosen(ctl) if program else None
+        pick = program.chosen(ctl) if program is not None else None
         symbols, chosen = _best_model(ctl, options, k, pick)
-        if program and pick is None:  # every choice is shown: the shown atoms fix the answer
+        if program is not None and pick is None:  # every choice is shown: the shown atoms fix the answer
             chosen = [s for s in symbols if (s.name, len(s.arguments)) in program.choices]
         solved = time.perf_counter()
         atoms: dict[str, list[clingo.Symbol]] = {}
         for symbol in symbols:
             atoms.setdefault(symbol.name, []).append(symbol)
         supports = None
-        if program:
+        if program is not None:
             supports = kb.proofs.supports(ctl, program, chosen, _goals(atoms))
     except RuntimeError as exc:
         raise SolveError(f"clingo failed on event k={k}: {exc}") from exc
