@@ -21,11 +21,13 @@ from kb.errors import SolveError, SolveTimeout
 from kb.explain import explain
 from kb.facts import decision_facts
 from kb.knowledge import KnowledgeBase
+from kb.proof import ProofProgram
 from kb.schema import EventChain, SymbolTable, category_constant
 from kb.supports import Supports
 from kb.vocabulary import IDLE, value_from_asp
 
 RolloutMode = Literal["greedy", "joint"]
+Atoms = list[clingo.Symbol]
 #: the switches of the paper's ablation (evaluation, experiment 4): what each turns off
 ABLATIONS: dict[str, str] = {
     "confidence": "every observed relation and object counts with confidence 1",
@@ -101,42 +103,53 @@ def _best_model(ctl: clingo.Control, options: Options, k: int,
     return best[-1]
 
 
-def solve_event(kb: KnowledgeBase, facts: str, options: Options, k: int = 0,
-                categories: Iterable[str] | None = None, show: str = "", rollout: RolloutMode | None = None) -> Answer:
-    """Ground and solve one decision in a fresh Control; translate clingo's failures into ours.
+def decided_control(kb: KnowledgeBase, facts: str, options: Options, k: int = 0,
+                    categories: Iterable[str] | None = None, mode: RolloutMode = "greedy",
+                    program: ProofProgram | None = None) -> tuple[clingo.Control, Atoms, Atoms]:
+    """One decision in a fresh Control: the Control, ground and solved, the shown atoms of its
+    optimal answer, and where ``program`` (the rewriting that explains it) is given, the true
+    atoms of its choice rules (what fixes the answer).
 
     The base program and the look-ahead's steps, unrolled (kb.compile), are one ground call:
     in greedy mode each step's state follows from the steps before it, in joint mode every
     step chooses; one solve ranks current and next.
     """
+    constants = [f"rollout={mode}", *(_SWITCHES[a] for a in sorted(options.ablate) if a in _SWITCHES)]
+    ctl = clingo.Control(["--warn=none", *(arg for c in constants for arg in ("-c", c))])
+    kb.compiled.load_into(ctl, categories if categories is not None else kb.compiled.by_category,
+                          max(1, options.horizon))
+    ctl.add("base", [], facts)
+    ctl.ground([("base", [])])
+    pick = program.chosen(ctl) if program is not None else None
+    symbols, chosen = _best_model(ctl, options, k, pick)
+    if program is not None and pick is None:  # every choice is shown: the shown atoms fix the answer
+        chosen = [s for s in symbols if (s.name, len(s.arguments)) in program.choices]
+    return ctl, symbols, chosen
+
+
+def solve_event(kb: KnowledgeBase, facts: str, options: Options, k: int = 0,
+                categories: Iterable[str] | None = None, show: str = "", rollout: RolloutMode | None = None) -> Answer:
+    """Decide one event (``decided_control``), explained where the options ask; clingo's failures
+    translated into ours."""
     start = time.perf_counter()
     mode = rollout or options.rollout
-    steps = max(1, options.horizon)
     try:
-        constants = [f"rollout={mode}", *(_SWITCHES[a] for a in sorted(options.ablate) if a in _SWITCHES)]
-        ctl = clingo.Control(["--warn=none", *(arg for c in constants for arg in ("-c", c))])
-        kb.compiled.load_into(ctl, categories if categories is not None else kb.compiled.by_category, steps)
-        ctl.add("base", [], facts + show)
-        ctl.ground([("base", [])])
-        program = kb.proofs.program(steps) if options.explain else None
-        pick = program.chosen(ctl) if program is not None else None
-        symbols, chosen = _best_model(ctl, options, k, pick)
-        if program is not None and pick is None:  # every choice is shown: the shown atoms fix the answer
-            chosen = [s for s in symbols if (s.name, len(s.arguments)) in program.choices]
+        program = kb.proofs.program(max(1, options.horizon)) if options.explain else None
+        ctl, symbols, chosen = decided_control(kb, facts + show, options, k, categories, mode, program)
         solved = time.perf_counter()
         atoms: dict[str, list[clingo.Symbol]] = {}
         for symbol in symbols:
             atoms.setdefault(symbol.name, []).append(symbol)
         supports = None
         if program is not None:
-            supports = kb.proofs.supports(ctl, program, chosen, _goals(atoms))
+            supports = kb.proofs.supports(ctl, program, chosen, proof_goals(atoms))
     except RuntimeError as exc:
         raise SolveError(f"clingo failed on event k={k}: {exc}") from exc
     end = time.perf_counter()
     return Answer(atoms, (solved - start) * 1000, mode, supports, (end - solved) * 1000)
 
 
-def _goals(atoms: dict[str, list[clingo.Symbol]]) -> dict[str, clingo.Symbol]:
+def proof_goals(atoms: dict[str, list[clingo.Symbol]]) -> dict[str, clingo.Symbol]:
     """The atoms that prove `current` and `next` (step 1 of the look-ahead, which the unrolled
     program names apart and shows as choose/3)."""
     out = {"current": atoms["current"][0]} if atoms.get("current") else {}
@@ -249,7 +262,7 @@ class Reasoner:
                              options, k, categories, rollout=rollout)
         decision = decode(answer, self.kb, table, k, options)
         if answer.supports is not None:
-            decision["explanation"] = explain(self.kb.proofs, answer.supports, decision, _goals(answer.atoms),
+            decision["explanation"] = explain(self.kb.proofs, answer.supports, decision, proof_goals(answer.atoms),
                                               chain, table, k, self.kb.library)
         return decision
 

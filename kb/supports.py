@@ -124,6 +124,11 @@ def collect(program: ProofProgram, ctl: clingo.Control, chosen: Iterable[clingo.
     ``explain`` (the rewriting) added is the decided answer plus the instances it satisfies.
     """
     program.add_to(ctl, goals, keep)
+    return Supports.read(reproduce(program, ctl, chosen), program.sources, set(keep))
+
+
+def reproduce(program: ProofProgram, ctl: clingo.Control, chosen: Iterable[clingo.Symbol]) -> list[clingo.Symbol]:
+    """The shown atoms of the decided answer of ``ctl``, solved again with ``chosen`` assumed."""
     true = set(chosen)
     assumptions = [(a.symbol, a.symbol in true) for sig in program.choices
                    for a in ctl.symbolic_atoms.by_signature(*sig)]
@@ -132,7 +137,7 @@ def collect(program: ProofProgram, ctl: clingo.Control, chosen: Iterable[clingo.
     result = ctl.solve(assumptions=assumptions, on_model=lambda m: found.append(m.symbols(shown=True)))
     if not result.satisfiable or not found:
         raise RuntimeError("the decided answer set could not be reproduced to explain it")
-    return Supports.read(found[-1], program.sources, set(keep))
+    return found[-1]
 
 
 @dataclass

@@ -1,0 +1,129 @@
+"""Where the explanation's time goes, one step at a time, next to the decision it explains.
+
+    python benchmarks/explain_cost.py [--sizes 10] [--reps 6]
+
+Scene: kb.scenes.pick_and_place(N), H=3, every event, as benchmarks/kb_latency.py. Each
+row is a p50 over events x reps, in ms; each step runs in a decided Control of its own, as
+kb.reasoner.decided leaves it (fresh Control, ground, solved):
+
+  decision   the plain decision, end to end (Reasoner.decide_event, explain off)
+  step       a ground call of one fact in the decided Control: what any second step costs
+  prepare    the rewriting (kb.proof) added and ground with no goal: nothing is derived, so
+             this is its fixed cost, gringo preparing ~120 statements against the decided atoms
+  derive     the same with the goals (current and next), minus `prepare`: the rule instances
+  solve      the re-solve with the decided choices assumed (kb.supports.reproduce)
+  read       Supports.read of the shown atoms
+  trees      levels, both proof trees, trace and text (kb.explain.explain)
+  added      the explained decision minus the plain one, end to end (as kb_latency.py)
+
+and the rule instances derived per decision against the supports the trees expand.
+Prints figures; nothing is asserted.
+"""
+
+from __future__ import annotations
+
+import argparse
+import statistics
+import sys
+import time
+from collections import defaultdict
+from functools import partial
+from pathlib import Path
+from typing import Any
+
+import clingo
+
+sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
+
+from kb import KnowledgeBase, Options, Reasoner, parse_chain
+from kb.explain import KEEP, explain
+from kb.facts import decision_facts
+from kb.reasoner import Answer, decided_control, decode, proof_goals
+from kb.scenes import pick_and_place
+from kb.schema import SymbolTable, category_constant
+from kb.supports import Supports, reproduce
+
+ROWS = ("decision", "step", "prepare", "derive", "solve", "read", "trees", "added")
+
+
+def ms(since: float) -> float:
+    return (time.perf_counter() - since) * 1000
+
+
+def expanded(node: dict[str, Any]) -> int:
+    """The supports a tree shows: nodes with a rule, expanded where they are (not shared)."""
+    here = 1 if node.get("rule") and not node.get("shared") else 0
+    return here + sum(expanded(c) for c in node.get("children", ()))
+
+
+def main() -> None:
+    p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("--sizes", type=int, nargs="+", default=[10])
+    p.add_argument("--reps", type=int, default=6, help="passes over the 7 events")
+    args = p.parse_args()
+
+    kb = KnowledgeBase.load("kitchen")
+    reasoner = Reasoner(kb)
+    plain, explained = Options(horizon=3), Options(horizon=3, explain=True)
+    program = kb.proofs.program(3)
+    print(f"{'N':>3} " + " ".join(f"{r:>9}" for r in ROWS) + f" {'ratio':>6} {'derived':>8} {'shown':>6}")
+    for n in args.sizes:
+        chain = parse_chain(pick_and_place(n))
+        table = SymbolTable.of(chain)
+        categories = {category_constant(o.category) for o in chain.objects}
+        times: dict[str, list[float]] = defaultdict(list)
+        derived, shown = [], []
+        for rep in range(args.reps + 1):  # the first pass warms up
+            for k in range(len(chain.events)):
+                facts = decision_facts(chain, k, table)
+                decided = partial(decided_control, kb, facts, explained, k, categories, "greedy", program)
+
+                t = time.perf_counter()
+                reasoner.decide_event(chain, k, plain, table)
+                decision = ms(t)
+                t = time.perf_counter()
+                reasoner.decide_event(chain, k, explained, table)
+                added = ms(t) - decision
+
+                ctl, _, _ = decided()
+                t = time.perf_counter()
+                ctl.add("one_fact", [], "__one_fact.")
+                ctl.ground([("one_fact", [])])
+                step = ms(t)
+
+                ctl, _, _ = decided()
+                t = time.perf_counter()
+                program.add_to(ctl, [clingo.Function("nothing_to_explain")], KEEP)
+                prepare = ms(t)
+
+                ctl, symbols, chosen = decided()
+                atoms: dict[str, list[clingo.Symbol]] = {}
+                for s in symbols:
+                    atoms.setdefault(s.name, []).append(s)
+                goals = proof_goals(atoms)
+                t = time.perf_counter()
+                program.add_to(ctl, goals.values(), KEEP)
+                derive = ms(t) - prepare
+                t = time.perf_counter()
+                found = reproduce(program, ctl, chosen)
+                solve = ms(t)
+                t = time.perf_counter()
+                supports = Supports.read(found, program.sources, set(KEEP))
+                read = ms(t)
+                decision_dict = decode(Answer(atoms, 0.0, "greedy", supports), kb, table, k, explained)
+                t = time.perf_counter()
+                ex = explain(kb.proofs, supports, decision_dict, goals, chain, table, k, kb.library)
+                trees = ms(t)
+                if rep:
+                    for row, value in zip(ROWS, (decision, step, prepare, derive, solve, read, trees, added)):
+                        times[row].append(value)
+                    derived.append(sum(len(s) for s in supports.of.values()))
+                    shown.append(sum(expanded(ex[key]) for key in ("proof", "proof_next") if ex[key]))
+        p50 = {row: statistics.median(values) for row, values in times.items()}
+        print(f"{n:>3} " + " ".join(f"{p50[r]:>9.2f}" for r in ROWS) + f" {p50['added'] / p50['decision']:>6.0%}"
+              f" {statistics.median(derived):>8.0f} {statistics.median(shown):>6.0f}")
+        sys.stdout.flush()
+
+
+if __name__ == "__main__":
+    main()
