@@ -31,7 +31,7 @@ from kb.compile import Compiled, step_name
 from kb.proof import ProofProgram
 from kb.schema import EventChain, SymbolTable
 from kb.supports import MAX_DEPTH, MAX_NODES, Support, Supports, TreeBuilder, collect
-from kb.trace import TAU_SAL, entries, event_saliency, primitive_saliency
+from kb.trace import TAU_SAL, Relations, entries, event_saliency, primitive_saliency
 from kb.verbalise import decision_text, idle_text
 from kb.vocabulary import IDLE, SSR_CONVERSE, SYMMETRIC_TYPES, value_from_asp, value_to_asp
 
@@ -90,9 +90,9 @@ class InputFacts:
     """Reads the request's facts back from the atoms the solver saw: a proof's leaves carry
     the event index and the confidences exactly as the request gave them (not permille)."""
 
-    def __init__(self, chain: EventChain, table: SymbolTable, k: int):
-        self.chain, self.table, self.k = chain, table, k
-        self.objects = {o.id: o for o in chain.objects}
+    def __init__(self, relations: Relations, table: SymbolTable, k: int):
+        self.relations, self.table, self.k = relations, table, k
+        self.objects = {o.id: o for o in relations.chain.objects}
 
     def __call__(self, atom: clingo.Symbol) -> dict[str, Any] | None:
         name = atom.name
@@ -114,10 +114,10 @@ class InputFacts:
         state, ty, a, b, v, _ = args
         at = self.k + state.number
         subject, other = self.table.to_id[str(a)], self.table.to_id[str(b)]
-        for rel in self.chain.events[at].relations:
-            if (rel.type, rel.subject, rel.object) == (ty.name, subject, other) and value_to_asp(rel.value) == v.name:
-                return {"k": at, "type": rel.type, "subject": subject, "object": other, "value": rel.value,
-                        "confidence": rel.confidence}
+        rel = self.relations.given(at, ty.name, subject, other)
+        if rel is not None and value_to_asp(rel.value) == v.name:
+            return {"k": at, "type": rel.type, "subject": subject, "object": other, "value": rel.value,
+                    "confidence": rel.confidence}
         return {"k": at, "type": ty.name, "subject": subject, "object": other,
                 "value": value_from_asp(v.name, ty.name), "confidence": None}
 
@@ -125,23 +125,20 @@ class InputFacts:
 _INPUTS = frozenset({"rel", "object", "category", "score", "event", "affordance_given"})
 
 
-def _observed(chain: EventChain, at: int, ty: str, a: str, b: str) -> tuple[str, float | None]:
+def _observed(relations: Relations, at: int, ty: str, a: str, b: str) -> tuple[str, float | None]:
     """What event ``at`` says of ty(a, b): as given, else from the other order (an SSR's converse)."""
-    relations = [rel for rel in chain.events[at].relations if rel.type == ty]
-    for rel in relations:
-        if (rel.subject, rel.object) == (a, b):
-            return rel.value, rel.confidence
-    for rel in relations:
-        if (rel.subject, rel.object) == (b, a):
-            return (rel.value if ty in SYMMETRIC_TYPES else SSR_CONVERSE.get(rel.value, rel.value)), rel.confidence
+    if (rel := relations.given(at, ty, a, b)) is not None:
+        return rel.value, rel.confidence
+    if (rel := relations.given(at, ty, b, a)) is not None:
+        return (rel.value if ty in SYMMETRIC_TYPES else SSR_CONVERSE.get(rel.value, rel.value)), rel.confidence
     return "UNK", None
 
 
 class _Explainer:
-    def __init__(self, proofs: Proofs, supports: Supports, chain: EventChain, table: SymbolTable, k: int,
+    def __init__(self, proofs: Proofs, supports: Supports, relations: Relations, table: SymbolTable, k: int,
                  unit: int):
-        self.chain, self.table, self.k, self.unit = chain, table, k, unit
-        self.leaves = InputFacts(chain, table, k)
+        self.relations, self.table, self.k, self.unit = relations, table, k, unit
+        self.leaves = InputFacts(relations, table, k)
         self.supports, self.static = supports.of, proofs.static
         self.level = {**proofs.static_levels, **supports.levels(proofs.static_levels)}  # int keys: cheap
         self.model = supports.model
@@ -189,7 +186,7 @@ class _Explainer:
             ty, a, b, v = cond.arguments[2:6]
             at = self.k - 1 if phase == "pre" and step == 0 and self.k > 0 else self.k
             subject, obj = self.table.to_id[str(a)], self.table.to_id[str(b)]
-            observed, confidence = _observed(self.chain, at, ty.name, subject, obj)
+            observed, confidence = _observed(self.relations, at, ty.name, subject, obj)
             conditions.append({"phase": phase, "k": at, "type": ty.name, "subject": subject, "object": obj,
                                "value": value_from_asp(v.name, ty.name), "observed": observed,
                                "confidence": confidence, "met": (phase, (ty, a, b, v)) in met.get(key, set())})
@@ -205,9 +202,11 @@ def explain(proofs: Proofs, supports: Supports, decision: dict[str, Any], goals:
     """The explanation of one decided event (see the module doc)."""
     unit = int(library.constants["sigma_unit"]) * 1000
     tau = int(library.constants["tau_feas"]) / 1000
-    ex = _Explainer(proofs, supports, chain, table, k, unit)
+    relations = Relations(chain)
+    ex = _Explainer(proofs, supports, relations, table, k, unit)
     cur, nxt = decision["current"], decision["next"]
-    trace = entries(chain, k, cur.get("evidence", []), "current") + entries(chain, k, nxt.get("evidence", []), "next")
+    trace = (entries(relations, k, cur.get("evidence", []), "current")
+             + entries(relations, k, nxt.get("evidence", []), "next"))
     idle = ex.closest(0, tau) if cur["primitive"] == IDLE else None
     margin: dict[str, float | None] = {"current": None, "next": None}
     if cur["primitive"] != IDLE:

@@ -28,15 +28,6 @@ UNCHANGED = 0.5
 Pair = tuple[str, str, str]  # (type, subject, object), subject/object in request order
 
 
-def _pairs(relations: Iterable[Relation]) -> dict[Pair, Relation]:
-    """Relations of an event by pair, reachable in both orders."""
-    out: dict[Pair, Relation] = {}
-    for rel in relations:
-        out[(rel.type, rel.subject, rel.object)] = rel
-        out.setdefault((rel.type, rel.object, rel.subject), rel)
-    return out
-
-
 def changed_pairs(chain: EventChain, k: int) -> set[tuple[str, frozenset[str]]]:
     """The relations (type, {a, b}) whose value differs between events k-1 and k."""
     if k <= 0:
@@ -46,24 +37,58 @@ def changed_pairs(chain: EventChain, k: int) -> set[tuple[str, frozenset[str]]]:
     return {key for key in before.keys() | now.keys() if before.get(key, "UNK") != now.get(key, "UNK")}
 
 
-def entries(chain: EventChain, k: int, evidence: Iterable[dict[str, Any]], decided: str) -> list[dict[str, Any]]:
+class Relations:
+    """A chain's relations by pair, indexed per event on first use.
+
+    An explanation looks a relation up for every proof leaf and trace entry; scanning the
+    event's 3 N(N-1)/2 relations for each made explaining an N=40 decision cost 10 ms more.
+    """
+
+    def __init__(self, chain: EventChain):
+        self.chain = chain
+        self._given: dict[int, dict[Pair, tuple[int, Relation]]] = {}
+
+    def _at(self, k: int) -> dict[Pair, tuple[int, Relation]]:
+        if k not in self._given:
+            relations = self.chain.events[k].relations
+            self._given[k] = {(r.type, r.subject, r.object): (i, r) for i, r in enumerate(relations)}
+        return self._given[k]
+
+    def given(self, k: int, ty: str, a: str, b: str) -> Relation | None:
+        """Event k's relation ty(a, b), in the order the request gave it."""
+        found = self._at(k).get((ty, a, b))
+        return None if found is None else found[1]
+
+    def either(self, k: int, ty: str, a: str, b: str) -> Relation | None:
+        """Event k's relation of type ``ty`` between a and b: in that order, else the other."""
+        found = self.given(k, ty, a, b)
+        return found if found is not None else self.given(k, ty, b, a)
+
+    def changed(self, k: int, ty: str, a: str, b: str) -> bool:
+        """Whether the pair's relation of type ``ty`` is in ``changed_pairs(chain, k)``."""
+        return k > 0 and self._value(k - 1, ty, a, b) != self._value(k, ty, a, b)
+
+    def _value(self, k: int, ty: str, a: str, b: str) -> str:
+        # as changed_pairs reads an unordered pair: the later of its two orders in the event
+        at = self._at(k)
+        both = [found for found in (at.get((ty, a, b)), at.get((ty, b, a))) if found is not None]
+        return max(both, key=lambda found: found[0])[1].value if both else "UNK"
+
+
+def entries(relations: Relations, k: int, evidence: Iterable[dict[str, Any]], decided: str) -> list[dict[str, Any]]:
     """Trace entries for the evidence of one decision (``decided``: "current" or "next").
 
     ``evidence`` are the satisfied conditions the reasoner reported (phase, type, subject,
     object, value): a pre-condition of `current` was matched at event k-1, everything
     else at k.
     """
-    changed = changed_pairs(chain, k)
-    pairs: dict[int, dict[Pair, Relation]] = {}
     out = []
     for e in evidence:
         at = k - 1 if decided == "current" and e["phase"] == "pre" and k > 0 else k
-        if at not in pairs:
-            pairs[at] = _pairs(chain.events[at].relations)
-        rel = pairs[at].get((e["type"], e["subject"], e["object"]))
+        rel = relations.either(at, e["type"], e["subject"], e["object"])
         if rel is None:  # the value was predicted by the look-ahead, not observed
             continue
-        moved = (e["type"], frozenset((e["subject"], e["object"]))) in changed
+        moved = relations.changed(k, e["type"], e["subject"], e["object"])
         out.append({"k": at, "for": decided, "phase": e["phase"], "type": e["type"], "subject": e["subject"],
                     "object": e["object"], "value": e["value"], "confidence": rel.confidence, "changed": moved,
                     "saliency": round(rel.confidence * (1.0 if moved else UNCHANGED), 4)})

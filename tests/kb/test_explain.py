@@ -15,7 +15,7 @@ from kb import KnowledgeBase, Options, Reasoner, parse_chain, supports
 from kb.facts import decision_facts
 from kb.scenes import pick_and_place
 from kb.supports import MAX_DEPTH, MAX_NODES, tree_depth, tree_size
-from kb.trace import TAU_SAL, consistency
+from kb.trace import TAU_SAL, Relations, changed_pairs, consistency
 from tests.conftest import REPO
 from tests.kb.scenarios import SCENES, VARIANTS, chain
 
@@ -188,6 +188,32 @@ def test_traces_change_only_where_the_relations_changed(reasoner):
     doc = parse_chain(drifting)
     decisions = [reasoner.decide_event(doc, k, EXPLAIN) for k in range(len(doc.events))]
     assert consistency(doc, decisions)["consistency"] < measured["consistency"]
+
+
+def test_relation_index_answers_as_a_scan_of_the_events():
+    """kb.trace.Relations looks relations up by pair; it must say what changed_pairs and a scan say,
+    also where an SSR is given in both orders (the later one in the event counts for the pair)."""
+    doc = _one_change_at_a_time()
+    for event in doc["events"][2:]:  # both orders of one pair; only the later one changes, at k=4
+        event["relations"] += [
+            {"type": "ssr", "subject": "cup", "object": "hand", "value": "below", "confidence": 0.6},
+            {"type": "ssr", "subject": "hand", "object": "cup", "value": "inside" if event["k"] == 4 else "above",
+             "confidence": 0.7}]
+    chain = parse_chain(doc)
+    index = Relations(chain)
+    ids = [o.id for o in chain.objects]
+    checked = 0
+    for k, event in enumerate(chain.events):
+        for ty in ("contact", "ssr", "dsr"):
+            for a in ids:
+                for b in ids:
+                    scan = [r for r in event.relations if (r.type, r.subject, r.object) == (ty, a, b)]
+                    converse = [r for r in event.relations if (r.type, r.subject, r.object) == (ty, b, a)]
+                    assert index.given(k, ty, a, b) == (scan[0] if scan else None)
+                    assert index.either(k, ty, a, b) == (scan or converse or [None])[0]
+                    assert index.changed(k, ty, a, b) == ((ty, frozenset((a, b))) in changed_pairs(chain, k))
+                    checked += index.changed(k, ty, a, b)
+    assert checked > 0
 
 
 # ---- text and idle --------------------------------------------------------------------------
