@@ -38,7 +38,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 from kb import KnowledgeBase, Options, Reasoner, parse_chain
 from kb.explain import KEEP, explain
 from kb.facts import decision_facts
-from kb.reasoner import Answer, decided_control, decode, proof_goals
+from kb.reasoner import Answer, by_name, decided_control, decode, proof_goals
 from kb.scenes import pick_and_place
 from kb.schema import SymbolTable, category_constant
 from kb.supports import Supports, reproduce
@@ -97,9 +97,7 @@ def main() -> None:
                 prepare = ms(t)
 
                 ctl, symbols, chosen = decided()
-                atoms: dict[str, list[clingo.Symbol]] = {}
-                for s in symbols:
-                    atoms.setdefault(s.name, []).append(s)
+                atoms = by_name(symbols)
                 goals = proof_goals(atoms)
                 t = time.perf_counter()
                 program.add_to(ctl, goals.values(), KEEP)

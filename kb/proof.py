@@ -171,7 +171,8 @@ def _literal_atom(lit: ast.AST) -> ast.AST | None:
 
 
 Signature = tuple[str, int]
-#: where a proof starts: the decision's choices (current, and the steps of the look-ahead)
+
+
 @dataclass
 class ProofProgram:
     """Rules of the knowledge base rewritten to report which of their instances fire (module doc)."""

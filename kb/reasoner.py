@@ -69,6 +69,11 @@ class Options:
         if self.time_limit <= 0:
             raise ValueError(f"time_limit must be positive, got {self.time_limit}")
 
+    @property
+    def steps(self) -> int:
+        """The look-ahead steps a decision grounds: at least one, since `next` is step 1."""
+        return max(1, self.horizon)
+
 
 @dataclass(frozen=True)
 class Answer:
@@ -116,8 +121,7 @@ def decided_control(kb: KnowledgeBase, facts: str, options: Options, k: int = 0,
     """
     constants = [f"rollout={mode}", *(_SWITCHES[a] for a in sorted(options.ablate) if a in _SWITCHES)]
     ctl = clingo.Control(["--warn=none", *(arg for c in constants for arg in ("-c", c))])
-    kb.compiled.load_into(ctl, categories if categories is not None else kb.compiled.by_category,
-                          max(1, options.horizon))
+    kb.compiled.load_into(ctl, categories if categories is not None else kb.compiled.by_category, options.steps)
     ctl.add("base", [], facts)
     ctl.ground([("base", [])])
     pick = program.chosen(ctl) if program is not None else None
@@ -134,12 +138,10 @@ def solve_event(kb: KnowledgeBase, facts: str, options: Options, k: int = 0,
     start = time.perf_counter()
     mode = rollout or options.rollout
     try:
-        program = kb.proofs.program(max(1, options.horizon)) if options.explain else None
+        program = kb.proofs.program(options.steps) if options.explain else None
         ctl, symbols, chosen = decided_control(kb, facts + show, options, k, categories, mode, program)
         solved = time.perf_counter()
-        atoms: dict[str, list[clingo.Symbol]] = {}
-        for symbol in symbols:
-            atoms.setdefault(symbol.name, []).append(symbol)
+        atoms = by_name(symbols)
         supports = None
         if program is not None:
             supports = kb.proofs.supports(ctl, program, chosen, proof_goals(atoms))
@@ -147,6 +149,14 @@ def solve_event(kb: KnowledgeBase, facts: str, options: Options, k: int = 0,
         raise SolveError(f"clingo failed on event k={k}: {exc}") from exc
     end = time.perf_counter()
     return Answer(atoms, (solved - start) * 1000, mode, supports, (end - solved) * 1000)
+
+
+def by_name(symbols: Atoms) -> dict[str, Atoms]:
+    """Shown atoms grouped by predicate name, in the solver's order."""
+    atoms: dict[str, Atoms] = {}
+    for symbol in symbols:
+        atoms.setdefault(symbol.name, []).append(symbol)
+    return atoms
 
 
 def proof_goals(atoms: dict[str, list[clingo.Symbol]]) -> dict[str, clingo.Symbol]:
@@ -215,7 +225,7 @@ def decode(answer: Answer, kb: KnowledgeBase, table: SymbolTable, k: int, option
     for e in answer.of("effect"):
         effects.setdefault(e.arguments[0].number, []).append(d.relation(*e.arguments[1:]))
     steps = {c.arguments[0].number: c for c in answer.of("choose")}
-    last = max(1, options.horizon)
+    last = options.steps
     rollout = []
     for step in range(1, last + 1):
         if step not in steps:
