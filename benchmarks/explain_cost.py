@@ -2,18 +2,18 @@
 
     python benchmarks/explain_cost.py [--sizes 10] [--reps 6]
 
-Scene: kb.scenes.pick_and_place(N), H=3, every event, as benchmarks/kb_latency.py. Each
+Scene: kb.testing.scenes.pick_and_place(N), H=3, every event, as benchmarks/kb_latency.py. Each
 row is a p50 over events x reps, in ms; each step runs in a decided Control of its own, as
 kb.reasoner.decided leaves it (fresh Control, ground, solved):
 
   decision   the plain decision, end to end (Reasoner.decide_event, explain off)
   step       a ground call of one fact in the decided Control: what any second step costs
-  prepare    the rewriting (kb.proof) added and ground with no goal: nothing is derived, so
+  prepare    the rewriting (kb.explain.proof) added and ground with no goal: nothing is derived, so
              this is its fixed cost, gringo preparing ~120 statements against the decided atoms
   derive     the same with the goals (current and next), minus `prepare`: the rule instances
-  solve      the re-solve with the decided choices assumed (kb.supports.reproduce)
+  solve      the re-solve with the decided choices assumed (kb.explain.supports.reproduce)
   read       Supports.read of the shown atoms
-  trees      levels, both proof trees, trace and text (kb.explain.explain)
+  trees      levels, both proof trees, trace and text (kb.explain.explainer.explain)
   added      the explained decision minus the plain one, end to end (as kb_latency.py)
 
 and the rule instances derived per decision against the supports the trees expand.
@@ -36,12 +36,12 @@ import clingo
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 
 from kb import KnowledgeBase, Options, Reasoner, parse_chain
-from kb.explain import KEEP, explain
+from kb.explain.explainer import KEEP, explain
+from kb.explain.supports import Supports, reproduce
 from kb.facts import decision_facts
 from kb.reasoner import Answer, by_name, decided_control, decode, proof_goals
-from kb.scenes import pick_and_place
 from kb.schema import SymbolTable, category_constant
-from kb.supports import Supports, reproduce
+from kb.testing.scenes import pick_and_place
 
 ROWS = ("decision", "step", "prepare", "derive", "solve", "read", "trees", "added")
 

@@ -15,7 +15,7 @@ What it does, on 127.0.0.1 only:
   its previous one is answered (a closed loop at concurrency ``C``), until ``N`` requests are done
   or a time bound passes. Every request is
   ``POST /v1/infer?horizon=3`` with the 10-object pick-and-place chain of
-  ``kb.scenes.pick_and_place(10)`` (7 events, every pair with 3 relations, ~90 kB of JSON).
+  ``kb.testing.scenes.pick_and_place(10)`` (7 events, every pair with 3 relations, ~90 kB of JSON).
   Latency is measured per request on the client, from sending to the whole body read; any
   status other than 200 (or a transport error) counts as an error.
 * Two modes: ``repeated`` sends the same body every time, so the response cache answers every
@@ -53,7 +53,7 @@ ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
 from benchmarks.serving import HOST, Server, process_tree  # noqa: E402
-from kb.scenes import pick_and_place  # noqa: E402
+from kb.testing.scenes import pick_and_place  # noqa: E402
 
 MARKER = 0.123456789  # a confidence that appears once in the serialised chain and is replaced per request
 TARGET_RPS, TARGET_P99_MS, TARGET_RSS_MB = 200.0, 100.0, 50.0

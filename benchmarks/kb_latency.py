@@ -3,7 +3,7 @@
     python benchmarks/kb_latency.py [--reps 5] [--sizes 3 5 10 20 40] [--horizons 0 1 3 5]
                                     [--explain-sizes 3 10 40]
 
-Scene: kb.scenes.pick_and_place(N): a hand picks a cup off a table among N-3 resting
+Scene: kb.testing.scenes.pick_and_place(N): a hand picks a cup off a table among N-3 resting
 distractors, every pair carrying all three relations (the dense case); 7 events.
 Each event is timed end to end (facts, fresh Control, grounding, solving, decoding).
 The numpy reference is timed for its decision (states, sigma, argmax, greedy rollout)
@@ -25,10 +25,10 @@ from pathlib import Path
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 
 from kb import KnowledgeBase, Options, Reasoner, parse_chain
-from kb.reference import ReferenceDecision, greedy
-from kb.scenes import pick_and_place
+from kb.explain.supports import tree_size
 from kb.schema import SymbolTable
-from kb.supports import tree_size
+from kb.testing.reference import ReferenceDecision, greedy
+from kb.testing.scenes import pick_and_place
 
 
 def percentile(values: list[float], q: float) -> float:

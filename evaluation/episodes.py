@@ -34,7 +34,7 @@ from perception.detections import Frame, Recording
 from perception.detectors.objects import ColourRange, ObjectSegmenter, Profile
 from perception.events import event_chain
 from perception.noise import degrade
-from perception.pipeline import perceive
+from perception.perceive import perceive
 from perception.tracking import build_tracks
 
 PATHS = ("truth", "masks", "video")

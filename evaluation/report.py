@@ -161,7 +161,7 @@ def markdown(r: dict[str, Any], plots: dict[str, str]) -> str:
                           for p, v in ex.items()]), "",
                   "Grounding: share of correctly recognised events whose `current` trace holds a relation that "
                   "changed at the event with a type and value among the primitive's post-conditions. Stability: "
-                  "kb.trace.consistency (trace entries of unchanged relations identical at consecutive events). "
+                  "kb.explain.trace.consistency (entries of unchanged relations identical at consecutive events). "
                   + PROTOCOL_NOTES["explanation"], ""]
     return "\n".join(lines)
 

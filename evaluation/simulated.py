@@ -17,7 +17,7 @@ first frame; event 0 is left out):
   explanation  grounding: the share of correctly recognised events whose trace for `current`
                holds a relation that changed at that event with a type and value among the
                primitive's post-conditions (the transition that defines it); stability: the
-               temporal consistency of kb.trace over each chain (experiment 5).
+               temporal consistency of kb.explain.trace over each chain (experiment 5).
 """
 
 from __future__ import annotations
@@ -40,7 +40,7 @@ from evaluation.datasets import metaworld as mw
 from evaluation.episodes import event_chain_of, event_labels, fit_profile
 from evaluation.predicates import confusions, summarise
 from kb import KnowledgeBase, Options, Reasoner, parse_chain
-from kb.trace import changed_pairs, consistency
+from kb.explain.trace import changed_pairs, consistency
 from kb.vocabulary import value_from_asp
 from perception.noise import LEVELS
 

@@ -24,7 +24,7 @@ from clingo import ast
 
 from kb.compile import Compiled, compile_program, split_parts
 from kb.errors import Diagnostic, RuleError, UnknownDomain
-from kb.explain import Proofs
+from kb.explain.explainer import Proofs
 from kb.vocabulary import RELATION_VALUES, value_to_asp
 
 DEFAULT_ROOT = Path(__file__).resolve().parent

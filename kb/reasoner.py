@@ -18,12 +18,12 @@ import clingo
 
 from kb.compile import MAX_STEPS, step_name
 from kb.errors import SolveError, SolveTimeout
-from kb.explain import explain
+from kb.explain.explainer import explain
+from kb.explain.proof import ProofProgram
+from kb.explain.supports import Supports
 from kb.facts import decision_facts
 from kb.knowledge import KnowledgeBase
-from kb.proof import ProofProgram
 from kb.schema import EventChain, SymbolTable, category_constant
-from kb.supports import Supports
 from kb.vocabulary import IDLE, value_from_asp
 
 RolloutMode = Literal["greedy", "joint"]

@@ -19,11 +19,11 @@ from typing import Any
 
 from kb import ChainError, EsecError, KnowledgeBase, Options, Reasoner
 from kb.errors import Problem, RuleError
+from kb.explain.supports import tree_size as proof_size
 from kb.facts import decision_facts
 from kb.knowledge import DEFAULT_ROOT, available_domains, domain_files
 from kb.priors import write_generated
 from kb.schema import SymbolTable
-from kb.supports import tree_size as proof_size
 from service.pipeline import PerceptionOptions, read_input
 from service.render import render_input
 

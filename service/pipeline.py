@@ -21,7 +21,7 @@ from perception.detections import Recording
 from perception.detectors import Detector, Stack
 from perception.detectors.objects import ObjectSegmenter, Profile
 from perception.formats import read_detections
-from perception.pipeline import Progress, detect_video, perceive
+from perception.perceive import Progress, detect_video, perceive
 from perception.video import SUFFIXES, Video
 
 EXAMPLE_CHAIN = "pick_and_place.json"

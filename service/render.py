@@ -15,8 +15,8 @@ import cv2
 from kb import KnowledgeBase, Options, Reasoner, parse_chain
 from kb.errors import ChainError, Problem
 from perception.detections import Detections
-from perception.pipeline import Progress, perceive
-from perception.render import annotate, matrix_image
+from perception.draw import annotate, matrix_image
+from perception.perceive import Progress, perceive
 from perception.tracking import assign_ids
 from perception.video import SUFFIXES, Video, write_video
 from service.pipeline import PerceptionOptions, detect_file

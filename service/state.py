@@ -16,7 +16,7 @@ from prometheus_client import CollectorRegistry, Counter, Gauge, Histogram
 from kb import KnowledgeBase
 from kb.knowledge import available_domains
 from service.body import HTTPProblem
-from service.sessions import SessionStore
+from service.session_store import SessionStore
 from service.settings import Settings
 from service.workers import Pool, kb_digest, warm
 

@@ -1,7 +1,7 @@
 """Meta-World expert episodes as perception input, with simulator ground truth (issue 6, data sets).
 
     episode = record_episode("pick-place", seed=0)     # cached under ~/.cache/esec-lam/metaworld/
-    chain = perception.pipeline.perceive(episode.recording)
+    chain = perception.perceive.perceive(episode.recording)
     episode.phases[i], episode.contacts[i], episode.positions["puck"][i]
 
 An episode is the task's stock scripted policy (``metaworld.policies``) run on the

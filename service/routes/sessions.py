@@ -11,7 +11,7 @@ from kb.errors import ChainError, Problem
 from kb.reasoner import MAX_STEPS, segments
 from service.body import HTTPProblem, read_json
 from service.deps import State
-from service.sessions import SessionsFull
+from service.session_store import SessionsFull
 from service.workers import decide_tail
 
 router = APIRouter(prefix="/v1/sessions", tags=["sessions"])

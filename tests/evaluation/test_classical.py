@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from evaluation.classical import ROWS, ClassicalESEC, distance, matrix, roles_of
-from kb.scenes import pick_and_place
+from kb.testing.scenes import pick_and_place
 from kb.vocabulary import RELATION_VALUES, SSR_CONVERSE
 
 LABELS = ["approach", "approach", "grasp", "lift", "move", "place", "release"]  # one per event, k = 0..6

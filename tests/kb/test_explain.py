@@ -11,11 +11,12 @@ import clingo
 import pytest
 from clingo import ast
 
-from kb import KnowledgeBase, Options, Reasoner, parse_chain, supports
+from kb import KnowledgeBase, Options, Reasoner, parse_chain
+from kb.explain import supports
+from kb.explain.supports import MAX_DEPTH, MAX_NODES, tree_depth, tree_size
+from kb.explain.trace import TAU_SAL, Relations, changed_pairs, consistency
 from kb.facts import decision_facts
-from kb.scenes import pick_and_place
-from kb.supports import MAX_DEPTH, MAX_NODES, tree_depth, tree_size
-from kb.trace import TAU_SAL, Relations, changed_pairs, consistency
+from kb.testing.scenes import pick_and_place
 from tests.conftest import REPO
 from tests.kb.scenarios import SCENES, VARIANTS, chain
 
@@ -191,7 +192,7 @@ def test_traces_change_only_where_the_relations_changed(reasoner):
 
 
 def test_relation_index_answers_as_a_scan_of_the_events():
-    """kb.trace.Relations looks relations up by pair; it must say what changed_pairs and a scan say,
+    """kb.explain.trace.Relations looks relations up by pair; it must say what changed_pairs and a scan say,
     also where an SSR is given in both orders (the later one in the event counts for the pair)."""
     doc = _one_change_at_a_time()
     for event in doc["events"][2:]:  # both orders of one pair; only the later one changes, at k=4
@@ -301,7 +302,7 @@ def test_a_primitive_without_template_uses_the_default(overlay):
 
 
 def test_symbol_keys_are_equal_exactly_for_equal_symbols():
-    """kb.supports keys atoms by clingo's interned handle: a clingo upgrade that broke this breaks proofs."""
+    """kb.explain.supports keys atoms by clingo's interned handle: a clingo upgrade that broke this breaks proofs."""
     made = clingo.Function("holds", [clingo.Number(0), clingo.Function("contact"), clingo.Tuple_([])])
     parsed = clingo.parse_term("holds(0, contact, ())")
     other = clingo.parse_term("holds(0, contact, (a,))")

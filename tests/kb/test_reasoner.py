@@ -12,9 +12,9 @@ import pytest
 from kb import KnowledgeBase, Options, Reasoner, SolveTimeout, parse_chain
 from kb.facts import decision_facts
 from kb.reasoner import solve_event
-from kb.reference import ReferenceDecision, greedy
-from kb.scenes import pick_and_place
 from kb.schema import SymbolTable, category_constant
+from kb.testing.reference import ReferenceDecision, greedy
+from kb.testing.scenes import pick_and_place
 from tests.conftest import REPO
 from tests.kb.scenarios import SCENES, VARIANTS, chain, instance
 

@@ -20,7 +20,7 @@ from perception.detections import Recording
 from perception.detectors import Stack
 from perception.detectors.hand_model import default_bundle_path
 from perception.detectors.objects import ObjectSegmenter, Profile
-from perception.pipeline import detect_video, perceive
+from perception.perceive import detect_video, perceive
 from perception.scenes import Scene, hand_sprite
 from perception.tracking import iou_matrix
 from perception.video import Video

@@ -9,7 +9,7 @@ from kb import KnowledgeBase, MediaError, Options, Reasoner, parse_chain
 from perception.detections import Detections, Frame, Recording
 from perception.events import debounce
 from perception.noise import LEVELS, degrade
-from perception.pipeline import detect_video, perceive
+from perception.perceive import detect_video, perceive
 from perception.scenes import Scene
 from perception.tracking import assign_ids, build_tracks
 from perception.video import Video, write_video

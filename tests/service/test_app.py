@@ -11,7 +11,7 @@ import threading
 import pytest
 from fastapi.testclient import TestClient
 
-from kb.scenes import pick_and_place
+from kb.testing.scenes import pick_and_place
 from service.app import create_app
 from service.settings import Settings
 from tests.conftest import REPO

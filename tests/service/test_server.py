@@ -15,7 +15,7 @@ import pytest
 import schemathesis
 from hypothesis import HealthCheck, given, settings
 
-from kb.scenes import pick_and_place
+from kb.testing.scenes import pick_and_place
 from tests.conftest import REPO
 
 

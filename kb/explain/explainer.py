@@ -6,13 +6,13 @@
       "proof_next": the same for `next` (step 1 of the look-ahead),
       "weak_constraints": the weak-constraint instances that hold in the answer, weights,
       "margin":     score of the decided instance minus the runner-up's (current, next),
-      "trace":      the saliency-guided trace T(u*) (kb.trace), "events": w_k,
+      "trace":      the saliency-guided trace T(u*) (kb.explain.trace), "events": w_k,
       "primitive_saliency": omega_u of the chosen instance and its alternatives,
       "idle":       for an idle `current`: the closest instance and what it lacked,
-      "text":       the template verbalisation (kb.verbalise),
+      "text":       the template verbalisation (kb.explain.verbalise),
     }
 
-Trees are cut from the rule instances that fired (kb.proof); their leaves are the
+Trees are cut from the rule instances that fired (kb.explain.proof); their leaves are the
 input facts, which carry the event index and the confidences exactly as the request
 gave them. Explaining does not change the decision: it adds a part to the decided
 Control and reproduces the same answer with its choices fixed.
@@ -28,11 +28,11 @@ import clingo
 from clingo import ast
 
 from kb.compile import Compiled, step_name
-from kb.proof import ProofProgram
+from kb.explain.proof import ProofProgram
+from kb.explain.supports import MAX_DEPTH, MAX_NODES, Support, Supports, TreeBuilder, collect
+from kb.explain.trace import TAU_SAL, Relations, entries, event_saliency, primitive_saliency
+from kb.explain.verbalise import decision_text, idle_text
 from kb.schema import EventChain, SymbolTable
-from kb.supports import MAX_DEPTH, MAX_NODES, Support, Supports, TreeBuilder, collect
-from kb.trace import TAU_SAL, Relations, entries, event_saliency, primitive_saliency
-from kb.verbalise import decision_text, idle_text
 from kb.vocabulary import IDLE, SSR_CONVERSE, SYMMETRIC_TYPES, value_from_asp, value_to_asp
 
 #: what the proofs explain: `current`, and `next` (step 1's choice, named apart: kb.compile)
@@ -47,7 +47,7 @@ class Proofs:
 
     compiled: Compiled
     static: Mapping[clingo.Symbol, list[Support]]
-    static_levels: Mapping[int, int]  # by kb.supports.key
+    static_levels: Mapping[int, int]  # by kb.explain.supports.key
     programs: dict[int, ProofProgram] = field(default_factory=dict, repr=False)
 
     @classmethod
@@ -73,7 +73,7 @@ class Proofs:
 
     def supports(self, ctl: clingo.Control, program: ProofProgram, chosen: Iterable[clingo.Symbol],
                  goals: dict[str, clingo.Symbol]) -> Supports:
-        """The rule instances behind ``goals`` in the decided answer of ``ctl`` (kb.proof)."""
+        """The rule instances behind ``goals`` in the decided answer of ``ctl`` (kb.explain.proof)."""
         keep = KEEP if len(goals) == 2 else KEEP + KEEP_IDLE
         return collect(program, ctl, chosen, goals.values(), keep)
 

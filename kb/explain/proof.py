@@ -19,13 +19,13 @@ its pools unfolded first:
 
 Explaining an answer grounds that program as part ``explain`` of the decided Control, seeded
 with ``__need`` for the atoms to explain, and solves it once more with the decided choices fixed
-(kb.supports.collect): body literals, negation and aggregates are evaluated by clingo itself
+(kb.explain.supports.collect): body literals, negation and aggregates are evaluated by clingo itself
 against the answer, and only rule instances whose body holds are reported, on demand from the
 goals down. ``__need`` spreads to the children, so the grounding touches the support of the
 goals only. Its cost is mostly gringo's preparation of the rewritten rules, the same for every
 decision: one rule per aggregate element, not per counted atom, keeps it down.
 
-kb.supports turns what the grounding reports into bounded, well-founded trees.
+kb.explain.supports turns what the grounding reports into bounded, well-founded trees.
 """
 
 from __future__ import annotations
@@ -67,7 +67,7 @@ class Source:
 def _display_path(filename: str) -> str:
     path = Path(filename)
     try:  # kb/rules/decide.lp for the bundled rules, the path as given otherwise
-        return path.resolve().relative_to(Path(__file__).resolve().parent.parent).as_posix()
+        return path.resolve().relative_to(Path(__file__).resolve().parents[2]).as_posix()
     except ValueError:
         return filename
 

@@ -1,4 +1,4 @@
-"""Supports and proof trees: what the rewritten rules of kb.proof reported, cut into trees.
+"""Supports and proof trees: what the rewritten rules of kb.explain.proof reported, cut into trees.
 
 Each atom is given the level of its well-founded support (inputs and facts 0; a rule
 instance one more than its highest positive child), and each atom is expanded by a support
@@ -18,7 +18,7 @@ from typing import Any, NamedTuple
 import clingo
 
 from kb.compile import displayed
-from kb.proof import COUNTED, FIRED, WEAK, ProofProgram, Signature, Source
+from kb.explain.proof import COUNTED, FIRED, WEAK, ProofProgram, Signature, Source
 
 _EMPTY = clingo.Tuple_([])
 MAX_DEPTH = 12
@@ -147,7 +147,7 @@ class TreeBuilder:
     supports: Mapping[clingo.Symbol, list[Support]]
     level: Mapping[int, int]  # by key(atom)
     leaf: Callable[[clingo.Symbol], dict[str, Any] | None]  # an input atom -> what the request said
-    #: supports of the atoms no request changes (kb.explain.Proofs.static): looked up second,
+    #: supports of the atoms no request changes (kb.explain.explainer.Proofs.static): looked up second,
     #: not merged into ``supports``, since merging two Symbol-keyed dicts compares keys in Python
     static: Mapping[clingo.Symbol, list[Support]] = field(default_factory=dict)
     max_depth: int = MAX_DEPTH
