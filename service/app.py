@@ -22,7 +22,7 @@ from kb.errors import ChainError, EsecError, PerceptionError, RuleError, SolveEr
 from kb.schema import EventChain
 from service.body import HTTPProblem
 from service.middleware import RequestContext
-from service.routes import health, infer, kb, sessions
+from service.routes import drafts, health, infer, kb, sessions, ui
 from service.settings import Settings
 from service.state import ServiceState
 
@@ -104,8 +104,9 @@ def create_app(settings: Settings | None = None) -> FastAPI:
                   description="Manipulation understanding over enriched Semantic Event Chains: video, detections or "
                               "esec/1 event chains in; current and next primitive, rollout, segments and "
                               "explanations out (CONTRACT section 3).")
-    for router in (infer.router, sessions.router, kb.router, health.router):
+    for router in (infer.router, sessions.router, kb.router, drafts.router, health.router):
         app.include_router(router)
+    ui.mount(app)
     _handlers(app)
 
     app.add_middleware(RequestContext)

@@ -1,0 +1,77 @@
+"""The rule editor's endpoints: read an installed rule file, what a domain's library holds
+(templates, priors, cues), and decide an input with draft rules without installing them.
+
+    GET  /v1/kb/files/rules/decide.lp            -> the file's text
+    GET  /v1/kb/domains/kitchen/library          -> templates, priors, cues, constants
+    POST /v1/kb/drafts/infer?explain=true        {"domain": "kitchen",
+                                                  "files": {"rules/decide.lp": "...", "mine.lp": "..."},
+                                                  "input": {esec/1 or detections}}
+
+In a draft, a key naming an installed file (relative to the KB root) replaces it; a bare name
+is added after the domain's files. Broken rules answer 422 with file:line:column diagnostics
+named as the client named the files.
+"""
+
+from __future__ import annotations
+
+import asyncio
+from typing import Annotated, Any
+
+from fastapi import APIRouter
+from fastapi import Path as PathParam
+from fastapi.responses import PlainTextResponse, Response
+from pydantic import BaseModel, ConfigDict, Field
+
+from kb import KnowledgeBase
+from kb.knowledge import available_domains
+from service.body import HTTPProblem
+from service.deps import Decision, State
+from service.drafts import decide_with_draft
+from service.routes.infer import respond, serialise
+
+router = APIRouter(prefix="/v1/kb", tags=["knowledge base"])
+NAME = r"^[a-z][a-z0-9_]{0,63}$"
+#: an installed file (rules/x.lp, domains/d/x.lp) or a new bare name
+KEY = r"^((rules|domains/[a-z][a-z0-9_]{0,63})/)?[a-z0-9_][a-z0-9_.-]{0,63}\.lp$"
+
+
+class Draft(BaseModel):
+    model_config = ConfigDict(extra="forbid")
+    domain: Annotated[str | None, Field(pattern=NAME, description="default: the input's")] = None
+    files: Annotated[dict[Annotated[str, Field(pattern=KEY)], Annotated[str, Field(max_length=1_000_000)]],
+                     Field(min_length=1, max_length=64)]
+    input: Annotated[dict[str, Any], Field(description="an esec/1 chain or detections")]
+
+
+@router.get("/files/{path:path}", summary="The text of an installed rule file", response_class=PlainTextResponse)
+async def read_file(path: str, state: State) -> PlainTextResponse:
+    root = state.root.resolve()
+    installed = {str(p.relative_to(root)) for p in root.glob("rules/*.lp")} | {
+        str(p.relative_to(root)) for p in root.glob("domains/*/*.lp")}
+    if path not in installed:  # also keeps any path outside the rule folders out
+        raise HTTPProblem(404, f"no rule file {path!r} (rules/*.lp or domains/<name>/*.lp)")
+    return PlainTextResponse((root / path).read_text())
+
+
+def _library(root, name: str) -> dict[str, Any]:
+    lib = KnowledgeBase.load(name, root).library
+    return {"domain": name, "constants": lib.constants, "templates": lib.templates,
+            "priors": [{"after": a, "primitive": b, "permille": w} for (a, b), w in sorted(lib.priors.items())],
+            "cues": {p: [{"slot": i, "affordance": f} for i, f in cues] for p, cues in sorted(lib.cues.items())},
+            "affordances": lib.category_affordances, "roles": {c: sorted(r) for c, r in lib.category_roles.items()}}
+
+
+@router.get("/domains/{name}/library", summary="A domain's templates, priors, cues, affordances and constants")
+async def library(name: Annotated[str, PathParam(pattern=NAME)], state: State) -> dict[str, Any]:
+    if name not in available_domains(state.root):
+        raise HTTPProblem(404, f"no domain {name!r}")
+    return await asyncio.to_thread(_library, state.root, name)
+
+
+@router.post("/drafts/infer", summary="Decide an input with draft rules, without installing them",
+             responses={422: {"description": "invalid input or rules (file:line:column)"}})
+async def infer_with_draft(body: Draft, state: State, decision: Decision) -> Response:
+    options = decision.as_dict(state.settings.solve_timeout)
+    answer, pool = await state.submit(decide_with_draft, str(state.root), body.domain, body.files, body.input,
+                                      options, kind="draft")
+    return respond(serialise(answer), pool.version)
