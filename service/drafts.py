@@ -19,7 +19,7 @@ from typing import Any
 
 from kb import KnowledgeBase, Options, Reasoner
 from kb.errors import Diagnostic, RuleError
-from kb.knowledge import domain_files
+from kb.knowledge import check_files, domain_files
 
 #: drafts kept compiled per worker (each holds a compiled KB: a few MB)
 KEPT = 2
@@ -49,6 +49,22 @@ def draft_files(root: Path, domain: str, files: dict[str, str], folder: Path) ->
         names[str(path)] = key
         order.append(path)
     return order, names
+
+
+def check_draft(root: Path, domain: str, files: dict[str, str]) -> list[Diagnostic]:
+    """Every finding (errors and warnings) for the draft's whole file list, named as the client
+    named the files."""
+    with tempfile.TemporaryDirectory(prefix="esec-lam-draft-") as tmp:
+        order, names = draft_files(root, domain, files, Path(tmp))
+        findings = check_files(order)
+        if not any(d.severity == "error" for d in findings):
+            try:
+                KnowledgeBase.from_files(domain, order).compiled  # noqa: B018
+            except RuleError as exc:
+                findings = exc.diagnostics
+            except RuntimeError as exc:  # clingo refused the program as a whole (e.g. a constant defined twice)
+                findings = [Diagnostic(str(order[-1]), 0, 0, f"clingo: {exc}")]
+        return _renamed(RuleError(findings), names, root).diagnostics
 
 
 def _renamed(exc: RuleError, names: dict[str, str], root: Path) -> RuleError:

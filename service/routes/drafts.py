@@ -3,6 +3,7 @@
 
     GET  /v1/kb/files/rules/decide.lp            -> the file's text
     GET  /v1/kb/domains/kitchen/library          -> templates, priors, cues, constants
+    POST /v1/kb/drafts/check                     {"domain": "kitchen", "files": {...}} -> diagnostics
     POST /v1/kb/drafts/infer?explain=true        {"domain": "kitchen",
                                                   "files": {"rules/decide.lp": "...", "mine.lp": "..."},
                                                   "input": {esec/1 or detections}}
@@ -26,7 +27,7 @@ from kb import KnowledgeBase
 from kb.knowledge import available_domains
 from service.body import HTTPProblem
 from service.deps import Decision, State
-from service.drafts import decide_with_draft
+from service.drafts import check_draft, decide_with_draft
 from service.routes.infer import respond, serialise
 
 router = APIRouter(prefix="/v1/kb", tags=["knowledge base"])
@@ -35,11 +36,20 @@ NAME = r"^[a-z][a-z0-9_]{0,63}$"
 KEY = r"^((rules|domains/[a-z][a-z0-9_]{0,63})/)?[a-z0-9_][a-z0-9_.-]{0,63}\.lp$"
 
 
+Files = Annotated[dict[Annotated[str, Field(pattern=KEY)], Annotated[str, Field(max_length=1_000_000)]],
+                  Field(min_length=1, max_length=64)]
+
+
+class DraftRules(BaseModel):
+    model_config = ConfigDict(extra="forbid")
+    domain: Annotated[str, Field(pattern=NAME)] = "kitchen"
+    files: Files
+
+
 class Draft(BaseModel):
     model_config = ConfigDict(extra="forbid")
     domain: Annotated[str | None, Field(pattern=NAME, description="default: the input's")] = None
-    files: Annotated[dict[Annotated[str, Field(pattern=KEY)], Annotated[str, Field(max_length=1_000_000)]],
-                     Field(min_length=1, max_length=64)]
+    files: Files
     input: Annotated[dict[str, Any], Field(description="an esec/1 chain or detections")]
 
 
@@ -66,6 +76,16 @@ async def library(name: Annotated[str, PathParam(pattern=NAME)], state: State) -
     if name not in available_domains(state.root):
         raise HTTPProblem(404, f"no domain {name!r}")
     return await asyncio.to_thread(_library, state.root, name)
+
+
+@router.post("/drafts/check", summary="Check draft rules (installed files replaced or added) without installing")
+async def check_draft_rules(body: DraftRules, state: State) -> dict[str, Any]:
+    if body.domain not in available_domains(state.root):
+        raise HTTPProblem(422, [{"loc": "domain", "msg": f"no domain {body.domain!r}"}])
+    findings = await asyncio.to_thread(check_draft, state.root, body.domain, body.files)
+    return {"ok": not any(d.severity == "error" for d in findings),
+            "diagnostics": [{"file": d.file, "line": d.line, "column": d.column, "severity": d.severity,
+                             "message": d.message} for d in findings]}
 
 
 @router.post("/drafts/infer", summary="Decide an input with draft rules, without installing them",

@@ -1,0 +1,334 @@
+"""The web inspector at /ui in a real browser: Debian's Chromium driven headless by Playwright,
+against a real uvicorn server on 127.0.0.1.
+
+Every page is watched for console errors, uncaught exceptions and requests to anything but the
+server. Screenshots of the main views go to test-output/ui/ (ESEC_LAM_TEST_OUTPUT moves it).
+Browser figures (load time, matrix draw time, proof opening) are printed; run with -s to see them.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import shutil
+import subprocess
+import sys
+import threading
+from pathlib import Path
+from urllib.parse import urlparse
+
+import httpx
+import pytest
+
+from kb.testing.scenes import pick_and_place
+from tests.conftest import REPO
+from tests.service.browser import CHROMIUM, start_server
+
+playwright = pytest.importorskip("playwright.sync_api", reason="playwright is not installed (the dev extra)")
+pytestmark = pytest.mark.skipif(not Path(CHROMIUM).exists(),
+                                reason=f"no browser at {CHROMIUM} (apt-get install chromium)")
+
+TOKEN = "ui-test-token"
+EXAMPLE = REPO / "kb" / "examples" / "pick_and_place.json"
+OUT = Path(os.environ.get("ESEC_LAM_TEST_OUTPUT", REPO / "test-output")) / "ui"
+
+
+@pytest.fixture(scope="module")
+def cli_answer():
+    """The CLI's answer for the bundled chain, computed while the server starts."""
+    result: dict = {}
+
+    def run():
+        done = subprocess.run([sys.executable, "-m", "service.cli", "infer", str(EXAMPLE), "--json"], cwd=REPO,
+                              capture_output=True, text=True, timeout=300, check=True)
+        result["answer"] = json.loads(done.stdout)
+
+    thread = threading.Thread(target=run)
+    thread.start()
+    yield lambda: (thread.join(), result["answer"])[1]
+    thread.join()
+
+
+@pytest.fixture(scope="module")
+def server(tmp_path_factory, cli_answer):
+    yield from start_server(tmp_path_factory.mktemp("ui-server"), {"ESEC_LAM_TOKEN": TOKEN})
+
+
+@pytest.fixture(scope="module")
+def browser():
+    OUT.mkdir(parents=True, exist_ok=True)
+    with playwright.sync_playwright() as p:
+        chromium = p.chromium.launch(executable_path=CHROMIUM, args=["--no-sandbox", "--disable-gpu"])
+        yield chromium
+        chromium.close()
+
+
+class Watched:
+    """A page and what it did wrong: console errors, exceptions, requests leaving the server."""
+
+    def __init__(self, page, origin: str):
+        self.page, self.problems = page, []
+        page.on("console", lambda m: m.type == "error" and self.problems.append(f"console: {m.text}"))
+        page.on("pageerror", lambda e: self.problems.append(f"exception: {e}"))
+
+        def request(r):
+            where = urlparse(r.url)
+            if where.scheme not in ("data", "blob") and f"{where.scheme}://{where.netloc}" != origin:
+                self.problems.append(f"request outside the server: {r.url}")
+        page.on("request", request)
+
+
+@pytest.fixture
+def page(browser, server):
+    context = browser.new_context(viewport={"width": 1280, "height": 800})
+    watched = Watched(context.new_page(), server)
+    watched.page.set_default_timeout(120_000)
+    yield watched.page
+    context.close()
+    assert watched.problems == []
+
+
+def shot(page, name: str, full: bool = True) -> None:
+    page.screenshot(path=str(OUT / f"{name}.png"), full_page=full)
+
+
+def run_example(page, server) -> None:
+    page.goto(f"{server}/ui")
+    page.get_by_test_id("upload").set_input_files(str(EXAMPLE))
+    page.get_by_role("button", name="Run").click()
+    page.get_by_test_id("segment").first.wait_for()
+    page.get_by_test_id("proof-node").first.wait_for()
+
+
+def test_ui_loads_within_300_ms(page, server):
+    times = []
+    for _ in range(3):
+        page.goto(f"{server}/ui", wait_until="load")
+        times.append(page.evaluate("() => { const n = performance.getEntriesByType('navigation')[0];"
+                                   " return n.loadEventEnd - n.startTime; }"))
+    times.sort()
+    print(f"\n/ui load (navigation start to load event), 3 runs: {', '.join(f'{t:.0f}' for t in times)} ms")
+    assert times[1] <= 300
+    assert page.get_by_role("tab", name="Inspect").get_attribute("aria-selected") == "true"
+
+
+def test_upload_gives_the_clis_segments_and_the_last_events_proof(page, server, cli_answer):
+    run_example(page, server)
+    expected = cli_answer()
+    segments = page.get_by_test_id("segment").all()
+    got = [(s.get_attribute("data-primitive"), int(s.get_attribute("data-from")), int(s.get_attribute("data-to")),
+            s.inner_text()) for s in segments]
+    assert got == [(s["primitive"], s["from_k"], s["to_k"], f"{s['primitive']}({', '.join(s['args'])})")
+                   for s in expected["segments"]]
+    decision = page.get_by_test_id("decision")
+    assert expected["current"]["primitive"] in decision.inner_text()
+    # the proof of the last event, the CLI's own tree: its root atom first, every node once expanded
+    proof = expected["explanation"]["proof"]
+    nodes = page.get_by_test_id("proof-node")
+    assert proof["atom"] in nodes.first.inner_text() and proof["rule"] in nodes.first.inner_text()
+    page.get_by_role("button", name="Expand all").click()
+
+    def count(n):
+        return 1 + sum(count(c) for c in n.get("children", []))
+    page.wait_for_function(f"() => document.querySelectorAll('[data-testid=proof-node]').length === {count(proof)}")
+    assert expected["explanation"]["text"] == page.locator("#explanation-text").inner_text()
+    shot(page, "inspect-chain")
+
+    # another event: click the first segment, its decision is asked for and shown
+    segments[0].click()
+    page.wait_for_function("() => document.querySelector('[data-testid=decision]').innerText.includes('at event 0')")
+    assert expected["segments"][0]["primitive"] in page.get_by_test_id("decision").inner_text()
+    nodes.first.wait_for()
+    assert nodes.first.inner_text().startswith(f"current({expected['segments'][0]['primitive']}")
+    # keyboard: the matrix takes arrow keys
+    page.get_by_test_id("matrix").focus()
+    page.keyboard.press("ArrowRight")
+    page.wait_for_function("() => document.querySelector('[data-testid=decision]').innerText.includes('at event 1')")
+    shot(page, "inspect-event-1")
+
+
+def test_detections_upload_draws_boxes_over_the_frames(page, server, tmp_path):
+    from perception.formats.detections_json import write_detections_json
+    from perception.scenes import Scene
+    path = tmp_path / "detections.json"
+    path.write_text(json.dumps(write_detections_json(Scene().recording())))
+    page.goto(f"{server}/ui")
+    page.get_by_test_id("upload").set_input_files(str(path))
+    page.get_by_role("button", name="Run").click()
+    page.get_by_test_id("segment").first.wait_for()
+    # the overlay is the uploaded frames: boxes drawn means coloured pixels beyond the background
+    painted = page.evaluate("""() => { const c = document.getElementById('overlay');
+        const d = c.getContext('2d').getImageData(0, 0, c.width, c.height).data; let n = 0;
+        for (let i = 0; i < d.length; i += 4) if (d[i] > 120 || d[i + 1] > 120 || d[i + 2] > 120) n++; return n; }""")
+    assert painted > 500
+    assert "Detections as uploaded" in page.locator("#player-note").inner_text()
+    shot(page, "inspect-detections")
+
+
+def test_a_broken_rule_gets_file_line_column_diagnostics(page, server):
+    page.goto(f"{server}/ui")
+    page.get_by_role("tab", name="Rules").click()
+    page.get_by_label("New file").fill("broken.lp")
+    page.get_by_role("button", name="Add").click()
+    editor = page.get_by_test_id("rule-editor")
+    editor.fill("ok(1).\nfoo(X) :- bar(X.\n")
+    page.get_by_test_id("check-rules").click()
+    first = page.get_by_test_id("diagnostics").locator("li").first
+    first.wait_for()
+    assert first.inner_text().startswith("broken.lp:2:")
+    assert page.locator("#rules-gutter b").inner_text() == "2"
+    # an installed file edited: checked as a draft that replaces it
+    page.get_by_label("File", exact=True).select_option("rules/templates.lp")
+    page.wait_for_function("() => document.getElementById('rule-editor').value.includes('template(')")
+    editor.press("Control+End")
+    editor.type("\ntemplate(grasp \"x\").")
+    page.get_by_test_id("check-rules").click()
+    page.wait_for_function("() => [...document.querySelectorAll('[data-testid=diagnostics] li')]"
+                           ".some(li => li.innerText.startsWith('rules/templates.lp:'))")
+    shot(page, "rules-diagnostics")
+
+
+def test_decide_with_edited_rules_without_installing(page, server):
+    run_example(page, server)
+    page.get_by_role("tab", name="Rules").click()
+    page.get_by_label("File", exact=True).select_option("rules/templates.lp")
+    page.wait_for_function("() => document.getElementById('rule-editor').value.includes('template(')")
+    text = page.get_by_test_id("rule-editor").input_value()
+    assert "withdraws from {a2}" in text
+    page.get_by_test_id("rule-editor").fill(text.replace("withdraws from {a2}", "backs away from {a2}"))
+    page.get_by_test_id("decide-with-rules").click()
+    page.locator("#draft-text").wait_for()
+    assert "backs away from cup" in page.locator("#draft-text").inner_text()
+    assert "0 of 7 events decided differently" in page.locator("#rules-diff").inner_text()
+    shot(page, "rules-decided-with-draft")
+    # installed rules unchanged: the page's own answer still says "withdraws"
+    page.get_by_role("tab", name="Inspect").click()
+    assert "withdraws from cup" in page.locator("#explanation-text").inner_text()
+
+
+def test_installing_needs_the_token(expected_errors, server):
+    page = expected_errors
+    page.goto(f"{server}/ui")
+    page.get_by_role("tab", name="Rules").click()
+    page.get_by_label("Install as domain").fill("mine")
+    page.get_by_label("Token").fill("not-the-token")
+    page.get_by_role("button", name="Install").click()
+    page.wait_for_function("() => document.getElementById('install-status').innerText.startsWith('401')")
+    assert not (REPO / "kb" / "domains" / "mine").exists()
+
+
+@pytest.fixture
+def expected_errors(browser, server):
+    """A watched page for a test that provokes a refusal on purpose: the browser logs the 401 as a
+    console error, which is then expected."""
+    context = browser.new_context(viewport={"width": 1280, "height": 800})
+    watched = Watched(context.new_page(), server)
+    watched.page.set_default_timeout(120_000)
+    yield watched.page
+    context.close()
+    assert [p for p in watched.problems if "status of 401" not in p] == []
+
+
+def test_a_live_session_shows_decisions_as_events_arrive(page, server):
+    chain = json.loads(EXAMPLE.read_text())
+    sid = httpx.post(f"{server}/v1/sessions", json={"domain": "kitchen"}, timeout=30).json()["id"]
+    page.goto(f"{server}/ui#session={sid}")
+    rows = page.locator("#live-events tbody tr")
+    for i, event in enumerate(chain["events"][:3]):
+        body = {"objects": chain["objects"], "events": [event]} if i == 0 else {"events": [event]}
+        answer = httpx.post(f"{server}/v1/sessions/{sid}/events", json=body, timeout=60).json()
+        page.wait_for_function(f"() => document.querySelectorAll('#live-events tbody tr').length === {i + 1}")
+        assert rows.first.locator("td").nth(1).inner_text().startswith(answer["current"]["primitive"])
+    assert [s.inner_text() for s in page.get_by_test_id("live-segment").all()] == [
+        f"{s['primitive']}({', '.join(s['args'])})" for s in answer["segments"]]
+    shot(page, "live-session")
+
+
+def test_a_40_object_100_event_matrix_draws_within_200_ms(page, server):
+    page.goto(f"{server}/ui")
+    chain = pick_and_place(40, 100)
+    figures = page.evaluate("""(chain) => {
+        document.getElementById('inspect').hidden = false;
+        const m = window.esecMatrix, t0 = performance.now();
+        m.setChain(chain);
+        const first = performance.now() - t0, scroller = document.getElementById('matrix-scroll'), frames = [];
+        for (let i = 1; i <= 30; i++) {
+            scroller.scrollTop = i * 400; scroller.scrollLeft = (i % 5) * 60; frames.push(m.draw());
+        }
+        frames.sort((a, b) => a - b);
+        return {first, median: frames[15], worst: frames[29], rows: m.model.rows, events: m.model.events};
+    }""", chain)
+    print(f"\nmatrix 40 objects x 100 events ({figures['rows']} rows): model and first draw {figures['first']:.1f} ms, "
+          f"scrolled redraw median {figures['median']:.1f} ms, worst {figures['worst']:.1f} ms")
+    assert figures["rows"] == 40 * 39 // 2 * 3 and figures["events"] == 100
+    assert figures["first"] <= 200 and figures["worst"] <= 50
+    page.evaluate("() => { document.getElementById('matrix-scroll').scrollTop = 0; window.esecMatrix.draw(); }")
+    page.get_by_test_id("matrix").screenshot(path=str(OUT / "matrix-40x100.png"))
+
+
+def test_a_250_node_proof_opens_without_freezing(page, server):
+    page.goto(f"{server}/ui")
+    figures = page.evaluate("""async () => {
+        const { drawProof, expandAll } = await import('/ui/proof.js');
+        let made = 0;
+        const node = (depth) => {   // a tree of 250 nodes, 3 children each, leaves are inputs
+            const n = { atom: `holds(${made++},contact,hand,cup,t,900)`, rule: 'kb/rules/state.lp:22',
+                        text: 'holds(S, Ty, A, B, V, W) :- rel(S, Ty, A, B, V, W), W > 0, V != unk.', children: [] };
+            if (depth < 5) for (let i = 0; i < 3 && made < 250; i++) n.children.push(node(depth + 1));
+            if (!n.children.length) { n.input = { k: 3, confidence: 0.9 }; delete n.rule; delete n.text; }
+            return n;
+        };
+        const tree = node(0);
+        document.getElementById('inspect').hidden = false;
+        const el = document.getElementById('proof');
+        let worst = 0, last = performance.now(), running = true;
+        const beat = () => {
+            const t = performance.now(); worst = Math.max(worst, t - last); last = t;
+            if (running) requestAnimationFrame(beat);
+        };
+        requestAnimationFrame(beat);
+        const t0 = performance.now(); drawProof(el, tree); const open = performance.now() - t0;
+        const t1 = performance.now(); await expandAll(el); const all = performance.now() - t1;
+        running = false;
+        return { made, open, all, worst, nodes: el.querySelectorAll('[data-testid=proof-node]').length };
+    }""")
+    print(f"\nproof of {figures['made']} nodes: opened in {figures['open']:.1f} ms, "
+          f"all expanded in {figures['all']:.1f} ms, "
+          f"longest gap between frames {figures['worst']:.1f} ms")
+    assert figures["made"] == 250 and figures["nodes"] == 250
+    assert figures["open"] <= 100 and figures["worst"] <= 200
+
+
+def test_usable_on_a_phone(browser, server):
+    context = browser.new_context(viewport={"width": 390, "height": 844}, device_scale_factor=2, is_mobile=True)
+    page = context.new_page()
+    run_example(page, server)
+    overflow = page.evaluate("() => document.documentElement.scrollWidth - window.innerWidth")
+    assert overflow <= 1
+    shot(page, "phone-inspect")
+    page.get_by_role("tab", name="Knowledge base").click()
+    page.locator("#kb-primitives table").wait_for()
+    shot(page, "phone-kb", full=False)
+    context.close()
+
+
+def test_the_knowledge_base_browser(page, server):
+    page.goto(f"{server}/ui")
+    page.get_by_role("tab", name="Knowledge base").click()
+    table = page.locator("#kb-primitives table")
+    table.wait_for()
+    described = httpx.get(f"{server}/v1/kb", timeout=60).json()["domains"]["kitchen"]
+    assert table.locator("tbody tr").count() == len(described["primitives"])
+    assert "the {r1} {a1} grasps {a2}" in table.inner_text()
+    assert page.locator("#kb-files li").count() == len(described["files"])
+    shot(page, "kb-browser")
+    # a rule file opens in the editor
+    page.locator("#kb-files button", has_text="rules/decide.lp").click()
+    page.wait_for_function("() => document.getElementById('rule-editor').value.includes('current(')")
+
+
+def test_ci_installs_the_browser_like_the_readme():
+    ci = (REPO / ".ci" / "run").read_text().splitlines()[-1]
+    readme = (REPO / "README.md").read_text()
+    assert ci in readme and "apt-get install -y chromium" in ci
+    assert shutil.which("chromium") or not Path(CHROMIUM).exists()
