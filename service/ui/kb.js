@@ -48,6 +48,7 @@ export function initKb(state) {
   select.addEventListener('change', show);
   state.kbListeners.push(() => {
     select.replaceChildren(...Object.keys(state.kb.domains).map((d) => new Option(d, d)));
+    if (state.kb.domains.kitchen) select.value = 'kitchen';
     show();
   });
 }

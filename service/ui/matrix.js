@@ -109,6 +109,7 @@ export class Matrix {
     this.#colours();
     this.spacer.style.width = `${LABEL_W + this.model.events * CELL_W}px`;
     this.spacer.style.height = `${HEAD_H + this.model.rows * CELL_H}px`;
+    this.scroller.style.height = `${Math.min(340, HEAD_H + this.model.rows * CELL_H + 16)}px`;
     this.trace = [];
     this.selected = Math.min(this.selected, this.model.events - 1);
     return this.draw();

@@ -65,14 +65,16 @@ export function drawProof(element, proof, { open = 2, onRule = () => {} } = {}) 
   return countNodes(proof);
 }
 
-// open every node (children made on the way down), in slices so the page stays responsive
+// open every node (children made on the way down) in slices of about 8 ms, so that the page
+// keeps drawing frames while a large tree opens
 export async function expandAll(element) {
+  let start = performance.now();
   for (;;) {
     const closed = [...element.querySelectorAll('details:not([open])')];
     if (!closed.length) return;
-    for (let i = 0; i < closed.length; i += 50) {
-      for (const d of closed.slice(i, i + 50)) { d.open = true; MAKE.get(d)?.(); }
-      await new Promise(requestAnimationFrame);
+    for (const d of closed) {
+      d.open = true; MAKE.get(d)?.();
+      if (performance.now() - start > 8) { await new Promise(requestAnimationFrame); start = performance.now(); }
     }
   }
 }

@@ -184,6 +184,7 @@ export function initRules(state) {
 
   state.kbListeners.push(() => {
     domainSelect.replaceChildren(...Object.keys(state.kb.domains).map((d) => new Option(d, d)));
+    if (state.kb.domains.kitchen) domainSelect.value = 'kitchen';
     $('install-name').value = domainSelect.value;
     fileOptions();
   });
