@@ -30,4 +30,8 @@ def mount(app: FastAPI) -> None:
     async def example_video() -> FileResponse:
         return FileResponse(example_clip(), media_type="video/mp4")
 
+    @app.get("/ui/examples/clip.profile.json", include_in_schema=False)
+    async def example_profile() -> FileResponse:  # the colour profile the clip ships with
+        return FileResponse(example_clip().with_suffix(".profile.json"), media_type="application/json")
+
     app.mount("/ui/", StaticFiles(directory=PAGES, html=True), name="ui")

@@ -39,7 +39,7 @@ export const query = (options) => {
 export const infer = (document, options) => request('POST', `/v1/infer${query(options)}`, { json: document });
 
 // A file upload (video, zip) with progress: fetch cannot report upload progress, XMLHttpRequest can.
-export function upload(file, options, onProgress) {
+export function upload(file, options, onProgress, fields = {}) {
   return new Promise((resolve, reject) => {
     const xhr = new XMLHttpRequest();
     xhr.open('POST', `/v1/infer${query(options)}`);
@@ -54,6 +54,7 @@ export function upload(file, options, onProgress) {
     };
     const form = new FormData();
     form.append('file', file, file.name);
+    for (const [name, value] of Object.entries(fields)) form.append(name, value);
     xhr.send(form);
   });
 }

@@ -83,13 +83,14 @@ async function run() {
       status(`Deciding ${input.name}…`);
       result = await api.infer(input.document, options());
     } else {
+      status(`Sending ${input.name} (${(input.file.size / 1e6).toFixed(1)} MB)…`);
       row.hidden = false; bar.value = 0;
       timer = setInterval(() => { $('progress-time').textContent = `${((performance.now() - started) / 1000).toFixed(0)} s`; }, 250);
       result = await api.upload(input.file, { ...options(), fps: $('opt-fps').value || undefined }, (phase, fraction) => {
         if (phase === 'upload') { $('progress-label').textContent = 'Uploading'; if (fraction !== null) bar.value = 100 * fraction; } else {
           $('progress-label').textContent = 'Perceiving and deciding (the service reports no finer progress)'; bar.removeAttribute('value');
         }
-      });
+      }, input.profile ? { profile: input.profile } : {});
     }
     show(result.body, result.version);
     status(`${input.name}: ${state.chain.events.length} events, ${result.body.segments.length} segments, in ${((performance.now() - started) / 1000).toFixed(1)} s.`);
@@ -140,7 +141,7 @@ async function selectEvent(col) {
     $('decision-body').textContent = `Deciding event ${k}…`;
     // the decision at k depends on the states at k and k-1 only: the chain up to k decides it
     try {
-      answer = (await api.infer({ ...state.chain, events: state.chain.events.slice(0, col + 1) }, { ...options(), domain: undefined })).body;
+      answer = (await api.infer({ ...state.chain, events: state.chain.events.slice(0, col + 1) }, options())).body;
     } catch (e) { if (mine === asked) $('decision-body').textContent = e.message; return; }
     state.decisions.set(col, answer);
     if (mine !== asked) return;
@@ -171,7 +172,9 @@ async function example(kind) {
       state.input = { kind: 'chain', document, name: 'the bundled chain (kb/examples/pick_and_place.json)' };
     } else {
       const blob = await (await fetch('examples/clip.mp4')).blob();
-      state.input = { kind: 'video', file: new File([blob], 'pick_and_place.mp4', { type: 'video/mp4' }), name: 'the bundled clip (perception/examples/pick_and_place.mp4)' };
+      const profile = await (await fetch('examples/clip.profile.json')).text();   // its objects' colours
+      state.input = { kind: 'video', file: new File([blob], 'pick_and_place.mp4', { type: 'video/mp4' }), profile,
+                      name: 'the bundled clip (perception/examples/pick_and_place.mp4, with its colour profile)' };
     }
     $('run').disabled = false;
     await run();

@@ -24,6 +24,11 @@ export class Player {
     video.addEventListener('seeked', () => this.#fromVideo());
     video.addEventListener('loadedmetadata', () => { this.#size(video.videoWidth, video.videoHeight); this.#fromVideo(); });
     video.addEventListener('ended', () => { this.play.textContent = 'Play'; });
+    video.addEventListener('error', () => {   // a codec this browser lacks: the events without the picture
+      if (this.kind !== 'video') return;
+      this.load({ kind: 'chain' }, this.chain, this.labelOf);
+      this.note.textContent = `This browser cannot play the video (${video.error?.message || 'unsupported codec'}); ` + this.note.textContent;
+    });
   }
 
   // source: {kind: 'video', url} | {kind: 'detections', document} | {kind: 'chain'}; chain: esec/1
@@ -32,6 +37,7 @@ export class Player {
     this.kind = source.kind; this.chain = chain; this.labelOf = labelOf || (() => '');
     this.events = chain.events || [];
     this.video.hidden = source.kind !== 'video';
+    if (source.kind !== 'video') this.video.removeAttribute('src');
     if (source.kind === 'video') {
       this.video.src = source.url;
       this.fps = chain.fps || 30;

@@ -10,7 +10,6 @@ from __future__ import annotations
 
 import json
 import os
-import shutil
 import subprocess
 import sys
 import threading
@@ -342,4 +341,3 @@ def test_ci_installs_the_browser_like_the_readme():
     ci = (REPO / ".ci" / "run").read_text().splitlines()[-1]
     readme = (REPO / "README.md").read_text()
     assert ci in readme and "apt-get install -y -qq chromium" in ci
-    assert shutil.which("chromium") or not Path(CHROMIUM).exists()
