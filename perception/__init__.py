@@ -1,4 +1,7 @@
-"""Perception: video and detections to the weighted ``esec/1`` event chain.
+"""Perception: video or detections to the weighted ``esec/1`` event chain (paper, section 3).
 
-Not implemented yet (issue 4). It may use kb's vocabulary and schema only.
+Detections (`detectors/`, or replayed from `formats/`) -> tracks (`tracking`, `tracks`) ->
+confidence-aware pairwise relations (`relations`) -> the event chain (`events`), composed by
+`perceive`; every threshold is in `config.PerceptionConfig`. It may use kb's vocabulary, schema
+and errors only.
 """

@@ -18,9 +18,17 @@ class PerceptionConfig:
     #: below this detection score an object is not observed at that frame (relations UNK)
     min_score: float = 0.3
 
+    # ---- support: the paper's g, how far a measurement lies past the threshold of its value -----
+    #: g ranges over [least_support, 1]: least_support exactly at a threshold (and where the measure
+    #: of a value is missing), 1 once the measurement is a full threshold-width past it
+    least_support: float = 0.5
+
     # ---- contact -------------------------------------------------------------------------
-    #: boxes (or masks) closer than this gap touch: T; the confidence falls to 0.5 at the gap
+    #: boxes (or masks) closer than this gap touch: T; the support falls to least_support at the gap
     contact_gap: float = 0.05
+    #: the support of contact decided by masks, touching or not: masks are strong evidence either way,
+    #: but carry no distance to grade it by
+    mask_support: float = 0.9
 
     # ---- static spatial relations (paper, section 3.4; priority inside > on > above/below > around)
     #: inside: the share of i's area (mask, else box) within j's, and j at least this much larger
@@ -38,12 +46,21 @@ class PerceptionConfig:
     #: a box covering this share of the image is a surface: overlap with it says nothing, so an
     #: object on it is one whose lower edge lies within it and that no hand carries (see relations.py)
     surface_area: float = 0.2
+    #: the support of contact N (and of the SSR that follows) for an object whose lower edge lies
+    #: outside a surface's box: clear from the boxes, but not graded by a distance
+    off_surface_support: float = 0.75
+    #: the support of a hand above a surface (and the surface below it): its box over the surface's
+    #: region says it is over it, not how high (boxes cannot tell a hand on a table)
+    hand_over_support: float = 0.8
 
     # ---- dynamic spatial relations ----------------------------------------------------------------
     #: window over which distance trends and speeds are measured
     window: float = 0.25
-    #: an object moves above this speed and rests again below half of it (hysteresis)
+    #: an object moves above this speed and rests again below rest_share of it (hysteresis); the
+    #: support of resting on a surface grows as the speed falls below move_speed, that of being
+    #: carried as it rises above rest_share of it
     move_speed: float = 0.6
+    rest_share: float = 0.5
     #: the pair's distance changes at least this fast to be getting close / moving apart
     approach_speed: float = 0.4
     #: two moving objects move together while their relative speed stays below this
@@ -73,9 +90,14 @@ class PerceptionConfig:
             value = getattr(self, f.name)
             if not value >= 0:
                 raise ValueError(f"PerceptionConfig.{f.name} must be >= 0, got {value!r}")
-        for name in ("min_score", "inside_share", "on_overlap", "surface_area", "match_iou", "tau_event"):
+        for name in ("min_score", "least_support", "mask_support", "inside_share", "on_overlap", "surface_area",
+                     "off_surface_support", "hand_over_support", "rest_share", "match_iou", "tau_event"):
             if getattr(self, name) > 1:
                 raise ValueError(f"PerceptionConfig.{name} is a share in [0, 1], got {getattr(self, name)!r}")
+        for name in ("mask_support", "off_surface_support", "hand_over_support"):
+            if getattr(self, name) < self.least_support:
+                raise ValueError(f"PerceptionConfig.{name} is a support in [least_support, 1], got "
+                                 f"{getattr(self, name)!r} below {self.least_support!r}")
 
     def frames(self, seconds: float, fps: float) -> int:
         """A duration in frames at ``fps`` (at least one)."""

@@ -5,9 +5,10 @@ All three relations are computed on (T, M, M) arrays at once: pair quantities br
 hysteresis of "moving", vectorised over tracks. A value is an index into
 ``kb.vocabulary.RELATION_VALUES[type]`` (the last, UNK, where either object is not observed).
 
-Confidence (the paper's p^theta): min(s_i, s_j) * g, with g in [0.5, 1] the geometric or
-motion support of the chosen value: 0.5 exactly at the threshold that separates it from its
-neighbour, 1 once the measurement is a full threshold-width past it.
+Confidence (the paper's p^theta): min(s_i, s_j) * g, with g in [least_support, 1] (0.5) the
+geometric or motion support of the chosen value: least_support exactly at the threshold that
+separates it from its neighbour, 1 once the measurement is a full threshold-width past it.
+Every threshold and fixed support is a field of `PerceptionConfig`.
 
 Contact: boxes (or masks, where both have one) within `contact_gap` of each other touch.
 SSR, in the paper's priority inside > on > above/below > around, `none` where nothing holds:
@@ -30,6 +31,11 @@ DSR over a window of `window` seconds, from the signed change of the centroids' 
   halting_together       touching and at rest relative to each other, within halt_time after
                          approaching or moving together, and as long as that lasts;
   stable                 otherwise.
+
+`extract` composes the steps, each a function of what the ones before it measured:
+`geometry` (boxes and masks, per object and per pair), `motion` (speeds, moving),
+`surfaces` (pairs with a support surface), `contact`, `ssr`, `dsr`. Another source of
+evidence (depth, say) enters by replacing or refining one step's arrays, not by editing the others.
 """
 
 from __future__ import annotations
@@ -62,9 +68,19 @@ class Relations:
         return getattr(self, kind), getattr(self, f"{kind}_conf")
 
 
-def _support(margin: np.ndarray, band: np.ndarray | float) -> np.ndarray:
-    """g in [0.5, 1]: 0.5 at the threshold, 1 a full band past it."""
-    return 0.5 + 0.5 * np.clip(margin / np.maximum(band, 1e-9), 0.0, 1.0)
+def _support(margin: np.ndarray, band: np.ndarray | float, floor: float) -> np.ndarray:
+    """g in [floor, 1]: floor at the threshold, 1 a full band past it."""
+    return floor + (1 - floor) * np.clip(margin / np.maximum(band, 1e-9), 0.0, 1.0)
+
+
+def pair(a: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(T, M) -> the (T, M, 1) row and (T, 1, M) column views: i's and j's value for pair (i, j)."""
+    return a[:, :, None], a[:, None, :]
+
+
+def _swap(a: np.ndarray) -> np.ndarray:
+    """The pair (j, i)'s value at (i, j)."""
+    return np.swapaxes(a, 1, 2)
 
 
 def _lagged(a: np.ndarray, lag: int) -> np.ndarray:
@@ -75,11 +91,11 @@ def _lagged(a: np.ndarray, lag: int) -> np.ndarray:
     return out
 
 
-def _moving(speed: np.ndarray, threshold: float) -> np.ndarray:
-    """(T, M) moving with hysteresis: starts above threshold, stops below half of it."""
+def _moving(speed: np.ndarray, threshold: float, rest_share: float) -> np.ndarray:
+    """(T, M) moving with hysteresis: starts above threshold, stops below rest_share of it."""
     moving = np.zeros(speed.shape, bool)
     state = np.zeros(speed.shape[1], bool)
-    fast, slow = speed >= threshold, ~(speed >= threshold / 2)  # NaN speed: not fast, slow
+    fast, slow = speed >= threshold, ~(speed >= threshold * rest_share)  # NaN speed: not fast, slow
     for t in range(len(speed)):
         state = fast[t] | (state & ~slow[t])
         moving[t] = state
@@ -106,141 +122,219 @@ def halting(rest: np.ndarray, recent: np.ndarray) -> np.ndarray:
     return out
 
 
-def extract(tracks: Tracks, config: PerceptionConfig = DEFAULT_CONFIG) -> Relations:
-    """Contact, SSR and DSR with confidences for every ordered pair of tracks at every frame."""
-    cfg = config
-    xyxy = tracks.xyxy
-    x1, y1, x2, y2 = (xyxy[..., i] for i in range(4))
+@dataclass(frozen=True)
+class Geometry:
+    """What the relations read of the boxes and masks: (T, M) per object, (T, M, M) per ordered pair."""
+
+    y1: np.ndarray           # (T, M) box top
+    y2: np.ndarray           # (T, M) box bottom
+    h: np.ndarray            # (T, M) box height
+    area: np.ndarray         # (T, M) box area
+    size: np.ndarray         # (T, M) sqrt(area): the unit of lengths and speeds
+    cx: np.ndarray           # (T, M) box centre
+    cy: np.ndarray
+    hand: np.ndarray         # (T, M) the object is a hand
+    surface: np.ndarray      # (T, M) the box covers surface_area of the frame
+    both: np.ndarray         # (T, M, M) both observed with at least min_score
+    valid: np.ndarray        # (T, M, M) both observed and i != j: where a relation is not UNK
+    score: np.ndarray        # (T, M, M) min(s_i, s_j, 1)
+    ref: np.ndarray          # (T, M, M) the smaller size of the two
+    gap: np.ndarray          # (T, M, M) the boxes' gap in ref (0 where they overlap)
+    share_in: np.ndarray     # (T, M, M) the share of i inside j (masks where they decide, else boxes)
+    columns: np.ndarray      # (T, M, M) horizontal overlap, as a share of the narrower box
+    masked: np.ndarray       # (T, M, M) both have masks and neither is a surface: the masks decide
+    mask_touch: np.ndarray   # (T, M, M) the masks touch (False where they do not decide)
+
+
+def geometry(tracks: Tracks, cfg: PerceptionConfig) -> Geometry:
+    x1, y1, x2, y2 = (tracks.xyxy[..., i] for i in range(4))
     w, h = x2 - x1, y2 - y1
     area = w * h
-    size = np.sqrt(np.maximum(area, 1e-6))
-    cx, cy = (x1 + x2) / 2, (y1 + y2) / 2
     seen = tracks.observed & (tracks.score >= cfg.min_score)
     both = seen[:, :, None] & seen[:, None, :]
     m = len(tracks.ids)
-    off_diagonal = ~np.eye(m, dtype=bool)[None]
-    s = np.minimum(np.minimum(tracks.score[:, :, None], tracks.score[:, None, :]), 1.0)
-
-    def pair(a):
-        return a[:, :, None], a[:, None, :]
+    score = np.minimum(np.minimum(tracks.score[:, :, None], tracks.score[:, None, :]), 1.0)
 
     (ax1, bx1), (ay1, by1), (ax2, bx2), (ay2, by2) = pair(x1), pair(y1), pair(x2), pair(y2)
-    (aw, bw), (ah, bh), (aa, ba), (asz, bsz) = pair(w), pair(h), pair(area), pair(size)
-    ref = np.minimum(asz, bsz)
+    size = np.sqrt(np.maximum(area, 1e-6))
+    ref = np.minimum(*pair(size))
     gap = np.hypot(np.maximum(0, np.maximum(ax1, bx1) - np.minimum(ax2, bx2)),
                    np.maximum(0, np.maximum(ay1, by1) - np.minimum(ay2, by2))) / ref
     iw = np.maximum(0, np.minimum(ax2, bx2) - np.maximum(ax1, bx1))
     ih = np.maximum(0, np.minimum(ay2, by2) - np.maximum(ay1, by1))
-    share_in = iw * ih / np.maximum(aa, 1e-6)                # share of i's box inside j's
-    columns = iw / np.maximum(np.minimum(aw, bw), 1e-6)      # horizontal overlap, of the narrower
+    share_in = iw * ih / np.maximum(pair(area)[0], 1e-6)        # share of i's box inside j's
+    columns = iw / np.maximum(np.minimum(*pair(w)), 1e-6)      # horizontal overlap, of the narrower
 
-    surface = area >= cfg.surface_area * tracks.width * tracks.height   # (T, M)
+    surface = area >= cfg.surface_area * tracks.width * tracks.height
     hand = np.broadcast_to(tracks.is_hand[None, :], seen.shape)
-    a_surface, b_surface = pair(surface)
-    a_hand, b_hand = pair(hand)
-
     # where both objects have masks, the masks decide touching and containment; not with a
     # surface, whose mask has a hole wherever something is in front of it (so it always touches)
     if tracks.mask_inside is not None:
-        have = ~np.isnan(tracks.mask_inside) & ~a_surface & ~b_surface
-        share_in = np.where(have, tracks.mask_inside, share_in)
-        touching_mask = np.where(have, tracks.mask_touch > 0, False)
+        a_surface, b_surface = pair(surface)
+        masked = ~np.isnan(tracks.mask_inside) & ~a_surface & ~b_surface
+        share_in = np.where(masked, tracks.mask_inside, share_in)
+        mask_touch = np.where(masked, tracks.mask_touch > 0, False)
     else:
-        have = touching_mask = np.zeros_like(both)
+        masked = mask_touch = np.zeros_like(both)
+    return Geometry(y1, y2, h, area, size, (x1 + x2) / 2, (y1 + y2) / 2, hand, surface, both,
+                    both & ~np.eye(m, dtype=bool)[None], score, ref, gap, share_in, columns, masked, mask_touch)
 
-    # ---- motion ------------------------------------------------------------------------------
-    fps = tracks.fps
-    lag = cfg.frames(cfg.window, fps)
-    dt = lag / fps
-    dx, dy = cx - _lagged(cx, lag), cy - _lagged(cy, lag)
-    speed = np.hypot(dx, dy) / dt / size                    # own sizes per second; NaN at the start
-    moving = _moving(speed, cfg.move_speed)
-    (amove, bmove) = pair(moving)
 
-    # ---- contact -------------------------------------------------------------------------------
-    boxes_touch = gap <= cfg.contact_gap
-    touch = np.where(have, touching_mask, boxes_touch)
-    contact_g = np.where(touch, _support(cfg.contact_gap - gap, cfg.contact_gap),
-                         _support(gap - cfg.contact_gap, cfg.contact_gap))
-    contact_g = np.where(have, 0.9, contact_g)  # masks that (do not) touch: strong evidence either way
-    # surfaces: resting = lower edge within the surface's box, and not carried by a hand
+@dataclass(frozen=True)
+class Motion:
+    """Each object's displacement and speed over the window, and whether it moves (hysteresis)."""
+
+    lag: int                 # the window in frames
+    dt: float                # the window in seconds
+    dx: np.ndarray           # (T, M) displacement over the window; NaN in the first window
+    dy: np.ndarray
+    speed: np.ndarray        # (T, M) own sizes per second; NaN in the first window
+    moving: np.ndarray       # (T, M) bool
+
+
+def motion(tracks: Tracks, geo: Geometry, cfg: PerceptionConfig) -> Motion:
+    lag = cfg.frames(cfg.window, tracks.fps)
+    dt = lag / tracks.fps
+    dx, dy = geo.cx - _lagged(geo.cx, lag), geo.cy - _lagged(geo.cy, lag)
+    speed = np.hypot(dx, dy) / dt / geo.size
+    return Motion(lag, dt, dx, dy, speed, _moving(speed, cfg.move_speed, cfg.rest_share))
+
+
+def touching(geo: Geometry, cfg: PerceptionConfig) -> tuple[np.ndarray, np.ndarray]:
+    """(T, M, M) whether the pair touches by boxes or masks, and its support, before surfaces."""
+    touch = np.where(geo.masked, geo.mask_touch, geo.gap <= cfg.contact_gap)
+    g = np.where(touch, _support(cfg.contact_gap - geo.gap, cfg.contact_gap, cfg.least_support),
+                 _support(geo.gap - cfg.contact_gap, cfg.contact_gap, cfg.least_support))
+    return touch, np.where(geo.masked, cfg.mask_support, g)
+
+
+@dataclass(frozen=True)
+class Surfaces:
+    """The pairs of an object and a large support surface, decided apart (see the module docstring)."""
+
+    on: np.ndarray           # (T, M, M) i an object (not a hand) and j a surface, masks not deciding
+    under: np.ndarray        # (T, M, M) the mirror: i the surface, j the object
+    hand_over: np.ndarray    # (T, M, M) i a hand and j a surface
+    resting: np.ndarray      # (T, M, M) i's lower edge within j's box, and i not carried
+    lifted: np.ndarray       # (T, M, M) i over j's box but not resting on it
+    over: np.ndarray         # (T, M, M) i's columns over j's box, its lower edge above j's bottom
+    support: np.ndarray      # (T, M, M) the support of i resting on j (or not)
+
+
+def surfaces(geo: Geometry, mot: Motion, touch: np.ndarray, cfg: PerceptionConfig) -> Surfaces:
+    """An object rests on a surface when its lower edge lies within it unless a hand carries it."""
+    a_hand = pair(geo.hand)[0]
+    a_surface, b_surface = pair(geo.surface)
+    (ay2, by2), by1, ah = pair(geo.y2), pair(geo.y1)[1], pair(geo.h)[0]
     hand_touch = touch & a_hand & ~b_surface                           # (T, hand, object)
-    held = np.any(hand_touch & both, axis=1)                           # (T, M) some hand touches it
-    carried = held & moving
-    edge_in = (ay2 >= by1 - cfg.on_tolerance * ah) & (ay2 <= by2) & (columns >= cfg.on_overlap)
-    resting = edge_in & ~pair(carried)[0]
-    on_surface = b_surface & ~a_surface & ~a_hand & ~have               # (i object, j surface)
-    under_surface = np.swapaxes(on_surface, 1, 2)
-    touch = np.where(on_surface, resting, np.where(under_surface, np.swapaxes(resting, 1, 2), touch))
-    own_speed = pair(np.nan_to_num(speed, nan=0.0))[0]
-    still = _support(cfg.move_speed - own_speed, cfg.move_speed)                 # resting: how still
-    carrying = _support(own_speed - cfg.move_speed / 2, cfg.move_speed / 2)     # carried: how fast
-    surface_g = np.where(resting, still, np.where(pair(carried)[0], carrying, 0.75))
-    contact_g = np.where(on_surface, surface_g, np.where(under_surface, np.swapaxes(surface_g, 1, 2), contact_g))
-    hand_surface = ((a_hand & b_surface) | (b_hand & a_surface)) & ~have
-    contact = np.where(touch, CONTACT["T"], CONTACT["N"])
-    contact_ok = both & off_diagonal & ~hand_surface
-    contact = np.where(contact_ok, contact, CONTACT["UNK"]).astype(np.int8)
-    contact_conf = np.where(contact_ok, s * contact_g, 0.0).astype(np.float32)
+    held = np.any(hand_touch & geo.both, axis=1)                       # (T, M) some hand touches it
+    carried = pair(held & mot.moving)[0]
+    edge_in = (ay2 >= by1 - cfg.on_tolerance * ah) & (ay2 <= by2) & (geo.columns >= cfg.on_overlap)
+    resting = edge_in & ~carried
+    on = b_surface & ~a_surface & ~a_hand & ~geo.masked
+    own_speed = pair(np.nan_to_num(mot.speed, nan=0.0))[0]
+    rest_speed = cfg.move_speed * cfg.rest_share
+    still = _support(cfg.move_speed - own_speed, cfg.move_speed, cfg.least_support)   # resting: how still
+    carrying = _support(own_speed - rest_speed, rest_speed, cfg.least_support)         # carried: how fast
+    support = np.where(resting, still, np.where(carried, carrying, cfg.off_surface_support))
+    over = (geo.columns >= cfg.on_overlap) & (ay2 <= by2)
+    lifted = (edge_in & ~resting) | ((ay2 < by1) & (geo.columns >= cfg.on_overlap))
+    return Surfaces(on, _swap(on), a_hand & b_surface & ~geo.masked, resting, lifted, over, support)
 
-    # ---- static spatial relations ------------------------------------------------------------------
-    (acy, bcy) = pair(cy)
-    inside = (share_in >= cfg.inside_share) & (ba >= cfg.inside_larger * aa)
+
+def contact(geo: Geometry, touch: np.ndarray, g: np.ndarray, surf: Surfaces) -> tuple[np.ndarray, np.ndarray]:
+    """(T, M, M) contact values and their supports: boxes or masks, and surfaces by resting.
+
+    A hand and a surface are UNK: boxes cannot tell a hand on a table from one over it."""
+    touch = np.where(surf.on, surf.resting, np.where(surf.under, _swap(surf.resting), touch))
+    g = np.where(surf.on, surf.support, np.where(surf.under, _swap(surf.support), g))
+    hand_surface = surf.hand_over | _swap(surf.hand_over)
+    values = np.where(touch, CONTACT["T"], CONTACT["N"])
+    return np.where(geo.valid & ~hand_surface, values, CONTACT["UNK"]).astype(np.int8), g
+
+
+def ssr(geo: Geometry, surf: Surfaces, contact_g: np.ndarray, cfg: PerceptionConfig) -> tuple[np.ndarray, np.ndarray]:
+    """(T, M, M) SSR values in the paper's priority and their supports; pairs with a surface take
+    the support of their contact where the same measure (resting) decides both."""
+    floor = cfg.least_support
+    (aa, ba), (ah, bh), (acy, bcy) = pair(geo.area), pair(geo.h), pair(geo.cy)
+    ay2, by1 = pair(geo.y2)[0], pair(geo.y1)[1]
+    inside = (geo.share_in >= cfg.inside_share) & (ba >= cfg.inside_larger * aa)
     edge = np.abs(ay2 - by1)
-    on = (columns >= cfg.on_overlap) & (edge <= cfg.on_tolerance * np.minimum(ah, bh)) & (acy < bcy)
+    on = (geo.columns >= cfg.on_overlap) & (edge <= cfg.on_tolerance * np.minimum(ah, bh)) & (acy < bcy)
     offset = cfg.vertical_offset * (ah + bh) / 2
-    above = (columns > 0) & (acy + offset <= bcy)
-    below = (columns > 0) & (acy >= bcy + offset)
-    around = gap <= cfg.around_gap
+    above = (geo.columns > 0) & (acy + offset <= bcy)
+    below = (geo.columns > 0) & (acy >= bcy + offset)
+    around = geo.gap <= cfg.around_gap
     # surfaces: an object is on it while resting, above it while lifted over it; a hand is above
-    # it while over its region (boxes cannot tell a hand on a table); the surface sees the mirror
-    over = (columns >= cfg.on_overlap) & (ay2 <= by2)
-    lifted = (edge_in & ~resting) | ((ay2 < by1) & (columns >= cfg.on_overlap))
-    hand_over = a_hand & b_surface & ~have
-    beside = on_surface | hand_over
-    mirror = np.swapaxes(beside, 1, 2)
+    # it while over its region; the surface sees the mirror
+    beside = surf.on | surf.hand_over
+    mirror = _swap(beside)
     inside &= ~beside & ~mirror
-    on = np.where(on_surface, resting, np.where(hand_over | mirror, False, on))
-    above_surface = np.where(on_surface, lifted, over)
-    above = np.where(beside, above_surface, np.where(mirror, False, above))
-    below = np.where(mirror, np.swapaxes(np.where(on_surface, resting | lifted, over), 1, 2),
+    on = np.where(surf.on, surf.resting, np.where(surf.hand_over | mirror, False, on))
+    above = np.where(beside, np.where(surf.on, surf.lifted, surf.over), np.where(mirror, False, above))
+    below = np.where(mirror, _swap(np.where(surf.on, surf.resting | surf.lifted, surf.over)),
                      np.where(beside, False, below))
     around = np.where(beside | mirror, False, around)
     choice = [inside, on, above, below, around]
     values = [SSR["inside"], SSR["on"], SSR["above"], SSR["below"], SSR["around"]]
-    support = [_support(share_in - cfg.inside_share, 1 - cfg.inside_share),
-               np.where(on_surface | under_surface, contact_g,
-                        _support(cfg.on_tolerance * np.minimum(ah, bh) - edge, cfg.on_tolerance * np.minimum(ah, bh))),
-               np.where(on_surface, contact_g, np.where(beside, 0.8, _support(bcy - acy - offset, offset))),
-               np.where(under_surface, contact_g, np.where(mirror, 0.8, _support(acy - bcy - offset, offset))),
-               _support(cfg.around_gap - gap, cfg.around_gap)]
-    ssr = np.select(choice, values, SSR["none"])
-    ssr_g = np.select(choice, support, _support(gap - cfg.around_gap, cfg.around_gap))
-    ssr_ok = both & off_diagonal
-    ssr = np.where(ssr_ok, ssr, SSR["UNK"]).astype(np.int8)
-    ssr_conf = np.where(ssr_ok, s * ssr_g, 0.0).astype(np.float32)
+    tolerance = cfg.on_tolerance * np.minimum(ah, bh)
+    support = [_support(geo.share_in - cfg.inside_share, 1 - cfg.inside_share, floor),
+               np.where(surf.on | surf.under, contact_g, _support(tolerance - edge, tolerance, floor)),
+               np.where(surf.on, contact_g,
+                        np.where(beside, cfg.hand_over_support, _support(bcy - acy - offset, offset, floor))),
+               np.where(surf.under, contact_g,
+                        np.where(mirror, cfg.hand_over_support, _support(acy - bcy - offset, offset, floor))),
+               _support(cfg.around_gap - geo.gap, cfg.around_gap, floor)]
+    values = np.select(choice, values, SSR["none"])
+    g = np.select(choice, support, _support(geo.gap - cfg.around_gap, cfg.around_gap, floor))
+    return np.where(geo.valid, values, SSR["UNK"]).astype(np.int8), g
 
-    # ---- dynamic spatial relations -------------------------------------------------------------------
-    dist = np.hypot(cx[:, :, None] - cx[:, None, :], cy[:, :, None] - cy[:, None, :]) / ref
-    rate = (dist - _lagged(dist, lag)) / dt                        # signed: < 0 getting close
-    rel = np.hypot(dx[:, :, None] - dx[:, None, :], dy[:, :, None] - dy[:, None, :]) / dt / ref
+
+def dsr(geo: Geometry, mot: Motion, contact: np.ndarray, fps: float,
+        cfg: PerceptionConfig) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(T, M, M) DSR values, their supports, and where they are known (both seen a window ago)."""
+    floor = cfg.least_support
+    a_hand, b_hand = pair(geo.hand)
+    amove, bmove = pair(mot.moving)
+    cx, cy, dx, dy, dt = geo.cx, geo.cy, mot.dx, mot.dy, mot.dt
+    dist = np.hypot(cx[:, :, None] - cx[:, None, :], cy[:, :, None] - cy[:, None, :]) / geo.ref
+    rate = (dist - _lagged(dist, mot.lag)) / dt                    # signed: < 0 getting close
+    rel = np.hypot(dx[:, :, None] - dx[:, None, :], dy[:, :, None] - dy[:, None, :]) / dt / geo.ref
     together = amove & bmove & (rel < cfg.together_speed)
     fixed = together & (contact == CONTACT["T"]) & ~a_hand & ~b_hand
     closing = rate <= -cfg.approach_speed
     apart = rate >= cfg.approach_speed
     active = closing | together
-    rest = ~together & ~apart & ~closing & ((contact == CONTACT["T"]) | (gap <= cfg.contact_gap))
+    rest = ~together & ~apart & ~closing & ((contact == CONTACT["T"]) | (geo.gap <= cfg.contact_gap))
     halts = halting(rest, recent(active, cfg.frames(cfg.halt_time, fps)))
     choice = [fixed, together, closing, apart, halts]
     values = [DSR["fixed_moving_together"], DSR["moving_together"], DSR["getting_close"], DSR["moving_apart"],
               DSR["halting_together"]]
     a = cfg.approach_speed
-    calm = _support(a - np.abs(np.nan_to_num(rate)), a)
-    support = [_support(cfg.together_speed - rel, cfg.together_speed)] * 2 + \
-        [_support(-rate - a, a), _support(rate - a, a), calm]
-    dsr = np.select(choice, values, DSR["stable"])
-    dsr_g = np.select(choice, support, calm)
-    dsr_ok = both & off_diagonal & ~np.isnan(rate)
-    dsr = np.where(dsr_ok, dsr, DSR["UNK"]).astype(np.int8)
-    dsr_conf = np.where(dsr_ok, s * np.nan_to_num(dsr_g, nan=0.5), 0.0).astype(np.float32)
-    return Relations(contact, contact_conf, ssr, ssr_conf, dsr, dsr_conf)
+    calm = _support(a - np.abs(np.nan_to_num(rate)), a, floor)
+    support = [_support(cfg.together_speed - rel, cfg.together_speed, floor)] * 2 + \
+        [_support(-rate - a, a, floor), _support(rate - a, a, floor), calm]
+    values = np.select(choice, values, DSR["stable"])
+    g = np.nan_to_num(np.select(choice, support, calm), nan=floor)
+    known = geo.valid & ~np.isnan(rate)
+    return np.where(known, values, DSR["UNK"]).astype(np.int8), g, known
+
+
+def _confidence(score: np.ndarray, g: np.ndarray, known: np.ndarray) -> np.ndarray:
+    """The paper's p^theta, min(s_i, s_j) * g, where the relation is known (0 where UNK)."""
+    return np.where(known, score * g, 0.0).astype(np.float32)
+
+
+def extract(tracks: Tracks, config: PerceptionConfig = DEFAULT_CONFIG) -> Relations:
+    """Contact, SSR and DSR with confidences for every ordered pair of tracks at every frame."""
+    geo = geometry(tracks, config)
+    mot = motion(tracks, geo, config)
+    touch, touch_g = touching(geo, config)
+    surf = surfaces(geo, mot, touch, config)
+    contact_values, contact_g = contact(geo, touch, touch_g, surf)
+    ssr_values, ssr_g = ssr(geo, surf, contact_g, config)
+    dsr_values, dsr_g, dsr_known = dsr(geo, mot, contact_values, tracks.fps, config)
+    return Relations(contact_values, _confidence(geo.score, contact_g, contact_values != CONTACT["UNK"]),
+                     ssr_values, _confidence(geo.score, ssr_g, geo.valid),
+                     dsr_values, _confidence(geo.score, dsr_g, dsr_known))

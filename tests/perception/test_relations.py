@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 
 from kb.vocabulary import RELATION_VALUES
+from perception.config import PerceptionConfig
 from perception.relations import extract
 from perception.tracks import Tracks
 
@@ -126,6 +127,23 @@ def test_resting_on_a_surface_and_lifted_over_it():
     assert (value(rel, "contact", 21, 1, 2), value(rel, "ssr", 21, 1, 2)) == ("N", "above")
     assert value(rel, "contact", 9, 0, 2) == "UNK"  # a hand over a table: boxes cannot tell
     assert value(rel, "ssr", 9, 0, 2) == "above"
+
+
+@pytest.mark.parametrize("support", [0.6, 0.8, 1.0])
+def test_the_fixed_supports_come_from_the_config(support):
+    """A hand over a table and a cup beside it: their SSR supports are config fields, not constants."""
+    boxes = {"hand": still([259, 320, 299, 360], 3), "cup": still([300, 100, 340, 150], 3), "table": still(SURFACE, 3)}
+    config = PerceptionConfig(hand_over_support=support, off_surface_support=support)
+    rel = extract(tracks(boxes, scores={"hand": 1.0, "cup": 1.0, "table": 1.0}), config)
+    assert value(rel, "ssr", 2, 0, 2) == "above"
+    assert rel.ssr_conf[2, 0, 2] == pytest.approx(support) == rel.ssr_conf[2, 2, 0]
+    assert (value(rel, "contact", 2, 1, 2), rel.contact_conf[2, 1, 2]) == ("N", pytest.approx(support))
+
+
+@pytest.mark.parametrize("field", ["mask_support", "off_surface_support", "hand_over_support"])
+def test_a_support_below_the_least_support_is_refused(field):
+    with pytest.raises(ValueError, match=field):
+        PerceptionConfig(**{field: 0.4})
 
 
 def test_an_unheld_object_moving_over_a_surface_still_rests_on_it():
