@@ -59,7 +59,8 @@ from evaluation.sequences import (
     split_key,
 )
 from kb import KnowledgeBase
-from kb.priors import DOMAIN_PRIMITIVES, EPIC_100_VERBS, Transitions
+from kb.primitives import DOMAIN_PRIMITIVES
+from kb.priors import EPIC_100_VERBS, Transitions
 from kb.vocabulary import IDLE
 
 __all__ = ["PsiPrior", "Score", "evaluate", "main", "run"]

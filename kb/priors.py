@@ -25,7 +25,8 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from kb.errors import EsecError
-from kb.vocabulary import CORE_PRIMITIVES, IDLE
+from kb.primitives import domain_primitives
+from kb.vocabulary import IDLE
 
 Sequence = list[str]
 
@@ -76,13 +77,6 @@ KIT_BIMANUAL_ACTIONS: dict[str, tuple[str, ...]] = {
     "saw": ("cut",), "hammer": ("push",), "stir": ("stir",), "screw": ("push",), "drink": ("tilt",),
     "wipe": ("push",),
 }
-
-DOMAIN_PRIMITIVES: dict[str, tuple[str, ...]] = {
-    "kitchen": CORE_PRIMITIVES,
-    "assembly": CORE_PRIMITIVES + ("position", "screw", "unscrew"),
-    "tabletop": CORE_PRIMITIVES + ("press",),
-}
-
 
 class DataMissing(EsecError, FileNotFoundError):
     """An annotation file the priors are learned from is not there."""
@@ -204,7 +198,7 @@ SOURCES = {
 def prior_program(domain: str, data: Path) -> str:
     """The text of ``kb/domains/<domain>/priors.lp``."""
     source, sequences = SOURCES[domain]
-    t = Transitions.count(sequences(data), DOMAIN_PRIMITIVES[domain])
+    t = Transitions.count(sequences(data), domain_primitives(domain))
     lines = [
         "% " + "=" * 77,
         f"% esec-lam knowledge base :: {domain} :: transition priors psi (GENERATED, do not edit)",

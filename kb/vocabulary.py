@@ -32,10 +32,8 @@ SSR_CONVERSE: dict[str, str] = {"on": "below", "above": "below", "below": "above
 ROLES: tuple[str, ...] = ("manipulator", "tool", "recipient", "support")
 AFFORDANCES: tuple[str, ...] = ("graspable", "pourable", "receiving", "cuttable", "openable")
 
-CORE_PRIMITIVES: tuple[str, ...] = (
-    "approach", "grasp", "lift", "move", "place", "release", "retreat", "push",
-    "tilt", "pour", "cut", "insert", "remove", "open", "close", "stir",
-)
+#: What `current` and `next` are when no primitive is feasible. The primitives themselves are
+#: named by the rule files only (kb.primitives reads them).
 IDLE = "idle"
 
 DOMAINS: tuple[str, ...] = ("kitchen", "assembly", "tabletop")

@@ -1,7 +1,7 @@
 """Template verbalisation of a decision (paper, section 3.6): controlled text, no free generation.
 
-The sentence for a primitive comes from the knowledge base's ``template(P, "...")`` facts
-(kb/rules/templates.lp, overlaid by domains), with ``default`` for primitives that have
+The sentence for a primitive comes from the knowledge base's ``template(P, "...")`` facts (one
+in each primitive's block: kb/rules/primitives.lp, a domain's files), with ``default`` for those with
 none; the salient relations of the trace, their events and confidences are appended.
 """
 

@@ -10,6 +10,10 @@
 %   post(P, Ty, I, J, V)         what P establishes (effects only: relations P leaves
 %                                unchanged carry over by inertia and are not repeated)
 %   cue(P, I, F)                 affordance F of arg I makes P more plausible (soft)
+%   template(P, "text")          how the explanation says P: {a1} {a2} {a3} the caller's object
+%                                ids of the arguments, {r1} {r2} {r3} the roles their slots name;
+%                                the explanation appends the salient relations, their events and
+%                                confidences (paper, section 3.6); no rule reads these facts
 % Conventions that keep grounding small (kb check warns when they are broken):
 %   * a three-argument primitive relates its arguments as a chain (1,2), (2,3);
 %   * a condition on a pair whose slots are not both roles should be informative:
@@ -21,11 +25,15 @@
 % close by the hand moving away from / towards the (fixed) box of what it opens.
 % =============================================================================
 
+% what the explanation says of a primitive without a template of its own
+template(default, "{r1} {a1} performs the primitive on {a2}").
+
 % ---- approach(M, O): the manipulator moves towards an object it does not touch ----
 signature(approach, manipulator, target).
 pre(approach,  contact, 1, 2, n).
 post(approach, dsr,     1, 2, getting_close).
 cue(approach, 2, graspable).
+template(approach, "the {r1} {a1} approaches {a2}").
 
 % ---- grasp(M, O): the manipulator closes on the object it was approaching -----------
 signature(grasp, manipulator, patient).
@@ -34,6 +42,7 @@ pre(grasp,  dsr,     1, 2, getting_close).
 post(grasp, contact, 1, 2, t).
 post(grasp, dsr,     1, 2, halting_together).
 cue(grasp, 2, graspable).
+template(grasp, "the {r1} {a1} grasps {a2}").
 
 % ---- lift(M, O, S): the held object leaves the support it rested on -----------------
 signature(lift, manipulator, patient, support).
@@ -44,6 +53,7 @@ post(lift, contact, 2, 3, n).
 post(lift, ssr,     2, 3, above).
 post(lift, dsr,     2, 3, moving_apart).
 cue(lift, 2, graspable).
+template(lift, "the {r1} {a1} lifts {a2} off {a3}").
 
 % ---- move(M, O): the manipulator sets the held object in motion ---------------------
 signature(move, manipulator, patient).
@@ -51,6 +61,7 @@ pre(move,  contact, 1, 2, t).
 pre(move,  dsr,     1, 2, halting_together).
 post(move, dsr,     1, 2, moving_together).
 cue(move, 2, graspable).
+template(move, "the {r1} {a1} moves {a2} while holding it").
 
 % ---- place(M, O, S): the held object comes to rest on a support ---------------------
 signature(place, manipulator, patient, support).
@@ -62,17 +73,20 @@ post(place, contact, 2, 3, t).
 post(place, ssr,     2, 3, on).
 post(place, dsr,     2, 3, halting_together).
 cue(place, 2, graspable).
+template(place, "the {r1} {a1} places {a2} on {a3}").
 
 % ---- release(M, O): the manipulator lets go of an object that is at rest ------------
 signature(release, manipulator, patient).
 pre(release,  contact, 1, 2, t).
 pre(release,  dsr,     1, 2, halting_together).
 post(release, contact, 1, 2, n).
+template(release, "the {r1} {a1} releases {a2}").
 
 % ---- retreat(M, O): the manipulator moves away from an object it does not touch -----
 signature(retreat, manipulator, target).
 pre(retreat,  contact, 1, 2, n).
 post(retreat, dsr,     1, 2, moving_apart).
+template(retreat, "the {r1} {a1} withdraws from {a2}").
 
 % ---- push(M, O, S): the touched object slides along its support ---------------------
 signature(push, manipulator, patient, support).
@@ -81,6 +95,7 @@ pre(push,  contact, 2, 3, t).
 pre(push,  dsr,     2, 3, halting_together).
 post(push, dsr,     2, 3, fixed_moving_together).
 cue(push, 2, graspable).
+template(push, "the {r1} {a1} pushes {a2} along {a3}").
 
 % ---- tilt(M, O, C): the held object is brought to rest above a recipient ------------
 signature(tilt, manipulator, patient, recipient).
@@ -90,6 +105,7 @@ pre(tilt,  dsr,     2, 3, getting_close).
 post(tilt, dsr,     2, 3, stable).
 cue(tilt, 2, pourable).
 cue(tilt, 3, receiving).
+template(tilt, "the {r1} {a1} tilts {a2} over {a3}").
 
 % ---- pour(M, O, C): the object held above a recipient is emptied and withdrawn
 signature(pour, manipulator, patient, recipient).
@@ -98,6 +114,7 @@ pre(pour,  ssr,     2, 3, above).
 post(pour, dsr,     2, 3, moving_apart).
 cue(pour, 2, pourable).
 cue(pour, 3, receiving).
+template(pour, "the {r1} {a1} pours from {a2} into {a3}").
 
 % ---- cut(M, T, O): a held tool comes into sliding contact with an object -------------
 signature(cut, manipulator, tool, patient).
@@ -106,6 +123,7 @@ pre(cut,  dsr,     2, 3, getting_close).
 post(cut, contact, 2, 3, t).
 post(cut, dsr,     2, 3, fixed_moving_together).
 cue(cut, 3, cuttable).
+template(cut, "the {r1} {a1} cuts {a3} with {a2}").
 
 % ---- insert(M, O, C): the held object goes into a recipient -------------------------
 signature(insert, manipulator, patient, recipient).
@@ -115,6 +133,7 @@ pre(insert,  dsr,     2, 3, getting_close).
 post(insert, contact, 2, 3, t).
 post(insert, ssr,     2, 3, inside).
 cue(insert, 3, receiving).
+template(insert, "the {r1} {a1} puts {a2} into {a3}").
 
 % ---- remove(M, O, C): the held object is taken out of a recipient -------------------
 signature(remove, manipulator, patient, recipient).
@@ -124,6 +143,7 @@ post(remove, contact, 2, 3, n).
 post(remove, ssr,     2, 3, above).
 post(remove, dsr,     2, 3, moving_apart).
 cue(remove, 3, receiving).
+template(remove, "the {r1} {a1} takes {a2} out of {a3}").
 
 % ---- open(M, O) / close(M, O): pulling away from / pushing towards what is opened ---
 signature(open, manipulator, patient).
@@ -131,12 +151,14 @@ pre(open,  contact, 1, 2, t).
 pre(open,  dsr,     1, 2, halting_together).
 post(open, dsr,     1, 2, moving_apart).
 cue(open, 2, openable).
+template(open, "the {r1} {a1} opens {a2}").
 
 signature(close, manipulator, patient).
 pre(close,  contact, 1, 2, t).
 pre(close,  dsr,     1, 2, halting_together).
 post(close, dsr,     1, 2, getting_close).
 cue(close, 2, openable).
+template(close, "the {r1} {a1} closes {a2}").
 
 % ---- stir(M, T, C): a held tool inside a recipient starts moving in it --------------
 signature(stir, manipulator, tool, recipient).
@@ -145,3 +167,4 @@ pre(stir,  ssr,     2, 3, inside).
 pre(stir,  dsr,     2, 3, halting_together).
 post(stir, dsr,     2, 3, fixed_moving_together).
 cue(stir, 3, receiving).
+template(stir, "the {r1} {a1} stirs {a3} with {a2}").

@@ -19,7 +19,7 @@ from evaluation.sequences import (
     split_videos,
 )
 from kb.knowledge import DEFAULT_ROOT
-from kb.priors import DOMAIN_PRIMITIVES
+from kb.primitives import DOMAIN_PRIMITIVES
 from tests.conftest import SHARED_DATA
 
 KITCHEN = DOMAIN_PRIMITIVES["kitchen"]

@@ -11,9 +11,9 @@ import pytest
 
 from kb import KnowledgeBase, Options, Reasoner, RuleError, UnknownDomain, parse_chain
 from kb.knowledge import DEFAULT_ROOT, check_files
-from kb.priors import DOMAIN_PRIMITIVES
+from kb.primitives import CORE_PRIMITIVES, DOMAIN_PRIMITIVES
 from kb.schema import category_constant
-from kb.vocabulary import CORE_PRIMITIVES, DOMAINS
+from kb.vocabulary import DOMAINS
 from tests.conftest import shared_data
 from tests.kb.scenarios import SCENES, chain, instance
 

@@ -7,9 +7,9 @@ import csv
 import pytest
 
 from kb.knowledge import DEFAULT_ROOT
+from kb.primitives import DOMAIN_PRIMITIVES
 from kb.priors import (
     ASSEMBLY101_VERBS,
-    DOMAIN_PRIMITIVES,
     EPIC_100_VERBS,
     KIT_BIMANUAL_ACTIONS,
     Transitions,

@@ -11,6 +11,7 @@ pre(position,  contact, 1, 2, t).
 pre(position,  dsr,     2, 3, getting_close).
 post(position, contact, 2, 3, t).
 post(position, dsr,     2, 3, halting_together).
+template(position, "the {r1} {a1} positions {a2} on {a3}").
 
 signature(screw, manipulator, patient, patient).
 pre(screw,  contact, 1, 2, t).
@@ -18,6 +19,7 @@ pre(screw,  contact, 2, 3, t).
 pre(screw,  ssr,     2, 3, on).
 post(screw, ssr,     2, 3, inside).
 post(screw, dsr,     2, 3, fixed_moving_together).
+template(screw, "the {r1} {a1} screws {a2} into {a3}").
 
 signature(unscrew, manipulator, patient, patient).
 pre(unscrew,  contact, 1, 2, t).
@@ -25,8 +27,4 @@ pre(unscrew,  contact, 2, 3, t).
 pre(unscrew,  ssr,     2, 3, inside).
 post(unscrew, ssr,     2, 3, on).
 post(unscrew, dsr,     2, 3, fixed_moving_together).
-
-% ---- how they are said (templates.lp) ----
-template(position, "the {r1} {a1} positions {a2} on {a3}").
-template(screw,    "the {r1} {a1} screws {a2} into {a3}").
-template(unscrew,  "the {r1} {a1} unscrews {a2} from {a3}").
+template(unscrew, "the {r1} {a1} unscrews {a2} from {a3}").

@@ -11,6 +11,4 @@ pre(press,  dsr,     1, 2, getting_close).
 post(press, contact, 1, 2, t).
 post(press, dsr,     1, 2, fixed_moving_together).
 cue(press, 2, pressable).
-
-% ---- how it is said (templates.lp) ----
 template(press, "the {r1} {a1} presses {a2}").
