@@ -71,8 +71,13 @@ class PerceptionConfig:
     # ---- tracking ----------------------------------------------------------------------------------
     #: the least IoU (box, or mask where both have one) that associates a detection with a track
     match_iou: float = 0.2
+    #: below match_iou, a detection still matches a track of its category whose predicted centre is
+    #: this close (in the track's size): a small object that moves fast overlaps little with its past box
+    match_distance: float = 0.5
     #: a track missed for up to this long keeps its id and is predicted at constant velocity
     max_gap: float = 0.5
+    #: the frames it missed get the interpolated box with this share of the lesser neighbouring score
+    gap_score: float = 0.5
 
     # ---- events --------------------------------------------------------------------------------------
     #: a relation change becomes an event when it persists this long and its median confidence
@@ -91,7 +96,7 @@ class PerceptionConfig:
             if not value >= 0:
                 raise ValueError(f"PerceptionConfig.{f.name} must be >= 0, got {value!r}")
         for name in ("min_score", "least_support", "mask_support", "inside_share", "on_overlap", "surface_area",
-                     "off_surface_support", "hand_over_support", "rest_share", "match_iou", "tau_event"):
+                     "off_surface_support", "hand_over_support", "rest_share", "match_iou", "gap_score", "tau_event"):
             if getattr(self, name) > 1:
                 raise ValueError(f"PerceptionConfig.{name} is a share in [0, 1], got {getattr(self, name)!r}")
         for name in ("mask_support", "off_surface_support", "hand_over_support"):

@@ -3,11 +3,11 @@
 Per frame, every live track is predicted at constant velocity and matched to the frame's
 detections of the same category by scipy's `linear_sum_assignment` on 1 - IoU (box IoU;
 mask IoU where both sides have a mask). A pair with IoU below `match_iou` is still matched
-when the centres are closer than half the object's size (a small object that moves fast
+when the centres are closer than `match_distance` of its size (a small object that moves fast
 overlaps little with its own past box); anything else is not a match. Unmatched
 detections start tracks (`cup_1`, `cup_2`, ...; `object_1` for the classical segmenter).
 A track that misses frames keeps its id for up to `max_gap` seconds; the frames it missed
-get the linearly interpolated box with half the score, so motion windows stay intact and
+get the linearly interpolated box with `gap_score` of the score, so motion windows stay intact and
 the relations there carry less confidence. Detections that arrive with track ids (replayed
 detectors, datasets) keep them: association is skipped.
 
@@ -72,7 +72,7 @@ def _cost(tracks: list[_Track], dets: Detections, position: int, config: Percept
     centre_a = (predicted[:, :2] + predicted[:, 2:]) / 2
     centre_b = (dets.xyxy[:, :2] + dets.xyxy[:, 2:]) / 2
     size = np.sqrt(np.maximum((predicted[:, 2] - predicted[:, 0]) * (predicted[:, 3] - predicted[:, 1]), 1e-6))
-    near = np.linalg.norm(centre_a[:, None] - centre_b[None], axis=2) <= 0.5 * size[:, None]
+    near = np.linalg.norm(centre_a[:, None] - centre_b[None], axis=2) <= config.match_distance * size[:, None]
     same = np.array([t.category for t in tracks])[:, None] == dets.category[None, :]
     ok = same & ((overlap >= config.match_iou) | near)
     return np.where(ok, 1.0 - overlap, INFEASIBLE)
@@ -137,15 +137,15 @@ def build_tracks(recording: Recording, config: PerceptionConfig = DEFAULT_CONFIG
             inside[row][np.ix_(cols, cols)] = share
             touch[row][np.ix_(cols, cols)] = touching
     fps = recording.fps or config.default_fps
-    _interpolate_gaps(xyxy, score, config.frames(config.max_gap, fps))
+    _interpolate_gaps(xyxy, score, config.frames(config.max_gap, fps), config.gap_score)
     frames = np.array([f.index for f in recording.frames], dtype=int)
     times = np.array([f.time if f.time is not None else f.index / fps for f in recording.frames], dtype=float)
     return Tracks(list(order), np.array([category[i] for i in order], dtype=str), frames, times, xyxy, score,
                   recording.width, recording.height, inside, touch)
 
 
-def _interpolate_gaps(xyxy: np.ndarray, score: np.ndarray, max_gap: int) -> None:
-    """Fill interior gaps of at most max_gap frames in place (half the neighbours' score)."""
+def _interpolate_gaps(xyxy: np.ndarray, score: np.ndarray, max_gap: int, share: float) -> None:
+    """Fill interior gaps of at most max_gap frames in place (``share`` of the lesser neighbour's score)."""
     seen = ~np.isnan(xyxy[..., 0])
     for j in range(xyxy.shape[1]):
         rows = np.flatnonzero(seen[:, j])
@@ -153,4 +153,4 @@ def _interpolate_gaps(xyxy: np.ndarray, score: np.ndarray, max_gap: int) -> None
             if 1 < b - a <= max_gap + 1:
                 steps = np.arange(1, b - a)[:, None] / (b - a)
                 xyxy[a + 1:b, j] = xyxy[a, j] + steps * (xyxy[b, j] - xyxy[a, j])
-                score[a + 1:b, j] = 0.5 * min(score[a, j], score[b, j])
+                score[a + 1:b, j] = share * min(score[a, j], score[b, j])
