@@ -147,6 +147,7 @@ class Geometry:
 
 
 def geometry(tracks: Tracks, cfg: PerceptionConfig) -> Geometry:
+    """The boxes' (and masks') measures every relation reads."""
     x1, y1, x2, y2 = (tracks.xyxy[..., i] for i in range(4))
     w, h = x2 - x1, y2 - y1
     area = w * h
@@ -193,6 +194,7 @@ class Motion:
 
 
 def motion(tracks: Tracks, geo: Geometry, cfg: PerceptionConfig) -> Motion:
+    """Speeds over the window, in own sizes per second, and moving with hysteresis."""
     lag = cfg.frames(cfg.window, tracks.fps)
     dt = lag / tracks.fps
     dx, dy = geo.cx - _lagged(geo.cx, lag), geo.cy - _lagged(geo.cy, lag)
@@ -291,9 +293,10 @@ def ssr(geo: Geometry, surf: Surfaces, contact_g: np.ndarray, cfg: PerceptionCon
     return np.where(geo.valid, values, SSR["UNK"]).astype(np.int8), g
 
 
-def dsr(geo: Geometry, mot: Motion, contact: np.ndarray, fps: float,
+def dsr(geo: Geometry, mot: Motion, in_contact: np.ndarray, fps: float,
         cfg: PerceptionConfig) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """(T, M, M) DSR values, their supports, and where they are known (both seen a window ago)."""
+    """(T, M, M) DSR values, their supports, and where they are known (both seen a window ago);
+    ``in_contact`` is where the contact relation is T."""
     floor = cfg.least_support
     a_hand, b_hand = pair(geo.hand)
     amove, bmove = pair(mot.moving)
@@ -302,11 +305,11 @@ def dsr(geo: Geometry, mot: Motion, contact: np.ndarray, fps: float,
     rate = (dist - _lagged(dist, mot.lag)) / dt                    # signed: < 0 getting close
     rel = np.hypot(dx[:, :, None] - dx[:, None, :], dy[:, :, None] - dy[:, None, :]) / dt / geo.ref
     together = amove & bmove & (rel < cfg.together_speed)
-    fixed = together & (contact == CONTACT["T"]) & ~a_hand & ~b_hand
+    fixed = together & in_contact & ~a_hand & ~b_hand
     closing = rate <= -cfg.approach_speed
     apart = rate >= cfg.approach_speed
     active = closing | together
-    rest = ~together & ~apart & ~closing & ((contact == CONTACT["T"]) | (geo.gap <= cfg.contact_gap))
+    rest = ~together & ~apart & ~closing & (in_contact | (geo.gap <= cfg.contact_gap))
     halts = halting(rest, recent(active, cfg.frames(cfg.halt_time, fps)))
     choice = [fixed, together, closing, apart, halts]
     values = [DSR["fixed_moving_together"], DSR["moving_together"], DSR["getting_close"], DSR["moving_apart"],
@@ -334,7 +337,7 @@ def extract(tracks: Tracks, config: PerceptionConfig = DEFAULT_CONFIG) -> Relati
     surf = surfaces(geo, mot, touch, config)
     contact_values, contact_g = contact(geo, touch, touch_g, surf)
     ssr_values, ssr_g = ssr(geo, surf, contact_g, config)
-    dsr_values, dsr_g, dsr_known = dsr(geo, mot, contact_values, tracks.fps, config)
+    dsr_values, dsr_g, dsr_known = dsr(geo, mot, contact_values == CONTACT["T"], tracks.fps, config)
     return Relations(contact_values, _confidence(geo.score, contact_g, contact_values != CONTACT["UNK"]),
                      ssr_values, _confidence(geo.score, ssr_g, geo.valid),
                      dsr_values, _confidence(geo.score, dsr_g, dsr_known))
