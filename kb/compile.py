@@ -6,8 +6,9 @@ grounding them again for every event would dominate the cost of a decision. At
 load time the rules are split by a dependency analysis over the clingo AST:
 
 * *dynamic* predicates are the inputs (``interface.lp``), the heads of choice rules,
-  of program parts other than ``base`` (``step(i)``) and of rules naming a per-request
-  constant (``rollout`` and the ablation switches), and everything that depends on them;
+  of program parts other than ``base`` (the look-ahead's ``step(i, h)`` and ``carry(i)``) and of
+  rules naming a per-request constant (``REQUEST_CONSTANTS``: ``rollout`` and the constants the
+  ablations set), and everything that depends on them;
 * every other rule is *static*: the static part is grounded once (it must be
   stratified, so all its atoms are facts) and the facts that dynamic rules use are
   kept as clingo symbols.
@@ -17,9 +18,9 @@ statements with the parameters replaced by numbers, and every predicate the part
 per step (``sat(1, ...)`` becomes ``__s1_sat(1, ...)``; step 0 keeps the base name), so that no
 step reads a predicate it writes. gringo's dependency analysis goes by predicate name: shared
 names across steps make one recursive component whose aggregates it cannot evaluate, so the
-steps had to be ground one call each; unrolled, the base program and every step are one
+steps would be ground one call each; unrolled, the base program and every step are one
 stratified program and one ground call (10-15 % less per decision at N=10, H=3). The parts take the
-step as the first argument of every atom they define (kb.knowledge checks it); ``displayed``
+step as the first argument of every atom they define (kb.lint checks it); ``displayed``
 gives the written name back. A step is unrolled the first time a decision needs it (``LookAhead``).
 
 A decision then adds the dynamic statements and its steps (as parsed ASTs, never re-parsed), the
@@ -39,7 +40,7 @@ from dataclasses import dataclass, field
 import clingo
 from clingo import ast
 
-Signature = tuple[str, int]
+from kb.asp.syntax import Signature, add, constant, names, parse, positive, predicates, show, signature, walk
 
 INPUTS: frozenset[Signature] = frozenset({
     ("event", 2), ("object", 1), ("category", 2), ("score", 2), ("rel", 6),
@@ -67,42 +68,6 @@ def displayed(text: str) -> str:
     return _MANGLED.sub("", text)
 
 
-def _walk(node: ast.AST):
-    yield node
-    for key in node.child_keys:
-        child = getattr(node, key)
-        children = [child] if isinstance(child, ast.AST) else (
-            [] if child is None or isinstance(child, str) else [c for c in child if isinstance(c, ast.AST)])
-        for c in children:
-            yield from _walk(c)
-
-
-def _signature(atom: ast.AST) -> Signature | None:
-    term = atom.symbol
-    if term.ast_type == ast.ASTType.Function:
-        return term.name, len(term.arguments)
-    if term.ast_type == ast.ASTType.SymbolicTerm and term.symbol.type == clingo.SymbolType.Function:
-        return term.symbol.name, len(term.symbol.arguments)
-    return None
-
-
-def _atoms(node: ast.AST | None) -> set[Signature]:
-    if node is None:
-        return set()
-    return {s for n in _walk(node) if n.ast_type == ast.ASTType.SymbolicAtom and (s := _signature(n))}
-
-
-def _names(node: ast.AST) -> set[str]:
-    """The plain constants a statement names (where a #const may stand)."""
-    out = set()
-    for n in _walk(node):
-        if n.ast_type == ast.ASTType.Function and not n.arguments:
-            out.add(n.name)
-        elif n.ast_type == ast.ASTType.SymbolicTerm and n.symbol.type == clingo.SymbolType.Function:
-            out.add(n.symbol.name)
-    return out
-
-
 @dataclass
 class _Rule:
     stm: ast.AST
@@ -118,15 +83,15 @@ def _rules(statements: list[ast.AST]) -> list[_Rule]:
         if stm.ast_type == ast.ASTType.Program:
             part = stm.name
         elif stm.ast_type == ast.ASTType.Minimize:  # a weak constraint: a body, no head
-            out.append(_Rule(stm, part, set(), set().union(*(_atoms(b) for b in stm.body)), False))
+            out.append(_Rule(stm, part, set(), predicates(stm.body), False))
         elif stm.ast_type == ast.ASTType.Rule:
-            body = set().union(*(_atoms(b) for b in stm.body)) if stm.body else set()
+            body = predicates(stm.body)
             head = stm.head
             choice = head.ast_type in (ast.ASTType.Aggregate, ast.ASTType.HeadAggregate, ast.ASTType.Disjunction)
             if choice:
-                body |= {s for n in _walk(head) if n.ast_type == ast.ASTType.ConditionalLiteral
-                         for c in n.condition for s in _atoms(c)}
-            out.append(_Rule(stm, part, _atoms(head) if head.ast_type != ast.ASTType.Literal or
+                body |= predicates(c for n in walk(head) if n.ast_type == ast.ASTType.ConditionalLiteral
+                                   for c in n.condition)
+            out.append(_Rule(stm, part, predicates(head) if head.ast_type != ast.ASTType.Literal or
                              head.atom.ast_type == ast.ASTType.SymbolicAtom else set(), body, choice))
     return out
 
@@ -137,13 +102,12 @@ def _keyed_position(rules: Iterable[_Rule], predicate: Signature) -> int | None:
     for rule in rules:
         if predicate not in rule.body:
             continue
-        top = [b.atom for b in rule.stm.body if b.ast_type == ast.ASTType.Literal
-               and b.sign == ast.Sign.NoSign and b.atom.ast_type == ast.ASTType.SymbolicAtom]
-        keys = {str(a.symbol.arguments[1]) for a in top if _signature(a) == _KEY
+        top = [b.atom for b in rule.stm.body if positive(b)]
+        keys = {str(a.symbol.arguments[1]) for a in top if signature(a.symbol) == _KEY
                 and a.symbol.arguments[1].ast_type == ast.ASTType.Variable}
-        uses = [a for a in top if _signature(a) == predicate]
-        nested = sum(1 for n in _walk(rule.stm) if n.ast_type == ast.ASTType.SymbolicAtom
-                     and _signature(n) == predicate) - len(uses)
+        uses = [a for a in top if signature(a.symbol) == predicate]
+        nested = sum(1 for n in walk(rule.stm) if n.ast_type == ast.ASTType.SymbolicAtom
+                     and signature(n.symbol) == predicate) - len(uses)
         if nested or not uses:
             return None
         found = {j for a in uses for j, arg in enumerate(a.symbol.arguments)
@@ -168,9 +132,7 @@ class Compiled:
 
     def load_into(self, ctl: clingo.Control, categories: Iterable[str], steps: int = 0) -> None:
         """Add the dynamic rules, the first ``steps`` steps of the look-ahead and the static facts."""
-        with ast.ProgramBuilder(ctl) as builder:
-            for stm in [*self.statements, *self.unrolled(steps)]:
-                builder.add(stm)
+        add(ctl, [*self.statements, *self.unrolled(steps)])
         with ctl.backend() as backend:
             for symbol in self.facts:
                 backend.add_rule([backend.add_atom(symbol)])
@@ -186,7 +148,7 @@ def compile_program(statements: list[ast.AST]) -> Compiled:
     while changed:
         changed = False
         for r in rules:
-            if (r.part != "base" or r.choice or r.body & dynamic or _names(r.stm) & REQUEST_CONSTANTS) \
+            if (r.part != "base" or r.choice or r.body & dynamic or names(r.stm) & REQUEST_CONSTANTS) \
                     and not r.heads <= dynamic:
                 dynamic |= r.heads
                 changed = True
@@ -195,9 +157,7 @@ def compile_program(statements: list[ast.AST]) -> Compiled:
     directives = [s for s in statements if s.ast_type == ast.ASTType.Definition]
 
     ctl = clingo.Control(["--warn=none"])
-    with ast.ProgramBuilder(ctl) as builder:
-        for stm in directives + [s for s in statements if id(s) in static_ids]:
-            builder.add(stm)
+    add(ctl, directives + [s for s in statements if id(s) in static_ids])
     ctl.ground([("base", [])])
     dynamic_rules = [r for r in rules if id(r.stm) not in static_ids]
     used = set().union(*(r.body for r in dynamic_rules)) - dynamic
@@ -253,16 +213,17 @@ class _Substitute(ast.Transformer):
     def __init__(self, values: dict[str, int]):
         self.values = values
 
+    def _number(self, node: ast.AST) -> ast.AST | None:
+        name = constant(node)
+        return ast.SymbolicTerm(node.location, clingo.Number(self.values[name])) if name in self.values else None
+
     def visit_SymbolicTerm(self, node: ast.AST) -> ast.AST:
-        s = node.symbol
-        if s.type == clingo.SymbolType.Function and not s.arguments and s.name in self.values:
-            return ast.SymbolicTerm(node.location, clingo.Number(self.values[s.name]))
-        return node
+        number = self._number(node)
+        return node if number is None else number
 
     def visit_Function(self, node: ast.AST) -> ast.AST:
-        if not node.arguments and not node.external and node.name in self.values:
-            return ast.SymbolicTerm(node.location, clingo.Number(self.values[node.name]))
-        return node.update(**self.visit_children(node))
+        number = self._number(node)
+        return node.update(**self.visit_children(node)) if number is None else number
 
 
 class _StepNames(ast.Transformer):
@@ -319,8 +280,6 @@ class LookAhead:
             for key, part in sorted(self.parts.items()):
                 for params, stm in part:
                     out.append(rename.visit(_Substitute(dict(zip(params, PARTS[key](i), strict=True))).visit(stm)))
-            shows = [f"#show {name}({xs}) : {step_name(name, i)}({xs})."
-                     for name, arity in self.shown for xs in [",".join(f"X{j}" for j in range(arity))]]
-            ast.parse_string(" ".join(shows), lambda stm: stm.ast_type != ast.ASTType.Program and out.append(stm))
+            out.extend(parse(" ".join(show(name, arity, step_name(name, i)) for name, arity in self.shown)))
             self.built[i] = tuple(out)
         return self.built[i]

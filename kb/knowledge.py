@@ -1,39 +1,26 @@
-"""Loading and checking the rule files of a domain: the core rules plus the domain's overlay.
+"""Loading the rule files of a domain: the core rules plus the domain's overlay.
 
 A knowledge base is ``<root>/rules/*.lp`` followed by ``<root>/domains/<domain>/*.lp``,
-each folder in name order. Files are checked once, when loaded:
-
-* parse errors are reported as ``file:line:column``;
-* ``#script`` blocks are refused (they would run arbitrary code inside the service);
-* a relation value a rule names that the vocabulary does not know is a warning;
-* each primitive needs 1..10 pre-conditions and at most 10 post-conditions (the
-  integer unit of decide.lp is exact for up to 10), and a three-argument
-  primitive's conditions must connect its arguments.
+each folder in name order. They are checked once, when loaded (kb.lint), then read back
+(``Library``) and partially evaluated (kb.compile).
 """
 
 from __future__ import annotations
 
-import re
 from collections import defaultdict
 from dataclasses import dataclass, field
 from functools import cached_property
 from pathlib import Path
 
 import clingo
-from clingo import ast
 
-from kb.compile import Compiled, compile_program, split_parts
+from kb.asp.syntax import parse_files
+from kb.compile import Compiled, compile_program
 from kb.errors import Diagnostic, RuleError, UnknownDomain
 from kb.explain.explainer import Proofs
-from kb.vocabulary import RELATION_VALUES, value_to_asp
+from kb.lint import check_files, library_problems
 
 DEFAULT_ROOT = Path(__file__).resolve().parent
-MAX_CONDITIONS = 10
-
-_MESSAGE = re.compile(r"^(?P<file>.*?):(?P<line>\d+):(?P<col>\d+)(?:-[\d:]+)?: (?P<sev>\w+): (?P<msg>.*)$", re.S)
-_VALUE_SLOTS = {("pre", 5): (1, 4), ("post", 5): (1, 4), ("rel", 6): (1, 4),
-                ("obs", 6): (1, 4), ("holds", 6): (1, 4), ("val", 6): (1, 4)}
-_ASP_VALUES = {ty: {value_to_asp(v) for v in values} for ty, values in RELATION_VALUES.items()}
 
 
 def available_domains(root: Path = DEFAULT_ROOT) -> list[str]:
@@ -47,138 +34,6 @@ def domain_files(domain: str, root: Path = DEFAULT_ROOT) -> list[Path]:
     if domain not in available:
         raise UnknownDomain(domain, available)
     return sorted((root / "rules").glob("*.lp")) + sorted((root / "domains" / domain).glob("*.lp"))
-
-
-# ---- the rule checker ---------------------------------------------------------------
-
-
-def _children(node: ast.AST):
-    for key in node.child_keys:
-        child = getattr(node, key)
-        if isinstance(child, ast.AST):
-            yield child
-        elif child is not None and not isinstance(child, str):
-            yield from (c for c in child if isinstance(c, ast.AST))
-
-
-def _walk(node: ast.AST):
-    yield node
-    for child in _children(node):
-        yield from _walk(child)
-
-
-def _constants(node: ast.AST) -> list[tuple[str, ast.AST]]:
-    """The plain constants a term may stand for (pools expanded)."""
-    if node.ast_type == ast.ASTType.Pool:
-        return [c for arg in node.arguments for c in _constants(arg)]
-    if node.ast_type == ast.ASTType.SymbolicTerm and node.symbol.type == clingo.SymbolType.Function \
-            and not node.symbol.arguments:
-        return [(node.symbol.name, node)]
-    if node.ast_type == ast.ASTType.Function and not node.arguments and not node.external:
-        return [(node.name, node)]
-    return []
-
-
-def _at(node: ast.AST, message: str, severity: str = "error") -> Diagnostic:
-    begin = node.location.begin
-    return Diagnostic(begin.filename, begin.line, begin.column, message, severity)
-
-
-def _statement_findings(stm: ast.AST) -> list[Diagnostic]:
-    if stm.ast_type == ast.ASTType.Script:
-        return [_at(stm, "#script blocks are refused: they would run arbitrary code in the service")]
-    if stm.ast_type == ast.ASTType.Program and stm.name not in ("base", "step", "carry"):
-        return [_at(stm, f"only the parts base, step(i, h) and carry(i) are grounded; statements under "
-                         f"#program {stm.name} are ignored", "warning")]
-    findings = []
-    for node in _walk(stm):
-        if node.ast_type != ast.ASTType.Function or (node.name, len(node.arguments)) not in _VALUE_SLOTS:
-            continue
-        type_slot, value_slot = _VALUE_SLOTS[(node.name, len(node.arguments))]
-        for rel_type, _ in _constants(node.arguments[type_slot]):
-            known = _ASP_VALUES.get(rel_type)
-            if known is None:
-                continue
-            for value, where in _constants(node.arguments[value_slot]):
-                if value not in known:
-                    findings.append(_at(where, f"unknown {rel_type} value {value!r} in {node.name}/"
-                                               f"{len(node.arguments)}; known: {', '.join(sorted(known))}",
-                                        "warning"))
-    return findings
-
-
-def _characters(path: Path) -> list[Diagnostic]:
-    """Rule files are UTF-8 text whose code is ASCII (non-ASCII only in % comments): clingo
-    quotes offending text in its messages byte by byte, and a message that cuts a multi-byte
-    character in two aborts the whole process in clingo's Python logger."""
-    try:
-        text = path.read_bytes().decode("utf-8")
-    except UnicodeDecodeError as exc:
-        return [Diagnostic(str(path), 0, 0, f"not UTF-8 text ({exc.reason} at byte {exc.start})")]
-    except OSError as exc:
-        return [Diagnostic(str(path), 0, 0, f"cannot read: {exc.strerror}")]
-    for number, line in enumerate(text.splitlines(), start=1):
-        code = line.split("%", 1)[0]
-        for column, char in enumerate(code, start=1):
-            if not (char.isascii() and (char.isprintable() or char == "\t")):
-                return [Diagnostic(str(path), number, column,
-                                   f"character {char!r} outside a comment (rule code is ASCII)")]
-    return []
-
-
-def _step_findings(statements: list[ast.AST]) -> list[Diagnostic]:
-    """The look-ahead is unrolled step by step (kb.compile): in its parts, every atom of a predicate
-    the parts define must take the step, a parameter of the part, as its first argument."""
-    _, parts, defined = split_parts(statements)
-    findings = []
-    for part in parts.values():
-        for params, stm in part:
-            for node in _walk(stm):
-                if node.ast_type != ast.ASTType.SymbolicAtom or node.symbol.ast_type != ast.ASTType.Function:
-                    continue
-                term = node.symbol
-                if (term.name, len(term.arguments)) not in defined:
-                    continue
-                first = [name for name, _ in _constants(term.arguments[0])] if term.arguments else []
-                if len(first) != 1 or first[0] not in params:
-                    findings.append(_at(term, f"{term.name}/{len(term.arguments)} is defined in the look-ahead's "
-                                              f"parts, so each of its atoms there must take the step, one of the "
-                                              f"parameters {', '.join(params)}, as its first argument"))
-    return findings
-
-
-def check_files(paths: list[Path]) -> list[Diagnostic]:
-    """Parse and check rule files; returns every finding (errors and warnings)."""
-    findings: list[Diagnostic] = []
-    statements: list[ast.AST] = []
-
-    def check(stm: ast.AST) -> None:
-        statements.append(stm)
-        findings.extend(_statement_findings(stm))
-
-    for path in paths:
-        bad = _characters(path)
-        if bad:
-            findings.extend(bad)
-            continue
-        messages: list[str] = []
-        try:
-            ast.parse_files([str(path)], check,
-                            logger=lambda _code, msg, out=messages: out.append(msg), message_limit=50)
-        except RuntimeError:
-            if not messages:
-                raise
-        for msg in messages:
-            m = _MESSAGE.match(msg.strip())
-            if m:
-                findings.append(Diagnostic(m["file"], int(m["line"]), int(m["col"]),
-                                           m["msg"].strip().replace("\n", " "),
-                                           "error" if m["sev"] == "error" else "warning"))
-            else:
-                findings.append(Diagnostic(str(path), 0, 0, msg.strip()))
-    if not any(d.severity == "error" for d in findings):
-        findings.extend(_step_findings(statements))
-    return findings
 
 
 # ---- the library a domain defines ------------------------------------------------------
@@ -199,20 +54,6 @@ class Library:
     category_roles: dict[str, frozenset[str]]
     constants: dict[str, int | str] = field(default_factory=dict)
     templates: dict[str, str] = field(default_factory=dict)  # primitive (or `default`) -> text
-
-    def problems(self) -> list[str]:
-        out = []
-        for name, slots in self.signatures.items():
-            pre, post = self.pre.get(name, ()), self.post.get(name, ())
-            if not pre or len(pre) > MAX_CONDITIONS or len(post) > MAX_CONDITIONS:
-                out.append(f"primitive {name} has {len(pre)} pre- and {len(post)} post-conditions; "
-                           f"1..{MAX_CONDITIONS} pre- and at most {MAX_CONDITIONS} post-conditions are supported")
-            pairs = {frozenset((i, j)) for _, i, j, _ in pre + post}
-            if len(slots) == 3 and sum(p <= {1, 2, 3} and len(p) == 2 for p in pairs) < 2:
-                out.append(f"primitive {name}: its conditions must relate at least two pairs of its three "
-                           f"arguments, or it is never instantiated")
-        return out
-
 
 _CONSTANTS = ("tau_feas", "gamma", "alpha", "effect_conf", "sigma_unit")
 
@@ -287,7 +128,7 @@ class KnowledgeBase:
         if any(d.severity == "error" for d in findings):
             raise RuleError(findings)
         kb = cls(domain, tuple(files), tuple(findings))
-        problems = kb.library.problems()
+        problems = library_problems(kb.library)
         if problems:
             raise RuleError([Diagnostic(str(files[-1].parent), 0, 0, p) for p in problems] + findings)
         return kb
@@ -303,6 +144,4 @@ class KnowledgeBase:
 
     @cached_property
     def compiled(self) -> Compiled:
-        statements: list[ast.AST] = []
-        ast.parse_files([str(p) for p in self.files], statements.append)
-        return compile_program(statements)
+        return compile_program(parse_files(self.files))

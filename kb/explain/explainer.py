@@ -25,8 +25,8 @@ from dataclasses import dataclass, field
 from typing import Any
 
 import clingo
-from clingo import ast
 
+from kb.asp.syntax import add
 from kb.compile import Compiled, step_name
 from kb.explain.proof import ProofProgram
 from kb.explain.supports import MAX_DEPTH, MAX_NODES, Support, Supports, TreeBuilder, collect
@@ -55,9 +55,7 @@ class Proofs:
         if not compiled.static:
             return cls(compiled, {}, {})
         ctl = clingo.Control(["--warn=none"])
-        with ast.ProgramBuilder(ctl) as builder:
-            for stm in compiled.static:
-                builder.add(stm)
+        add(ctl, compiled.static)
         ctl.ground([("base", [])])
         goals = [*compiled.facts, *(s for group in compiled.by_category.values() for s in group)]
         supports = collect(ProofProgram.of(compiled.static), ctl, (), goals)

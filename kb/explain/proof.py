@@ -35,10 +35,24 @@ from collections import Counter, defaultdict
 from collections.abc import Callable, Iterable, Iterator
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
 
 import clingo
 from clingo import ast
+
+from kb.asp.syntax import (
+    ELEMENTS,
+    UNBINDING,
+    Signature,
+    add,
+    heads,
+    literal_atom,
+    parse,
+    positive,
+    predicates,
+    show,
+    signature,
+    variables,
+)
 
 FIRED, COUNTED, NEED, WEAK = "__fired", "__counted", "__need", "__weak"
 #: what a rule instance's body needs, and what its aggregates counted, is explained in turn:
@@ -130,47 +144,12 @@ class _Marker(ast.Transformer):
         return ast.SymbolicTerm(node.location, clingo.String("_")) if node.name == "_" else node
 
 
-def _positive(lit: ast.AST) -> bool:
-    return (lit.ast_type == ast.ASTType.Literal and lit.sign == ast.Sign.NoSign
-            and lit.atom.ast_type == ast.ASTType.SymbolicAtom)
-
-
 def _name_anonymous(literals: Iterable[ast.AST], fresh: Iterator[int]) -> list[ast.AST]:
-    return [_Anonymous(fresh).visit(lit) if _positive(lit) else lit for lit in literals]
-
-
-def _variables(nodes: Iterable[ast.AST], skip_elements: bool) -> list[str]:
-    found: dict[str, None] = {}
-
-    def walk(node: Any) -> None:
-        if isinstance(node, ast.AST):
-            if skip_elements and node.ast_type in (ast.ASTType.BodyAggregateElement, ast.ASTType.ConditionalLiteral):
-                return
-            if node.ast_type == ast.ASTType.Variable and node.name != "_":
-                found[node.name] = None
-            for key in node.child_keys:
-                walk(getattr(node, key))
-        elif node is not None and not isinstance(node, str):  # a sequence of nodes
-            for item in node:
-                walk(item)
-
-    for n in nodes:
-        walk(n)
-    return list(found)
+    return [_Anonymous(fresh).visit(lit) if positive(lit) else lit for lit in literals]
 
 
 def _var(name: str) -> ast.AST:
     return ast.Variable(_LOC, name)
-
-
-def _literal_atom(lit: ast.AST) -> ast.AST | None:
-    """The atom term of a plain (non-comparison) literal."""
-    if lit.ast_type == ast.ASTType.Literal and lit.atom.ast_type == ast.ASTType.SymbolicAtom:
-        return lit.atom.symbol
-    return None
-
-
-Signature = tuple[str, int]
 
 
 @dataclass
@@ -191,10 +170,10 @@ class ProofProgram:
         statements = [variant for stm in statements for variant in
                       (stm.unpool() if stm.ast_type in (ast.ASTType.Rule, ast.ASTType.Minimize) else [stm])]
         reach = _reachable(statements, set(roots)) if roots is not None else None
-        defined = Counter(sig for stm in statements if stm.ast_type == ast.ASTType.Rule for sig in _heads(stm))
+        defined = Counter(sig for stm in statements if stm.ast_type == ast.ASTType.Rule for sig in heads(stm))
         sole = {sig for sig, n in defined.items() if n == 1}
         out = cls()
-        ast.parse_string(_GENERIC, lambda s: s.ast_type != ast.ASTType.Program and out.statements.append(s))
+        out.statements.extend(parse(_GENERIC))
         text = _SourceText()
         for stm in statements:
             kind = stm.ast_type
@@ -202,8 +181,8 @@ class ProofProgram:
                 out.shown.add((stm.name, stm.arity))
             elif kind in (ast.ASTType.Rule, ast.ASTType.Minimize):
                 if kind == ast.ASTType.Rule and stm.head.ast_type != ast.ASTType.Literal:
-                    out.choices |= _heads(stm)
-                if reach is not None and kind == ast.ASTType.Rule and not _heads(stm) & reach:
+                    out.choices |= heads(stm)
+                if reach is not None and kind == ast.ASTType.Rule and not heads(stm) & reach:
                     continue
                 rid = len(out.sources)
                 out.sources.append(text.of(stm.location))
@@ -213,24 +192,16 @@ class ProofProgram:
     def add_to(self, ctl: clingo.Control, goals: Iterable[clingo.Symbol], keep: Iterable[Signature] = ()) -> None:
         """Ground the rewriting as part ``explain`` of ``ctl``, which holds the decided program;
         shown are the rule instances and the atoms of the ``keep`` predicates."""
-        facts = [clingo.Function(NEED, [g]) for g in goals]
-        with ast.ProgramBuilder(ctl) as builder:  # (a backend here would cost more than these few facts)
-            builder.add(ast.Program(_LOC, "explain", []))
-            for stm in itertools.chain(self.statements, self._shows(tuple(keep))):
-                builder.add(stm)
-            for fact in facts:
-                builder.add(ast.Rule(_LOC, ast.Literal(_LOC, ast.Sign.NoSign, ast.SymbolicAtom(
-                    ast.SymbolicTerm(_LOC, fact))), []))
+        facts = [ast.Rule(_LOC, ast.Literal(_LOC, ast.Sign.NoSign, ast.SymbolicAtom(
+            ast.SymbolicTerm(_LOC, clingo.Function(NEED, [g])))), []) for g in goals]
+        # (a backend here would cost more than these few facts)
+        add(ctl, itertools.chain([ast.Program(_LOC, "explain", [])], self.statements, self._shows(tuple(keep)), facts))
         ctl.ground([("explain", [])])
 
     def _shows(self, keep: tuple[Signature, ...]) -> list[ast.AST]:
         if keep not in self.show_cache:
             shown = [(FIRED, 6), (COUNTED, 4), (WEAK, 4), *keep]
-            text = " ".join(f"#show {n}({a}) : {n}({a})." for n, a in
-                            ((name, ",".join(f"X{i}" for i in range(arity))) for name, arity in shown))
-            statements: list[ast.AST] = []
-            ast.parse_string(text, lambda s: s.ast_type != ast.ASTType.Program and statements.append(s))
-            self.show_cache[keep] = statements
+            self.show_cache[keep] = parse(" ".join(show(name, arity) for name, arity in shown))
         return self.show_cache[keep]
 
     def chosen(self, ctl: clingo.Control) -> Callable[[clingo.Model], list[clingo.Symbol]] | None:
@@ -242,29 +213,13 @@ class ProofProgram:
         return lambda model: [a for a in atoms if model.contains(a)]
 
 
-def _signature_of(term: ast.AST) -> Signature | None:
-    return (term.name, len(term.arguments)) if term.ast_type == ast.ASTType.Function else None
-
-
-def _heads(stm: ast.AST) -> set[Signature]:
-    head = stm.head
-    atoms = [head] if head.ast_type == ast.ASTType.Literal else \
-        [e.literal for e in getattr(head, "elements", ()) if hasattr(e, "literal")]
-    out = set()
-    for lit in atoms:
-        term = _literal_atom(lit)
-        if term is not None and term.ast_type == ast.ASTType.Function:
-            out.add((term.name, len(term.arguments)))
-    return out
-
-
 def _reachable(statements: list[ast.AST], roots: set[Signature]) -> set[Signature]:
     """The predicates a proof of ``roots`` can meet: heads to body atoms, transitively."""
     edges: dict[Signature, set[Signature]] = defaultdict(set)
     for stm in statements:
         if stm.ast_type == ast.ASTType.Rule:
-            body = _signatures(stm.body) | _signatures([stm.head])
-            for h in _heads(stm):
+            body = predicates([*stm.body, stm.head])
+            for h in heads(stm):
                 edges[h] |= body
     seen, todo = set(roots), list(roots)
     while todo:
@@ -275,51 +230,12 @@ def _reachable(statements: list[ast.AST], roots: set[Signature]) -> set[Signatur
     return seen
 
 
-def _signatures(nodes: Iterable[ast.AST]) -> set[Signature]:
-    out: set[Signature] = set()
-
-    def walk(node: Any) -> None:
-        if isinstance(node, ast.AST):
-            if node.ast_type == ast.ASTType.SymbolicAtom and node.symbol.ast_type == ast.ASTType.Function:
-                out.add((node.symbol.name, len(node.symbol.arguments)))
-            for key in node.child_keys:
-                walk(getattr(node, key))
-        elif node is not None and not isinstance(node, str):
-            for item in node:
-                walk(item)
-
-    for n in nodes:
-        walk(n)
-    return out
-
-
 def _cons(items: list[ast.AST]) -> ast.AST:
     """A list as nested pairs, (A, (B, ())), so that three generic rules can walk it."""
     out = _tuple([])
     for item in reversed(items):
         out = _tuple([item, out])
     return out
-
-
-def _bindable(term: ast.AST) -> set[str]:
-    """The variables a match of ``term`` binds (not those under arithmetic, pools or intervals)."""
-    found: set[str] = set()
-
-    def walk(node: Any) -> None:
-        if isinstance(node, ast.AST):
-            if node.ast_type in (ast.ASTType.BinaryOperation, ast.ASTType.UnaryOperation, ast.ASTType.Interval,
-                                 ast.ASTType.Pool):
-                return
-            if node.ast_type == ast.ASTType.Variable:
-                found.add(node.name)
-            for key in node.child_keys:
-                walk(getattr(node, key))
-        elif node is not None and not isinstance(node, str):
-            for item in node:
-                walk(item)
-
-    walk(term)
-    return found
 
 
 def _rewrite(stm: ast.AST, rid: int, sole: set[Signature]) -> Iterator[ast.AST]:
@@ -331,13 +247,13 @@ def _rewrite(stm: ast.AST, rid: int, sole: set[Signature]) -> Iterator[ast.AST]:
         return
     head = stm.head
     if head.ast_type == ast.ASTType.Literal:
-        atom = _literal_atom(head)
+        atom = literal_atom(head)
         if atom is None or head.sign != ast.Sign.NoSign:
             return  # an integrity constraint or a classically negated head: derives nothing to explain
         heads = [(atom, [])]
     elif head.ast_type in (ast.ASTType.Aggregate, ast.ASTType.Disjunction):
         heads = [(a, _name_anonymous(e.condition, fresh)) for e in head.elements
-                 if (a := _literal_atom(e.literal)) is not None]
+                 if (a := literal_atom(e.literal)) is not None]
     else:
         return  # head aggregates and theory atoms are not explained
     for atom, condition in heads:
@@ -346,22 +262,20 @@ def _rewrite(stm: ast.AST, rid: int, sole: set[Signature]) -> Iterator[ast.AST]:
                       and lit.atom.ast_type == ast.ASTType.BodyAggregate]
         # the variables tell instances apart for the aggregates' counted atoms; without
         # aggregates, instances with the same children are the same support
-        bound = _tuple(_var(v) for v in _variables([atom, *full], skip_elements=True)) if aggregates else _tuple([])
-        positive = [lit.atom.symbol for lit in full if _positive(lit)]
+        bound = _tuple(_var(v) for v in variables([atom, *full], ELEMENTS)) if aggregates else _tuple([])
+        children = [lit.atom.symbol for lit in full if positive(lit)]
         negative = [_Marker().visit(lit.atom.symbol) for lit in full if lit.ast_type == ast.ASTType.Literal
                     and lit.sign != ast.Sign.NoSign and lit.atom.ast_type == ast.ASTType.SymbolicAtom]
         # A needed atom is true. When this rule alone defines it and its head fixes every variable
         # of the body, the one instance of the rule for that atom is its support, and its body
         # holds: nothing needs joining, the children follow from the head.
-        names = set(_variables(full, skip_elements=True))
-        fixed = _bindable(atom)
-        determined = _signature_of(atom) in sole and names <= fixed
-        yield ast.Rule(_LOC, _atom(FIRED, rule_id, atom, bound, _cons(positive), _tuple(positive), _tuple(negative)),
+        determined = signature(atom) in sole and set(variables(full, ELEMENTS)) <= set(variables(atom, UNBINDING))
+        yield ast.Rule(_LOC, _atom(FIRED, rule_id, atom, bound, _cons(children), _tuple(children), _tuple(negative)),
                        [_atom(NEED, atom), *([] if determined else full)])
         fired = _atom(FIRED, rule_id, atom, bound, _var("_"), _var("_"), _var("_"))
         for lit in aggregates:  # the atoms an aggregate of the body counted
             for element in lit.atom.elements:
                 condition = _name_anonymous(element.condition, fresh)
-                counted = [cond.atom.symbol for cond in condition if _positive(cond)]
+                counted = [cond.atom.symbol for cond in condition if positive(cond)]
                 if counted:  # one rule per element, its atoms a list (gringo prepares each rule anew)
                     yield ast.Rule(_LOC, _atom(COUNTED, rule_id, atom, bound, _cons(counted)), [fired, *condition])

@@ -17,8 +17,9 @@ from typing import Any, NamedTuple
 
 import clingo
 
+from kb.asp.syntax import Signature
 from kb.compile import displayed
-from kb.explain.proof import COUNTED, FIRED, WEAK, ProofProgram, Signature, Source
+from kb.explain.proof import COUNTED, FIRED, WEAK, ProofProgram, Source
 
 _EMPTY = clingo.Tuple_([])
 MAX_DEPTH = 12

@@ -21,7 +21,8 @@ from pydantic import BaseModel, ConfigDict, Field
 
 from kb import KnowledgeBase
 from kb.errors import RuleError
-from kb.knowledge import available_domains, check_files
+from kb.knowledge import available_domains
+from kb.lint import check_files
 from service.body import HTTPProblem
 from service.deps import State
 

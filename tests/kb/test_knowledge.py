@@ -10,7 +10,8 @@ from pathlib import Path
 import pytest
 
 from kb import KnowledgeBase, Options, Reasoner, RuleError, UnknownDomain, parse_chain
-from kb.knowledge import DEFAULT_ROOT, check_files
+from kb.knowledge import DEFAULT_ROOT
+from kb.lint import check_files
 from kb.priors import DOMAIN_PRIMITIVES
 from kb.schema import category_constant
 from kb.vocabulary import CORE_PRIMITIVES, DOMAINS
