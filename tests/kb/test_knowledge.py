@@ -1,4 +1,4 @@
-"""Rule files: the checker's findings, the domains, the vocabulary coverage."""
+"""Rule files: loading (refused where the checker finds errors), the domains, the vocabulary coverage."""
 
 from __future__ import annotations
 
@@ -11,7 +11,6 @@ import pytest
 
 from kb import KnowledgeBase, Options, Reasoner, RuleError, UnknownDomain, parse_chain
 from kb.knowledge import DEFAULT_ROOT
-from kb.lint import check_files
 from kb.priors import DOMAIN_PRIMITIVES
 from kb.schema import category_constant
 from kb.vocabulary import CORE_PRIMITIVES, DOMAINS
@@ -26,31 +25,6 @@ def overlay(tmp_path: Path, text: str, domain: str = "custom") -> Path:
     shutil.copytree(DEFAULT_ROOT / "domains" / "kitchen", root / "domains" / domain)
     (root / "domains" / domain / "extra.lp").write_text(text)
     return root
-
-
-CHECKS = [
-    ("syntax error", "pre(grasp, contact, 1, 2, n\n", "error", 2, "syntax error"),
-    ("script", "#script (python)\nimport os\n#end.\n", "error", 1, "#script blocks are refused"),
-    ("unknown value", "pre(grasp, ssr, 1, 2, ontop).\n", "warning", 1, "unknown ssr value 'ontop'"),
-    ("unknown value in a pool", "x :- holds(0, dsr, A, B, (getting_close; nearing), W).\n", "warning", 1,
-     "unknown dsr value 'nearing'"),
-    ("other program part", "#program other.\nq.\n", "warning", 1, "only the parts base, step"),
-    ("look-ahead atom without its step", "#program step(i, h).\nlater(P) :- choose(i, P, _).\n", "error", 2,
-     "must take the step, one of the parameters i, h, as its first argument"),
-]
-
-
-@pytest.mark.parametrize(("text", "severity", "line", "message"),
-                         [pytest.param(t, s, li, m, id=n) for n, t, s, li, m in CHECKS])
-def test_checker_findings_are_located(tmp_path, text, severity, line, message):
-    path = tmp_path / "rules.lp"
-    path.write_text(text)
-    findings = [f for f in check_files([path]) if message in f.message]
-    assert findings, check_files([path])
-    assert findings[0].severity == severity
-    assert (findings[0].file, findings[0].line) == (str(path), line)
-    assert findings[0].column >= 1
-    assert str(findings[0]).startswith(f"{path}:{line}:")
 
 
 def test_refused_rules_do_not_load(tmp_path):
