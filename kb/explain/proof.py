@@ -8,13 +8,13 @@ its pools unfolded first:
 * a rule ``H :- B.`` of source location L becomes
   ``__fired(L, H, Vars, List, Positive, Negative) :- __need(H), B.``: Positive is the tuple of
   its positive body atoms (what the proof reads), List the same atoms as a list ``(A, (B, ()))``
-  that three generic rules walk to spread ``__need`` to them, Negative its negative literals
+  that four generic rules (``_GENERIC``) walk to spread ``__need`` to them, Negative its negative literals
   (shown as "not ..."), Vars its variables where the body has an aggregate (to tell instances
   apart);
 * each element of a body aggregate adds ``__counted(L, H, Vars, List) :- __fired(L, H, Vars, ...),
   Condition.``, List the positive atoms of the element's condition (what the aggregate counted);
 * a choice element ``{ H : C }`` fires like ``H :- C, B.``;
-* a weak constraint ``:~ B. [W@P, T]`` becomes ``__weak(L, W, P, (T))`` :- B.``;
+* a weak constraint ``:~ B. [W@P, T]`` becomes ``__weak(L, W, P, (T)) :- B.``;
 * the look-ahead's parts arrive unrolled (kb.compile): a step's rules are rules of their own.
 
 Explaining an answer grounds that program as part ``explain`` of the decided Control, seeded
@@ -231,7 +231,7 @@ def _reachable(statements: list[ast.AST], roots: set[Signature]) -> set[Signatur
 
 
 def _cons(items: list[ast.AST]) -> ast.AST:
-    """A list as nested pairs, (A, (B, ())), so that three generic rules can walk it."""
+    """A list as nested pairs, (A, (B, ())), so that the generic rules (``_GENERIC``) can walk it."""
     out = _tuple([])
     for item in reversed(items):
         out = _tuple([item, out])

@@ -9,7 +9,7 @@
 % An absent relation is UNK with confidence 0: it still counts in N, so missing
 % evidence lowers sigma and never makes a primitive feasible.
 %   current at k: sigma = (sigma_pre(S_k-1) + sigma_post(S_k)) / 2, plus alpha * A_u
-% (priority 2; exact ties go to the more specific primitive, priority 1)
+% (priority 12; exact ties go to the more specific primitive, 11, then term order, 10)
 % with A_u the mean of the affordance priors its cues name (a soft bias). At the
 % first event S_k stands in for S_k-1 (state.lp). Only instances with
 % sigma >= tau_feas are feasible; `idle` is what remains when none is.

@@ -70,7 +70,7 @@
 %   candidate(P, Args, X, Y)    every feasible current instance: X = 2*sigma, Y = affordance
 %                               term, both in units of sigma_unit*1000 (for alternatives)
 %   choose(T, P, Args)          the primitive of step T (T = 1 is `next`)
-%   gain(T, Part, X)            what step T scored: Part in {sigma, prior, affordance}
+%   gain(T, Part, X)            what step T scored: Part in {sigma(Ty, A, B), prior, affordance}
 %   effect(T, Ty, A, B, V)      the relations step T sets (its post-conditions)
 %   evidence(T, Ph, Ty, A, B, V, W)  the satisfied conditions behind current (T = 0) and
 %                               step T: Ty(A, B) = V held with confidence W (Ph: pre/post)

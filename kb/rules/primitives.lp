@@ -10,7 +10,7 @@
 %   post(P, Ty, I, J, V)         what P establishes (effects only: relations P leaves
 %                                unchanged carry over by inertia and are not repeated)
 %   cue(P, I, F)                 affordance F of arg I makes P more plausible (soft)
-% Conventions that keep grounding small (kb check warns when they are broken):
+% Conventions that keep grounding small (kb check refuses only a chain of fewer than two pairs):
 %   * a three-argument primitive relates its arguments as a chain (1,2), (2,3);
 %   * a condition on a pair whose slots are not both roles should be informative:
 %     contact n, ssr none and dsr stable hold between most pairs of a scene.
