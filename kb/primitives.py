@@ -19,27 +19,27 @@ from pathlib import Path
 
 from clingo import ast
 
+from kb.asp import syntax
 from kb.errors import Diagnostic, RuleError
 from kb.knowledge import DEFAULT_ROOT, available_domains, domain_files
+
+SIGNATURES = {("signature", 3), ("signature", 4)}  # what declares a primitive
 
 
 def primitives(paths: Iterable[Path]) -> tuple[str, ...]:
     """The primitives that the rule files ``paths`` declare (their ``signature/3,4`` facts, which
     candidates.lp makes ``primitive/1``), each once, in the order the files state them."""
     names: list[str] = []
-
-    def visit(statement: ast.AST) -> None:
-        if statement.ast_type != ast.ASTType.Rule or statement.body:
-            return
-        symbol = getattr(getattr(statement.head, "atom", None), "symbol", None)
-        if getattr(symbol, "name", None) == "signature" and len(symbol.arguments) in (3, 4):
-            names.append(str(symbol.arguments[0]))
-
-    for path in paths:  # one at a time: parse_files does not keep the order of its files
+    for path in paths:  # one file at a time: clingo parses several files in an order of its own
         try:
-            ast.parse_files([str(path)], visit)
+            statements = syntax.parse_files([path])
         except RuntimeError as exc:
             raise RuleError([Diagnostic(str(path), 0, 0, f"the file does not parse: {exc}")]) from exc
+        for stm in statements:
+            if stm.ast_type == ast.ASTType.Rule and not stm.body \
+                    and (term := syntax.literal_atom(stm.head)) is not None \
+                    and syntax.signature(term) in SIGNATURES and term.ast_type == ast.ASTType.Function:
+                names += [name for name, _ in syntax.constants(term.arguments[0])]
     return tuple(dict.fromkeys(names))
 
 

@@ -1,8 +1,8 @@
 """Template verbalisation of a decision (paper, section 3.6): controlled text, no free generation.
 
-The sentence for a primitive comes from the knowledge base's ``template(P, "...")`` facts (one
-in each primitive's block: kb/rules/primitives.lp, a domain's files), with ``default`` for those with
-none; the salient relations of the trace, their events and confidences are appended.
+The sentence for a primitive comes from the knowledge base's ``template(P, "...")`` facts (at the
+end of the file that defines it: kb/rules/primitives.lp, a domain's files), with ``default`` for
+those with none; the salient relations of the trace, their events and confidences are appended.
 """
 
 from __future__ import annotations
