@@ -19,7 +19,8 @@ from typing import Any
 
 from kb import KnowledgeBase, Options, Reasoner
 from kb.errors import Diagnostic, RuleError
-from kb.knowledge import check_files, domain_files
+from kb.knowledge import domain_files
+from kb.lint import check_files
 
 #: drafts kept compiled per worker (each holds a compiled KB: a few MB)
 KEPT = 2

@@ -125,7 +125,7 @@ def test_upload_gives_the_clis_segments_and_the_last_events_proof(page, server, 
     # the proof of the last event, the CLI's own tree: its root atom first, every node once expanded
     proof = expected["explanation"]["proof"]
     nodes = page.get_by_test_id("proof-node")
-    assert proof["atom"] in nodes.first.inner_text() and proof["rule"] in nodes.first.inner_text()
+    assert proof["atom"] in nodes.first.text_content() and proof["rule"] in nodes.first.text_content()
     page.get_by_role("button", name="Expand all").click()
 
     def count(n):
@@ -139,7 +139,7 @@ def test_upload_gives_the_clis_segments_and_the_last_events_proof(page, server, 
     page.wait_for_function("() => document.querySelector('[data-testid=decision]').innerText.includes('at event 0')")
     assert expected["segments"][0]["primitive"] in page.get_by_test_id("decision").inner_text()
     nodes.first.wait_for()
-    assert nodes.first.inner_text().startswith(f"current({expected['segments'][0]['primitive']}")
+    assert nodes.first.text_content().startswith(f"current({expected['segments'][0]['primitive']}")
     # keyboard: the matrix takes arrow keys
     page.get_by_test_id("matrix").focus()
     page.keyboard.press("ArrowRight")
@@ -178,20 +178,20 @@ def test_a_broken_rule_gets_file_line_column_diagnostics(page, server):
     assert first.inner_text().startswith("broken.lp:2:")
     assert page.locator("#rules-gutter b").inner_text() == "2"
     # an installed file edited: checked as a draft that replaces it
-    page.locator("#rules-file").select_option("rules/templates.lp")
+    page.locator("#rules-file").select_option("rules/primitives.lp")
     page.wait_for_function("() => document.getElementById('rule-editor').value.includes('template(')")
     editor.press("Control+End")
     editor.type("\ntemplate(grasp \"x\").")
     page.get_by_test_id("check-rules").click()
     page.wait_for_function("() => [...document.querySelectorAll('[data-testid=diagnostics] li')]"
-                           ".some(li => li.innerText.startsWith('rules/templates.lp:'))")
+                           ".some(li => li.innerText.startsWith('rules/primitives.lp:'))")
     shot(page, "rules-diagnostics")
 
 
 def test_decide_with_edited_rules_without_installing(page, server):
     run_example(page, server)
     page.get_by_role("tab", name="Rules").click()
-    page.locator("#rules-file").select_option("rules/templates.lp")
+    page.locator("#rules-file").select_option("rules/primitives.lp")
     page.wait_for_function("() => document.getElementById('rule-editor').value.includes('template(')")
     text = page.get_by_test_id("rule-editor").input_value()
     assert "withdraws from {a2}" in text
