@@ -23,32 +23,37 @@ export class MatrixModel {
   constructor(chain) {
     const events = chain.events || [];
     const pairs = new Map();
-    this.valueNames = [];                  // index -> [type, value]; 0 is "absent"
-    this.valueIndex = new Map([['', 0]]);
-    this.valueNames.push(['', 'absent']);
-    for (const type of TYPES) for (const v of Object.keys(VALUES[type])) this.#value(type, v);
-    for (const e of events) for (const r of e.relations || []) {
-      const key = `${r.subject}\u0000${r.object}`;
-      if (!pairs.has(key)) pairs.set(key, pairs.size);
-    }
-    this.pairs = [...pairs.keys()].map((k) => k.split('\u0000'));
-    this.rows = this.pairs.length * TYPES.length;
-    this.events = events.length;
-    this.ks = events.map((e) => e.k);
-    const n = this.rows * this.events;
-    this.value = new Uint8Array(n);        // cell = row * events + column
-    this.confidence = new Float32Array(n);
-    this.changed = new Uint8Array(n);
+    this.valueNames = [['', 'absent']];   // index -> [type, value]; 0 is "absent"
+    this.byType = TYPES.map(() => new Map());
+    for (const type of TYPES) for (const v of Object.keys(VALUES[type])) this.#value(TYPES.indexOf(type), v);
+    // one pass over the relations into flat arrays (pairs are numbered as first met), then the cells
+    let total = 0;
+    for (const e of events) total += (e.relations || []).length;
+    const rp = new Int32Array(total), rt = new Uint8Array(total), rc = new Int32Array(total);
+    const rv = new Uint8Array(total), rf = new Float32Array(total);
+    let n = 0;
     events.forEach((e, col) => {
       for (const r of e.relations || []) {
         const t = TYPES.indexOf(r.type);
         if (t < 0) continue;
-        const row = pairs.get(`${r.subject}\u0000${r.object}`) * TYPES.length + t;
-        const cell = row * this.events + col;
-        this.value[cell] = this.#value(r.type, r.value);
-        this.confidence[cell] = r.confidence ?? 0;
+        const key = `${r.subject}\u0000${r.object}`;
+        let p = pairs.get(key);
+        if (p === undefined) { p = pairs.size; pairs.set(key, p); }
+        rp[n] = p; rt[n] = t; rc[n] = col; rv[n] = this.#value(t, r.value); rf[n] = r.confidence ?? 0; n++;
       }
     });
+    this.pairs = [...pairs.keys()].map((k) => k.split('\u0000'));
+    this.rows = this.pairs.length * TYPES.length;
+    this.events = events.length;
+    this.ks = events.map((e) => e.k);
+    const cells = this.rows * this.events;
+    this.value = new Uint8Array(cells);        // cell = row * events + column
+    this.confidence = new Float32Array(cells);
+    this.changed = new Uint8Array(cells);
+    for (let i = 0; i < n; i++) {
+      const cell = (rp[i] * TYPES.length + rt[i]) * this.events + rc[i];
+      this.value[cell] = rv[i]; this.confidence[cell] = rf[i];
+    }
     for (let row = 0; row < this.rows; row++) {
       for (let col = 1; col < this.events; col++) {
         const cell = row * this.events + col;
@@ -58,10 +63,12 @@ export class MatrixModel {
     this.rowOf = pairs;
   }
 
-  #value(type, value) {
-    const key = `${type}:${value}`;
-    if (!this.valueIndex.has(key)) { this.valueIndex.set(key, this.valueNames.length); this.valueNames.push([type, value]); }
-    return this.valueIndex.get(key);
+  #value(t, value) {
+    const known = this.byType[t].get(value);
+    if (known !== undefined) return known;
+    this.byType[t].set(value, this.valueNames.length);
+    this.valueNames.push([TYPES[t], value]);
+    return this.valueNames.length - 1;
   }
 
   cell(row, col) {

@@ -244,14 +244,17 @@ def test_a_live_session_shows_decisions_as_events_arrive(page, server):
     shot(page, "live-session")
 
 
-def test_a_40_object_100_event_matrix_draws_within_200_ms(page, server):
-    # the synthetic chain (234,000 relations, 25 MB) is answered by the test itself at the server's
-    # address: handing it over as a script argument costs minutes of serialisation
-    chain = json.dumps(pick_and_place(40, 100))
-    page.route("**/synthetic-chain.json", lambda route: route.fulfill(body=chain, content_type="application/json"))
+def test_a_40_object_100_event_matrix_draws_within_200_ms(page, server, tmp_path):
+    # the synthetic chain (234,000 relations, 20 MB) reaches the page as a local file: handing it
+    # over as a script argument or a routed response costs far more than the page's own work
+    path = tmp_path / "chain.json"
+    path.write_text(json.dumps(pick_and_place(40, 100), separators=(",", ":")))
     page.goto(f"{server}/ui")
+    page.evaluate("() => { const i = document.createElement('input'); i.type = 'file'; i.id = 'synthetic';"
+                  " document.body.append(i); }")
+    page.locator("#synthetic").set_input_files(str(path))
     figures = page.evaluate("""async () => {
-        const chain = await (await fetch('/synthetic-chain.json')).json();
+        const chain = JSON.parse(await document.getElementById('synthetic').files[0].text());
         document.getElementById('inspect').hidden = false;
         const { MatrixModel } = await import('/ui/matrix.js');
         const m = window.esecMatrix, t0 = performance.now();
