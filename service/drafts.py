@@ -103,6 +103,9 @@ def _draft(root: Path, domain: str, files: dict[str, str]) -> _Draft:
     except RuleError as exc:
         shutil.rmtree(folder, ignore_errors=True)
         raise _renamed(exc, names, root) from None
+    except RuntimeError as exc:  # clingo refused the program as a whole (e.g. a constant defined twice)
+        shutil.rmtree(folder, ignore_errors=True)
+        raise _renamed(RuleError([Diagnostic(str(order[-1]), 0, 0, f"clingo: {exc}")]), names, root) from None
     _DRAFTS[digest] = draft = _Draft(Reasoner(kb), folder, names)
     while len(_DRAFTS) > KEPT:
         shutil.rmtree(_DRAFTS.popitem(last=False)[1].folder, ignore_errors=True)

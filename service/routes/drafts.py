@@ -21,7 +21,7 @@ from typing import Annotated, Any
 from fastapi import APIRouter
 from fastapi import Path as PathParam
 from fastapi.responses import PlainTextResponse, Response
-from pydantic import BaseModel, ConfigDict, Field
+from pydantic import AfterValidator, BaseModel, ConfigDict, Field
 
 from kb import KnowledgeBase
 from kb.knowledge import available_domains
@@ -36,7 +36,22 @@ NAME = r"^[a-z][a-z0-9_]{0,63}$"
 KEY = r"^((rules|domains/[a-z][a-z0-9_]{0,63})/)?[a-z0-9_][a-z0-9_.-]{0,63}\.lp$"
 
 
-Files = Annotated[dict[Annotated[str, Field(pattern=KEY)], Annotated[str, Field(max_length=1_000_000)]],
+
+
+def _rule_text(text: str) -> str:
+    try:
+        text.encode()
+    except UnicodeEncodeError as exc:
+        raise ValueError(f"not encodable as UTF-8 at character {exc.start}") from None
+    # an #include would read any file the server can (and quote it in explanations); refused
+    # wherever it is written, comments included, since a string can hide where a comment starts
+    if "#include" in text:
+        raise ValueError("#include is refused in draft rules: send the included file's text as a file of its own")
+    return text
+
+
+Files = Annotated[dict[Annotated[str, Field(pattern=KEY)],
+                       Annotated[str, Field(max_length=1_000_000), AfterValidator(_rule_text)]],
                   Field(min_length=1, max_length=64)]
 
 
@@ -71,11 +86,20 @@ def _library(root, name: str) -> dict[str, Any]:
             "affordances": lib.category_affordances, "roles": {c: sorted(r) for c, r in lib.category_roles.items()}}
 
 
+#: (KB root, generation, domain) -> the library's description: loading a domain costs seconds
+_LIBRARIES: dict[tuple[str, int, str], dict[str, Any]] = {}
+
+
 @router.get("/domains/{name}/library", summary="A domain's templates, priors, cues, affordances and constants")
 async def library(name: Annotated[str, PathParam(pattern=NAME)], state: State) -> dict[str, Any]:
     if name not in available_domains(state.root):
         raise HTTPProblem(404, f"no domain {name!r}")
-    return await asyncio.to_thread(_library, state.root, name)
+    key = (str(state.root), state.generation, name)
+    if key not in _LIBRARIES:
+        for old in [k for k in _LIBRARIES if k[:2] != key[:2]]:  # an earlier KB's
+            del _LIBRARIES[old]
+        _LIBRARIES[key] = await asyncio.to_thread(_library, state.root, name)
+    return _LIBRARIES[key]
 
 
 @router.post("/drafts/check", summary="Check draft rules (installed files replaced or added) without installing")

@@ -3,6 +3,8 @@ draft rules checked and decided without being installed."""
 
 from __future__ import annotations
 
+import json
+
 import pytest
 from fastapi.testclient import TestClient
 
@@ -63,6 +65,13 @@ def test_an_installed_file_sent_back_unchanged_checks_clean(client):
     assert checked.status_code == 200 and checked.json()["ok"]
 
 
-def test_draft_keys_are_validated(client):
-    response = client.post("/v1/kb/drafts/check", json={"files": {"../x.lp": "a."}})
-    assert response.status_code == 422
+@pytest.mark.parametrize(("files", "message"), [
+    ({"../x.lp": "a."}, "String should match pattern"),
+    ({"x.lp": '#include "/etc/passwd".'}, "#include is refused"),
+    ({"x.lp": "a. % \ud800"}, "valid string"),  # pydantic refuses a lone surrogate
+])
+def test_draft_files_are_validated(client, files, message):
+    body = json.dumps({"files": files, "input": pick_and_place(3)})  # ASCII: a lone surrogate as an escape
+    for path in ("/v1/kb/drafts/check", "/v1/kb/drafts/infer"):
+        response = client.post(path, content=body, headers={"content-type": "application/json"})
+        assert response.status_code == 422 and message in response.text, path
