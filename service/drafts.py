@@ -35,6 +35,10 @@ def draft_files(root: Path, domain: str, files: dict[str, str], folder: Path) ->
     after the domain's files."""
     installed = domain_files(domain, root)
     by_key = {str(p.relative_to(root)): p for p in installed}
+    unknown = sorted(k for k in files if "/" in k and k not in by_key)
+    if unknown:  # answered 422 (the app's ValueError handler)
+        raise ValueError(f"{', '.join(unknown)}: no such installed file of the core or domain {domain!r} "
+                         f"(a new file has a bare name, e.g. mine.lp)")
     names: dict[str, str] = {}
     order: list[Path] = []
     for path in installed:

@@ -35,12 +35,11 @@ function render(node, depth, open, onRule) {
   const children = node.children || [];
   if (!children.length) {
     const leaf = el('div', { className: 'leaf' }, ...head(node, onRule));
-    leaf.setAttribute('role', 'treeitem'); leaf.dataset.testid = 'proof-node';
+    leaf.dataset.testid = 'proof-node';
     if (node.text) leaf.append(el('code', { className: 'rule-text', textContent: node.text }));
     return leaf;
   }
-  const details = el('details');
-  details.setAttribute('role', 'treeitem');
+  const details = el('details');   // native disclosure: Tab to a node, Enter or Space opens it
   const summary = el('summary', {}, ...head(node, onRule), el('span', { className: 'muted', textContent: ` (${children.length})` }));
   summary.dataset.testid = 'proof-node';
   details.append(summary);
@@ -48,7 +47,7 @@ function render(node, depth, open, onRule) {
   let made = false;
   const make = () => {
     if (made) return; made = true;
-    const group = el('div'); group.setAttribute('role', 'group');
+    const group = el('div');
     group.append(...children.map((c) => render(c, depth + 1, open, onRule)));
     details.append(group);
   };

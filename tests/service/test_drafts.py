@@ -68,10 +68,12 @@ def test_an_installed_file_sent_back_unchanged_checks_clean(client):
 @pytest.mark.parametrize(("files", "message"), [
     ({"../x.lp": "a."}, "String should match pattern"),
     ({"x.lp": '#include "/etc/passwd".'}, "#include is refused"),
+    ({"domains/assembly/primitives.lp": "a."}, "no such installed file of the core or domain 'kitchen'"),
     ({"x.lp": "a. % \ud800"}, "valid string"),  # pydantic refuses a lone surrogate
 ])
 def test_draft_files_are_validated(client, files, message):
-    body = json.dumps({"files": files, "input": pick_and_place(3)})  # ASCII: a lone surrogate as an escape
-    for path in ("/v1/kb/drafts/check", "/v1/kb/drafts/infer"):
-        response = client.post(path, content=body, headers={"content-type": "application/json"})
+    for path, body in (("/v1/kb/drafts/check", {"files": files}),
+                       ("/v1/kb/drafts/infer", {"files": files, "input": pick_and_place(3)})):
+        response = client.post(path, content=json.dumps(body),  # ASCII: a lone surrogate as an escape
+                               headers={"content-type": "application/json"})
         assert response.status_code == 422 and message in response.text, path
