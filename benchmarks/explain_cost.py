@@ -108,15 +108,15 @@ def main() -> None:
                 t = time.perf_counter()
                 supports = Supports.read(found, program.sources, set(KEEP))
                 read = ms(t)
-                decision_dict = decode(Answer(atoms, 0.0, "greedy", supports), kb, table, k, explained)
+                decided = decode(Answer(atoms, 0.0, "greedy", supports), kb, table, k, explained)
                 t = time.perf_counter()
-                ex = explain(kb.proofs, supports, decision_dict, goals, chain, table, k, kb.library)
+                ex = explain(kb.proofs, supports, decided, goals, chain, table, k, kb.library)
                 trees = ms(t)
                 if rep:
                     for row, value in zip(ROWS, (decision, step, prepare, derive, solve, read, trees, added)):
                         times[row].append(value)
                     derived.append(sum(len(s) for s in supports.of.values()))
-                    shown.append(sum(expanded(ex[key]) for key in ("proof", "proof_next") if ex[key]))
+                    shown.append(sum(expanded(tree) for tree in (ex.proof, ex.proof_next) if tree))
         p50 = {row: statistics.median(values) for row, values in times.items()}
         print(f"{n:>3} " + " ".join(f"{p50[r]:>9.2f}" for r in ROWS) + f" {p50['added'] / p50['decision']:>6.0%}"
               f" {statistics.median(derived):>8.0f} {statistics.median(shown):>6.0f}")

@@ -51,7 +51,7 @@ def main() -> None:
         chain = parse_chain(pick_and_place(n))
         events = range(len(chain.events))
         table = SymbolTable.of(chain)
-        roles = reasoner.decide_event(chain, 0, Options(horizon=1))["roles"]
+        roles = reasoner.decide_event(chain, 0, Options(horizon=1)).roles
         reference = ReferenceDecision(kb.library, chain, {table.to_asp[o]: set(r) for o, r in roles.items()})
         for h in args.horizons:
             options = Options(horizon=h)
@@ -106,9 +106,9 @@ def explain_table(reasoner: Reasoner, sizes: list[int], reps: int) -> None:
                 reasoner.decide_event(chain, k, plain, table)
                 without.append((time.perf_counter() - t) * 1000)
                 t = time.perf_counter()
-                ex = reasoner.decide_event(chain, k, explained, table)["explanation"]
+                ex = reasoner.decide_event(chain, k, explained, table).explanation
                 with_.append((time.perf_counter() - t) * 1000)
-                nodes.append(sum(tree_size(ex[key]) for key in ("proof", "proof_next") if ex[key]))
+                nodes.append(sum(tree_size(tree) for tree in (ex.proof, ex.proof_next) if tree))
         a, b = statistics.median(without), statistics.median(with_)
         print(f"{n:>3} {a:>11.2f}ms {b:>12.2f}ms {(b - a) / a:>6.0%} {statistics.median(nodes):>10.0f} "
               f"{max(nodes):>5}")

@@ -96,8 +96,8 @@ def decide(job: dict[str, Any]) -> dict[str, Any]:
     options = Options(horizon=1, ablate=frozenset(job["ablate"]), explain=job["explain"])
     decisions = [reasoner.decide_event(parsed, k, options) for k in range(len(parsed.events))]
     out = {**{k: v for k, v in job.items() if k != "profile"}, "chain": chain, "labels": labels,
-           "current": [d["current"]["primitive"] for d in decisions],
-           "next": [d["next"]["primitive"] for d in decisions]}
+           "current": [d.current.primitive for d in decisions],
+           "next": [d.next.primitive for d in decisions]}
     if job["explain"]:
         out["stability"] = consistency(parsed, decisions)
         out["grounded"] = _grounded(parsed, decisions, labels, reasoner.kb.library)
@@ -112,14 +112,14 @@ def _grounded(chain, decisions, labels, library) -> list[bool]:
     """For every correctly recognised event k >= 1: does its trace hold the defining transition?"""
     out = []
     for k in range(1, len(decisions)):
-        cur = decisions[k]["current"]
-        if cur["primitive"] != labels[k]:
+        cur = decisions[k].current
+        if cur.primitive != labels[k]:
             continue
-        posts = {(ty, value_from_asp(v, ty)) for ty, _i, _j, v in library.post.get(cur["primitive"], ())}
+        posts = {(ty, value_from_asp(v, ty)) for ty, _i, _j, v in library.post.get(cur.primitive, ())}
         changed = changed_pairs(chain, k)
         out.append(any(e["for"] == "current" and e["phase"] == "post" and (e["type"], str(e["value"])) in posts
                        and (e["type"], frozenset((e["subject"], e["object"]))) in changed
-                       for e in decisions[k]["explanation"]["trace"]))
+                       for e in decisions[k].explanation.trace))
     return out
 
 

@@ -12,11 +12,24 @@ from __future__ import annotations
 import time
 from collections.abc import Callable, Iterable
 from dataclasses import dataclass, replace
-from typing import Any, Literal
+from typing import Literal
 
 import clingo
 
+from kb.asp import atoms
+from kb.asp.atoms import Choose, read
 from kb.compile import MAX_STEPS, step_name
+from kb.decision import (
+    Current,
+    Decision,
+    EventDecision,
+    EventSummary,
+    Evidence,
+    Instance,
+    Relation,
+    Step,
+    segments,
+)
 from kb.errors import SolveError, SolveTimeout
 from kb.explain.explainer import explain
 from kb.explain.proof import ProofProgram
@@ -36,6 +49,9 @@ ABLATIONS: dict[str, str] = {
     "primitives": "current is scored on the post-conditions that hold at k alone, pre-conditions "
                   "unused (reasoning=off): a direct state -> action mapping",
 }
+#: the bounds of the options callers set (0 up to these): the CLI, the query and the session body
+MAX_HORIZON = MAX_STEPS
+MAX_TOP_K = 50
 _SWITCHES = {"affordance": "alpha=0", "roles": "roles=off", "primitives": "reasoning=off"}
 
 
@@ -60,14 +76,20 @@ class Options:
         object.__setattr__(self, "ablate", frozenset(self.ablate))
         if unknown := sorted(self.ablate - ABLATIONS.keys()):
             raise ValueError(f"unknown ablation {', '.join(unknown)}; known: {', '.join(ABLATIONS)}")
-        if not 0 <= self.horizon <= MAX_STEPS:
-            raise ValueError(f"horizon must be in 0..{MAX_STEPS}, got {self.horizon}")
+        if not 0 <= self.horizon <= MAX_HORIZON:
+            raise ValueError(f"horizon must be in 0..{MAX_HORIZON}, got {self.horizon}")
         if self.rollout not in ("greedy", "joint"):
             raise ValueError(f"rollout must be 'greedy' or 'joint', got {self.rollout!r}")
-        if not 0 <= self.top_k <= 50:
-            raise ValueError(f"top_k must be in 0..50, got {self.top_k}")
+        if not 0 <= self.top_k <= MAX_TOP_K:
+            raise ValueError(f"top_k must be in 0..{MAX_TOP_K}, got {self.top_k}")
         if self.time_limit <= 0:
             raise ValueError(f"time_limit must be positive, got {self.time_limit}")
+
+    @property
+    def early(self) -> Options:
+        """The options of the events before the last, which report current and next only: a
+        greedy next does not depend on the steps after it, so they need no look-ahead beyond step 1."""
+        return replace(self, horizon=1 if self.rollout == "greedy" else self.horizon, explain=False)
 
     @property
     def steps(self) -> int:
@@ -163,9 +185,9 @@ def proof_goals(atoms: dict[str, list[clingo.Symbol]]) -> dict[str, clingo.Symbo
     """The atoms that prove `current` and `next` (step 1 of the look-ahead, which the unrolled
     program names apart and shows as choose/3)."""
     out = {"current": atoms["current"][0]} if atoms.get("current") else {}
-    for c in atoms.get("choose", []):
-        if c.arguments[0].number == 1:
-            out["next"] = clingo.Function(step_name("choose", 1), c.arguments)
+    for c in read(Choose, atoms):
+        if c.step == 1:
+            out["next"] = clingo.Function(step_name("choose", 1), c.atom.arguments)
     return out
 
 
@@ -183,78 +205,57 @@ class _Decoder:
     def score(self, units: int) -> float:
         return round(units / self.unit, 4)
 
-    def instance(self, name: clingo.Symbol, args: clingo.Symbol, **extra: Any) -> dict[str, Any]:
-        return {"primitive": name.name, "args": self.args(args), **extra}
+    def relation(self, r: atoms.Relation) -> Relation:
+        return Relation(type=r.type.name, subject=self.table.to_id[str(r.subject)],
+                        object=self.table.to_id[str(r.object)], value=value_from_asp(r.value.name, r.type.name))
 
-    def relation(self, ty: clingo.Symbol, a: clingo.Symbol, b: clingo.Symbol, v: clingo.Symbol) -> dict[str, Any]:
-        return {"type": ty.name, "subject": self.table.to_id[str(a)], "object": self.table.to_id[str(b)],
-                "value": value_from_asp(v.name, ty.name)}
-
-    def evidence(self, atoms: list[clingo.Symbol], step: int) -> list[dict[str, Any]]:
-        """The satisfied conditions behind a decision: evidence(T, Ph, Ty, A, B, V, W)."""
-        found = [{"phase": e.arguments[1].name, **self.relation(*e.arguments[2:6]),
-                  "confidence": e.arguments[6].number / 1000} for e in atoms if e.arguments[0].number == step]
-        return sorted(found, key=lambda r: (r["phase"] != "pre", r["type"], r["subject"], r["object"]))
+    def evidence(self, found: list[atoms.Evidence], step: int) -> list[Evidence]:
+        """The satisfied conditions behind the decision of ``step``, pre-conditions first."""
+        out = [Evidence(phase=e.phase, **self.relation(e.relation).data(), confidence=e.permille / 1000)
+               for e in found if e.step == step]
+        return sorted(out, key=lambda r: (r.phase != "pre", r.type, r.subject, r.object))
 
 
-def _idle(**extra: Any) -> dict[str, Any]:
-    return {"primitive": IDLE, "args": [], "score": 0.0, **extra}
+def _relation_order(r: Relation) -> tuple[str, str, str, str]:
+    return r.type, r.subject, r.object, r.value
 
 
-def decode(answer: Answer, kb: KnowledgeBase, table: SymbolTable, k: int, options: Options) -> dict[str, Any]:
+def decode(answer: Answer, kb: KnowledgeBase, table: SymbolTable, k: int, options: Options) -> EventDecision:
     """One event's decision: current, alternatives, next and the rollout."""
     d = _Decoder(kb, table)
-
-    def objective(c: clingo.Symbol) -> int:  # candidate(P, Args, X, Y): X = 2 sigma, Y = alpha A_u
-        return c.arguments[2].number + 2 * c.arguments[3].number
-
-    ranked = sorted(answer.of("candidate"), key=lambda c: (-objective(c), str(c)))
-    chosen = answer.of("current")[0].arguments[:2] if answer.of("current") else None
-    current = next((d.instance(*c.arguments[:2], score=d.score(objective(c) // 2), k=k,
-                               sigma=d.score(c.arguments[2].number // 2), evidence=d.evidence(answer.of("evidence"), 0))
-                    for c in ranked if c.arguments[:2] == chosen), _idle(k=k))
-    alternatives = [d.instance(*c.arguments[:2], score=d.score(objective(c) // 2))
-                    for c in ranked if c.arguments[:2] != chosen][: options.top_k]
+    evidence = read(atoms.Evidence, answer.atoms)
+    ranked = sorted(read(atoms.Candidate, answer.atoms), key=lambda c: (-c.objective, str(c.atom)))
+    chosen = next((c.instance for c in read(atoms.Current, answer.atoms)), None)
+    current = next((Current(primitive=c.primitive.name, args=d.args(c.args), score=d.score(c.objective // 2), k=k,
+                            sigma=d.score(c.sigma2 // 2), evidence=d.evidence(evidence, 0))
+                    for c in ranked if c.instance == chosen), Current(primitive=IDLE, args=[], score=0.0, k=k))
+    alternatives = [Instance(primitive=c.primitive.name, args=d.args(c.args), score=d.score(c.objective // 2))
+                    for c in ranked if c.instance != chosen][: options.top_k]
 
     gains: dict[int, dict[str, int]] = {}
-    for g in answer.of("gain"):
-        step, part, x = g.arguments[0].number, g.arguments[1], g.arguments[2].number
-        parts = gains.setdefault(step, {"sigma": 0, "prior": 0, "affordance": 0})
-        parts[part.name] += x
-    effects: dict[int, list[dict[str, str]]] = {}
-    for e in answer.of("effect"):
-        effects.setdefault(e.arguments[0].number, []).append(d.relation(*e.arguments[1:]))
-    steps = {c.arguments[0].number: c for c in answer.of("choose")}
-    last = options.steps
+    for g in read(atoms.Gain, answer.atoms):
+        parts = gains.setdefault(g.step, {"sigma": 0, "prior": 0, "affordance": 0})
+        parts[g.part] += g.units
+    effects: dict[int, list[Relation]] = {}
+    for e in read(atoms.Effect, answer.atoms):
+        effects.setdefault(e.step, []).append(d.relation(e.relation))
+    steps = {c.step: c for c in read(Choose, answer.atoms)}
     rollout = []
-    for step in range(1, last + 1):
+    for step in range(1, options.steps + 1):
         if step not in steps:
-            rollout.append({"step": step, **_idle(), "effects": []})
+            rollout.append(Step(step=step, primitive=IDLE, args=[], score=0.0, effects=[]))
             continue
         g = gains.get(step, {"sigma": 0, "prior": 0, "affordance": 0})
-        rollout.append({"step": step, **d.instance(*steps[step].arguments[1:],
-                        score=d.score(sum(g.values())), sigma=d.score(g["sigma"]), prior=d.score(g["prior"]),
-                        evidence=d.evidence(answer.of("evidence"), step)),
-                        "effects": sorted(effects.get(step, []), key=lambda r: tuple(r.values()))})
-    nxt = {key: value for key, value in rollout[0].items() if key not in ("step", "effects")}
+        rollout.append(Step(step=step, primitive=steps[step].primitive.name, args=d.args(steps[step].args),
+                            score=d.score(sum(g.values())), sigma=d.score(g["sigma"]), prior=d.score(g["prior"]),
+                            evidence=d.evidence(evidence, step),
+                            effects=sorted(effects.get(step, []), key=_relation_order)))
     roles: dict[str, list[str]] = {}
-    for r in answer.of("role"):
-        roles.setdefault(table.to_id[str(r.arguments[0])], []).append(r.arguments[1].name)
-    return {"current": current, "next": nxt, "alternatives": alternatives,
-            "rollout": rollout[: options.horizon], "rollout_mode": answer.rollout,
-            "roles": {o: sorted(r) for o, r in sorted(roles.items())}}
-
-
-def segments(per_event: list[dict[str, Any]]) -> list[dict[str, Any]]:
-    """The paper's Phi: consecutive events with the same current instance merged."""
-    out: list[dict[str, Any]] = []
-    for event in per_event:
-        cur = event["current"]
-        if out and out[-1]["primitive"] == cur["primitive"] and out[-1]["args"] == cur["args"]:
-            out[-1]["to_k"] = event["k"]
-        else:
-            out.append({"primitive": cur["primitive"], "args": cur["args"], "from_k": event["k"], "to_k": event["k"]})
-    return out
+    for r in read(atoms.Role, answer.atoms):
+        roles.setdefault(table.to_id[str(r.object)], []).append(r.role)
+    return EventDecision(current=current, next=rollout[0].instance(), alternatives=alternatives,
+                         rollout=rollout[: options.horizon], rollout_mode=answer.rollout,
+                         roles={o: sorted(r) for o, r in sorted(roles.items())})
 
 
 class Reasoner:
@@ -264,7 +265,7 @@ class Reasoner:
         self.kb = kb
 
     def decide_event(self, chain: EventChain, k: int, options: Options = Options(),
-                     table: SymbolTable | None = None) -> dict[str, Any]:
+                     table: SymbolTable | None = None) -> EventDecision:
         table = table or SymbolTable.of(chain)
         categories = {category_constant(o.category) for o in chain.objects}
         rollout = "greedy" if len(chain.objects) > options.joint_limit else options.rollout
@@ -272,19 +273,23 @@ class Reasoner:
                              options, k, categories, rollout=rollout)
         decision = decode(answer, self.kb, table, k, options)
         if answer.supports is not None:
-            decision["explanation"] = explain(self.kb.proofs, answer.supports, decision, proof_goals(answer.atoms),
-                                              chain, table, k, self.kb.library)
+            explanation = explain(self.kb.proofs, answer.supports, decision, proof_goals(answer.atoms),
+                                  chain, table, k, self.kb.library)
+            decision = decision.model_copy(update={"explanation": explanation})
         return decision
 
-    def decide(self, chain: EventChain, options: Options = Options()) -> dict[str, Any]:
-        """The response of CONTRACT section 3 for the last event (`explanation` where asked for)."""
-        table = SymbolTable.of(chain)
+    def decide_tail(self, chain: EventChain, from_k: int, options: Options = Options(),
+                    table: SymbolTable | None = None) -> tuple[EventDecision, list[EventSummary]]:
+        """The last event's decision, and the current and next of every event from ``from_k`` on
+        (the earlier ones decided with ``options.early``)."""
+        table = table or SymbolTable.of(chain)
         last = len(chain.events) - 1
-        ks = range(last + 1) if options.per_event else [last]
-        # earlier events report current and next only; a greedy next does not depend on the
-        # steps after it, so they need no look-ahead beyond step 1
-        early = replace(options, horizon=1 if options.rollout == "greedy" else options.horizon, explain=False)
-        decisions = [self.decide_event(chain, k, options if k == last else early, table) for k in ks]
-        final = decisions[-1]
-        per_event = [{"k": k, "current": dec["current"], "next": dec["next"]} for k, dec in zip(ks, decisions)]
-        return {**final, "segments": segments(per_event), "per_event": per_event, "domain": chain.domain}
+        early = options.early
+        summaries = [self.decide_event(chain, k, early, table).summary() for k in range(min(from_k, last), last)]
+        decision = self.decide_event(chain, last, options, table)
+        return decision, [*summaries, decision.summary()]
+
+    def decide(self, chain: EventChain, options: Options = Options()) -> Decision:
+        """The response of CONTRACT section 3 for the last event (`explanation` where asked for)."""
+        decision, per_event = self.decide_tail(chain, 0 if options.per_event else len(chain.events) - 1, options)
+        return Decision(**decision.fields(), segments=segments(per_event), per_event=per_event, domain=chain.domain)

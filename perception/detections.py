@@ -24,6 +24,8 @@ from itertools import pairwise
 
 import numpy as np
 
+from kb.vocabulary import DEFAULT_DOMAIN
+
 HAND = "hand"
 
 
@@ -126,7 +128,7 @@ class Recording:
     height: int
     frames: list[Frame] = field(default_factory=list)
     fps: float | None = None
-    domain: str = "kitchen"
+    domain: str = DEFAULT_DOMAIN
 
     def __post_init__(self) -> None:
         if self.width <= 0 or self.height <= 0:

@@ -22,7 +22,7 @@ from typing import Any
 
 import numpy as np
 
-from kb.vocabulary import RELATION_VALUES
+from kb.vocabulary import DEFAULT_DOMAIN, RELATION_VALUES
 from perception.config import DEFAULT_CONFIG, PerceptionConfig
 from perception.relations import SSR, Relations
 from perception.tracks import Tracks
@@ -80,7 +80,7 @@ def _merge(boundaries: np.ndarray, within: int) -> tuple[np.ndarray, np.ndarray]
 
 
 def event_chain(tracks: Tracks, relations: Relations, config: PerceptionConfig = DEFAULT_CONFIG,
-                domain: str = "kitchen") -> dict[str, Any]:
+                domain: str = DEFAULT_DOMAIN) -> dict[str, Any]:
     """The esec/1 document of a recording's tracks and their relations."""
     m = len(tracks.ids)
     iu, ju = np.triu_indices(m, k=1)

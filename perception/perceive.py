@@ -14,6 +14,7 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
+from kb.vocabulary import DEFAULT_DOMAIN
 from perception.config import DEFAULT_CONFIG, PerceptionConfig
 from perception.detections import Frame, Recording
 from perception.detectors import Detector
@@ -38,7 +39,7 @@ def perceive(recording: Recording, config: PerceptionConfig = DEFAULT_CONFIG) ->
 
 
 def detect_video(path: str | Path, detector: Detector, *, stride: int | None = None, fps: float | None = None,
-                 domain: str = "kitchen", progress: Progress | None = None) -> Recording:
+                 domain: str = DEFAULT_DOMAIN, progress: Progress | None = None) -> Recording:
     """Run ``detector`` on the sampled frames of a video."""
     with Video.open(path) as video:
         frames = []

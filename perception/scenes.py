@@ -17,6 +17,7 @@ from dataclasses import dataclass, field
 import cv2
 import numpy as np
 
+from kb.vocabulary import DEFAULT_DOMAIN
 from perception.detections import Detections, Frame, Recording
 
 BASE_W, BASE_H = 640, 480
@@ -110,7 +111,7 @@ class Scene:
             mask[2] &= ~(mask[0] | mask[1])  # the table is hidden where hand and cup are in front
         return Detections(xyxy, np.array([0.95, 0.9, 0.99]), np.array(names), np.array(names), mask)
 
-    def recording(self, masks: bool = False, domain: str = "kitchen") -> Recording:
+    def recording(self, masks: bool = False, domain: str = DEFAULT_DOMAIN) -> Recording:
         frames = [Frame(i, self.detections(i / self.fps, masks), round(i / self.fps, 6))
                   for i in range(self.frame_count)]
         return Recording(self.width, self.height, frames, self.fps, domain)

@@ -1,4 +1,4 @@
-"""The composition layer: the command line now, the HTTP service (issue 5) later.
+"""The composition layer: the command line (`esec-lam`) and the HTTP service (FastAPI).
 
 It composes kb and perception; nothing imports it.
 """

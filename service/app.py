@@ -1,4 +1,5 @@
-"""The FastAPI application: `create_app(settings)`; `uvicorn service.app:app` serves the default.
+"""The FastAPI application: `create_app(settings)`; `uvicorn --factory service.app:app` serves the default
+(``app`` is a factory: the settings are read when the server starts, not at import).
 
 The lifespan validates the knowledge base and starts the worker pool once; routers are thin
 (service/routes/), the pipeline lives in service/pipeline.py and the workers. Every response

@@ -15,9 +15,9 @@ import argparse
 import json
 import sys
 from pathlib import Path
-from typing import Any
 
 from kb import ChainError, EsecError, KnowledgeBase, Options, Reasoner
+from kb.decision import Decision, Evidence, Instance, Relation, Segment, Step, to_json
 from kb.errors import Problem, RuleError
 from kb.explain.supports import tree_size as proof_size
 from kb.facts import decision_facts
@@ -49,34 +49,33 @@ def _load(args: argparse.Namespace):
     return source
 
 
-def _instance(d: dict[str, Any]) -> str:
-    return f"{d['primitive']}({', '.join(d['args'])})" if d["args"] else d["primitive"]
+def _instance(d: Instance | Step | Segment) -> str:
+    return f"{d.primitive}({', '.join(d.args)})" if d.args else d.primitive
 
 
-def _relation(e: dict[str, Any]) -> str:
-    text = f"{e['type']}({e['subject']}, {e['object']}) = {e['value']}"
-    return text + (f" ({e['confidence']:.2f})" if "confidence" in e else "")
+def _relation(e: Relation | Evidence) -> str:
+    text = f"{e.type}({e.subject}, {e.object}) = {e.value}"
+    return text + (f" ({e.confidence:.2f})" if isinstance(e, Evidence) else "")
 
 
-def render(decision: dict[str, Any], source: str) -> str:
-    cur, nxt = decision["current"], decision["next"]
-    lines = [f"{source}: domain {decision['domain']}, {len(decision['per_event'])} events",
-             f"current  (k={cur['k']}): {_instance(cur)}  score {cur['score']:.2f}"]
-    lines += [f"           because {'before' if e['phase'] == 'pre' else 'now'}: {_relation(e)}"
-              for e in cur.get("evidence", [])]
-    lines.append(f"next             : {_instance(nxt)}  score {nxt['score']:.2f}")
-    lines += [f"           because {_relation(e)}" for e in nxt.get("evidence", [])]
-    if decision["alternatives"]:
-        lines.append("alternatives     : " + ", ".join(f"{_instance(a)} {a['score']:.2f}"
-                                                    for a in decision["alternatives"]))
-    for step in decision["rollout"]:
-        effects = "; ".join(_relation(e) for e in step["effects"]) or "no change"
-        lines.append(f"rollout step {step['step']}   : {_instance(step)}  score {step['score']:.2f}  -> {effects}")
+def render(decision: Decision, source: str) -> str:
+    cur, nxt = decision.current, decision.next
+    lines = [f"{source}: domain {decision.domain}, {len(decision.per_event)} events",
+             f"current  (k={cur.k}): {_instance(cur)}  score {cur.score:.2f}"]
+    lines += [f"           because {'before' if e.phase == 'pre' else 'now'}: {_relation(e)}"
+              for e in cur.evidence or []]
+    lines.append(f"next             : {_instance(nxt)}  score {nxt.score:.2f}")
+    lines += [f"           because {_relation(e)}" for e in nxt.evidence or []]
+    if decision.alternatives:
+        lines.append("alternatives     : " + ", ".join(f"{_instance(a)} {a.score:.2f}" for a in decision.alternatives))
+    for step in decision.rollout:
+        effects = "; ".join(_relation(e) for e in step.effects) or "no change"
+        lines.append(f"rollout step {step.step}   : {_instance(step)}  score {step.score:.2f}  -> {effects}")
     lines.append("segments         : " + "  ".join(
-        f"[{s['from_k']}..{s['to_k']}] {_instance(s)}" for s in decision["segments"]))
-    if "explanation" in decision:
-        lines += ["", "explanation      : " + decision["explanation"]["text"]]
-        proof = decision["explanation"]["proof"]
+        f"[{s.from_k}..{s.to_k}] {_instance(s)}" for s in decision.segments))
+    if decision.explanation is not None:
+        lines += ["", "explanation      : " + decision.explanation.text]
+        proof = decision.explanation.proof
         if proof is not None:
             lines.append(f"proof of current : {proof_size(proof)} nodes, from {proof['rule']}"
                          " (--json prints the tree)")
@@ -90,8 +89,8 @@ def cmd_infer(args: argparse.Namespace) -> int:
     options = Options(horizon=args.horizon, rollout=args.rollout, top_k=args.top_k, explain=args.explain)
     decision = Reasoner(KnowledgeBase.load(source.chain.domain, _root(args))).decide(source.chain, options)
     if source.perceived:
-        decision["chain"] = source.document
-    print(json.dumps(decision, indent=2) if args.json else render(decision, source.name))
+        decision = decision.model_copy(update={"chain": source.document})
+    print(to_json(decision, indent=2) if args.json else render(decision, source.name))
     return 0
 
 

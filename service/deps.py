@@ -6,7 +6,7 @@ from typing import Annotated, Literal
 
 from fastapi import Depends, Query, Request
 
-from kb.reasoner import MAX_STEPS
+from kb.reasoner import MAX_HORIZON, MAX_TOP_K
 from service.state import ServiceState
 
 
@@ -21,8 +21,8 @@ class DecisionOptions:
     """The decision's options, as query parameters of every endpoint that decides."""
 
     def __init__(self,
-                 horizon: Annotated[int, Query(ge=0, le=MAX_STEPS, description="look-ahead steps")] = 3,
-                 top_k: Annotated[int, Query(ge=0, le=50, description="alternatives reported")] = 3,
+                 horizon: Annotated[int, Query(ge=0, le=MAX_HORIZON, description="look-ahead steps")] = 3,
+                 top_k: Annotated[int, Query(ge=0, le=MAX_TOP_K, description="alternatives reported")] = 3,
                  explain: Annotated[bool, Query(description="add proof trees, trace and text")] = False,
                  rollout: Annotated[Literal["greedy", "joint"], Query(description="look-ahead mode")] = "greedy"):
         self.horizon, self.top_k, self.explain, self.rollout = horizon, top_k, explain, rollout
@@ -32,4 +32,4 @@ class DecisionOptions:
                 "time_limit": time_limit}
 
 
-Decision = Annotated[DecisionOptions, Depends()]
+DecisionQuery = Annotated[DecisionOptions, Depends()]

@@ -16,6 +16,7 @@ from typing import Any
 
 from kb import EventChain, parse_chain
 from kb.errors import ChainError, Problem
+from kb.vocabulary import DEFAULT_DOMAIN
 from perception.config import DEFAULT_CONFIG, PerceptionConfig
 from perception.detections import Recording
 from perception.detectors import Detector, Stack
@@ -82,7 +83,7 @@ def detect_file(file: Path, options: PerceptionOptions, domain: str | None = Non
     Video.open(file).close()  # a bad video is the client's error, before any model loads
     detector = detector or default_detector(options, file)
     try:
-        return detect_video(file, detector, stride=options.stride, fps=options.fps, domain=domain or "kitchen",
+        return detect_video(file, detector, stride=options.stride, fps=options.fps, domain=domain or DEFAULT_DOMAIN,
                             progress=progress)
     finally:
         close = getattr(detector, "close", None)

@@ -13,6 +13,7 @@ from pathlib import Path
 import cv2
 
 from kb import KnowledgeBase, Options, Reasoner, parse_chain
+from kb.decision import Instance
 from kb.errors import ChainError, Problem
 from perception.detections import Detections
 from perception.draw import annotate, matrix_image
@@ -22,8 +23,8 @@ from perception.video import SUFFIXES, Video, write_video
 from service.pipeline import PerceptionOptions, detect_file
 
 
-def _name(d: dict) -> str:
-    return f"{d['primitive']}({', '.join(d['args'])})" if d["args"] else d["primitive"]
+def _name(d: Instance) -> str:
+    return f"{d.primitive}({', '.join(d.args)})" if d.args else d.primitive
 
 
 def render_input(path: str | Path, output: Path, options: PerceptionOptions, domain: str | None, kb_root: Path,
@@ -37,7 +38,7 @@ def render_input(path: str | Path, output: Path, options: PerceptionOptions, dom
     document = perceive(recording, options.config)
     chain = parse_chain(document)
     decision = Reasoner(KnowledgeBase.load(chain.domain, kb_root)).decide(chain, Options(horizon=1))
-    per_event = decision["per_event"]
+    per_event = decision.per_event
     starts = [e["frame"] for e in document["events"]]
     by_index = {f.index: f.detections for f in recording.frames}
 
@@ -47,7 +48,7 @@ def render_input(path: str | Path, output: Path, options: PerceptionOptions, dom
             for index, _, image in video.frames(stride=options.stride, fps=options.fps):
                 while k + 1 < len(starts) and starts[k + 1] <= index:
                     k += 1
-                caption = f"k={k}  now: {_name(per_event[k]['current'])}  next: {_name(per_event[k]['next'])}"
+                caption = f"k={k}  now: {_name(per_event[k].current)}  next: {_name(per_event[k].next)}"
                 yield annotate(image, by_index.get(index, Detections.empty()), document["events"][k]["relations"],
                                caption)
 

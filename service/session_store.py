@@ -15,6 +15,7 @@ import time
 from dataclasses import dataclass, field
 from typing import Any
 
+from kb.decision import EventSummary
 from kb.errors import ChainError, Problem
 
 
@@ -31,7 +32,7 @@ class Session:
     events: list[dict[str, Any]] = field(default_factory=list)
     frames: list[dict[str, Any]] = field(default_factory=list)        # detections/1 frames, when fed those
     size: dict[str, Any] = field(default_factory=dict)                # width/height/fps of those frames
-    per_event: list[dict[str, Any]] = field(default_factory=list)
+    per_event: list[EventSummary] = field(default_factory=list)
     perceived: dict[str, Any] | None = None                            # the chain last perceived from frames
     #: appends to one session are answered one at a time, in order
     lock: asyncio.Lock = field(default_factory=asyncio.Lock, repr=False)

@@ -11,6 +11,7 @@ from pydantic import Field
 from pydantic_settings import BaseSettings, SettingsConfigDict
 
 from kb.knowledge import DEFAULT_ROOT
+from kb.vocabulary import DEFAULT_DOMAIN
 
 
 class Settings(BaseSettings):
@@ -35,6 +36,6 @@ class Settings(BaseSettings):
     #: bearer token for changing the knowledge base; none configured = changes disabled
     token: str | None = None
     kb_dir: Path = DEFAULT_ROOT
-    default_domain: str = "kitchen"
+    default_domain: str = DEFAULT_DOMAIN
     #: identical requests answered from memory (a decision is a pure function of KB and input)
     cache_entries: int = Field(512, ge=0)

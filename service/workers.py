@@ -6,8 +6,8 @@ so a long-lived solver process grows. A pool belongs to one *generation* of the 
 base; reloading the KB starts a new pool and lets the old one finish what it has, so every
 answer comes wholly from the old or wholly from the new rules.
 
-The functions below run inside the workers; they take and return plain data (JSON-like
-dicts), which is what crosses the process boundary.
+The functions below run inside the workers; they take plain data (JSON-like dicts) and return
+the typed decisions of kb.decision, which is what crosses the process boundary.
 """
 
 from __future__ import annotations
@@ -21,6 +21,7 @@ from pathlib import Path
 from typing import Any
 
 from kb import KnowledgeBase, Options, Reasoner
+from kb.decision import Decision, EventDecision, EventSummary
 from kb.knowledge import domain_files
 
 # ---- inside a worker -------------------------------------------------------------------------
@@ -41,52 +42,32 @@ def _reasoner(domain: str) -> Reasoner:
     return _REASONERS[domain]
 
 
-def decide_document(document: dict[str, Any], options: dict[str, Any], perception: dict[str, Any] | None = None,
-                    last_only: bool = False) -> dict[str, Any]:
-    """The CONTRACT section 3 response for an esec/1 document or detections (`chain` added for those)."""
-    from service.pipeline import PerceptionOptions, read_document
-    source = read_document(document, "request", PerceptionOptions(**(perception or {})))
-    return _decide(source, options, last_only)
+def decide_document(document: dict[str, Any], options: dict[str, Any], domain: str | None = None) -> Decision:
+    """The CONTRACT section 3 response for an esec/1 document or detections (`chain` added for those),
+    in ``domain`` where given instead of the document's own."""
+    from service.pipeline import read_document
+    return _decide(read_document(document, "request", domain=domain), options)
 
 
-def decide_tail(document: dict[str, Any], options: dict[str, Any], from_k: int) -> dict[str, Any]:
-    """A session's append: the decision for the last event, and current/next for events from_k on."""
-    from dataclasses import replace
-
+def decide_tail(document: dict[str, Any], options: dict[str, Any], from_k: int
+                ) -> tuple[EventDecision, list[EventSummary], dict[str, Any] | None]:
+    """A session's append: the decision for the last event, current/next for events from_k on, and
+    the chain where it was perceived."""
     from service.pipeline import read_document
     source = read_document(document, "session")
-    opts = Options(**options)
-    reasoner = _reasoner(source.chain.domain)
-    last = len(source.chain.events) - 1
-    early = replace(opts, horizon=1 if opts.rollout == "greedy" else opts.horizon, explain=False)
-    per_event = []
-    for k in range(min(from_k, last), last):
-        d = reasoner.decide_event(source.chain, k, early)
-        per_event.append({"k": k, "current": d["current"], "next": d["next"]})
-    decision = reasoner.decide_event(source.chain, last, opts)
-    per_event.append({"k": last, "current": decision["current"], "next": decision["next"]})
-    return {**decision, "domain": source.chain.domain, "per_event": per_event,
-            "chain": source.document if source.perceived else None}
+    decision, per_event = _reasoner(source.chain.domain).decide_tail(source.chain, from_k, Options(**options))
+    return decision, per_event, source.document if source.perceived else None
 
 
-def decide_video(path: str, options: dict[str, Any], perception: dict[str, Any], domain: str | None) -> dict[str, Any]:
+def decide_video(path: str, options: dict[str, Any], perception: dict[str, Any], domain: str | None) -> Decision:
     from service.pipeline import PerceptionOptions, read_input
     perception = {**perception, "profile": Path(perception["profile"]) if perception.get("profile") else None}
-    source = read_input(path, PerceptionOptions(**perception), domain)
-    return _decide(source, options, last_only=False)
+    return _decide(read_input(path, PerceptionOptions(**perception), domain), options)
 
 
-def _decide(source, options: dict[str, Any], last_only: bool) -> dict[str, Any]:
-    opts = Options(**options)
-    reasoner = _reasoner(source.chain.domain)
-    if last_only:
-        decision = reasoner.decide_event(source.chain, len(source.chain.events) - 1, opts)
-        decision["domain"] = source.chain.domain
-    else:
-        decision = reasoner.decide(source.chain, opts)
-    if source.perceived:
-        decision["chain"] = source.document
-    return decision
+def _decide(source, options: dict[str, Any]) -> Decision:
+    decision = _reasoner(source.chain.domain).decide(source.chain, Options(**options))
+    return decision.model_copy(update={"chain": source.document}) if source.perceived else decision
 
 
 def warm(domain: str) -> str:

@@ -27,7 +27,10 @@ from typing import Any
 import clingo
 from clingo import ast
 
+from kb.asp import atoms
+from kb.asp.atoms import read
 from kb.compile import Compiled, step_name
+from kb.decision import EventDecision, EventWeight, Explanation, Limits, Margin, WeakConstraint
 from kb.explain.proof import ProofProgram
 from kb.explain.supports import MAX_DEPTH, MAX_NODES, Support, Supports, TreeBuilder, collect
 from kb.explain.trace import TAU_SAL, Relations, entries, event_saliency, primitive_saliency
@@ -81,9 +84,8 @@ class Proofs:
 #: atoms of the answer the explanation reads besides the proofs: the scores of step 1 (for the
 #: margin of `next`), and where `current` or `next` is idle, the units and the matched and
 #: unmatched conditions (of `current`, and of step 1)
-NEXT_SCORE, NEXT_SAT = step_name("score", 1), step_name("sat", 1)
-KEEP = ((NEXT_SCORE, 4),)
-KEEP_IDLE = (("unit", 3), ("transition", 8), (NEXT_SAT, 8), ("pre_of", 6), ("post_of", 6))
+KEEP = tuple((r.NAME, r.ARITY) for r in (atoms.NextScore,))
+KEEP_IDLE = tuple((r.NAME, r.ARITY) for r in (atoms.Unit, atoms.Transition, atoms.NextSat, atoms.PreOf, atoms.PostOf))
 
 
 class InputFacts:
@@ -157,39 +159,31 @@ class _Explainer:
         step 0 is `current` (pre-conditions at k-1, post-conditions at k, sigma their mean);
         step 1 is `next` (pre-conditions at k).
         """
-        units = {(a.arguments[0], a.arguments[1].name): a.arguments[2].number
-                 for a in self.model if a.name == "unit"}
-        wanted: dict[tuple[clingo.Symbol, clingo.Symbol], list[tuple[str, clingo.Symbol]]] = {}
-        for a in self.model:
-            if a.name in ("pre_of", "post_of") and (step == 0 or a.name == "pre_of"):
-                wanted.setdefault((a.arguments[0], a.arguments[1]), []).append((a.name[:-3], a))
-        met: dict[tuple[clingo.Symbol, clingo.Symbol], set[tuple[str, tuple]]] = {}
+        units = {(u.primitive, u.phase): u.units for u in read(atoms.Unit, self.model)}
+        wanted: dict[tuple[clingo.Symbol, clingo.Symbol], list[atoms.Condition]] = {}
+        for c in [*read(atoms.PreOf, self.model), *(read(atoms.PostOf, self.model) if step == 0 else [])]:
+            wanted.setdefault((c.primitive, c.args), []).append(c)
+        met: dict[tuple[clingo.Symbol, clingo.Symbol], set[tuple[str, atoms.Relation]]] = {}
         total: dict[tuple[clingo.Symbol, clingo.Symbol], int] = {}
-        for a in self.model:
-            if step == 0 and a.name == "transition":
-                p, args, ph, *cond, w = a.arguments
-            elif step > 0 and a.name == step_name("sat", step):
-                _, p, args, *cond, w = a.arguments
-                ph = clingo.Function("pre")
-            else:
-                continue
-            key = (p, args)
-            met.setdefault(key, set()).add((ph.name, tuple(cond)))
-            total[key] = total.get(key, 0) + w.number * units.get((p, ph.name), 0)
+        if step not in (0, 1):
+            raise ValueError(f"the closest instance is found for current (0) and next (1), not step {step}")
+        for m in read(atoms.Transition if step == 0 else atoms.NextSat, self.model):
+            met.setdefault(m.instance, set()).add((m.phase, m.relation))
+            total[m.instance] = total.get(m.instance, 0) + m.weight * units.get((m.primitive, m.phase), 0)
         if not wanted:
             return None
         halves = 2 if step == 0 else 1
         key = min(wanted, key=lambda key: (-total.get(key, 0), str(key)))  # ties: the first by name
         p, args = key
         conditions = []
-        for phase, cond in sorted(wanted[key], key=lambda c: str(c[1])):
-            ty, a, b, v = cond.arguments[2:6]
-            at = self.k - 1 if phase == "pre" and step == 0 and self.k > 0 else self.k
-            subject, obj = self.table.to_id[str(a)], self.table.to_id[str(b)]
-            observed, confidence = _observed(self.relations, at, ty.name, subject, obj)
-            conditions.append({"phase": phase, "k": at, "type": ty.name, "subject": subject, "object": obj,
-                               "value": value_from_asp(v.name, ty.name), "observed": observed,
-                               "confidence": confidence, "met": (phase, (ty, a, b, v)) in met.get(key, set())})
+        for c in sorted(wanted[key], key=lambda c: str(c.atom)):
+            r = c.relation
+            at = self.k - 1 if c.phase == "pre" and step == 0 and self.k > 0 else self.k
+            subject, obj = self.table.to_id[str(r.subject)], self.table.to_id[str(r.object)]
+            observed, confidence = _observed(self.relations, at, r.type.name, subject, obj)
+            conditions.append({"phase": c.phase, "k": at, "type": r.type.name, "subject": subject, "object": obj,
+                               "value": value_from_asp(r.value.name, r.type.name), "observed": observed,
+                               "confidence": confidence, "met": (c.phase, r) in met.get(key, set())})
         sigma = round(total.get(key, 0) / halves / self.unit, 4)
         # unmet conditions first, then the met ones from the least confident up
         conditions.sort(key=lambda c: (c["met"], c["confidence"] or 0.0))
@@ -197,38 +191,37 @@ class _Explainer:
                 "conditions": conditions}
 
 
-def explain(proofs: Proofs, supports: Supports, decision: dict[str, Any], goals: dict[str, clingo.Symbol | None],
-            chain: EventChain, table: SymbolTable, k: int, library: Any) -> dict[str, Any]:
+def explain(proofs: Proofs, supports: Supports, decision: EventDecision, goals: dict[str, clingo.Symbol | None],
+            chain: EventChain, table: SymbolTable, k: int, library: Any) -> Explanation:
     """The explanation of one decided event (see the module doc)."""
     unit = int(library.constants["sigma_unit"]) * 1000
     tau = int(library.constants["tau_feas"]) / 1000
     relations = Relations(chain)
     ex = _Explainer(proofs, supports, relations, table, k, unit)
-    cur, nxt = decision["current"], decision["next"]
-    trace = (entries(relations, k, cur.get("evidence", []), "current")
-             + entries(relations, k, nxt.get("evidence", []), "next"))
-    idle = ex.closest(0, tau) if cur["primitive"] == IDLE else None
+    cur, nxt = decision.current, decision.next
+    trace = entries(relations, k, cur.evidence or [], "current") + entries(relations, k, nxt.evidence or [], "next")
+    idle = ex.closest(0, tau) if cur.primitive == IDLE else None
     margin: dict[str, float | None] = {"current": None, "next": None}
-    if cur["primitive"] != IDLE:
-        runner = max((a["score"] for a in decision["alternatives"]), default=None)
-        margin["current"] = None if runner is None else round(cur["score"] - runner, 4)
-    next_scores = sorted((a.arguments[3].number for a in supports.model if a.name == NEXT_SCORE), reverse=True)
-    if nxt["primitive"] != IDLE and len(next_scores) > 1:
+    if cur.primitive != IDLE:
+        runner = max((a.score for a in decision.alternatives), default=None)
+        margin["current"] = None if runner is None else round(cur.score - runner, 4)
+    next_scores = sorted((s.units for s in read(atoms.NextScore, supports.model)), reverse=True)
+    if nxt.primitive != IDLE and len(next_scores) > 1:
         margin["next"] = round((next_scores[0] - next_scores[1]) / unit, 4)
     signatures = library.signatures
     text = decision_text(decision, trace, library.templates, signatures,
-                         idle_text(k, tau, idle, library.templates, signatures) if cur["primitive"] == IDLE else None)
-    return {
-        "text": text,
-        "proof": ex.tree(goals.get("current")),
-        "proof_next": ex.tree(goals.get("next")),
-        "weak_constraints": [{"rule": source.where, "text": source.text, "weight": w, "priority": p,
-                              "terms": [str(t) for t in terms]}
-                             for source, w, p, terms in sorted(supports.weak, key=lambda x: (-x[2], x[0].line))],
-        "margin": margin,
-        "trace": trace,
-        "events": event_saliency(trace),
-        "primitive_saliency": primitive_saliency(cur, decision["alternatives"]) if cur["primitive"] != IDLE else [],
-        "idle": idle,
-        "limits": {"tau_sal": TAU_SAL, "max_depth": MAX_DEPTH, "max_nodes": MAX_NODES},
-    }
+                         idle_text(k, tau, idle, library.templates, signatures) if cur.primitive == IDLE else None)
+    return Explanation(
+        text=text,
+        proof=ex.tree(goals.get("current")),
+        proof_next=ex.tree(goals.get("next")),
+        weak_constraints=[WeakConstraint(rule=source.where, text=source.text, weight=w, priority=p,
+                                         terms=[str(t) for t in terms])
+                          for source, w, p, terms in sorted(supports.weak, key=lambda x: (-x[2], x[0].line))],
+        margin=Margin(**margin),
+        trace=trace,
+        events=[EventWeight(**e) for e in event_saliency(trace)],
+        primitive_saliency=primitive_saliency(cur, decision.alternatives) if cur.primitive != IDLE else [],
+        idle=idle,
+        limits=Limits(tau_sal=TAU_SAL, max_depth=MAX_DEPTH, max_nodes=MAX_NODES),
+    )

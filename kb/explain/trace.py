@@ -19,6 +19,7 @@ from __future__ import annotations
 from collections.abc import Iterable, Sequence
 from typing import Any
 
+from kb.decision import EventDecision, Evidence, Instance
 from kb.schema import EventChain, Relation
 
 #: saliency threshold tau_sal: a relation that held throughout is kept from confidence 0.5 on
@@ -75,7 +76,7 @@ class Relations:
         return max(both, key=lambda found: found[0])[1].value if both else "UNK"
 
 
-def entries(relations: Relations, k: int, evidence: Iterable[dict[str, Any]], decided: str) -> list[dict[str, Any]]:
+def entries(relations: Relations, k: int, evidence: Iterable[Evidence], decided: str) -> list[dict[str, Any]]:
     """Trace entries for the evidence of one decision (``decided``: "current" or "next").
 
     ``evidence`` are the satisfied conditions the reasoner reported (phase, type, subject,
@@ -84,13 +85,13 @@ def entries(relations: Relations, k: int, evidence: Iterable[dict[str, Any]], de
     """
     out = []
     for e in evidence:
-        at = k - 1 if decided == "current" and e["phase"] == "pre" and k > 0 else k
-        rel = relations.either(at, e["type"], e["subject"], e["object"])
+        at = k - 1 if decided == "current" and e.phase == "pre" and k > 0 else k
+        rel = relations.either(at, e.type, e.subject, e.object)
         if rel is None:  # the value was predicted by the look-ahead, not observed
             continue
-        moved = relations.changed(k, e["type"], e["subject"], e["object"])
-        out.append({"k": at, "for": decided, "phase": e["phase"], "type": e["type"], "subject": e["subject"],
-                    "object": e["object"], "value": e["value"], "confidence": rel.confidence, "changed": moved,
+        moved = relations.changed(k, e.type, e.subject, e.object)
+        out.append({"k": at, "for": decided, "phase": e.phase, "type": e.type, "subject": e.subject,
+                    "object": e.object, "value": e.value, "confidence": rel.confidence, "changed": moved,
                     "saliency": round(rel.confidence * (1.0 if moved else UNCHANGED), 4)})
     return [e for e in sorted(out, key=lambda e: (-e["saliency"], e["k"], e["type"], e["subject"], e["object"]))
             if e["saliency"] >= TAU_SAL]
@@ -104,13 +105,13 @@ def event_saliency(trace: Iterable[dict[str, Any]]) -> list[dict[str, Any]]:
     return [{"k": k, "saliency": w} for k, w in sorted(best.items())]
 
 
-def primitive_saliency(chosen: dict[str, Any], alternatives: Iterable[dict[str, Any]]) -> list[dict[str, Any]]:
+def primitive_saliency(chosen: Instance, alternatives: Iterable[Instance]) -> list[dict[str, Any]]:
     """omega_u: each alternative's score relative to the chosen instance's."""
-    top = chosen.get("score", 0.0)
-    out = [{"primitive": chosen["primitive"], "args": chosen["args"], "omega": 1.0 if top > 0 else 0.0}]
+    top = chosen.score
+    out = [{"primitive": chosen.primitive, "args": chosen.args, "omega": 1.0 if top > 0 else 0.0}]
     for alt in alternatives:
-        out.append({"primitive": alt["primitive"], "args": alt["args"],
-                    "omega": round(min(1.0, alt["score"] / top), 4) if top > 0 else 0.0})
+        out.append({"primitive": alt.primitive, "args": alt.args,
+                    "omega": round(min(1.0, alt.score / top), 4) if top > 0 else 0.0})
     return out
 
 
@@ -121,11 +122,18 @@ def _identity(e: dict[str, Any]) -> tuple[str, str, str, frozenset[str]]:
     return e["for"], e["phase"], e["type"], frozenset((e["subject"], e["object"]))
 
 
-def _instance(decision: dict[str, Any], decided: str) -> tuple[str, list[str]]:
-    return decision[decided]["primitive"], decision[decided]["args"]
+def _instance(decision: EventDecision, decided: str) -> tuple[str, list[str]]:
+    instance = decision.current if decided == "current" else decision.next
+    return instance.primitive, instance.args
 
 
-def consistency(chain: EventChain, decisions: Sequence[dict[str, Any]]) -> dict[str, Any]:
+def _trace(decision: EventDecision) -> list[dict[str, Any]]:
+    if decision.explanation is None:
+        raise ValueError(f"the decision of event {decision.current.k} has no explanation (decide with explain=True)")
+    return decision.explanation.trace
+
+
+def consistency(chain: EventChain, decisions: Sequence[EventDecision]) -> dict[str, Any]:
     """How far consecutive traces change only where the relations changed.
 
     ``decisions`` are per-event decisions k = 0..K with an ``explanation.trace``. For each
@@ -139,8 +147,8 @@ def consistency(chain: EventChain, decisions: Sequence[dict[str, Any]]) -> dict[
     for k in range(len(decisions) - 1):
         a, b = decisions[k], decisions[k + 1]
         changed = changed_pairs(chain, k) | changed_pairs(chain, k + 1)
-        ta = {_identity(e): e for e in a["explanation"]["trace"]}
-        tb = {_identity(e): e for e in b["explanation"]["trace"]}
+        ta = {_identity(e): e for e in _trace(a)}
+        tb = {_identity(e): e for e in _trace(b)}
         for decided in ("current", "next"):
             same = _instance(a, decided) == _instance(b, decided)
             mine_a = {key for key in ta if key[0] == decided}

@@ -10,6 +10,9 @@ from __future__ import annotations
 from collections.abc import Iterable
 from typing import Any
 
+from kb.decision import EventDecision
+from kb.vocabulary import IDLE
+
 FALLBACK = "{r1} {a1} performs the primitive on {a2}"
 
 
@@ -18,15 +21,15 @@ class _Blank(dict):
         return "?"
 
 
-def sentence(templates: dict[str, str], signature: tuple[str, ...], instance: dict[str, Any]) -> str:
-    template = templates.get(instance["primitive"], templates.get("default", FALLBACK))
+def sentence(templates: dict[str, str], signature: tuple[str, ...], primitive: str, args: list[str]) -> str:
+    template = templates.get(primitive, templates.get("default", FALLBACK))
     values = _Blank()
-    for i, obj in enumerate(instance["args"], start=1):
+    for i, obj in enumerate(args, start=1):
         values[f"a{i}"] = obj
         values[f"r{i}"] = signature[i - 1] if i <= len(signature) else "object"
     text = template.format_map(values)
-    if instance["primitive"] not in templates:
-        text += f" ({instance['primitive']})"
+    if primitive not in templates:
+        text += f" ({primitive})"
     return text
 
 
@@ -59,24 +62,25 @@ def idle_text(k: int, tau: float, best: dict[str, Any] | None, templates: dict[s
               f"(observed {c['observed']}{_confidence(c['confidence'])})" for c in best["conditions"] if not c["met"]]
     weak = [f"{c['type']}({c['subject']}, {c['object']}) = {c['value']} at event {c['k']} ({c['confidence']:.2f})"
             for c in best["conditions"] if c["met"] and c["confidence"] < tau]
-    text += (f"; the closest, where {sentence(templates, signatures.get(best['primitive'], ()), best)}, "
+    closest = sentence(templates, signatures.get(best["primitive"], ()), best["primitive"], best["args"])
+    text += (f"; the closest, where {closest}, "
              f"scores {best['sigma']:.2f} ({best['short']:.2f} short)")
     if failed:
         return text + f": it lacks {_join(failed[:4])}."
     return text + (f": {_join(weak[:4])} {'is' if len(weak) == 1 else 'are'} too uncertain." if weak else ".")
 
 
-def decision_text(decision: dict[str, Any], trace: list[dict[str, Any]], templates: dict[str, str],
+def decision_text(decision: EventDecision, trace: list[dict[str, Any]], templates: dict[str, str],
                   signatures: dict[str, tuple[str, ...]], idle_current: str | None) -> str:
-    cur, nxt = decision["current"], decision["next"]
+    cur, nxt = decision.current, decision.next
     if idle_current is not None:
         parts = [idle_current]
     else:
-        parts = [f"At event {cur['k']} {sentence(templates, signatures.get(cur['primitive'], ()), cur)} "
-                 f"(score {cur['score']:.2f}){because(trace, 'current')}."]
-    if nxt["primitive"] == "idle":
+        parts = [f"At event {cur.k} {sentence(templates, signatures.get(cur.primitive, ()), cur.primitive, cur.args)} "
+                 f"(score {cur.score:.2f}){because(trace, 'current')}."]
+    if nxt.primitive == IDLE:
         parts.append("Nothing is feasible next.")
     else:
-        text = sentence(templates, signatures.get(nxt["primitive"], ()), nxt)
-        parts.append(f"Next, {text} (score {nxt['score']:.2f}){because(trace, 'next')}.")
+        text = sentence(templates, signatures.get(nxt.primitive, ()), nxt.primitive, nxt.args)
+        parts.append(f"Next, {text} (score {nxt.score:.2f}){because(trace, 'next')}.")
     return " ".join(p[0].upper() + p[1:] for p in parts)

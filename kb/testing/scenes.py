@@ -11,6 +11,8 @@ from __future__ import annotations
 import itertools
 from typing import Any
 
+from kb.vocabulary import DEFAULT_DOMAIN
+
 DISTRACTORS = ("bowl", "plate", "knife", "bottle", "jar", "spoon", "pan", "box", "apple", "sponge")
 
 # hand-cup and cup-table relations per phase: (contact, dsr) and (contact, ssr, dsr)
@@ -48,4 +50,4 @@ def pick_and_place(n: int = 10, events: int = len(_PHASES), confidence: float = 
                      for a, b, values, conf in pairs
                      for ty, v, p in zip(("contact", "ssr", "dsr"), values, conf)]
         out.append({"k": k, "frame": 10 * k, "relations": relations})
-    return {"format": "esec/1", "domain": "kitchen", "objects": objects, "events": out}
+    return {"format": "esec/1", "domain": DEFAULT_DOMAIN, "objects": objects, "events": out}

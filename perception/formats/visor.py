@@ -37,7 +37,7 @@ import numpy as np
 from pydantic import Field
 
 from kb.errors import ChainError, Problem
-from kb.vocabulary import to_constant
+from kb.vocabulary import DEFAULT_DOMAIN, to_constant
 from perception.detections import HAND, Detections, Frame, Recording
 from perception.formats.detections_json import Coordinate, Lenient, detections_of, load, unique_tracks, validate
 from perception.formats.masks import polygons_to_mask
@@ -139,7 +139,7 @@ def _detections(entry: Entry, scale: float, width: int, height: int) -> Detectio
 
 
 def read_visor(source: Any, video: str | None = None, *, scale: float = 0.25, width: int = WIDTH,
-               height: int = HEIGHT, fps: float | None = None, domain: str = "kitchen") -> Recording:
+               height: int = HEIGHT, fps: float | None = None, domain: str = DEFAULT_DOMAIN) -> Recording:
     """The Recording of one video of a VISOR annotation file (a path or the decoded JSON).
 
     ``width`` and ``height`` are the size the polygons refer to; the Recording's are those times

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import asyncio
-import json
 import tempfile
 from pathlib import Path
 from typing import Annotated, Any
@@ -11,14 +10,16 @@ from typing import Annotated, Any
 from fastapi import APIRouter, Query, Request
 from fastapi.responses import Response
 
+from kb.decision import Decision, to_json
 from kb.schema import EventChain
+from kb.vocabulary import DEFAULT_DOMAIN
 from service.body import parse_json, read_bytes, save_video
-from service.deps import Decision, State
+from service.deps import DecisionQuery, State
 from service.workers import decide_document, decide_video
 
 router = APIRouter(prefix="/v1", tags=["inference"])
 
-EXAMPLE = {"format": "esec/1", "domain": "kitchen",
+EXAMPLE = {"format": "esec/1", "domain": DEFAULT_DOMAIN,
            "objects": [{"id": "hand", "category": "hand", "score": 0.97}, {"id": "cup", "category": "cup"},
                        {"id": "table", "category": "table"}],
            "events": [{"k": 0, "relations": [
@@ -47,15 +48,16 @@ def respond(content: bytes, version: str) -> Response:
     return Response(content, media_type="application/json", headers={"X-KB-Version": version})
 
 
-def serialise(decision: dict[str, Any]) -> bytes:
-    return json.dumps(decision, separators=(",", ":"), allow_nan=False).encode()
+def serialise(decision: Decision) -> bytes:
+    return to_json(decision).encode()
 
 
-@router.post("/infer", openapi_extra=BODY, summary="Decide current, next and the rollout",
+@router.post("/infer", openapi_extra=BODY, summary="Decide current, next and the rollout", response_model=Decision,
+             response_model_exclude_unset=True,
              responses={413: {"description": "body or upload too large"}, 415: {"description": "unsupported media"},
                         422: {"description": "invalid input, naming the field"},
                         429: {"description": "queue full (Retry-After)"}, 504: {"description": "solve timed out"}})
-async def infer(request: Request, state: State, decision: Decision,
+async def infer(request: Request, state: State, decision: DecisionQuery,
                 domain: Annotated[str | None, Query(description="override the input's domain")] = None,
                 fps: Annotated[float | None, Query(gt=0, le=240, description="video: frames sampled a second")]
                 = None,
@@ -79,10 +81,7 @@ async def infer(request: Request, state: State, decision: Decision,
         future: asyncio.Future = asyncio.get_running_loop().create_future()
         state.pending[key] = future
         try:
-            body = parse_json(raw)
-            if domain is not None and isinstance(body, dict):
-                body = {**body, "domain": domain}
-            answer, pool = await state.submit(decide_document, body, options)
+            answer, pool = await state.submit(decide_document, parse_json(raw), options, domain)
             content = serialise(answer)
             future.set_result((content, pool.version))
         except BaseException as exc:

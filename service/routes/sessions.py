@@ -7,8 +7,10 @@ from typing import Annotated, Any, Literal
 from fastapi import APIRouter, Request, Response
 from pydantic import BaseModel, ConfigDict, Field
 
+from kb.decision import SessionDecision, segments
 from kb.errors import ChainError, Problem
-from kb.reasoner import MAX_STEPS, segments
+from kb.reasoner import MAX_HORIZON, MAX_TOP_K
+from kb.vocabulary import DEFAULT_DOMAIN
 from service.body import HTTPProblem, read_json
 from service.deps import State
 from service.session_store import SessionsFull
@@ -19,9 +21,9 @@ router = APIRouter(prefix="/v1/sessions", tags=["sessions"])
 
 class NewSession(BaseModel):
     model_config = ConfigDict(extra="forbid")
-    domain: str = "kitchen"
-    horizon: Annotated[int, Field(ge=0, le=MAX_STEPS)] = 3
-    top_k: Annotated[int, Field(ge=0, le=50)] = 3
+    domain: str = DEFAULT_DOMAIN
+    horizon: Annotated[int, Field(ge=0, le=MAX_HORIZON)] = 3
+    top_k: Annotated[int, Field(ge=0, le=MAX_TOP_K)] = 3
     explain: bool = False
     rollout: Literal["greedy", "joint"] = "greedy"
 
@@ -45,8 +47,9 @@ async def create(body: NewSession, state: State) -> dict[str, Any]:
     return {"id": session.id, "domain": session.domain, "options": session.options}
 
 
-@router.post("/{sid}/events", summary="Append events or frames; the decision for the latest event")
-async def append(sid: str, request: Request, state: State) -> dict[str, Any]:
+@router.post("/{sid}/events", summary="Append events or frames; the decision for the latest event",
+             response_model=SessionDecision, response_model_exclude_unset=True)
+async def append(sid: str, request: Request, state: State) -> SessionDecision:
     session = _session(state, sid)
     body = await read_json(request, int(state.settings.max_body_mb * 1e6))
     if not isinstance(body, dict):
@@ -55,23 +58,21 @@ async def append(sid: str, request: Request, state: State) -> dict[str, Any]:
         return await _append(session, sid, body, state)
 
 
-async def _append(session, sid: str, body: dict[str, Any], state) -> dict[str, Any]:
+async def _append(session, sid: str, body: dict[str, Any], state) -> SessionDecision:
     sizes = len(session.objects), len(session.events), len(session.frames)
     session.append(body, state.settings.max_session_events)
     from_k = 0 if session.frames else sizes[1]
     try:
-        answer, _ = await state.submit(decide_tail, session.document(), session.options, from_k)
+        (decision, per_event, chain), _ = await state.submit(decide_tail, session.document(), session.options, from_k)
     except BaseException:
         session.rollback(*sizes)  # a rejected append leaves the session as it was
         raise
-    kept = [e for e in session.per_event if e["k"] < from_k]
-    session.per_event = kept + answer.pop("per_event")
-    if answer.get("chain") is None:
-        answer.pop("chain", None)
-    else:
-        session.perceived = answer["chain"]
-    return {**answer, "session": sid, "events": len(session.per_event),
-            "segments": segments(session.per_event)}
+    session.per_event = [e for e in session.per_event if e.k < from_k] + per_event
+    perceived = {"chain": chain} if chain is not None else {}  # left out for sessions fed events
+    if chain is not None:
+        session.perceived = chain
+    return SessionDecision(**decision.fields(), domain=session.domain, **perceived, session=sid,
+                           events=len(session.per_event), segments=segments(session.per_event))
 
 
 @router.get("/{sid}", summary="The chain so far and its segments")
@@ -79,7 +80,8 @@ async def read(sid: str, state: State) -> dict[str, Any]:
     session = _session(state, sid)
     chain = session.perceived or session.document()
     return {"id": sid, "domain": session.domain, "options": session.options, "chain": chain,
-            "per_event": session.per_event, "segments": segments(session.per_event)}
+            "per_event": [e.data() for e in session.per_event],
+            "segments": [s.data() for s in segments(session.per_event)]}
 
 
 @router.delete("/{sid}", status_code=204, summary="End a session")

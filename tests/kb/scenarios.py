@@ -14,6 +14,8 @@ import copy
 from dataclasses import dataclass, field
 from typing import Any
 
+from kb.decision import Instance, Step
+
 
 @dataclass(frozen=True)
 class Scene:
@@ -167,5 +169,5 @@ def chain(scene: Scene, variant: str = "clean") -> dict[str, Any]:
             "events": copy.deepcopy(events)}
 
 
-def instance(decision: dict[str, Any]) -> str:
-    return f"{decision['primitive']}({', '.join(decision['args'])})" if decision["args"] else decision["primitive"]
+def instance(decision: Instance | Step) -> str:
+    return f"{decision.primitive}({', '.join(decision.args)})" if decision.args else decision.primitive

@@ -90,7 +90,7 @@ def test_proof_trees_are_sound_and_well_founded(kitchen, reasoner, scene, varian
     answer = full_answer(kitchen, doc, 1)
     relations = {(e, r.type, r.subject, r.object): r for e in (0, 1) for r in doc.events[e].relations}
     for key in ("proof", "proof_next"):
-        tree = decision["explanation"][key]
+        tree = getattr(decision.explanation, key)
         if tree is None:
             continue
         assert tree_size(tree) <= MAX_NODES + 20 and tree_depth(tree) <= MAX_DEPTH + 2
@@ -111,7 +111,7 @@ def test_proof_trees_are_sound_and_well_founded(kitchen, reasoner, scene, varian
 
 def test_proof_of_current_reaches_the_transition_facts(reasoner):
     doc = parse_chain(chain(SCENES[1]))  # grasp
-    tree = reasoner.decide_event(doc, 1, EXPLAIN)["explanation"]["proof"]
+    tree = reasoner.decide_event(doc, 1, EXPLAIN).explanation.proof
     assert tree["atom"] == "current(grasp,(hand,cup))" and tree["rule"].startswith("kb/rules/decide.lp:")
     leaves = {(n["input"]["k"], n["input"]["type"], n["input"]["value"], n["input"]["confidence"])
               for n, _ in nodes(tree) if "type" in n.get("input", {})}
@@ -121,13 +121,13 @@ def test_proof_of_current_reaches_the_transition_facts(reasoner):
 def test_weak_constraints_and_margin(reasoner):
     doc = parse_chain(pick_and_place(4))  # its last event: retreat, with open and release behind
     decision = reasoner.decide_event(doc, 6, Options(horizon=1, explain=True, top_k=5))
-    ex = decision["explanation"]
-    weak = {(w["rule"].split(":")[0], w["priority"]) for w in ex["weak_constraints"]}
+    ex = decision.explanation
+    weak = {(w.rule.split(":")[0], w.priority) for w in ex.weak_constraints}
     assert ("kb/rules/decide.lp", 12) in weak and ("kb/rules/lookahead.lp", 6) in weak
-    assert all(isinstance(w["weight"], int) for w in ex["weak_constraints"])
-    runner = max(a["score"] for a in decision["alternatives"])
-    assert ex["margin"]["current"] == pytest.approx(decision["current"]["score"] - runner, abs=1e-3)
-    assert ex["margin"]["next"] is not None and ex["margin"]["next"] >= 0
+    assert all(isinstance(w.weight, int) for w in ex.weak_constraints)
+    runner = max(a.score for a in decision.alternatives)
+    assert ex.margin.current == pytest.approx(decision.current.score - runner, abs=1e-3)
+    assert ex.margin.next is not None and ex.margin.next >= 0
 
 
 @pytest.mark.parametrize(("scene", "variant"), CASES)
@@ -144,14 +144,14 @@ def test_explaining_does_not_change_the_decision(reasoner, scene, variant):
 
 def test_trace_saliency_follows_the_transition(reasoner):
     doc = parse_chain(chain(SCENES[1]))  # grasp: contact N -> T, the hand stays above the table
-    ex = reasoner.decide_event(doc, 1, EXPLAIN)["explanation"]
-    current = [e for e in ex["trace"] if e["for"] == "current"]
+    ex = reasoner.decide_event(doc, 1, EXPLAIN).explanation
+    current = [e for e in ex.trace if e["for"] == "current"]
     contact = [e for e in current if e["type"] == "contact"]
     assert {(e["k"], e["value"]) for e in contact} == {(0, "N"), (1, "T")}
     assert all(e["changed"] and e["saliency"] == e["confidence"] for e in contact)
-    assert all(0 <= e["saliency"] <= 1 and e["saliency"] >= TAU_SAL for e in ex["trace"])
-    assert max(w["saliency"] for w in ex["events"]) == max(e["saliency"] for e in ex["trace"])
-    omega = ex["primitive_saliency"]
+    assert all(0 <= e["saliency"] <= 1 and e["saliency"] >= TAU_SAL for e in ex.trace)
+    assert max(w.saliency for w in ex.events) == max(e["saliency"] for e in ex.trace)
+    omega = ex.primitive_saliency
     assert omega[0]["omega"] == 1.0 and all(0 <= o["omega"] <= 1 for o in omega)
 
 
@@ -222,7 +222,7 @@ def test_relation_index_answers_as_a_scan_of_the_events():
 
 def test_text_names_ids_roles_relations_and_events(reasoner):
     doc = parse_chain(chain(SCENES[1]))
-    text = reasoner.decide_event(doc, 1, EXPLAIN)["explanation"]["text"]
+    text = reasoner.decide_event(doc, 1, EXPLAIN).explanation.text
     assert "the manipulator hand grasps cup" in text
     assert "contact(hand, cup) became T at event 1 (0.92)" in text
     assert text.count(".") >= 2 and "Next," in text
@@ -245,13 +245,13 @@ def _still(dsr: str, p: float) -> dict:
 ])
 def test_idle_explains_the_closest_candidate(reasoner, dsr, p, sigma, conditions, said):
     decision = reasoner.decide_event(parse_chain(_still(dsr, p)), 1, EXPLAIN)
-    assert decision["current"]["primitive"] == "idle"
-    idle = decision["explanation"]["idle"]
+    assert decision.current.primitive == "idle"
+    idle = decision.explanation.idle
     assert (idle["primitive"], idle["sigma"], idle["short"]) == ("approach", sigma, round(0.6 - sigma, 4))
     assert [(c["type"], c["value"], c["met"], c["confidence"]) for c in idle["conditions"]] == conditions
-    text = decision["explanation"]["text"]
+    text = decision.explanation.text
     assert "feasibility threshold 0.60" in text and said in text, text
-    assert decision["explanation"]["proof"] is None
+    assert decision.explanation.proof is None
 
 
 # ---- a rule added tomorrow is explained without code edits ----------------------------------
@@ -276,7 +276,7 @@ def test_a_new_rule_file_changes_the_proof(overlay):
     for event in doc["events"]:
         event["relations"].append({"type": "ssr", "subject": "hand", "object": "cup", "value": "above",
                                    "confidence": 0.77})
-    tree = Reasoner(kb).decide_event(parse_chain(doc), 1, EXPLAIN)["explanation"]["proof"]
+    tree = Reasoner(kb).decide_event(parse_chain(doc), 1, EXPLAIN).explanation.proof
     found = {(n["atom"], n.get("rule", "").rsplit("/", 1)[-1]) for n, _ in nodes(tree)}
     assert ("pre(grasp,ssr,1,2,above)", "zz_expert.lp:2") in found
     assert any(a.startswith("transition(grasp,(hand,cup),pre,ssr,hand,cup,above") for a, _ in found)
@@ -297,8 +297,8 @@ def test_a_primitive_without_template_uses_the_default(overlay):
                {"type": "contact", "subject": "hand", "object": "bell", "value": "T", "confidence": 0.9},
                {"type": "dsr", "subject": "hand", "object": "bell", "value": "moving_apart", "confidence": 0.9}]}]}
     decision = Reasoner(kb).decide_event(parse_chain(doc), 1, EXPLAIN)
-    assert decision["current"]["primitive"] == "tap"
-    assert "manipulator hand performs the primitive on bell (tap)" in decision["explanation"]["text"]
+    assert decision.current.primitive == "tap"
+    assert "manipulator hand performs the primitive on bell (tap)" in decision.explanation.text
 
 
 def test_symbol_keys_are_equal_exactly_for_equal_symbols():

@@ -97,7 +97,7 @@ def test_assembly_recognises_screwing():
         {"k": 1, "relations": [*held, rel("contact", "screw", "wheel", "T"), rel("ssr", "screw", "wheel", "inside"),
                                rel("dsr", "screw", "wheel", "fixed_moving_together")]}]
     decision = Reasoner(KnowledgeBase.load("assembly")).decide(parse_chain(doc), Options(horizon=1))
-    assert instance(decision["current"]) == "screw(hand, screw, wheel)"
+    assert instance(decision.current) == "screw(hand, screw, wheel)"
 
 
 def test_a_new_rule_file_changes_the_decision_without_code(tmp_path):
@@ -115,7 +115,7 @@ cue(nudge, 2, graspable).
     doc["events"][1]["relations"].append(
         {"type": "ssr", "subject": "hand", "object": "cup", "value": "above", "confidence": 0.9})
     decision = Reasoner(KnowledgeBase.load("custom", root)).decide(parse_chain(doc), Options(horizon=1))
-    assert instance(decision["current"]) == "nudge(hand, cup)"
+    assert instance(decision.current) == "nudge(hand, cup)"
 
 
 def test_every_epic_noun_class_has_a_category():
@@ -142,9 +142,9 @@ def test_caller_affordances_override_the_category_priors():
         if obj["id"] == "cup":
             obj["affordances"] = {"receiving": 1.0}
     told = reasoner.decide(parse_chain(doc), Options(horizon=1))
-    assert instance(told["current"]) == instance(plain["current"]) == "tilt(hand, bottle, cup)"
-    assert told["current"]["score"] > plain["current"]["score"]  # the cues now hold: alpha * A_u = 0.1
-    assert told["current"]["score"] - plain["current"]["score"] == pytest.approx(0.1, abs=1e-3)
+    assert instance(told.current) == instance(plain.current) == "tilt(hand, bottle, cup)"
+    assert told.current.score > plain.current.score  # the cues now hold: alpha * A_u = 0.1
+    assert told.current.score - plain.current.score == pytest.approx(0.1, abs=1e-3)
 
 
 def test_tabletop_gripper_presses_a_button():
@@ -158,5 +158,5 @@ def test_tabletop_gripper_presses_a_button():
                       {"k": 1, "relations": [rel("contact", "gripper", "button", "T"),
                                              rel("dsr", "gripper", "button", "fixed_moving_together")]}]}
     decision = Reasoner(KnowledgeBase.load("tabletop")).decide(parse_chain(doc), Options(horizon=1))
-    assert instance(decision["current"]) == "press(gripper, button)"
-    assert decision["roles"]["gripper"] == ["manipulator"]
+    assert instance(decision.current) == "press(gripper, button)"
+    assert decision.roles["gripper"] == ["manipulator"]

@@ -10,6 +10,7 @@ import clingo
 import pytest
 
 from kb import KnowledgeBase, Options, Reasoner, SolveTimeout, parse_chain
+from kb.decision import Relation
 from kb.facts import decision_facts
 from kb.reasoner import solve_event
 from kb.schema import SymbolTable, category_constant
@@ -24,17 +25,17 @@ CASES = [pytest.param(s, v, id=f"{s.name}-{v}") for s in SCENES for v in VARIANT
 @pytest.mark.parametrize(("scene", "variant"), CASES)
 def test_current_is_the_primitive_of_the_transition(reasoner, scene, variant):
     decision = reasoner.decide(parse_chain(chain(scene, variant)), Options(horizon=3))
-    assert instance(decision["current"]) == scene.current
-    assert decision["current"]["k"] == 1
-    assert decision["current"]["score"] >= 0.6 * (0.8 if variant == "noisy" else 1.0) * 0.9
-    assert decision["rollout"][0]["primitive"] == decision["next"]["primitive"]
-    assert [s["step"] for s in decision["rollout"]] == [1, 2, 3]
+    assert instance(decision.current) == scene.current
+    assert decision.current.k == 1
+    assert decision.current.score >= 0.6 * (0.8 if variant == "noisy" else 1.0) * 0.9
+    assert decision.rollout[0].primitive == decision.next.primitive
+    assert [s.step for s in decision.rollout] == [1, 2, 3]
 
 
 @pytest.mark.parametrize("scene", [s for s in SCENES if s.next], ids=lambda s: s.name)
 def test_next_follows_the_transition(reasoner, scene):
     decision = reasoner.decide(parse_chain(chain(scene)), Options(horizon=1))
-    assert instance(decision["next"]) == scene.next
+    assert instance(decision.next) == scene.next
 
 
 ROLLOUTS = {  # the greedy rollout at event 1 (H = 3), clean variant
@@ -51,34 +52,34 @@ ROLLOUTS = {  # the greedy rollout at event 1 (H = 3), clean variant
 def test_rollout_continues_the_manipulation(reasoner, scene):
     decision = reasoner.decide(parse_chain(chain(scene)), Options(horizon=3))
     expected = ROLLOUTS[scene.name]
-    assert [instance(s) for s in decision["rollout"]][: len(expected)] == expected
+    assert [instance(s) for s in decision.rollout][: len(expected)] == expected
     # each step's effects are its primitive's post-conditions, in the caller's ids
-    lift = next((s for s in decision["rollout"] if s["primitive"] == "lift"), None)
+    lift = next((s for s in decision.rollout if s.primitive == "lift"), None)
     if lift:
-        assert {"type": "contact", "subject": "cup", "object": "table", "value": "N"} in lift["effects"]
+        assert Relation(type="contact", subject="cup", object="table", value="N") in lift.effects
 
 
 def test_first_event_is_matched_by_its_whole_pattern(reasoner):
     """At k=0 there is no previous state: a hand getting close to a cup is approaching it."""
     document = chain(SCENES[1])  # grasp: event 0 has the hand getting close
     decision = reasoner.decide(parse_chain(document), Options(horizon=1))
-    assert instance(decision["per_event"][0]["current"]) == "approach(hand, cup)"
-    assert [s["primitive"] for s in decision["segments"]] == ["approach", "grasp"]
+    assert instance(decision.per_event[0].current) == "approach(hand, cup)"
+    assert [s.primitive for s in decision.segments] == ["approach", "grasp"]
 
 
 def test_static_scene_is_idle(reasoner):
     document = chain(SCENES[0])
     document["events"] = [document["events"][0], {**document["events"][0], "k": 1}]
     decision = reasoner.decide(parse_chain(document), Options(horizon=0))
-    assert decision["current"]["primitive"] == "idle" and decision["current"]["args"] == []
-    assert decision["rollout"] == []
+    assert decision.current.primitive == "idle" and decision.current.args == []
+    assert decision.rollout == []
 
 
 def test_pick_and_place_segments(reasoner):
     decision = reasoner.decide(parse_chain(pick_and_place(6)), Options(horizon=2))
-    assert [s["primitive"] for s in decision["segments"]] == [
+    assert [s.primitive for s in decision.segments] == [
         "approach", "grasp", "lift", "move", "place", "release", "retreat"]
-    assert decision["segments"][2]["args"] == ["hand", "cup", "table"]
+    assert decision.segments[2].args == ["hand", "cup", "table"]
 
 
 def test_caller_ids_survive_the_solver(reasoner):
@@ -90,24 +91,24 @@ def test_caller_ids_survive_the_solver(reasoner):
         for rel in event["relations"]:
             rel["subject"], rel["object"] = rename[rel["subject"]], rename[rel["object"]]
     decision = reasoner.decide(parse_chain(document), Options(horizon=1))
-    assert decision["current"]["args"] == ["Right Hand #1", "cup:blue"]
-    assert decision["next"]["args"] == ["Right Hand #1", "cup:blue", "9-table"]
-    assert decision["roles"]["Right Hand #1"] == ["manipulator"]
+    assert decision.current.args == ["Right Hand #1", "cup:blue"]
+    assert decision.next.args == ["Right Hand #1", "cup:blue", "9-table"]
+    assert decision.roles["Right Hand #1"] == ["manipulator"]
 
 
 def test_alternatives_are_ranked_and_exclude_the_choice(reasoner):
     decision = reasoner.decide(parse_chain(chain(SCENES[7])), Options(top_k=5))  # push
-    scores = [a["score"] for a in decision["alternatives"]]
+    scores = [a.score for a in decision.alternatives]
     assert scores == sorted(scores, reverse=True) and scores
-    assert all(a["score"] <= decision["current"]["score"] for a in decision["alternatives"])
-    assert (decision["current"]["primitive"], decision["current"]["args"]) not in [
-        (a["primitive"], a["args"]) for a in decision["alternatives"]]
+    assert all(a.score <= decision.current.score for a in decision.alternatives)
+    assert (decision.current.primitive, decision.current.args) not in [
+        (a.primitive, a.args) for a in decision.alternatives]
 
 
 def test_joint_falls_back_to_greedy_when_too_large(reasoner):
     doc = parse_chain(pick_and_place(12))
-    assert reasoner.decide_event(doc, 2, Options(rollout="joint"))["rollout_mode"] == "greedy"
-    assert reasoner.decide_event(doc, 2, Options(rollout="joint", joint_limit=12))["rollout_mode"] == "joint"
+    assert reasoner.decide_event(doc, 2, Options(rollout="joint")).rollout_mode == "greedy"
+    assert reasoner.decide_event(doc, 2, Options(rollout="joint", joint_limit=12)).rollout_mode == "joint"
 
 
 def test_solve_time_limit_raises_our_timeout(reasoner):
@@ -124,7 +125,7 @@ def test_options_are_validated(field):
 
 def test_joint_rollout_plans_no_worse_than_greedy(reasoner):
     doc = parse_chain(chain(SCENES[1]))
-    total = {mode: sum(s["score"] for s in reasoner.decide(doc, Options(horizon=3, rollout=mode))["rollout"])
+    total = {mode: sum(s.score for s in reasoner.decide(doc, Options(horizon=3, rollout=mode)).rollout)
              for mode in ("greedy", "joint")}
     assert total["joint"] >= total["greedy"] - 1e-6
 
@@ -138,29 +139,29 @@ def test_numpy_reference_agrees(kitchen, reasoner, scene, variant):
     doc = parse_chain(chain(scene, variant))
     decision = reasoner.decide_event(doc, 1, Options(horizon=3))
     table = SymbolTable.of(doc)
-    ref = ReferenceDecision(kitchen.library, doc, {table.to_asp[o]: set(r) for o, r in decision["roles"].items()})
+    ref = ReferenceDecision(kitchen.library, doc, {table.to_asp[o]: set(r) for o, r in decision.roles.items()})
 
     def asp(d):
-        return d["primitive"], tuple(table.to_asp[a] for a in d["args"])
+        return d.primitive, tuple(table.to_asp[a] for a in d.args)
 
     answer = solve_event(kitchen, decision_facts(doc, 1), Options(horizon=3), 1,
                          {category_constant(o.category) for o in doc.objects}, show="#show instance/2.")
     lookahead = {(i.arguments[0].name, tuple(str(a) for a in i.arguments[1].arguments))
                  for i in answer.of("instance")}
     # the reference follows the reasoner's pick among exact ties; compare step by step
-    current, plan = greedy(ref, 1, 3, [asp(step) for step in decision["rollout"]], lookahead)
+    current, plan = greedy(ref, 1, 3, [asp(step) for step in decision.rollout], lookahead)
     unit = int(kitchen.library.constants["sigma_unit"]) * 1000
     if current:
-        assert asp(decision["current"]) in [(c.primitive, c.args) for c in current]
-        assert decision["current"]["score"] == pytest.approx(current[0].units / 2 / unit, abs=1e-4)
+        assert asp(decision.current) in [(c.primitive, c.args) for c in current]
+        assert decision.current.score == pytest.approx(current[0].units / 2 / unit, abs=1e-4)
     else:
-        assert decision["current"]["primitive"] == "idle"
-    for step, opts in zip(decision["rollout"], plan, strict=True):
+        assert decision.current.primitive == "idle"
+    for step, opts in zip(decision.rollout, plan, strict=True):
         if opts:
             assert asp(step) in [(c.primitive, c.args) for c in opts], step
-            assert step["score"] == pytest.approx(opts[0].units / unit, abs=1e-4)
+            assert step.score == pytest.approx(opts[0].units / unit, abs=1e-4)
         else:
-            assert step["primitive"] == "idle"
+            assert step.primitive == "idle"
 
 
 # ---- plain clingo gives the same current -----------------------------------------------------
@@ -183,8 +184,8 @@ def test_plain_clingo_yields_the_same_current(kitchen, reasoner, scene, variant)
     decision = reasoner.decide_event(doc, 1, Options(horizon=1))
     table = SymbolTable.of(doc)
     assert found, answer
-    assert (found[1], found[2].split(",")) == (decision["current"]["primitive"],
-                                               [table.to_asp[a] for a in decision["current"]["args"]])
+    assert (found[1], found[2].split(",")) == (decision.current.primitive,
+                                               [table.to_asp[a] for a in decision.current.args])
 
 
 def _part_by_part(kb: KnowledgeBase, facts: str, horizon: int) -> set[str]:
@@ -215,7 +216,7 @@ def test_unrolled_lookahead_answers_as_the_parts_ground_one_by_one(kitchen, scen
 
 def test_per_event_next_does_not_depend_on_the_horizon(reasoner):
     doc = parse_chain(pick_and_place(6))
-    deep, shallow = (reasoner.decide(doc, Options(horizon=h))["per_event"] for h in (4, 1))
+    deep, shallow = (reasoner.decide(doc, Options(horizon=h)).per_event for h in (4, 1))
     assert deep == shallow
 
 
@@ -224,8 +225,8 @@ def test_per_event_cost_does_not_grow_with_the_chain(kitchen):
     reasoner = Reasoner(kitchen)
     doc = parse_chain(pick_and_place(5, events=63))
     early, late = (reasoner.decide_event(doc, k, Options(horizon=1)) for k in (4, 60))
-    assert instance(early["current"]) == instance(late["current"])  # the phases repeat every 7 events
-    assert early["current"]["score"] == late["current"]["score"]
+    assert instance(early.current) == instance(late.current)  # the phases repeat every 7 events
+    assert early.current.score == late.current.score
 
 
 # ---- ablation switches (evaluation, experiment 4) -------------------------------------------
@@ -234,15 +235,15 @@ def test_per_event_cost_does_not_grow_with_the_chain(kitchen):
 def test_ablations_are_switches_of_the_one_reasoner(kitchen):
     reasoner = Reasoner(kitchen)
     chain = parse_chain(pick_and_place(5))
-    full = [s["primitive"] for s in reasoner.decide(chain, Options(horizon=1))["segments"]]
+    full = [s.primitive for s in reasoner.decide(chain, Options(horizon=1)).segments]
     assert full == ["approach", "grasp", "lift", "move", "place", "release", "retreat"]
     # pre-conditions unused: a change is read as the primitive whose post-conditions it matches
     direct = reasoner.decide(chain, Options(horizon=1, ablate={"primitives"}))
-    assert [s["primitive"] for s in direct["segments"]] != full
+    assert [s.primitive for s in direct.segments] != full
     # all relations at confidence 1: the pick-and-place scene is clean, the decisions stay
     flat = reasoner.decide(chain, Options(horizon=1, ablate={"confidence"}))
-    assert [s["primitive"] for s in flat["segments"]] == full
-    assert flat["current"]["score"] >= reasoner.decide(chain, Options(horizon=1))["current"]["score"]
+    assert [s.primitive for s in flat.segments] == full
+    assert flat.current.score >= reasoner.decide(chain, Options(horizon=1)).current.score
     with pytest.raises(ValueError, match="unknown ablation memory"):
         Options(ablate={"memory"})
     with pytest.raises(ValueError, match="a set of names"):

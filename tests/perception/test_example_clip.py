@@ -99,6 +99,6 @@ def test_pipeline_reads_a_pick_and_place(recording: Recording, reasoner):
     chain = perceive(recording)
     assert sorted((o["id"], o["category"]) for o in chain["objects"]) == [
         ("cup_1", "cup"), ("hand_1", "hand"), ("table_1", "table")]
-    segments = reasoner.decide(kb.parse_chain(chain), kb.Options(horizon=1))["segments"]
-    assert [s["primitive"] for s in segments if s["primitive"] != "idle"] == [
+    segments = reasoner.decide(kb.parse_chain(chain), kb.Options(horizon=1)).segments
+    assert [s.primitive for s in segments if s.primitive != "idle"] == [
         "approach", "grasp", "lift", "move", "place", "release", "retreat"]

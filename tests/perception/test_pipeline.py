@@ -23,8 +23,8 @@ def reasoner():
 
 
 def primitives(reasoner, document) -> list[str]:
-    segments = reasoner.decide(parse_chain(document), Options(horizon=1))["segments"]
-    return [s["primitive"] for s in segments if s["primitive"] != "idle"]
+    segments = reasoner.decide(parse_chain(document), Options(horizon=1)).segments
+    return [s.primitive for s in segments if s.primitive != "idle"]
 
 
 def _untracked(recording: Recording) -> Recording:

@@ -1,0 +1,1 @@
+"""One toolkit for clingo: its syntax trees and the atoms of its answers."""

@@ -1,0 +1,260 @@
+"""The atoms of a decision's answer, read into typed records in one place.
+
+Every predicate the reasoner and the explanation read off a solved answer is a record
+below, registered in ``TABLE`` with the arity the rules give it (kb/rules/interface.lp).
+``read`` checks each atom's arity against the table, so a predicate whose arity changes in
+the rules fails here, naming it, instead of as an index error deep in the decoding.
+Records keep clingo symbols where the reader compares or orders them as the solver does
+(an instance's argument tuple, the atom itself for tie-breaks), and numbers and names
+where it computes with them.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Mapping, Sequence
+from dataclasses import dataclass
+from typing import TypeVar
+
+import clingo
+
+from kb.compile import step_name
+from kb.errors import SolveError
+
+Symbol = clingo.Symbol
+R = TypeVar("R")
+
+#: predicate name -> (arity, the record an atom of it becomes)
+TABLE: dict[str, tuple[int, Callable[[Symbol], object]]] = {}
+
+
+def _atom(name: str, arity: int):
+    """Register a record as the reading of ``name/arity``."""
+    def register(cls):
+        cls.NAME, cls.ARITY = name, arity
+        TABLE[name] = (arity, cls.of)
+        return cls
+    return register
+
+
+@dataclass(frozen=True)
+class Relation:
+    """type(subject, object) = value, as the solver spells them."""
+
+    type: Symbol
+    subject: Symbol
+    object: Symbol
+    value: Symbol
+
+
+@_atom("candidate", 4)
+@dataclass(frozen=True)
+class Candidate:
+    """candidate(P, Args, X, Y): X = 2 sigma, Y = alpha A_u, both in units."""
+
+    atom: Symbol
+    primitive: Symbol
+    args: Symbol
+    sigma2: int
+    cue: int
+
+    @classmethod
+    def of(cls, s: Symbol) -> Candidate:
+        p, args, x, y = s.arguments
+        return cls(s, p, args, x.number, y.number)
+
+    @property
+    def objective(self) -> int:
+        """What decide.lp maximises for `current`: 2 sigma + 2 alpha A_u (twice the score)."""
+        return self.sigma2 + 2 * self.cue
+
+    @property
+    def instance(self) -> tuple[Symbol, Symbol]:
+        return self.primitive, self.args
+
+
+@_atom("current", 2)
+@dataclass(frozen=True)
+class Current:
+    primitive: Symbol
+    args: Symbol
+
+    @classmethod
+    def of(cls, s: Symbol) -> Current:
+        return cls(*s.arguments)
+
+    @property
+    def instance(self) -> tuple[Symbol, Symbol]:
+        return self.primitive, self.args
+
+
+@_atom("choose", 3)
+@dataclass(frozen=True)
+class Choose:
+    """choose(T, P, Args): the instance chosen at look-ahead step T (step 1 is `next`)."""
+
+    atom: Symbol
+    step: int
+    primitive: Symbol
+    args: Symbol
+
+    @classmethod
+    def of(cls, s: Symbol) -> Choose:
+        t, p, args = s.arguments
+        return cls(s, t.number, p, args)
+
+
+@_atom("evidence", 7)
+@dataclass(frozen=True)
+class Evidence:
+    """evidence(T, Ph, Ty, A, B, V, W): a satisfied condition behind the decision of step T
+    (0: `current`), of phase Ph (pre/post), with confidence W in permille."""
+
+    step: int
+    phase: str
+    relation: Relation
+    permille: int
+
+    @classmethod
+    def of(cls, s: Symbol) -> Evidence:
+        t, ph, ty, a, b, v, w = s.arguments
+        return cls(t.number, ph.name, Relation(ty, a, b, v), w.number)
+
+
+@_atom("gain", 3)
+@dataclass(frozen=True)
+class Gain:
+    """gain(T, Part, X): step T's score, part by part (sigma, prior, affordance), in units."""
+
+    step: int
+    part: str
+    units: int
+
+    @classmethod
+    def of(cls, s: Symbol) -> Gain:
+        t, part, x = s.arguments
+        return cls(t.number, part.name, x.number)
+
+
+@_atom("effect", 5)
+@dataclass(frozen=True)
+class Effect:
+    """effect(T, Ty, A, B, V): a relation the instance of step T sets."""
+
+    step: int
+    relation: Relation
+
+    @classmethod
+    def of(cls, s: Symbol) -> Effect:
+        t, *relation = s.arguments
+        return cls(t.number, Relation(*relation))
+
+
+@_atom("role", 2)
+@dataclass(frozen=True)
+class Role:
+    object: Symbol
+    role: str
+
+    @classmethod
+    def of(cls, s: Symbol) -> Role:
+        o, r = s.arguments
+        return cls(o, r.name)
+
+
+@_atom(step_name("score", 1), 4)
+@dataclass(frozen=True)
+class NextScore:
+    """score(P, Args, T, X) of step 1, as the unrolled program names it: X in units."""
+
+    units: int
+
+    @classmethod
+    def of(cls, s: Symbol) -> NextScore:
+        return cls(s.arguments[3].number)
+
+
+@_atom("unit", 3)
+@dataclass(frozen=True)
+class Unit:
+    """unit(P, Ph, U): the units one condition of phase Ph of primitive P is worth."""
+
+    primitive: Symbol
+    phase: str
+    units: int
+
+    @classmethod
+    def of(cls, s: Symbol) -> Unit:
+        p, ph, u = s.arguments
+        return cls(p, ph.name, u.number)
+
+
+@dataclass(frozen=True)
+class Condition:
+    """pre_of / post_of(P, Args, Ty, A, B, V): a condition of a phase of an instance."""
+
+    atom: Symbol
+    primitive: Symbol
+    args: Symbol
+    relation: Relation
+
+    @classmethod
+    def of(cls, s: Symbol) -> Condition:
+        p, args, *relation = s.arguments
+        return cls(s, p, args, Relation(*relation))
+
+
+@_atom("pre_of", 6)
+class PreOf(Condition):
+    phase = "pre"
+
+
+@_atom("post_of", 6)
+class PostOf(Condition):
+    phase = "post"
+
+
+@dataclass(frozen=True)
+class Met:
+    """A condition an instance met, weighted (w in permille): transition/8 for `current`
+    (pre-conditions at k-1, post-conditions at k), sat/8 of step 1 for `next`."""
+
+    primitive: Symbol
+    args: Symbol
+    phase: str
+    relation: Relation
+    weight: int
+
+    @property
+    def instance(self) -> tuple[Symbol, Symbol]:
+        return self.primitive, self.args
+
+
+@_atom("transition", 8)
+class Transition(Met):
+    @classmethod
+    def of(cls, s: Symbol) -> Transition:
+        p, args, ph, ty, a, b, v, w = s.arguments
+        return cls(p, args, ph.name, Relation(ty, a, b, v), w.number)
+
+
+@_atom(step_name("sat", 1), 8)
+class NextSat(Met):
+    @classmethod
+    def of(cls, s: Symbol) -> NextSat:
+        _, p, args, ty, a, b, v, w = s.arguments
+        return cls(p, args, "pre", Relation(ty, a, b, v), w.number)
+
+
+def read(record: type[R], symbols: Mapping[str, Sequence[Symbol]] | Sequence[Symbol]) -> list[R]:
+    """The atoms of ``record``'s predicate among ``symbols`` (grouped by name, or a flat list),
+    as records, in the solver's order; an atom of another arity fails loudly."""
+    name = record.NAME  # type: ignore[attr-defined]
+    arity, make = TABLE[name]
+    atoms = symbols.get(name, ()) if isinstance(symbols, Mapping) else [s for s in symbols if s.name == name]
+    out = []
+    for s in atoms:
+        if len(s.arguments) != arity:
+            raise SolveError(f"the answer has {name}/{len(s.arguments)} where the reader expects {name}/{arity} "
+                             "(kb/asp/atoms.py): a rule changed the predicate's arity")
+        out.append(make(s))
+    return out  # type: ignore[return-value]
