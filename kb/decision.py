@@ -33,7 +33,9 @@ def to_json(model: _Model, indent: int | None = None) -> str:
     return json.dumps(model.data(), indent=indent, separators=None if indent else (",", ":"), allow_nan=False)
 
 
-class Relation(_Model):
+class Effect(_Model):
+    """A relation a step's post-conditions set: type(subject, object) = value."""
+
     type: str
     subject: str
     object: str
@@ -85,7 +87,7 @@ class Step(_Model):
     sigma: float | None = None
     prior: float | None = None
     evidence: list[Evidence] | None = None
-    effects: list[Relation]
+    effects: list[Effect]
 
     def instance(self) -> Next:
         """The step as `next` (its number and effects left out)."""

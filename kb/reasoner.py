@@ -22,11 +22,11 @@ from kb.compile import MAX_STEPS, step_name
 from kb.decision import (
     Current,
     Decision,
+    Effect,
     EventDecision,
     EventSummary,
     Evidence,
     Instance,
-    Relation,
     Step,
     segments,
 )
@@ -205,8 +205,8 @@ class _Decoder:
     def score(self, units: int) -> float:
         return round(units / self.unit, 4)
 
-    def relation(self, r: atoms.Relation) -> Relation:
-        return Relation(type=r.type.name, subject=self.table.to_id[str(r.subject)],
+    def relation(self, r: atoms.Relation) -> Effect:
+        return Effect(type=r.type.name, subject=self.table.to_id[str(r.subject)],
                         object=self.table.to_id[str(r.object)], value=value_from_asp(r.value.name, r.type.name))
 
     def evidence(self, found: list[atoms.Evidence], step: int) -> list[Evidence]:
@@ -216,7 +216,7 @@ class _Decoder:
         return sorted(out, key=lambda r: (r.phase != "pre", r.type, r.subject, r.object))
 
 
-def _relation_order(r: Relation) -> tuple[str, str, str, str]:
+def _relation_order(r: Effect) -> tuple[str, str, str, str]:
     return r.type, r.subject, r.object, r.value
 
 
@@ -236,7 +236,7 @@ def decode(answer: Answer, kb: KnowledgeBase, table: SymbolTable, k: int, option
     for g in read(atoms.Gain, answer.atoms):
         parts = gains.setdefault(g.step, {"sigma": 0, "prior": 0, "affordance": 0})
         parts[g.part] += g.units
-    effects: dict[int, list[Relation]] = {}
+    effects: dict[int, list[Effect]] = {}
     for e in read(atoms.Effect, answer.atoms):
         effects.setdefault(e.step, []).append(d.relation(e.relation))
     steps = {c.step: c for c in read(Choose, answer.atoms)}

@@ -17,7 +17,7 @@ import sys
 from pathlib import Path
 
 from kb import ChainError, EsecError, KnowledgeBase, Options, Reasoner
-from kb.decision import Decision, Evidence, Instance, Relation, Segment, Step, to_json
+from kb.decision import Decision, Effect, Evidence, Instance, Segment, Step, to_json
 from kb.errors import Problem, RuleError
 from kb.explain.supports import tree_size as proof_size
 from kb.facts import decision_facts
@@ -53,7 +53,7 @@ def _instance(d: Instance | Step | Segment) -> str:
     return f"{d.primitive}({', '.join(d.args)})" if d.args else d.primitive
 
 
-def _relation(e: Relation | Evidence) -> str:
+def _relation(e: Effect | Evidence) -> str:
     text = f"{e.type}({e.subject}, {e.object}) = {e.value}"
     return text + (f" ({e.confidence:.2f})" if isinstance(e, Evidence) else "")
 

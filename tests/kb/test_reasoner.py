@@ -10,7 +10,7 @@ import clingo
 import pytest
 
 from kb import KnowledgeBase, Options, Reasoner, SolveTimeout, parse_chain
-from kb.decision import Relation
+from kb.decision import Effect
 from kb.facts import decision_facts
 from kb.reasoner import solve_event
 from kb.schema import SymbolTable, category_constant
@@ -56,7 +56,7 @@ def test_rollout_continues_the_manipulation(reasoner, scene):
     # each step's effects are its primitive's post-conditions, in the caller's ids
     lift = next((s for s in decision.rollout if s.primitive == "lift"), None)
     if lift:
-        assert Relation(type="contact", subject="cup", object="table", value="N") in lift.effects
+        assert Effect(type="contact", subject="cup", object="table", value="N") in lift.effects
 
 
 def test_first_event_is_matched_by_its_whole_pattern(reasoner):

@@ -64,6 +64,37 @@ def test_endpoints(client, method, path, body, status, check):
     assert response.headers["x-request-id"]
 
 
+def test_openapi_shows_the_decision(client):
+    """The answers of /v1/infer and of a session's append are typed in the OpenAPI (and the docs page)."""
+    spec = client.get("/openapi.json").json()
+    schemas = spec["components"]["schemas"]
+
+    def answer(path: str) -> str:
+        return spec["paths"][path]["post"]["responses"]["200"]["content"]["application/json"]["schema"]["$ref"]
+
+    assert answer("/v1/infer") == "#/components/schemas/Decision"
+    assert answer("/v1/sessions/{sid}/events") == "#/components/schemas/SessionDecision"
+    decision = schemas["Decision"]
+    required = {"current", "next", "alternatives", "rollout", "rollout_mode", "roles", "segments", "per_event",
+                "domain"}
+    assert required <= set(decision["required"])
+    assert {"explanation", "chain"} <= decision["properties"].keys() - set(decision["required"])
+    assert {"text", "proof", "trace", "margin"} <= set(schemas["Explanation"]["required"])
+    assert schemas["Effect"]["required"] == ["type", "subject", "object", "value"]
+    assert schemas["Relation"]["required"] != schemas["Effect"]["required"]  # esec/1's Relation is kept apart
+    docs = client.get("/docs")
+    assert docs.status_code == 200 and "/openapi.json" in docs.text
+
+
+def test_infer_answers_what_its_schema_says(client):
+    """The decision of the example chain validates against the models the OpenAPI shows, and
+    fields that do not apply are left out rather than null (CONTRACT section 3)."""
+    from kb.decision import Decision
+    body = client.post("/v1/infer?explain=true", json=CHAIN).json()
+    assert Decision.model_validate(body).data() == body
+    assert "chain" not in body
+
+
 def test_request_id_is_echoed(client):
     assert client.get("/healthz", headers={"X-Request-ID": "abc123"}).headers["x-request-id"] == "abc123"
 
