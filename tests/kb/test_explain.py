@@ -136,7 +136,8 @@ def test_explaining_does_not_change_the_decision(reasoner, scene, variant):
     for options in (Options(horizon=3), Options(horizon=2, rollout="joint")):
         plain = reasoner.decide_event(doc, 1, options)
         explained = reasoner.decide_event(doc, 1, Options(**{**options.__dict__, "explain": True}))
-        assert {k: v for k, v in explained.items() if k != "explanation"} == plain
+        assert explained.explanation is not None and plain.explanation is None
+        assert explained.model_copy(update={"explanation": None}).data() == {**plain.data(), "explanation": None}
 
 
 # ---- the trace -------------------------------------------------------------------------------
