@@ -5,6 +5,8 @@ events k-1 and k, so the cost of an event does not grow with the chain (a single
 long-lived Control accumulating events slows down and grows without bound). Within
 one decision the look-ahead (parts ``step(i, h)`` and ``carry(i)`` of lookahead.lp,
 unrolled by kb.compile) is grounded with the base program in one call and solved once.
+The answer's atoms are read through kb.asp.atoms and decoded into the typed decision of
+kb.decision.
 """
 
 from __future__ import annotations
