@@ -25,10 +25,10 @@ from dataclasses import dataclass, field
 from typing import Any
 
 import clingo
-from clingo import ast
 
 from kb.asp import atoms
 from kb.asp.atoms import read
+from kb.asp.syntax import add
 from kb.compile import Compiled, step_name
 from kb.decision import EventDecision, EventWeight, Explanation, Limits, Margin, WeakConstraint
 from kb.explain.proof import ProofProgram
@@ -58,9 +58,7 @@ class Proofs:
         if not compiled.static:
             return cls(compiled, {}, {})
         ctl = clingo.Control(["--warn=none"])
-        with ast.ProgramBuilder(ctl) as builder:
-            for stm in compiled.static:
-                builder.add(stm)
+        add(ctl, compiled.static)
         ctl.ground([("base", [])])
         goals = [*compiled.facts, *(s for group in compiled.by_category.values() for s in group)]
         supports = collect(ProofProgram.of(compiled.static), ctl, (), goals)
