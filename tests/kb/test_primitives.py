@@ -78,8 +78,8 @@ def _decide(kb: KnowledgeBase, document: dict, explain: bool = False):
     return Reasoner(kb).decide(parse_chain(document), Options(horizon=1, explain=explain))
 
 
-def _current(kb: KnowledgeBase, document: dict) -> dict:
-    return _decide(kb, document)["current"]
+def _current(kb: KnowledgeBase, document: dict):
+    return _decide(kb, document).current
 
 
 @pytest.mark.parametrize(("tool", "category", "on_confidence", "expected"), [
@@ -98,7 +98,7 @@ def test_an_added_primitive_is_decided_against_its_look_alike(root, tool, catego
 
 def test_the_added_primitive_is_said_by_its_template_and_absent_elsewhere(root):
     decision = _decide(KnowledgeBase.load("cleaning", root), _sliding("sponge", "sponge"), explain=True)
-    assert decision["explanation"]["text"].startswith("At event 1 the manipulator hand wipes table with sponge")
+    assert decision.explanation.text.startswith("At event 1 the manipulator hand wipes table with sponge")
     shipped = _current(KnowledgeBase.load("kitchen"), _sliding("sponge", "sponge"))
     assert instance(shipped) == "push(hand, sponge, table)"
 
