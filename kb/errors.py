@@ -17,6 +17,7 @@ original chained as ``__cause__``.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Any
 
 
 class EsecError(Exception):
@@ -41,7 +42,7 @@ class ChainError(EsecError, ValueError):
         self.problems = problems
         super().__init__("; ".join(str(p) for p in problems))
 
-    def __reduce__(self):  # errors cross process boundaries (the service's workers) intact
+    def __reduce__(self) -> tuple[Any, ...]:  # errors cross process boundaries (the service's workers) intact
         return ChainError, (self.problems,)
 
 
@@ -55,7 +56,7 @@ class UnknownDomain(KnowledgeBaseError, LookupError):
         self.available = available
         super().__init__(f"unknown domain {domain!r}; installed: {', '.join(available) or 'none'}")
 
-    def __reduce__(self):
+    def __reduce__(self) -> tuple[Any, ...]:
         return UnknownDomain, (self.domain, self.available)
 
 
@@ -81,7 +82,7 @@ class RuleError(KnowledgeBaseError):
         errors = [d for d in diagnostics if d.severity == "error"]
         super().__init__("\n".join(str(d) for d in errors or diagnostics))
 
-    def __reduce__(self):
+    def __reduce__(self) -> tuple[Any, ...]:
         return RuleError, (self.diagnostics,)
 
 
@@ -95,7 +96,7 @@ class SolveTimeout(SolveError, TimeoutError):
         self.k = k
         super().__init__(f"solving event k={k} exceeded the time limit of {seconds:g} s")
 
-    def __reduce__(self):
+    def __reduce__(self) -> tuple[Any, ...]:
         return SolveTimeout, (self.seconds, self.k)
 
 
@@ -106,7 +107,7 @@ class MediaError(ChainError):
         self.source, self.reason = source, reason
         super().__init__([Problem(source, reason)])
 
-    def __reduce__(self):
+    def __reduce__(self) -> tuple[Any, ...]:
         return MediaError, (self.source, self.reason)
 
 

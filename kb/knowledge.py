@@ -8,9 +8,11 @@ each folder in name order. They are checked once, when loaded (kb.lint), then re
 from __future__ import annotations
 
 from collections import defaultdict
+from collections.abc import Iterator
 from dataclasses import dataclass, field
 from functools import cached_property
 from pathlib import Path
+from typing import Any
 
 import clingo
 
@@ -66,7 +68,7 @@ def read_library(paths: list[Path]) -> Library:
     ctl.add("base", [], probe)
     ctl.ground([("base", [])])
 
-    def atoms(name: str, arity: int):
+    def atoms(name: str, arity: int) -> Iterator[list[Any]]:  # the values of the facts name/arity
         for atom in ctl.symbolic_atoms.by_signature(name, arity):
             if atom.is_fact:
                 yield [_py(a) for a in atom.symbol.arguments]
@@ -98,7 +100,7 @@ def read_library(paths: list[Path]) -> Library:
     )
 
 
-def _py(symbol: clingo.Symbol):
+def _py(symbol: clingo.Symbol) -> int | str:
     if symbol.type == clingo.SymbolType.Number:
         return symbol.number
     if symbol.type == clingo.SymbolType.String:

@@ -14,9 +14,11 @@ Files are checked once, when loaded:
 from __future__ import annotations
 
 import re
+from collections.abc import Callable
 from pathlib import Path
 from typing import TYPE_CHECKING
 
+import clingo
 from clingo import ast
 
 from kb.asp.syntax import constants, walk
@@ -103,6 +105,21 @@ def _step_findings(statements: list[ast.AST]) -> list[Diagnostic]:
     return findings
 
 
+def _parse_messages(path: Path, check: Callable[[ast.AST], None]) -> list[str]:
+    """Parse one file statement by statement into ``check``; clingo's messages on it."""
+    messages: list[str] = []
+
+    def log(_code: clingo.MessageCode, message: str) -> None:
+        messages.append(message)
+
+    try:
+        ast.parse_files([str(path)], check, logger=log, message_limit=50)
+    except RuntimeError:
+        if not messages:
+            raise
+    return messages
+
+
 def check_files(paths: list[Path]) -> list[Diagnostic]:
     """Parse and check rule files; returns every finding (errors and warnings)."""
     findings: list[Diagnostic] = []
@@ -117,14 +134,7 @@ def check_files(paths: list[Path]) -> list[Diagnostic]:
         if bad:
             findings.extend(bad)
             continue
-        messages: list[str] = []
-        try:
-            ast.parse_files([str(path)], check,
-                            logger=lambda _code, msg, out=messages: out.append(msg), message_limit=50)
-        except RuntimeError:
-            if not messages:
-                raise
-        for msg in messages:
+        for msg in _parse_messages(path, check):
             m = _MESSAGE.match(msg.strip())
             if m:
                 findings.append(Diagnostic(m["file"], int(m["line"]), int(m["col"]),

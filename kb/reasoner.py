@@ -12,7 +12,7 @@ kb.decision.
 from __future__ import annotations
 
 import time
-from collections.abc import Callable, Iterable
+from collections.abc import Callable, Iterable, Sequence
 from dataclasses import dataclass, replace
 from typing import Literal
 
@@ -42,7 +42,7 @@ from kb.schema import EventChain, SymbolTable, category_constant
 from kb.vocabulary import IDLE, value_from_asp
 
 RolloutMode = Literal["greedy", "joint"]
-Atoms = list[clingo.Symbol]
+Atoms = Sequence[clingo.Symbol]
 #: the switches of the paper's ablation (evaluation, experiment 4): what each turns off
 ABLATIONS: dict[str, str] = {
     "confidence": "every observed relation and object counts with confidence 1",
@@ -115,9 +115,9 @@ class Answer:
 
 def _best_model(ctl: clingo.Control, options: Options, k: int,
                 chosen: Callable[[clingo.Model], list[clingo.Symbol]] | None = None,
-                ) -> tuple[list[clingo.Symbol], list[clingo.Symbol]]:
+                ) -> tuple[Sequence[clingo.Symbol], list[clingo.Symbol]]:
     """The shown atoms of the optimal answer, and the atoms ``chosen`` picks of it."""
-    best: list[tuple[list[clingo.Symbol], list[clingo.Symbol]]] = []
+    best: list[tuple[Sequence[clingo.Symbol], list[clingo.Symbol]]] = []
 
     def keep(model: clingo.Model) -> None:  # only the last (optimal) model is kept
         best[:] = [(model.symbols(shown=True), chosen(model) if chosen else [])]
@@ -175,9 +175,9 @@ def solve_event(kb: KnowledgeBase, facts: str, options: Options, k: int = 0,
     return Answer(atoms, (solved - start) * 1000, mode, supports, (end - solved) * 1000)
 
 
-def by_name(symbols: Atoms) -> dict[str, Atoms]:
+def by_name(symbols: Atoms) -> dict[str, list[clingo.Symbol]]:
     """Shown atoms grouped by predicate name, in the solver's order."""
-    atoms: dict[str, Atoms] = {}
+    atoms: dict[str, list[clingo.Symbol]] = {}
     for symbol in symbols:
         atoms.setdefault(symbol.name, []).append(symbol)
     return atoms
@@ -247,9 +247,10 @@ def decode(answer: Answer, kb: KnowledgeBase, table: SymbolTable, k: int, option
         if step not in steps:
             rollout.append(Step(step=step, primitive=IDLE, args=[], score=0.0, effects=[]))
             continue
-        g = gains.get(step, {"sigma": 0, "prior": 0, "affordance": 0})
+        part = gains.get(step, {"sigma": 0, "prior": 0, "affordance": 0})
         rollout.append(Step(step=step, primitive=steps[step].primitive.name, args=d.args(steps[step].args),
-                            score=d.score(sum(g.values())), sigma=d.score(g["sigma"]), prior=d.score(g["prior"]),
+                            score=d.score(sum(part.values())), sigma=d.score(part["sigma"]),
+                            prior=d.score(part["prior"]),
                             evidence=d.evidence(evidence, step),
                             effects=sorted(effects.get(step, []), key=_relation_order)))
     roles: dict[str, list[str]] = {}

@@ -13,7 +13,7 @@ from __future__ import annotations
 
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
-from typing import TypeVar
+from typing import ClassVar, Literal, Self, TypeVar
 
 import clingo
 
@@ -21,15 +21,28 @@ from kb.compile import step_name
 from kb.errors import SolveError
 
 Symbol = clingo.Symbol
-R = TypeVar("R")
 
 #: predicate name -> (arity, the record an atom of it becomes)
-TABLE: dict[str, tuple[int, Callable[[Symbol], object]]] = {}
+TABLE: dict[str, tuple[int, Callable[[Symbol], Atom]]] = {}
 
 
-def _atom(name: str, arity: int):
+class Atom:
+    """A record read from the atoms of one predicate: ``NAME/ARITY``, set by ``_atom``."""
+
+    NAME: ClassVar[str]
+    ARITY: ClassVar[int]
+
+    @classmethod
+    def of(cls, s: Symbol) -> Self:
+        raise NotImplementedError
+
+
+A = TypeVar("A", bound=Atom)
+
+
+def _atom(name: str, arity: int) -> Callable[[type[A]], type[A]]:
     """Register a record as the reading of ``name/arity``."""
-    def register(cls):
+    def register(cls: type[A]) -> type[A]:
         cls.NAME, cls.ARITY = name, arity
         TABLE[name] = (arity, cls.of)
         return cls
@@ -48,7 +61,7 @@ class Relation:
 
 @_atom("candidate", 4)
 @dataclass(frozen=True)
-class Candidate:
+class Candidate(Atom):
     """candidate(P, Args, X, Y): X = 2 sigma, Y = alpha A_u, both in units."""
 
     atom: Symbol
@@ -74,7 +87,7 @@ class Candidate:
 
 @_atom("current", 2)
 @dataclass(frozen=True)
-class Current:
+class Current(Atom):
     primitive: Symbol
     args: Symbol
 
@@ -89,7 +102,7 @@ class Current:
 
 @_atom("choose", 3)
 @dataclass(frozen=True)
-class Choose:
+class Choose(Atom):
     """choose(T, P, Args): the instance chosen at look-ahead step T (step 1 is `next`)."""
 
     atom: Symbol
@@ -105,24 +118,25 @@ class Choose:
 
 @_atom("evidence", 7)
 @dataclass(frozen=True)
-class Evidence:
+class Evidence(Atom):
     """evidence(T, Ph, Ty, A, B, V, W): a satisfied condition behind the decision of step T
     (0: `current`), of phase Ph (pre/post), with confidence W in permille."""
 
     step: int
-    phase: str
+    phase: Literal["pre", "post"]
     relation: Relation
     permille: int
 
     @classmethod
     def of(cls, s: Symbol) -> Evidence:
         t, ph, ty, a, b, v, w = s.arguments
-        return cls(t.number, ph.name, Relation(ty, a, b, v), w.number)
+        phase: Literal["pre", "post"] = "pre" if ph.name == "pre" else "post"
+        return cls(t.number, phase, Relation(ty, a, b, v), w.number)
 
 
 @_atom("gain", 3)
 @dataclass(frozen=True)
-class Gain:
+class Gain(Atom):
     """gain(T, Part, X): step T's score, part by part (sigma, prior, affordance), in units."""
 
     step: int
@@ -137,7 +151,7 @@ class Gain:
 
 @_atom("effect", 5)
 @dataclass(frozen=True)
-class Effect:
+class Effect(Atom):
     """effect(T, Ty, A, B, V): a relation the instance of step T sets."""
 
     step: int
@@ -151,7 +165,7 @@ class Effect:
 
 @_atom("role", 2)
 @dataclass(frozen=True)
-class Role:
+class Role(Atom):
     object: Symbol
     role: str
 
@@ -163,7 +177,7 @@ class Role:
 
 @_atom(step_name("score", 1), 4)
 @dataclass(frozen=True)
-class NextScore:
+class NextScore(Atom):
     """score(P, Args, T, X) of step 1, as the unrolled program names it: X in units."""
 
     units: int
@@ -175,7 +189,7 @@ class NextScore:
 
 @_atom("unit", 3)
 @dataclass(frozen=True)
-class Unit:
+class Unit(Atom):
     """unit(P, Ph, U): the units one condition of phase Ph of primitive P is worth."""
 
     primitive: Symbol
@@ -189,13 +203,14 @@ class Unit:
 
 
 @dataclass(frozen=True)
-class Condition:
+class Condition(Atom):
     """pre_of / post_of(P, Args, Ty, A, B, V): a condition of a phase of an instance."""
 
     atom: Symbol
     primitive: Symbol
     args: Symbol
     relation: Relation
+    phase: ClassVar[str]
 
     @classmethod
     def of(cls, s: Symbol) -> Condition:
@@ -205,16 +220,16 @@ class Condition:
 
 @_atom("pre_of", 6)
 class PreOf(Condition):
-    phase = "pre"
+    phase: ClassVar[str] = "pre"
 
 
 @_atom("post_of", 6)
 class PostOf(Condition):
-    phase = "post"
+    phase: ClassVar[str] = "post"
 
 
 @dataclass(frozen=True)
-class Met:
+class Met(Atom):
     """A condition an instance met, weighted (w in permille): transition/8 for `current`
     (pre-conditions at k-1, post-conditions at k), sat/8 of step 1 for `next`."""
 
@@ -245,16 +260,16 @@ class NextSat(Met):
         return cls(p, args, "pre", Relation(ty, a, b, v), w.number)
 
 
-def read(record: type[R], symbols: Mapping[str, Sequence[Symbol]] | Sequence[Symbol]) -> list[R]:
+def read(record: type[A], symbols: Mapping[str, Sequence[Symbol]] | Sequence[Symbol]) -> list[A]:
     """The atoms of ``record``'s predicate among ``symbols`` (grouped by name, or a flat list),
     as records, in the solver's order; an atom of another arity fails loudly."""
-    name = record.NAME  # type: ignore[attr-defined]
-    arity, make = TABLE[name]
+    name = record.NAME
+    arity = record.ARITY
     atoms = symbols.get(name, ()) if isinstance(symbols, Mapping) else [s for s in symbols if s.name == name]
-    out = []
+    out: list[A] = []
     for s in atoms:
         if len(s.arguments) != arity:
             raise SolveError(f"the answer has {name}/{len(s.arguments)} where the reader expects {name}/{arity} "
                              "(kb/asp/atoms.py): a rule changed the predicate's arity")
-        out.append(make(s))
-    return out  # type: ignore[return-value]
+        out.append(record.of(s))
+    return out

@@ -64,7 +64,8 @@ def predicates(nodes: ast.AST | Iterable[ast.AST]) -> set[Signature]:
 def literal_atom(lit: ast.AST) -> ast.AST | None:
     """The atom's term of a plain literal (None for comparisons, aggregates and the like)."""
     if lit.ast_type == ast.ASTType.Literal and lit.atom.ast_type == ast.ASTType.SymbolicAtom:
-        return lit.atom.symbol
+        atom: ast.AST = lit.atom.symbol
+        return atom
     return None
 
 
@@ -87,9 +88,9 @@ def constant(node: ast.AST) -> str | None:
     """The name of a plain constant (``cup``, where a ``#const`` may stand), else None."""
     if node.ast_type == ast.ASTType.SymbolicTerm and node.symbol.type == clingo.SymbolType.Function \
             and not node.symbol.arguments:
-        return node.symbol.name
+        return str(node.symbol.name)
     if node.ast_type == ast.ASTType.Function and not node.arguments and not node.external:
-        return node.name
+        return str(node.name)
     return None
 
 
@@ -116,7 +117,13 @@ def variables(nodes: ast.AST | Iterable[ast.AST], skip: frozenset[ast.ASTType] =
 def parse(text: str) -> list[ast.AST]:
     """The statements of program text, without the ``#program base.`` clingo puts first."""
     out: list[ast.AST] = []
-    ast.parse_string(text, lambda stm: stm.ast_type != ast.ASTType.Program and out.append(stm))
+
+
+    def keep(stm: ast.AST) -> None:
+        if stm.ast_type != ast.ASTType.Program:
+            out.append(stm)
+
+    ast.parse_string(text, keep)
     return out
 
 

@@ -20,7 +20,7 @@ Control and reproduces the same answer with its choices fixed.
 
 from __future__ import annotations
 
-from collections.abc import Iterable, Mapping
+from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -101,16 +101,8 @@ class InputFacts:
         args = atom.arguments
         if name == "event":
             return {"k": args[1].number}
-        obj = self.objects[self.table.to_id[str(args[0])]] if name != "rel" else None
-        if name == "object":
-            return {"object": obj.id}
-        if name == "category":
-            return {"object": obj.id, "category": obj.category}
-        if name == "score":
-            return {"object": obj.id, "score": obj.score}
-        if name == "affordance_given":
-            given = obj.affordances or {}
-            return {"object": obj.id, "affordance": args[1].name, "confidence": given.get(args[1].name)}
+        if name != "rel":
+            return self._object(name, args)
         state, ty, a, b, v, _ = args
         at = self.k + state.number
         subject, other = self.table.to_id[str(a)], self.table.to_id[str(b)]
@@ -120,6 +112,17 @@ class InputFacts:
                     "confidence": rel.confidence}
         return {"k": at, "type": ty.name, "subject": subject, "object": other,
                 "value": value_from_asp(v.name, ty.name), "confidence": None}
+
+    def _object(self, name: str, args: Sequence[clingo.Symbol]) -> dict[str, Any]:
+        obj = self.objects[self.table.to_id[str(args[0])]]
+        if name == "object":
+            return {"object": obj.id}
+        if name == "category":
+            return {"object": obj.id, "category": obj.category}
+        if name == "score":
+            return {"object": obj.id, "score": obj.score}
+        given = obj.affordances or {}  # affordance_given
+        return {"object": obj.id, "affordance": args[1].name, "confidence": given.get(args[1].name)}
 
 
 _INPUTS = frozenset({"rel", "object", "category", "score", "event", "affordance_given"})
@@ -189,7 +192,7 @@ class _Explainer:
                 "conditions": conditions}
 
 
-def explain(proofs: Proofs, supports: Supports, decision: EventDecision, goals: dict[str, clingo.Symbol | None],
+def explain(proofs: Proofs, supports: Supports, decision: EventDecision, goals: Mapping[str, clingo.Symbol | None],
             chain: EventChain, table: SymbolTable, k: int, library: Any) -> Explanation:
     """The explanation of one decided event (see the module doc)."""
     unit = int(library.constants["sigma_unit"]) * 1000

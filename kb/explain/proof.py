@@ -250,7 +250,7 @@ def _rewrite(stm: ast.AST, rid: int, sole: set[Signature]) -> Iterator[ast.AST]:
         atom = literal_atom(head)
         if atom is None or head.sign != ast.Sign.NoSign:
             return  # an integrity constraint or a classically negated head: derives nothing to explain
-        heads = [(atom, [])]
+        heads: list[tuple[ast.AST, list[ast.AST]]] = [(atom, [])]
     elif head.ast_type in (ast.ASTType.Aggregate, ast.ASTType.Disjunction):
         heads = [(a, _name_anonymous(e.condition, fresh)) for e in head.elements
                  if (a := literal_atom(e.literal)) is not None]

@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import heapq
 from collections import defaultdict
-from collections.abc import Callable, Iterable, Mapping
+from collections.abc import Callable, Iterable, Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import Any, NamedTuple
 
@@ -41,7 +41,7 @@ class Supports:
     model: list[clingo.Symbol]  # the answer set, as reproduced
 
     @classmethod
-    def read(cls, atoms: list[clingo.Symbol], sources: list[Source], keep: set[Signature]) -> Supports:
+    def read(cls, atoms: Sequence[clingo.Symbol], sources: list[Source], keep: set[Signature]) -> Supports:
         # each attribute of a Symbol is a C call: compare interned handles where that will do
         none = key(_EMPTY)
         counted: dict[tuple[int, int, int], list[clingo.Symbol]] = defaultdict(list)
@@ -88,7 +88,9 @@ class Supports:
         derives = {head for head, _ in flat}
         level: dict[int, int] = {}
         waiting: dict[int, list[int]] = defaultdict(list)
-        missing, highest, heap = [], [], []
+        missing: list[int] = []
+        highest: list[int] = []
+        heap: list[tuple[int, int]] = []
         for j, (_, children) in enumerate(flat):
             derived = {c for c in children if c in derives}
             missing.append(len(derived))
@@ -113,7 +115,8 @@ class Supports:
 
 def key(atom: clingo.Symbol) -> int:
     """The interned handle of a symbol: equal for equal symbols (see Supports.levels)."""
-    return atom._rep
+    handle: int = atom._rep
+    return handle
 
 
 def collect(program: ProofProgram, ctl: clingo.Control, chosen: Iterable[clingo.Symbol],
@@ -128,13 +131,15 @@ def collect(program: ProofProgram, ctl: clingo.Control, chosen: Iterable[clingo.
     return Supports.read(reproduce(program, ctl, chosen), program.sources, set(keep))
 
 
-def reproduce(program: ProofProgram, ctl: clingo.Control, chosen: Iterable[clingo.Symbol]) -> list[clingo.Symbol]:
+def reproduce(program: ProofProgram, ctl: clingo.Control, chosen: Iterable[clingo.Symbol]) -> Sequence[clingo.Symbol]:
     """The shown atoms of the decided answer of ``ctl``, solved again with ``chosen`` assumed."""
     true = set(chosen)
     assumptions = [(a.symbol, a.symbol in true) for sig in program.choices
                    for a in ctl.symbolic_atoms.by_signature(*sig)]
-    ctl.configuration.solve.opt_mode = "ignore"
-    found: list[list[clingo.Symbol]] = []
+    solve = ctl.configuration.solve
+    assert isinstance(solve, clingo.Configuration)
+    solve.opt_mode = "ignore"
+    found: list[Sequence[clingo.Symbol]] = []
     result = ctl.solve(assumptions=assumptions, on_model=lambda m: found.append(m.symbols(shown=True)))
     if not result.satisfiable or not found:
         raise RuntimeError("the decided answer set could not be reproduced to explain it")
@@ -160,7 +165,7 @@ class TreeBuilder:
         # inputs (in no support) are level 0; a child of lower level than its parent is well-founded
         level = self.level.get
         mine = level(key(atom), 0)
-        known = self.supports.get(atom) or self.static.get(atom, ())
+        known: Iterable[Support] = self.supports.get(atom) or self.static.get(atom) or ()
         options = [s for s in known if all(level(key(c), 0) < mine for c in s.children)]
         return min(options, key=lambda s: (max((level(key(c), 0) for c in s.children), default=0),
                                            s.rule.file, s.rule.line), default=None)

@@ -83,7 +83,7 @@ def entries(relations: Relations, k: int, evidence: Iterable[Evidence], decided:
     object, value): a pre-condition of `current` was matched at event k-1, everything
     else at k.
     """
-    out = []
+    out: list[dict[str, Any]] = []
     for e in evidence:
         at = k - 1 if decided == "current" and e.phase == "pre" and k > 0 else k
         rel = relations.either(at, e.type, e.subject, e.object)
@@ -93,8 +93,8 @@ def entries(relations: Relations, k: int, evidence: Iterable[Evidence], decided:
         out.append({"k": at, "for": decided, "phase": e.phase, "type": e.type, "subject": e.subject,
                     "object": e.object, "value": e.value, "confidence": rel.confidence, "changed": moved,
                     "saliency": round(rel.confidence * (1.0 if moved else UNCHANGED), 4)})
-    return [e for e in sorted(out, key=lambda e: (-e["saliency"], e["k"], e["type"], e["subject"], e["object"]))
-            if e["saliency"] >= TAU_SAL]
+    out.sort(key=lambda e: (-e["saliency"], e["k"], e["type"], e["subject"], e["object"]))
+    return [e for e in out if e["saliency"] >= TAU_SAL]
 
 
 def event_saliency(trace: Iterable[dict[str, Any]]) -> list[dict[str, Any]]:

@@ -16,7 +16,7 @@ from kb.vocabulary import IDLE
 FALLBACK = "{r1} {a1} performs the primitive on {a2}"
 
 
-class _Blank(dict):
+class _Blank(dict[str, str]):
     def __missing__(self, key: str) -> str:  # a placeholder the instance has no argument for
         return "?"
 

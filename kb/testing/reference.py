@@ -19,7 +19,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from kb.facts import permille
-from kb.knowledge import Library
+from kb.knowledge import Condition, Library
 from kb.schema import EventChain, SymbolTable, category_constant
 from kb.vocabulary import ASP_VALUES, IDLE, RELATION_TYPES, SSR_CONVERSE, value_to_asp
 
@@ -94,7 +94,7 @@ class ReferenceDecision:
         self.post = self._conditions(library.post)
         self.affordance = np.array([self._affordance_units(p, args) for p, args in self.instances], dtype=np.int64)
 
-    def _conditions(self, table: dict[str, tuple]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    def _conditions(self, table: dict[str, tuple[Condition, ...]]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """(state index, required value code, unit) per instance and condition; index -1 pads."""
         width = max(len(c) for c in table.values())
         idx = np.full((len(self.instances), width), -1, dtype=np.int64)
@@ -125,12 +125,14 @@ class ReferenceDecision:
     def _satisfied(conds: tuple[np.ndarray, np.ndarray, np.ndarray], state: State) -> np.ndarray:
         idx, req, unit = conds
         held = (idx >= 0) & (state.value[idx] == req)
-        return np.where(held, state.weight[idx], 0).sum(axis=1) * unit
+        satisfied: np.ndarray = np.where(held, state.weight[idx], 0).sum(axis=1) * unit
+        return satisfied
 
     def _effective(self, state: State) -> np.ndarray:
         idx, req, _ = self.post
         differs = (idx >= 0) & (state.value[idx] != req)
-        return differs.any(axis=1)
+        effective: np.ndarray = differs.any(axis=1)
+        return effective
 
     # ---- the decision ------------------------------------------------------------------
 
