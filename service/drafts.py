@@ -18,6 +18,7 @@ from pathlib import Path
 from typing import Any
 
 from kb import KnowledgeBase, Options, Reasoner
+from kb.decision import to_json
 from kb.errors import Diagnostic, RuleError
 from kb.knowledge import domain_files
 from kb.lint import check_files
@@ -117,17 +118,17 @@ def _draft(root: Path, domain: str, files: dict[str, str]) -> _Draft:
 
 
 def decide_with_draft(root: str, domain: str | None, files: dict[str, str], document: dict[str, Any],
-                      options: dict[str, Any]) -> dict[str, Any]:
-    """The CONTRACT section 3 response for ``document`` under the draft rules (``chain`` added
-    for detections, as /v1/infer does)."""
+                      options: dict[str, Any]) -> str:
+    """The CONTRACT section 3 response (its JSON text) for ``document`` under the draft rules
+    (``chain`` added for detections, as /v1/infer does)."""
     from service.pipeline import read_document
     source = read_document(document, "request", domain=domain)
     draft = _draft(Path(root), source.chain.domain, files)
     decision = draft.reasoner.decide(source.chain, Options(**options))
     if source.perceived:
-        decision["chain"] = source.document
+        decision = decision.model_copy(update={"chain": source.document})
     # proof nodes cite the written copies: name them as the client did
-    text = json.dumps(decision)
+    text = to_json(decision)
     for path, key in draft.names.items():
         text = text.replace(json.dumps(path)[1:-1], f"draft:{key}")
-    return json.loads(text)
+    return text

@@ -26,9 +26,9 @@ from pydantic import AfterValidator, BaseModel, ConfigDict, Field
 from kb import KnowledgeBase
 from kb.knowledge import available_domains
 from service.body import HTTPProblem
-from service.deps import Decision, State
+from service.deps import DecisionQuery, State
 from service.drafts import check_draft, decide_with_draft
-from service.routes.infer import respond, serialise
+from service.routes.infer import respond
 
 router = APIRouter(prefix="/v1/kb", tags=["knowledge base"])
 NAME = r"^[a-z][a-z0-9_]{0,63}$"
@@ -114,8 +114,8 @@ async def check_draft_rules(body: DraftRules, state: State) -> dict[str, Any]:
 
 @router.post("/drafts/infer", summary="Decide an input with draft rules, without installing them",
              responses={422: {"description": "invalid input or rules (file:line:column)"}})
-async def infer_with_draft(body: Draft, state: State, decision: Decision) -> Response:
+async def infer_with_draft(body: Draft, state: State, decision: DecisionQuery) -> Response:
     options = decision.as_dict(state.settings.solve_timeout)
     answer, pool = await state.submit(decide_with_draft, str(state.root), body.domain, body.files, body.input,
                                       options, kind="draft")
-    return respond(serialise(answer), pool.version)
+    return respond(answer.encode(), pool.version)
