@@ -1,6 +1,7 @@
 """The ``esec-lam`` command line (CONTRACT section 4): the pipeline without HTTP.
 
     esec-lam infer [FILE] [--domain D] [--horizon H] [--rollout greedy|joint] [--top-k K] [--json]
+    esec-lam batch INPUT... --out results.jsonl [--address HOST:PORT] [--workers N] [--resume]
     esec-lam kb check [DIR]
     esec-lam kb facts FILE [--event K]
     esec-lam kb priors [--data DIR]
@@ -24,6 +25,8 @@ from kb.facts import decision_facts
 from kb.knowledge import DEFAULT_ROOT, available_domains, domain_files
 from kb.priors import write_generated
 from kb.schema import SymbolTable
+from service.batch.command import add_arguments as add_batch_arguments
+from service.batch.command import run_batch
 from service.pipeline import PerceptionOptions, read_input
 from service.render import render_input
 
@@ -137,6 +140,10 @@ def cmd_serve(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_batch(args: argparse.Namespace) -> int:
+    return run_batch(args, _perception(args), _root(args))
+
+
 def cmd_kb_check(args: argparse.Namespace) -> int:
     root = Path(args.dir) if args.dir else DEFAULT_ROOT
     if (root / "rules").is_dir():
@@ -227,6 +234,11 @@ def parser() -> argparse.ArgumentParser:
     serve.add_argument("--port", type=int, help="default 8000 (ESEC_LAM_PORT)")
     serve.add_argument("--workers", type=int, help="worker processes (ESEC_LAM_WORKERS, default 2)")
     serve.set_defaults(run=cmd_serve)
+
+    batch = sub.add_parser("batch", help="answer many recordings on Ray, one JSON line each (the `ray` extra)")
+    add_batch_arguments(batch)
+    _perception_arguments(batch)
+    batch.set_defaults(run=cmd_batch)
 
     kb = sub.add_parser("kb", help="knowledge base tools").add_subparsers(dest="kb_command", required=True)
     check = kb.add_parser("check", help="parse and validate .lp rule files")
