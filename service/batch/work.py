@@ -34,9 +34,10 @@ from service.pipeline import PerceptionOptions, read_input
 
 @dataclass(frozen=True)
 class Settings:
-    """Everything but the recording that decides an answer: the same for every job of a batch."""
+    """Everything but the recording that decides an answer: the same for every job of a batch
+    (by default what ``infer`` decides with, the explanation included)."""
 
-    options: Options = field(default_factory=Options)
+    options: Options = field(default_factory=lambda: Options(explain=True))
     perception: PerceptionOptions = field(default_factory=PerceptionOptions)
     root: Path = DEFAULT_ROOT
     #: extra rule files loaded after the domain's own (``--rules``)
