@@ -12,6 +12,7 @@ Ray versions that require token authentication get a token made for this cluster
 
 from __future__ import annotations
 
+import contextlib
 import os
 import secrets
 import shutil
@@ -84,19 +85,17 @@ class LocalCluster:
                 raise RuntimeError(f"a Ray node did not start ({log}):\n{log.read_text()[-2000:]}")
             time.sleep(0.2)
 
-    def stop(self) -> None:
-        """Stop every node started, the last first; each node's process group goes with it."""
-        for proc in reversed(self._procs):
-            # TERM lets `ray start --block` stop its node; KILL then takes whatever of the group is left
-            for sig in (signal.SIGTERM, signal.SIGKILL):
-                try:
+    def stop(self, grace: float = 5.0) -> None:
+        """Stop every node started: TERM lets each ``ray start --block`` stop its node, KILL then takes
+        whatever of its process group is left."""
+        for sig in (signal.SIGTERM, signal.SIGKILL):
+            for proc in self._procs:
+                with contextlib.suppress(ProcessLookupError):
                     os.killpg(proc.pid, sig)
-                except ProcessLookupError:
-                    break
-                try:
-                    proc.wait(30)
-                except subprocess.TimeoutExpired:
-                    pass
+            deadline = time.monotonic() + grace
+            for proc in self._procs:
+                with contextlib.suppress(subprocess.TimeoutExpired):
+                    proc.wait(max(0.1, deadline - time.monotonic()))
         self._procs.clear()
 
     def __exit__(self, *exc: object) -> None:

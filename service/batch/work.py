@@ -91,6 +91,9 @@ def answer(job: Job, settings: Settings) -> dict[str, Any]:
     try:
         line: dict[str, Any] = {"input": job.input, "ok": True, "response": respond(job.path, settings, job.domain)}
     except Exception as exc:  # every failure of one input is that input's line, the batch goes on
-        line = {"input": job.input, "ok": False, "error": _error(exc)}
+        error = _error(exc)
+        # the worker read the file by its absolute path; the line names it as the batch was given it
+        error["detail"] = error["detail"].replace(str(job.path), job.input)
+        line = {"input": job.input, "ok": False, "error": error}
     line["seconds"] = round(time.perf_counter() - start, 3)
     return line
