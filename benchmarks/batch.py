@@ -1,0 +1,140 @@
+"""Inputs/s of ``esec-lam batch`` against the sequential loop, on detection files and on videos.
+
+    python benchmarks/batch.py [--detections 100] [--videos 20] [--cli-sample 5]
+
+Inputs: detections of the pick-and-place scene (perception.scenes) degraded at noise level "low"
+with a different seed each, and videos of the scene rendered at 320x240, 10 fps (79 frames),
+perceived without the hand landmarker (the scene's hand is a cartoon). Every run answers as
+``infer --json`` does (explanation on, horizon 3).
+
+Configurations, each timed "once started" over the same inputs, start-up stated apart:
+
+* ``sequential``: one process answering the inputs one after another with one knowledge base loaded
+  once (service.batch.work.answer in a loop): the best a sequential loop can do. Start-up: loading
+  and compiling the rules, and the first explained decision.
+* ``cli loop``: ``esec-lam infer FILE --json`` once per input (what users do without batch), on a
+  sample; each call pays the interpreter, imports and the rules.
+* ``local N``: the batch on a Ray runtime of its own with N workers. Start-up: starting Ray, then a
+  warm-up round of 2N inputs (outside the timed set) in which each worker loads the rules.
+* ``cluster``: a two-node cluster on this machine (service.batch.cluster, one CPU each), the batch
+  given ``--address``. Start-up: starting both nodes, connecting, the warm-up round.
+
+The machine is shared: the load average is printed before and after, next to the figures.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+from perception.formats.detections_json import write_detections_json
+from perception.noise import degrade
+from perception.scenes import Scene
+from perception.video import write_video
+from service.batch.cluster import LocalCluster
+from service.batch.inputs import Job, discover
+from service.batch.results import Results
+from service.batch.runner import Runtime, run
+from service.batch.work import Settings, answer
+from service.pipeline import PerceptionOptions
+
+SETTINGS = Settings(perception=PerceptionOptions(hands=False))
+
+
+def make_inputs(root: Path, detections: int, videos: int) -> dict[str, list[Job]]:
+    (root / "det").mkdir()
+    (root / "vid").mkdir()
+    (root / "warm").mkdir()
+    for i in range(detections):
+        recording = degrade(Scene().recording(), "low", seed=i)
+        (root / "det" / f"d{i:03d}.json").write_text(json.dumps(write_detections_json(recording)))
+    for i in range(8):
+        recording = degrade(Scene().recording(), "low", seed=1000 + i)
+        (root / "warm" / f"w{i}.json").write_text(json.dumps(write_detections_json(recording)))
+    scene = Scene(320, 240, fps=10)
+    frames = [scene.render(i / scene.fps) for i in range(scene.frame_count)]
+    for i in range(videos):
+        write_video(root / "vid" / f"v{i:02d}.mp4", frames, scene.fps)
+    return {name: discover([str(root / name)]).jobs for name in ("det", "vid", "warm")}
+
+
+def load() -> str:
+    return "load {:.1f} {:.1f} {:.1f}".format(*os.getloadavg())
+
+
+def sequential(jobs: dict[str, list[Job]]) -> dict[str, float]:
+    start = time.perf_counter()
+    answer(jobs["warm"][0], SETTINGS)
+    out = {"startup": time.perf_counter() - start}
+    for name in ("det", "vid"):
+        start = time.perf_counter()
+        lines = [answer(job, SETTINGS) for job in jobs[name]]
+        assert all(line["ok"] for line in lines), [line for line in lines if not line["ok"]][:1]
+        out[name] = len(lines) / (time.perf_counter() - start)
+    return out
+
+
+def cli_loop(jobs: list[Job]) -> float:
+    start = time.perf_counter()
+    for job in jobs:
+        subprocess.run([sys.executable, "-m", "service.cli", "infer", str(job.path), "--json", "--no-hands"],
+                       check=True, stdout=subprocess.DEVNULL, env={**os.environ, "PYTHONPATH": str(Path.cwd())})
+    return len(jobs) / (time.perf_counter() - start)
+
+
+def on_ray(jobs: dict[str, list[Job]], folder: Path, workers: int | None, address: str | None = None,
+           before: float = 0.0) -> dict[str, float]:
+    start = time.perf_counter()
+    with Runtime(address, workers) as runtime:
+        with Results.open(folder / f"warm-{workers}-{address}.jsonl") as results:
+            run(jobs["warm"][: 2 * runtime.cpus], SETTINGS, results, runtime)
+        out = {"startup": before + time.perf_counter() - start, "ray": before + runtime.started_s}
+        for name in ("det", "vid"):
+            with Results.open(folder / f"{name}-{workers}-{address}.jsonl") as results:
+                counts = run(jobs[name], SETTINGS, results, runtime)
+            assert counts.failed == 0, (folder / f"{name}-{workers}-{address}.jsonl")
+            out[name] = counts.rate
+    return out
+
+
+def main() -> None:
+    p = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    p.add_argument("--detections", type=int, default=100)
+    p.add_argument("--videos", type=int, default=20)
+    p.add_argument("--cli-sample", type=int, default=5, help="inputs the per-process CLI loop runs")
+    args = p.parse_args()
+    with tempfile.TemporaryDirectory(prefix="esbatch") as tmp:
+        folder = Path(tmp)
+        jobs = make_inputs(folder, args.detections, args.videos)
+        print(f"{args.detections} detection files, {args.videos} videos (320x240, 79 frames); {os.cpu_count()} cores; "
+              f"{load()}", flush=True)
+        rows: dict[str, dict[str, float]] = {"sequential": sequential(jobs)}
+        print(f"sequential done; {load()}", flush=True)
+        sample = args.cli_sample
+        rows["cli loop"] = {"det": cli_loop(jobs["det"][:sample]), "vid": cli_loop(jobs["vid"][:sample])}
+        print(f"cli loop done; {load()}", flush=True)
+        for workers in (1, 2):
+            rows[f"local {workers}"] = on_ray(jobs, folder, workers)
+            print(f"local {workers} done; {load()}", flush=True)
+        start = time.perf_counter()
+        with LocalCluster(nodes=2, cpus=1) as cluster:
+            os.environ.update(cluster.env)  # the driver joins with the cluster's token
+            rows["cluster"] = on_ray(jobs, folder, None, cluster.address, time.perf_counter() - start)
+        print(f"cluster done; {load()}\n", flush=True)
+    base = rows["sequential"]
+    print(f"{'':12} {'det in/s':>9} {'x seq':>6} {'video in/s':>11} {'x seq':>6}   start-up")
+    for name, row in rows.items():
+        startup = (f"{row['startup']:.1f} s" + (f" (Ray {row['ray']:.1f} s)" if "ray" in row else "")
+                   if "startup" in row else f"paid per input (sample of {args.cli_sample})")
+        print(f"{name:12} {row['det']:9.2f} {row['det'] / base['det']:6.2f} {row['vid']:11.2f} "
+              f"{row['vid'] / base['vid']:6.2f}   {startup}")
+
+
+if __name__ == "__main__":
+    main()
