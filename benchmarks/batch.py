@@ -88,13 +88,13 @@ def cli_loop(jobs: list[Job]) -> float:
     return len(jobs) / (time.perf_counter() - start)
 
 
-def on_ray(jobs: dict[str, list[Job]], folder: Path, workers: int | None, address: str | None = None,
-           before: float = 0.0) -> dict[str, float]:
+def on_ray(jobs: dict[str, list[Job]], folder: Path, workers: int | None, address: str | None = None
+           ) -> dict[str, float]:
     start = time.perf_counter()
     with Runtime(address, workers) as runtime:
         with Results.open(folder / f"warm-{workers}-{address}.jsonl") as results:
             run(jobs["warm"][: 2 * runtime.cpus], SETTINGS, results, runtime)
-        out = {"startup": before + time.perf_counter() - start, "ray": before + runtime.started_s}
+        out = {"startup": time.perf_counter() - start, "ray": runtime.started_s}
         for name in ("det", "vid"):
             with Results.open(folder / f"{name}-{workers}-{address}.jsonl") as results:
                 counts = run(jobs[name], SETTINGS, results, runtime)
@@ -103,12 +103,31 @@ def on_ray(jobs: dict[str, list[Job]], folder: Path, workers: int | None, addres
     return out
 
 
+def _child(folder: Path, workers: int | None, address: str | None, env: dict[str, str]) -> dict[str, float]:
+    """One Ray configuration in a process of its own (Ray keeps one connection, and its token, per process)."""
+    command = [sys.executable, __file__, "--only", str(folder)]
+    command += ["--workers", str(workers)] if workers else []
+    command += ["--address", address] if address else []
+    done = subprocess.run(command, env=env, capture_output=True, text=True, check=False)
+    if done.returncode:
+        raise RuntimeError(done.stderr[-3000:])
+    return json.loads(done.stdout.splitlines()[-1])
+
+
 def main() -> None:
     p = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     p.add_argument("--detections", type=int, default=100)
     p.add_argument("--videos", type=int, default=20)
     p.add_argument("--cli-sample", type=int, default=5, help="inputs the per-process CLI loop runs")
+    p.add_argument("--only", type=Path, help=argparse.SUPPRESS)   # a child: one configuration on FOLDER
+    p.add_argument("--workers", type=int, help=argparse.SUPPRESS)
+    p.add_argument("--address", help=argparse.SUPPRESS)
     args = p.parse_args()
+    if args.only is not None:
+        jobs = {name: discover([str(args.only / name)]).jobs for name in ("det", "vid", "warm")}
+        print(json.dumps(on_ray(jobs, args.only, args.workers, args.address)))
+        return
+    env = {**os.environ, "PYTHONPATH": os.pathsep.join(filter(None, [str(Path.cwd()), os.environ.get("PYTHONPATH")]))}
     with tempfile.TemporaryDirectory(prefix="esbatch") as tmp:
         folder = Path(tmp)
         jobs = make_inputs(folder, args.detections, args.videos)
@@ -120,12 +139,14 @@ def main() -> None:
         rows["cli loop"] = {"det": cli_loop(jobs["det"][:sample]), "vid": cli_loop(jobs["vid"][:sample])}
         print(f"cli loop done; {load()}", flush=True)
         for workers in (1, 2):
-            rows[f"local {workers}"] = on_ray(jobs, folder, workers)
+            rows[f"local {workers}"] = _child(folder, workers, None, env)
             print(f"local {workers} done; {load()}", flush=True)
         start = time.perf_counter()
         with LocalCluster(nodes=2, cpus=1) as cluster:
-            os.environ.update(cluster.env)  # the driver joins with the cluster's token
-            rows["cluster"] = on_ray(jobs, folder, None, cluster.address, time.perf_counter() - start)
+            started = time.perf_counter() - start
+            rows["cluster"] = _child(folder, None, cluster.address, cluster.env)
+            rows["cluster"]["startup"] += started
+            rows["cluster"]["ray"] += started
         print(f"cluster done; {load()}\n", flush=True)
     base = rows["sequential"]
     print(f"{'':12} {'det in/s':>9} {'x seq':>6} {'video in/s':>11} {'x seq':>6}   start-up")

@@ -138,7 +138,7 @@ def _killing():
 
 def test_a_worker_killed_mid_task_loses_nothing(cluster, recordings):
     killed, stop, thread = _killing()
-    code, err = batch(cluster, recordings, "more", "--out", "killed.jsonl")
+    code, err = batch(cluster, recordings, "more", "--out", "killed.jsonl", "--no-explain")
     stop.set()
     thread.join()
     assert killed, "no worker was seen running a task"
