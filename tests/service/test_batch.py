@@ -158,3 +158,19 @@ def test_a_bad_batch_command_fails_before_any_work(tmp_path, monkeypatch, capsys
     source = str(CHAIN) if argv[0] == "EXISTING" else "empty"
     code, _, err = _cli(capsys, "batch", source, *argv[1:], "--out", out)
     assert code == status and message in err and not Path("new.jsonl").exists()
+
+
+def test_rules_are_loaded_after_the_domains(tmp_path):
+    """A rule file that forbids the chain's last primitive: the answer moves to the next best."""
+    rules = tmp_path / "no_retreat.lp"
+    rules.write_text(":- current(retreat, _).\n")
+    job = discover([str(CHAIN)]).jobs[0]
+    assert answer(job, Settings())["response"]["current"]["primitive"] == "retreat"
+    assert answer(job, Settings(rules=(rules,)))["response"]["current"]["primitive"] == "release"
+
+
+def test_a_rule_error_fails_the_batch_before_any_work(tmp_path, monkeypatch, capsys):
+    monkeypatch.chdir(tmp_path)
+    Path("bad.lp").write_text("current(x :- holds.\n")
+    code, _, err = _cli(capsys, "batch", str(CHAIN), "--rules", "bad.lp", "--out", "r.jsonl")
+    assert code == 1 and "bad.lp:1:" in err and not Path("r.jsonl").exists()
