@@ -64,7 +64,8 @@ def batch(cluster: LocalCluster | None, cwd: Path, *argv: str, wait: bool = True
     command = [sys.executable, "-m", "service.cli", "batch", *argv, "--no-hands"]
     if cluster is not None:
         command += ["--address", cluster.address]
-    proc = subprocess.Popen(command, cwd=cwd, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    proc = subprocess.Popen(command, cwd=cwd, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
+                            text=True)
     if not wait:
         return proc
     _, err = proc.communicate(timeout=300)
@@ -90,15 +91,18 @@ def test_answers_are_the_clis(cluster, recordings, capsys):
     pytest.importorskip("pyarrow")
     import pyarrow.parquet as pq
 
-    code, err = batch(cluster, recordings, "lists.csv", "in/*.*", "in/d0.json", "--out", "r.jsonl",
-                      "--table", "s.parquet", "--horizon", "2")
-    assert code == 1, err        # one input is corrupt
+    proc = batch(cluster, recordings, "lists.csv", "in/*.*", "in/d0.json", "--out", "r.jsonl",
+                 "--table", "s.parquet", "--horizon", "2", wait=False)
+    expected = {name: infer(capsys, recordings, name, "--horizon", "2", *extra)   # while the batch runs
+                for name, extra in [("in/bad.json", ()), ("in/chain.json", ()), ("in/clip.mp4", ()),
+                                    ("in/d0.json", ()), ("in/d1.json", ("--domain", "assembly"))]}
+    _, err = proc.communicate(timeout=300)
+    assert proc.returncode == 1, err        # one input is corrupt
     assert "2 CPUs" in err and "5 inputs (2 reached twice)" in err and "4 ok, 1 failed" in err
     got = {line["input"]: line for line in lines(recordings / "r.jsonl")}
-    assert sorted(got) == ["in/bad.json", "in/chain.json", "in/clip.mp4", "in/d0.json", "in/d1.json"]
+    assert sorted(got) == sorted(expected)
     for name, line in got.items():
-        extra = ("--domain", "assembly") if name == "in/d1.json" else ()
-        status, printed = infer(capsys, recordings, name, "--horizon", "2", *extra)
+        status, printed = expected[name]
         if name == "in/bad.json":
             assert status == 2 and line["ok"] is False and line["error"]["kind"] == "input"
             assert printed.strip() == f"error: {line['error']['detail']}"
