@@ -76,7 +76,7 @@ def sequential(jobs: dict[str, list[Job]]) -> dict[str, float]:
         start = time.perf_counter()
         lines = [answer(job, SETTINGS) for job in jobs[name]]
         assert all(line["ok"] for line in lines), [line for line in lines if not line["ok"]][:1]
-        out[name] = len(lines) / (time.perf_counter() - start)
+        out[name] = len(lines) / (time.perf_counter() - start) if lines else 0.0
     return out
 
 
@@ -119,6 +119,8 @@ def main() -> None:
     p.add_argument("--detections", type=int, default=100)
     p.add_argument("--videos", type=int, default=20)
     p.add_argument("--cli-sample", type=int, default=5, help="inputs the per-process CLI loop runs")
+    p.add_argument("--configs", default="cli,local1,local2,cluster",
+                   help="what runs beside the sequential baseline (comma-separated)")
     p.add_argument("--only", type=Path, help=argparse.SUPPRESS)   # a child: one configuration on FOLDER
     p.add_argument("--workers", type=int, help=argparse.SUPPRESS)
     p.add_argument("--address", help=argparse.SUPPRESS)
@@ -135,26 +137,35 @@ def main() -> None:
               f"{load()}", flush=True)
         rows: dict[str, dict[str, float]] = {"sequential": sequential(jobs)}
         print(f"sequential done; {load()}", flush=True)
+        configs = args.configs.split(",")
         sample = args.cli_sample
-        rows["cli loop"] = {"det": cli_loop(jobs["det"][:sample]), "vid": cli_loop(jobs["vid"][:sample])}
-        print(f"cli loop done; {load()}", flush=True)
+        if "cli" in configs:
+            rows["cli loop"] = {"det": cli_loop(jobs["det"][:sample]), "vid": cli_loop(jobs["vid"][:sample])}
+            print(f"cli loop done; {load()}", flush=True)
         for workers in (1, 2):
-            rows[f"local {workers}"] = _child(folder, workers, None, env)
-            print(f"local {workers} done; {load()}", flush=True)
-        start = time.perf_counter()
-        with LocalCluster(nodes=2, cpus=1) as cluster:
-            started = time.perf_counter() - start
-            rows["cluster"] = _child(folder, None, cluster.address, cluster.env)
-            rows["cluster"]["startup"] += started
-            rows["cluster"]["ray"] += started
-        print(f"cluster done; {load()}\n", flush=True)
+            if f"local{workers}" in configs:
+                rows[f"local {workers}"] = _child(folder, workers, None, env)
+                print(f"local {workers} done; {load()}", flush=True)
+        if "cluster" in configs:
+            start = time.perf_counter()
+            with LocalCluster(nodes=2, cpus=1) as cluster:
+                started = time.perf_counter() - start
+                rows["cluster"] = _child(folder, None, cluster.address, cluster.env)
+                rows["cluster"]["startup"] += started
+                rows["cluster"]["ray"] += started
+            print(f"cluster done; {load()}", flush=True)
     base = rows["sequential"]
+
+    def ratio(row: dict[str, float], key: str) -> float:
+        return row[key] / base[key] if base[key] else float("nan")
+
+    print()
     print(f"{'':12} {'det in/s':>9} {'x seq':>6} {'video in/s':>11} {'x seq':>6}   start-up")
     for name, row in rows.items():
         startup = (f"{row['startup']:.1f} s" + (f" (Ray {row['ray']:.1f} s)" if "ray" in row else "")
                    if "startup" in row else f"paid per input (sample of {args.cli_sample})")
-        print(f"{name:12} {row['det']:9.2f} {row['det'] / base['det']:6.2f} {row['vid']:11.2f} "
-              f"{row['vid'] / base['vid']:6.2f}   {startup}")
+        print(f"{name:12} {row['det']:9.2f} {ratio(row, 'det'):6.2f} {row['vid']:11.2f} "
+              f"{ratio(row, 'vid'):6.2f}   {startup}")
 
 
 if __name__ == "__main__":

@@ -97,9 +97,8 @@ class Counts:
         return self.done / self.seconds if self.seconds > 0 else 0.0
 
 
-def _lost(job: Job, exc: Exception, since: float) -> dict[str, Any]:
+def _lost(job: Job, exc: Exception, since: float, kind: str) -> dict[str, Any]:
     detail = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
-    kind = "internal" if type(exc).__name__ == "RayTaskError" else "worker"
     return {"input": job.input, "ok": False, "error": failure(kind, f"{type(exc).__name__}: {detail}"),
             "seconds": round(time.perf_counter() - since, 3)}
 
@@ -131,8 +130,10 @@ def run(jobs: Iterable[Job], settings: Settings, results: Results, runtime: Runt
                 job, since = pending.pop(ref)
                 try:
                     line = ray.get(ref)
-                except ray.exceptions.RayError as exc:
-                    line = _lost(job, exc, since)
+                except ray.exceptions.RayTaskError as exc:  # answer() raised: it only does on a bug
+                    line = _lost(job, exc, since, "internal")
+                except ray.exceptions.RayError as exc:      # its worker process died on every try
+                    line = _lost(job, exc, since, "worker")
                 results.write(line)
                 counts.ok += bool(line["ok"])
                 counts.failed += not line["ok"]
