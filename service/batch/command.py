@@ -19,6 +19,7 @@ from pathlib import Path
 from kb import Options
 from kb.errors import ChainError, Problem
 from kb.knowledge import domain_files
+from kb.vocabulary import DEFAULT_DOMAIN
 from service.batch.inputs import discover
 from service.batch.results import Results, write_table
 from service.batch.runner import DEFAULT_RETRIES, Counts, Progress, Runtime, run
@@ -66,7 +67,7 @@ def _settings(args: argparse.Namespace, perception: PerceptionOptions, root: Pat
             raise ChainError([Problem("--rules", f"{rule}: no such file")])
     rules = tuple(r.absolute() for r in args.rules)
     if rules:  # checked here once: a rule error is the command's, not every input's
-        load_kb(args.domain or "kitchen", root, rules)
+        load_kb(args.domain or DEFAULT_DOMAIN, root, rules)
     if perception.profile is not None:
         perception = replace(perception, profile=perception.profile.absolute())
     return Settings(options, perception, root.absolute(), rules)

@@ -63,8 +63,8 @@ def respond(path: Path, settings: Settings, domain: str | None = None) -> dict[s
     source = read_input(path, settings.perception, domain)
     decision = reasoner(source.chain.domain, settings.root, settings.rules).decide(source.chain, settings.options)
     if source.perceived:
-        decision["chain"] = source.document
-    return decision
+        decision = decision.model_copy(update={"chain": source.document})
+    return decision.data()
 
 
 def failure(kind: str, detail: str) -> dict[str, str]:
