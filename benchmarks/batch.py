@@ -20,6 +20,17 @@ Configurations, each timed "once started" over the same inputs, start-up stated 
   given ``--address``. Start-up: starting both nodes, connecting, the warm-up round.
 
 The machine is shared: the load average is printed before and after, next to the figures.
+
+Measured here (2 cores shared with other agents, load average 12-18 throughout, so the figures are the
+CPU share each configuration got as much as its scaling; the one-worker runtime beating the sequential
+loop that does the same work in one process shows how large that noise is):
+
+                  det in/s  x seq  video in/s  x seq   start-up
+    sequential        0.50   1.00        0.50   1.00   10.5 s
+    cli loop          0.07   0.15        0.07   0.14   paid per input (sample of 5)
+    local 1           0.95   1.89        0.80   1.61   32.0 s (Ray 20.3 s)
+    local 2           0.83   1.66        0.84   1.71   46.3 s (Ray 21.7 s)
+    cluster           1.26   2.52        1.28   2.58   68.1 s (Ray 43.2 s)
 """
 
 from __future__ import annotations
