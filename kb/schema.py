@@ -40,6 +40,9 @@ class Relation(_Strict):
     object: ObjectId
     value: str
     confidence: Confidence
+    #: what measured it where not the image alone: "depth" (a depth image) or "box3d" (3D boxes);
+    #: absent for relations read from the image (and from chains that do not say)
+    source: Literal["depth", "box3d"] | None = None
 
     @model_validator(mode="after")
     def _value_of_type(self) -> Relation:

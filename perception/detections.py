@@ -11,6 +11,7 @@ Arrays, n detections:
     track       (n,)   str, the tracker's id ("" = not tracked yet)
     mask        (n, H, W) bool or None
     keypoints   (n, K, 3) float32 (x, y, score) or None; rows of non-hands are NaN
+    box3d       (n, 6) float32 [x0, y0, z0, x1, y1, z1] metres, or None; rows without one are NaN
 
 Everything is validated on construction with the shapes in the message, so a backend that
 returns something malformed fails where it did it.
@@ -23,6 +24,8 @@ from dataclasses import dataclass, field
 from itertools import pairwise
 
 import numpy as np
+
+from perception.camera import Camera
 
 HAND = "hand"
 
@@ -43,6 +46,7 @@ class Detections:
     track: np.ndarray | None = None
     mask: np.ndarray | None = None
     keypoints: np.ndarray | None = None
+    box3d: np.ndarray | None = None
 
     def __post_init__(self) -> None:
         self.xyxy = _as("xyxy", np.reshape(self.xyxy, (-1, 4)) if np.size(self.xyxy) == 0 else self.xyxy,
@@ -56,6 +60,11 @@ class Detections:
             self.mask = _as("mask", self.mask, bool, (n, None, None))
         if self.keypoints is not None:
             self.keypoints = _as("keypoints", self.keypoints, np.float32, (n, None, 3))
+        if self.box3d is not None:
+            self.box3d = _as("box3d", self.box3d, np.float32, (n, 6))
+            given = ~np.isnan(self.box3d).any(1)
+            if np.any(self.box3d[given, 3:] < self.box3d[given, :3]):
+                raise ValueError("Detections.box3d rows must be [x0, y0, z0, x1, y1, z1] with x0<=x1, y0<=y1, z0<=z1")
         if not np.all(np.isfinite(self.xyxy)):
             raise ValueError("Detections.xyxy must be finite")
         if np.any(self.xyxy[:, 2] < self.xyxy[:, 0]) or np.any(self.xyxy[:, 3] < self.xyxy[:, 1]):
@@ -75,7 +84,8 @@ class Detections:
         """Rows selected by a boolean mask, an index array or a slice."""
         return Detections(self.xyxy[index], self.confidence[index], self.category[index], self.track[index],
                           None if self.mask is None else self.mask[index],
-                          None if self.keypoints is None else self.keypoints[index])
+                          None if self.keypoints is None else self.keypoints[index],
+                          None if self.box3d is None else self.box3d[index])
 
     @property
     def is_hand(self) -> np.ndarray:
@@ -104,33 +114,51 @@ class Detections:
             keypoints = np.concatenate([
                 np.pad(k, ((0, 0), (0, count - k.shape[1]), (0, 0)), constant_values=np.nan) if k is not None
                 else np.full((len(p), count, 3), np.nan, np.float32) for p, k in zip(parts, points, strict=True)])
+        box3d = None
+        if any(p.box3d is not None for p in parts):
+            box3d = np.concatenate([p.box3d if p.box3d is not None else np.full((len(p), 6), np.nan, np.float32)
+                                    for p in parts])
         return cls(np.concatenate([p.xyxy for p in parts]), np.concatenate([p.confidence for p in parts]),
                    np.concatenate([p.category for p in parts]), np.concatenate([p.track for p in parts]),
-                   mask, keypoints)
+                   mask, keypoints, box3d)
 
 
 @dataclass
 class Frame:
-    """The detections of one video frame."""
+    """The detections of one video frame, and its registered depth where the input has one:
+    (H, W) float32 metres, NaN where the sensor gave no reading."""
 
     index: int
     detections: Detections
     time: float | None = None
+    depth: np.ndarray | None = None
 
 
 @dataclass
 class Recording:
-    """The frames of one recording (a video, a detections document) and the image size they refer to."""
+    """The frames of one recording (a video, a detections document) and the image size they refer to.
+
+    ``camera`` comes with depth images (perception.camera); ``up`` is the up direction of the
+    frame that 3D boxes (``Detections.box3d``) are given in.
+    """
 
     width: int
     height: int
     frames: list[Frame] = field(default_factory=list)
     fps: float | None = None
     domain: str = "kitchen"
+    camera: Camera | None = None
+    up: tuple[float, float, float] | None = None
 
     def __post_init__(self) -> None:
         if self.width <= 0 or self.height <= 0:
             raise ValueError(f"image size must be positive, got {self.width}x{self.height}")
+        for f in self.frames:
+            if f.depth is not None and self.camera is None:
+                raise ValueError(f"frame {f.index} has depth but the recording has no camera")
+            if f.depth is not None and f.depth.shape != (self.height, self.width):
+                raise ValueError(f"frame {f.index}: depth is {f.depth.shape[1]}x{f.depth.shape[0]}, "
+                                 f"the image {self.width}x{self.height}")
         indices = [f.index for f in self.frames]
         if any(b <= a for a, b in pairwise(indices)):
             raise ValueError("frames must be in increasing order of their index")

@@ -9,6 +9,9 @@ the first frame being event 0; changes less than `merge_window` apart are one ev
 Event-level confidences are the median of the frames' confidences over the event's
 segment, among the frames where the raw value agrees.
 
+A relation measured in 3D at the frame its event is read (perception.relations3d) says so in
+``"source": "depth"`` or ``"box3d"``; relations read from the image carry no source.
+
 Relations are written once per unordered pair: contact and dsr (symmetric), and ssr for
 the first order with the reasoner's converse completing the other; `around` (proximity,
 which is its own converse here) is written for both orders, since the knowledge base reads
@@ -24,10 +27,12 @@ import numpy as np
 
 from kb.vocabulary import RELATION_VALUES
 from perception.config import DEFAULT_CONFIG, PerceptionConfig
+from perception.depth import BOX3D, DEPTH
 from perception.relations import SSR, Relations
 from perception.tracks import Tracks
 
 TYPES = ("contact", "ssr", "dsr")
+SOURCES = {DEPTH: "depth", BOX3D: "box3d"}
 
 
 def debounce(values: np.ndarray, conf: np.ndarray, unknown: int, min_frames: int, unk_frames: int,
@@ -87,6 +92,7 @@ def event_chain(tracks: Tracks, relations: Relations, config: PerceptionConfig =
     fps = tracks.fps
     min_frames, unk_frames = config.frames(config.min_duration, fps), config.frames(config.max_gap, fps)
     streams: dict[str, tuple[np.ndarray, np.ndarray, np.ndarray]] = {}
+    source = getattr(relations, "source", None)  # Relations3D: where each value came from
     boundaries = np.zeros(len(tracks.frames), bool)
     boundaries[:1] = True
     for kind in TYPES:
@@ -108,13 +114,16 @@ def event_chain(tracks: Tracks, relations: Relations, config: PerceptionConfig =
             with warnings.catch_warnings():  # a stream whose raw value never agrees: NaN, left out
                 warnings.simplefilter("ignore", RuntimeWarning)
                 median = np.nanmedian(np.where(agree, c[start:end], np.nan), axis=0)
+            measured = None if source is None else source(kind)[start, iu, ju]
             for p in np.flatnonzero((value != len(RELATION_VALUES[kind]) - 1) & ~np.isnan(median)):
                 a, b = tracks.ids[iu[p]], tracks.ids[ju[p]]
                 name = RELATION_VALUES[kind][value[p]]
                 confidence = round(float(median[p]), 3)
-                rels.append({"type": kind, "subject": a, "object": b, "value": name, "confidence": confidence})
+                extra = {"source": SOURCES[measured[p]]} if measured is not None and measured[p] else {}
+                rels.append({"type": kind, "subject": a, "object": b, "value": name, "confidence": confidence} | extra)
                 if kind == "ssr" and value[p] == SSR["around"]:
-                    rels.append({"type": kind, "subject": b, "object": a, "value": name, "confidence": confidence})
+                    rels.append({"type": kind, "subject": b, "object": a, "value": name, "confidence": confidence}
+                                | extra)
         events.append({"k": k, "frame": int(tracks.frames[first]), "time": round(float(tracks.times[first]), 4),
                        "relations": rels})
     seen = tracks.score > 0

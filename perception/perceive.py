@@ -19,6 +19,7 @@ from perception.detections import Frame, Recording
 from perception.detectors import Detector
 from perception.events import event_chain
 from perception.relations import extract
+from perception.relations3d import with_3d
 from perception.tracking import build_tracks
 from perception.video import Video
 
@@ -34,7 +35,7 @@ def perceive(recording: Recording, config: PerceptionConfig = DEFAULT_CONFIG) ->
     if not tracks.ids:
         from kb.errors import ChainError, Problem
         raise ChainError([Problem("frames", "nothing was detected in any frame")])
-    return event_chain(tracks, extract(tracks, config), config, recording.domain)
+    return event_chain(tracks, with_3d(tracks, extract(tracks, config), config), config, recording.domain)
 
 
 def detect_video(path: str | Path, detector: Detector, *, stride: int | None = None, fps: float | None = None,

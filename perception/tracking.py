@@ -28,6 +28,8 @@ import numpy as np
 from scipy.optimize import linear_sum_assignment
 
 from perception.config import DEFAULT_CONFIG, PerceptionConfig
+from perception.config3d import DEFAULT_3D, Config3D
+from perception.depth import Space, frame_geometry
 from perception.detections import Detections, Recording
 from perception.tracks import Tracks, mask_measures
 
@@ -110,8 +112,10 @@ def assign_ids(recording: Recording, config: PerceptionConfig = DEFAULT_CONFIG) 
     return out
 
 
-def build_tracks(recording: Recording, config: PerceptionConfig = DEFAULT_CONFIG) -> Tracks:
-    """Dense (T, M) track arrays for predicate extraction, gaps of up to max_gap interpolated."""
+def build_tracks(recording: Recording, config: PerceptionConfig = DEFAULT_CONFIG,
+                 config3d: Config3D = DEFAULT_3D) -> Tracks:
+    """Dense (T, M) track arrays for predicate extraction, gaps of up to max_gap interpolated;
+    with depth or 3D boxes, the tracks' 3D geometry per frame (perception.depth)."""
     given = all(np.all(f.detections.track != "") for f in recording.frames)
     per_frame = [f.detections.track for f in recording.frames] if given else assign_ids(recording, config)
     order: dict[str, int] = {}
@@ -126,6 +130,9 @@ def build_tracks(recording: Recording, config: PerceptionConfig = DEFAULT_CONFIG
     with_masks = any(f.detections.mask is not None for f in recording.frames)
     inside = np.full((t, m, m), np.nan, np.float32) if with_masks else None
     touch = np.full((t, m, m), np.nan, np.float32) if with_masks else None
+    with_3d = any(f.depth is not None or f.detections.box3d is not None for f in recording.frames)
+    space = Space.empty(t, m) if with_3d else None
+    box_up = None if recording.up is None else np.asarray(recording.up)
     for row, (frame, ids) in enumerate(zip(recording.frames, per_frame)):
         cols = np.array([order[str(i)] for i in ids], dtype=int)
         if not len(cols):
@@ -136,12 +143,14 @@ def build_tracks(recording: Recording, config: PerceptionConfig = DEFAULT_CONFIG
             share, touching = mask_measures(frame.detections, config.contact_gap)
             inside[row][np.ix_(cols, cols)] = share
             touch[row][np.ix_(cols, cols)] = touching
+        if space is not None:
+            space.put(row, cols, frame_geometry(frame.detections, frame.depth, recording.camera, box_up, config3d))
     fps = recording.fps or config.default_fps
     _interpolate_gaps(xyxy, score, config.frames(config.max_gap, fps))
     frames = np.array([f.index for f in recording.frames], dtype=int)
     times = np.array([f.time if f.time is not None else f.index / fps for f in recording.frames], dtype=float)
     return Tracks(list(order), np.array([category[i] for i in order], dtype=str), frames, times, xyxy, score,
-                  recording.width, recording.height, inside, touch)
+                  recording.width, recording.height, inside, touch, space)
 
 
 def _interpolate_gaps(xyxy: np.ndarray, score: np.ndarray, max_gap: int) -> None:

@@ -13,6 +13,7 @@ from dataclasses import dataclass
 import cv2
 import numpy as np
 
+from perception.depth import Space
 from perception.detections import HAND, Detections
 
 MASK_SIDE = 160
@@ -32,6 +33,8 @@ class Tracks:
     mask_inside: np.ndarray | None = None
     #: (T, M, M) whether i's and j's masks touch (within the contact gap); NaN as above
     mask_touch: np.ndarray | None = None
+    #: the tracks' 3D geometry (from depth images or 3D boxes) where the recording has any
+    space: Space | None = None
 
     def __post_init__(self) -> None:
         t, m = len(self.frames), len(self.ids)

@@ -18,6 +18,8 @@ error is a :class:`~kb.errors.ChainError` naming the field (``frames[3].detectio
 
 from __future__ import annotations
 
+import os
+from pathlib import Path
 from typing import Any
 
 from kb.errors import ChainError, Problem
@@ -41,14 +43,19 @@ def _is_something_else(data: dict[Any, Any]) -> bool:
 def read_detections(source: Any, **options: Any) -> Recording:
     """The Recording of a detections file in any of the formats above (a path or the decoded JSON).
 
-    ``options`` go to the format's reader: ``width``/``height`` (required for COCO results),
+    ``base`` is the folder a detections/1 document's depth files are read from (default: the
+    document's own where ``source`` is a path). The other ``options`` go to the format's reader:
+    ``width``/``height`` (required for COCO results),
     ``video_id`` where a Something-Else file holds several videos, ``video``, ``scale`` for VISOR.
     """
+    base = options.pop("base", None)
+    if base is None and isinstance(source, str | os.PathLike):
+        base = Path(source).parent
     data = load(source)
     if isinstance(data, dict) and "format" in data:
         if data["format"] != FORMAT:
             raise ChainError([Problem("format", f"unknown format {data['format']!r}; expected {FORMAT!r}")])
-        return read_detections_json(data, **options)
+        return read_detections_json(data, base=base)
     if isinstance(data, dict) and "video_annotations" in data:
         return read_visor(data, **options)
     if isinstance(data, list) and all(isinstance(row, dict) and "image_id" in row for row in data):

@@ -1,0 +1,294 @@
+"""Depth images and 3D boxes to per-object geometry in the gravity frame, one frame at a time.
+
+    depth = read_depth("depth/000000.png", 640, 480, scale=5000)    # metres, NaN = no reading
+    geo = frame_geometry(detections, depth, camera, up=None)       # Geometry of the frame's objects
+
+Points of a detection: its mask's pixels (where it has no mask, the central ``inner`` part of
+its box's width and its height from the top down to its lower edge, less the pixels of smaller
+boxes: a box holds background and what stands in front), sampled on a fixed image lattice to about ``max_points`` before
+anything else is done (bounded cost), back-projected with the intrinsics, invalid readings
+dropped and trimmed robustly (median depth +- trim_sigmas robust deviations: the background
+behind an object and an occluder in front of it). The points are then rotated into the
+gravity frame (x, y horizontal, z up), with ``up`` given or, without it, the normal of the
+dominant plane of the scene (RANSAC, oriented towards the camera): on a tabletop that is
+the table.
+
+Geometry per object: bounds in the gravity frame (of the visible points, deepened away from the
+camera to the object's width: ``_hidden_depth``), centre (of the bounds: steadier than the
+mean of the visible points, which moves as a hand covers part of a table), bounds,
+``slack`` (what depth noise at its range and the spacing of its sampled points can hide of a
+gap), ``quality`` (valid share of its sampled pixels times how fully its point count measures
+it) and per pair ``gap``: the smallest point-to-point distance (scipy's cKDTree), computed
+for pairs whose bounds come within ``around_gap``; for the others the gap of the bounds, a
+lower bound that decides every threshold the same way. A 3D box's geometry is exact:
+bounds from its corners, gaps between boxes, slack 0, quality 1.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+
+import cv2
+import numpy as np
+from scipy.spatial import cKDTree
+
+from perception.camera import Camera, gravity_basis, unit
+from perception.config3d import DEFAULT_3D, Config3D
+from perception.detections import Detections
+
+NONE, DEPTH, BOX3D = 0, 1, 2  # Geometry.kind: where an object's 3D reading came from
+
+
+class DepthFileError(ValueError):
+    """A depth file that cannot be used (the message says why)."""
+
+
+def read_depth(path: Path, width: int, height: int, scale: float) -> np.ndarray:
+    """(height, width) float32 metres of a 16-bit PNG (value / scale; 0 = no reading) or a
+    float ``.npy`` (metres; 0, negative or non-finite = no reading), NaN where no reading."""
+    if not path.is_file():
+        raise DepthFileError(f"{path.name}: no such file")
+    if path.suffix.lower() == ".npy":
+        try:
+            raw = np.load(path, allow_pickle=False)
+        except (OSError, ValueError) as exc:
+            raise DepthFileError(f"{path.name} is not a readable .npy array: {exc}") from exc
+        if raw.dtype.kind != "f":
+            raise DepthFileError(f"{path.name}: a .npy depth must hold float metres, got dtype {raw.dtype}")
+        metres = raw.astype(np.float32)
+    elif path.suffix.lower() == ".png":
+        raw = cv2.imread(str(path), cv2.IMREAD_UNCHANGED)
+        if raw is None:
+            raise DepthFileError(f"{path.name} is not a readable PNG")
+        if raw.dtype != np.uint16 or raw.ndim != 2:
+            channels = 1 if raw.ndim == 2 else raw.shape[2]
+            raise DepthFileError(f"{path.name}: a depth PNG must be 16-bit with one channel, got {raw.dtype} "
+                                 f"with {channels}")
+        metres = raw.astype(np.float32) / np.float32(scale)
+    else:
+        raise DepthFileError(f"{path.name}: depth must be a 16-bit .png or a .npy of metres")
+    if metres.shape != (height, width):
+        shape = "x".join(map(str, metres.shape[::-1]))
+        raise DepthFileError(f"{path.name} is {shape}, the image is {width}x{height}")
+    metres[~(np.isfinite(metres) & (metres > 0))] = np.nan
+    return metres
+
+
+@dataclass
+class Geometry:
+    """3D measures of one frame's n objects in the gravity frame (metres; NaN where none)."""
+
+    centre: np.ndarray   # (n, 3)
+    lo: np.ndarray       # (n, 3) bounds
+    hi: np.ndarray       # (n, 3)
+    gap: np.ndarray      # (n, n) smallest surface distance, 0 on the diagonal
+    slack: np.ndarray    # (n,) uncertainty of a gap at the object
+    quality: np.ndarray  # (n,) in [0, 1]
+    kind: np.ndarray     # (n,) int8: NONE, DEPTH, BOX3D
+
+    @classmethod
+    def empty(cls, n: int) -> Geometry:
+        nan3 = np.full((n, 3), np.nan, np.float32)
+        return cls(nan3, nan3.copy(), nan3.copy(), np.full((n, n), np.nan, np.float32),
+                   np.full(n, np.nan, np.float32), np.zeros(n, np.float32), np.zeros(n, np.int8))
+
+
+@dataclass
+class Space:
+    """The Geometry of every track at every frame: (T, M) and (T, M, M) arrays, NaN where none."""
+
+    centre: np.ndarray   # (T, M, 3)
+    lo: np.ndarray       # (T, M, 3)
+    hi: np.ndarray       # (T, M, 3)
+    gap: np.ndarray      # (T, M, M)
+    slack: np.ndarray    # (T, M)
+    quality: np.ndarray  # (T, M)
+    kind: np.ndarray     # (T, M) int8
+
+    @classmethod
+    def empty(cls, t: int, m: int) -> Space:
+        g = Geometry.empty(m)
+        return cls(*(np.repeat(getattr(g, name)[None], t, 0) for name in
+                     ("centre", "lo", "hi", "gap", "slack", "quality", "kind")))
+
+    def put(self, row: int, cols: np.ndarray, geometry: Geometry) -> None:
+        """Frame ``row``'s geometry of the detections that are tracks ``cols``."""
+        for name in ("centre", "lo", "hi", "slack", "quality", "kind"):
+            getattr(self, name)[row, cols] = getattr(geometry, name)
+        self.gap[row][np.ix_(cols, cols)] = geometry.gap
+
+
+def _bounds_gap(lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
+    """(n, n) distance between axis-aligned boxes (0 where they overlap)."""
+    d = np.maximum(0, np.maximum(lo[:, None] - hi[None], lo[None] - hi[:, None]))
+    return np.sqrt((d ** 2).sum(-1))
+
+
+def support_plane(points: np.ndarray, config: Config3D = DEFAULT_3D, seed: int = 0) -> np.ndarray | None:
+    """The unit normal of the plane with most inliers among ``points`` (camera frame), oriented
+    towards the camera (the side the sensor sees it from), or None with too few points."""
+    points = points[np.all(np.isfinite(points), axis=1)]
+    if len(points) < 3:
+        return None
+    rng = np.random.default_rng(seed)
+    if len(points) > config.ransac_points:
+        points = points[rng.choice(len(points), config.ransac_points, replace=False)]
+    a, b, c = (points[rng.integers(0, len(points), config.ransac_iterations)] for _ in range(3))
+    normal = np.cross(b - a, c - a)
+    norm = np.linalg.norm(normal, axis=1)
+    ok = norm > 1e-9
+    if not ok.any():
+        return None
+    normal, a = normal[ok] / norm[ok, None], a[ok]
+    offset = (normal * a).sum(1)
+    inliers = np.abs(points @ normal.T - offset) <= config.ransac_threshold      # (N, hypotheses)
+    best = inliers[:, int(np.argmax(inliers.sum(0)))]
+    chosen = points[best]
+    centred = chosen - chosen.mean(0)
+    n = np.linalg.svd(centred, full_matrices=False)[2][-1]     # least-squares refit on the inliers
+    return n if n @ chosen.mean(0) < 0 else -n                 # towards the camera at the origin
+
+
+def _hidden_depth(points: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Bounds of an object of which the camera (at the origin) sees the near side only: its
+    horizontal extent away from the camera is taken to be at least its extent across the view
+    (an object about as deep as it is wide), so that a hand over a cup, whose visible faces do
+    not overlap seen from above, is still over it."""
+    lo, hi = points.min(0), points.max(0)
+    centre = (lo + hi) / 2
+    away = centre[:2] / max(float(np.linalg.norm(centre[:2])), 1e-9)        # horizontal view direction
+    across = np.array([-away[1], away[0]])
+    along, wide = points[:, :2] @ away, points[:, :2] @ across
+    extend = max(0.0, float(np.ptp(wide) - np.ptp(along)))
+    lo[:2] += np.minimum(away, 0) * extend
+    hi[:2] += np.maximum(away, 0) * extend
+    return lo, hi
+
+
+def box_owners(xyxy: np.ndarray, width: int, height: int) -> np.ndarray:
+    """(H, W) index of the smallest box holding each pixel (-1: none): without masks, a pixel of
+    a small box inside a large one (a cup on a table) is the small object's, which is in front."""
+    owner = np.full((height, width), -1, np.int16)
+    area = (xyxy[:, 2] - xyxy[:, 0]) * (xyxy[:, 3] - xyxy[:, 1])
+    for k in np.argsort(-area, kind="stable"):  # largest first, smaller ones painted over it
+        x1, y1 = np.floor(xyxy[k, :2]).astype(int).clip(0, [width, height])
+        x2, y2 = np.ceil(xyxy[k, 2:]).astype(int).clip(0, [width, height])
+        owner[y1:y2, x1:x2] = k
+    return owner
+
+
+def _sampled_pixels(detections: Detections, k: int, width: int, height: int, config: Config3D,
+                    owner: np.ndarray | None) -> tuple[np.ndarray, int]:
+    """Flat pixel indices of detection k (its mask's, else its box's central part) on the image
+    lattice of every step-th column and row: a fixed lattice, so that an object's sampled points
+    stay the same from frame to frame (its bounds do not jitter) where its pixel count varies."""
+    if detections.mask is not None and detections.mask[k].any():
+        index = np.flatnonzero(detections.mask[k])
+    else:
+        x1, y1, x2, y2 = detections.xyxy[k]
+        mx, my = (x2 - x1) * (1 - config.inner) / 2, (y2 - y1) * (1 - config.inner) / 2
+        u0, u1 = int(np.clip(np.floor(x1 + mx), 0, width - 1)), int(np.clip(np.ceil(x2 - mx), 1, width))
+        # down to the box's lower edge: where an object meets its support (the background there is the
+        # support's near part, at the object's depth, which the trimming keeps and contact wants)
+        v0, v1 = int(np.clip(np.floor(y1 + my), 0, height - 1)), int(np.clip(np.ceil(y2), 1, height))
+        u, v = np.meshgrid(np.arange(u0, max(u1, u0 + 1)), np.arange(v0, max(v1, v0 + 1)))
+        index = (v * width + u).ravel()
+        if owner is not None:
+            index = index[owner.reshape(-1)[index] == k]
+    step = max(1, int(np.ceil(np.sqrt(len(index) / config.max_points))))
+    if step > 1:
+        index = index[((index % width) % step == 0) & ((index // width) % step == 0)]
+    return index, step
+
+
+def depth_geometry(detections: Detections, depth: np.ndarray, camera: Camera, up: np.ndarray | None = None,
+                   config: Config3D = DEFAULT_3D) -> Geometry:
+    """The Geometry of ``detections`` from a registered depth image (module doc)."""
+    n = len(detections)
+    out = Geometry.empty(n)
+    height, width = depth.shape
+    flat = depth.reshape(-1)
+    if up is None:
+        stride = max(1, int(np.sqrt(depth.size / config.ransac_points)))
+        v, u = np.mgrid[0:height:stride, 0:width:stride]
+        z = depth[v, u].ravel()
+        up = support_plane(camera.backproject(u.ravel(), v.ravel(), z), config)
+        if up is None:
+            return out
+    rotation = gravity_basis(up)
+    clouds: list[np.ndarray | None] = []
+    unmasked = detections.mask is None or not detections.mask.any((1, 2)).all()
+    owner = box_owners(detections.xyxy, width, height) if unmasked else None
+    for k in range(n):  # one pass per object (n of them); the pairs are vectorised or KD-queried below
+        index, step = _sampled_pixels(detections, k, width, height, config, owner)
+        z = flat[index]
+        valid = ~np.isnan(z)
+        share = valid.mean() if len(z) else 0.0
+        index, z = index[valid], z[valid]
+        if len(z) >= config.min_points:
+            median = np.median(z)
+            spread = max(config.trim_sigmas * 1.4826 * np.median(np.abs(z - median)), config.trim_floor)
+            keep = np.abs(z - median) <= spread
+            index, z = index[keep], z[keep]
+        if len(z) < config.min_points:
+            clouds.append(None)
+            continue
+        points = camera.backproject(index % width, index // width, z) @ rotation.T
+        clouds.append(points)
+        out.lo[k], out.hi[k] = _hidden_depth(points)
+        out.centre[k] = (out.lo[k] + out.hi[k]) / 2
+        # sampled points are `step` pixels apart: a gap of about that footprint can fall between them
+        spacing = float(np.median(z)) / min(camera.fx, camera.fy) * step
+        out.slack[k] = config.noise_sigmas * config.noise(float(np.median(z))) + spacing
+        out.quality[k] = share * min(1.0, len(z) / config.full_points)
+        out.kind[k] = DEPTH
+    have = out.kind == DEPTH
+    gap = _bounds_gap(out.lo, out.hi)
+    near = np.argwhere(np.triu(have[:, None] & have[None] & (gap <= config.around_gap), 1))
+    trees = {}
+    for i, j in near:  # KD queries only where the bounds come near (few pairs in a scene)
+        small, large = (i, j) if len(clouds[i]) <= len(clouds[j]) else (j, i)
+        tree = trees.get(large) or trees.setdefault(large, cKDTree(clouds[large]))
+        gap[i, j] = gap[j, i] = float(tree.query(clouds[small], k=1)[0].min())
+    out.gap = np.where(have[:, None] & have[None], gap, np.nan).astype(np.float32)
+    np.fill_diagonal(out.gap, np.where(have, 0.0, np.nan))
+    return out
+
+
+def box_geometry(box3d: np.ndarray, up: np.ndarray) -> Geometry:
+    """The Geometry of (n, 6) axis-aligned boxes [x0, y0, z0, x1, y1, z1] (NaN rows: none)."""
+    n = len(box3d)
+    out = Geometry.empty(n)
+    have = ~np.isnan(box3d).any(1)
+    if not have.any():
+        return out
+    rotation = gravity_basis(unit(up))
+    lo, hi = box3d[:, :3].astype(np.float64), box3d[:, 3:].astype(np.float64)
+    pick = np.array([[(c >> a) & 1 for a in range(3)] for c in range(8)], bool)       # the 8 corners
+    corners = np.where(pick[None], hi[:, None], lo[:, None]) @ rotation.T            # (n, 8, 3)
+    out.lo[have], out.hi[have] = corners.min(1)[have], corners.max(1)[have]
+    out.centre[have] = ((out.lo + out.hi) / 2)[have]
+    gap = _bounds_gap(lo, hi)                                   # exact, in the boxes' own frame
+    out.gap = np.where(have[:, None] & have[None], gap, np.nan).astype(np.float32)
+    out.slack[have], out.quality[have], out.kind[have] = 0.0, 1.0, BOX3D
+    return out
+
+
+def frame_geometry(detections: Detections, depth: np.ndarray | None, camera: Camera | None,
+                   box_up: np.ndarray | None, config: Config3D = DEFAULT_3D) -> Geometry:
+    """One frame's Geometry: 3D boxes where detections carry them, depth for the others.
+
+    A box and a depth reading are in different frames (the boxes' fixed one, the camera's), so
+    a pair of one of each has no 3D gap: the 2D rules decide it."""
+    n = len(detections)
+    boxed = np.zeros(n, bool) if detections.box3d is None else ~np.isnan(detections.box3d).any(1)
+    out = box_geometry(detections.box3d, box_up) if boxed.any() else Geometry.empty(n)
+    if depth is not None and camera is not None and (~boxed).any():
+        rest = np.flatnonzero(~boxed)
+        sub = depth_geometry(detections[rest], depth, camera, None if camera.up is None else np.asarray(camera.up),
+                             config)
+        for name in ("centre", "lo", "hi", "slack", "quality", "kind"):
+            getattr(out, name)[rest] = getattr(sub, name)
+        out.gap[np.ix_(rest, rest)] = sub.gap
+    return out

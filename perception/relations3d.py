@@ -1,0 +1,161 @@
+"""Metric relations where the tracks have 3D geometry (depth or 3D boxes), the 2D rules elsewhere.
+
+    relations = with_3d(tracks, extract(tracks, config), config)   # Relations3D
+
+Every pair and frame at once, on (T, M, M) arrays, in the gravity frame of perception.depth
+(z up, metres). A cell is decided in 3D where both objects have a reading of the same kind at
+that frame (DSR: also one window earlier); the other cells keep the 2D rules' values, their
+confidences scaled by ``Config3D.fallback``, and ``*_from`` records per cell where a value
+came from (perception.depth: NONE = the image, DEPTH, BOX3D).
+
+  contact  the pair's gap (smallest point distance, or box distance) within contact_gap plus
+           both objects' slack (depth noise at their range, the spacing of their points);
+  SSR      in priority inside > on > above/below > around > none:
+           inside   share of i's bounds within j's >= inside_share, j's volume inside_larger times i's;
+           on       touching, footprints (the bounds seen from above) overlapping, i's centre higher;
+                    below is its mirror;
+           above    footprints overlapping, apart, i's bottom over j's top (less above_slack);
+           around   gap within around_gap;
+  DSR      from the centres' distance and velocities over the 2D rules' window, in m/s: moving
+           (with hysteresis) above move_speed; moving_together when both move with a relative
+           speed under together_speed (fixed_moving_together in contact with no hand);
+           getting_close / moving_apart past approach_speed while one of them moves;
+           halting_together as in 2D.
+
+Confidence = min(s_i, s_j) * g * q: g in [0.5, 1] the margin to the threshold (relations.py),
+q = min(q_i, q_j) the objects' measurement quality (valid depth share times point count).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from perception.config import DEFAULT_CONFIG, PerceptionConfig
+from perception.config3d import DEFAULT_3D, Config3D
+from perception.depth import NONE
+from perception.relations import CONTACT, DSR, SSR, Relations, _lagged, _moving, _support, halting, recent
+from perception.tracks import Tracks
+
+FOOT = 0.005  # m each side: a footprint's least half-width (a thin object still covers an area)
+
+
+@dataclass
+class Relations3D(Relations):
+    """Relations with, per type, (T, M, M) int8 where each value came from (NONE: the image)."""
+
+    contact_from: np.ndarray
+    ssr_from: np.ndarray
+    dsr_from: np.ndarray
+
+    def source(self, kind: str) -> np.ndarray:
+        return getattr(self, f"{kind}_from")
+
+
+def _pair(a: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    return a[:, :, None], a[:, None, :]
+
+
+def with_3d(tracks: Tracks, flat: Relations, config: PerceptionConfig = DEFAULT_CONFIG,
+            config3d: Config3D = DEFAULT_3D) -> Relations | Relations3D:
+    """``flat`` (the 2D rules' relations) with every cell that has 3D geometry decided in 3D."""
+    space = tracks.space
+    if space is None:
+        return flat
+    cfg = config3d
+    t, m = tracks.score.shape
+    seen = tracks.observed & (tracks.score >= config.min_score)
+    kind = np.where(seen, space.kind, NONE)
+    ak, bk = _pair(kind)
+    off = ~np.eye(m, dtype=bool)[None]
+    both = (ak != NONE) & (ak == bk) & off
+    s = np.minimum(*_pair(np.minimum(tracks.score, 1.0)))
+    q = np.minimum(*_pair(space.quality))
+    weight = s * q
+
+    # ---- contact -------------------------------------------------------------------------------
+    gap = np.nan_to_num(space.gap, nan=np.inf)
+    slack_a, slack_b = _pair(np.nan_to_num(space.slack))
+    threshold = cfg.contact_gap + slack_a + slack_b
+    touch = gap <= threshold
+    contact = np.where(touch, CONTACT["T"], CONTACT["N"])
+    contact_g = _support(np.abs(threshold - gap), threshold)
+
+    # ---- static spatial relations --------------------------------------------------------------
+    lo, hi = space.lo, space.hi
+    alo, blo = lo[:, :, None], lo[:, None, :]
+    ahi, bhi = hi[:, :, None], hi[:, None, :]
+    side = np.maximum(np.minimum(ahi, bhi) - np.maximum(alo, blo), 0)                 # (T, M, M, 3)
+    extent = hi - lo
+    feet = np.prod(extent[..., :2] + 2 * FOOT, axis=-1)                                # (T, M)
+    reach = np.minimum(ahi, bhi)[..., :2] - np.maximum(alo, blo)[..., :2] + 2 * FOOT
+    cover = np.prod(np.maximum(reach, 0), axis=-1)
+    footprint = cover / np.maximum(np.minimum(*_pair(feet)), 1e-9)                     # of the smaller
+    volume = np.prod(np.maximum(extent, 1e-3), axis=-1)
+    av, bv = _pair(volume)
+    share_in = np.prod(side, axis=-1) / np.maximum(av, 1e-9)
+    (acz, bcz) = _pair(space.centre[..., 2])
+    inside = (share_in >= cfg.inside_share) & (bv >= cfg.inside_larger * av)
+    overlap = footprint > 0
+    on = touch & overlap & (acz > bcz)
+    clearance = alo[..., 2] - bhi[..., 2]                                              # i's bottom over j's top
+    above = overlap & ~touch & (clearance >= -cfg.above_slack)
+    below = np.swapaxes(above, 1, 2)
+    under = np.swapaxes(on, 1, 2)
+    around = gap <= cfg.around_gap
+    rise = np.abs(acz - bcz)
+    choice = [inside, on, under, above, below, around]
+    values = [SSR["inside"], SSR["on"], SSR["below"], SSR["above"], SSR["below"], SSR["around"]]
+    band = np.maximum(threshold, cfg.above_slack)
+    support = [_support(share_in - cfg.inside_share, 1 - cfg.inside_share),
+               contact_g * _support(rise, band), np.swapaxes(contact_g * _support(rise, band), 1, 2),
+               _support(clearance + cfg.above_slack, band), np.swapaxes(_support(clearance + cfg.above_slack, band),
+                                                                        1, 2),
+               _support(cfg.around_gap - gap, cfg.around_gap)]
+    ssr = np.select(choice, values, SSR["none"])
+    ssr_g = np.select(choice, support, _support(gap - cfg.around_gap, cfg.around_gap))
+
+    # ---- dynamic spatial relations ---------------------------------------------------------------
+    fps = tracks.fps
+    lag = config.frames(config.window, fps)
+    dt = lag / fps
+    centre = np.where((kind != NONE)[..., None], space.centre, np.nan)
+    velocity = (centre - _lagged(centre, lag)) / dt                                   # (T, M, 3) m/s
+    speed = np.linalg.norm(velocity, axis=-1)
+    moving = _moving(speed, cfg.move_speed)
+    amove, bmove = _pair(moving)
+    dist = np.linalg.norm(centre[:, :, None] - centre[:, None, :], axis=-1)
+    rate = (dist - _lagged(dist, lag)) / dt
+    rel = np.linalg.norm(velocity[:, :, None] - velocity[:, None, :], axis=-1)
+    hand = np.broadcast_to(tracks.is_hand[None, :], (t, m))
+    a_hand, b_hand = _pair(hand)
+    merged_contact = np.where(both, contact, flat.contact)
+    touching = merged_contact == CONTACT["T"]
+    together = amove & bmove & (rel < cfg.together_speed)
+    fixed = together & touching & ~a_hand & ~b_hand
+    a = cfg.approach_speed
+    # a distance changes only when something moves: a still pair whose centres shift as a hand
+    # covers one of them is not approaching
+    either = amove | bmove
+    closing, apart = (rate <= -a) & either, (rate >= a) & either
+    rest = ~together & ~closing & ~apart & touching
+    halts = halting(rest, recent(closing | together, config.frames(config.halt_time, fps)))
+    dsr = np.select([fixed, together, closing, apart, halts],
+                    [DSR["fixed_moving_together"], DSR["moving_together"], DSR["getting_close"],
+                     DSR["moving_apart"], DSR["halting_together"]], DSR["stable"])
+    calm = _support(a - np.abs(np.nan_to_num(rate)), a)
+    dsr_g = np.select([fixed | together, closing, apart], [_support(cfg.together_speed - rel, cfg.together_speed),
+                                                           _support(-rate - a, a), _support(rate - a, a)], calm)
+    moved = both & ~np.isnan(rate)
+
+    def merged(use, value, g, old, old_conf):
+        fallback = np.where(old_conf > 0, old_conf * cfg.fallback, 0.0)
+        return (np.where(use, value, old).astype(np.int8),
+                np.where(use, weight * np.nan_to_num(g, nan=0.5), fallback).astype(np.float32),
+                np.where(use, ak, NONE).astype(np.int8))
+
+    c, cc, cf = merged(both, contact, contact_g, flat.contact, flat.contact_conf)
+    r, rc, rf = merged(both, ssr, ssr_g, flat.ssr, flat.ssr_conf)
+    d, dc, df = merged(moved, dsr, dsr_g, flat.dsr, flat.dsr_conf)
+    return Relations3D(c, cc, r, rc, d, dc, cf, rf, df)
