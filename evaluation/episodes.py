@@ -9,6 +9,8 @@ Paths (the paper's "ground-truth masks" and "video" paths, and the simulator's o
              the reasoning from perception (except ``inside``, which it does not derive);
 * ``masks``  perception's 2D relations from the ground-truth detections (MuJoCo's segmentation:
              perfect boxes and masks, confidence 1);
+* ``rgbd``   the same detections with MuJoCo's rendered metric depth and the camera's intrinsics
+             (and its up direction, as a robot knows its camera's pose): perception's 3D relations;
 * ``video``  perception on the rendered RGB frames: the colour-profile segmenter with a profile
              fitted on the ground-truth masks of *other* episodes (``fit_profile``).
 
@@ -37,7 +39,7 @@ from perception.noise import degrade
 from perception.perceive import perceive
 from perception.tracking import build_tracks
 
-PATHS = ("truth", "masks", "video")
+PATHS = ("truth", "masks", "rgbd", "video")
 DOMAIN = "tabletop"
 #: the simulator's relations change exactly when the physics does: nothing to debounce
 TRUTH_CONFIG = replace(DEFAULT_CONFIG, merge_window=0.1)
@@ -48,12 +50,13 @@ def event_chain_of(episode: Episode, path: str, *, noise: str = "clean", seed: i
     """The esec/1 document of ``episode`` through ``path`` (module doc)."""
     if path not in PATHS:
         raise ValueError(f"unknown path {path!r}; paths: {', '.join(PATHS)}")
-    recording = episode.recording
+    recording = episode.rgbd_recording if path == "rgbd" else episode.recording
     if path == "video":
         if profile is None:
             raise ValueError("the video path needs a colour profile (fit_profile on other episodes)")
         recording = detect_frames(episode, profile)
-    recording = Recording(recording.width, recording.height, recording.frames, recording.fps, DOMAIN)
+    recording = Recording(recording.width, recording.height, recording.frames, recording.fps, DOMAIN,
+                          recording.camera)
     if noise != "clean":
         recording = degrade(recording, noise, seed)
     if path == "truth":

@@ -1,9 +1,11 @@
-"""Experiment 0: predicate accuracy, perception's 2D relations against the simulator's.
+"""Experiment 0: predicate accuracy, perception's relations against the simulator's.
 
 For every frame and ordered pair of entities of an episode, the contact / SSR / DSR value
 that perception extracts from the ground-truth detections (boxes and masks from MuJoCo's
-segmentation, so detection is perfect and only the 2D reading of relations is measured)
-against evaluation.truth's values from MuJoCo's contacts and 3D positions. Cells where
+segmentation, so detection is perfect and only the reading of relations is measured) against
+evaluation.truth's values from MuJoCo's contacts and 3D positions. Two paths: ``masks`` (the
+2D rules on the image alone) and ``rgbd`` (the same detections with MuJoCo's metric depth and
+the camera's intrinsics: perception.relations3d). Cells where
 perception says UNK are counted apart (coverage), not as errors. Per relation type:
 accuracy, macro-F1 over the values that occur, and the confusion counts.
 """
@@ -18,13 +20,18 @@ from evaluation.datasets.metaworld import Episode
 from evaluation.truth import ground_truth
 from kb.vocabulary import RELATION_TYPES, RELATION_VALUES
 from perception.relations import extract
+from perception.relations3d import with_3d
 from perception.tracking import build_tracks
 
+PATHS = ("masks", "rgbd")
 
-def confusions(episode: Episode) -> dict[str, np.ndarray]:
+
+def confusions(episode: Episode, path: str = "masks") -> dict[str, np.ndarray]:
     """Per relation type, the (values, values) counts: rows the simulator's value, columns perception's."""
-    tracks = build_tracks(episode.recording)
-    truth, seen = ground_truth(episode, tracks), extract(tracks)
+    if path not in PATHS:
+        raise ValueError(f"unknown path {path!r}; experiment 0 paths: {', '.join(PATHS)}")
+    tracks = build_tracks(episode.rgbd_recording if path == "rgbd" else episode.recording)
+    truth, seen = ground_truth(episode, tracks), with_3d(tracks, extract(tracks))
     out = {}
     for kind in RELATION_TYPES:
         n = len(RELATION_VALUES[kind])

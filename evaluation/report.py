@@ -49,7 +49,8 @@ PROTOCOL_NOTES = {
     "explanation": "The paper's explanation study is qualitative; here two numbers: grounding and stability "
                    "(evaluation.simulated).",
 }
-AIMS = {"recognition masks": 0.90, "recognition video": 0.80, "next margin": 0.05, "robustness share": 0.5}
+AIMS = {"recognition masks": 0.90, "recognition video": 0.80, "next margin": 0.05, "robustness share": 0.5,
+        "contact rgbd": 0.95, "ssr rgbd": 0.90, "dsr rgbd": 0.90}
 
 
 def _pct(x: float | None) -> str:
@@ -107,12 +108,16 @@ def markdown(r: dict[str, Any], plots: dict[str, str]) -> str:
             lines.append(f"{name}: {ds['sizes']}, {ds['evaluated_test_videos']} test videos evaluated.")
         lines.append("")
     if m and "predicates" in m:
-        lines += ["## Experiment 0: predicate accuracy (2D from ground-truth masks vs the simulator)", "",
-                  _table(["Relation", "Cells", "Coverage", "Accuracy", "Macro-F1"],
-                         [[k, str(v["cells"]), _pct(v["coverage"]), _pct(v["accuracy"]), _pct(v["macro_f1"])]
-                          for k, v in m["predicates"].items()]), "",
-                  "Coverage: share of cells where perception gives a value (not UNK); accuracy and F1 over those.",
-                  ""]
+        lines += ["## Experiment 0: predicate accuracy (ground-truth masks, 2D and with depth, vs the simulator)", "",
+                  _table(["Path", "Relation", "Cells", "Coverage", "Accuracy", "Macro-F1"],
+                         [[path, k, str(v["cells"]), _pct(v["coverage"]), _pct(v["accuracy"]), _pct(v["macro_f1"])]
+                          for path, kinds in m["predicates"].items() for k, v in kinds.items()]), "",
+                  "Coverage: share of cells where perception gives a value (not UNK); accuracy and F1 over those. "
+                  "masks: the 2D rules on the image alone; rgbd: the same detections with MuJoCo's metric depth "
+                  "and the camera's intrinsics (perception.relations3d).", ""]
+        if "rgbd" in m["predicates"]:
+            lines += [_aim(f"{k} on the rgbd path", m["predicates"]["rgbd"][k]["accuracy"], AIMS[f"{k} rgbd"])
+                      for k in ("contact", "ssr", "dsr")] + [""]
     if m and "recognition" in m:
         rec = m["recognition"]
         rows = [[path, _pct(v["esec-lam"]["top1"]), _pct(v["classical eSEC"]["top1"]), str(v["esec-lam"]["n"])]
@@ -191,7 +196,7 @@ def _why(m: dict[str, Any]) -> list[str]:
                      "The classical eSEC learns templates from the train seeds of the same tasks: supervised where "
                      "esec-lam is zero-shot.")
     if "predicates" in m:
-        c = m["predicates"]["contact"]
+        c = m["predicates"]["masks"]["contact"]
         lines.append(f"- From masks alone (one camera, no depth) contact is right in {_pct(c['accuracy'])} % of the "
                      "cells: a gripper in front of an object overlaps it in the image long before it touches it, "
                      "so events come early and carry the wrong contacts.")

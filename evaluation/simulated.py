@@ -38,6 +38,7 @@ from evaluation.baselines import Bigram, Majority
 from evaluation.classical import ClassicalESEC
 from evaluation.datasets import metaworld as mw
 from evaluation.episodes import event_chain_of, event_labels, fit_profile
+from evaluation.predicates import PATHS as PREDICATE_PATHS
 from evaluation.predicates import confusions, summarise
 from kb import KnowledgeBase, Options, Reasoner, parse_chain
 from kb.explain.trace import changed_pairs, consistency
@@ -53,7 +54,7 @@ class Protocol:
     tasks: tuple[str, ...]
     train_seeds: tuple[int, ...]
     test_seeds: tuple[int, ...]
-    paths: tuple[str, ...] = ("truth", "masks", "video")
+    paths: tuple[str, ...] = ("truth", "masks", "rgbd", "video")
     noise: tuple[str, ...] = tuple(LEVELS)
     ablations: tuple[str, ...] = ABLATIONS
     workers: int = field(default_factory=lambda: os.cpu_count() or 1)
@@ -104,8 +105,10 @@ def decide(job: dict[str, Any]) -> dict[str, Any]:
     return out
 
 
-def predicates(task: str, seed: int) -> dict[str, np.ndarray]:
-    return confusions(mw.record_episode(task, seed))
+def predicates(task: str, seed: int) -> dict[str, dict[str, np.ndarray]]:
+    """Experiment 0's confusion counts of one episode on each of its paths (2D masks, RGB-D)."""
+    episode = mw.record_episode(task, seed)
+    return {path: confusions(episode, path) for path in PREDICATE_PATHS}
 
 
 def _grounded(chain, decisions, labels, library) -> list[bool]:
@@ -247,7 +250,8 @@ def run(protocol: Protocol) -> dict[str, Any]:
     }
     if "predicates" in want:
         counts = _pool_map(predicates, test, protocol.workers, "predicates")
-        out["predicates"] = summarise({k: sum(c[k] for c in counts) for k in counts[0]})
+        out["predicates"] = {path: summarise({k: sum(c[path][k] for c in counts) for k in counts[0][path]})
+                             for path in PREDICATE_PATHS}
     if "recognition" in want:
         out["recognition"] = {p: {"esec-lam": {**top1(pick(p, tests)), **_abstention(pick(p, tests))},
                                   "classical eSEC": classical_top1(classical[p], pick(p, tests))}

@@ -33,12 +33,12 @@ class Config3D:
     # ---- sensor noise (module doc) ---------------------------------------------------------------
     noise_base: float = 0.0012
     noise_quad: float = 0.0019
-    #: noise standard deviations a contact gap may hide
-    noise_sigmas: float = 3.0
+    #: standard deviations of the pair's combined depth noise that a contact gap may hide
+    noise_sigmas: float = 2.0
 
     # ---- contact and static spatial relations ----------------------------------------------------
     #: surfaces closer than this (plus the measurement's own uncertainty) touch
-    contact_gap: float = 0.01
+    contact_gap: float = 0.005
     #: on: touching, i's centre higher, and i's bottom at least this far up j's height (a share of j's)
     on_rise: float = 0.5
     #: above / below: footprints overlap and one lies wholly higher than the other (less this slack, m)

@@ -16,12 +16,16 @@ the table.
 Geometry per object: bounds in the gravity frame (of the visible points, deepened away from the
 camera to the object's width: ``_hidden_depth``), centre (of the bounds: steadier than the
 mean of the visible points, which moves as a hand covers part of a table), bounds,
-``slack`` (what depth noise at its range and the spacing of its sampled points can hide of a
-gap), ``quality`` (valid share of its sampled pixels times how fully its point count measures
-it) and per pair ``gap``: the smallest point-to-point distance (scipy's cKDTree), computed
-for pairs whose bounds come within ``around_gap``; for the others the gap of the bounds, a
-lower bound that decides every threshold the same way. A 3D box's geometry is exact:
-bounds from its corners, gaps between boxes, slack 0, quality 1.
+``quality`` (valid share of its sampled pixels times how fully its point count measures it);
+per pair ``gap``: the smallest point-to-point distance (scipy's cKDTree), computed for pairs
+whose bounds come within ``around_gap``, each object resampled finely where it nears the other
+(``_near_part``); for the others the gap of the bounds, a lower bound that decides every
+threshold the same way. ``tolerance``: what depth noise at both ranges and the spacing of the
+points compared can hide of that gap. ``enclosed``: i within j's bounds with j's points rising
+on three sides of it (inside). ``top``: the height of j's points over i's footprint (what i
+rests on or hangs over; a table's bounds reach up to its walls). A 3D box's geometry is exact:
+bounds from its corners, gaps between boxes, tolerance 0, enclosed where one box holds the
+other, top its upper face, quality 1.
 """
 
 from __future__ import annotations
@@ -38,6 +42,7 @@ from perception.config3d import DEFAULT_3D, Config3D
 from perception.detections import Detections
 
 NONE, DEPTH, BOX3D = 0, 1, 2  # Geometry.kind: where an object's 3D reading came from
+PER_OBJECT, PER_PAIR = ("centre", "lo", "hi", "quality", "kind"), ("gap", "tolerance", "enclosed", "top")
 
 
 class DepthFileError(ValueError):
@@ -83,7 +88,9 @@ class Geometry:
     lo: np.ndarray       # (n, 3) bounds
     hi: np.ndarray       # (n, 3)
     gap: np.ndarray      # (n, n) smallest surface distance, 0 on the diagonal
-    slack: np.ndarray    # (n,) uncertainty of a gap at the object
+    tolerance: np.ndarray  # (n, n) what noise and point spacing can hide of that gap
+    enclosed: np.ndarray   # (n, n) bool: i lies within j's bounds with j's walls around it
+    top: np.ndarray      # (n, n) height of j's top where i is (over i's footprint), NaN: j not there
     quality: np.ndarray  # (n,) in [0, 1]
     kind: np.ndarray     # (n,) int8: NONE, DEPTH, BOX3D
 
@@ -91,7 +98,8 @@ class Geometry:
     def empty(cls, n: int) -> Geometry:
         nan3 = np.full((n, 3), np.nan, np.float32)
         return cls(nan3, nan3.copy(), nan3.copy(), np.full((n, n), np.nan, np.float32),
-                   np.full(n, np.nan, np.float32), np.zeros(n, np.float32), np.zeros(n, np.int8))
+                   np.full((n, n), np.nan, np.float32), np.zeros((n, n), bool), np.full((n, n), np.nan, np.float32),
+                   np.zeros(n, np.float32), np.zeros(n, np.int8))
 
 
 @dataclass
@@ -102,21 +110,23 @@ class Space:
     lo: np.ndarray       # (T, M, 3)
     hi: np.ndarray       # (T, M, 3)
     gap: np.ndarray      # (T, M, M)
-    slack: np.ndarray    # (T, M)
+    tolerance: np.ndarray  # (T, M, M)
+    enclosed: np.ndarray   # (T, M, M) bool
+    top: np.ndarray      # (T, M, M)
     quality: np.ndarray  # (T, M)
     kind: np.ndarray     # (T, M) int8
 
     @classmethod
     def empty(cls, t: int, m: int) -> Space:
         g = Geometry.empty(m)
-        return cls(*(np.repeat(getattr(g, name)[None], t, 0) for name in
-                     ("centre", "lo", "hi", "gap", "slack", "quality", "kind")))
+        return cls(**{name: np.repeat(getattr(g, name)[None], t, 0) for name in PER_OBJECT + PER_PAIR})
 
     def put(self, row: int, cols: np.ndarray, geometry: Geometry) -> None:
         """Frame ``row``'s geometry of the detections that are tracks ``cols``."""
-        for name in ("centre", "lo", "hi", "slack", "quality", "kind"):
+        for name in PER_OBJECT:
             getattr(self, name)[row, cols] = getattr(geometry, name)
-        self.gap[row][np.ix_(cols, cols)] = geometry.gap
+        for name in PER_PAIR:
+            getattr(self, name)[row][np.ix_(cols, cols)] = getattr(geometry, name)
 
 
 def _bounds_gap(lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
@@ -178,11 +188,12 @@ def box_owners(xyxy: np.ndarray, width: int, height: int) -> np.ndarray:
     return owner
 
 
-def _sampled_pixels(detections: Detections, k: int, width: int, height: int, config: Config3D,
-                    owner: np.ndarray | None) -> tuple[np.ndarray, int]:
-    """Flat pixel indices of detection k (its mask's, else its box's central part) on the image
-    lattice of every step-th column and row: a fixed lattice, so that an object's sampled points
-    stay the same from frame to frame (its bounds do not jitter) where its pixel count varies."""
+def _object_pixels(detections: Detections, k: int, width: int, height: int, config: Config3D,
+                   owner: np.ndarray | None) -> np.ndarray:
+    """Flat pixel indices of detection k: its mask's, else its box's central part. They are then
+    sampled on the image lattice of every step-th column and row (``_lattice``): a fixed lattice,
+    so an object's points stay the same from frame to frame (its bounds do not jitter) where its
+    pixel count varies."""
     if detections.mask is not None and detections.mask[k].any():
         index = np.flatnonzero(detections.mask[k])
     else:
@@ -196,10 +207,67 @@ def _sampled_pixels(detections: Detections, k: int, width: int, height: int, con
         index = (v * width + u).ravel()
         if owner is not None:
             index = index[owner.reshape(-1)[index] == k]
+    return index
+
+
+@dataclass
+class _Cloud:
+    """One object's trimmed points and what they were sampled from."""
+
+    pixels: np.ndarray   # every flat pixel index of the object (before the lattice)
+    points: np.ndarray   # (k, 3) gravity frame
+    depth: float         # median depth, m
+    spread: tuple[float, float]  # the trimming's accepted depth range
+    step: int
+
+
+def _trimmed(index: np.ndarray, flat: np.ndarray, config: Config3D) -> tuple[np.ndarray, np.ndarray, float]:
+    """Valid pixels of ``index`` within the robust depth range, their depths, and the valid share."""
+    z = flat[index]
+    valid = ~np.isnan(z)
+    share = float(valid.mean()) if len(z) else 0.0
+    return index[valid], z[valid], share
+
+
+def _lattice(index: np.ndarray, width: int, config: Config3D) -> tuple[np.ndarray, int]:
     step = max(1, int(np.ceil(np.sqrt(len(index) / config.max_points))))
     if step > 1:
         index = index[((index % width) % step == 0) & ((index // width) % step == 0)]
     return index, step
+
+
+def _near_part(cloud: _Cloud, other: Detections, k: int, depth: float, camera: Camera, flat: np.ndarray,
+               rotation: np.ndarray, width: int, config: Config3D) -> tuple[np.ndarray, int]:
+    """``cloud``'s object resampled, on a finer lattice, where it comes near detection k of
+    ``other`` in the image (k's box grown by around_gap at k's depth): a table's 400 points are
+    centimetres apart, too coarse for a gap to a cup; the table around the cup is not."""
+    x1, y1, x2, y2 = other.xyxy[k]
+    grow = config.around_gap * camera.fx / max(depth, 1e-3)
+    u, v = cloud.pixels % width, cloud.pixels // width
+    index = cloud.pixels[(u >= x1 - grow) & (u <= x2 + grow) & (v >= y1 - grow) & (v <= y2 + grow)]
+    index, step = _lattice(index, width, config)
+    z = flat[index]
+    keep = (z >= cloud.spread[0]) & (z <= cloud.spread[1])
+    index, z = index[keep], z[keep]
+    if len(z) == 0:
+        return cloud.points, cloud.step
+    return camera.backproject(index % width, index // width, z) @ rotation.T, step
+
+
+def _enclosed(lo: np.ndarray, hi: np.ndarray, points: np.ndarray) -> bool:
+    """Whether ``points`` (a container's) rise beside the box lo..hi on at least three of its four
+    horizontal sides, within its own width of it: walls around it, not just a large box around it
+    (a table's bounds hold everything on it, its surface does not surround it)."""
+    margin = max(float(np.max(hi[:2] - lo[:2])), 0.01)
+    x, y, z = points.T
+    rising = z >= lo[2]
+    along_x = rising & (y >= lo[1] - margin) & (y <= hi[1] + margin)
+    along_y = rising & (x >= lo[0] - margin) & (x <= hi[0] + margin)
+    sides = [np.any(along_x & (x < lo[0]) & (x >= lo[0] - margin)),
+             np.any(along_x & (x > hi[0]) & (x <= hi[0] + margin)),
+             np.any(along_y & (y < lo[1]) & (y >= lo[1] - margin)),
+             np.any(along_y & (y > hi[1]) & (y <= hi[1] + margin))]
+    return sum(sides) >= 3
 
 
 def depth_geometry(detections: Detections, depth: np.ndarray, camera: Camera, up: np.ndarray | None = None,
@@ -217,43 +285,77 @@ def depth_geometry(detections: Detections, depth: np.ndarray, camera: Camera, up
         if up is None:
             return out
     rotation = gravity_basis(up)
-    clouds: list[np.ndarray | None] = []
+    pixel = 1.0 / min(camera.fx, camera.fy)
+    clouds: list[_Cloud | None] = []
     unmasked = detections.mask is None or not detections.mask.any((1, 2)).all()
     owner = box_owners(detections.xyxy, width, height) if unmasked else None
     for k in range(n):  # one pass per object (n of them); the pairs are vectorised or KD-queried below
-        index, step = _sampled_pixels(detections, k, width, height, config, owner)
-        z = flat[index]
-        valid = ~np.isnan(z)
-        share = valid.mean() if len(z) else 0.0
-        index, z = index[valid], z[valid]
+        pixels = _object_pixels(detections, k, width, height, config, owner)
+        index, step = _lattice(pixels, width, config)
+        index, z, share = _trimmed(index, flat, config)
+        spread = (0.0, np.inf)
         if len(z) >= config.min_points:
-            median = np.median(z)
-            spread = max(config.trim_sigmas * 1.4826 * np.median(np.abs(z - median)), config.trim_floor)
-            keep = np.abs(z - median) <= spread
+            median = float(np.median(z))
+            half = max(config.trim_sigmas * 1.4826 * float(np.median(np.abs(z - median))), config.trim_floor)
+            spread = (median - half, median + half)
+            keep = (z >= spread[0]) & (z <= spread[1])
             index, z = index[keep], z[keep]
         if len(z) < config.min_points:
             clouds.append(None)
             continue
         points = camera.backproject(index % width, index // width, z) @ rotation.T
-        clouds.append(points)
+        clouds.append(_Cloud(pixels, points, float(np.median(z)), spread, step))
         out.lo[k], out.hi[k] = _hidden_depth(points)
         out.centre[k] = (out.lo[k] + out.hi[k]) / 2
-        # sampled points are `step` pixels apart: a gap of about that footprint can fall between them
-        spacing = float(np.median(z)) / min(camera.fx, camera.fy) * step
-        out.slack[k] = config.noise_sigmas * config.noise(float(np.median(z))) + spacing
         out.quality[k] = share * min(1.0, len(z) / config.full_points)
         out.kind[k] = DEPTH
     have = out.kind == DEPTH
     gap = _bounds_gap(out.lo, out.hi)
+    noise = np.array([config.noise(c.depth) if c else np.nan for c in clouds])
+    spacing = np.array([c.depth * pixel * c.step if c else np.nan for c in clouds])
+    tolerance = config.noise_sigmas * np.hypot(noise[:, None], noise[None]) + (spacing[:, None] + spacing[None]) / 2
     near = np.argwhere(np.triu(have[:, None] & have[None] & (gap <= config.around_gap), 1))
-    trees = {}
     for i, j in near:  # KD queries only where the bounds come near (few pairs in a scene)
-        small, large = (i, j) if len(clouds[i]) <= len(clouds[j]) else (j, i)
-        tree = trees.get(large) or trees.setdefault(large, cKDTree(clouds[large]))
-        gap[i, j] = gap[j, i] = float(tree.query(clouds[small], k=1)[0].min())
-    out.gap = np.where(have[:, None] & have[None], gap, np.nan).astype(np.float32)
+        a, b = clouds[i], clouds[j]
+        pa, sa = (_near_part(a, detections, j, b.depth, camera, flat, rotation, width, config) if a.step > 1
+                  else (a.points, 1))
+        pb, sb = (_near_part(b, detections, i, a.depth, camera, flat, rotation, width, config) if b.step > 1
+                  else (b.points, 1))
+        small, large = (pa, pb) if len(pa) <= len(pb) else (pb, pa)
+        gap[i, j] = gap[j, i] = float(cKDTree(large).query(small, k=1)[0].min())
+        tolerance[i, j] = tolerance[j, i] = (config.noise_sigmas * np.hypot(noise[i], noise[j])
+                                             + (a.depth * sa + b.depth * sb) * pixel / 2)
+        contained = [(i, j)] if np.all(out.lo[i] >= out.lo[j]) and np.all(out.hi[i] <= out.hi[j]) else []
+        contained += [(j, i)] if np.all(out.lo[j] >= out.lo[i]) and np.all(out.hi[j] <= out.hi[i]) else []
+        for inner, outer in contained:
+            out.enclosed[inner, outer] = _enclosed(out.lo[inner], out.hi[inner],
+                                                   pb if outer == j else pa)
+    both = have[:, None] & have[None]
+    out.gap = np.where(both, gap, np.nan).astype(np.float32)
+    out.tolerance = np.where(both, tolerance, np.nan).astype(np.float32)
     np.fill_diagonal(out.gap, np.where(have, 0.0, np.nan))
+    out.top = _tops(out.lo, out.hi, clouds)
     return out
+
+
+def _tops(lo: np.ndarray, hi: np.ndarray, clouds: list[_Cloud | None]) -> np.ndarray:
+    """(n, n) the highest point of j over i's footprint (grown by half i's width, at least 1 cm),
+    NaN where none of j's points is there: the height of the surface i would rest on or hang
+    over, which j's bounds do not give (a table's rise to its walls), vectorised over all points."""
+    n = len(lo)
+    top = np.full((n, n), np.nan, np.float32)
+    owners = [k for k, c in enumerate(clouds) if c is not None]
+    if not owners:
+        return top
+    points = np.concatenate([clouds[k].points for k in owners])
+    starts = np.cumsum([0] + [len(clouds[k].points) for k in owners[:-1]])
+    margin = np.maximum(0.5 * np.max(hi[:, :2] - lo[:, :2], axis=1), 0.01)[:, None]       # (n, 1)
+    over = ((points[None, :, 0] >= lo[:, None, 0] - margin) & (points[None, :, 0] <= hi[:, None, 0] + margin)
+            & (points[None, :, 1] >= lo[:, None, 1] - margin) & (points[None, :, 1] <= hi[:, None, 1] + margin))
+    heights = np.where(over, points[None, :, 2], -np.inf)                                   # (n, P)
+    highest = np.maximum.reduceat(heights, starts, axis=1)                                  # (n, owners)
+    top[:, owners] = np.where(np.isfinite(highest), highest, np.nan)
+    return top
 
 
 def box_geometry(box3d: np.ndarray, up: np.ndarray) -> Geometry:
@@ -271,7 +373,12 @@ def box_geometry(box3d: np.ndarray, up: np.ndarray) -> Geometry:
     out.centre[have] = ((out.lo + out.hi) / 2)[have]
     gap = _bounds_gap(lo, hi)                                   # exact, in the boxes' own frame
     out.gap = np.where(have[:, None] & have[None], gap, np.nan).astype(np.float32)
-    out.slack[have], out.quality[have], out.kind[have] = 0.0, 1.0, BOX3D
+    both = have[:, None] & have[None]
+    out.tolerance = np.where(both, 0.0, np.nan).astype(np.float32)
+    out.enclosed = both & np.all(lo[:, None] >= lo[None], -1) & np.all(hi[:, None] <= hi[None], -1)
+    np.fill_diagonal(out.enclosed, False)
+    out.top = np.where(both, out.hi[None, :, 2], np.nan).astype(np.float32)
+    out.quality[have], out.kind[have] = 1.0, BOX3D
     return out
 
 
@@ -288,7 +395,8 @@ def frame_geometry(detections: Detections, depth: np.ndarray | None, camera: Cam
         rest = np.flatnonzero(~boxed)
         sub = depth_geometry(detections[rest], depth, camera, None if camera.up is None else np.asarray(camera.up),
                              config)
-        for name in ("centre", "lo", "hi", "slack", "quality", "kind"):
+        for name in PER_OBJECT:
             getattr(out, name)[rest] = getattr(sub, name)
-        out.gap[np.ix_(rest, rest)] = sub.gap
+        for name in PER_PAIR:
+            getattr(out, name)[np.ix_(rest, rest)] = getattr(sub, name)
     return out

@@ -2,6 +2,7 @@
 
     chain = perceive(recording)                                 # replayed detections
     recording = detect_video("clip.mp4", detector, fps=15)      # a video through detectors
+    recording = detect_rgbd(read_tum("rgbd/"), detector)        # a TUM RGB-D folder, with its depth
     chain = perceive(recording)
 
 `perceive` returns an esec/1 document (a dict) whose events keep their `frame` and `time`,
@@ -18,6 +19,7 @@ from perception.config import DEFAULT_CONFIG, PerceptionConfig
 from perception.detections import Frame, Recording
 from perception.detectors import Detector
 from perception.events import event_chain
+from perception.formats.tum import TumFolder
 from perception.relations import extract
 from perception.relations3d import with_3d
 from perception.tracking import build_tracks
@@ -36,6 +38,18 @@ def perceive(recording: Recording, config: PerceptionConfig = DEFAULT_CONFIG) ->
         from kb.errors import ChainError, Problem
         raise ChainError([Problem("frames", "nothing was detected in any frame")])
     return event_chain(tracks, with_3d(tracks, extract(tracks, config), config), config, recording.domain)
+
+
+def detect_rgbd(folder: TumFolder, detector: Detector, *, stride: int | None = None, fps: float | None = None,
+                domain: str = "kitchen", progress: Progress | None = None) -> Recording:
+    """Run ``detector`` on the sampled colour frames of a TUM RGB-D folder, each with its depth."""
+    frames = []
+    for index, time, image in folder.frames(stride=stride, fps=fps):
+        frames.append(Frame(index, detector.detect(image, round(time * 1000)), time, folder.depth(index)))
+        if progress is not None:
+            progress(index + 1, folder.frame_count)
+    sampled = folder.fps if fps is None and stride is None else (fps or folder.fps / (stride or 1))
+    return Recording(folder.width, folder.height, frames, min(sampled, folder.fps), domain, folder.camera)
 
 
 def detect_video(path: str | Path, detector: Detector, *, stride: int | None = None, fps: float | None = None,

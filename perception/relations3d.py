@@ -9,12 +9,14 @@ confidences scaled by ``Config3D.fallback``, and ``*_from`` records per cell whe
 came from (perception.depth: NONE = the image, DEPTH, BOX3D).
 
   contact  the pair's gap (smallest point distance, or box distance) within contact_gap plus
-           both objects' slack (depth noise at their range, the spacing of their points);
+           its tolerance (depth noise at both ranges, the spacing of the points compared), or,
+           over a shared footprint, one's bottom level with the other's top within the same;
   SSR      in priority inside > on > above/below > around > none:
-           inside   share of i's bounds within j's >= inside_share, j's volume inside_larger times i's;
+           inside   enclosed (j's points around i, perception.depth), share of i's bounds within
+                    j's >= inside_share, j's volume inside_larger times i's;
            on       touching, footprints (the bounds seen from above) overlapping, i's centre higher;
                     below is its mirror;
-           above    footprints overlapping, apart, i's bottom over j's top (less above_slack);
+           above    footprints overlapping, apart, i's bottom over j's top where i is (less above_slack);
            around   gap within around_gap;
   DSR      from the centres' distance and velocities over the 2D rules' window, in m/s: moving
            (with hysteresis) above move_speed; moving_together when both move with a relative
@@ -76,30 +78,33 @@ def with_3d(tracks: Tracks, flat: Relations, config: PerceptionConfig = DEFAULT_
 
     # ---- contact -------------------------------------------------------------------------------
     gap = np.nan_to_num(space.gap, nan=np.inf)
-    slack_a, slack_b = _pair(np.nan_to_num(space.slack))
-    threshold = cfg.contact_gap + slack_a + slack_b
-    touch = gap <= threshold
-    contact = np.where(touch, CONTACT["T"], CONTACT["N"])
-    contact_g = _support(np.abs(threshold - gap), threshold)
-
-    # ---- static spatial relations --------------------------------------------------------------
+    threshold = cfg.contact_gap + np.nan_to_num(space.tolerance)
     lo, hi = space.lo, space.hi
     alo, blo = lo[:, :, None], lo[:, None, :]
     ahi, bhi = hi[:, :, None], hi[:, None, :]
+    # i's bottom over j's top where i is (j's bounds where none of j is seen under i)
+    clearance = alo[..., 2] - np.where(np.isnan(space.top), bhi[..., 2], space.top)
+    reach = np.minimum(ahi, bhi)[..., :2] - np.maximum(alo, blo)[..., :2] + 2 * FOOT
+    overlap = np.all(reach > 0, axis=-1)
+    # stacked objects touch on faces the camera rarely sees (the cup's top under the hand): i's
+    # bottom level with j's top over a shared footprint is contact too, in either order
+    level = overlap & (np.abs(clearance) <= threshold)
+    stacked = level | np.swapaxes(level, 1, 2)
+    distance = np.where(stacked, np.minimum(gap, np.minimum(np.abs(clearance), np.swapaxes(np.abs(clearance), 1, 2))),
+                        gap)
+    touch = distance <= threshold
+    contact = np.where(touch, CONTACT["T"], CONTACT["N"])
+    contact_g = _support(np.abs(threshold - distance), threshold)
+
+    # ---- static spatial relations --------------------------------------------------------------
     side = np.maximum(np.minimum(ahi, bhi) - np.maximum(alo, blo), 0)                 # (T, M, M, 3)
     extent = hi - lo
-    feet = np.prod(extent[..., :2] + 2 * FOOT, axis=-1)                                # (T, M)
-    reach = np.minimum(ahi, bhi)[..., :2] - np.maximum(alo, blo)[..., :2] + 2 * FOOT
-    cover = np.prod(np.maximum(reach, 0), axis=-1)
-    footprint = cover / np.maximum(np.minimum(*_pair(feet)), 1e-9)                     # of the smaller
     volume = np.prod(np.maximum(extent, 1e-3), axis=-1)
     av, bv = _pair(volume)
     share_in = np.prod(side, axis=-1) / np.maximum(av, 1e-9)
     (acz, bcz) = _pair(space.centre[..., 2])
-    inside = (share_in >= cfg.inside_share) & (bv >= cfg.inside_larger * av)
-    overlap = footprint > 0
+    inside = space.enclosed & (share_in >= cfg.inside_share) & (bv >= cfg.inside_larger * av)
     on = touch & overlap & (acz > bcz)
-    clearance = alo[..., 2] - bhi[..., 2]                                              # i's bottom over j's top
     above = overlap & ~touch & (clearance >= -cfg.above_slack)
     below = np.swapaxes(above, 1, 2)
     under = np.swapaxes(on, 1, 2)

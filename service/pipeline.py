@@ -21,7 +21,8 @@ from perception.detections import Recording
 from perception.detectors import Detector, Stack
 from perception.detectors.objects import ObjectSegmenter, Profile
 from perception.formats import read_detections
-from perception.perceive import Progress, detect_video, perceive
+from perception.formats.tum import is_tum, read_tum
+from perception.perceive import Progress, detect_rgbd, detect_video, perceive
 from perception.video import SUFFIXES, Video
 
 EXAMPLE_CHAIN = "pick_and_place.json"
@@ -78,10 +79,16 @@ def example_chain() -> Source:
 
 def detect_file(file: Path, options: PerceptionOptions, domain: str | None = None, detector: Detector | None = None,
                 progress: Progress | None = None) -> Recording:
-    """The detections of a video file (the default detectors unless one is given, closed after)."""
-    Video.open(file).close()  # a bad video is the client's error, before any model loads
+    """The detections of a video file or a TUM RGB-D folder (the default detectors unless one is
+    given, closed after)."""
+    folder = read_tum(file) if file.is_dir() else None  # a bad input is the client's error, before any model loads
+    if folder is None:
+        Video.open(file).close()
     detector = detector or default_detector(options, file)
     try:
+        if folder is not None:
+            return detect_rgbd(folder, detector, stride=options.stride, fps=options.fps, domain=domain or "kitchen",
+                               progress=progress)
         return detect_video(file, detector, stride=options.stride, fps=options.fps, domain=domain or "kitchen",
                             progress=progress)
     finally:
@@ -92,26 +99,30 @@ def detect_file(file: Path, options: PerceptionOptions, domain: str | None = Non
 
 def read_input(path: str | Path | None, options: PerceptionOptions = DEFAULT_OPTIONS, domain: str | None = None,
                detector: Detector | None = None, progress: Progress | None = None) -> Source:
-    """Read a file of any supported kind (None: the bundled example clip)."""
+    """Read a file of any supported kind, or a TUM RGB-D folder (None: the bundled example clip)."""
     file = example_clip() if path is None else Path(path)
     name = f"(bundled example {EXAMPLE_CLIP})" if path is None else str(path)
-    if not file.is_file():
+    if file.is_dir() and not is_tum(file):
+        raise ChainError([Problem("FILE", f"{path}: a folder must be in the TUM RGB-D layout (rgb.txt, depth.txt, "
+                                          "rgb/, depth/, camera.json)")])
+    if not file.is_file() and not file.is_dir():
         raise ChainError([Problem("FILE", f"{path}: no such file")])
-    if file.suffix.lower() in SUFFIXES:
+    if file.is_dir() or file.suffix.lower() in SUFFIXES:
         return _perceived(detect_file(file, options, domain, detector, progress), name, options, domain)
     try:
         document = json.loads(file.read_text())
     except (json.JSONDecodeError, UnicodeDecodeError) as exc:
         raise ChainError([Problem("FILE", f"{path} is not JSON: {exc}")]) from exc
-    return read_document(document, str(path), options, domain)
+    return read_document(document, str(path), options, domain, base=file.parent)
 
 
 def read_document(document: Any, name: str, options: PerceptionOptions = DEFAULT_OPTIONS,
-                  domain: str | None = None) -> Source:
-    """An already decoded JSON input: an esec/1 chain, or detections in any replayed format."""
+                  domain: str | None = None, base: Path | None = None) -> Source:
+    """An already decoded JSON input: an esec/1 chain, or detections in any replayed format
+    (depth files named by a detections/1 document are read from ``base``; without it, refused)."""
     if isinstance(document, dict) and document.get("format") == "esec/1":
         return _from_document(document, name, domain)
-    recording = read_detections(document, **options.replay)
+    recording = read_detections(document, base=base, **options.replay)
     return _perceived(recording, name, options, domain)
 
 

@@ -16,6 +16,7 @@ from kb import KnowledgeBase, Options, Reasoner, parse_chain
 from kb.errors import ChainError, Problem
 from perception.detections import Detections
 from perception.draw import annotate, matrix_image
+from perception.formats.tum import is_tum, read_tum
 from perception.perceive import Progress, perceive
 from perception.tracking import assign_ids
 from perception.video import SUFFIXES, Video, write_video
@@ -29,8 +30,9 @@ def _name(d: dict) -> str:
 def render_input(path: str | Path, output: Path, options: PerceptionOptions, domain: str | None, kb_root: Path,
                  matrix: Path | None = None, progress: Progress | None = None) -> list[Path]:
     video_path = Path(path)
-    if video_path.suffix.lower() not in SUFFIXES:
-        raise ChainError([Problem("FILE", f"render draws on a video ({', '.join(SUFFIXES)}), got {video_path.name}")])
+    if video_path.suffix.lower() not in SUFFIXES and not is_tum(video_path):
+        raise ChainError([Problem("FILE", f"render draws on a video ({', '.join(SUFFIXES)}) or a TUM RGB-D folder, "
+                                          f"got {video_path.name}")])
     recording = detect_file(video_path, options, domain, progress=progress)
     for frame, ids in zip(recording.frames, assign_ids(recording, options.config)):
         frame.detections.track = ids
@@ -43,7 +45,7 @@ def render_input(path: str | Path, output: Path, options: PerceptionOptions, dom
 
     def frames():
         k = 0
-        with Video.open(video_path) as video:
+        with read_tum(video_path) if video_path.is_dir() else Video.open(video_path) as video:
             for index, _, image in video.frames(stride=options.stride, fps=options.fps):
                 while k + 1 < len(starts) and starts[k + 1] <= index:
                     k += 1

@@ -17,6 +17,10 @@ Per frame (every FRAME_STRIDE-th control step of 12.5 ms: 40 frames per simulate
   frames     RGB (H, W, 3) uint8 from ``camera``: "front" (default; a free camera in front and
              to the left of the robot, looking down 30 degrees at the table) or a camera of the
              model ("corner", rotated 180 degrees because it is mounted upside down, "topview", ...)
+  depth      (H, W) float32 metres from MuJoCo's depth rendering (NaN where nothing is, beyond the
+             far plane), registered to the frames; ``intrinsics``: the pinhole camera (fovy of the
+             camera, square pixels, centred) with the world's up in camera coordinates;
+             ``rgbd_recording`` is the recording with both attached (the evaluation's rgbd path)
   recording  Detections from MuJoCo's segmentation rendering: geom -> body -> entity (a body
              belongs to the entity of its nearest listed ancestor), one row per entity with at
              least MIN_PIXELS pixels: box [x1, y1, x2, y2) in pixels, mask, category, track = the
@@ -40,9 +44,10 @@ from pathlib import Path
 import numpy as np
 
 from kb.errors import PerceptionError
+from perception.camera import Camera
 from perception.detections import Detections, Frame, Recording
 
-VERSION = 1
+VERSION = 2  # 2: depth and intrinsics recorded
 INSTALL = "pip install metaworld==3.1.1"
 FRAME_STRIDE = 2
 MAX_STEPS = 250
@@ -130,6 +135,15 @@ class Episode:
     success: bool
     entities: dict[str, str] = field(default_factory=dict)   # entity -> category
     camera: str = "front"
+    depth: list[np.ndarray] = field(default_factory=list)     # (H, W) float32 metres, NaN: nothing
+    intrinsics: Camera | None = None
+
+    @property
+    def rgbd_recording(self) -> Recording:
+        """The ground-truth detections with the depth frames and the camera attached."""
+        rec = self.recording
+        frames = [Frame(f.index, f.detections, f.time, d) for f, d in zip(rec.frames, self.depth, strict=True)]
+        return Recording(rec.width, rec.height, frames, rec.fps, rec.domain, self.intrinsics)
 
     @property
     def fps(self) -> float:
@@ -229,7 +243,10 @@ def _simulate(spec: TaskSpec, seed: int, size: tuple[int, int], steps: int, came
         cam.type = mujoco.mjtCamera.mjCAMERA_FREE
         cam.lookat[:], cam.azimuth, cam.elevation, cam.distance = (FRONT["lookat"], FRONT["azimuth"],
                                                                    FRONT["elevation"], FRONT["distance"])
-    rgb, labels, trace = [], [], {"contacts": [], "positions": [], "effort": [], "tail": [], "insert": []}
+    rgb, labels, depths, trace = [], [], [], {"contacts": [], "positions": [], "effort": [], "tail": [], "insert": [],
+                                               "camera": None}
+    far = 0.99 * model.vis.map.zfar * model.stat.extent
+    fovy = model.vis.global_.fovy if camera == "front" else model.cam_fovy[model.camera(camera).id]
 
     def observe(step: int, effort: float, tail: str | None, inserting: bool = False) -> None:
         ncon = data.ncon
@@ -248,11 +265,17 @@ def _simulate(spec: TaskSpec, seed: int, size: tuple[int, int], steps: int, came
         renderer.enable_segmentation_rendering()
         seg = renderer.render()
         renderer.disable_segmentation_rendering()
+        renderer.enable_depth_rendering()
+        depth = renderer.render().copy()
+        renderer.disable_depth_rendering()
         lab = np.where(seg[..., 1] == mujoco.mjtObj.mjOBJ_GEOM, geom_entity[np.clip(seg[..., 0], 0, None)], -1)
         if camera in UPSIDE_DOWN:
-            image, lab = image[::-1, ::-1], lab[::-1, ::-1]
+            image, lab, depth = image[::-1, ::-1], lab[::-1, ::-1], depth[::-1, ::-1]
         rgb.append(np.ascontiguousarray(image))
         labels.append(np.ascontiguousarray(lab.astype(np.int8)))
+        depths.append(np.where(depth < far, np.round(depth * 1000), 0).astype(np.uint16))  # millimetres, 0: none
+        if trace["camera"] is None:
+            trace["camera"] = _intrinsics(renderer.scene.camera[0], fovy, w, h, camera in UPSIDE_DOWN)
 
     try:
         obs, _ = env.reset()
@@ -281,7 +304,20 @@ def _simulate(spec: TaskSpec, seed: int, size: tuple[int, int], steps: int, came
     finally:
         renderer.close()
         env.close()
-    return names, categories, rgb, labels, trace, success, float(env.dt)
+    return names, categories, rgb, labels, depths, trace, success, float(env.dt)
+
+
+def _intrinsics(gl_camera, fovy: float, width: int, height: int, flipped: bool) -> dict[str, object]:
+    """The pinhole camera of a rendered view: MuJoCo's vertical field of view, square pixels,
+    centred; the world's up (z) in camera coordinates (x right, y down, z forward)."""
+    forward, top = np.asarray(gl_camera.forward, float), np.asarray(gl_camera.up, float)
+    right = np.cross(forward, top)
+    up = np.array([right[2], -top[2], forward[2]])
+    if flipped:  # the image was turned 180 degrees: x and y point the other way
+        up[:2] *= -1
+    f = height / 2 / np.tan(np.radians(fovy) / 2)
+    return {"fx": float(f), "fy": float(f), "cx": (width - 1) / 2, "cy": (height - 1) / 2, "depth_scale": 1000.0,
+            "up": (up / np.linalg.norm(up)).tolist()}
 
 
 def _runs_merged(labels: list[str], min_run: int) -> list[str]:
@@ -357,14 +393,16 @@ def _phases(spec: TaskSpec, names: list[str], trace: dict, dt: float) -> list[st
     return _runs_merged(out, MIN_RUN)
 
 
-def _episode(task: str, seed: int, camera: str, names, categories, rgb, labels, meta) -> Episode:
+def _episode(task: str, seed: int, camera: str, names, categories, rgb, labels, depth, meta) -> Episode:
     fps = meta["fps"]
     frames = [Frame(i, boxes_from_labels(lab, names, categories), i / fps) for i, lab in enumerate(labels)]
     h, w = labels[0].shape
     return Episode(task, seed, Recording(w, h, frames, fps, domain="tabletop"), list(rgb),
                    [{tuple(p) for p in c} for c in meta["contacts"]],
                    {n: np.asarray(p, float) for n, p in meta["positions"].items()}, meta["phases"],
-                   meta["success"], dict(zip(names, categories)), camera)
+                   meta["success"], dict(zip(names, categories)), camera,
+                   [np.where(d > 0, d.astype(np.float32) / 1000, np.nan).astype(np.float32) for d in depth],
+                   Camera(**meta["intrinsics"]))
 
 
 def record_episode(task: str, seed: int, *, size: tuple[int, int] = (320, 240), steps: int | None = None,
@@ -379,18 +417,20 @@ def record_episode(task: str, seed: int, *, size: tuple[int, int] = (320, 240), 
         meta = json.loads((directory / f"{key}.json").read_text())
         with np.load(directory / f"{key}.npz") as arrays:
             return _episode(task, seed, camera, meta["names"], meta["categories"], list(arrays["rgb"]),
-                            list(arrays["labels"]), meta)
-    names, categories, rgb, labels, trace, success, dt = _simulate(spec, seed, size, steps, camera)
+                            list(arrays["labels"]), list(arrays["depth"]), meta)
+    names, categories, rgb, labels, depth, trace, success, dt = _simulate(spec, seed, size, steps, camera)
     phases = _phases(spec, names, trace, dt)[::FRAME_STRIDE]
     picked = slice(None, None, FRAME_STRIDE)
     positions = np.array(trace["positions"])[picked]
     meta = {"task": task, "seed": seed, "env": spec.env, "camera": camera, "fps": 1.0 / (dt * FRAME_STRIDE),
             "names": names, "categories": categories, "success": success, "phases": phases,
             "contacts": [sorted(c) for c in trace["contacts"][picked]],
-            "positions": {n: positions[:, k].tolist() for k, n in enumerate(names)}, "version": VERSION}
+            "positions": {n: positions[:, k].tolist() for k, n in enumerate(names)}, "version": VERSION,
+            "intrinsics": trace["camera"]}
     if directory is not None:
         directory.mkdir(parents=True, exist_ok=True)
-        np.savez_compressed(directory / f".{key}.tmp.npz", rgb=np.stack(rgb), labels=np.stack(labels))
+        np.savez_compressed(directory / f".{key}.tmp.npz", rgb=np.stack(rgb), labels=np.stack(labels),
+                            depth=np.stack(depth))
         (directory / f".{key}.tmp.npz").replace(directory / f"{key}.npz")
         (directory / f"{key}.json").write_text(json.dumps(meta))
-    return _episode(task, seed, camera, names, categories, rgb, labels, meta)
+    return _episode(task, seed, camera, names, categories, rgb, labels, depth, meta)
