@@ -21,6 +21,7 @@ from perception.detections import Recording
 from perception.detectors import Detector, Stack
 from perception.detectors.objects import ObjectSegmenter, Profile
 from perception.formats import read_detections
+from perception.formats.kit import is_kit_take, read_kit_take
 from perception.formats.tum import is_tum, read_tum
 from perception.perceive import Progress, detect_rgbd, detect_video, perceive
 from perception.video import SUFFIXES, Video
@@ -102,9 +103,11 @@ def read_input(path: str | Path | None, options: PerceptionOptions = DEFAULT_OPT
     """Read a file of any supported kind, or a TUM RGB-D folder (None: the bundled example clip)."""
     file = example_clip() if path is None else Path(path)
     name = f"(bundled example {EXAMPLE_CLIP})" if path is None else str(path)
+    if is_kit_take(file):  # replayed 3D boxes: no detector runs
+        return _perceived(read_kit_take(file, options.fps or 30.0), name, options, domain)
     if file.is_dir() and not is_tum(file):
         raise ChainError([Problem("FILE", f"{path}: a folder must be in the TUM RGB-D layout (rgb.txt, depth.txt, "
-                                          "rgb/, depth/, camera.json)")])
+                                          "rgb/, depth/, camera.json) or a KIT Bimanual take (3d_objects/)")])
     if not file.is_file() and not file.is_dir():
         raise ChainError([Problem("FILE", f"{path}: no such file")])
     if file.is_dir() or file.suffix.lower() in SUFFIXES:
