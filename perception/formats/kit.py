@@ -68,7 +68,7 @@ def read_kit_take(folder: str | Path, fps: float = 30.0, domain: str = "tabletop
     root = Path(folder) / "3d_objects"
     if not root.is_dir():
         raise ChainError([Problem(str(folder), "not a KIT Bimanual take: it has no 3d_objects folder")])
-    files = sorted(((int(m.group(1)), p) for p in root.iterdir() if (m := FRAME_FILE.match(p.name))))
+    files = sorted((int(m.group(1)), p) for p in root.iterdir() if (m := FRAME_FILE.match(p.name)))
     if not files:
         raise ChainError([Problem("3d_objects", "holds no frame_<K>.json")])
     problems: list[Problem] = []
