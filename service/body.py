@@ -1,9 +1,10 @@
 """Request bodies read as streams, within limits: nothing is read whole into memory first.
 
-JSON bodies are read chunk by chunk up to `max_body` bytes; a video upload (multipart form
-data, field `file`, or a raw ``video/*`` body) is streamed to a temporary file up to
-`max_upload` bytes. Past a limit the request ends with 413 at once, whatever the client
-declared; a body of another type ends with 415.
+JSON bodies are read chunk by chunk up to `max_body` bytes; a video or archive upload
+(multipart form data, field `file`, or a raw ``video/*``, ``application/zip``, ``application/x-tar``
+or ``application/gzip`` body) is streamed to a temporary file up to `max_upload` bytes. Past a
+limit the request ends with 413 at once, whatever the client declared; a body of another type
+ends with 415.
 """
 
 from __future__ import annotations
@@ -18,6 +19,7 @@ from starlette.requests import Request
 
 from kb.errors import ChainError, Problem
 from perception.video import SUFFIXES
+from service.archive import MEDIA, is_archive
 
 
 class HTTPProblem(Exception):
@@ -74,19 +76,27 @@ async def save_video(request: Request, limit: int, folder: Path) -> tuple[Path, 
                   "video/x-matroska": ".mkv"}.get(kind)
         if suffix is None:
             raise HTTPProblem(415, f"unsupported video type {kind}; send mp4, avi, webm or mkv")
-        path = Path(tempfile.mkstemp(suffix=suffix, dir=folder)[1])
-        size = 0
-        with path.open("wb") as out:
-            async for chunk in request.stream():
-                size += len(chunk)
-                if size > limit:
-                    raise _too_large(limit)
-                out.write(chunk)
-        return path, {}
+        return await _save_stream(request, limit, folder, suffix), {}
+    if kind in MEDIA:  # an archive (a TUM RGB-D folder, a KIT take, detections with depth files)
+        return await _save_stream(request, limit, folder, MEDIA[kind]), {}
     if kind != "multipart/form-data" or b"boundary" not in params:
         raise HTTPProblem(415, f"unsupported media type {kind or '(none)'}; send application/json (esec/1 or "
-                               "detections/1) or a video as multipart/form-data (field 'file') or video/*")
+                               "detections/1), a video as multipart/form-data (field 'file') or video/*, or a zip "
+                               "or tar archive")
     return await _save_multipart(request, params[b"boundary"], limit, folder)
+
+
+async def _save_stream(request: Request, limit: int, folder: Path, suffix: str) -> Path:
+    """The raw body streamed to a file ending in ``suffix``."""
+    path = Path(tempfile.mkstemp(suffix=suffix, dir=folder)[1])
+    size = 0
+    with path.open("wb") as out:
+        async for chunk in request.stream():
+            size += len(chunk)
+            if size > limit:
+                raise _too_large(limit)
+            out.write(chunk)
+    return path
 
 
 async def _save_multipart(request: Request, boundary: bytes, limit: int,
@@ -112,9 +122,11 @@ async def _save_multipart(request: Request, boundary: bytes, limit: int,
         if state["name"] == b"file" and state["path"] is None:
             name = (state["filename"] or b"upload.mp4").decode(errors="replace")
             suffix = Path(name).suffix.lower()
-            if suffix not in SUFFIXES:
+            if is_archive(name):
+                suffix = ".tar.gz" if name.lower().endswith(".tar.gz") else suffix
+            elif suffix not in SUFFIXES:
                 raise HTTPProblem(415, f"unsupported video type {suffix or '(none)'} ({name}); "
-                                       f"supported: {', '.join(SUFFIXES)}")
+                                       f"supported: {', '.join(SUFFIXES)}, or a zip or tar archive")
             state["path"] = Path(tempfile.mkstemp(suffix=suffix, dir=folder)[1])
             state["out"] = state["path"].open("wb")
 

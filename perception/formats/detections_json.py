@@ -232,6 +232,9 @@ def _inconsistencies(doc: Document) -> list[Problem]:
         problems.append(Problem(missing, f"Field required with {other} (only a document whose detections all "
                                          "carry box3d omits both)"))
     elif doc.width is None:
+        if not dets or any(d.box3d is None for _, _, d in dets):
+            problems.append(Problem("width", "Field required (only a document whose detections all carry box3d "
+                                             "omits width and height)"))
         problems += [Problem(f"frames[{i}].detections[{j}].box", "a box in pixels needs the document's width "
                                                                  "and height") for i, j, d in dets if d.box]
         problems += [Problem(f"frames[{i}].detections[{j}]", "without width and height every detection needs "

@@ -12,6 +12,7 @@ from fastapi import APIRouter, Query, Request
 from fastapi.responses import Response
 
 from kb.schema import EventChain
+from service.archive import is_archive, unpack
 from service.body import parse_json, read_bytes, save_video
 from service.deps import Decision, State
 from service.workers import decide_document, decide_video
@@ -38,9 +39,11 @@ BODY = {"requestBody": {"required": True, "content": {
                                                "COCO results, Something-Else or VISOR annotations"}]},
                          "example": EXAMPLE},
     "multipart/form-data": {"schema": {"type": "object", "required": ["file"], "properties": {
-        "file": {"type": "string", "format": "binary", "description": "mp4, avi, webm or mkv"},
+        "file": {"type": "string", "format": "binary", "description": "mp4, avi, webm or mkv; or a zip / tar "
+                 "(.tar.gz) of a TUM RGB-D folder, a KIT Bimanual take or a detections/1 JSON with its depth files"},
         "profile": {"type": "string", "description": "a colour profile (JSON) for the object segmenter"}}}},
-    "video/mp4": {"schema": {"type": "string", "format": "binary"}}}}}
+    "video/mp4": {"schema": {"type": "string", "format": "binary"}},
+    "application/zip": {"schema": {"type": "string", "format": "binary"}}}}}
 
 
 def respond(content: bytes, version: str) -> Response:
@@ -96,6 +99,8 @@ async def infer(request: Request, state: State, decision: Decision,
         return respond(content, pool.version)
     with tempfile.TemporaryDirectory(prefix="esec-lam-upload-") as folder:
         path, fields = await save_video(request, int(s.max_upload_mb * 1e6), Path(folder))
+        if is_archive(path.name):  # a TUM RGB-D folder, a KIT take or detections with their depth files
+            path = await asyncio.to_thread(unpack, path, Path(folder) / "input", int(s.max_upload_mb * 1e6))
         perception: dict[str, Any] = {"fps": fps, "hands": hands}
         if "profile" in fields:  # a colour profile for the object segmenter, as a form field
             profile = Path(folder) / "profile.json"
