@@ -7,8 +7,15 @@ bundled example clip (with a real hand) where it exists, the cartoon otherwise. 
 each timed over the whole clip: decode (OpenCV), hands (MediaPipe, where installed),
 objects (the colour-profile segmenter), tracking, predicates, events; end to end is
 decode + detection + the rest, with and without hands. Predicates alone: extract() on
-synthetic tracks of N objects moving at random over 300 frames. Prints figures; nothing
-is asserted.
+synthetic tracks of N objects moving at random over 300 frames.
+
+With depth (``--depth``, or ``--only-depth``): a synthetic RGB-D scene at 640x480
+(perception.synthetic: nine boxes on a table, one of them a hand moving over the others, so
+ten objects with masks) rendered once, then timed: the 3D relations alone (per-frame
+geometry from depth and masks: points, trimming, KD-tree gaps; then relations3d.with_3d
+over all pairs and frames), and end to end from a TUM RGB-D folder on disk (reading colour
+and 16-bit depth PNGs, the colour-profile segmenter, tracking, 2D and 3D relations, events).
+Prints figures; nothing is asserted.
 """
 
 from __future__ import annotations
@@ -77,11 +84,97 @@ def synthetic_tracks(n: int, frames: int = 300, seed: int = 0) -> Tracks:
                   np.full((frames, n), 0.9, np.float32), 640, 480)
 
 
+def rgbd_scene(frames: int = 60, objects: int = 9):
+    """A 640x480 synthetic RGB-D recording of ``objects`` boxes (one a moving hand) and the table."""
+    from perception.synthetic import RgbdScene
+    scene = RgbdScene.tabletop(640, 480)
+    rng = np.random.default_rng(0)
+    spots = [(x, y) for x in (-0.2, 0.0, 0.2) for y in (-0.12, 0.08, 0.28)][:objects - 1]
+    sizes = rng.uniform(0.04, 0.09, (len(spots), 3))
+    names = [f"object_{k}" for k in range(len(spots))] + ["hand"]
+    colours = [(int(h), 230, 220) for h in np.linspace(0, 170, len(names), endpoint=False)]
+    out = []
+    for t in range(frames):
+        boxes = {n: ([x - s[0] / 2, y - s[1] / 2, 0.0], [x + s[0] / 2, y + s[1] / 2, s[2]])
+                 for n, (x, y), s in zip(names, spots, sizes)}
+        hx, hz = -0.25 + 0.5 * t / (frames - 1), 0.12 + 0.05 * np.sin(t / 6)
+        boxes["hand"] = ([hx - 0.05, 0.03, hz], [hx + 0.05, 0.13, hz + 0.06])
+        depth, labels = scene.render(boxes)
+        out.append((t, depth, labels, scene.detections(labels, names, [*(["object"] * len(spots)), "hand"])))
+    return scene, names, colours, out
+
+
+def depth_figures(reps: int) -> None:
+    import cv2
+
+    from perception.formats.tum import read_tum
+    from perception.perceive import detect_rgbd, perceive
+    from perception.relations3d import with_3d
+    from perception.synthetic import TABLE
+
+    scene, names, colours, frames = rgbd_scene()
+    n = len(frames)
+    recording = Recording(640, 480, [Frame(t, d, t / 30, depth) for t, depth, _, d in frames], 30.0,
+                          camera=scene.camera)
+    print(f"\nwith depth: {n} frames at 640x480, {len(names) + 1} objects (masks), synthetic RGB-D scene")
+    t_tracks, tracks = best(lambda: build_tracks(recording), reps)
+    flat = extract(tracks)
+    space, tracks.space = tracks.space, None
+    t_2d, _ = best(lambda: build_tracks(recording_without_depth(recording)), reps)
+    tracks.space = space
+    t_rel, _ = best(lambda: with_3d(tracks, flat), reps)
+    geometry = t_tracks - t_2d
+    three_d = max(geometry, 0.0) + t_rel
+    print(f"{'3D geometry':<22} {geometry / n * 1000:>9.3f} {n / max(geometry, 1e-9):>10.0f}")
+    print(f"{'3D relations':<22} {t_rel / n * 1000:>9.3f} {n / t_rel:>10.0f}")
+    print(f"{'3D, both':<22} {three_d / n * 1000:>9.3f} {n / three_d:>10.0f}   (aim: 60 frames/s)")
+
+    folder = Path(tempfile.mkdtemp()) / "rgbd"
+    (folder / "rgb").mkdir(parents=True)
+    (folder / "depth").mkdir()
+    rgb, dep = [], []
+    for t, depth, labels, _ in frames:
+        hsv = np.full((480, 640, 3), (0, 0, 150), np.uint8)
+        hsv[labels == TABLE] = (0, 0, 90)
+        for k, c in enumerate(colours):
+            hsv[labels == k] = c
+        stamp = 1.0 + t / 30
+        cv2.imwrite(str(folder / "rgb" / f"{stamp:.6f}.png"), cv2.cvtColor(hsv, cv2.COLOR_HSV2BGR))
+        cv2.imwrite(str(folder / "depth" / f"{stamp:.6f}.png"), np.round(np.nan_to_num(depth) * 5000).astype(np.uint16))
+        rgb.append(f"{stamp:.6f} rgb/{stamp:.6f}.png")
+        dep.append(f"{stamp:.6f} depth/{stamp:.6f}.png")
+    (folder / "rgb.txt").write_text("\n".join(rgb) + "\n")
+    (folder / "depth.txt").write_text("\n".join(dep) + "\n")
+    import json
+    (folder / "camera.json").write_text(json.dumps({**scene.camera.as_json(), "depth_scale": 5000}))
+    profile = Profile({name: (ColourRange((max(0, c[0] - 3), 200, 180), (min(179, c[0] + 3), 255, 255)),)
+                       for name, c in zip(names, colours)}, {name: 1 for name in names})
+
+    def end_to_end():
+        return perceive(detect_rgbd(read_tum(folder), ObjectSegmenter(profile, min_area=0.0005)))
+
+    t_all, chain = best(end_to_end, reps)
+    print(f"{'end to end, RGB-D':<22} {t_all / n * 1000:>9.3f} {n / t_all:>10.0f}   (aim: 25 frames/s; TUM folder "
+          "read, colour segmenter, tracks, 2D+3D relations, events)")
+    measured = sum(r.get("source") == "depth" for e in chain["events"] for r in e["relations"])
+    print(f"(events: {len(chain['events'])}, objects: {len(chain['objects'])}, relations from depth: {measured})")
+
+
+def recording_without_depth(recording: Recording) -> Recording:
+    return Recording(recording.width, recording.height, [Frame(f.index, f.detections, f.time) for f in recording],
+                     recording.fps)
+
+
 def main() -> None:
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--reps", type=int, default=3)
     p.add_argument("--sizes", type=int, nargs="+", default=[5, 20, 100])
+    p.add_argument("--depth", action="store_true", help="also the RGB-D figures")
+    p.add_argument("--only-depth", action="store_true", help="only the RGB-D figures")
     args = p.parse_args()
+    if args.only_depth:
+        depth_figures(args.reps)
+        return
 
     path, profile, real = clip()
     with Video.open(path) as video:
@@ -134,6 +227,8 @@ def main() -> None:
         tr = synthetic_tracks(n)
         seconds, _ = best(lambda tr=tr: extract(tr), args.reps)
         print(f"{n:>4} {300 / seconds:>10.0f} {n * (n - 1):>7}")
+    if args.depth:
+        depth_figures(args.reps)
 
 
 if __name__ == "__main__":

@@ -188,33 +188,30 @@ def box_owners(xyxy: np.ndarray, width: int, height: int) -> np.ndarray:
     return owner
 
 
-def _object_pixels(detections: Detections, k: int, width: int, height: int, config: Config3D,
-                   owner: np.ndarray | None) -> np.ndarray:
-    """Flat pixel indices of detection k: its mask's, else its box's central part. They are then
-    sampled on the image lattice of every step-th column and row (``_lattice``): a fixed lattice,
-    so an object's points stay the same from frame to frame (its bounds do not jitter) where its
-    pixel count varies."""
+def _object_mask(detections: Detections, k: int, width: int, height: int, config: Config3D,
+                 owner: np.ndarray | None) -> np.ndarray:
+    """(H, W) the pixels of detection k: its mask, else its box's central part (less smaller
+    boxes). They are sampled on the image lattice of every step-th column and row (``_lattice``):
+    a fixed lattice, so an object's points stay the same from frame to frame (its bounds do not
+    jitter) where its pixel count varies."""
     if detections.mask is not None and detections.mask[k].any():
-        index = np.flatnonzero(detections.mask[k])
-    else:
-        x1, y1, x2, y2 = detections.xyxy[k]
-        mx, my = (x2 - x1) * (1 - config.inner) / 2, (y2 - y1) * (1 - config.inner) / 2
-        u0, u1 = int(np.clip(np.floor(x1 + mx), 0, width - 1)), int(np.clip(np.ceil(x2 - mx), 1, width))
-        # down to the box's lower edge: where an object meets its support (the background there is the
-        # support's near part, at the object's depth, which the trimming keeps and contact wants)
-        v0, v1 = int(np.clip(np.floor(y1 + my), 0, height - 1)), int(np.clip(np.ceil(y2), 1, height))
-        u, v = np.meshgrid(np.arange(u0, max(u1, u0 + 1)), np.arange(v0, max(v1, v0 + 1)))
-        index = (v * width + u).ravel()
-        if owner is not None:
-            index = index[owner.reshape(-1)[index] == k]
-    return index
+        return detections.mask[k]
+    x1, y1, x2, y2 = detections.xyxy[k]
+    mx, my = (x2 - x1) * (1 - config.inner) / 2, (y2 - y1) * (1 - config.inner) / 2
+    u0, u1 = int(np.clip(np.floor(x1 + mx), 0, width - 1)), int(np.clip(np.ceil(x2 - mx), 1, width))
+    # down to the box's lower edge: where an object meets its support (the background there is the
+    # support's near part, at the object's depth, which the trimming keeps and contact wants)
+    v0, v1 = int(np.clip(np.floor(y1 + my), 0, height - 1)), int(np.clip(np.ceil(y2), 1, height))
+    region = np.zeros((height, width), bool)
+    region[v0:max(v1, v0 + 1), u0:max(u1, u0 + 1)] = True
+    return region & (owner == k) if owner is not None else region
 
 
 @dataclass
 class _Cloud:
     """One object's trimmed points and what they were sampled from."""
 
-    pixels: np.ndarray   # every flat pixel index of the object (before the lattice)
+    mask: np.ndarray     # (H, W) its pixels
     points: np.ndarray   # (k, 3) gravity frame
     depth: float         # median depth, m
     spread: tuple[float, float]  # the trimming's accepted depth range
@@ -222,18 +219,20 @@ class _Cloud:
 
 
 def _trimmed(index: np.ndarray, flat: np.ndarray, config: Config3D) -> tuple[np.ndarray, np.ndarray, float]:
-    """Valid pixels of ``index`` within the robust depth range, their depths, and the valid share."""
+    """Valid pixels of ``index``, their depths, and the valid share."""
     z = flat[index]
     valid = ~np.isnan(z)
     share = float(valid.mean()) if len(z) else 0.0
     return index[valid], z[valid], share
 
 
-def _lattice(index: np.ndarray, width: int, config: Config3D) -> tuple[np.ndarray, int]:
-    step = max(1, int(np.ceil(np.sqrt(len(index) / config.max_points))))
-    if step > 1:
-        index = index[((index % width) % step == 0) & ((index // width) % step == 0)]
-    return index, step
+def _lattice(mask: np.ndarray, v0: int, u0: int, width: int, config: Config3D) -> tuple[np.ndarray, int]:
+    """Flat indices (in the whole image) of the pixels of ``mask`` (a crop at row v0, column u0) on
+    the image's lattice of every step-th row and column, step chosen for about max_points."""
+    step = max(1, int(np.ceil(np.sqrt(np.count_nonzero(mask) / config.max_points))))
+    dv, du = (-v0) % step, (-u0) % step
+    rows, cols = np.nonzero(mask[dv::step, du::step])
+    return (v0 + dv + rows * step) * width + u0 + du + cols * step, step
 
 
 def _near_part(cloud: _Cloud, other: Detections, k: int, depth: float, camera: Camera, flat: np.ndarray,
@@ -241,11 +240,12 @@ def _near_part(cloud: _Cloud, other: Detections, k: int, depth: float, camera: C
     """``cloud``'s object resampled, on a finer lattice, where it comes near detection k of
     ``other`` in the image (k's box grown by around_gap at k's depth): a table's 400 points are
     centimetres apart, too coarse for a gap to a cup; the table around the cup is not."""
+    height = cloud.mask.shape[0]
     x1, y1, x2, y2 = other.xyxy[k]
     grow = config.around_gap * camera.fx / max(depth, 1e-3)
-    u, v = cloud.pixels % width, cloud.pixels // width
-    index = cloud.pixels[(u >= x1 - grow) & (u <= x2 + grow) & (v >= y1 - grow) & (v <= y2 + grow)]
-    index, step = _lattice(index, width, config)
+    u0, u1 = int(max(0, np.floor(x1 - grow))), int(min(width, np.ceil(x2 + grow)))
+    v0, v1 = int(max(0, np.floor(y1 - grow))), int(min(height, np.ceil(y2 + grow)))
+    index, step = _lattice(cloud.mask[v0:v1, u0:u1], v0, u0, width, config)
     z = flat[index]
     keep = (z >= cloud.spread[0]) & (z <= cloud.spread[1])
     index, z = index[keep], z[keep]
@@ -290,8 +290,8 @@ def depth_geometry(detections: Detections, depth: np.ndarray, camera: Camera, up
     unmasked = detections.mask is None or not detections.mask.any((1, 2)).all()
     owner = box_owners(detections.xyxy, width, height) if unmasked else None
     for k in range(n):  # one pass per object (n of them); the pairs are vectorised or KD-queried below
-        pixels = _object_pixels(detections, k, width, height, config, owner)
-        index, step = _lattice(pixels, width, config)
+        mask = _object_mask(detections, k, width, height, config, owner)
+        index, step = _lattice(mask, 0, 0, width, config)
         index, z, share = _trimmed(index, flat, config)
         spread = (0.0, np.inf)
         if len(z) >= config.min_points:
@@ -304,7 +304,7 @@ def depth_geometry(detections: Detections, depth: np.ndarray, camera: Camera, up
             clouds.append(None)
             continue
         points = camera.backproject(index % width, index // width, z) @ rotation.T
-        clouds.append(_Cloud(pixels, points, float(np.median(z)), spread, step))
+        clouds.append(_Cloud(mask, points, float(np.median(z)), spread, step))
         out.lo[k], out.hi[k] = _hidden_depth(points)
         out.centre[k] = (out.lo[k] + out.hi[k]) / 2
         out.quality[k] = share * min(1.0, len(z) / config.full_points)
