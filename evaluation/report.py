@@ -200,6 +200,15 @@ def _why(m: dict[str, Any]) -> list[str]:
         lines.append(f"- From masks alone (one camera, no depth) contact is right in {_pct(c['accuracy'])} % of the "
                      "cells: a gripper in front of an object overlaps it in the image long before it touches it, "
                      "so events come early and carry the wrong contacts.")
+        if "rgbd" in m["predicates"]:
+            d = m["predicates"]["rgbd"]
+            lines.append(f"- With depth (rgbd path) contact is right in {_pct(d['contact']['accuracy'])} %, SSR in "
+                         f"{_pct(d['ssr']['accuracy'])} %, DSR in {_pct(d['dsr']['accuracy'])} %. Where they "
+                         "disagree the simulator's reference points often decide: MuJoCo lists no contact between "
+                         "bodies fixed to the world (a cabinet on the table touches it in the depth image, never "
+                         "in the contact list), the gripper's reference is its tool centre between the pads (so a "
+                         "grasped puck is 'above' the gripper in the truth, the gripper 'on' the puck in 3D), and a "
+                         "puck behind the table's rim shows no contact to the camera.")
     rob = m.get("robustness", {})
     if rob and "idle_share" in next(iter(rob.values())):
         top = list(rob)[-1]
