@@ -25,6 +25,7 @@ from itertools import pairwise
 
 import numpy as np
 
+from kb.vocabulary import DEFAULT_DOMAIN
 from perception.camera import Camera
 
 HAND = "hand"
@@ -146,7 +147,7 @@ class Recording:
     height: int
     frames: list[Frame] = field(default_factory=list)
     fps: float | None = None
-    domain: str = "kitchen"
+    domain: str = DEFAULT_DOMAIN
     camera: Camera | None = None
     up: tuple[float, float, float] | None = None
 

@@ -15,6 +15,7 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
+from kb.vocabulary import DEFAULT_DOMAIN
 from perception.config import DEFAULT_CONFIG, PerceptionConfig
 from perception.detections import Frame, Recording
 from perception.detectors import Detector
@@ -53,7 +54,7 @@ def detect_rgbd(folder: TumFolder, detector: Detector, *, stride: int | None = N
 
 
 def detect_video(path: str | Path, detector: Detector, *, stride: int | None = None, fps: float | None = None,
-                 domain: str = "kitchen", progress: Progress | None = None) -> Recording:
+                 domain: str = DEFAULT_DOMAIN, progress: Progress | None = None) -> Recording:
     """Run ``detector`` on the sampled frames of a video."""
     with Video.open(path) as video:
         frames = []

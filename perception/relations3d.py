@@ -65,6 +65,9 @@ def with_3d(tracks: Tracks, flat: Relations, config: PerceptionConfig = DEFAULT_
     space = tracks.space
     if space is None:
         return flat
+
+    def support_of(margin, band):
+        return _support(margin, band, config.least_support)
     cfg = config3d
     t, m = tracks.score.shape
     seen = tracks.observed & (tracks.score >= config.min_score)
@@ -94,7 +97,7 @@ def with_3d(tracks: Tracks, flat: Relations, config: PerceptionConfig = DEFAULT_
                         gap)
     touch = distance <= threshold
     contact = np.where(touch, CONTACT["T"], CONTACT["N"])
-    contact_g = _support(np.abs(threshold - distance), threshold)
+    contact_g = support_of(np.abs(threshold - distance), threshold)
 
     # ---- static spatial relations --------------------------------------------------------------
     side = np.maximum(np.minimum(ahi, bhi) - np.maximum(alo, blo), 0)                 # (T, M, M, 3)
@@ -113,13 +116,13 @@ def with_3d(tracks: Tracks, flat: Relations, config: PerceptionConfig = DEFAULT_
     choice = [inside, on, under, above, below, around]
     values = [SSR["inside"], SSR["on"], SSR["below"], SSR["above"], SSR["below"], SSR["around"]]
     band = np.maximum(threshold, cfg.above_slack)
-    support = [_support(share_in - cfg.inside_share, 1 - cfg.inside_share),
-               contact_g * _support(rise, band), np.swapaxes(contact_g * _support(rise, band), 1, 2),
-               _support(clearance + cfg.above_slack, band), np.swapaxes(_support(clearance + cfg.above_slack, band),
+    support = [support_of(share_in - cfg.inside_share, 1 - cfg.inside_share),
+               contact_g * support_of(rise, band), np.swapaxes(contact_g * support_of(rise, band), 1, 2),
+               support_of(clearance + cfg.above_slack, band), np.swapaxes(support_of(clearance + cfg.above_slack, band),
                                                                         1, 2),
-               _support(cfg.around_gap - gap, cfg.around_gap)]
+               support_of(cfg.around_gap - gap, cfg.around_gap)]
     ssr = np.select(choice, values, SSR["none"])
-    ssr_g = np.select(choice, support, _support(gap - cfg.around_gap, cfg.around_gap))
+    ssr_g = np.select(choice, support, support_of(gap - cfg.around_gap, cfg.around_gap))
 
     # ---- dynamic spatial relations ---------------------------------------------------------------
     fps = tracks.fps
@@ -128,7 +131,7 @@ def with_3d(tracks: Tracks, flat: Relations, config: PerceptionConfig = DEFAULT_
     centre = np.where((kind != NONE)[..., None], space.centre, np.nan)
     velocity = (centre - _lagged(centre, lag)) / dt                                   # (T, M, 3) m/s
     speed = np.linalg.norm(velocity, axis=-1)
-    moving = _moving(speed, cfg.move_speed)
+    moving = _moving(speed, cfg.move_speed, config.rest_share)
     amove, bmove = _pair(moving)
     dist = np.linalg.norm(centre[:, :, None] - centre[:, None, :], axis=-1)
     rate = (dist - _lagged(dist, lag)) / dt
@@ -149,9 +152,9 @@ def with_3d(tracks: Tracks, flat: Relations, config: PerceptionConfig = DEFAULT_
     dsr = np.select([fixed, together, closing, apart, halts],
                     [DSR["fixed_moving_together"], DSR["moving_together"], DSR["getting_close"],
                      DSR["moving_apart"], DSR["halting_together"]], DSR["stable"])
-    calm = _support(a - np.abs(np.nan_to_num(rate)), a)
-    dsr_g = np.select([fixed | together, closing, apart], [_support(cfg.together_speed - rel, cfg.together_speed),
-                                                           _support(-rate - a, a), _support(rate - a, a)], calm)
+    calm = support_of(a - np.abs(np.nan_to_num(rate)), a)
+    dsr_g = np.select([fixed | together, closing, apart], [support_of(cfg.together_speed - rel, cfg.together_speed),
+                                                           support_of(-rate - a, a), support_of(rate - a, a)], calm)
     moved = both & ~np.isnan(rate)
 
     def merged(use, value, g, old, old_conf):

@@ -16,6 +16,7 @@ from typing import Any
 
 from kb import EventChain, parse_chain
 from kb.errors import ChainError, Problem
+from kb.vocabulary import DEFAULT_DOMAIN
 from perception.config import DEFAULT_CONFIG, PerceptionConfig
 from perception.detections import Recording
 from perception.detectors import Detector, Stack
@@ -88,9 +89,9 @@ def detect_file(file: Path, options: PerceptionOptions, domain: str | None = Non
     detector = detector or default_detector(options, file)
     try:
         if folder is not None:
-            return detect_rgbd(folder, detector, stride=options.stride, fps=options.fps, domain=domain or "kitchen",
-                               progress=progress)
-        return detect_video(file, detector, stride=options.stride, fps=options.fps, domain=domain or "kitchen",
+            return detect_rgbd(folder, detector, stride=options.stride, fps=options.fps,
+                               domain=domain or DEFAULT_DOMAIN, progress=progress)
+        return detect_video(file, detector, stride=options.stride, fps=options.fps, domain=domain or DEFAULT_DOMAIN,
                             progress=progress)
     finally:
         close = getattr(detector, "close", None)

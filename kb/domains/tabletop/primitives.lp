@@ -12,5 +12,5 @@ post(press, contact, 1, 2, t).
 post(press, dsr,     1, 2, fixed_moving_together).
 cue(press, 2, pressable).
 
-% ---- how it is said (templates.lp) ----
+% ---- how it is said (the format: the end of kb/rules/primitives.lp) ----
 template(press, "the {r1} {a1} presses {a2}").
