@@ -179,3 +179,26 @@ def test_predicate_confusions_count_every_ordered_pair_and_frame(pick_place):
     summary = summarise(counts)
     for kind, s in summary.items():
         assert 0 < s["coverage"] <= 1 and 0 <= s["accuracy"] <= 1, kind
+
+
+def test_episodes_render_metric_depth_with_their_camera(pick_place):
+    cam = pick_place.intrinsics
+    h, w = pick_place.frames[0].shape[:2]
+    assert cam is not None and cam.fx > 0 and (cam.cx, cam.cy) == ((w - 1) / 2, (h - 1) / 2)
+    assert len(pick_place.depth) == len(pick_place.frames) and pick_place.depth[0].shape == (h, w)
+    # the camera looks down 30 degrees: the world's up is mostly -y in camera coordinates
+    assert cam.up[1] < -0.8 and abs(cam.up[0]) < 1e-6
+    # the puck's pixels lie about as far from the camera as the puck's centre does
+    frame = pick_place.recording.frames[0].detections
+    puck = list(frame.track).index("puck")
+    depth = np.nanmedian(pick_place.depth[0][frame.mask[puck]])
+    assert 0.5 < depth < 2.0
+
+
+def test_the_rgbd_path_reads_relations_from_depth(pick_place):
+    counts = confusions(pick_place, "rgbd")
+    frames, m = len(pick_place.recording), 3
+    assert all(c.sum() == frames * m * (m - 1) for c in counts.values())
+    assert summarise(counts)["contact"]["coverage"] == 1.0   # a hand and a table: 2D says UNK, depth does not
+    chain = event_chain_of(pick_place, "rgbd")
+    assert any(r.get("source") == "depth" for e in chain["events"] for r in e["relations"])
