@@ -5,9 +5,9 @@ or a manifest: ``.txt`` with one path a line (``#`` comments), ``.csv`` with a `
 and an optional ``domain`` column. A manifest's relative paths are relative to the manifest's own
 folder; its entries are expanded like INPUTs (a folder or a glob in a manifest is searched too).
 
-Which files and folders are recordings is the table ``KINDS``: a new kind of input (an RGB-D
-folder, say) is one entry whose ``matches`` recognises it. A folder that some kind matches is an
-input itself and is not searched further. The same recording reached twice (listed twice, under
+Which files and folders are recordings is the table ``KINDS`` (RGB-D folders in the TUM layout,
+videos, JSON documents): a new kind of input is one entry whose ``matches`` recognises it. A
+folder that some kind matches is an input itself and is not searched further, not even by a glob. The same recording reached twice (listed twice, under
 two spellings, through a folder and a glob) is one job, the first with its domain.
 """
 
@@ -21,6 +21,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from kb.errors import ChainError, Problem
+from perception.formats.tum import is_tum
 from perception.video import SUFFIXES
 
 MANIFESTS = (".txt", ".csv")
@@ -46,6 +47,7 @@ def _json(path: Path) -> bool:
 
 #: the recordings a folder is searched for, in this order
 KINDS: tuple[Kind, ...] = (
+    Kind("RGB-D folder (TUM layout)", is_tum),
     Kind("video", _video),
     Kind("detections or esec/1 JSON", _json),
 )
@@ -90,6 +92,8 @@ def _expand(entry: str, domain: str | None, base: Path | None, kinds: tuple[Kind
         if not matches:
             raise ChainError([Problem(entry, "the pattern matches nothing")])
         for match in matches:
+            if _inside_recording(Path(match), kinds):  # camera.json of an RGB-D folder, say
+                continue
             if Path(match).is_dir() and kind_of(Path(match), kinds) is None:
                 yield from (_job(str(p), domain) for p in _search(Path(match), kinds))
             elif kind_of(Path(match), kinds) is not None:
@@ -101,6 +105,10 @@ def _expand(entry: str, domain: str | None, base: Path | None, kinds: tuple[Kind
         yield from (_job(str(p), domain) for p in _search(path, kinds))
     else:  # a file of any name, or one that does not exist: answering says what is wrong with it
         yield _job(text, domain)
+
+
+def _inside_recording(path: Path, kinds: tuple[Kind, ...]) -> bool:
+    return any(kind_of(parent, kinds) is not None for parent in path.absolute().parents)
 
 
 def _job(text: str, domain: str | None) -> Job:

@@ -23,10 +23,11 @@ CHAIN = DEFAULT_ROOT / "examples" / "pick_and_place.json"
 
 @pytest.fixture
 def tree(tmp_path, monkeypatch) -> Path:
-    """in/a.json, in/b.mp4, in/sub/c.json, in/sub/clip.profile.json, in/.hidden/d.json, in/notes.md"""
+    """in/a.json, in/b.mp4, in/sub/c.json, in/sub/clip.profile.json, in/.hidden/d.json, in/notes.md,
+    and an RGB-D folder in/rgbd/ (rgb.txt, camera.json: one input, not searched)"""
     monkeypatch.chdir(tmp_path)
     for name in ("in/a.json", "in/b.mp4", "in/sub/c.json", "in/sub/clip.profile.json", "in/.hidden/d.json",
-                 "in/notes.md"):
+                 "in/notes.md", "in/rgbd/rgb.txt", "in/rgbd/camera.json"):
         Path(name).parent.mkdir(parents=True, exist_ok=True)
         Path(name).write_text("{}")
     return tmp_path
@@ -37,8 +38,10 @@ def inputs(found) -> list[tuple[str, str | None]]:
 
 
 @pytest.mark.parametrize(("argv", "expected", "duplicates"), [
-    (["in"], [("in/a.json", None), ("in/b.mp4", None), ("in/sub/c.json", None)], 0),
-    (["in/sub/c.json", "in"], [("in/sub/c.json", None), ("in/a.json", None), ("in/b.mp4", None)], 1),
+    (["in"], [("in/a.json", None), ("in/b.mp4", None), ("in/rgbd", None), ("in/sub/c.json", None)], 0),
+    (["in/sub/c.json", "in"], [("in/sub/c.json", None), ("in/a.json", None), ("in/b.mp4", None),
+                               ("in/rgbd", None)], 1),
+    (["in/rgbd"], [("in/rgbd", None)], 0),
     (["in/*.json"], [("in/a.json", None)], 0),
     (["in/**/*.json"], [("in/a.json", None), ("in/sub/c.json", None)], 0),
     (["in/a.json", "./in/a.json", "in/sub/../a.json"], [("in/a.json", None)], 2),
