@@ -7,8 +7,9 @@ folder; its entries are expanded like INPUTs (a folder or a glob in a manifest i
 
 Which files and folders are recordings is the table ``KINDS`` (RGB-D folders in the TUM layout,
 videos, JSON documents): a new kind of input is one entry whose ``matches`` recognises it. A
-folder that some kind matches is an input itself and is not searched further, not even by a glob. The same recording reached twice (listed twice, under
-two spellings, through a folder and a glob) is one job, the first with its domain.
+folder that some kind matches is an input itself and is not searched further, not even by a
+glob. The same recording reached twice (listed twice, under two spellings, through a folder and
+a glob) is one job, the first with its domain.
 """
 
 from __future__ import annotations
