@@ -30,6 +30,7 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 
+from kb.schema import EventChain
 from perception.detections import Detections, Frame, Recording
 from perception.detectors.objects import ColourRange, ObjectSegmenter, Profile
 from perception.events import event_chain
@@ -156,8 +157,8 @@ def depth_figures(reps: int) -> None:
     t_all, chain = best(end_to_end, reps)
     print(f"{'end to end, RGB-D':<22} {t_all / n * 1000:>9.3f} {n / t_all:>10.0f}   (aim: 25 frames/s; TUM folder "
           "read, colour segmenter, tracks, 2D+3D relations, events)")
-    measured = sum(r.get("source") == "depth" for e in chain["events"] for r in e["relations"])
-    print(f"(events: {len(chain['events'])}, objects: {len(chain['objects'])}, relations from depth: {measured})")
+    measured = sum(r.source == "depth" for e in chain.events for r in e.relations)
+    print(f"(events: {len(chain.events)}, objects: {len(chain.objects)}, relations from depth: {measured})")
 
 
 def recording_without_depth(recording: Recording) -> Recording:
@@ -202,7 +203,7 @@ def main() -> None:
         merged = Recording(640, 480, [Frame(o.index, Detections.merge([h.detections, o.detections]), o.time)
                                       for o, h in zip(recording.frames, with_hands.frames)], 30.0)
 
-    def rest(rec: Recording, label: str) -> tuple[float, dict]:
+    def rest(rec: Recording, label: str) -> tuple[float, EventChain]:
         t_track, tracks = best(lambda: build_tracks(rec), args.reps)
         t_pred, relations = best(lambda: extract(tracks), args.reps)
         t_events, chain = best(lambda: event_chain(tracks, relations), args.reps)
@@ -220,7 +221,7 @@ def main() -> None:
     if merged is not None:
         total = stages["decode"] + stages["objects"] + stages["hands"] + after_hands
         print(f"{'end to end, hands':<22} {total / n_frames * 1000:>9.3f} {n_frames / total:>10.0f}")
-    print(f"(events found: {len(chain['events'])}, objects: {[o['id'] for o in chain['objects']]})")
+    print(f"(events found: {len(chain.events)}, objects: {[o.id for o in chain.objects]})")
 
     print(f"\npredicates alone (300 frames of N objects moving at random)\n{'N':>4} {'frames/s':>10} {'pairs':>7}")
     for n in args.sizes:

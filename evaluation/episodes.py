@@ -25,12 +25,12 @@ the state with itself) and is left out of every score.
 from __future__ import annotations
 
 from dataclasses import replace
-from typing import Any
 
 import numpy as np
 
 from evaluation.datasets.metaworld import Episode
 from evaluation.truth import ground_truth
+from kb.schema import EventChain
 from perception.config import DEFAULT_CONFIG
 from perception.detections import Frame, Recording
 from perception.detectors.objects import ColourRange, ObjectSegmenter, Profile
@@ -46,8 +46,8 @@ TRUTH_CONFIG = replace(DEFAULT_CONFIG, merge_window=0.1)
 
 
 def event_chain_of(episode: Episode, path: str, *, noise: str = "clean", seed: int = 0,
-                   profile: Profile | None = None) -> dict[str, Any]:
-    """The esec/1 document of ``episode`` through ``path`` (module doc)."""
+                   profile: Profile | None = None) -> EventChain:
+    """The esec/1 event chain of ``episode`` through ``path`` (module doc)."""
     if path not in PATHS:
         raise ValueError(f"unknown path {path!r}; paths: {', '.join(PATHS)}")
     recording = episode.rgbd_recording if path == "rgbd" else episode.recording
@@ -65,9 +65,9 @@ def event_chain_of(episode: Episode, path: str, *, noise: str = "clean", seed: i
     return perceive(recording)
 
 
-def event_labels(chain: dict[str, Any], episode: Episode) -> list[str]:
+def event_labels(chain: EventChain, episode: Episode) -> list[str]:
     """The expert's phase at each event's first frame."""
-    return [episode.phases[min(int(e["frame"]), len(episode.phases) - 1)] for e in chain["events"]]
+    return [episode.phases[min(e.frame or 0, len(episode.phases) - 1)] for e in chain.events]
 
 
 # ---- the video path -------------------------------------------------------------------------------

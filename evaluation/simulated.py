@@ -40,7 +40,7 @@ from evaluation.datasets import metaworld as mw
 from evaluation.episodes import event_chain_of, event_labels, fit_profile
 from evaluation.predicates import PATHS as PREDICATE_PATHS
 from evaluation.predicates import confusions, summarise
-from kb import KnowledgeBase, Options, Reasoner, parse_chain
+from kb import KnowledgeBase, Options, Reasoner
 from kb.explain.trace import changed_pairs, consistency
 from kb.vocabulary import value_from_asp
 from perception.noise import LEVELS
@@ -93,15 +93,15 @@ def decide(job: dict[str, Any]) -> dict[str, Any]:
     episode = mw.record_episode(job["task"], job["seed"])
     chain = event_chain_of(episode, job["path"], noise=job["noise"], seed=job["seed"], profile=job.get("profile"))
     labels = event_labels(chain, episode)
-    reasoner, parsed = _reasoner(), parse_chain(chain)
+    reasoner = _reasoner()
     options = Options(horizon=1, ablate=frozenset(job["ablate"]), explain=job["explain"])
-    decisions = [reasoner.decide_event(parsed, k, options) for k in range(len(parsed.events))]
-    out = {**{k: v for k, v in job.items() if k != "profile"}, "chain": chain, "labels": labels,
+    decisions = [reasoner.decide_event(chain, k, options) for k in range(len(chain.events))]
+    out = {**{k: v for k, v in job.items() if k != "profile"}, "chain": chain.document(), "labels": labels,
            "current": [d.current.primitive for d in decisions],
            "next": [d.next.primitive for d in decisions]}
     if job["explain"]:
-        out["stability"] = consistency(parsed, decisions)
-        out["grounded"] = _grounded(parsed, decisions, labels, reasoner.kb.library)
+        out["stability"] = consistency(chain, decisions)
+        out["grounded"] = _grounded(chain, decisions, labels, reasoner.kb.library)
     return out
 
 

@@ -123,6 +123,11 @@ class EventChain(_Strict):
     def object(self, object_id: str) -> ObjectSpec:
         return next(o for o in self.objects if o.id == object_id)
 
+    def document(self) -> dict[str, Any]:
+        """The esec/1 JSON document of this chain (what ``parse_chain`` reads back): fields in
+        the order above, unset optional fields (``source``, ``affordances``, ...) left out."""
+        return self.model_dump(mode="json", exclude_none=True)
+
 
 class _Problems(ValueError):
     """Carries located problems out of a model validator."""

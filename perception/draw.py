@@ -8,11 +8,10 @@ labelled with it. Both use OpenCV only.
 
 from __future__ import annotations
 
-from typing import Any
-
 import cv2
 import numpy as np
 
+from kb.schema import EventChain, Relation
 from perception.detections import Detections
 
 #: BGR colours per relation value (UNK / absent is grey)
@@ -35,7 +34,7 @@ def _track_colour(track: str) -> tuple[int, int, int]:
     return tuple(int(v) for v in cv2.cvtColor(hsv, cv2.COLOR_HSV2BGR)[0, 0])
 
 
-def annotate(frame: np.ndarray, dets: Detections, relations: list[dict[str, Any]], caption: str) -> np.ndarray:
+def annotate(frame: np.ndarray, dets: Detections, relations: list[Relation], caption: str) -> np.ndarray:
     """A copy of ``frame`` with boxes, track ids, keypoints, the given relations and a caption."""
     out = frame.copy()
     scale = max(1, frame.shape[1] // 640)
@@ -52,21 +51,20 @@ def annotate(frame: np.ndarray, dets: Detections, relations: list[dict[str, Any]
     cv2.putText(out, caption, (8, y), cv2.FONT_HERSHEY_SIMPLEX, 0.6 * scale, (20, 20, 20), 2 * scale)
     for rel in relations[:12]:
         y += 16 * scale
-        text = f"{rel['type']}({rel['subject']},{rel['object']})={rel['value']} {rel['confidence']:.2f}"
+        text = f"{rel.type}({rel.subject},{rel.object})={rel.value} {rel.confidence:.2f}"
         cv2.putText(out, text, (8, y), cv2.FONT_HERSHEY_SIMPLEX, 0.42 * scale, (40, 40, 40), scale)
     return out
 
 
-def matrix_image(chain: dict[str, Any], cell: int = 34) -> np.ndarray:
-    """The eSEC matrix of an esec/1 document as a BGR image: pairs x types as rows, events as columns."""
-    rows: dict[tuple[str, str, str], dict[int, dict[str, Any]]] = {}
-    for event in chain["events"]:
-        for rel in event["relations"]:
-            key = (rel["type"], rel["subject"], rel["object"])
-            rows.setdefault(key, {})[event["k"]] = rel
+def matrix_image(chain: EventChain, cell: int = 34) -> np.ndarray:
+    """The eSEC matrix of an event chain as a BGR image: pairs x types as rows, events as columns."""
+    rows: dict[tuple[str, str, str], dict[int, Relation]] = {}
+    for event in chain.events:
+        for rel in event.relations:
+            rows.setdefault((rel.type, rel.subject, rel.object), {})[event.k] = rel
     order = sorted(rows, key=lambda r: (r[1], r[2], ("contact", "ssr", "dsr").index(r[0])))
     label_w, head_h = 230, 26
-    k_count = len(chain["events"])
+    k_count = len(chain.events)
     img = np.full((head_h + cell * max(1, len(order)) + 4, label_w + cell * max(1, k_count) + 4, 3), 255, np.uint8)
     for k in range(k_count):
         cv2.putText(img, str(k), (label_w + k * cell + 6, 18), cv2.FONT_HERSHEY_SIMPLEX, 0.4, (0, 0, 0), 1)
@@ -77,10 +75,10 @@ def matrix_image(chain: dict[str, Any], cell: int = 34) -> np.ndarray:
         for k in range(k_count):
             rel = rows[key].get(k)
             x = label_w + k * cell
-            colour = COLOURS.get(rel["value"], GREY) if rel else GREY
+            colour = COLOURS.get(rel.value, GREY) if rel else GREY
             if rel:  # paler where less confident
-                colour = tuple(int(255 - (255 - c) * (0.35 + 0.65 * rel["confidence"])) for c in colour)
+                colour = tuple(int(255 - (255 - c) * (0.35 + 0.65 * rel.confidence)) for c in colour)
             cv2.rectangle(img, (x, y), (x + cell - 2, y + cell - 2), colour, -1)
-            text = SHORT.get(rel["value"], "?") if rel else "?"
+            text = SHORT.get(rel.value, "?") if rel else "?"
             cv2.putText(img, text, (x + 3, y + cell // 2 + 4), cv2.FONT_HERSHEY_SIMPLEX, 0.36, (0, 0, 0), 1)
     return img

@@ -25,6 +25,7 @@ from typing import Any
 
 import numpy as np
 
+from kb.schema import EventChain, parse_chain
 from kb.vocabulary import DEFAULT_DOMAIN, RELATION_VALUES
 from perception.config import DEFAULT_CONFIG, PerceptionConfig
 from perception.depth import BOX3D, DEPTH
@@ -85,8 +86,11 @@ def _merge(boundaries: np.ndarray, within: int) -> tuple[np.ndarray, np.ndarray]
 
 
 def event_chain(tracks: Tracks, relations: Relations, config: PerceptionConfig = DEFAULT_CONFIG,
-                domain: str = DEFAULT_DOMAIN) -> dict[str, Any]:
-    """The esec/1 document of a recording's tracks and their relations."""
+                domain: str = DEFAULT_DOMAIN) -> EventChain:
+    """The esec/1 event chain of a recording's tracks and their relations.
+
+    Validated once, here, as it is built (a detections document's bad domain or category is a
+    :class:`~kb.errors.ChainError` naming the field); ``.document()`` is its JSON document."""
     m = len(tracks.ids)
     iu, ju = np.triu_indices(m, k=1)
     fps = tracks.fps
@@ -130,4 +134,4 @@ def event_chain(tracks: Tracks, relations: Relations, config: PerceptionConfig =
     objects = [{"id": tid, "category": str(tracks.category[j]),
                 "score": round(float(np.median(tracks.score[seen[:, j], j])) if seen[:, j].any() else 0.0, 3)}
                for j, tid in enumerate(tracks.ids)]
-    return {"format": "esec/1", "domain": domain, "objects": objects, "events": events}
+    return parse_chain({"format": "esec/1", "domain": domain, "objects": objects, "events": events})

@@ -5,16 +5,17 @@
     recording = detect_rgbd(read_tum("rgbd/"), detector)        # a TUM RGB-D folder, with its depth
     chain = perceive(recording)
 
-`perceive` returns an esec/1 document (a dict) whose events keep their `frame` and `time`,
-ready for `kb.parse_chain` and the reasoner.
+`perceive` returns the typed esec/1 chain (`kb.schema.EventChain`, validated once as perception
+builds it) whose events keep their `frame` and `time`, ready for the reasoner; `chain.document()`
+is its JSON document, where one is written.
 """
 
 from __future__ import annotations
 
 from collections.abc import Callable
 from pathlib import Path
-from typing import Any
 
+from kb.schema import EventChain
 from kb.vocabulary import DEFAULT_DOMAIN
 from perception.config import DEFAULT_CONFIG, PerceptionConfig
 from perception.detections import Frame, Recording
@@ -29,7 +30,7 @@ from perception.video import Video
 Progress = Callable[[int, int | None], None]  # (frames done, frames in all or None)
 
 
-def perceive(recording: Recording, config: PerceptionConfig = DEFAULT_CONFIG) -> dict[str, Any]:
+def perceive(recording: Recording, config: PerceptionConfig = DEFAULT_CONFIG) -> EventChain:
     """The esec/1 event chain of a recording of detections."""
     if not recording.frames:
         from kb.errors import ChainError, Problem

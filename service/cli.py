@@ -101,7 +101,8 @@ def cmd_perceive(args: argparse.Namespace) -> int:
     source = _load(args)
     if not source.perceived:
         raise ChainError([Problem("INPUT", "already an esec/1 event chain: nothing to perceive")])
-    text = json.dumps(source.document, indent=1)
+    document = source.document
+    text = json.dumps(document, indent=1)
     if args.output in (None, "-"):
         print(text)
     else:
@@ -109,7 +110,7 @@ def cmd_perceive(args: argparse.Namespace) -> int:
         tmp = out.with_name(f".{out.name}.tmp")
         tmp.write_text(text + "\n")
         tmp.replace(out)
-        print(f"{source.name}: {len(source.document['objects'])} objects, {len(source.document['events'])} events "
+        print(f"{source.name}: {len(document['objects'])} objects, {len(document['events'])} events "
               f"-> {out}", file=sys.stderr)
     return 0
 

@@ -47,10 +47,14 @@ class Source:
     """An input read to the point of an event chain."""
 
     chain: EventChain
-    document: dict[str, Any]                # the esec/1 document (for `chain` in responses)
     name: str
     recording: Recording | None = None      # the detections, for video and detections inputs
     perceived: bool = False
+
+    @property
+    def document(self) -> dict[str, Any]:
+        """The chain's esec/1 document (`chain` in responses, `esec-lam perceive`'s output)."""
+        return self.chain.document()
 
 
 DEFAULT_OPTIONS = PerceptionOptions()
@@ -133,11 +137,10 @@ def read_document(document: Any, name: str, options: PerceptionOptions = DEFAULT
 def _perceived(recording: Recording, name: str, options: PerceptionOptions, domain: str | None) -> Source:
     if domain is not None:
         recording.domain = domain
-    document = perceive(recording, options.config)
-    return Source(parse_chain(document), document, name, recording, perceived=True)
+    return Source(perceive(recording, options.config), name, recording, perceived=True)
 
 
 def _from_document(document: Any, name: str, domain: str | None) -> Source:
     if domain is not None and isinstance(document, dict):
         document = {**document, "domain": domain}
-    return Source(parse_chain(document), document, name)
+    return Source(parse_chain(document), name)

@@ -12,7 +12,7 @@ from pathlib import Path
 
 import cv2
 
-from kb import KnowledgeBase, Options, Reasoner, parse_chain
+from kb import KnowledgeBase, Options, Reasoner
 from kb.decision import Instance
 from kb.errors import ChainError, Problem
 from perception.detections import Detections
@@ -37,11 +37,10 @@ def render_input(path: str | Path, output: Path, options: PerceptionOptions, dom
     recording = detect_file(video_path, options, domain, progress=progress)
     for frame, ids in zip(recording.frames, assign_ids(recording, options.config)):
         frame.detections.track = ids
-    document = perceive(recording, options.config)
-    chain = parse_chain(document)
+    chain = perceive(recording, options.config)
     decision = Reasoner(KnowledgeBase.load(chain.domain, kb_root)).decide(chain, Options(horizon=1))
     per_event = decision.per_event
-    starts = [e["frame"] for e in document["events"]]
+    starts = [e.frame for e in chain.events]
     by_index = {f.index: f.detections for f in recording.frames}
 
     def frames():
@@ -51,14 +50,14 @@ def render_input(path: str | Path, output: Path, options: PerceptionOptions, dom
                 while k + 1 < len(starts) and starts[k + 1] <= index:
                     k += 1
                 caption = f"k={k}  now: {_name(per_event[k].current)}  next: {_name(per_event[k].next)}"
-                yield annotate(image, by_index.get(index, Detections.empty()), document["events"][k]["relations"],
+                yield annotate(image, by_index.get(index, Detections.empty()), chain.events[k].relations,
                                caption)
 
     fps = recording.fps or 30.0
     written = [write_video(output, frames(), fps)]
     if matrix is not None:
         tmp = matrix.with_name(f".{matrix.stem}.tmp.png")
-        if not cv2.imwrite(str(tmp), matrix_image(document)):
+        if not cv2.imwrite(str(tmp), matrix_image(chain)):
             raise ChainError([Problem("--matrix", f"cannot write {matrix}")])
         tmp.replace(matrix)
         written.append(matrix)

@@ -22,6 +22,7 @@ from typing import Any
 
 from kb.errors import ChainError, Problem
 from kb.priors import IDLE, KIT_BIMANUAL_ACTIONS
+from kb.schema import EventChain
 
 ACTIONS = ("idle", "approach", "retreat", "lift", "place", "hold", "pour", "cut", "hammer", "saw", "stir", "screw",
            "drink", "wipe")
@@ -70,14 +71,15 @@ def read_ground_truth(source: str | Path | dict[str, Any]) -> dict[str, list[Seg
     return {hand: _segments(hand, data[hand]) for hand in HANDS if hand in data}
 
 
-def labelled(chain: dict[str, Any], segments: list[Segment], hand: str) -> dict[str, Any]:
-    """``chain`` with each event's ``label`` from ``hand``'s segments (module doc)."""
-    ids = {o["id"] for o in chain["objects"]}
+def labelled(chain: EventChain, segments: list[Segment], hand: str) -> dict[str, Any]:
+    """``chain``'s esec/1 document with each event's ``label`` from ``hand``'s segments (module doc)."""
+    document = chain.document()
+    ids = {o["id"] for o in document["objects"]}
     key = hand.replace("_", "")              # KIT names its hands RightHand / LeftHand (_1, ...)
     hand_id = next((i for i in sorted(ids) if "".join(c for c in i.lower() if c.isalpha()).startswith(key)), None)
     events = []
     seen: dict[int, int] = {}
-    for event in chain["events"]:
+    for event in document["events"]:
         frame = event.get("frame", 0)
         s = next((k for k, seg in enumerate(segments) if seg.start <= frame < seg.end), None)
         event = {key: value for key, value in event.items() if key != "label"}
@@ -90,4 +92,4 @@ def labelled(chain: dict[str, Any], segments: list[Segment], hand: str) -> dict[
                 args = [a for a in (hand_id, seg.object) if a in ids]
                 event["label"] = {"primitive": primitives[min(nth, len(primitives) - 1)], "args": args}
         events.append(event)
-    return {**chain, "events": events}
+    return {**document, "events": events}

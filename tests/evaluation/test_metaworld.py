@@ -15,7 +15,6 @@ from evaluation.datasets import metaworld as mw
 from evaluation.episodes import detect_frames, event_chain_of, event_labels, fit_profile
 from evaluation.predicates import confusions, summarise
 from evaluation.truth import ground_truth
-from kb import parse_chain
 from kb.errors import PerceptionError
 from perception.relations import CONTACT, DSR, SSR
 from perception.tracking import build_tracks
@@ -156,9 +155,9 @@ def test_ground_truth_relations_follow_the_simulator(pick_place):
 def test_every_path_gives_a_labelled_event_chain(pick_place):
     for path, noise in (("truth", "clean"), ("masks", "clean"), ("masks", "high")):
         chain = event_chain_of(pick_place, path, noise=noise, seed=1)
-        assert parse_chain(chain).domain == "tabletop"
+        assert chain.domain == "tabletop"
         labels = event_labels(chain, pick_place)
-        assert len(labels) == len(chain["events"]) >= 3 and set(labels) <= set(pick_place.phases)
+        assert len(labels) == len(chain.events) >= 3 and set(labels) <= set(pick_place.phases)
     with pytest.raises(ValueError, match="colour profile"):
         event_chain_of(pick_place, "video")
     with pytest.raises(ValueError, match="unknown path"):
@@ -201,4 +200,4 @@ def test_the_rgbd_path_reads_relations_from_depth(pick_place):
     assert all(c.sum() == frames * m * (m - 1) for c in counts.values())
     assert summarise(counts)["contact"]["coverage"] == 1.0   # a hand and a table: 2D says UNK, depth does not
     chain = event_chain_of(pick_place, "rgbd")
-    assert any(r.get("source") == "depth" for e in chain["events"] for r in e["relations"])
+    assert any(r.source == "depth" for e in chain.events for r in e.relations)

@@ -8,7 +8,6 @@ import cv2
 import numpy as np
 import pytest
 
-from kb import parse_chain
 from kb.errors import ChainError
 from kb.vocabulary import RELATION_VALUES
 from perception.camera import Camera, gravity_basis
@@ -116,10 +115,9 @@ def test_detections_with_depth_files_give_a_chain_that_says_so(tmp_path, scene):
     recording = read_detections(tmp_path / "doc.json")
     assert recording.camera == scene.camera and recording.frames[3].depth.dtype == np.float32
     chain = perceive(recording)
-    parse_chain(chain)  # still esec/1
-    sources = {r.get("source") for e in chain["events"] for r in e["relations"]}
+    sources = {r.source for e in chain.events for r in e.relations}
     assert sources == {"depth"}
-    rel = {(r["type"], r["subject"], r["object"]): r["value"] for r in chain["events"][0]["relations"]}
+    rel = {(r.type, r.subject, r.object): r.value for r in chain.events[0].relations}
     assert rel[("ssr", "cup", "table")] == "on" and rel[("contact", "cup", "table")] == "T"
 
 
@@ -191,7 +189,7 @@ def test_box3d_relations_from_geometry_and_motion():
     assert _value(rel, "contact", 8, ids, "right_hand", "bowl") == "T"            # reaches the rim at t = 8
     assert np.all(rel.ssr_from[:, 0, 1] == BOX3D)
     chain = perceive(recording)
-    assert {r.get("source") for e in chain["events"] for r in e["relations"]} == {"box3d"}
+    assert {r.source for e in chain.events for r in e.relations} == {"box3d"}
 
 
 @pytest.mark.parametrize(("path", "value", "loc", "fragment"), [

@@ -97,8 +97,8 @@ def test_mediapipe_finds_the_hand_where_the_scene_has_it(recording: Recording):
 
 def test_pipeline_reads_a_pick_and_place(recording: Recording, reasoner):
     chain = perceive(recording)
-    assert sorted((o["id"], o["category"]) for o in chain["objects"]) == [
+    assert sorted((o.id, o.category) for o in chain.objects) == [
         ("cup_1", "cup"), ("hand_1", "hand"), ("table_1", "table")]
-    segments = reasoner.decide(kb.parse_chain(chain), kb.Options(horizon=1)).segments
+    segments = reasoner.decide(chain, kb.Options(horizon=1)).segments
     assert [s.primitive for s in segments if s.primitive != "idle"] == [
         "approach", "grasp", "lift", "move", "place", "release", "retreat"]

@@ -46,10 +46,10 @@ def test_a_kit_take_replays_as_3d_boxes(tmp_path):
     first = recording.frames[0].detections
     assert list(first.category) == ["bowl", "table", "hand"] and first.box3d[0, 3] == pytest.approx(0.1)
     chain = perceive(recording)
-    values = {(r["type"], r["subject"], r["object"]): r["value"] for r in chain["events"][0]["relations"]}
+    values = {(r.type, r.subject, r.object): r.value for r in chain.events[0].relations}
     assert values[("ssr", "bowl_1", "table_1")] == "on" and values[("contact", "bowl_1", "table_1")] == "T"
     assert values[("ssr", "bowl_1", "RightHand_1")] == "below"   # written once per pair, in track order
-    late = {(r["type"], r["subject"], r["object"]): r["value"] for r in chain["events"][-1]["relations"]}
+    late = {(r.type, r.subject, r.object): r.value for r in chain.events[-1].relations}
     assert late[("contact", "bowl_1", "table_1")] == "N"  # lifted off
 
 

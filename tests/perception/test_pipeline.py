@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from kb import KnowledgeBase, MediaError, Options, Reasoner, parse_chain
+from kb import KnowledgeBase, MediaError, Options, Reasoner
 from perception.detections import Detections, Frame, Recording
 from perception.events import debounce
 from perception.noise import LEVELS, degrade
@@ -22,8 +22,8 @@ def reasoner():
     return Reasoner(KnowledgeBase.load("kitchen"))
 
 
-def primitives(reasoner, document) -> list[str]:
-    segments = reasoner.decide(parse_chain(document), Options(horizon=1)).segments
+def primitives(reasoner, chain) -> list[str]:
+    segments = reasoner.decide(chain, Options(horizon=1)).segments
     return [s.primitive for s in segments if s.primitive != "idle"]
 
 
@@ -86,8 +86,8 @@ def test_jittered_tracks_do_not_make_an_event_per_frame(reasoner, level):
     clean = perceive(Scene().recording())
     noisy = perceive(degrade(Scene().recording(), level, seed=1))
     frames = Scene().frame_count
-    assert len(noisy["events"]) < frames / 4, len(noisy["events"])
-    assert len(clean["events"]) <= 15
+    assert len(noisy.events) < frames / 4, len(noisy.events)
+    assert len(clean.events) <= 15
 
 
 # ---- noise ---------------------------------------------------------------------------------------
@@ -177,5 +177,5 @@ def test_video_through_the_colour_segmenter(reasoner, tmp_path):
     recording = detect_video(path, ObjectSegmenter(profile))
     assert len(recording) == scene.frame_count
     chain = perceive(recording)
-    assert {o["id"] for o in chain["objects"]} == {"hand_1", "cup_1", "table_1"}
+    assert {o.id for o in chain.objects} == {"hand_1", "cup_1", "table_1"}
     assert primitives(reasoner, chain) == EXPECTED

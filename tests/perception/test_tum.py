@@ -78,10 +78,10 @@ def test_perception_on_a_tum_folder_uses_depth(tum):
     recording = detect_rgbd(read_tum(tum), _segmenter(), domain="kitchen")
     assert recording.camera is not None and all(f.depth is not None for f in recording.frames)
     chain = perceive(recording)
-    measured = [r for e in chain["events"] for r in e["relations"] if r.get("source") == "depth"]
+    measured = [r for e in chain.events for r in e.relations if r.source == "depth"]
     assert measured, chain
-    last = {(r["type"], r["subject"], r["object"]): r["value"] for r in chain["events"][-1]["relations"]}
-    hand, cup = (o["id"] for o in sorted(chain["objects"], key=lambda o: o["category"] != "hand")[:2])
+    last = {(r.type, r.subject, r.object): r.value for r in chain.events[-1].relations}
+    hand, cup = (o.id for o in sorted(chain.objects, key=lambda o: o.category != "hand")[:2])
     assert last.get(("contact", *sorted((hand, cup)))) == "T", last
 
 
