@@ -1,34 +1,54 @@
-"""Per-event decision latency of the clingo reasoner, next to the numpy reference.
+"""Per-event decision latency of the clingo reasoner on scenes that look like perception's output.
 
-    python benchmarks/kb_latency.py [--reps 5] [--sizes 3 5 10 20 40] [--horizons 0 1 3 5]
-                                    [--explain-sizes 3 10 40]
+    python benchmarks/kb_latency.py [--families friendly resting busy hands clip metaworld]
+                                    [--sizes 10 20 40 80] [--horizons 3] [--reps 3] [--big-reps 1]
+                                    [--explain-sizes 10 40] [--history 1000]
 
-Scene: kb.testing.scenes.pick_and_place(N): a hand picks a cup off a table among N-3 resting
-distractors, every pair carrying all three relations (the dense case); 7 events.
-Each event is timed end to end (facts, fresh Control, grounding, solving, decoding).
-The numpy reference is timed for its decision (states, sigma, argmax, greedy rollout)
-on bindings it prepared beforehand. Then the same events early and late in a 700-event
-chain, to show that history does not cost. Last, the cost of the explanation (proof
-trees, trace, text) at H=3: decisions with and without it, alternated in one loop, the
-added latency as a share of the decision, and the proof size in nodes (current + next).
-Prints figures; nothing is asserted.
+Families (kb.testing.scenes; every pair of objects carries all three relations, the dense case):
+  friendly   a hand picks a cup off a table among resting distractors, touching nothing else
+  resting    the same, the hand resting on the table throughout
+  busy       resting, and about one pair of distractors in ten changes at every event
+  hands      three hands on the table, each picking and placing its own cup, a phase apart
+  clip       the chain perception makes of the bundled clip (perception/examples), padded to N
+             with distractors resting on its support, a tenth of their pairs changing (scenes.padded)
+  metaworld  the simulator relations (truth path) of a cached Meta-World pick-place episode
+             (~/.cache/esec-lam/metaworld; skipped with a note where absent), padded the same way
+
+Per family and N: the decision end to end (facts, Control, grounding, solving, decoding) as CPU
+time of this process (the machine is shared: CPU time is what the decision costs, wall time what
+the load adds; both are printed), next to the numpy reference (kb.testing.reference: its
+decision on bindings prepared beforehand; skipped above N=40, where its brute force of every
+binding takes seconds) and to clingo on the facts alone (what `esec-lam kb facts` writes, read,
+ground and solved with no rules: the floor of any ASP design), and the rule instances the
+relevance filter lets through (instance/2). Then events early and late in a long chain, and the
+explanation's cost per family. Prints figures; nothing is asserted.
 """
 
 from __future__ import annotations
 
 import argparse
+import json
 import statistics
 import sys
 import time
+from collections.abc import Callable, Iterator
 from pathlib import Path
+from typing import Any
+
+import clingo
 
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 
 from kb import KnowledgeBase, Options, Reasoner, parse_chain
 from kb.explain.supports import tree_size
-from kb.schema import SymbolTable
+from kb.facts import decision_facts
+from kb.reasoner import solve_event
+from kb.schema import EventChain, SymbolTable, category_constant
 from kb.testing.reference import ReferenceDecision, greedy
-from kb.testing.scenes import pick_and_place
+from kb.testing.scenes import FAMILIES, padded, scene
+
+PERCEIVED = ("clip", "metaworld")
+NUMPY_LIMIT = 40
 
 
 def percentile(values: list[float], q: float) -> float:
@@ -36,83 +56,153 @@ def percentile(values: list[float], q: float) -> float:
     return ordered[min(len(ordered) - 1, round(q * (len(ordered) - 1)))]
 
 
-def main() -> None:
-    p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    p.add_argument("--reps", type=int, default=5, help="passes over the 7 events")
-    p.add_argument("--sizes", type=int, nargs="+", default=[3, 5, 10, 20, 40])
-    p.add_argument("--horizons", type=int, nargs="+", default=[0, 1, 3, 5])
-    p.add_argument("--explain-sizes", type=int, nargs="+", default=[3, 10, 40])
-    args = p.parse_args()
+def timed(fn: Callable[..., Any], *args: Any) -> tuple[float, float, Any]:
+    """CPU and wall milliseconds of fn(*args), and its result."""
+    c, w = time.process_time(), time.perf_counter()
+    out = fn(*args)
+    return (time.process_time() - c) * 1000, (time.perf_counter() - w) * 1000, out
 
-    kb = KnowledgeBase.load("kitchen")
-    reasoner = Reasoner(kb)
-    print(f"{'N':>3} {'H':>2} {'clingo p50':>11} {'p99':>8} {'numpy p50':>10} {'ratio':>6}")
-    for n in args.sizes:
-        chain = parse_chain(pick_and_place(n))
-        events = range(len(chain.events))
+
+def facts_alone(facts: str) -> None:
+    """clingo on the facts of one decision with no rules: read, ground, solve."""
+    ctl = clingo.Control(["--warn=none"])
+    ctl.add("base", [], facts)
+    ctl.ground([("base", [])])
+    ctl.solve()
+
+
+def perceived_chains(names: list[str], clip: str | None) -> dict[str, dict[str, Any]]:
+    """The perceived chains the families ``names`` pad (a note for each that cannot be had)."""
+    out: dict[str, dict[str, Any]] = {}
+    if "clip" in names:
+        if clip:
+            out["clip"] = json.loads(Path(clip).read_text())
+        else:
+            from service.pipeline import read_input  # perceives the bundled clip (MediaPipe hands)
+            out["clip"] = read_input(None).document
+    if "metaworld" in names:
+        try:
+            from evaluation.datasets.metaworld import CACHE, record_episode
+            from evaluation.episodes import event_chain_of
+            if not any(CACHE.glob("pick-place_s0_*.json")):
+                raise FileNotFoundError(f"no cached pick-place episode under {CACHE}")
+            out["metaworld"] = event_chain_of(record_episode("pick-place", 0), "truth")
+        except (ImportError, FileNotFoundError) as exc:
+            print(f"metaworld: skipped ({exc})")
+    return out
+
+
+def chains(families: list[str], sizes: list[int], perceived: dict[str, dict[str, Any]],
+           events: int) -> Iterator[tuple[str, int, EventChain]]:
+    for family in families:
+        for n in sizes:
+            if family in PERCEIVED:
+                if family not in perceived:
+                    continue
+                document = padded(perceived[family], n)
+                document = {**document, "events": document["events"][:events]}
+            else:
+                document = scene(family, n, events)
+            yield family, n, parse_chain(document)
+
+
+def instances(kb: KnowledgeBase, chain: EventChain, table: SymbolTable) -> int:
+    """The instances the relevance filter lets through, median over the events."""
+    categories = {category_constant(o.category) for o in chain.objects}
+    counts = [len(solve_event(kb, decision_facts(chain, k, table), Options(horizon=1), k, categories,
+                              show="#show instance/2.").of("instance")) for k in range(len(chain.events))]
+    return round(statistics.median(counts))
+
+
+def latency(reasoner: Reasoner, args: argparse.Namespace, perceived: dict[str, dict[str, Any]]) -> None:
+    kb = reasoner.kb
+    print(f"{'family':>9} {'N':>3} {'H':>2} {'inst':>5} {'cpu p50':>9} {'p99':>8} {'wall p50':>9} "
+          f"{'facts':>7} {'x':>5} {'numpy':>7} {'x':>5}")
+    for family, n, chain in chains(args.families, args.sizes, perceived, args.events):
         table = SymbolTable.of(chain)
-        roles = reasoner.decide_event(chain, 0, Options(horizon=1))["roles"]
-        reference = ReferenceDecision(kb.library, chain, {table.to_asp[o]: set(r) for o, r in roles.items()})
+        events = range(len(chain.events))
+        count = instances(kb, chain, table)
+        reference = None
+        if n <= NUMPY_LIMIT:
+            roles = reasoner.decide_event(chain, 0, Options(horizon=1))["roles"]
+            reference = ReferenceDecision(kb.library, chain, {table.to_asp[o]: set(r) for o, r in roles.items()})
+        reps = args.reps if n <= NUMPY_LIMIT else args.big_reps
         for h in args.horizons:
             options = Options(horizon=h)
-            for k in events:  # warm-up
-                reasoner.decide_event(chain, k, options, table)
-            solver, numpy = [], []
-            for _ in range(args.reps):
+            reasoner.decide_event(chain, 0, options, table)  # warm-up
+            cpu, wall, floor, numpy = [], [], [], []
+            for _ in range(reps):
                 for k in events:
-                    t = time.perf_counter()
-                    reasoner.decide_event(chain, k, options, table)
-                    solver.append((time.perf_counter() - t) * 1000)
-                    t = time.perf_counter()
-                    greedy(reference, k, max(1, h))
-                    numpy.append((time.perf_counter() - t) * 1000)
-            s50, n50 = statistics.median(solver), statistics.median(numpy)
-            print(f"{n:>3} {h:>2} {s50:>9.2f}ms {percentile(solver, 0.99):>6.2f}ms {n50:>8.2f}ms {s50 / n50:>6.1f}")
+                    c, w, _ = timed(reasoner.decide_event, chain, k, options, table)
+                    cpu.append(c)
+                    wall.append(w)
+                    facts = decision_facts(chain, k, table)
+                    floor.append(timed(facts_alone, facts)[0])
+                    if reference is not None:
+                        numpy.append(timed(greedy, reference, k, max(1, h))[0])
+            c50, f50 = statistics.median(cpu), statistics.median(floor)
+            ref = (f"{statistics.median(numpy):>5.2f}ms {c50 / statistics.median(numpy):>5.1f}" if numpy
+                   else f"{'-':>7} {'-':>5}")
+            print(f"{family:>9} {n:>3} {h:>2} {count:>5} {c50:>7.2f}ms {percentile(cpu, 0.99):>6.1f}ms "
+                  f"{statistics.median(wall):>7.2f}ms {f50:>5.2f}ms {c50 / f50:>5.1f} {ref}")
             sys.stdout.flush()
 
-    # the cost of an event does not depend on how many came before it
-    long = parse_chain(pick_and_place(10, events=700))
+
+def history(reasoner: Reasoner, length: int, reps: int) -> None:
+    """The cost of an event does not depend on how many came before it."""
+    long = parse_chain(scene("busy", 10, events=length))
     table = SymbolTable.of(long)
-    for first in (0, 693):
-        times = []
-        for _ in range(args.reps):
-            for k in range(first, first + 7):
-                t = time.perf_counter()
-                reasoner.decide_event(long, k, Options(horizon=3), table)
-                times.append((time.perf_counter() - t) * 1000)
-        print(f"history: events {first}..{first + 6} of a 700-event chain (N=10, H=3): "
-              f"p50 {statistics.median(times):.2f}ms")
-
-    explain_table(reasoner, args.explain_sizes, args.reps)
+    for first in (0, length - 10):
+        cpu = [timed(reasoner.decide_event, long, k, Options(horizon=3), table)[0]
+               for _ in range(reps) for k in range(first, first + 10)]
+        print(f"history: events {first}..{first + 9} of a {length}-event busy chain (N=10, H=3): "
+              f"cpu p50 {statistics.median(cpu):.2f}ms")
 
 
-def explain_table(reasoner: Reasoner, sizes: list[int], reps: int) -> None:
+def explain_table(reasoner: Reasoner, args: argparse.Namespace, perceived: dict[str, dict[str, Any]]) -> None:
     kb = reasoner.kb
     t = time.perf_counter()
     kb.proofs  # noqa: B018 -- prepared once per knowledge base, on the first explained decision
     print(f"\nexplanation (H=3); prepared once per KB in {(time.perf_counter() - t) * 1000:.0f}ms")
-    print(f"{'N':>3} {'decision p50':>13} {'explained p50':>14} {'added':>7} {'nodes p50':>10} {'max':>5}")
+    print(f"{'family':>9} {'N':>3} {'decision':>9} {'explained':>10} {'added':>6} {'nodes p50':>10} {'max':>5}")
     plain, explained = Options(horizon=3), Options(horizon=3, explain=True)
-    for n in sizes:
-        chain = parse_chain(pick_and_place(n))
+    for family, n, chain in chains(args.families, args.explain_sizes, perceived, args.events):
         table = SymbolTable.of(chain)
-        events = range(len(chain.events))
-        for k in events:  # warm-up
-            reasoner.decide_event(chain, k, explained, table)
+        reasoner.decide_event(chain, 0, explained, table)  # warm-up
         without, with_, nodes = [], [], []
-        for _ in range(reps):
-            for k in events:
-                t = time.perf_counter()
-                reasoner.decide_event(chain, k, plain, table)
-                without.append((time.perf_counter() - t) * 1000)
-                t = time.perf_counter()
-                ex = reasoner.decide_event(chain, k, explained, table)["explanation"]
-                with_.append((time.perf_counter() - t) * 1000)
+        for _ in range(args.reps if n <= NUMPY_LIMIT else args.big_reps):
+            for k in range(len(chain.events)):
+                without.append(timed(reasoner.decide_event, chain, k, plain, table)[0])
+                c, _, decision = timed(reasoner.decide_event, chain, k, explained, table)
+                with_.append(c)
+                ex = decision["explanation"]
                 nodes.append(sum(tree_size(ex[key]) for key in ("proof", "proof_next") if ex[key]))
         a, b = statistics.median(without), statistics.median(with_)
-        print(f"{n:>3} {a:>11.2f}ms {b:>12.2f}ms {(b - a) / a:>6.0%} {statistics.median(nodes):>10.0f} "
+        print(f"{family:>9} {n:>3} {a:>7.2f}ms {b:>8.2f}ms {(b - a) / a:>6.0%} {statistics.median(nodes):>10.0f} "
               f"{max(nodes):>5}")
         sys.stdout.flush()
+
+
+def main() -> None:
+    p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("--families", nargs="+", default=[*FAMILIES, *PERCEIVED], choices=[*FAMILIES, *PERCEIVED])
+    p.add_argument("--sizes", type=int, nargs="+", default=[10, 20, 40, 80])
+    p.add_argument("--horizons", type=int, nargs="+", default=[3])
+    p.add_argument("--reps", type=int, default=3, help="passes over the events, N <= 40")
+    p.add_argument("--big-reps", type=int, default=1, help="passes over the events, N > 40")
+    p.add_argument("--events", type=int, default=7, help="events per chain")
+    p.add_argument("--explain-sizes", type=int, nargs="*", default=[10, 40])
+    p.add_argument("--history", type=int, default=1000, help="length of the long chain (0: skip)")
+    p.add_argument("--clip", help="an esec/1 chain of the bundled clip, perceived before (default: perceive it)")
+    args = p.parse_args()
+
+    reasoner = Reasoner(KnowledgeBase.load("kitchen"))
+    perceived = perceived_chains(args.families, args.clip)
+    latency(reasoner, args, perceived)
+    if args.history:
+        history(reasoner, args.history, args.reps)
+    if args.explain_sizes:
+        explain_table(reasoner, args, perceived)
 
 
 if __name__ == "__main__":

@@ -52,6 +52,7 @@ class Library:
     priors: dict[tuple[str, str], int]
     category_affordances: dict[str, dict[str, int]]
     category_roles: dict[str, frozenset[str]]
+    fixtures: frozenset[str] = frozenset()  # categories of surfaces that are context, never patients
     constants: dict[str, int | str] = field(default_factory=dict)
     templates: dict[str, str] = field(default_factory=dict)  # primitive (or `default`) -> text
 
@@ -93,6 +94,7 @@ def read_library(paths: list[Path]) -> Library:
         priors={(a, b): w for a, b, w in atoms("prior", 3)},
         category_affordances=dict(affordances),
         category_roles={c: frozenset(r) for c, r in roles.items()},
+        fixtures=frozenset(c for (c,) in atoms("fixture_category", 1)),
         constants={name: value for name, value in atoms("const_value", 2)},
         templates={p: text for p, text in atoms("template", 2)},
     )

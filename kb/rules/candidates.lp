@@ -27,7 +27,8 @@ slot(P, 3, R) :- signature(P, _, _, R).
 % ---- engagement: what the look-ahead follows ------------------------------------------
 % An object is engaged when a manipulator touches it or moves relative to it in a
 % telling way, or when it touches or contains such an object (its support, its
-% recipient). Effects are propagated only among engaged objects, so a scene's
+% recipient). A fixture (roles.lp) the manipulator touches is no focus: a hand resting
+% on the table does not engage everything on the table. Effects are propagated only among engaged objects, so a scene's
 % resting distractors add candidates for what is observed of them, nothing more.
 engaging(contact, t).
 engaging(dsr, V) :- V = (getting_close; moving_apart; halting_together;
@@ -35,7 +36,8 @@ engaging(dsr, V) :- V = (getting_close; moving_apart; halting_together;
 related(contact, t).
 related(ssr, V) :- V = (on; inside; above; below; around).
 engaged(M) :- role(M, manipulator).
-focus(O) :- role(M, manipulator), holds(_, Ty, M, O, V, _), engaging(Ty, V), not role(O, manipulator).
+focus(O) :- role(M, manipulator), holds(_, Ty, M, O, V, _), engaging(Ty, V), not role(O, manipulator),
+            not fixture(O).
 engaged(O) :- focus(O).
 engaged(X) :- focus(O), holds(_, Ty, O, X, V, _), related(Ty, V).
 
@@ -54,19 +56,34 @@ link(P, J, I, B, A) :- link(P, I, J, A, B).
 % ---- bindings -------------------------------------------------------------------------------
 % A three-argument primitive is bound through two linked pairs, or through one pair whose
 % conditions alone could reach tau_feas (then the third slot is any object that fits it):
-% bindings left out can never be feasible, so the filter loses nothing.
+% bindings left out can never be feasible, so the filter loses nothing. "Could" counts the
+% conditions that can hold on the pair: those observed on it (in either state), or, where the
+% look-ahead can set one of them on it, all of them. (A pair of a dense scene always shows some
+% condition, contact n between things apart, so counting only that a pair is linked bound
+% every patient to every support.)
 share(P, Ph, I, J, M * 1000 / N) :- cond(P, Ph, _, I, J, _), I < J,
     M = #count{ Ty, V : cond(P, Ph, Ty, I, J, V) }, N = #count{ Ty, X, Y, V : cond(P, Ph, Ty, X, Y, V) }.
 alone(P, I, J) :- share(P, pre, I, J, S), S >= tau_feas.
 alone(P, I, J) :- cond(P, _, _, I, J, _), I < J, signature(P, _, _, _),
     #sum{ S, Ph : share(P, Ph, I, J, S) } >= 2 * tau_feas.
+% observed(P, Ph, I, J, A, B, S): the share of P's conditions of phase Ph that (A, B) shows on (I, J)
+seen(P, I, J, A, B) :- alone(P, I, J), cond(P, _, Ty, I, J, V), slot(P, I, R), fills(A, R), slot(P, J, Q),
+                       fills(B, Q), holds(_, Ty, A, B, V, _).
+observed(P, Ph, I, J, A, B, M * 1000 / N) :- seen(P, I, J, A, B), cond(P, Ph, _, I, J, _),
+    M = #count{ Ty, V : cond(P, Ph, Ty, I, J, V), holds(_, Ty, A, B, V, _) },
+    N = #count{ Ty, X, Y, V : cond(P, Ph, Ty, X, Y, V) }.
+strong(P, I, J, A, B) :- alone(P, I, J), observed(P, pre, I, J, A, B, S), S >= tau_feas.
+strong(P, I, J, A, B) :- alone(P, I, J), seen(P, I, J, A, B), signature(P, _, _, _),
+    #sum{ S, Ph : observed(P, Ph, I, J, A, B, S) } >= 2 * tau_feas.
+strong(P, I, J, A, B) :- alone(P, I, J), pre(P, Ty, I, J, V), slot(P, I, R), fills(A, R), slot(P, J, Q),
+                         fills(B, Q), reachable(Ty, A, B, V).
 instance(P, (A, B)) :- signature(P, _, _), link(P, 1, 2, A, B), A != B.
 instance(P, (A, B, C)) :- signature(P, _, _, _), link(P, 1, 2, A, B), link(P, 2, 3, B, C), A != C.
 instance(P, (A, B, C)) :- signature(P, _, _, _), link(P, 1, 2, A, B), link(P, 1, 3, A, C), B != C.
 instance(P, (A, B, C)) :- signature(P, _, _, _), link(P, 1, 3, A, C), link(P, 2, 3, B, C), A != B.
-instance(P, (A, B, C)) :- alone(P, 2, 3), link(P, 2, 3, B, C), slot(P, 1, R), fills(A, R), A != B, A != C.
-instance(P, (A, B, C)) :- alone(P, 1, 3), link(P, 1, 3, A, C), slot(P, 2, R), fills(B, R), B != A, B != C.
-instance(P, (A, B, C)) :- alone(P, 1, 2), link(P, 1, 2, A, B), slot(P, 3, R), fills(C, R), C != A, C != B.
+instance(P, (A, B, C)) :- strong(P, 2, 3, B, C), slot(P, 1, R), fills(A, R), A != B, A != C.
+instance(P, (A, B, C)) :- strong(P, 1, 3, A, C), slot(P, 2, R), fills(B, R), B != A, B != C.
+instance(P, (A, B, C)) :- strong(P, 1, 2, A, B), slot(P, 3, R), fills(C, R), C != A, C != B.
 
 % pos(Args, I, O): the object in slot I
 pos((A, B), 1, A) :- instance(_, (A, B)).

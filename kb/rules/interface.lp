@@ -31,6 +31,8 @@
 %   prior(P0, P, W)                                   psi: P(P follows P0), permille (generated)
 %   affords_category(C, F, W)                         affordance prior of a category, permille
 %   role_category(C, R)                               role prior of a category
+%   fixture_category(C)                               a surface that stays put (table, shelf):
+%                                                     context, never a patient (roles.lp)
 #defined signature/3.
 #defined signature/4.
 #defined pre/5.
@@ -39,6 +41,7 @@
 #defined prior/3.
 #defined affords_category/3.
 #defined role_category/2.
+#defined fixture_category/1.
 
 % ---- constants (change here or with -c NAME=VALUE) ---------------------------
 % rollout     greedy: each step is decided in the state the steps before it predict;

@@ -15,6 +15,15 @@ role_category(C, tool)        :- C = (knife; spoon; fork; spatula; ladle; whisk;
                                       hammer; scissors; peeler; tongs; saw).
 role(O, R) :- category(O, C), role_category(C, R).
 
+% ---- fixtures: the surfaces that stay put --------------------------------------------
+% A table, a counter, a shelf is the context of a manipulation (what things rest on, what a
+% hand leans on), not what a primitive acts on: a fixture fills no patient slot and becomes
+% no tool by behaviour (below), and a manipulator touching it does not make it a focus of the
+% look-ahead (candidates.lp). So a hand resting on the table engages what it acts on, not
+% everything the table bears. It still fills the support (and recipient) slots its roles name.
+fixture_category(C) :- C = (table; counter; worktop; top; shelf; floor; wall; hob).
+fixture(O) :- category(O, C), fixture_category(C).
+
 % ---- behaviour ------------------------------------------------------------------------
 % support: something rests on it (on, in contact).
 bears(S) :- holds(T, ssr, X, S, on, _), holds(T, contact, X, S, t, _).
@@ -30,7 +39,7 @@ role(C, recipient) :- held(O), holds(_, ssr, O, C, above, _), not supportive(C),
 % tool: held by a manipulator while touching a third object it does not rest on.
 role(X, tool) :- role(M, manipulator), holds(T, contact, M, X, t, _),
                  holds(T, contact, X, Y, t, _), Y != M, not role(Y, manipulator),
-                 not holds(T, ssr, X, Y, on, _).
+                 not holds(T, ssr, X, Y, on, _), not fixture(X).
 % manipulator: in a scene without a manipulator by category, an object of a category
 % without any prior that moves towards or away from something and touches nothing in
 % either state (a free mover, as hands and grippers are before they grasp; a resting or
@@ -48,7 +57,7 @@ role(O, manipulator) :- free_mover(O), not known(O), not handed.
 % that is not a manipulator; `target` a patient that is no surface by category (a hand
 % approaches or leaves what it may manipulate, not the table under it).
 fills(O, R) :- role(O, R).
-fills(O, patient) :- object(O), not role(O, manipulator).
+fills(O, patient) :- object(O), not role(O, manipulator), not fixture(O).
 fills(O, target) :- fills(O, patient), not surface(O).
 surface(O) :- category(O, C), role_category(C, support).
 % ablation (roles=off, interface.lp): roles no longer decide who fills a slot

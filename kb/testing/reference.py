@@ -81,7 +81,7 @@ class ReferenceDecision:
         category = {self.table.to_asp[o.id]: category_constant(o.category) for o in chain.objects}
 
         def fits(o: str, slot: str) -> bool:  # the slot kinds of kb/rules/roles.lp
-            patient = "manipulator" not in roles.get(o, set())
+            patient = "manipulator" not in roles.get(o, set()) and category[o] not in library.fixtures
             if slot == "target":
                 return patient and "support" not in library.category_roles.get(category[o], frozenset())
             return patient if slot == "patient" else slot in roles.get(o, set())
