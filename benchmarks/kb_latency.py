@@ -124,7 +124,7 @@ def latency(reasoner: Reasoner, args: argparse.Namespace, perceived: dict[str, d
         count = instances(kb, chain, table)
         reference = None
         if n <= NUMPY_LIMIT:
-            roles = reasoner.decide_event(chain, 0, Options(horizon=1))["roles"]
+            roles = reasoner.decide_event(chain, 0, Options(horizon=1)).roles
             reference = ReferenceDecision(kb.library, chain, {table.to_asp[o]: set(r) for o, r in roles.items()})
         reps = args.reps if n <= NUMPY_LIMIT else args.big_reps
         for h in args.horizons:
@@ -175,8 +175,8 @@ def explain_table(reasoner: Reasoner, args: argparse.Namespace, perceived: dict[
                 without.append(timed(reasoner.decide_event, chain, k, plain, table)[0])
                 c, _, decision = timed(reasoner.decide_event, chain, k, explained, table)
                 with_.append(c)
-                ex = decision["explanation"]
-                nodes.append(sum(tree_size(ex[key]) for key in ("proof", "proof_next") if ex[key]))
+                ex = decision.explanation
+                nodes.append(sum(tree_size(tree) for tree in (ex.proof, ex.proof_next) if tree))
         a, b = statistics.median(without), statistics.median(with_)
         print(f"{family:>9} {n:>3} {a:>7.2f}ms {b:>8.2f}ms {(b - a) / a:>6.0%} {statistics.median(nodes):>10.0f} "
               f"{max(nodes):>5}")
