@@ -39,10 +39,15 @@ class Session:
     created: float = field(default_factory=time.monotonic)
     used: float = field(default_factory=time.monotonic)
 
-    def document(self) -> dict[str, Any]:
+    def document(self, from_k: int = 0) -> dict[str, Any]:
+        """The session's input; for deciding events ``from_k`` on, the events before k-1 are sent as
+        empty placeholders (a decision reads events k-1 and k only, and they were checked when
+        appended), so an append costs the same at event 10 and at event 1000."""
         if self.frames:
             return {"format": "detections/1", "domain": self.domain, **self.size, "frames": self.frames}
-        return {"format": "esec/1", "domain": self.domain, "objects": self.objects, "events": self.events}
+        kept = max(0, from_k - 1)
+        events = [{"k": i, "relations": []} for i in range(kept)] + self.events[kept:]
+        return {"format": "esec/1", "domain": self.domain, "objects": self.objects, "events": events}
 
     def append(self, body: dict[str, Any], max_events: int) -> None:
         """Add events (esec/1 style, with any new objects) or frames of detections."""

@@ -63,7 +63,8 @@ async def _append(session, sid: str, body: dict[str, Any], state) -> SessionDeci
     session.append(body, state.settings.max_session_events)
     from_k = 0 if session.frames else sizes[1]
     try:
-        (decision, per_event, chain), _ = await state.submit(decide_tail, session.document(), session.options, from_k)
+        (decision, per_event, chain), _ = await state.submit(decide_tail, session.document(from_k), session.options,
+                                                          from_k)
     except BaseException:
         session.rollback(*sizes)  # a rejected append leaves the session as it was
         raise
