@@ -9,6 +9,7 @@ filter has to cope with).
 from __future__ import annotations
 
 import itertools
+import random
 from typing import Any
 
 from kb.vocabulary import DEFAULT_DOMAIN
@@ -73,7 +74,7 @@ def _hand_cup(k: int) -> tuple[tuple[str, str, str], tuple[str, str, str]]:
 
 
 def _document(objects: list[dict[str, Any]], states: list[dict[tuple[str, str], tuple[str, str, str]]],
-              confidence: float, rng) -> dict[str, Any]:
+              confidence: float, rng: random.Random) -> dict[str, Any]:
     """Every pair of ``objects`` with all three relations at every event: a pair a state names gets
     those values, every other pair the relations of objects apart; confidences in [confidence - 0.15,
     confidence], drawn once per pair so that they do not change where the relation does not."""
@@ -108,7 +109,6 @@ def scene(family: str, n: int = 10, events: int = len(_PHASES), seed: int = 0,
         return pick_and_place(n, events, confidence)
     if family not in FAMILIES:
         raise ValueError(f"unknown scene family {family!r}; families: {', '.join(FAMILIES)}")
-    import random
     rng = random.Random(seed)
     hands = 3 if family == "hands" else 1
     if n < 2 * hands + 1:
@@ -121,7 +121,7 @@ def scene(family: str, n: int = 10, events: int = len(_PHASES), seed: int = 0,
     distractors = [o["id"] for o in objects[2 * hands + 1:]]
     order = {o["id"]: i for i, o in enumerate(objects)}
 
-    def put(state: dict, a: str, b: str, values: tuple[str, str, str]) -> None:
+    def put(state: dict[tuple[str, str], tuple[str, str, str]], a: str, b: str, values: tuple[str, str, str]) -> None:
         if order[a] > order[b]:  # the converse for the other order (contact and dsr are symmetric)
             values = (values[0], {"on": "below", "above": "below", "below": "above"}.get(values[1], values[1]),
                       values[2])
@@ -154,7 +154,6 @@ def padded(document: dict[str, Any], n: int, seed: int = 0) -> dict[str, Any]:
     """A perceived chain brought to ``n`` objects by distractors that rest on its support (the object
     most others are ``on``; none: they stand apart from everything), every new pair with all three
     relations, and about one pair in ten of the new ones changing at each event (``busy``)."""
-    import random
     rng = random.Random(seed)
     objects = list(document["objects"])
     if n <= len(objects):
@@ -163,7 +162,7 @@ def padded(document: dict[str, Any], n: int, seed: int = 0) -> dict[str, Any]:
     for rel in document["events"][0]["relations"]:
         if rel["type"] == "ssr" and rel["value"] == "on":
             bearing[rel["object"]] = bearing.get(rel["object"], 0) + 1
-    support = max(bearing, key=bearing.get) if bearing else None
+    support = max(bearing, key=lambda o: bearing[o]) if bearing else None
     known = {o["id"] for o in objects}
     extra = [o for o in _distractors(4 * n) if o["id"] not in known][: n - len(objects)]
     added = [o["id"] for o in extra]
