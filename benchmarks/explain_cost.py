@@ -1,8 +1,9 @@
 """Where the explanation's time goes, one step at a time, next to the decision it explains.
 
-    python benchmarks/explain_cost.py [--sizes 10] [--reps 6]
+    python benchmarks/explain_cost.py [--families friendly resting busy hands] [--sizes 10] [--reps 6]
 
-Scene: kb.testing.scenes.pick_and_place(N), H=3, every event, as benchmarks/kb_latency.py. Each
+Scenes: the synthetic families of kb.testing.scenes.scene(family, N) (friendly by default), H=3,
+every event, as benchmarks/kb_latency.py. Each
 row is a p50 over events x reps, in ms; each step runs in a decided Control of its own, as
 kb.reasoner.decided leaves it (fresh Control, ground, solved):
 
@@ -41,7 +42,7 @@ from kb.explain.supports import Supports, reproduce
 from kb.facts import decision_facts
 from kb.reasoner import Answer, by_name, decided_control, decode, proof_goals
 from kb.schema import SymbolTable, category_constant
-from kb.testing.scenes import pick_and_place
+from kb.testing.scenes import FAMILIES, scene
 
 ROWS = ("decision", "step", "prepare", "derive", "solve", "read", "trees", "added")
 
@@ -59,6 +60,7 @@ def expanded(node: dict[str, Any]) -> int:
 def main() -> None:
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--sizes", type=int, nargs="+", default=[10])
+    p.add_argument("--families", nargs="+", default=["friendly"], choices=FAMILIES)
     p.add_argument("--reps", type=int, default=6, help="passes over the 7 events")
     args = p.parse_args()
 
@@ -66,9 +68,9 @@ def main() -> None:
     reasoner = Reasoner(kb)
     plain, explained = Options(horizon=3), Options(horizon=3, explain=True)
     program = kb.proofs.program(3)
-    print(f"{'N':>3} " + " ".join(f"{r:>9}" for r in ROWS) + f" {'ratio':>6} {'derived':>8} {'shown':>6}")
-    for n in args.sizes:
-        chain = parse_chain(pick_and_place(n))
+    print(f"{'family':>9} {'N':>3} " + " ".join(f"{r:>9}" for r in ROWS) + f" {'ratio':>6} {'derived':>8} {'shown':>6}")
+    for family, n in ((f, n) for f in args.families for n in args.sizes):
+        chain = parse_chain(scene(family, n))
         table = SymbolTable.of(chain)
         categories = {category_constant(o.category) for o in chain.objects}
         times: dict[str, list[float]] = defaultdict(list)
@@ -118,7 +120,8 @@ def main() -> None:
                     derived.append(sum(len(s) for s in supports.of.values()))
                     shown.append(sum(expanded(tree) for tree in (ex.proof, ex.proof_next) if tree))
         p50 = {row: statistics.median(values) for row, values in times.items()}
-        print(f"{n:>3} " + " ".join(f"{p50[r]:>9.2f}" for r in ROWS) + f" {p50['added'] / p50['decision']:>6.0%}"
+        print(f"{family:>9} {n:>3} " + " ".join(f"{p50[r]:>9.2f}" for r in ROWS)
+              + f" {p50['added'] / p50['decision']:>6.0%}"
               f" {statistics.median(derived):>8.0f} {statistics.median(shown):>6.0f}")
         sys.stdout.flush()
 
