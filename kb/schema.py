@@ -76,11 +76,26 @@ class ObjectSpec(_Strict):
         return value
 
 
+class Label(_Strict):
+    """The primitive really performed at an event (CONTRACT section 5): examples for ``kb learn``,
+    ignored by inference. ``args`` are object ids of the document, manipulator first."""
+
+    primitive: Name
+    args: list[ObjectId] | None = None
+
+
 class Event(_Strict):
     k: Annotated[int, Field(ge=0)]
     frame: Annotated[int, Field(ge=0)] | None = None
     time: Annotated[float, Field(ge=0.0)] | None = None
+    #: a primitive name or {"primitive", "args"}; read as a Label
+    label: Label | None = None
     relations: list[Relation] = []
+
+    @field_validator("label", mode="before")
+    @classmethod
+    def _label_by_name(cls, value: Any) -> Any:
+        return {"primitive": value} if isinstance(value, str) else value
 
 
 class EventChain(_Strict):
@@ -113,12 +128,27 @@ class EventChain(_Strict):
                     problems.append(Problem(where, f"duplicate {rel.type} relation for ({rel.subject}, {rel.object}), "
                                                    f"already given at relations[{keys[key]}]"))
                 keys.setdefault(key, r)
+            for a, name in enumerate(event.label.args or () if event.label else ()):
+                if name not in seen:
+                    problems.append(Problem(f"events[{e}].label.args[{a}]", f"{name!r} is not an object id"))
         if problems:
             raise _Problems(problems)
         return self
 
     def object(self, object_id: str) -> ObjectSpec:
         return next(o for o in self.objects if o.id == object_id)
+
+    @property
+    def labelled(self) -> bool:
+        return any(e.label is not None for e in self.events)
+
+
+def label_problems(chain: EventChain, primitives: set[str]) -> list[Problem]:
+    """Labels naming a primitive the domain does not define (``primitives``: its library's names)."""
+    known = ", ".join(sorted(primitives))
+    return [Problem(f"events[{e}].label.primitive",
+                    f"{event.label.primitive!r} is not a primitive of domain {chain.domain!r}; known: {known}")
+            for e, event in enumerate(chain.events) if event.label and event.label.primitive not in primitives]
 
 
 class _Problems(ValueError):
@@ -188,9 +218,11 @@ def category_constant(category: str) -> str:
 __all__ = [
     "Event",
     "EventChain",
+    "Label",
     "ObjectSpec",
     "Relation",
     "SymbolTable",
     "category_constant",
+    "label_problems",
     "parse_chain",
 ]

@@ -44,6 +44,12 @@ BAD = [
     ("bad domain name", edit("domain", "Kitchen!"), "domain", "pattern"),
     ("bad affordance", edit("objects.1.affordances", {"pourable": 2}), "objects[1].affordances.pourable", "less"),
     ("not an object", [1, 2], "", "valid dictionary"),
+    ("label arg not an object", edit("events.0.label", {"primitive": "grasp", "args": ["hand", "mug"]}),
+     "events[0].label.args[1]", "'mug' is not an object id"),
+    ("label not a name", edit("events.0.label", "Grasp!"), "events[0].label.primitive", "pattern"),
+    ("label without primitive", edit("events.0.label", {"args": ["hand"]}), "events[0].label.primitive", "required"),
+    ("label extra field", edit("events.0.label", {"primitive": "grasp", "by": "me"}), "events[0].label.by", "Extra"),
+    ("label of another type", edit("events.0.label", 3), "events[0].label", "valid dictionary"),
 ]
 
 
@@ -97,3 +103,26 @@ def test_facts_carry_permille_weights_and_both_states():
     assert "rel(0, contact, hand, cup, t, 925)." in facts
     assert "event(-1, 0)." in facts and "event(0, 1)." in facts
     assert "rel(" not in decision_facts(parse_chain(doc), 0).split("event(0, 0).")[0]
+
+
+def test_labels_read_by_name_or_object_and_checked_against_a_library():
+    from kb.schema import label_problems
+
+    doc = copy.deepcopy(GOOD)
+    doc["events"].append({"k": 1, "label": {"primitive": "grasp", "args": ["hand", "cup"]}, "relations": []})
+    doc["events"][0]["label"] = "approach"
+    chain = parse_chain(doc)
+    assert chain.labelled and chain.events[0].label.primitive == "approach" and chain.events[0].label.args is None
+    assert chain.events[1].label.args == ["hand", "cup"]
+    assert label_problems(chain, {"approach", "grasp"}) == []
+    (problem,) = label_problems(chain, {"approach"})
+    assert problem.loc == "events[1].label.primitive" and "'grasp' is not a primitive" in problem.msg
+
+
+def test_inference_ignores_labels(reasoner):
+    from kb import Options
+
+    doc = copy.deepcopy(GOOD)
+    plain = reasoner.decide(parse_chain(doc), Options(horizon=2, explain=True))
+    doc["events"][0]["label"] = {"primitive": "grasp", "args": ["hand", "cup"]}
+    assert reasoner.decide(parse_chain(doc), Options(horizon=2, explain=True)) == plain

@@ -1,0 +1,49 @@
+"""Labelled Meta-World chains (CONTRACT section 5): the expert's phases as `label`s on esec/1 events.
+
+    doc = labelled_chain(episode, "truth")      # event_chain_of's document, every event labelled
+
+Each event's label is the expert's phase at its first frame (evaluation.episodes.event_labels:
+the same labels the evaluation scores against), with its arguments bound as the task names them:
+the manipulator (the gripper, track ``hand``), the task's target, and for the phases that act
+between the target and a third object (THIRD, as the core library's signatures have it), the
+support (``table``) or the task's recipient. The arguments are the task's, fixed here, not read
+from a library: the library may be the one learned from these labels. An argument the chain has
+no track for leaves the label without arguments (the learner then binds it by roles).
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+from typing import Any
+
+from evaluation.datasets import metaworld as mw
+from evaluation.episodes import event_chain_of, event_labels
+
+HAND, SUPPORT = "hand", "table"
+#: phases with a third argument, and its kind
+THIRD = {"lift": "support", "place": "support", "push": "support", "insert": "recipient"}
+
+
+def labelled_chain(episode: mw.Episode, path: str, *, noise: str = "clean", seed: int | None = None) -> dict[str, Any]:
+    """The esec/1 document of ``episode`` through ``path``, each event labelled with the expert's phase."""
+    chain = event_chain_of(episode, path, noise=noise, seed=episode.seed if seed is None else seed)
+    spec, ids = mw.TASKS[episode.task], {o["id"] for o in chain["objects"]}
+    for event, phase in zip(chain["events"], event_labels(chain, episode)):
+        third = {"support": SUPPORT, "recipient": spec.recipient}.get(THIRD.get(phase, ""))
+        args = [HAND, spec.target] + ([third] if phase in THIRD else [])
+        event["label"] = {"primitive": phase, "args": args} if all(a in ids for a in args) else phase
+    return chain
+
+
+def write_chains(tasks: list[str], seeds: list[int], path: str, out: Path) -> list[Path]:
+    """Labelled chains of every task and seed through ``path``, one file each under ``out``."""
+    out.mkdir(parents=True, exist_ok=True)
+    written = []
+    for task in tasks:
+        for seed in seeds:
+            doc = labelled_chain(mw.record_episode(task, seed), path)
+            file = out / f"{task}_s{seed}_{path}.json"
+            file.write_text(json.dumps(doc))
+            written.append(file)
+    return written
