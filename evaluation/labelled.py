@@ -47,3 +47,26 @@ def write_chains(tasks: list[str], seeds: list[int], path: str, out: Path) -> li
             file.write_text(json.dumps(doc))
             written.append(file)
     return written
+
+
+#: the paths the shipped tabletop library learns from (pooled: the simulator's relations and the
+#: 2D perception of the ground-truth masks, so that it holds for both)
+LEARN_PATHS = ("truth", "masks")
+TRAIN_SEEDS = (0, 1)
+
+
+def learn_tabletop(out: str | Path | None = None, report: str | Path | None = None, *,
+                   tasks: list[str] | None = None, seeds: tuple[int, ...] = TRAIN_SEEDS,
+                   paths: tuple[str, ...] = LEARN_PATHS):
+    """`esec-lam kb learn --metaworld`: the tabletop library from the train seeds' labelled chains."""
+    import tempfile
+
+    from kb.knowledge import DEFAULT_ROOT
+    from kb.learn import learn_files
+
+    out = Path(out) if out else DEFAULT_ROOT / "domains" / "tabletop" / "library.lp"
+    tasks = list(tasks or mw.TASKS)
+    with tempfile.TemporaryDirectory() as tmp:
+        files = [f for path in paths for f in write_chains(tasks, list(seeds), path, Path(tmp))]
+        command = f"esec-lam kb learn --metaworld: {len(tasks)} tasks, seeds {list(seeds)}, paths {list(paths)}"
+        return learn_files(files, "tabletop", out, Path(report) if report else None, command=command)

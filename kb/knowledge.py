@@ -199,6 +199,13 @@ class Library:
     category_roles: dict[str, frozenset[str]]
     constants: dict[str, int | str] = field(default_factory=dict)
     templates: dict[str, str] = field(default_factory=dict)  # primitive (or `default`) -> text
+    #: (primitive, phase, condition) -> weight, permille (1000 for every hand-written condition)
+    weights: dict[tuple[str, str, Condition], int] = field(default_factory=dict)
+    thresholds: dict[str, int] = field(default_factory=dict)  # primitive -> tau, permille
+    learned: frozenset[str] = frozenset()                     # primitives a learned file defines
+
+    def threshold(self, primitive: str) -> int:
+        return self.thresholds.get(primitive, int(self.constants.get("tau_feas", 600)))
 
     def problems(self) -> list[str]:
         out = []
@@ -230,11 +237,14 @@ def read_library(paths: list[Path]) -> Library:
             if atom.is_fact:
                 yield [_py(a) for a in atom.symbol.arguments]
 
-    signatures = {a[0]: tuple(a[1:]) for arity in (3, 4) for a in atoms("signature", arity)}
+    # the library in effect (kb/rules/library.lp): hand-written unless a learned file redefines it
+    slots: dict[str, dict[int, str]] = defaultdict(dict)
+    for p, i, r in atoms("slot", 3):
+        slots[p][i] = r
+    signatures = {p: tuple(s[i] for i in sorted(s)) for p, s in slots.items()}
     conditions: dict[str, dict[str, list[Condition]]] = {"pre": defaultdict(list), "post": defaultdict(list)}
-    for kind in conditions:
-        for p, ty, i, j, v in atoms(kind, 5):
-            conditions[kind][p].append((ty, i, j, v))
+    for p, ph, ty, i, j, v in atoms("cond", 6):
+        conditions[ph][p].append((ty, i, j, v))
     cues: dict[str, list[tuple[int, str]]] = defaultdict(list)
     for p, i, f in atoms("cue", 3):
         cues[p].append((i, f))
@@ -249,11 +259,14 @@ def read_library(paths: list[Path]) -> Library:
         pre={p: tuple(sorted(c)) for p, c in conditions["pre"].items()},
         post={p: tuple(sorted(c)) for p, c in conditions["post"].items()},
         cues={p: tuple(sorted(c)) for p, c in cues.items()},
-        priors={(a, b): w for a, b, w in atoms("prior", 3)},
+        priors={(a, b): w for a, b, w in atoms("psi", 3)},
         category_affordances=dict(affordances),
         category_roles={c: frozenset(r) for c, r in roles.items()},
         constants={name: value for name, value in atoms("const_value", 2)},
         templates={p: text for p, text in atoms("template", 2)},
+        weights={(p, ph, (ty, i, j, v)): w for p, ph, ty, i, j, v, w in atoms("weight", 7)},
+        thresholds={p: t for p, t in atoms("threshold", 2)},
+        learned=frozenset(p for (p,) in atoms("learned", 1)),
     )
 
 

@@ -4,6 +4,8 @@
     esec-lam kb check [DIR]
     esec-lam kb facts FILE [--event K]
     esec-lam kb priors [--data DIR]
+    esec-lam kb learn CHAIN.json... --domain D -o learned.lp [--report learned.md]
+    esec-lam kb learn --metaworld        # the tabletop library from the Meta-World train seeds
 
 Errors are printed as one line per problem on standard error, exit status 2 for
 bad input and 1 for failures of the knowledge base or the solver.
@@ -88,10 +90,46 @@ def cmd_infer(args: argparse.Namespace) -> int:
         domain_files(args.domain, _root(args))
     source = _load(args)
     options = Options(horizon=args.horizon, rollout=args.rollout, top_k=args.top_k, explain=args.explain)
-    decision = Reasoner(KnowledgeBase.load(source.chain.domain, _root(args))).decide(source.chain, options)
+    decision = Reasoner(_with_rules(source.chain.domain, args)).decide(source.chain, options)
     if source.perceived:
         decision["chain"] = source.document
     print(json.dumps(decision, indent=2) if args.json else render(decision, source.name))
+    return 0
+
+
+def _with_rules(domain: str, args: argparse.Namespace) -> KnowledgeBase:
+    """The domain's knowledge base, with the ``--rules`` files on top (checked with it; their problems
+    are the caller's input errors)."""
+    extra = [Path(r) for r in args.rules or ()]
+    missing = [Problem("--rules", f"{r}: no such file") for r in extra if not r.is_file()]
+    if missing:
+        raise ChainError(missing)
+    if not extra:
+        return KnowledgeBase.load(domain, _root(args))
+    try:
+        return KnowledgeBase.from_files(domain, [*domain_files(domain, _root(args)), *extra])
+    except RuleError as exc:
+        raise ChainError([Problem("--rules", str(d)) for d in exc.diagnostics if d.severity == "error"]) from exc
+
+
+def cmd_kb_learn(args: argparse.Namespace) -> int:
+    from kb.learn import learn_files
+
+    if args.metaworld:  # the evaluation is a separate layer, imported on use
+        from evaluation.labelled import learn_tabletop
+
+        result = learn_tabletop(args.output, args.report)
+    else:
+        if not args.chains or not args.domain or not args.output:
+            raise ChainError([Problem("kb learn", "give CHAIN.json files, --domain and -o (or --metaworld)")])
+        domain_files(args.domain, _root(args))
+        result = learn_files([Path(c) for c in args.chains], args.domain, Path(args.output),
+                             Path(args.report) if args.report else None, _root(args),
+                             command="esec-lam kb learn " + " ".join(Path(c).name for c in args.chains))
+    for item in result.learned:
+        print(f"{item.primitive}: {item.examples} examples, {len(item.conditions)} conditions, "
+              f"threshold {item.threshold / 1000:.2f}" + ("  (thin data)" if item.thin else ""), file=sys.stderr)
+    print(f"learned {len(result.learned)} primitives in {result.seconds:.1f} s", file=sys.stderr)
     return 0
 
 
@@ -202,6 +240,8 @@ def parser() -> argparse.ArgumentParser:
     infer.add_argument("--rollout", choices=["greedy", "joint"], default="greedy")
     infer.add_argument("--top-k", type=int, default=3)
     infer.add_argument("--json", action="store_true", help="print the CONTRACT section 3 response only")
+    infer.add_argument("--rules", action="append", help="a rule file added on top of the domain for this call "
+                                                        "(repeatable; e.g. one written by `kb learn`)")
     infer.add_argument("--explain", action=argparse.BooleanOptionalAction, default=True,
                        help="add the explanation: proof trees, saliency trace, text (default: on)")
     _perception_arguments(infer)
@@ -239,6 +279,15 @@ def parser() -> argparse.ArgumentParser:
     facts.set_defaults(run=cmd_kb_facts)
     priors = kb.add_parser("priors", help="regenerate the data-derived rule files")
     priors.add_argument("--data", default="../shared/data")
+    learn = kb.add_parser("learn", help="learn a primitive library from labelled esec/1 chains")
+    learn.add_argument("chains", nargs="*", help="labelled esec/1 chains (CONTRACT section 5)")
+    learn.add_argument("--domain", help="the domain whose library is learned (the chains' domain)")
+    learn.add_argument("-o", "--output", help="the .lp file to write (checked first; never half-written)")
+    learn.add_argument("--report", help="also write a Markdown report here")
+    learn.add_argument("--metaworld", action="store_true",
+                       help="learn the tabletop library from the Meta-World train seeds (the `sim` extra); "
+                            "-o defaults to kb/domains/tabletop/library.lp")
+    learn.set_defaults(run=cmd_kb_learn)
     priors.set_defaults(run=cmd_kb_priors)
 
     evaluate = sub.add_parser("eval", help="the paper's experiments (Meta-World needs the `sim` extra)")

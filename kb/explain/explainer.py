@@ -20,7 +20,7 @@ Control and reproduces the same answer with its choices fixed.
 
 from __future__ import annotations
 
-from collections.abc import Iterable, Mapping
+from collections.abc import Callable, Iterable, Mapping
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -83,7 +83,7 @@ class Proofs:
 #: unmatched conditions (of `current`, and of step 1)
 NEXT_SCORE, NEXT_SAT = step_name("score", 1), step_name("sat", 1)
 KEEP = ((NEXT_SCORE, 4),)
-KEEP_IDLE = (("unit", 3), ("transition", 8), (NEXT_SAT, 8), ("pre_of", 6), ("post_of", 6))
+KEEP_IDLE = (("unit", 7), ("transition", 8), (NEXT_SAT, 8), ("pre_of", 6), ("post_of", 6))
 
 
 class InputFacts:
@@ -151,14 +151,20 @@ class _Explainer:
     def ids(self, args: clingo.Symbol) -> list[str]:
         return [self.table.to_id[str(a)] for a in args.arguments]
 
-    def closest(self, step: int, tau: float) -> dict[str, Any] | None:
+    def closest(self, step: int, tau: Callable[[str], float]) -> dict[str, Any] | None:
         """The instance nearest to feasibility, and its unmet conditions (for an idle decision).
 
         step 0 is `current` (pre-conditions at k-1, post-conditions at k, sigma their mean);
         step 1 is `next` (pre-conditions at k).
         """
-        units = {(a.arguments[0], a.arguments[1].name): a.arguments[2].number
+        # unit(P, Ph, Ty, I, J, V, U): a condition's worth, keyed here by its objects in an instance
+        units = {(a.arguments[0], a.arguments[1].name, *a.arguments[2:6]): a.arguments[6].number
                  for a in self.model if a.name == "unit"}
+
+        def unit(p: clingo.Symbol, args: clingo.Symbol, ph: str, ty, a, b, v) -> int:
+            slot = {str(o): n for n, o in enumerate(args.arguments, start=1)}
+            return units.get((p, ph, ty, clingo.Number(slot.get(str(a), 0)), clingo.Number(slot.get(str(b), 0)), v), 0)
+
         wanted: dict[tuple[clingo.Symbol, clingo.Symbol], list[tuple[str, clingo.Symbol]]] = {}
         for a in self.model:
             if a.name in ("pre_of", "post_of") and (step == 0 or a.name == "pre_of"):
@@ -175,7 +181,7 @@ class _Explainer:
                 continue
             key = (p, args)
             met.setdefault(key, set()).add((ph.name, tuple(cond)))
-            total[key] = total.get(key, 0) + w.number * units.get((p, ph.name), 0)
+            total[key] = total.get(key, 0) + w.number * unit(p, args, ph.name, *cond)
         if not wanted:
             return None
         halves = 2 if step == 0 else 1
@@ -193,7 +199,8 @@ class _Explainer:
         sigma = round(total.get(key, 0) / halves / self.unit, 4)
         # unmet conditions first, then the met ones from the least confident up
         conditions.sort(key=lambda c: (c["met"], c["confidence"] or 0.0))
-        return {"primitive": p.name, "args": self.ids(args), "sigma": sigma, "short": round(max(0.0, tau - sigma), 4),
+        return {"primitive": p.name, "args": self.ids(args), "sigma": sigma, "tau": tau(p.name),
+                "short": round(max(0.0, tau(p.name) - sigma), 4),
                 "conditions": conditions}
 
 
@@ -201,7 +208,9 @@ def explain(proofs: Proofs, supports: Supports, decision: dict[str, Any], goals:
             chain: EventChain, table: SymbolTable, k: int, library: Any) -> dict[str, Any]:
     """The explanation of one decided event (see the module doc)."""
     unit = int(library.constants["sigma_unit"]) * 1000
-    tau = int(library.constants["tau_feas"]) / 1000
+    def tau(primitive: str) -> float:  # the primitive's own threshold where the library gives one
+        return library.threshold(primitive) / 1000
+
     relations = Relations(chain)
     ex = _Explainer(proofs, supports, relations, table, k, unit)
     cur, nxt = decision["current"], decision["next"]
@@ -217,7 +226,8 @@ def explain(proofs: Proofs, supports: Supports, decision: dict[str, Any], goals:
         margin["next"] = round((next_scores[0] - next_scores[1]) / unit, 4)
     signatures = library.signatures
     text = decision_text(decision, trace, library.templates, signatures,
-                         idle_text(k, tau, idle, library.templates, signatures) if cur["primitive"] == IDLE else None)
+                         idle_text(k, idle["tau"] if idle else tau(IDLE), idle, library.templates, signatures)
+                         if cur["primitive"] == IDLE else None)
     return {
         "text": text,
         "proof": ex.tree(goals.get("current")),

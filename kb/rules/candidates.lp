@@ -10,19 +10,8 @@
 % Cost therefore grows with the relevant pairs, not with N^2.
 % =============================================================================
 
-primitive(P) :- signature(P, _, _).
-primitive(P) :- signature(P, _, _, _).
-
-% cond(P, Ph, Ty, I, J, V): a condition of phase Ph (pre or post)
-cond(P, pre, Ty, I, J, V)  :- pre(P, Ty, I, J, V).
-cond(P, post, Ty, I, J, V) :- post(P, Ty, I, J, V).
-
-% slot(P, I, R): argument I of P is of kind R
-slot(P, 1, R) :- signature(P, R, _).
-slot(P, 2, R) :- signature(P, _, R).
-slot(P, 1, R) :- signature(P, R, _, _).
-slot(P, 2, R) :- signature(P, _, R, _).
-slot(P, 3, R) :- signature(P, _, _, R).
+% The library in effect (primitive/1, arity/2, slot/3, cond/6: hand-written or learned) is
+% derived by library.lp.
 
 % ---- engagement: what the look-ahead follows ------------------------------------------
 % An object is engaged when a manipulator touches it or moves relative to it in a
@@ -43,11 +32,11 @@ engaged(X) :- focus(O), holds(_, Ty, O, X, V, _), related(Ty, V).
 reachable(Ty, A, B, V) :- effect_of(_, _, Ty, A, B, V), engaged(A), engaged(B).
 
 % ---- links between argument slots -----------------------------------------------------------
-link(P, I, J, A, B) :- pre(P, Ty, I, J, V), slot(P, I, R), fills(A, R), slot(P, J, S), fills(B, S),
+link(P, I, J, A, B) :- cond(P, pre, Ty, I, J, V), slot(P, I, R), fills(A, R), slot(P, J, S), fills(B, S),
                        holds(_, Ty, A, B, V, _).
-link(P, I, J, A, B) :- pre(P, Ty, I, J, V), slot(P, I, R), fills(A, R), slot(P, J, S), fills(B, S),
+link(P, I, J, A, B) :- cond(P, pre, Ty, I, J, V), slot(P, I, R), fills(A, R), slot(P, J, S), fills(B, S),
                        reachable(Ty, A, B, V).
-link(P, I, J, A, B) :- post(P, Ty, I, J, V), slot(P, I, R), fills(A, R), slot(P, J, S), fills(B, S),
+link(P, I, J, A, B) :- cond(P, post, Ty, I, J, V), slot(P, I, R), fills(A, R), slot(P, J, S), fills(B, S),
                        holds(0, Ty, A, B, V, _), has_previous, not holds(-1, Ty, A, B, V, _).
 link(P, J, I, B, A) :- link(P, I, J, A, B).
 
@@ -55,15 +44,16 @@ link(P, J, I, B, A) :- link(P, I, J, A, B).
 % A three-argument primitive is bound through two linked pairs, or through one pair whose
 % conditions alone could reach tau_feas (then the third slot is any object that fits it):
 % bindings left out can never be feasible, so the filter loses nothing.
+% (share: the weight of a pair's conditions in its phase, permille)
 share(P, Ph, I, J, M * 1000 / N) :- cond(P, Ph, _, I, J, _), I < J,
-    M = #count{ Ty, V : cond(P, Ph, Ty, I, J, V) }, N = #count{ Ty, X, Y, V : cond(P, Ph, Ty, X, Y, V) }.
-alone(P, I, J) :- share(P, pre, I, J, S), S >= tau_feas.
-alone(P, I, J) :- cond(P, _, _, I, J, _), I < J, signature(P, _, _, _),
-    #sum{ S, Ph : share(P, Ph, I, J, S) } >= 2 * tau_feas.
-instance(P, (A, B)) :- signature(P, _, _), link(P, 1, 2, A, B), A != B.
-instance(P, (A, B, C)) :- signature(P, _, _, _), link(P, 1, 2, A, B), link(P, 2, 3, B, C), A != C.
-instance(P, (A, B, C)) :- signature(P, _, _, _), link(P, 1, 2, A, B), link(P, 1, 3, A, C), B != C.
-instance(P, (A, B, C)) :- signature(P, _, _, _), link(P, 1, 3, A, C), link(P, 2, 3, B, C), A != B.
+    M = #sum{ W, Ty, V : weight(P, Ph, Ty, I, J, V, W) }, N = #sum{ W, Ty, X, Y, V : weight(P, Ph, Ty, X, Y, V, W) }.
+alone(P, I, J) :- share(P, pre, I, J, S), tau(P, T), S >= T.
+alone(P, I, J) :- cond(P, _, _, I, J, _), I < J, arity(P, 3), tau(P, T),
+    #sum{ S, Ph : share(P, Ph, I, J, S) } >= 2 * T.
+instance(P, (A, B)) :- arity(P, 2), link(P, 1, 2, A, B), A != B.
+instance(P, (A, B, C)) :- arity(P, 3), link(P, 1, 2, A, B), link(P, 2, 3, B, C), A != C.
+instance(P, (A, B, C)) :- arity(P, 3), link(P, 1, 2, A, B), link(P, 1, 3, A, C), B != C.
+instance(P, (A, B, C)) :- arity(P, 3), link(P, 1, 3, A, C), link(P, 2, 3, B, C), A != B.
 instance(P, (A, B, C)) :- alone(P, 2, 3), link(P, 2, 3, B, C), slot(P, 1, R), fills(A, R), A != B, A != C.
 instance(P, (A, B, C)) :- alone(P, 1, 3), link(P, 1, 3, A, C), slot(P, 2, R), fills(B, R), B != A, B != C.
 instance(P, (A, B, C)) :- alone(P, 1, 2), link(P, 1, 2, A, B), slot(P, 3, R), fills(C, R), C != A, C != B.
@@ -76,9 +66,9 @@ pos((A, B, C), 2, B) :- instance(_, (A, B, C)).
 pos((A, B, C), 3, C) :- instance(_, (A, B, C)).
 
 % ---- conditions of each instance, over objects ------------------------------------------------
-pre_of(P, Args, Ty, A, B, V)  :- instance(P, Args), pre(P, Ty, I, J, V),
+pre_of(P, Args, Ty, A, B, V)  :- instance(P, Args), cond(P, pre, Ty, I, J, V),
                                  pos(Args, I, A), pos(Args, J, B).
-post_of(P, Args, Ty, A, B, V) :- instance(P, Args), post(P, Ty, I, J, V),
+post_of(P, Args, Ty, A, B, V) :- instance(P, Args), cond(P, post, Ty, I, J, V),
                                  pos(Args, I, A), pos(Args, J, B).
 % an effect also sets the converse relation of the other order
 effect_of(P, Args, Ty, A, B, V)  :- post_of(P, Args, Ty, A, B, V).

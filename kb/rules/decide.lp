@@ -12,13 +12,15 @@
 % (priority 2; exact ties go to the more specific primitive, priority 1)
 % with A_u the mean of the affordance priors its cues name (a soft bias). At the
 % first event S_k stands in for S_k-1 (state.lp). Only instances with
-% sigma >= tau_feas are feasible; `idle` is what remains when none is.
+% sigma >= tau(P) (tau_feas unless the library gives P a threshold) are feasible; `idle` is what remains when none is.
 % `next` and the rollout are decided by the step parts of lookahead.lp.
 % =============================================================================
 
 % ---- units ----------------------------------------------------------------------------
-unit(P, pre, sigma_unit / N)  :- primitive(P), N = #count{ Ty, I, J, V : pre(P, Ty, I, J, V) }, N > 0.
-unit(P, post, sigma_unit / N) :- primitive(P), N = #count{ Ty, I, J, V : post(P, Ty, I, J, V) }, N > 0.
+% unit(P, Ph, Ty, I, J, V, U): what a satisfied condition is worth per permille of confidence,
+% its share of the phase's weight (library.lp): sigma_unit / N where all weigh the same
+unit(P, Ph, Ty, I, J, V, sigma_unit * W / N) :- weight(P, Ph, Ty, I, J, V, W),
+    N = #sum{ X, Ty2, I2, J2, V2 : weight(P, Ph, Ty2, I2, J2, V2, X) }, N > 0.
 cues(P, N) :- primitive(P), N = #count{ I, F : cue(P, I, F) }, N > 0.
 % specificity: how many relations a primitive speaks about; breaks exact ties only,
 % in favour of the instance that accounts for more of the scene (push over move)
@@ -40,8 +42,9 @@ phase(pre, 1) :- reasoning != off.
 phase(post, 1) :- reasoning != off.
 phase(post, 2) :- reasoning = off.
 candidate(P, Args, X, Y) :- instance(P, Args), affordance_term(P, Args, Y),
-    X = #sum{ W * U * F, Ph, Ty, A, B : transition(P, Args, Ph, Ty, A, B, _, W), unit(P, Ph, U), phase(Ph, F) },
-    X >= 2 * tau_feas * sigma_unit.
+    X = #sum{ W * U * F, Ph, Ty, A, B, V : transition(P, Args, Ph, Ty, A, B, V, W), pos(Args, I, A),
+                                           pos(Args, J, B), unit(P, Ph, Ty, I, J, V, U), phase(Ph, F) },
+    tau(P, T), X >= 2 * T * sigma_unit.
 
 % ---- the choice ------------------------------------------------------------------------
 % The weak constraints rank the candidates: the objective, then (on exact ties) the more

@@ -6,7 +6,7 @@
 % post-conditions of the steps before i predict (set with confidence effect_conf;
 % every other relation keeps its value: inertia).
 %   score of step i = sigma_pre(state before i) + gamma * psi(u | u_i-1) + alpha * A_u
-% Feasible: sigma_pre >= tau_feas and the primitive changes the state (one whose
+% Feasible: sigma_pre >= tau(P) and the primitive changes the state (one whose
 % effects all hold already is no step).
 %   greedy (default): `next` is chosen by the weak constraints; every later step is the
 %     argmax of its state (best/3, ranked as the weak constraints rank), so each step's
@@ -43,8 +43,9 @@ already(i, Ty, A, B, V) :- post_of(_, _, Ty, A, B, V), changed(i, Ty, A, B, V, _
 already(i, Ty, A, B, V) :- post_of(_, _, Ty, A, B, V), holds(0, Ty, A, B, V, _),
                            not touched(i, Ty, A, B).
 effective(i, P, Args) :- post_of(P, Args, Ty, A, B, V), not already(i, Ty, A, B, V).
-feasible(i, P, Args) :- effective(i, P, Args),
-    #sum{ W * U, Ty, A, B : sat(i, P, Args, Ty, A, B, _, W), unit(P, pre, U) } >= tau_feas * sigma_unit.
+feasible(i, P, Args) :- effective(i, P, Args), tau(P, T),
+    #sum{ W * U, Ty, A, B, V : sat(i, P, Args, Ty, A, B, V, W), pos(Args, I, A), pos(Args, J, B),
+                               unit(P, pre, Ty, I, J, V, U) } >= T * sigma_unit.
 
 % previous(i, P): the primitive before step i (idle where there was none)
 previous(i, P) :- done(h, P, _).
@@ -56,8 +57,9 @@ weighs(i) :- mode(joint).
 { choose(i, P, Args) : feasible(i, P, Args) } 1 :- weighs(i).
 choose(i, P, Args) :- best(i, P, Args), i > 1, mode(greedy).
 score(i, P, Args, X) :- feasible(i, P, Args), mode(greedy),
-    X = #sum{ W * U, sigma, Ty, A, B : sat(i, P, Args, Ty, A, B, _, W), unit(P, pre, U);
-              W * gamma / 1000 * sigma_unit, prior : previous(i, P0), prior(P0, P, W);
+    X = #sum{ W * U, sigma, Ty, A, B, V : sat(i, P, Args, Ty, A, B, V, W), pos(Args, I, A), pos(Args, J, B),
+                                          unit(P, pre, Ty, I, J, V, U);
+              W * gamma / 1000 * sigma_unit, prior : previous(i, P0), psi(P0, P, W);
               Y, affordance : affordance_term(P, Args, Y) }.
 
 % the argmax of step i, ranked as the weak constraints rank (the same two rules as for
@@ -71,8 +73,9 @@ did(i, P, Args) :- best(i, P, Args), mode(greedy).
 did(i, P, Args) :- choose(i, P, Args), mode(joint).
 
 % ---- what a step scores; the weak constraints (below current's, 12..10) -------------------------
-gain(i, sigma(Ty, A, B), W * U) :- choose(i, P, Args), sat(i, P, Args, Ty, A, B, _, W), unit(P, pre, U).
-gain(i, prior, W * gamma / 1000 * sigma_unit) :- choose(i, P, _), previous(i, P0), prior(P0, P, W).
+gain(i, sigma(Ty, A, B), W * U) :- choose(i, P, Args), sat(i, P, Args, Ty, A, B, V, W), pos(Args, I, A),
+                                   pos(Args, J, B), unit(P, pre, Ty, I, J, V, U).
+gain(i, prior, W * gamma / 1000 * sigma_unit) :- choose(i, P, _), previous(i, P0), psi(P0, P, W).
 gain(i, affordance, Y) :- choose(i, P, Args), affordance_term(P, Args, Y), Y > 0.
 :~ gain(i, Part, X), weighs(i). [-X@6, i, Part]
 :~ choose(i, P, _), conditions(P, N), weighs(i). [-N@5, i, specificity]

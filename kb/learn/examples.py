@@ -1,0 +1,112 @@
+"""Labelled chains as examples: per labelled event and argument binding, which conditions held.
+
+A candidate condition is (phase, type, slot i, slot j, value) with i < j over the slots of a
+primitive, read as the rules read it (kb/rules/state.lp): contact and dsr hold for both orders of
+a pair, an ssr value implies its converse for the other order unless that order is given, UNK
+never holds. Its feature on an example is the confidence with which it held (0 where it did not):
+the pre-condition in the state before the event (the event itself at k = 0, as state.lp does), the
+post-condition in the event's own state.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from itertools import combinations, permutations
+
+import numpy as np
+
+from kb.schema import EventChain
+from kb.vocabulary import RELATION_VALUES, SSR_CONVERSE, SYMMETRIC_TYPES
+
+PHASES = ("pre", "post")
+Condition = tuple[str, str, int, int, str]  # (phase, type, slot i, slot j, value)
+State = dict[tuple[str, str, str], tuple[str, float]]
+
+
+def candidate_conditions(arity: int) -> list[Condition]:
+    """Every condition a primitive of ``arity`` slots may have: one per phase, type, pair, value."""
+    return [(ph, ty, i, j, v) for ph in PHASES for i, j in combinations(range(1, arity + 1), 2)
+            for ty, values in RELATION_VALUES.items() for v in values if v != "UNK"]
+
+
+def state_of(chain: EventChain, k: int) -> State:
+    """The relations of event ``k`` completed as state.lp completes them: (type, a, b) -> (value, confidence)."""
+    state: State = {}
+    given = {(r.type, r.subject, r.object) for r in chain.events[k].relations}
+    for r in chain.events[k].relations:
+        if r.value == "UNK" or r.confidence <= 0:
+            continue
+        state[(r.type, r.subject, r.object)] = (r.value, r.confidence)
+        converse = r.value if r.type in SYMMETRIC_TYPES else SSR_CONVERSE.get(r.value)
+        if converse is not None and (r.type, r.object, r.subject) not in given:
+            state[(r.type, r.object, r.subject)] = (converse, r.confidence)
+    return state
+
+
+@dataclass(frozen=True)
+class Examples:
+    """Every (labelled event, binding) of one arity, struct of arrays.
+
+    ``features[n, c]`` is the confidence with which condition ``conditions[c]`` held on example n;
+    ``label[n]`` the event's label, ``positive[n]`` whether the binding is the label's own arguments.
+    """
+
+    arity: int
+    conditions: list[Condition]
+    features: np.ndarray          # (N, C) float32
+    label: np.ndarray             # (N,) str
+    positive: np.ndarray          # (N,) bool
+    chain: np.ndarray             # (N,) int: which chain
+    k: np.ndarray                 # (N,) int: which event
+    args: list[tuple[str, ...]] = field(default_factory=list)
+    categories: list[tuple[str, ...]] = field(default_factory=list)
+
+    def __post_init__(self) -> None:
+        n = len(self.label)
+        if self.features.shape != (n, len(self.conditions)):
+            raise ValueError(f"features {self.features.shape} for {n} examples and {len(self.conditions)} conditions")
+        if not (len(self.positive) == len(self.chain) == len(self.k) == len(self.args) == n):
+            raise ValueError("examples' arrays differ in length")
+
+
+def bindings(chain: EventChain, arity: int, manipulators: frozenset[str]) -> list[tuple[str, ...]]:
+    """Argument tuples of distinct objects, a manipulator (by category) first where the chain has one."""
+    ids = [o.id for o in chain.objects]
+    first = [o.id for o in chain.objects if o.category in manipulators] or ids
+    return [b for b in permutations(ids, arity) if b[0] in first]
+
+
+def collect(chains: list[EventChain], arity: int, manipulators: frozenset[str],
+            arities: dict[str, int]) -> Examples:
+    """The examples of one arity over the labelled events of ``chains``. A label without
+    arguments (or with another number of them) makes no positive example of this arity."""
+    conditions = candidate_conditions(arity)
+    index = {c: n for n, c in enumerate(conditions)}
+    rows, labels, positive, which, ks, args, cats = [], [], [], [], [], [], []
+    for c, chain in enumerate(chains):
+        category = {o.id: o.category for o in chain.objects}
+        states = [state_of(chain, k) for k in range(len(chain.events))]
+        tuples = bindings(chain, arity, manipulators)
+        for k, event in enumerate(chain.events):
+            if event.label is None:
+                continue
+            before, now = states[max(0, k - 1)], states[k]
+            own = tuple(event.label.args or ())
+            for b in tuples:
+                row = np.zeros(len(conditions), np.float32)
+                for (ph, state) in (("pre", before), ("post", now)):
+                    for i, j in combinations(range(1, arity + 1), 2):
+                        for ty in RELATION_VALUES:
+                            held = state.get((ty, b[i - 1], b[j - 1]))
+                            if held is not None:
+                                row[index[(ph, ty, i, j, held[0])]] = held[1]
+                rows.append(row)
+                labels.append(event.label.primitive)
+                positive.append(b == own and arities.get(event.label.primitive) == arity)
+                which.append(c)
+                ks.append(k)
+                args.append(b)
+                cats.append(tuple(category[o] for o in b))
+    features = np.stack(rows) if rows else np.zeros((0, len(conditions)), np.float32)
+    return Examples(arity, conditions, features, np.array(labels, dtype=object), np.array(positive, bool),
+                    np.array(which, int), np.array(ks, int), args, cats)

@@ -1,0 +1,53 @@
+% =============================================================================
+% esec-lam knowledge base :: the primitive library in effect
+% -----------------------------------------------------------------------------
+% A primitive is written by hand (primitives.lp and the domains' overlays:
+% signature/3,4, pre/5, post/5; every condition weighs the same and the primitive
+% is feasible from tau_feas) or learned from labelled chains (`esec-lam kb learn`
+% writes a file of its own, added on top with `--rules` or shipped in a domain):
+%   learned(P)                  the learned definition of P replaces any written by hand
+%   bind(P, I, R)               argument slot I of P is of kind R (its signature)
+%   pre(P, Ty, I, J, V, W)      a pre-condition of weight W (permille; its log-odds)
+%   post(P, Ty, I, J, V, W)     a post-condition of weight W
+%   threshold(P, T)             P is feasible from sigma >= T (permille); any P may have one
+%   learned_prior(P0, P, W)     psi from the label sequences; where given, replaces prior/3
+% The other rules read only what this file derives: primitive/1, arity/2, slot/3,
+% cond/6, weight/7, tau/2 and psi/3.
+% =============================================================================
+#defined learned/1.
+#defined bind/3.
+#defined pre/6.
+#defined post/6.
+#defined threshold/2.
+#defined learned_prior/3.
+
+primitive(P) :- signature(P, _, _).
+primitive(P) :- signature(P, _, _, _).
+primitive(P) :- learned(P).
+
+% ---- argument slots: arity(P, N), slot(P, I, R) -------------------------------------
+arity(P, 2) :- signature(P, _, _), not learned(P).
+arity(P, 3) :- signature(P, _, _, _), not learned(P).
+arity(P, N) :- learned(P), N = #max{ I : bind(P, I, _) }.
+slot(P, 1, R) :- signature(P, R, _), not learned(P).
+slot(P, 2, R) :- signature(P, _, R), not learned(P).
+slot(P, 1, R) :- signature(P, R, _, _), not learned(P).
+slot(P, 2, R) :- signature(P, _, R, _), not learned(P).
+slot(P, 3, R) :- signature(P, _, _, R), not learned(P).
+slot(P, I, R) :- bind(P, I, R), learned(P).
+
+% ---- conditions: cond(P, Ph, Ty, I, J, V) of phase Ph (pre or post), weight/7 -----------
+cond(P, pre, Ty, I, J, V)  :- pre(P, Ty, I, J, V), not learned(P).
+cond(P, post, Ty, I, J, V) :- post(P, Ty, I, J, V), not learned(P).
+cond(P, pre, Ty, I, J, V)  :- pre(P, Ty, I, J, V, _), learned(P).
+cond(P, post, Ty, I, J, V) :- post(P, Ty, I, J, V, _), learned(P).
+weight(P, Ph, Ty, I, J, V, 1000) :- cond(P, Ph, Ty, I, J, V), not learned(P).
+weight(P, pre, Ty, I, J, V, W)   :- pre(P, Ty, I, J, V, W), learned(P).
+weight(P, post, Ty, I, J, V, W)  :- post(P, Ty, I, J, V, W), learned(P).
+
+% ---- feasibility threshold and transition prior ------------------------------------------
+tau(P, T) :- primitive(P), threshold(P, T).
+tau(P, tau_feas) :- primitive(P), not threshold(P, _).
+learned_priors :- learned_prior(_, _, _).
+psi(P0, P, W) :- prior(P0, P, W), not learned_priors.
+psi(P0, P, W) :- learned_prior(P0, P, W).
