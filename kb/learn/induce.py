@@ -4,8 +4,10 @@ The method (statistical selection with log-odds weights; README, "Learning the l
 
 * **binding**: the primitive's arity is that of its labels' arguments (the most common); slot 1 is
   the manipulator, every other slot the most specific kind all its examples' objects share by
-  category (support, recipient, tool), else ``target`` where none of them is a surface, else
-  ``patient`` (kb/rules/roles.lp).
+  category (support; for the third slot recipient, for the second of three tool), else ``target``
+  where none of them is a surface, else ``patient`` (kb/rules/roles.lp). As in the hand-written
+  library, only the third argument is a recipient and only a middle one a tool: a cup that is
+  approached is a target, whatever its category could receive.
 * **examples**: positives are the labelled events with their labels' own arguments; negatives are
   every other (labelled event, binding) whose objects fit those slots: the other primitives'
   events, and this primitive's events bound to other objects.
@@ -16,9 +18,10 @@ The method (statistical selection with log-odds weights; README, "Learning the l
   cannot remove a condition that holds on most of them) and is at least ODDS times as frequent on
   the positives; at most MAX_CONDITIONS per phase, the heaviest first; at least one pre-condition
   (the best by f+ - f-) and, for three slots, conditions on two pairs of them.
-* **threshold**: the QUANTILE-th quantile of the positives' weighted sigma (pre before, post after,
-  their mean), so that that share of the demonstrations is feasible and idle still means that
-  nothing fits as well as the demonstrations did; within [MIN_TAU, MAX_TAU].
+* **threshold**: MARGIN times the QUANTILE-th quantile (the example at or below it) of the
+  positives' weighted sigma (pre before, post after, their mean): idle still means that nothing
+  fits nearly as well as the demonstrations did, and an event a quarter weaker than they were (lower
+  confidences) is still recognised; within [MIN_TAU, MAX_TAU].
 * **psi**: transitions between consecutive runs of labels, add-one smoothed over the domain's
   primitives (and from ``idle``: how chains begin).
 """
@@ -38,6 +41,7 @@ SUPPORT = 0.5        # a condition holds on at least this share of the positives
 ODDS = 2.0           # ... and is at least this many times as frequent as on the negatives
 MAX_CONDITIONS = 10  # per phase (kb/rules/decide.lp's unit is exact up to 10)
 QUANTILE = 0.1
+MARGIN = 0.75
 MIN_TAU, MAX_TAU = 0.2, 0.9
 THIN = 5             # fewer examples than this (or all from one chain): the report says the data is thin
 
@@ -68,9 +72,9 @@ def slot_kinds(categories: list[tuple[str, ...]], arity: int, roles: dict[str, f
         cats = {c[slot] for c in categories}
         if all("support" in roles.get(c, ()) for c in cats):
             kinds.append("support")
-        elif all(c in receiving for c in cats):
+        elif slot == 2 and all(c in receiving for c in cats):
             kinds.append("recipient")
-        elif all("tool" in roles.get(c, ()) for c in cats):
+        elif slot == 1 and arity == 3 and all("tool" in roles.get(c, ()) for c in cats):
             kinds.append("tool")
         elif not any("support" in roles.get(c, ()) for c in cats):
             kinds.append("target")
@@ -130,7 +134,8 @@ def induce(primitive: str, ex: Examples, roles: dict[str, frozenset[str]], recei
     weights = np.zeros(len(ex.conditions))
     weights[chosen] = np.maximum(odds[chosen], math.log(ODDS) / 2)
     s = sigma(pos, ex.conditions, weights) if len(pos) else np.zeros(0)
-    tau = float(np.clip(np.quantile(s, QUANTILE) if len(s) else MAX_TAU, MIN_TAU, MAX_TAU))
+    low = float(np.quantile(s, QUANTILE, method="lower")) if len(s) else MAX_TAU
+    tau = float(np.clip(MARGIN * low, MIN_TAU, MAX_TAU))
     return Learned(primitive, kinds,
                    tuple((ex.conditions[c], max(1, round(1000 * weights[c])), float(held[c]), float(f_neg[c]))
                          for c in chosen),

@@ -119,7 +119,7 @@ def _training_scores(kb: KnowledgeBase, chains: list[EventChain]) -> dict[str, t
     """Per label: precision and recall of the reasoner's `current` over the labelled events k >= 1."""
     from kb.reasoner import Options, Reasoner
 
-    reasoner, options = Reasoner(kb), Options(horizon=1)
+    reasoner, options = Reasoner(kb), Options(horizon=1, time_limit=60.0)  # a loaded machine is slow
     hits: Counter[str] = Counter()
     decided: Counter[str] = Counter()
     gold: Counter[str] = Counter()

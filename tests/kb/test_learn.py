@@ -1,0 +1,212 @@
+"""kb learn: a planted condition set recovered from noisy labelled chains, the learned file decided,
+explained and run by plain clingo like a hand-written one, and bad input refused with nothing written."""
+
+from __future__ import annotations
+
+import copy
+import json
+import re
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from kb import KnowledgeBase, Options, Reasoner, parse_chain
+from kb.facts import decision_facts
+from kb.knowledge import check_files, domain_files
+from kb.learn import learn_files
+from kb.vocabulary import RELATION_VALUES
+from service.cli import main
+from tests.kb.scenarios import SCENES, VARIANTS, chain, instance
+
+#: lift(hand, cup, table) as planted: (phase, type, slot i, slot j, value)
+PLANTED = {("pre", "dsr", 1, 2, "getting_close"), ("pre", "ssr", 2, 3, "on"),
+           ("post", "dsr", 2, 3, "moving_apart"), ("post", "ssr", 1, 2, "above")}
+PAIRS = (("hand", "cup"), ("cup", "table"), ("hand", "table"))
+SLOTS = {(1, 2): 0, (2, 3): 1, (1, 3): 2}
+
+
+def _planted_chain(rng: np.random.Generator, events: int = 12, noise: float = 0.1) -> dict:
+    """Random relations, except that the events labelled lift (odd k, half of them) satisfy the
+    planted conditions; a share ``noise`` of those has one planted relation scrambled, and of the
+    labels one in twenty is swapped."""
+    states = [{(ty, pair): (str(rng.choice([v for v in vals if v != "UNK"])), float(rng.uniform(0.7, 1.0)))
+               for ty, vals in RELATION_VALUES.items() for pair in PAIRS} for _ in range(events)]
+    labels = ["approach"] * events
+    for k in range(1, events, 2):
+        if rng.random() < 0.5:
+            continue
+        labels[k] = "lift"
+        for phase, ty, i, j, v in PLANTED:
+            at = k - 1 if phase == "pre" else k
+            states[at][(ty, PAIRS[SLOTS[(i, j)]])] = (v, float(rng.uniform(0.8, 1.0)))
+        if rng.random() < noise:
+            ty, pair = ("dsr", PAIRS[1]) if rng.random() < 0.5 else ("ssr", PAIRS[0])
+            states[k][(ty, pair)] = ("stable" if ty == "dsr" else "none", 0.9)
+    for k in range(events):
+        if rng.random() < 0.05:
+            labels[k] = "approach" if labels[k] == "lift" else "lift"
+    return {"format": "esec/1", "domain": "kitchen",
+            "objects": [{"id": "hand", "category": "hand"}, {"id": "cup", "category": "cup"},
+                        {"id": "table", "category": "table"}],
+            "events": [{"k": k, "label": {"primitive": labels[k],
+                                          "args": ["hand", "cup", "table"] if labels[k] == "lift" else ["hand", "cup"]},
+                        "relations": [{"type": ty, "subject": a, "object": b, "value": v, "confidence": round(c, 3)}
+                                      for (ty, (a, b)), (v, c) in states[k].items()]}
+                       for k in range(events)]}
+
+
+@pytest.fixture(scope="module")
+def planted(tmp_path_factory) -> tuple[Path, object]:
+    folder = tmp_path_factory.mktemp("planted")
+    rng = np.random.default_rng(7)
+    files = []
+    for n in range(12):
+        files.append(folder / f"chain{n}.json")
+        files[-1].write_text(json.dumps(_planted_chain(rng)))
+    out = folder / "learned.lp"
+    return out, learn_files(files, "kitchen", out, folder / "learned.md")
+
+
+def test_the_planted_conditions_are_recovered(planted):
+    out, result = planted
+    (lift,) = [i for i in result.learned if i.primitive == "lift"]
+    assert {c for c, *_ in lift.conditions} == PLANTED
+    assert lift.slots[0] == "manipulator" and lift.slots[2] == "support"
+    assert all(w > 0 for _, w, _, _ in lift.conditions) and 200 <= lift.threshold <= 900
+    assert not any(d.severity == "error" for d in check_files([*domain_files("kitchen"), out]))
+    text = out.read_text()
+    assert "learned(lift)." in text and "learned_prior(lift, approach," in text
+    assert re.search(r"% ---- lift\(M, O, X\): \d+ examples in \d+ chains", text)
+
+
+def test_the_learned_file_is_decided_by_the_real_reasoner(planted):
+    out, _ = planted
+    kb = KnowledgeBase.from_files("kitchen", [*domain_files("kitchen"), out])
+    assert "lift" in kb.library.learned and kb.library.signatures["lift"][0] == "manipulator"
+    rel = {"contact": "N", "ssr": "none", "dsr": "stable"}
+    before = {(ty, p): rel[ty] for ty in rel for p in PAIRS} | {("dsr", PAIRS[0]): "getting_close",
+                                                                 ("ssr", PAIRS[1]): "on"}
+    after = dict(before) | {("dsr", PAIRS[1]): "moving_apart", ("ssr", PAIRS[0]): "above"}
+    doc = {"format": "esec/1", "domain": "kitchen",
+           "objects": [{"id": "hand", "category": "hand"}, {"id": "cup", "category": "cup"},
+                       {"id": "table", "category": "table"}],
+           "events": [{"k": k, "relations": [{"type": ty, "subject": a, "object": b, "value": v, "confidence": 0.9}
+                                             for (ty, (a, b)), v in state.items()]}
+                      for k, state in enumerate((before, after))]}
+    decision = Reasoner(kb).decide(parse_chain(doc), Options(horizon=2, explain=True))
+    assert instance(decision["current"]) == "lift(hand, cup, table)"
+    assert "lift" in decision["explanation"]["text"]
+
+
+# ---- the scenario table, learned: decided, explained and plain-clingo-equivalent -----------------
+
+@pytest.fixture(scope="module")
+def scenario_kb(tmp_path_factory) -> KnowledgeBase:
+    """kitchen with a library learned from the scenario table's chains (every variant, event 1
+    labelled with the scene's primitive)."""
+    folder = tmp_path_factory.mktemp("scenes")
+    files = []
+    for scene in SCENES:
+        for variant in ("clean", "distractors", "noisy"):
+            doc = chain(scene, variant)
+            name, args = scene.current.split("(")
+            doc["events"][1]["label"] = {"primitive": name, "args": args.rstrip(")").split(", ")}
+            files.append(folder / f"{scene.name}_{variant}.json")
+            files[-1].write_text(json.dumps(doc))
+    out = folder / "learned.lp"
+    learn_files(files, "kitchen", out)
+    return KnowledgeBase.from_files("kitchen", [*domain_files("kitchen"), out])
+
+
+def test_the_learned_scenario_library_decides_the_scenario_table(scenario_kb, reasoner):
+    """No worse than the hand-written library, the `unknown` variant (roles by behaviour) unseen."""
+    learned = Reasoner(scenario_kb)
+
+    def hits(r: Reasoner) -> list[bool]:
+        return [instance(r.decide_event(parse_chain(chain(s, v)), 1, Options(horizon=1))["current"]) == s.current
+                for s in SCENES for v in VARIANTS]
+
+    assert sum(hits(learned)) >= sum(hits(reasoner)) == len(SCENES) * len(VARIANTS)
+
+
+@pytest.mark.parametrize("scene", SCENES[:6], ids=lambda s: s.name)
+def test_learned_rules_are_proved_and_run_by_plain_clingo(scenario_kb, scene):
+    from tests.kb.test_explain import test_proof_trees_are_sound_and_well_founded as proofs
+    from tests.kb.test_reasoner import _plain_clingo
+    from tests.kb.test_reasoner import test_unrolled_lookahead_answers_as_the_parts_ground_one_by_one as unrolled
+
+    reasoner = Reasoner(scenario_kb)
+    proofs(scenario_kb, reasoner, scene, "clean")
+    unrolled(scenario_kb, scene, "clean")
+    doc = parse_chain(chain(scene, "clean"))
+    answer = _plain_clingo([str(p) for p in scenario_kb.files], decision_facts(doc, 1))
+    found = re.search(r"current\((\w+),\(([^)]*)\)\)", answer)
+    decided = reasoner.decide_event(doc, 1, Options(horizon=1))["current"]
+    assert found and (found[1], found[2].split(",")) == (decided["primitive"], decided["args"]), answer
+
+
+# ---- bad input: exit 2, nothing written -------------------------------------------------------------
+
+def _labelled() -> dict:
+    doc = chain(SCENES[1])
+    doc["events"][1]["label"] = {"primitive": "grasp", "args": ["hand", "cup"]}
+    return doc
+
+
+def _with(path: str, value) -> dict:
+    doc = copy.deepcopy(_labelled())
+    *parents, last = path.split(".")
+    node = doc
+    for key in parents:
+        node = node[int(key)] if key.isdigit() else node[key]
+    node[int(last) if last.isdigit() else last] = value
+    return doc
+
+
+BAD = [
+    ("unknown label", _with("events.1.label", "juggle"), "events[1].label.primitive", "not a primitive"),
+    ("label arg not an object", _with("events.1.label", {"primitive": "grasp", "args": ["hand", "mug"]}),
+     "events[1].label.args[1]", "'mug' is not an object id"),
+    ("another domain", _with("domain", "assembly"), "domain", "not the 'kitchen'"),
+    ("no labelled event", _with("events.1.label", None), "events[].label", "no labelled event"),
+    ("not JSON", "{", "", "not JSON"),
+    ("not esec/1", _with("format", "esec/9"), "format", "esec/1"),
+]
+
+
+@pytest.mark.parametrize(("doc", "field", "message"), [pytest.param(d, f, m, id=n) for n, d, f, m in BAD])
+def test_bad_input_exits_2_and_writes_nothing(tmp_path, capsys, doc, field, message):
+    good, bad = tmp_path / "good.json", tmp_path / "bad.json"
+    good.write_text(json.dumps(_labelled()))
+    bad.write_text(doc if isinstance(doc, str) else json.dumps(doc))
+    out, report = tmp_path / "learned.lp", tmp_path / "learned.md"
+    out.write_text("% the previous file\n")
+    chains = [str(bad)] if "label" in field and "[]" in field else [str(good), str(bad)]  # none labelled at all
+    code = main(["kb", "learn", *chains, "--domain", "kitchen", "-o", str(out), "--report", str(report)])
+    err = capsys.readouterr().err
+    assert code == 2, err
+    assert field in err and message in err and (str(bad) in err or len(chains) == 1), err
+    assert out.read_text() == "% the previous file\n" and not report.exists()
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["bad.json", "good.json", "learned.lp"]
+
+
+def test_missing_chain_file_exits_2(tmp_path, capsys):
+    code = main(["kb", "learn", str(tmp_path / "none.json"), "--domain", "kitchen", "-o", str(tmp_path / "x.lp")])
+    assert code == 2 and "cannot read" in capsys.readouterr().err and not (tmp_path / "x.lp").exists()
+
+
+def test_infer_adds_rule_files_and_refuses_bad_ones(tmp_path, capsys):
+    doc = tmp_path / "chain.json"
+    doc.write_text(json.dumps(chain(SCENES[1])))
+    extra = tmp_path / "extra.lp"
+    extra.write_text("threshold(grasp, 990).\n")  # grasp (confidence 0.92 at most) is no longer feasible
+    assert main(["infer", str(doc), "--json", "--no-explain"]) == 0
+    assert json.loads(capsys.readouterr().out)["current"]["primitive"] == "grasp"
+    assert main(["infer", str(doc), "--json", "--no-explain", "--rules", str(extra)]) == 0
+    assert json.loads(capsys.readouterr().out)["current"]["primitive"] != "grasp"
+    broken = tmp_path / "broken.lp"
+    broken.write_text("threshold(grasp 990).\n")
+    assert main(["infer", str(doc), "--rules", str(broken)]) == 2
+    assert "broken.lp:1" in capsys.readouterr().err
+    assert main(["infer", str(doc), "--rules", str(tmp_path / "none.lp")]) == 2
