@@ -64,7 +64,7 @@ def learn_tabletop(out: str | Path | None = None, report: str | Path | None = No
     from kb.knowledge import DEFAULT_ROOT
     from kb.learn import learn_files
 
-    out = Path(out) if out else DEFAULT_ROOT / "domains" / "tabletop" / "library.lp"
+    out = Path(out) if out else DEFAULT_ROOT / "domains" / "tabletop" / "learned.lp"
     tasks = list(tasks or mw.TASKS)
     with tempfile.TemporaryDirectory() as tmp:
         files = [f for path in paths for f in write_chains(tasks, list(seeds), path, Path(tmp))]
