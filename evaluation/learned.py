@@ -41,7 +41,7 @@ def hand_written() -> KnowledgeBase:
 def learned_on(chains: list[dict[str, Any]]) -> KnowledgeBase:
     """A library learned from ``chains`` (labelled esec/1 documents), on top of the hand-written one."""
     base = [p for p in domain_files(DOMAIN) if p != SHIPPED_PATH]
-    result = learn([parse_chain(c) for c in chains], DOMAIN, base)
+    result = learn([parse_chain(c) for c in chains], DOMAIN, base, score=False)
     folder = Path(tempfile.mkdtemp(prefix="esec-learned-"))
     out = folder / "learned.lp"
     write_checked(result.text, out, DOMAIN, base)
@@ -117,7 +117,7 @@ def compare(tasks: list[str], train_seeds: tuple[int, ...], test_seeds: tuple[in
             out[f"{path}, {level} noise"] = {
                 "hand-written": _scores(_run(hand, noisy)), "learned (shipped)": _scores(_run(shipped, noisy)),
                 "classical eSEC": {k: v for k, v in classical_top1(classical, noisy).items() if k != "confusion"}}
-        if generalisation:
+        if generalisation and path == paths[0]:  # (its cost: a library learned per task)
             loto = []
             for task in tasks:
                 kb = learned_on([t["chain"] for t in train if t["task"] != task])

@@ -155,8 +155,9 @@ def _report(domain: str, learned: list[Learned], kept: list[str], scores, n_chai
     return "\n".join(lines) + "\n"
 
 
-def learn(chains: list[EventChain], domain: str, base: list[Path], command: str = "") -> Result:
-    """Induce the library of ``domain`` (its rule files ``base``) from labelled ``chains``."""
+def learn(chains: list[EventChain], domain: str, base: list[Path], command: str = "", score: bool = True) -> Result:
+    """Induce the library of ``domain`` (its rule files ``base``) from labelled ``chains``; ``score``:
+    decide the training chains with the learned file for the precision and recall of the comments."""
     began = time.perf_counter()
     kb = KnowledgeBase.from_files(domain, base)
     library = kb.library
@@ -173,6 +174,9 @@ def learn(chains: list[EventChain], domain: str, base: list[Path], command: str 
     primitives = sorted(set(library.signatures) | names)
     priors = transition_prior([[e.label.primitive if e.label else "" for e in c.events] for c in chains], primitives)
     text = render(domain, learned, priors, kept, len(chains), command, {})
+    if not score:
+        return Result(text, _report(domain, learned, kept, {}, len(chains), time.perf_counter() - began),
+                      tuple(learned), time.perf_counter() - began)
     with tempfile.TemporaryDirectory() as tmp:
         draft = Path(tmp) / "learned.lp"
         draft.write_text(text)
