@@ -3,10 +3,10 @@
     results = compare(tasks, train_seeds=(0, 1), test_seeds=(2, 3), paths=("truth", "masks"))
 
 Rows, on the same test chains of each path (event-level Top-1 over events k >= 1, as
-evaluation.simulated scores them): the hand-written tabletop library (the domain's files without
-the learned one), the shipped learned library (kb/domains/tabletop/learned.lp, learned from the
-train seeds by `esec-lam kb learn --metaworld`), a library learned on this path's train chains
-alone, the classical eSEC (templates of the same train chains) and, for next, the count baselines.
+evaluation.simulated scores them): the hand-written tabletop library (the domain's own files),
+the shipped learned library (kb/learn/tabletop.lp on top of the domain, learned from the train
+seeds by `esec-lam kb learn --metaworld`), a library learned on this path's train chains alone,
+the classical eSEC (templates of the same train chains) and, for next, the count baselines.
 Top-5 for current reads `alternatives` (the chosen instance first); for next the reasoner gives one
 answer, so Top-1 only. Generalisation: leave-one-task-out (learned on the other tasks' train chains,
 tested on the task's test chains) and a learning curve over the number of train seeds per task.
@@ -30,17 +30,22 @@ from kb.knowledge import DEFAULT_ROOT, domain_files
 from kb.learn.library import learn, write_checked
 
 DOMAIN = "tabletop"
-SHIPPED = "learned.lp"
-SHIPPED_PATH = DEFAULT_ROOT / "domains" / DOMAIN / SHIPPED
+#: the shipped learned library (`esec-lam kb learn --metaworld`), added on top of the domain; not
+#: loaded by default: on the test seeds it decides worse than the hand-written one (README)
+SHIPPED_PATH = DEFAULT_ROOT / "learn" / "tabletop.lp"
 
 
 def hand_written() -> KnowledgeBase:
-    return KnowledgeBase.from_files(DOMAIN, [p for p in domain_files(DOMAIN) if p != SHIPPED_PATH])
+    return KnowledgeBase.from_files(DOMAIN, domain_files(DOMAIN))
+
+
+def shipped() -> KnowledgeBase:
+    return KnowledgeBase.from_files(DOMAIN, [*domain_files(DOMAIN), SHIPPED_PATH])
 
 
 def learned_on(chains: list[dict[str, Any]]) -> KnowledgeBase:
     """A library learned from ``chains`` (labelled esec/1 documents), on top of the hand-written one."""
-    base = [p for p in domain_files(DOMAIN) if p != SHIPPED_PATH]
+    base = domain_files(DOMAIN)
     result = learn([parse_chain(c) for c in chains], DOMAIN, base, score=False)
     folder = Path(tempfile.mkdtemp(prefix="esec-learned-"))
     out = folder / "learned.lp"
@@ -52,9 +57,9 @@ def decide(kb: KnowledgeBase, chain: dict[str, Any]) -> dict[str, Any]:
     reasoner, parsed = Reasoner(kb), parse_chain(chain)
     options = Options(horizon=1, top_k=4, time_limit=60.0)
     decisions = [reasoner.decide_event(parsed, k, options) for k in range(len(parsed.events))]
-    return {"current": [d["current"]["primitive"] for d in decisions],
-            "ranked": [[d["current"]["primitive"], *(a["primitive"] for a in d["alternatives"])] for d in decisions],
-            "next": [d["next"]["primitive"] for d in decisions]}
+    return {"current": [d.current.primitive for d in decisions],
+            "ranked": [[d.current.primitive, *(a.primitive for a in d.alternatives)] for d in decisions],
+            "next": [d.next.primitive for d in decisions]}
 
 
 def _scores(results: list[dict[str, Any]]) -> dict[str, Any]:
@@ -97,7 +102,7 @@ def compare(tasks: list[str], train_seeds: tuple[int, ...], test_seeds: tuple[in
             paths: tuple[str, ...] = ("truth", "masks"), noise: tuple[str, ...] = ("high",),
             generalisation: bool = True) -> dict[str, Any]:
     began = time.perf_counter()
-    hand, shipped = hand_written(), KnowledgeBase.load(DOMAIN)
+    hand, library = hand_written(), shipped()
     primitives = sorted(set(hand.library.signatures) | {"idle"})
     out: dict[str, Any] = {"protocol": {"tasks": tasks, "train_seeds": list(train_seeds),
                                         "test_seeds": list(test_seeds), "paths": list(paths)}}
@@ -105,7 +110,7 @@ def compare(tasks: list[str], train_seeds: tuple[int, ...], test_seeds: tuple[in
         train, test = _chains(tasks, train_seeds, path), _chains(tasks, test_seeds, path)
         own = learned_on([t["chain"] for t in train])
         classical = ClassicalESEC().fit((t["chain"], t["labels"]) for t in train)
-        rows = {"hand-written": _scores(_run(hand, test)), "learned (shipped)": _scores(_run(shipped, test)),
+        rows = {"hand-written": _scores(_run(hand, test)), "learned (shipped)": _scores(_run(library, test)),
                 "learned (this path)": _scores(_run(own, test)),
                 "classical eSEC": {**classical_top1(classical, test), **{
                     f"next_{k}": v for k, v in classical_next(classical, test).items() if k != "n"}}}
@@ -115,7 +120,7 @@ def compare(tasks: list[str], train_seeds: tuple[int, ...], test_seeds: tuple[in
         for level in noise if path == "masks" else ():
             noisy = _chains(tasks, test_seeds, path, level)
             out[f"{path}, {level} noise"] = {
-                "hand-written": _scores(_run(hand, noisy)), "learned (shipped)": _scores(_run(shipped, noisy)),
+                "hand-written": _scores(_run(hand, noisy)), "learned (shipped)": _scores(_run(library, noisy)),
                 "classical eSEC": {k: v for k, v in classical_top1(classical, noisy).items() if k != "confusion"}}
         if generalisation and path == paths[0]:  # (its cost: a library learned per task)
             loto = []

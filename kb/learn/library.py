@@ -128,7 +128,7 @@ def _training_scores(kb: KnowledgeBase, chains: list[EventChain]) -> dict[str, t
             label = chain.events[k].label
             if label is None:
                 continue
-            got = reasoner.decide_event(chain, k, options)["current"]["primitive"]
+            got = reasoner.decide_event(chain, k, options).current.primitive
             gold[label.primitive] += 1
             decided[got] += 1
             hits[got] += got == label.primitive

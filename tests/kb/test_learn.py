@@ -15,6 +15,7 @@ from kb import KnowledgeBase, Options, Reasoner, parse_chain
 from kb.facts import decision_facts
 from kb.knowledge import check_files, domain_files
 from kb.learn import learn_files
+from kb.schema import SymbolTable
 from kb.vocabulary import RELATION_VALUES
 from service.cli import main
 from tests.kb.scenarios import SCENES, VARIANTS, chain, instance
@@ -95,8 +96,8 @@ def test_the_learned_file_is_decided_by_the_real_reasoner(planted):
                                              for (ty, (a, b)), v in state.items()]}
                       for k, state in enumerate((before, after))]}
     decision = Reasoner(kb).decide(parse_chain(doc), Options(horizon=2, explain=True))
-    assert instance(decision["current"]) == "lift(hand, cup, table)"
-    assert "lift" in decision["explanation"]["text"]
+    assert instance(decision.current) == "lift(hand, cup, table)"
+    assert "lift" in decision.explanation.text
 
 
 # ---- the scenario table, learned: decided, explained and plain-clingo-equivalent -----------------
@@ -124,7 +125,7 @@ def test_the_learned_scenario_library_decides_the_scenario_table(scenario_kb, re
     learned = Reasoner(scenario_kb)
 
     def hits(r: Reasoner) -> list[bool]:
-        return [instance(r.decide_event(parse_chain(chain(s, v)), 1, Options(horizon=1))["current"]) == s.current
+        return [instance(r.decide_event(parse_chain(chain(s, v)), 1, Options(horizon=1)).current) == s.current
                 for s in SCENES for v in VARIANTS]
 
     assert sum(hits(learned)) >= sum(hits(reasoner)) == len(SCENES) * len(VARIANTS)
@@ -142,8 +143,9 @@ def test_learned_rules_are_proved_and_run_by_plain_clingo(scenario_kb, scene):
     doc = parse_chain(chain(scene, "clean"))
     answer = _plain_clingo([str(p) for p in scenario_kb.files], decision_facts(doc, 1))
     found = re.search(r"current\((\w+),\(([^)]*)\)\)", answer)
-    decided = reasoner.decide_event(doc, 1, Options(horizon=1))["current"]
-    assert found and (found[1], found[2].split(",")) == (decided["primitive"], decided["args"]), answer
+    decided = reasoner.decide_event(doc, 1, Options(horizon=1)).current
+    table = SymbolTable.of(doc)
+    assert found and (found[1], found[2].split(",")) == (decided.primitive, [table.to_asp[a] for a in decided.args])
 
 
 # ---- bad input: exit 2, nothing written -------------------------------------------------------------
