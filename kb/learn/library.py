@@ -135,7 +135,11 @@ def _training_scores(kb: KnowledgeBase, chains: list[EventChain]) -> dict[str, t
     return {p: (hits[p] / decided[p] if decided[p] else None, hits[p] / gold[p] if gold[p] else 0.0) for p in gold}
 
 
-def _report(domain: str, learned: list[Learned], kept: list[str], scores, n_chains: int, seconds: float) -> str:
+Scores = dict[str, tuple[float | None, float | None]]
+
+
+def _report(domain: str, learned: list[Learned], kept: list[str], scores: Scores, n_chains: int,
+            seconds: float) -> str:
     lines = [f"# Library learned for `{domain}` from {n_chains} labelled chains", "",
              "| primitive | examples | chains | slots | conditions (pre / post) | threshold | precision | recall |"
              " data |", "|---|---|---|---|---|---|---|---|---|"]
