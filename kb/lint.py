@@ -33,7 +33,8 @@ MAX_CONDITIONS = 10
 
 _MESSAGE = re.compile(r"^(?P<file>.*?):(?P<line>\d+):(?P<col>\d+)(?:-[\d:]+)?: (?P<sev>\w+): (?P<msg>.*)$", re.S)
 #: the predicates whose arguments name a relation's type and value: (name, arity) -> their positions
-_VALUE_SLOTS = {("pre", 5): (1, 4), ("post", 5): (1, 4), ("rel", 6): (1, 4), ("holds", 6): (1, 4)}
+_VALUE_SLOTS = {("pre", 5): (1, 4), ("post", 5): (1, 4), ("pre", 6): (1, 4), ("post", 6): (1, 4), ("rel", 6): (1, 4),
+                ("holds", 6): (1, 4)}
 _ASP_VALUES = {ty: {value_to_asp(v) for v in values} for ty, values in RELATION_VALUES.items()}
 
 
