@@ -5,6 +5,8 @@
     esec-lam kb check [DIR]
     esec-lam kb facts FILE [--event K]
     esec-lam kb priors [--data DIR]
+    esec-lam kb learn CHAIN.json... --domain D -o learned.lp [--report learned.md]
+    esec-lam kb learn --metaworld        # the tabletop library from the Meta-World train seeds
 
 Errors are printed as one line per problem on standard error, exit status 2 for
 bad input and 1 for failures of the knowledge base or the solver.
@@ -90,10 +92,46 @@ def cmd_infer(args: argparse.Namespace) -> int:
         domain_files(args.domain, _root(args))
     source = _load(args)
     options = Options(horizon=args.horizon, rollout=args.rollout, top_k=args.top_k, explain=args.explain)
-    decision = Reasoner(KnowledgeBase.load(source.chain.domain, _root(args))).decide(source.chain, options)
+    decision = Reasoner(_with_rules(source.chain.domain, args)).decide(source.chain, options)
     if source.perceived:
         decision = decision.model_copy(update={"chain": source.document})
     print(to_json(decision, indent=2) if args.json else render(decision, source.name))
+    return 0
+
+
+def _with_rules(domain: str, args: argparse.Namespace) -> KnowledgeBase:
+    """The domain's knowledge base, with the ``--rules`` files on top (checked with it; their problems
+    are the caller's input errors)."""
+    extra = [Path(r) for r in args.rules or ()]
+    missing = [Problem("--rules", f"{r}: no such file") for r in extra if not r.is_file()]
+    if missing:
+        raise ChainError(missing)
+    if not extra:
+        return KnowledgeBase.load(domain, _root(args))
+    try:
+        return KnowledgeBase.from_files(domain, [*domain_files(domain, _root(args)), *extra])
+    except RuleError as exc:
+        raise ChainError([Problem("--rules", str(d)) for d in exc.diagnostics if d.severity == "error"]) from exc
+
+
+def cmd_kb_learn(args: argparse.Namespace) -> int:
+    from kb.learn import learn_files
+
+    if args.metaworld:  # the evaluation is a separate layer, imported on use
+        from evaluation.labelled import learn_tabletop
+
+        result = learn_tabletop(args.output, args.report)
+    else:
+        if not args.chains or not args.domain or not args.output:
+            raise ChainError([Problem("kb learn", "give CHAIN.json files, --domain and -o (or --metaworld)")])
+        domain_files(args.domain, _root(args))
+        result = learn_files([Path(c) for c in args.chains], args.domain, Path(args.output),
+                             Path(args.report) if args.report else None, _root(args),
+                             command="esec-lam kb learn " + " ".join(Path(c).name for c in args.chains))
+    for item in result.learned:
+        print(f"{item.primitive}: {item.examples} examples, {len(item.conditions)} conditions, "
+              f"threshold {item.threshold / 1000:.2f}" + ("  (thin data)" if item.thin else ""), file=sys.stderr)
+    print(f"learned {len(result.learned)} primitives in {result.seconds:.1f} s", file=sys.stderr)
     return 0
 
 
@@ -209,6 +247,8 @@ def parser() -> argparse.ArgumentParser:
     infer.add_argument("--rollout", choices=["greedy", "joint"], default="greedy")
     infer.add_argument("--top-k", type=int, default=3)
     infer.add_argument("--json", action="store_true", help="print the CONTRACT section 3 response only")
+    infer.add_argument("--rules", action="append", help="a rule file added on top of the domain for this call "
+                                                        "(repeatable; e.g. one written by `kb learn`)")
     infer.add_argument("--explain", action=argparse.BooleanOptionalAction, default=True,
                        help="add the explanation: proof trees, saliency trace, text (default: on)")
     _perception_arguments(infer)
@@ -251,12 +291,22 @@ def parser() -> argparse.ArgumentParser:
     facts.set_defaults(run=cmd_kb_facts)
     priors = kb.add_parser("priors", help="regenerate the data-derived rule files")
     priors.add_argument("--data", default="../shared/data")
+    learn = kb.add_parser("learn", help="learn a primitive library from labelled esec/1 chains")
+    learn.add_argument("chains", nargs="*", help="labelled esec/1 chains (CONTRACT section 5)")
+    learn.add_argument("--domain", help="the domain whose library is learned (the chains' domain)")
+    learn.add_argument("-o", "--output", help="the .lp file to write (checked first; never half-written)")
+    learn.add_argument("--report", help="also write a Markdown report here")
+    learn.add_argument("--metaworld", action="store_true",
+                       help="learn the tabletop library from the Meta-World train seeds (the `sim` extra); "
+                            "-o defaults to kb/learn/tabletop.lp")
+    learn.set_defaults(run=cmd_kb_learn)
     priors.set_defaults(run=cmd_kb_priors)
 
     evaluate = sub.add_parser("eval", help="the paper's experiments (Meta-World needs the `sim` extra)")
     evaluate.add_argument("experiment", choices=["all", "predicates", "recognition", "next", "robustness",
-                                                 "ablation", "explanation"])
+                                                 "ablation", "explanation", "learned"])
     evaluate.add_argument("--quick", action="store_true", help="a few episodes and a sample of sequences")
+    evaluate.add_argument("--test-seeds", type=int, nargs="+", help="learned: the Meta-World test seeds (default 2-6)")
     evaluate.add_argument("--out", type=Path, default=Path("eval-report"), help="folder for report.md, JSON, plots")
     evaluate.add_argument("--data", type=Path, help="the shared annotation data (default: ../shared/data)")
     evaluate.add_argument("--workers", type=_positive, help="processes (default: one per core)")
@@ -276,10 +326,28 @@ def cmd_eval(args: argparse.Namespace) -> int:
     from evaluation.report import EXPERIMENTS, run
     from evaluation.sequences import DEFAULT_DATA
 
+    if args.experiment == "learned":
+        return _eval_learned(args)
     experiments = EXPERIMENTS if args.experiment == "all" else (args.experiment,)
     run(args.out, args.data or DEFAULT_DATA, quick=args.quick, workers=args.workers, experiments=experiments)
     print((args.out / "report.md").read_text())
     print(f"written: {args.out / 'report.md'}, {args.out / 'results.json'}", file=sys.stderr)
+    return 0
+
+
+def _eval_learned(args: argparse.Namespace) -> int:
+    """The learned library against the hand-written one and the classical eSEC (evaluation.learned)."""
+    from evaluation.datasets.metaworld import TASKS
+    from evaluation.learned import compare, markdown
+
+    if args.quick:
+        results = compare(["pick-place", "drawer-open", "push"], (0,), (1,), generalisation=False)
+    else:
+        results = compare(list(TASKS), (0, 1), tuple(args.test_seeds or (2, 3, 4, 5, 6)))
+    args.out.mkdir(parents=True, exist_ok=True)
+    (args.out / "learned.json").write_text(json.dumps(results, indent=1))
+    (args.out / "learned.md").write_text(markdown(results))
+    print(markdown(results))
     return 0
 
 

@@ -187,19 +187,24 @@ class NextScore(Atom):
         return cls(s.arguments[3].number)
 
 
-@_atom("unit", 3)
+@_atom("unit", 7)
 @dataclass(frozen=True)
 class Unit(Atom):
-    """unit(P, Ph, U): the units one condition of phase Ph of primitive P is worth."""
+    """unit(P, Ph, Ty, I, J, V, U): the units condition Ty(slot I, slot J) = V of phase Ph of
+    primitive P is worth per permille of confidence (its share of the phase's weight)."""
 
     primitive: Symbol
     phase: str
+    type: Symbol
+    i: int
+    j: int
+    value: Symbol
     units: int
 
     @classmethod
     def of(cls, s: Symbol) -> Unit:
-        p, ph, u = s.arguments
-        return cls(p, ph.name, u.number)
+        p, ph, ty, i, j, v, u = s.arguments
+        return cls(p, ph.name, ty, i.number, j.number, v, u.number)
 
 
 @dataclass(frozen=True)

@@ -20,7 +20,7 @@ Control and reproduces the same answer with its choices fixed.
 
 from __future__ import annotations
 
-from collections.abc import Iterable, Mapping, Sequence
+from collections.abc import Callable, Iterable, Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -154,13 +154,21 @@ class _Explainer:
     def ids(self, args: clingo.Symbol) -> list[str]:
         return [self.table.to_id[str(a)] for a in args.arguments]
 
-    def closest(self, step: int, tau: float) -> dict[str, Any] | None:
+    def closest(self, step: int, tau: Callable[[str], float]) -> dict[str, Any] | None:
         """The instance nearest to feasibility, and its unmet conditions (for an idle decision).
 
         step 0 is `current` (pre-conditions at k-1, post-conditions at k, sigma their mean);
         step 1 is `next` (pre-conditions at k).
         """
-        units = {(u.primitive, u.phase): u.units for u in read(atoms.Unit, self.model)}
+        # unit(P, Ph, Ty, I, J, V, U): a condition's worth, found for a met relation by its slots
+        units = {(u.primitive, u.phase, u.type, u.i, u.j, u.value): u.units for u in read(atoms.Unit, self.model)}
+
+        def unit(m: atoms.Met) -> int:
+            slot = {str(o): n for n, o in enumerate(m.args.arguments, start=1)}
+            r = m.relation
+            return units.get((m.primitive, m.phase, r.type, slot.get(str(r.subject), 0), slot.get(str(r.object), 0),
+                              r.value), 0)
+
         wanted: dict[tuple[clingo.Symbol, clingo.Symbol], list[atoms.Condition]] = {}
         for c in [*read(atoms.PreOf, self.model), *(read(atoms.PostOf, self.model) if step == 0 else [])]:
             wanted.setdefault((c.primitive, c.args), []).append(c)
@@ -170,7 +178,7 @@ class _Explainer:
             raise ValueError(f"the closest instance is found for current (0) and next (1), not step {step}")
         for m in read(atoms.Transition if step == 0 else atoms.NextSat, self.model):
             met.setdefault(m.instance, set()).add((m.phase, m.relation))
-            total[m.instance] = total.get(m.instance, 0) + m.weight * units.get((m.primitive, m.phase), 0)
+            total[m.instance] = total.get(m.instance, 0) + m.weight * unit(m)
         if not wanted:
             return None
         halves = 2 if step == 0 else 1
@@ -188,7 +196,8 @@ class _Explainer:
         sigma = round(total.get(key, 0) / halves / self.unit, 4)
         # unmet conditions first, then the met ones from the least confident up
         conditions.sort(key=lambda c: (c["met"], c["confidence"] or 0.0))
-        return {"primitive": p.name, "args": self.ids(args), "sigma": sigma, "short": round(max(0.0, tau - sigma), 4),
+        return {"primitive": p.name, "args": self.ids(args), "sigma": sigma, "tau": tau(p.name),
+                "short": round(max(0.0, tau(p.name) - sigma), 4),
                 "conditions": conditions}
 
 
@@ -196,7 +205,10 @@ def explain(proofs: Proofs, supports: Supports, decision: EventDecision, goals: 
             chain: EventChain, table: SymbolTable, k: int, library: Any) -> Explanation:
     """The explanation of one decided event (see the module doc)."""
     unit = int(library.constants["sigma_unit"]) * 1000
-    tau = int(library.constants["tau_feas"]) / 1000
+
+    def tau(primitive: str) -> float:  # the primitive's own threshold where the library gives one
+        return int(library.threshold(primitive)) / 1000
+
     relations = Relations(chain)
     ex = _Explainer(proofs, supports, relations, table, k, unit)
     cur, nxt = decision.current, decision.next
@@ -211,7 +223,8 @@ def explain(proofs: Proofs, supports: Supports, decision: EventDecision, goals: 
         margin["next"] = round((next_scores[0] - next_scores[1]) / unit, 4)
     signatures = library.signatures
     text = decision_text(decision, trace, library.templates, signatures,
-                         idle_text(k, tau, idle, library.templates, signatures) if cur.primitive == IDLE else None)
+                         idle_text(k, idle["tau"] if idle else tau(IDLE), idle, library.templates, signatures)
+                         if cur.primitive == IDLE else None)
     return Explanation(
         text=text,
         proof=ex.tree(goals.get("current")),
