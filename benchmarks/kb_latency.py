@@ -86,7 +86,7 @@ def perceived_chains(names: list[str], clip: str | None) -> dict[str, dict[str, 
             from evaluation.episodes import event_chain_of
             if not any(CACHE.glob("pick-place_s0_*.json")):
                 raise FileNotFoundError(f"no cached pick-place episode under {CACHE}")
-            out["metaworld"] = event_chain_of(record_episode("pick-place", 0), "truth")
+            out["metaworld"] = event_chain_of(record_episode("pick-place", 0), "truth").document()
         except (ImportError, FileNotFoundError) as exc:
             print(f"metaworld: skipped ({exc})")
     return out

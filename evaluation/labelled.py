@@ -28,12 +28,13 @@ THIRD = {"lift": "support", "place": "support", "push": "support", "insert": "re
 def labelled_chain(episode: mw.Episode, path: str, *, noise: str = "clean", seed: int | None = None) -> dict[str, Any]:
     """The esec/1 document of ``episode`` through ``path``, each event labelled with the expert's phase."""
     chain = event_chain_of(episode, path, noise=noise, seed=episode.seed if seed is None else seed)
-    spec, ids = mw.TASKS[episode.task], {o["id"] for o in chain["objects"]}
-    for event, phase in zip(chain["events"], event_labels(chain, episode)):
+    document = chain.document()
+    spec, ids = mw.TASKS[episode.task], {o.id for o in chain.objects}
+    for event, phase in zip(document["events"], event_labels(chain, episode)):
         third = {"support": SUPPORT, "recipient": spec.recipient}.get(THIRD.get(phase, ""))
         args = [HAND, spec.target] + ([third] if phase in THIRD else [])
         event["label"] = {"primitive": phase, "args": args} if all(a in ids for a in args) else phase
-    return chain
+    return document
 
 
 def write_chains(tasks: list[str], seeds: list[int], path: str, out: Path) -> list[Path]:
