@@ -4,7 +4,9 @@ A knowledge base is ``<root>/rules/*.lp`` followed by ``<root>/domains/<domain>/
 each folder in name order. Files are checked once, when loaded:
 
 * parse errors are reported as ``file:line:column``;
-* ``#script`` blocks are refused (they would run arbitrary code inside the service);
+* ``#script`` blocks are refused (they would run arbitrary code inside the service), and so is
+  ``#include`` (clingo would open any file the server can read, before any check of ours);
+* what grounding rejects (unsafe variables) is reported as ``file:line:column`` too;
 * a relation value a rule names that the vocabulary does not know is a warning;
 * each primitive needs 1..10 pre-conditions and at most 10 post-conditions (the
   integer unit of decide.lp is exact for up to 10), and a three-argument
@@ -123,7 +125,36 @@ def _characters(path: Path) -> list[Diagnostic]:
             if not (char.isascii() and (char.isprintable() or char == "\t")):
                 return [Diagnostic(str(path), number, column,
                                    f"character {char!r} outside a comment (rule code is ASCII)")]
-    return []
+    return _includes(str(path), text)
+
+
+_INCLUDE_TOKENS = re.compile(r'%\*.*?\*%|%[^\n]*|"(?:\\.|[^"\\])*"|#include\b', re.S)
+
+
+def _includes(name: str, text: str) -> list[Diagnostic]:
+    """``#include`` directives outside comments and strings. clingo resolves them while it
+    parses, so they are found in the text, before clingo sees it."""
+    found = []
+    for m in _INCLUDE_TOKENS.finditer(text):
+        if m.group() == "#include":
+            line = text.count("\n", 0, m.start()) + 1
+            column = m.start() - (text.rfind("\n", 0, m.start()) + 1) + 1
+            found.append(Diagnostic(name, line, column, "#include is refused: it would read other files of the "
+                                                        "server; send every rule file itself"))
+    return found
+
+
+def _located(messages: list[str], fallback: str) -> list[Diagnostic]:
+    """clingo's messages as diagnostics (``file:line:column[-end]: severity: message``)."""
+    findings = []
+    for msg in messages:
+        m = _MESSAGE.match(msg.strip())
+        if m:
+            findings.append(Diagnostic(m["file"], int(m["line"]), int(m["col"]), " ".join(m["msg"].split()),
+                                       "error" if m["sev"] == "error" else "warning"))
+        else:
+            findings.append(Diagnostic(fallback, 0, 0, " ".join(msg.split())))
+    return findings
 
 
 def _step_findings(statements: list[ast.AST]) -> list[Diagnostic]:
@@ -168,14 +199,7 @@ def check_files(paths: list[Path]) -> list[Diagnostic]:
         except RuntimeError:
             if not messages:
                 raise
-        for msg in messages:
-            m = _MESSAGE.match(msg.strip())
-            if m:
-                findings.append(Diagnostic(m["file"], int(m["line"]), int(m["col"]),
-                                           m["msg"].strip().replace("\n", " "),
-                                           "error" if m["sev"] == "error" else "warning"))
-            else:
-                findings.append(Diagnostic(str(path), 0, 0, msg.strip()))
+        findings.extend(_located(messages, str(path)))
     if not any(d.severity == "error" for d in findings):
         findings.extend(_step_findings(statements))
     return findings
@@ -218,12 +242,18 @@ _CONSTANTS = ("tau_feas", "gamma", "alpha", "effect_conf", "sigma_unit")
 
 
 def read_library(paths: list[Path]) -> Library:
-    ctl = clingo.Control(["--warn=none"])
-    for path in paths:
-        ctl.load(str(path))
+    """Ground the base program once and read what it defines; what grounding rejects (an unsafe
+    variable, say) raises RuleError located in the file."""
+    messages: list[str] = []
+    ctl = clingo.Control(["--warn=none"], logger=lambda _code, msg: messages.append(msg), message_limit=50)
     probe = " ".join(f"const_value(\"{c}\", {c})." for c in _CONSTANTS)
-    ctl.add("base", [], probe)
-    ctl.ground([("base", [])])
+    try:
+        for path in paths:
+            ctl.load(str(path))
+        ctl.add("base", [], probe)
+        ctl.ground([("base", [])])
+    except RuntimeError as exc:
+        raise RuleError(_located(messages, str(paths[-1])) or [Diagnostic(str(paths[-1]), 0, 0, str(exc))]) from exc
 
     def atoms(name: str, arity: int):
         for atom in ctl.symbolic_atoms.by_signature(name, arity):

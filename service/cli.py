@@ -155,7 +155,7 @@ def cmd_kb_check(args: argparse.Namespace) -> int:
                 seen.add(str(d))
                 print(d, file=sys.stderr)
         errors = sum(d.severity == "error" for d in findings)
-        status |= bool(errors)
+        status = 2 if errors else status  # the files checked are the input: rejected like any input
         print(f"{domain}: {len(files)} files, {errors} errors, {len(findings) - errors} warnings")
     return status
 

@@ -83,7 +83,7 @@ def test_kb_check_passes_on_the_shipped_rules(capsys):
 def test_kb_check_reports_file_line_column(capsys, tmp_path):
     (tmp_path / "broken.lp").write_text("ok.\npre(grasp, contact 1, 2, n).\n")
     code, _, err = run(capsys, "kb", "check", str(tmp_path))
-    assert code == 1
+    assert code == 2
     assert f"{tmp_path / 'broken.lp'}:2:" in err and "syntax error" in err
 
 
@@ -119,7 +119,7 @@ def test_kb_check_applies_the_library_limits_to_an_overlay_folder(capsys, tmp_pa
     (tmp_path / "float.lp").write_text("signature(float, manipulator, patient, patient).\n"
                                        "pre(float, contact, 1, 2, t).\n")
     code, _, err = run(capsys, "kb", "check", str(tmp_path))
-    assert code == 1 and "primitive float: its conditions must relate at least two pairs" in err
+    assert code == 2 and "primitive float: its conditions must relate at least two pairs" in err
 
 
 # ---- perception from the command line ---------------------------------------------------------
@@ -186,3 +186,14 @@ def test_a_corrupt_video_exits_2_naming_the_file(capsys, tmp_path):
     path.write_bytes(b"\x00" * 1000)
     code, out, err = run(capsys, "infer", str(path), "--no-hands")
     assert code == 2 and out == "" and "broken.mp4: not a decodable video" in err
+
+
+REFUSED = [("unsafe variable", "p(X) :- not q(X).\n", "x.lp:1:1: error: unsafe variables"),
+           ("include", '#include "/etc/hostname".\n', "x.lp:1:1: error: #include is refused")]
+
+
+@pytest.mark.parametrize(("text", "message"), [pytest.param(t, m, id=n) for n, t, m in REFUSED])
+def test_kb_check_rejects_with_the_diagnostic_and_exit_2(capsys, tmp_path, text, message):
+    (tmp_path / "x.lp").write_text(text)
+    code, _, err = run(capsys, "kb", "check", str(tmp_path))
+    assert code == 2 and message in err and "Traceback" not in err and "hostname:" not in err
