@@ -9,19 +9,25 @@ error is JSON {"detail": ..., "request_id": ...}, and no client input makes a 50
 from __future__ import annotations
 
 import gc
+import importlib.util
 import logging
 from collections.abc import AsyncIterator
 from concurrent.futures.process import BrokenProcessPool
 from contextlib import asynccontextmanager
+from pathlib import Path
 
 from fastapi import FastAPI, Request
 from fastapi.exceptions import RequestValidationError
-from fastapi.responses import JSONResponse
+from fastapi.openapi.docs import get_swagger_ui_html
+from fastapi.responses import HTMLResponse, JSONResponse
+from fastapi.staticfiles import StaticFiles
+from starlette.exceptions import HTTPException as StarletteHTTPException
 
 from kb.errors import ChainError, EsecError, PerceptionError, RuleError, SolveError, SolveTimeout, UnknownDomain
 from kb.schema import EventChain
 from service.body import HTTPProblem
 from service.middleware import RequestContext
+from service.problems import DESCRIPTIONS
 from service.routes import health, infer, kb, sessions
 from service.settings import Settings
 from service.state import ServiceState
@@ -44,23 +50,27 @@ def _handlers(app: FastAPI) -> None:
     async def http_problem(request: Request, exc: HTTPProblem):
         return _error(request, exc.status, exc.reason, exc.headers)
 
+    @app.exception_handler(StarletteHTTPException)
+    async def http_exception(request: Request, exc: StarletteHTTPException):  # 404, 405 of the router
+        return _error(request, exc.status_code, exc.detail, exc.headers)
+
     @app.exception_handler(ChainError)
     async def chain_error(request: Request, exc: ChainError):
-        return _error(request, 422, [{"loc": p.loc, "msg": p.msg} for p in exc.problems])
+        return _error(request, 422, [{"loc": p.loc, "msg": p.msg, "type": "input"} for p in exc.problems])
 
     @app.exception_handler(RequestValidationError)
     async def validation_error(request: Request, exc: RequestValidationError):
-        return _error(request, 422, [{"loc": ".".join(str(p) for p in e["loc"]), "msg": e["msg"]}
+        return _error(request, 422, [{"loc": ".".join(str(p) for p in e["loc"]), "msg": e["msg"], "type": e["type"]}
                                      for e in exc.errors()])
 
     @app.exception_handler(RuleError)
     async def rule_error(request: Request, exc: RuleError):
-        return _error(request, 422, [{"loc": f"{d.file}:{d.line}:{d.column}", "msg": d.message,
+        return _error(request, 422, [{"loc": f"{d.file}:{d.line}:{d.column}", "msg": d.message, "type": "rule",
                                       "severity": d.severity} for d in exc.diagnostics])
 
     @app.exception_handler(UnknownDomain)
     async def unknown_domain(request: Request, exc: UnknownDomain):
-        return _error(request, 422, [{"loc": "domain", "msg": str(exc)}])
+        return _error(request, 422, [{"loc": "domain", "msg": str(exc), "type": "domain"}])
 
     @app.exception_handler(BrokenProcessPool)
     async def broken_pool(request: Request, exc: BrokenProcessPool):
@@ -70,7 +80,7 @@ def _handlers(app: FastAPI) -> None:
 
     @app.exception_handler(ValueError)
     async def value_error(request: Request, exc: ValueError):  # e.g. Options rejecting a value
-        return _error(request, 422, [{"loc": "", "msg": str(exc)}])
+        return _error(request, 422, [{"loc": "", "msg": str(exc), "type": "input"}])
 
     async def message(request: Request, exc: Exception):
         status = next(MESSAGE_STATUS[c] for c in type(exc).__mro__ if c in MESSAGE_STATUS)
@@ -78,6 +88,20 @@ def _handlers(app: FastAPI) -> None:
 
     for kind in MESSAGE_STATUS:
         app.add_exception_handler(kind, message)
+
+
+def _docs(app: FastAPI) -> None:
+    """/docs: Swagger UI from the files of the pinned swagger-ui-py package (Swagger UI 5, Apache-2.0,
+    its LICENSE beside them), so the page works offline; FastAPI's default loads it from a CDN."""
+    assets = Path(importlib.util.find_spec("swagger_ui").origin).parent / "static"
+    app.mount("/docs/assets", StaticFiles(directory=assets), name="docs-assets")
+
+    @app.get("/docs", include_in_schema=False)
+    async def docs() -> HTMLResponse:
+        return get_swagger_ui_html(openapi_url=app.openapi_url, title=f"{app.title} API",
+                                   swagger_js_url="/docs/assets/swagger-ui-bundle.js",
+                                   swagger_css_url="/docs/assets/swagger-ui.css",
+                                   swagger_favicon_url="/docs/assets/favicon-32x32.png")
 
 
 def create_app(settings: Settings | None = None) -> FastAPI:
@@ -100,12 +124,13 @@ def create_app(settings: Settings | None = None) -> FastAPI:
         finally:
             state.shutdown()
 
-    app = FastAPI(title="esec-lam", version="1.0", lifespan=lifespan,
+    app = FastAPI(title="esec-lam", version="1.0", lifespan=lifespan, docs_url=None, redoc_url=None,
                   description="Manipulation understanding over enriched Semantic Event Chains: video, detections or "
                               "esec/1 event chains in; current and next primitive, rollout, segments and "
                               "explanations out (CONTRACT section 3).")
     for router in (infer.router, sessions.router, kb.router, health.router):
         app.include_router(router)
+    _docs(app)
     _handlers(app)
 
     app.add_middleware(RequestContext)
@@ -118,11 +143,27 @@ def create_app(settings: Settings | None = None) -> FastAPI:
             components = schema.setdefault("components", {}).setdefault("schemas", {})
             components.update(definitions.pop("$defs", {}))
             components["EventChain"] = definitions
-            app.openapi_schema = schema
+            app.openapi_schema = documented_errors(schema)
         return app.openapi_schema
 
     app.openapi = openapi
     return app
+
+
+def documented_errors(schema: dict) -> dict:
+    """Every 422 documented as it is sent (service.problems.ErrorBody, not FastAPI's default
+    HTTPValidationError, which no handler sends)."""
+    error = {"application/json": {"schema": {"$ref": "#/components/schemas/ErrorBody"}}}
+    for operations in schema.get("paths", {}).values():
+        for operation in operations.values():
+            answer = operation.get("responses", {}).get("422")
+            if answer is not None:
+                answer["content"] = error
+                answer["description"] = DESCRIPTIONS[422]
+    components = schema.get("components", {}).get("schemas", {})
+    for unused in ("HTTPValidationError", "ValidationError"):
+        components.pop(unused, None)
+    return schema
 
 
 def app() -> FastAPI:

@@ -12,9 +12,35 @@ import time
 import uuid
 from typing import Any
 
+from starlette.exceptions import HTTPException
+
 log = logging.getLogger("esec_lam.http")
 
 _HEADER = b"x-request-id"
+
+
+def _limited(scope: dict, receive: Any, limit: int) -> Any:
+    """``receive`` that ends a body past ``limit`` bytes with 413, whatever the route (uploads,
+    multipart or video/*, have their own limit, applied as they stream: service.body)."""
+    headers = dict(scope["headers"])
+    kind = headers.get(b"content-type", b"").split(b";")[0].strip().lower()
+    if kind.startswith((b"multipart/", b"video/")):
+        return receive
+    too_large = HTTPException(413, f"the body exceeds the limit of {limit / 1e6:g} MB")
+    declared = headers.get(b"content-length", b"")
+    size = 0
+
+    async def limited() -> dict:
+        nonlocal size
+        if declared.isdigit() and int(declared) > limit:
+            raise too_large
+        message = await receive()
+        size += len(message.get("body", b""))
+        if size > limit:
+            raise too_large
+        return message
+
+    return limited
 
 
 class RequestContext:
@@ -41,12 +67,14 @@ class RequestContext:
                 message["headers"] = headers
             await send(message)
 
+        service = getattr(scope["app"].state, "service", None) if "app" in scope else None
+        if service is not None:
+            receive = _limited(scope, receive, int(service.settings.max_body_mb * 1e6))
         try:
             await self.app(scope, receive, send_with_id)
         finally:
             elapsed = time.perf_counter() - start
             endpoint = getattr(scope.get("route"), "path", "unmatched")
-            service = getattr(scope["app"].state, "service", None) if "app" in scope else None
             if service is not None:
                 service.metrics.requests.labels(endpoint, scope["method"], str(status)).inc()
                 service.metrics.latency.labels(endpoint).observe(elapsed)

@@ -24,8 +24,10 @@ class Settings(BaseSettings):
     max_tasks_per_worker: int = Field(2000, ge=1)
     #: requests waiting for or running on a worker; beyond it: 429 with Retry-After
     queue_limit: int = Field(64, ge=1)
-    #: seconds one event may take to solve (504 beyond)
+    #: seconds one event may take to solve (504 beyond); also the wall-clock limit of a rule check
     solve_timeout: float = Field(10.0, gt=0)
+    #: the memory cap (address space, MB) of the child process that checks rule text (422 beyond)
+    rule_check_mb: float = Field(1024.0, ge=256)
     max_upload_mb: float = Field(50.0, gt=0)
     max_body_mb: float = Field(10.0, gt=0)
     #: sessions: idle expiry, how many at once, how many events each

@@ -14,11 +14,26 @@ from typing import Any
 from prometheus_client import CollectorRegistry, Counter, Gauge, Histogram
 
 from kb import KnowledgeBase
+from kb.errors import KnowledgeBaseError
 from kb.knowledge import available_domains
 from service.body import HTTPProblem
 from service.session_store import SessionStore
 from service.settings import Settings
 from service.workers import Pool, kb_digest, warm
+
+
+def require_kb(root: Path) -> list[str]:
+    """The domains of the knowledge base at ``root``; raises KnowledgeBaseError saying what is
+    missing where it holds none."""
+    core = sorted((root / "rules").glob("*.lp"))
+    domains = available_domains(root)
+    if not core or not domains:
+        missing = " and ".join(what for what, absent in (("no rules/*.lp", not core),
+                                                         ("no domains/*/*.lp", not domains)) if absent)
+        raise KnowledgeBaseError(f"{root} is not a knowledge base ({missing}): ESEC_LAM_KB_DIR must hold rules/*.lp, "
+                                 f"the core rules (a copy of the bundled kb/rules), and domains/<name>/*.lp, one "
+                                 f"folder of rule files per domain (at least one, e.g. a copy of kb/domains/kitchen)")
+    return domains
 
 
 class Metrics:
@@ -87,7 +102,7 @@ class ServiceState:
 
     def validate_kb(self) -> tuple[list[str], str]:
         """Load every domain of the KB directory in this process (raises RuleError, ...)."""
-        domains = available_domains(self.root)
+        domains = require_kb(self.root)
         for domain in domains:
             KnowledgeBase.load(domain, self.root).compiled  # noqa: B018 -- checks and compiles
         return domains, kb_digest(self.root, domains)

@@ -16,7 +16,8 @@ async def healthz() -> dict[str, str]:
     return {"status": "ok"}
 
 
-@router.get("/readyz", summary="A worker pool with a loaded knowledge base is serving")
+@router.get("/readyz", summary="A worker pool with a loaded knowledge base is serving",
+            responses={503: {"description": "starting: no worker pool yet (Retry-After)"}})
 async def readyz(state: State) -> JSONResponse:
     pool = state.pool
     if pool is None:

@@ -11,9 +11,11 @@ from typing import Annotated, Any
 from fastapi import APIRouter, Query, Request
 from fastapi.responses import Response
 
+from kb.errors import ChainError, Problem
 from kb.schema import EventChain
 from service.body import parse_json, read_bytes, save_video
 from service.deps import Decision, State
+from service.problems import problems
 from service.workers import decide_document, decide_video
 
 router = APIRouter(prefix="/v1", tags=["inference"])
@@ -52,9 +54,7 @@ def serialise(decision: dict[str, Any]) -> bytes:
 
 
 @router.post("/infer", openapi_extra=BODY, summary="Decide current, next and the rollout",
-             responses={413: {"description": "body or upload too large"}, 415: {"description": "unsupported media"},
-                        422: {"description": "invalid input, naming the field"},
-                        429: {"description": "queue full (Retry-After)"}, 504: {"description": "solve timed out"}})
+             responses=problems(413, 415, 422, 429, 503, 504))
 async def infer(request: Request, state: State, decision: Decision,
                 domain: Annotated[str | None, Query(description="override the input's domain")] = None,
                 fps: Annotated[float | None, Query(gt=0, le=240, description="video: frames sampled a second")]
@@ -101,7 +101,12 @@ async def infer(request: Request, state: State, decision: Decision,
             profile = Path(folder) / "profile.json"
             profile.write_bytes(fields["profile"])
             perception["profile"] = str(profile)
-        answer, pool = await state.submit(decide_video, str(path), options, perception, domain, kind="video")
+        try:
+            answer, pool = await state.submit(decide_video, str(path), options, perception, domain, kind="video")
+        except ChainError as exc:  # named by the form's fields, never by the server's temporary files
+            fields_of = {str(path): "file", perception.get("profile"): "profile"}
+            raise ChainError([Problem(fields_of.get(p.loc, p.loc), p.msg.replace(folder + "/", ""))
+                              for p in exc.problems]) from exc
     return respond(serialise(answer), pool.version)
 
 

@@ -20,10 +20,12 @@ from fastapi import Path as PathParam
 from pydantic import BaseModel, ConfigDict, Field
 
 from kb import KnowledgeBase
-from kb.errors import RuleError
-from kb.knowledge import available_domains, check_files
+from kb.errors import Diagnostic, RuleError
+from kb.knowledge import available_domains, domain_files
 from service.body import HTTPProblem
 from service.deps import State
+from service.problems import problems
+from service.rulecheck import LimitExceeded, Limits, check_rules
 
 router = APIRouter(prefix="/v1/kb", tags=["knowledge base"])
 NAME = r"^[a-z][a-z0-9_]{0,63}$"
@@ -47,18 +49,13 @@ def _authorise(state, authorization: str | None) -> None:
 
 
 def _diagnostics(findings) -> list[dict[str, Any]]:
-    return [{"file": Path(d.file).name, "line": d.line, "column": d.column, "severity": d.severity,
+    return [{"file": d.file, "line": d.line, "column": d.column, "severity": d.severity,
              "message": d.message} for d in findings]
 
 
-def _write(folder: Path, files: dict[str, str]) -> list[Path]:
-    folder.mkdir(parents=True, exist_ok=True)
-    paths = []
+def _write(folder: Path, files: dict[str, str]) -> None:
     for name, text in sorted(files.items()):
-        path = folder / name
-        path.write_text(text)
-        paths.append(path)
-    return paths
+        (folder / name).write_text(text)
 
 
 def _describe(root: Path) -> dict[str, Any]:
@@ -86,37 +83,43 @@ async def describe(state: State) -> dict[str, Any]:
             "domains": state.described["domains"]}
 
 
-def _check(root: Path, body: RuleFiles):
-    with tempfile.TemporaryDirectory() as tmp:
-        paths = _write(Path(tmp), body.files)
-        core = sorted((root / "rules").glob("*.lp"))
-        base = core if body.domain is None else core + sorted((root / "domains" / body.domain).glob("*.lp"))
-        findings = check_files(base + paths)
-        if not any(d.severity == "error" for d in findings):
-            try:
-                KnowledgeBase.from_files(body.domain or "check", base + paths).compiled  # noqa: B018
-            except RuleError as exc:
-                findings = exc.diagnostics
-    return findings
+def _base(root: Path, domain: str | None) -> list[Path]:
+    core = sorted((root / "rules").glob("*.lp"))
+    return core if domain is None else core + sorted((root / "domains" / domain).glob("*.lp"))
 
 
-@router.post("/check", summary="Check rule text without installing it")
+async def _checked(state, files: dict[str, str], base: list[Path], domain: str) -> list[Diagnostic]:
+    """The findings for ``files`` after ``base``, from a bounded child process (service.rulecheck)."""
+    s = state.settings
+    try:
+        return await check_rules(files, base, state.root, domain, Limits(s.solve_timeout, s.rule_check_mb))
+    except LimitExceeded as exc:
+        raise HTTPProblem(422, str(exc)) from exc
+
+
+@router.post("/check", summary="Check rule text without installing it",
+             responses=problems(413, 422))
 async def check(body: RuleFiles, state: State) -> dict[str, Any]:
-    findings = await asyncio.to_thread(_check, state.root, body)
+    if body.domain is not None:
+        domain_files(body.domain, state.root)  # an unknown domain is a 422 naming it
+    findings = await _checked(state, body.files, _base(state.root, body.domain), body.domain or "check")
     return {"ok": not any(d.severity == "error" for d in findings), "diagnostics": _diagnostics(findings)}
 
 
-@router.put("/domains/{name}", summary="Install or replace a domain's rule files")
+@router.put("/domains/{name}", summary="Install or replace a domain's rule files",
+            responses=problems(401, 403, 413, 422, 503))
 async def install(name: Annotated[str, PathParam(pattern=NAME)], body: RuleFiles, state: State,
                   authorization: Annotated[str | None, Header()] = None) -> dict[str, Any]:
     _authorise(state, authorization)
+    findings = await _checked(state, body.files, _base(state.root, None), name)
+    if any(d.severity == "error" for d in findings):
+        raise RuleError(findings)
     domains = state.root / "domains"
+    domains.mkdir(parents=True, exist_ok=True)
     staged = Path(tempfile.mkdtemp(prefix=f".{name}-", dir=domains))
     target, backup = domains / name, domains / f".{name}.previous"
     try:
-        paths = _write(staged, body.files)
-        core = sorted((state.root / "rules").glob("*.lp"))
-        await asyncio.to_thread(lambda: KnowledgeBase.from_files(name, core + paths).compiled)
+        _write(staged, body.files)
         shutil.rmtree(backup, ignore_errors=True)
         if target.exists():
             target.rename(backup)
@@ -138,7 +141,7 @@ async def install(name: Annotated[str, PathParam(pattern=NAME)], body: RuleFiles
     return {"domain": name, "files": sorted(body.files), "version": pool.version, "generation": pool.generation}
 
 
-@router.post("/reload", summary="Reload the knowledge base from its folder")
+@router.post("/reload", summary="Reload the knowledge base from its folder", responses=problems(401, 403, 422, 503))
 async def reload(state: State, authorization: Annotated[str | None, Header()] = None) -> dict[str, Any]:
     _authorise(state, authorization)
     try:

@@ -11,7 +11,8 @@ from kb.errors import ChainError, Problem
 from kb.reasoner import MAX_STEPS, segments
 from service.body import HTTPProblem, read_json
 from service.deps import State
-from service.session_store import SessionsFull
+from service.problems import problems
+from service.session_store import Conflict, SessionsFull
 from service.workers import decide_tail
 
 router = APIRouter(prefix="/v1/sessions", tags=["sessions"])
@@ -26,6 +27,21 @@ class NewSession(BaseModel):
     rollout: Literal["greedy", "joint"] = "greedy"
 
 
+APPEND = {"requestBody": {"required": True, "content": {"application/json": {"schema": {
+    "type": "object", "description": "events (esec/1, with the objects they introduce) or frames of detections "
+                                     "(detections/1); an event re-sent under a k the session holds must be the same",
+    "properties": {
+        "objects": {"type": "array", "items": {"$ref": "#/components/schemas/ObjectSpec"}},
+        "events": {"type": "array", "minItems": 1, "items": {"$ref": "#/components/schemas/Event"},
+                   "description": "consecutive k, continuing the session's (k may be left out)"},
+        "frames": {"type": "array", "items": {"type": "object"}, "description": "detections/1 frames"},
+        "width": {"type": "integer", "minimum": 1}, "height": {"type": "integer", "minimum": 1},
+        "fps": {"type": "number", "exclusiveMinimum": 0}}},
+    "example": {"objects": [{"id": "hand", "category": "hand"}, {"id": "cup", "category": "cup"}],
+                "events": [{"k": 0, "relations": [{"type": "contact", "subject": "hand", "object": "cup",
+                                                   "value": "N", "confidence": 0.9}]}]}}}}}
+
+
 def _session(state, sid: str):
     session = state.sessions.get(sid)
     if session is None:
@@ -33,7 +49,7 @@ def _session(state, sid: str):
     return session
 
 
-@router.post("", status_code=201, summary="Start a session")
+@router.post("", status_code=201, summary="Start a session", responses=problems(413, 422, 429))
 async def create(body: NewSession, state: State) -> dict[str, Any]:
     from kb.knowledge import domain_files
     domain_files(body.domain, state.root)  # an unknown domain fails now, not at the first append
@@ -45,7 +61,8 @@ async def create(body: NewSession, state: State) -> dict[str, Any]:
     return {"id": session.id, "domain": session.domain, "options": session.options}
 
 
-@router.post("/{sid}/events", summary="Append events or frames; the decision for the latest event")
+@router.post("/{sid}/events", summary="Append events or frames; the decision for the latest event",
+             openapi_extra=APPEND, responses=problems(404, 409, 413, 422, 429, 503, 504))
 async def append(sid: str, request: Request, state: State) -> dict[str, Any]:
     session = _session(state, sid)
     body = await read_json(request, int(state.settings.max_body_mb * 1e6))
@@ -57,12 +74,21 @@ async def append(sid: str, request: Request, state: State) -> dict[str, Any]:
 
 async def _append(session, sid: str, body: dict[str, Any], state) -> dict[str, Any]:
     sizes = len(session.objects), len(session.events), len(session.frames)
-    session.append(body, state.settings.max_session_events)
+    try:
+        appended = session.append(body, state.settings.max_session_events)
+    except Conflict as exc:
+        raise HTTPProblem(409, str(exc)) from exc
+    if not appended.added and appended.last is not None:  # a retry of events the session holds
+        return await _answer_again(session, sid, appended.last, state)
     from_k = 0 if session.frames else sizes[1]
     try:
         answer, _ = await state.submit(decide_tail, session.document(), session.options, from_k)
-    except BaseException:
+    except ChainError as exc:
         session.rollback(*sizes)  # a rejected append leaves the session as it was
+        key = "frames" if session.frames or "frames" in body else "events"
+        raise ChainError([appended.located(p, key) for p in exc.problems]) from exc
+    except BaseException:
+        session.rollback(*sizes)
         raise
     kept = [e for e in session.per_event if e["k"] < from_k]
     session.per_event = kept + answer.pop("per_event")
@@ -74,7 +100,16 @@ async def _append(session, sid: str, body: dict[str, Any], state) -> dict[str, A
             "segments": segments(session.per_event)}
 
 
-@router.get("/{sid}", summary="The chain so far and its segments")
+async def _answer_again(session, sid: str, k: int, state) -> dict[str, Any]:
+    """The answer an append ending at event k had: the decision for k over the chain up to it."""
+    document = {**session.document(), "events": session.events[:k + 1]}
+    answer, _ = await state.submit(decide_tail, document, session.options, k)
+    answer.pop("per_event")
+    answer.pop("chain", None)
+    return {**answer, "session": sid, "events": k + 1, "segments": segments(session.per_event[:k + 1])}
+
+
+@router.get("/{sid}", summary="The chain so far and its segments", responses=problems(404))
 async def read(sid: str, state: State) -> dict[str, Any]:
     session = _session(state, sid)
     chain = session.perceived or session.document()
@@ -82,7 +117,7 @@ async def read(sid: str, state: State) -> dict[str, Any]:
             "per_event": session.per_event, "segments": segments(session.per_event)}
 
 
-@router.delete("/{sid}", status_code=204, summary="End a session")
+@router.delete("/{sid}", status_code=204, summary="End a session", responses=problems(404))
 async def delete(sid: str, state: State) -> Response:
     if not state.sessions.delete(sid):
         raise HTTPProblem(404, f"no session {sid!r}")
