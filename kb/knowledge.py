@@ -239,6 +239,11 @@ class Library:
 
 
 _CONSTANTS = ("tau_feas", "gamma", "alpha", "effect_conf", "sigma_unit")
+#: what the library's atoms hold, argument by argument (names are constants or strings)
+_SHAPES = {("signature", 3): (str, str, str), ("signature", 4): (str, str, str, str),
+           ("pre", 5): (str, str, int, int, str), ("post", 5): (str, str, int, int, str), ("cue", 3): (str, int, str),
+           ("affords_category", 3): (str, str, int), ("role_category", 2): (str, str), ("prior", 3): (str, str, int),
+           ("template", 2): (str, str)}
 
 
 def read_library(paths: list[Path]) -> Library:
@@ -255,10 +260,18 @@ def read_library(paths: list[Path]) -> Library:
     except RuntimeError as exc:
         raise RuleError(_located(messages, str(paths[-1])) or [Diagnostic(str(paths[-1]), 0, 0, str(exc))]) from exc
 
+    wrong: list[str] = []
+
     def atoms(name: str, arity: int):
+        shape = _SHAPES.get((name, arity))
         for atom in ctl.symbolic_atoms.by_signature(name, arity):
             if atom.is_fact:
-                yield [_py(a) for a in atom.symbol.arguments]
+                values = [_py(a) for a in atom.symbol.arguments]
+                if shape is None or all(isinstance(v, t) for v, t in zip(values, shape)):
+                    yield values
+                else:  # e.g. a #const that turned a relation type into a number
+                    wrong.append(f"{atom.symbol}: {name}/{arity} takes "
+                                 f"({', '.join('a number' if t is int else 'a name' for t in shape)})")
 
     signatures = {a[0]: tuple(a[1:]) for arity in (3, 4) for a in atoms("signature", arity)}
     conditions: dict[str, dict[str, list[Condition]]] = {"pre": defaultdict(list), "post": defaultdict(list)}
@@ -274,7 +287,7 @@ def read_library(paths: list[Path]) -> Library:
     roles: dict[str, set[str]] = defaultdict(set)
     for c, r in atoms("role_category", 2):
         roles[c].add(r)
-    return Library(
+    library = Library(
         signatures=signatures,
         pre={p: tuple(sorted(c)) for p, c in conditions["pre"].items()},
         post={p: tuple(sorted(c)) for p, c in conditions["post"].items()},
@@ -285,6 +298,9 @@ def read_library(paths: list[Path]) -> Library:
         constants={name: value for name, value in atoms("const_value", 2)},
         templates={p: text for p, text in atoms("template", 2)},
     )
+    if wrong:
+        raise RuleError([Diagnostic(str(paths[-1]), 0, 0, w) for w in wrong[:20]])
+    return library
 
 
 def _py(symbol: clingo.Symbol):

@@ -82,6 +82,11 @@ def _handlers(app: FastAPI) -> None:
     async def value_error(request: Request, exc: ValueError):  # e.g. Options rejecting a value
         return _error(request, 422, [{"loc": "", "msg": str(exc), "type": "input"}])
 
+    @app.exception_handler(Exception)
+    async def unexpected(request: Request, exc: Exception):  # a bug: logged with its traceback, answered as JSON
+        log.exception("%s: unexpected error", getattr(request.state, "request_id", ""), exc_info=exc)
+        return _error(request, 500, "internal error; the log holds its traceback under this request id")
+
     async def message(request: Request, exc: Exception):
         status = next(MESSAGE_STATUS[c] for c in type(exc).__mro__ if c in MESSAGE_STATUS)
         return _error(request, status, str(exc))

@@ -49,7 +49,13 @@ def _session(state, sid: str):
     return session
 
 
-@router.post("", status_code=201, summary="Start a session", responses=problems(413, 422, 429))
+LINKS = {name: {"operationId": op, "parameters": {"sid": "$response.body#/id"}}
+         for name, op in (("AppendEvents", "append_events"), ("ReadSession", "read_session"),
+                          ("EndSession", "end_session"))}
+
+
+@router.post("", status_code=201, summary="Start a session", operation_id="create_session",
+             responses={201: {"links": LINKS}, **problems(413, 422, 429)})
 async def create(body: NewSession, state: State) -> dict[str, Any]:
     from kb.knowledge import domain_files
     domain_files(body.domain, state.root)  # an unknown domain fails now, not at the first append
@@ -62,6 +68,7 @@ async def create(body: NewSession, state: State) -> dict[str, Any]:
 
 
 @router.post("/{sid}/events", summary="Append events or frames; the decision for the latest event",
+             operation_id="append_events",
              openapi_extra=APPEND, responses=problems(404, 409, 413, 422, 429, 503, 504))
 async def append(sid: str, request: Request, state: State) -> dict[str, Any]:
     session = _session(state, sid)
@@ -109,7 +116,8 @@ async def _answer_again(session, sid: str, k: int, state) -> dict[str, Any]:
     return {**answer, "session": sid, "events": k + 1, "segments": segments(session.per_event[:k + 1])}
 
 
-@router.get("/{sid}", summary="The chain so far and its segments", responses=problems(404))
+@router.get("/{sid}", summary="The chain so far and its segments", operation_id="read_session",
+            responses=problems(404))
 async def read(sid: str, state: State) -> dict[str, Any]:
     session = _session(state, sid)
     chain = session.perceived or session.document()
@@ -117,7 +125,8 @@ async def read(sid: str, state: State) -> dict[str, Any]:
             "per_event": session.per_event, "segments": segments(session.per_event)}
 
 
-@router.delete("/{sid}", status_code=204, summary="End a session", responses=problems(404))
+@router.delete("/{sid}", status_code=204, summary="End a session", operation_id="end_session",
+               responses=problems(404))
 async def delete(sid: str, state: State) -> Response:
     if not state.sessions.delete(sid):
         raise HTTPProblem(404, f"no session {sid!r}")

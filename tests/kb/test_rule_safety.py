@@ -56,3 +56,11 @@ def test_include_in_a_comment_or_string_is_text(tmp_path, text):
     path = tmp_path / "x.lp"
     path.write_text(text)
     assert not [d for d in check_files([path]) if d.severity == "error"]
+
+
+def test_library_atoms_of_the_wrong_shape_are_a_rule_error(tmp_path):
+    """A #const can turn a name the library reads into a number (here the relation type dsr)."""
+    path = tmp_path / "x.lp"
+    path.write_text("#const dsr = 12.\n")
+    with pytest.raises(RuleError, match=r"pre/5 takes \(a name, a name, a number, a number, a name\)"):
+        KnowledgeBase.from_files("custom", CORE + [path])
