@@ -8,6 +8,7 @@ error is JSON {"detail": ..., "request_id": ...}, and no client input makes a 50
 
 from __future__ import annotations
 
+import errno
 import gc
 import importlib.util
 import logging
@@ -74,9 +75,14 @@ def _handlers(app: FastAPI) -> None:
 
     @app.exception_handler(BrokenProcessPool)
     async def broken_pool(request: Request, exc: BrokenProcessPool):
-        # a worker died (killed, out of memory): start a fresh pool; this request may be retried
-        await request.app.state.service.start_pool()
+        # a worker died (killed, out of memory): ServiceState.submit started a fresh pool; retry
         return _error(request, 503, "a worker process died; the pool was restarted", {"Retry-After": "1"})
+
+    @app.exception_handler(OSError)
+    async def os_error(request: Request, exc: OSError):  # the disk is full, say: the change was not made
+        if exc.errno in (errno.ENOSPC, errno.EDQUOT, errno.EFBIG):
+            return _error(request, 507, f"no space left to write ({exc.strerror}); nothing was changed")
+        return await unexpected(request, exc)
 
     @app.exception_handler(ValueError)
     async def value_error(request: Request, exc: ValueError):  # e.g. Options rejecting a value

@@ -8,6 +8,7 @@ import hashlib
 import json
 import time
 from collections import OrderedDict
+from concurrent.futures.process import BrokenProcessPool
 from pathlib import Path
 from typing import Any
 
@@ -138,6 +139,11 @@ class ServiceState:
         start = time.perf_counter()
         try:
             return await pool.run(fn, *args), pool
+        except BrokenProcessPool:
+            # a worker died (killed, out of memory): the first request to see it replaces the pool
+            if self.pool is pool:
+                await self.start_pool()
+            raise
         finally:
             self.inflight -= 1
             self.metrics.queue.set(self.inflight)

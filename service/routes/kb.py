@@ -107,7 +107,7 @@ async def check(body: RuleFiles, state: State) -> dict[str, Any]:
 
 
 @router.put("/domains/{name}", summary="Install or replace a domain's rule files",
-            responses=problems(401, 403, 413, 422, 503))
+            responses=problems(401, 403, 413, 422, 503, 507))
 async def install(name: Annotated[str, PathParam(pattern=NAME)], body: RuleFiles, state: State,
                   authorization: Annotated[str | None, Header()] = None) -> dict[str, Any]:
     _authorise(state, authorization)

@@ -47,10 +47,10 @@ class Server:
 
 
 @contextmanager
-def serve(folder: Path, **settings: str) -> Iterator[Server]:
-    """``esec-lam serve`` with ESEC_LAM_* ``settings``, ready on return, stopped after."""
+def serve(folder: Path, env: dict[str, str] | None = None, **settings: object) -> Iterator[Server]:
+    """``esec-lam serve`` with ESEC_LAM_* ``settings`` (and more ``env``), ready on return, stopped after."""
     port = free_port()
-    env = {**os.environ, **{f"ESEC_LAM_{k.upper()}": str(v) for k, v in settings.items()}}
+    env = {**os.environ, **(env or {}), **{f"ESEC_LAM_{k.upper()}": str(v) for k, v in settings.items()}}
     log = folder / "server.log"
     # the log goes to a file: a pipe nobody reads fills up and blocks the server mid-run
     with log.open("w") as out:
