@@ -1,4 +1,4 @@
-"""Rule files: the checker's findings, the domains, the vocabulary coverage."""
+"""Rule files: loading (refused where the checker finds errors), the domains, the vocabulary coverage."""
 
 from __future__ import annotations
 
@@ -10,10 +10,10 @@ from pathlib import Path
 import pytest
 
 from kb import KnowledgeBase, Options, Reasoner, RuleError, UnknownDomain, parse_chain
-from kb.knowledge import DEFAULT_ROOT, check_files
-from kb.priors import DOMAIN_PRIMITIVES
+from kb.knowledge import DEFAULT_ROOT
+from kb.primitives import CORE_PRIMITIVES, DOMAIN_PRIMITIVES
 from kb.schema import category_constant
-from kb.vocabulary import CORE_PRIMITIVES, DOMAINS
+from kb.vocabulary import DOMAINS
 from tests.conftest import shared_data
 from tests.kb.scenarios import SCENES, chain, instance
 
@@ -25,31 +25,6 @@ def overlay(tmp_path: Path, text: str, domain: str = "custom") -> Path:
     shutil.copytree(DEFAULT_ROOT / "domains" / "kitchen", root / "domains" / domain)
     (root / "domains" / domain / "extra.lp").write_text(text)
     return root
-
-
-CHECKS = [
-    ("syntax error", "pre(grasp, contact, 1, 2, n\n", "error", 2, "syntax error"),
-    ("script", "#script (python)\nimport os\n#end.\n", "error", 1, "#script blocks are refused"),
-    ("unknown value", "pre(grasp, ssr, 1, 2, ontop).\n", "warning", 1, "unknown ssr value 'ontop'"),
-    ("unknown value in a pool", "x :- holds(0, dsr, A, B, (getting_close; nearing), W).\n", "warning", 1,
-     "unknown dsr value 'nearing'"),
-    ("other program part", "#program other.\nq.\n", "warning", 1, "only the parts base, step"),
-    ("look-ahead atom without its step", "#program step(i, h).\nlater(P) :- choose(i, P, _).\n", "error", 2,
-     "must take the step, one of the parameters i, h, as its first argument"),
-]
-
-
-@pytest.mark.parametrize(("text", "severity", "line", "message"),
-                         [pytest.param(t, s, li, m, id=n) for n, t, s, li, m in CHECKS])
-def test_checker_findings_are_located(tmp_path, text, severity, line, message):
-    path = tmp_path / "rules.lp"
-    path.write_text(text)
-    findings = [f for f in check_files([path]) if message in f.message]
-    assert findings, check_files([path])
-    assert findings[0].severity == severity
-    assert (findings[0].file, findings[0].line) == (str(path), line)
-    assert findings[0].column >= 1
-    assert str(findings[0]).startswith(f"{path}:{line}:")
 
 
 def test_refused_rules_do_not_load(tmp_path):
@@ -97,7 +72,7 @@ def test_assembly_recognises_screwing():
         {"k": 1, "relations": [*held, rel("contact", "screw", "wheel", "T"), rel("ssr", "screw", "wheel", "inside"),
                                rel("dsr", "screw", "wheel", "fixed_moving_together")]}]
     decision = Reasoner(KnowledgeBase.load("assembly")).decide(parse_chain(doc), Options(horizon=1))
-    assert instance(decision["current"]) == "screw(hand, screw, wheel)"
+    assert instance(decision.current) == "screw(hand, screw, wheel)"
 
 
 def test_a_new_rule_file_changes_the_decision_without_code(tmp_path):
@@ -115,7 +90,7 @@ cue(nudge, 2, graspable).
     doc["events"][1]["relations"].append(
         {"type": "ssr", "subject": "hand", "object": "cup", "value": "above", "confidence": 0.9})
     decision = Reasoner(KnowledgeBase.load("custom", root)).decide(parse_chain(doc), Options(horizon=1))
-    assert instance(decision["current"]) == "nudge(hand, cup)"
+    assert instance(decision.current) == "nudge(hand, cup)"
 
 
 def test_every_epic_noun_class_has_a_category():
@@ -142,9 +117,9 @@ def test_caller_affordances_override_the_category_priors():
         if obj["id"] == "cup":
             obj["affordances"] = {"receiving": 1.0}
     told = reasoner.decide(parse_chain(doc), Options(horizon=1))
-    assert instance(told["current"]) == instance(plain["current"]) == "tilt(hand, bottle, cup)"
-    assert told["current"]["score"] > plain["current"]["score"]  # the cues now hold: alpha * A_u = 0.1
-    assert told["current"]["score"] - plain["current"]["score"] == pytest.approx(0.1, abs=1e-3)
+    assert instance(told.current) == instance(plain.current) == "tilt(hand, bottle, cup)"
+    assert told.current.score > plain.current.score  # the cues now hold: alpha * A_u = 0.1
+    assert told.current.score - plain.current.score == pytest.approx(0.1, abs=1e-3)
 
 
 def test_tabletop_gripper_presses_a_button():
@@ -158,5 +133,5 @@ def test_tabletop_gripper_presses_a_button():
                       {"k": 1, "relations": [rel("contact", "gripper", "button", "T"),
                                              rel("dsr", "gripper", "button", "fixed_moving_together")]}]}
     decision = Reasoner(KnowledgeBase.load("tabletop")).decide(parse_chain(doc), Options(horizon=1))
-    assert instance(decision["current"]) == "press(gripper, button)"
-    assert decision["roles"]["gripper"] == ["manipulator"]
+    assert instance(decision.current) == "press(gripper, button)"
+    assert decision.roles["gripper"] == ["manipulator"]

@@ -6,7 +6,8 @@ from __future__ import annotations
 import pytest
 
 from kb import KnowledgeBase, RuleError
-from kb.knowledge import DEFAULT_ROOT, check_files
+from kb.knowledge import DEFAULT_ROOT
+from kb.lint import check_files
 
 CORE = sorted((DEFAULT_ROOT / "rules").glob("*.lp"))
 
