@@ -25,7 +25,9 @@ DEFAULT_ROOT = Path(__file__).resolve().parent
 
 def available_domains(root: Path = DEFAULT_ROOT) -> list[str]:
     domains = root / "domains"
-    return sorted(p.name for p in domains.iterdir() if p.is_dir() and any(p.glob("*.lp"))) if domains.is_dir() else []
+    # dotted folders are a service's staging and backup copies, never domains
+    return sorted(p.name for p in domains.iterdir()
+                  if p.is_dir() and not p.name.startswith(".") and any(p.glob("*.lp"))) if domains.is_dir() else []
 
 
 def domain_files(domain: str, root: Path = DEFAULT_ROOT) -> list[Path]:

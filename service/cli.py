@@ -131,7 +131,7 @@ def cmd_serve(args: argparse.Namespace) -> int:
     if args.kb is not None:  # else ESEC_LAM_KB_DIR, else the bundled rules
         overrides["kb_dir"] = Path(args.kb)
     settings = Settings(**overrides)
-    require_kb(settings.kb_dir)  # before the server starts: say what the folder lacks, no traceback
+    require_kb(settings.kb_root())  # before the server starts: say what the folder lacks, no traceback
     logging.basicConfig(level=logging.INFO, format="%(asctime)s %(levelname)s %(name)s %(message)s")
     # the app logs each request itself (with its request id): uvicorn's access log would repeat it
     uvicorn.run(create_app(settings), host=settings.host, port=settings.port, log_level="info", access_log=False)

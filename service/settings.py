@@ -10,7 +10,6 @@ from pathlib import Path
 from pydantic import Field
 from pydantic_settings import BaseSettings, SettingsConfigDict
 
-from kb.knowledge import DEFAULT_ROOT
 from kb.vocabulary import DEFAULT_DOMAIN
 
 
@@ -37,7 +36,13 @@ class Settings(BaseSettings):
     max_session_events: int = Field(10_000, ge=1)
     #: bearer token for changing the knowledge base; none configured = changes disabled
     token: str | None = None
-    kb_dir: Path = DEFAULT_ROOT
+    #: the KB served (rules/ and domains/); unset: $XDG_DATA_HOME/esec-lam/kb, the bundled rules and domains
+    #: linked in and installed domains written there (service.datadir), never into the package
+    kb_dir: Path | None = None
     default_domain: str = DEFAULT_DOMAIN
+    def kb_root(self) -> Path:
+        from service.datadir import data_root
+        return Path(self.kb_dir) if self.kb_dir is not None else data_root()
+
     #: identical requests answered from memory (a decision is a pure function of KB and input)
     cache_entries: int = Field(512, ge=0)

@@ -96,10 +96,8 @@ class ServiceState:
         self.pool: Pool | None = None
         self.reload_lock = asyncio.Lock()
         self.started = time.time()
+        self.root = settings.kb_root()
 
-    @property
-    def root(self) -> Path:
-        return Path(self.settings.kb_dir)
 
     def validate_kb(self) -> tuple[list[str], str]:
         """Load every domain of the KB directory in this process (raises RuleError, ...)."""

@@ -23,6 +23,7 @@ from kb import KnowledgeBase
 from kb.errors import Diagnostic, RuleError
 from kb.knowledge import available_domains, domain_files
 from service.body import HTTPProblem
+from service.datadir import remove
 from service.deps import State
 from service.problems import problems
 from service.rulecheck import LimitExceeded, Limits, check_rules
@@ -120,8 +121,8 @@ async def install(name: Annotated[str, PathParam(pattern=NAME)], body: RuleFiles
     target, backup = domains / name, domains / f".{name}.previous"
     try:
         _write(staged, body.files)
-        shutil.rmtree(backup, ignore_errors=True)
-        if target.exists():
+        remove(backup)
+        if target.exists() or target.is_symlink():
             target.rename(backup)
         staged.rename(target)
     except BaseException:
@@ -130,12 +131,12 @@ async def install(name: Annotated[str, PathParam(pattern=NAME)], body: RuleFiles
     try:
         pool = await state.start_pool()
     except BaseException:  # the new rules do not serve: put the previous ones back
-        shutil.rmtree(target, ignore_errors=True)
-        if backup.exists():
+        remove(target)
+        if backup.exists() or backup.is_symlink():
             backup.rename(target)
         state.metrics.reloads.labels("failed").inc()
         raise
-    shutil.rmtree(backup, ignore_errors=True)
+    remove(backup)
     state.metrics.reloads.labels("ok").inc()
     state.cache.store.clear()
     return {"domain": name, "files": sorted(body.files), "version": pool.version, "generation": pool.generation}

@@ -225,3 +225,24 @@ def test_docs_are_served_from_the_package(client):
         assert f"/docs/assets/{asset}" in page.text
         fetched = client.get(f"/docs/assets/{asset}")
         assert fetched.status_code == 200 and len(fetched.content) > 100_000
+
+
+# ---- where installed domains go ---------------------------------------------------------------------------
+
+
+def test_installed_domains_go_to_the_data_directory_not_the_package(tmp_path, monkeypatch):
+    monkeypatch.setenv("XDG_DATA_HOME", str(tmp_path))
+    bundled = sorted(p.name for p in (REPO / "kb" / "domains").iterdir())
+    grab = "signature(grab, manipulator, patient).\npre(grab, contact, 1, 2, n).\npost(grab, contact, 1, 2, t).\n"
+    with TestClient(create_app(Settings(workers=1, token=TOKEN))) as c:
+        assert "kitchen" in c.get("/v1/kb").json()["domains"]
+        installed = c.put("/v1/kb/domains/mine", json={"files": {"grab.lp": grab}}, headers=AUTH)
+        assert installed.status_code == 200, installed.text
+        replaced = c.put("/v1/kb/domains/tabletop", json={"files": {"grab.lp": grab}}, headers=AUTH)
+        assert replaced.status_code == 200, replaced.text
+    data = tmp_path / "esec-lam" / "kb" / "domains"
+    assert (data / "mine" / "grab.lp").read_text() == grab and not (data / "mine").is_symlink()
+    assert sorted(p.name for p in (data / "tabletop").iterdir()) == ["grab.lp"]
+    assert (data / "kitchen").is_symlink() and not [p for p in data.iterdir() if p.name.startswith(".")]
+    assert sorted(p.name for p in (REPO / "kb" / "domains").iterdir()) == bundled
+    assert (REPO / "kb" / "domains" / "tabletop" / "primitives.lp").is_file()

@@ -28,7 +28,8 @@ def _free_port() -> int:
 @pytest.fixture(scope="module")
 def server(tmp_path_factory):
     port = _free_port()
-    env = {**os.environ, "ESEC_LAM_WORKERS": "1", "ESEC_LAM_QUEUE_LIMIT": "64"}
+    env = {**os.environ, "ESEC_LAM_WORKERS": "1", "ESEC_LAM_QUEUE_LIMIT": "64",
+           "XDG_DATA_HOME": str(tmp_path_factory.mktemp("data"))}  # the served KB's links: not in the home
     # the log goes to a file: a pipe nobody reads fills up and blocks the server mid-run
     log = (tmp_path_factory.mktemp("server") / "server.log").open("w+")
     process = subprocess.Popen([sys.executable, "-m", "service.cli", "serve", "--port", str(port)], cwd=REPO, env=env,
