@@ -9,7 +9,7 @@ The CLI and the HTTP service both call this; neither holds pipeline logic of its
 from __future__ import annotations
 
 import json
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from importlib import resources
 from pathlib import Path
 from typing import Any
@@ -58,16 +58,19 @@ def example_clip() -> Path:
     return Path(str(resources.files("perception").joinpath("examples", EXAMPLE_CLIP)))
 
 
+def example_profile() -> Path:
+    return example_clip().with_suffix(".profile.json")
+
+
 def default_detector(options: PerceptionOptions, video: Path) -> Detector:
-    """Hands (MediaPipe) and objects (the colour profile given, the clip's own where it ships
-    one as NAME.profile.json beside it, else motion)."""
-    profile = options.profile or (video.with_suffix(".profile.json") if video.with_suffix(".profile.json").is_file()
-                                  else None)
+    """Hands (MediaPipe) and objects: by the colour profile given, else by motion. Only the profile
+    the caller passes counts (CLI --profile, the HTTP form field ``profile``), never a file found
+    beside the video, so the CLI and the service decide the same video the same."""
     detectors: list[Detector] = []
     if options.hands:
         from perception.detectors.hands import HandDetector
         detectors.append(HandDetector())
-    detectors.append(ObjectSegmenter(Profile.read(profile) if profile else None))
+    detectors.append(ObjectSegmenter(Profile.read(options.profile) if options.profile else None))
     return Stack(detectors)
 
 
@@ -96,6 +99,8 @@ def read_input(path: str | Path | None, options: PerceptionOptions = DEFAULT_OPT
     """Read a file of any supported kind (None: the bundled example clip)."""
     file = example_clip() if path is None else Path(path)
     name = f"(bundled example {EXAMPLE_CLIP})" if path is None else str(path)
+    if path is None and options.profile is None:  # the bundled example runs with the profile it ships with
+        options = replace(options, profile=example_profile())
     if not file.is_file():
         raise ChainError([Problem("FILE", f"{path}: no such file")])
     if file.suffix.lower() in SUFFIXES:

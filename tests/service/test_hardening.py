@@ -246,3 +246,24 @@ def test_installed_domains_go_to_the_data_directory_not_the_package(tmp_path, mo
     assert (data / "kitchen").is_symlink() and not [p for p in data.iterdir() if p.name.startswith(".")]
     assert sorted(p.name for p in (REPO / "kb" / "domains").iterdir()) == bundled
     assert (REPO / "kb" / "domains" / "tabletop" / "primitives.lp").is_file()
+
+
+# ---- the CLI and the service decide a video the same ------------------------------------------------------
+
+
+def test_cli_and_http_decide_the_same_video_the_same(client, tmp_path, capsys):
+    from service.cli import main
+    from service.pipeline import example_clip, example_profile
+    clip = tmp_path / "pick_and_place.mp4"
+    shutil.copy(example_clip(), clip)
+    shutil.copy(example_profile(), tmp_path / "pick_and_place.profile.json")  # beside it: not read by either
+    for profile in (None, example_profile()):
+        argv = ["infer", str(clip), "--json", "--no-hands", "--no-explain", "--horizon", "1"]
+        assert main(argv + (["--profile", str(profile)] if profile else [])) == 0
+        by_cli = json.loads(capsys.readouterr().out)
+        with clip.open("rb") as f:
+            form = {"profile": profile.read_text()} if profile else {}
+            by_http = client.post("/v1/infer", params={"hands": "false", "horizon": 1},
+                                  files={"file": ("clip.mp4", f, "video/mp4")}, data=form)
+        assert by_http.status_code == 200, by_http.text
+        assert by_http.json()["segments"] == by_cli["segments"] and by_http.json()["current"] == by_cli["current"]
