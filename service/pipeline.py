@@ -112,11 +112,31 @@ def read_input(path: str | Path | None, options: PerceptionOptions = DEFAULT_OPT
     return read_document(document, str(path), options, domain)
 
 
+INPUTS = ('an esec/1 event chain ({"format": "esec/1", "objects": [...], "events": [...]}), detections '
+          '({"format": "detections/1", "width", "height", "fps", "frames": [...]}), or a Something-Else or VISOR '
+          'annotation file')
+
+
+def _recognised(document: Any, options: PerceptionOptions) -> None:
+    """Inputs no reader takes, named with what would be taken (the readers only know detections)."""
+    if isinstance(document, dict) and "format" in document and document["format"] not in ("esec/1", "detections/1"):
+        raise ChainError([Problem("format", f"unknown format {document['format']!r}; expected \"esec/1\" (an event "
+                                            f"chain) or \"detections/1\" (detections)")])
+    if isinstance(document, dict) and not document:
+        raise ChainError([Problem("body", f"an empty object; send {INPUTS}")])
+    if isinstance(document, list) and "width" not in options.replay:
+        what = "an empty list" if not document else "a list (COCO results?), whose image size this path cannot take"
+        raise ChainError([Problem("body", f"{what}; send {INPUTS}")])
+    if not isinstance(document, dict | list):
+        raise ChainError([Problem("body", f"a JSON {type(document).__name__}; send {INPUTS}")])
+
+
 def read_document(document: Any, name: str, options: PerceptionOptions = DEFAULT_OPTIONS,
                   domain: str | None = None) -> Source:
     """An already decoded JSON input: an esec/1 chain, or detections in any replayed format."""
     if isinstance(document, dict) and document.get("format") == "esec/1":
         return _from_document(document, name, domain)
+    _recognised(document, options)
     recording = read_detections(document, **options.replay)
     return _perceived(recording, name, options, domain)
 

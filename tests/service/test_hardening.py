@@ -267,3 +267,16 @@ def test_cli_and_http_decide_the_same_video_the_same(client, tmp_path, capsys):
                                   files={"file": ("clip.mp4", f, "video/mp4")}, data=form)
         assert by_http.status_code == 200, by_http.text
         assert by_http.json()["segments"] == by_cli["segments"] and by_http.json()["current"] == by_cli["current"]
+
+
+FORMATS = [({}, "body", 'an esec/1 event chain ({"format": "esec/1"'),
+           ({"format": "esec/2", "events": []}, "format", 'expected "esec/1" (an event chain) or "detections/1"'),
+           ([], "body", "an empty list; send an esec/1 event chain"),
+           (7, "body", "a JSON int; send an esec/1 event chain")]
+
+
+@pytest.mark.parametrize(("body", "loc", "fragment"), FORMATS, ids=["{}", "esec/2", "[]", "7"])
+def test_format_errors_point_the_right_way(client, body, loc, fragment):
+    detail = _is_error(client.post("/v1/infer", json=body), 422)["detail"]
+    assert detail[0]["loc"] == loc and fragment in detail[0]["msg"], detail
+    assert "width=" not in detail[0]["msg"] and "expected detections/1," not in detail[0]["msg"]
