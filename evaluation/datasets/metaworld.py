@@ -1,6 +1,6 @@
 """Meta-World expert episodes as perception input, with simulator ground truth (issue 6, data sets).
 
-    episode = record_episode("pick-place", seed=0)     # cached under ~/.cache/esec-lam/metaworld/
+    episode = record_episode("pick-place", seed=0)     # cached under $XDG_CACHE_HOME/esec-lam/metaworld/
     chain = perception.perceive.perceive(episode.recording)
     episode.phases[i], episode.contacts[i], episode.positions["puck"][i]
 
@@ -59,7 +59,14 @@ HELD = ("grasp", "lift", "move", "place", "insert")
 MIN_RUN = 3          # control steps: shorter phase runs merge into the run before
 FRONT = {"lookat": (0.0, 0.65, 0.12), "azimuth": -60.0, "elevation": -30.0, "distance": 1.2}
 UPSIDE_DOWN = {"corner"}
-CACHE = Path(os.environ.get("ESEC_LAM_CACHE", Path.home() / ".cache" / "esec-lam")) / "metaworld"
+
+
+def cache_dir() -> Path:
+    """``$ESEC_LAM_CACHE/metaworld``, else the user cache (``$XDG_CACHE_HOME`` or ``~/.cache``)/esec-lam/metaworld."""
+    user_cache = Path(os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache")
+    return Path(os.environ.get("ESEC_LAM_CACHE") or user_cache / "esec-lam") / "metaworld"
+
+
 # headless rendering (osmesa also works where libosmesa6 is installed). MuJoCo reads this when it
 # is first imported, so it is set when this module is, before anything imports mujoco or metaworld.
 os.environ.setdefault("MUJOCO_GL", "egl")
@@ -373,7 +380,7 @@ def record_episode(task: str, seed: int, *, size: tuple[int, int] = (320, 240), 
     if task not in TASKS:
         raise ValueError(f"unknown Meta-World task {task!r}; recorded tasks: {', '.join(TASKS)}")
     spec, steps = TASKS[task], MAX_STEPS if steps is None else steps
-    directory = CACHE if cache is True else Path(cache) if cache else None
+    directory = cache_dir() if cache is True else Path(cache) if cache else None
     key = f"{task}_s{seed}_{size[0]}x{size[1]}_{camera}_n{steps}_v{VERSION}"
     if directory is not None and (directory / f"{key}.json").is_file() and (directory / f"{key}.npz").is_file():
         meta = json.loads((directory / f"{key}.json").read_text())
