@@ -32,9 +32,26 @@ def _root(args: argparse.Namespace) -> Path:
     return Path(args.kb) if args.kb else DEFAULT_ROOT
 
 
-def _progress(done: int, total: int | None) -> None:
-    if sys.stderr.isatty():
-        print(f"\rperceiving: frame {done}" + (f" of {total}" if total else ""), end="", file=sys.stderr, flush=True)
+class _Progress:
+    """A progress bar for perceiving a video (as `eval` has), on standard error where it is a terminal."""
+
+    def __init__(self, file=None, enabled: bool | None = None):
+        self.file = file or sys.stderr
+        self.enabled = self.file.isatty() if enabled is None else enabled
+        self.bar = None
+
+    def __call__(self, done: int, total: int | None) -> None:
+        if not self.enabled:
+            return
+        if self.bar is None:
+            from tqdm import tqdm
+            self.bar = tqdm(total=total, desc="perceiving", unit="frame", file=self.file, leave=False)
+        self.bar.update(done - self.bar.n)
+
+    def close(self) -> None:
+        if self.bar is not None:
+            self.bar.close()
+            self.bar = None
 
 
 def _perception(args: argparse.Namespace) -> PerceptionOptions:
@@ -43,10 +60,11 @@ def _perception(args: argparse.Namespace) -> PerceptionOptions:
 
 
 def _load(args: argparse.Namespace):
-    source = read_input(args.file, _perception(args), getattr(args, "domain", None), progress=_progress)
-    if sys.stderr.isatty() and source.recording is not None:
-        print(file=sys.stderr)
-    return source
+    progress = _Progress()
+    try:
+        return read_input(args.file, _perception(args), getattr(args, "domain", None), progress=progress)
+    finally:
+        progress.close()
 
 
 def _instance(d: Instance | Step | Segment) -> str:
@@ -113,7 +131,7 @@ def cmd_perceive(args: argparse.Namespace) -> int:
 
 def cmd_render(args: argparse.Namespace) -> int:
     written = render_input(args.file, Path(args.output), _perception(args), args.domain, _root(args),
-                           Path(args.matrix) if args.matrix else None, progress=_progress)
+                           Path(args.matrix) if args.matrix else None, progress=_Progress())
     for path in written:
         print(f"wrote {path}", file=sys.stderr)
     return 0
@@ -185,9 +203,10 @@ def _perception_arguments(p: argparse.ArgumentParser) -> None:
     sampling = group.add_mutually_exclusive_group()
     sampling.add_argument("--stride", type=int, help="keep every n-th frame")
     sampling.add_argument("--fps", type=float, help="sample this many frames per second")
-    group.add_argument("--profile", help="category profile (JSON colour ranges) for the object segmenter")
+    group.add_argument("--profile", help="category profile (JSON colour ranges) for the object segmenter; without "
+                                         "one, objects are found by motion (the bundled example uses its own)")
     group.add_argument("--hands", action=argparse.BooleanOptionalAction, default=True,
-                       help="detect hands with MediaPipe (default: on)")
+                       help="detect hands with MediaPipe")
 
 
 def parser() -> argparse.ArgumentParser:
@@ -196,15 +215,17 @@ def parser() -> argparse.ArgumentParser:
                                 "ESEC_LAM_KB_DIR for serve)")
     sub = p.add_subparsers(dest="command", required=True)
 
-    infer = sub.add_parser("infer", help="decide current, next and the rollout for an event chain")
+    infer = sub.add_parser("infer", help="decide current, next and the rollout for an event chain",
+                           formatter_class=argparse.ArgumentDefaultsHelpFormatter)
     infer.add_argument("file", nargs="?", help="a video, detections JSON or esec/1 JSON (default: the bundled example)")
     infer.add_argument("--domain", help="override the document's domain")
-    infer.add_argument("--horizon", type=int, default=3)
-    infer.add_argument("--rollout", choices=["greedy", "joint"], default="greedy")
-    infer.add_argument("--top-k", type=int, default=3)
+    infer.add_argument("--horizon", type=int, default=3, help="look-ahead steps of the rollout")
+    infer.add_argument("--rollout", choices=["greedy", "joint"], default="greedy",
+                       help="greedy: each step the best in the state before it; joint: the plan as a whole")
+    infer.add_argument("--top-k", type=int, default=3, help="alternatives reported")
     infer.add_argument("--json", action="store_true", help="print the CONTRACT section 3 response only")
     infer.add_argument("--explain", action=argparse.BooleanOptionalAction, default=True,
-                       help="add the explanation: proof trees, saliency trace, text (default: on)")
+                       help="add the explanation: proof trees, saliency trace, text")
     _perception_arguments(infer)
     infer.set_defaults(run=cmd_infer)
 

@@ -197,3 +197,22 @@ def test_kb_check_rejects_with_the_diagnostic_and_exit_2(capsys, tmp_path, text,
     (tmp_path / "x.lp").write_text(text)
     code, _, err = run(capsys, "kb", "check", str(tmp_path))
     assert code == 2 and message in err and "Traceback" not in err and "hostname:" not in err
+
+
+def test_infer_help_shows_the_defaults(capsys):
+    with pytest.raises(SystemExit):
+        main(["infer", "--help"])
+    out = capsys.readouterr().out
+    assert "look-ahead steps of the rollout (default: 3)" in out and "(default: greedy)" in out
+
+
+def test_perceiving_a_video_shows_a_progress_bar(capsys, cartoon, tmp_path):
+    import io
+
+    from service.cli import _Progress
+    from service.pipeline import PerceptionOptions, read_input
+    shown = io.StringIO()
+    progress = _Progress(shown, enabled=True)
+    read_input(cartoon[0], PerceptionOptions(profile=cartoon[1], hands=False), progress=progress)
+    progress.close()
+    assert "perceiving" in shown.getvalue() and "frame" in shown.getvalue()
