@@ -38,7 +38,7 @@ DESCRIPTIONS = {
     422: "invalid input: each problem names the field (loc), the reason (msg) and its type",
     429: "too many requests queued (ESEC_LAM_QUEUE_LIMIT) or sessions open; see Retry-After",
     503: "starting, or a worker died and the pool was restarted; see Retry-After",
-    504: "solving ran past ESEC_LAM_SOLVE_TIMEOUT",
+    504: "solving ran past ESEC_LAM_SOLVE_TIMEOUT, or the request held a worker past ESEC_LAM_TASK_TIMEOUT",
     507: "no space left on the device to install the domain; nothing was changed",
 }
 

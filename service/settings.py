@@ -26,6 +26,10 @@ class Settings(BaseSettings):
     queue_limit: int = Field(64, ge=1)
     #: seconds one event may take to solve (504 beyond); also the wall-clock limit of a rule check
     solve_timeout: float = Field(10.0, gt=0)
+    #: seconds one request may hold a worker (a whole chain's decisions, a video's perception): past it the
+    #: worker is killed, the pool replaced and the request answered 504; rules grounding without bound on a
+    #: request's facts cannot hold a worker for ever
+    task_timeout: float = Field(300.0, gt=0)
     #: the memory cap (address space, MB) of the child process that checks rule text (422 beyond)
     rule_check_mb: float = Field(1024.0, ge=256)
     max_upload_mb: float = Field(50.0, gt=0)

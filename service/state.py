@@ -95,6 +95,7 @@ class ServiceState:
         self.generation = 0
         self.pool: Pool | None = None
         self.reload_lock = asyncio.Lock()
+        self.replacing: asyncio.Task | None = None
         self.started = time.time()
         self.root = settings.kb_root()
 
@@ -131,21 +132,37 @@ class ServiceState:
         if self.inflight >= self.settings.queue_limit:
             raise HTTPProblem(429, f"{self.inflight} requests are queued or running (limit "
                                    f"{self.settings.queue_limit}); retry later", {"Retry-After": "1"})
+        if self.replacing is not None and not self.replacing.done():  # the pool was killed: wait for the new one
+            await asyncio.shield(self.replacing)
         pool = self.pool  # the whole answer comes from this generation
         self.inflight += 1
         self.metrics.queue.set(self.inflight)
         start = time.perf_counter()
         try:
-            return await pool.run(fn, *args), pool
+            return await asyncio.wait_for(pool.run(fn, *args), self.settings.task_timeout), pool
+        except TimeoutError:
+            # a worker stuck past any sane time (grounding without bound): kill the pool, answer at once
+            # while a new one starts
+            pool.kill()
+            self._replace(pool)
+            raise HTTPProblem(504, f"the request held a worker past ESEC_LAM_TASK_TIMEOUT "
+                                   f"({self.settings.task_timeout:g} s); the worker was stopped") from None
         except BrokenProcessPool:
-            # a worker died (killed, out of memory): the first request to see it replaces the pool
-            if self.pool is pool:
-                await self.start_pool()
+            # a worker died (killed, out of memory): the pool is replaced once, whoever sees it first
+            replacing = self._replace(pool)
+            if replacing is not None:
+                await asyncio.shield(replacing)
             raise
         finally:
             self.inflight -= 1
             self.metrics.queue.set(self.inflight)
             self.metrics.solve.labels(kind).observe(time.perf_counter() - start)
+
+    def _replace(self, pool: Pool) -> asyncio.Task | None:
+        """Start a new pool in place of ``pool`` unless that is under way or done already."""
+        if self.pool is pool and (self.replacing is None or self.replacing.done()):
+            self.replacing = asyncio.create_task(self.start_pool())
+        return self.replacing if self.replacing is not None and not self.replacing.done() else None
 
     def shutdown(self) -> None:
         if self.pool is not None:

@@ -108,6 +108,12 @@ class Pool:
     async def run(self, fn, *args: Any) -> Any:
         return await asyncio.get_running_loop().run_in_executor(self.executor, fn, *args)
 
+    def kill(self) -> None:
+        """Stop every worker now (their tasks fail with BrokenProcessPool)."""
+        for process in list((self.executor._processes or {}).values()):
+            process.kill()
+        self.executor.shutdown(wait=False, cancel_futures=True)
+
     def retire(self) -> None:
         """Finish the queued and running tasks, then stop (in the background)."""
         self.executor.shutdown(wait=False, cancel_futures=False)

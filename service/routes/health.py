@@ -20,7 +20,7 @@ async def healthz() -> dict[str, str]:
             responses={503: {"description": "starting: no worker pool yet (Retry-After)"}})
 async def readyz(state: State) -> JSONResponse:
     pool = state.pool
-    if pool is None:
+    if pool is None or (state.replacing is not None and not state.replacing.done()):
         return JSONResponse({"status": "starting"}, status_code=503, headers={"Retry-After": "1"})
     return JSONResponse({"status": "ready", "kb_version": pool.version, "generation": pool.generation,
                          "workers": state.settings.workers, "queue": state.inflight})

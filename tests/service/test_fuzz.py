@@ -25,12 +25,13 @@ from tests.conftest import REPO
 from tests.service.serving import serve
 
 FULL = os.environ.get("ESEC_LAM_FUZZ") == "full"
-EXAMPLES = 160 if FULL else 12          # per operation
+EXAMPLES = 320 if FULL else 12          # per operation (hypothesis stops early where an input space is small)
 STATEFUL = 60 if FULL else 6            # session scenarios (each several calls)
 RULE_CHECKS = 500 if FULL else 10
 RULE_INSTALLS = 40 if FULL else 2
 TOKEN = "fuzz-token"
 SOLVE_TIMEOUT = 8
+TASK_TIMEOUT = 40
 TRANSIENT = {503, 504}  # documented: a worker restarted / a solve over its time limit
 
 
@@ -40,7 +41,8 @@ def server(tmp_path_factory):
     root = folder / "kb"
     shutil.copytree(REPO / "kb" / "rules", root / "rules")
     shutil.copytree(REPO / "kb" / "domains", root / "domains")
-    with serve(folder, workers=1, kb_dir=root, token=TOKEN, solve_timeout=SOLVE_TIMEOUT, queue_limit=64) as running:
+    with serve(folder, workers=1, kb_dir=root, token=TOKEN, solve_timeout=SOLVE_TIMEOUT, task_timeout=TASK_TIMEOUT,
+               queue_limit=64) as running:
         yield running
         print(f"\nserver log tail:\n{running.tail(1500)}" if running.process.poll() is not None else "")
 
@@ -91,6 +93,9 @@ def test_session_scenarios_follow_the_links(server):
     failures: list[str] = []
 
     class Sessions(schema.as_state_machine()):
+        def get_call_kwargs(self, case):
+            return {"timeout": SOLVE_TIMEOUT + 30}
+
         def validate_response(self, response, case, **kwargs):
             seen[(case.method, case.operation.path, response.status_code)] += 1
             failures.extend(problems(response, f"{case.method} {case.formatted_path}"))
@@ -163,8 +168,12 @@ def test_generated_rule_texts_never_make_a_server_error(server):
             failures.extend(problems(put, f"install {text!r}"))
             outcome[f"install {put.status_code}"] += 1
             if put.status_code == 200:  # the new domain decides, or says why not
-                decided = httpx.post(f"{server.url}/v1/infer", params={"domain": "fuzz", "horizon": 1},
-                                     json=pick_and_place(3), timeout=SOLVE_TIMEOUT * 3 + 30)
+                try:
+                    decided = httpx.post(f"{server.url}/v1/infer", params={"domain": "fuzz", "horizon": 1},
+                                         json=pick_and_place(3), timeout=TASK_TIMEOUT + 60)
+                except httpx.TimeoutException:
+                    failures.append(f"infer hung with {text!r}")
+                    return
                 failures.extend(problems(decided, f"infer with {text!r}"))
                 outcome[f"infer {decided.status_code}"] += 1
 

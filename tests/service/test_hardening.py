@@ -280,3 +280,21 @@ def test_format_errors_point_the_right_way(client, body, loc, fragment):
     detail = _is_error(client.post("/v1/infer", json=body), 422)["detail"]
     assert detail[0]["loc"] == loc and fragment in detail[0]["msg"], detail
     assert "width=" not in detail[0]["msg"] and "expected detections/1," not in detail[0]["msg"]
+
+
+def test_rules_that_ground_without_bound_on_a_request_cannot_hold_a_worker(kb_copy, tmp_path):
+    """The check grounds what depends on no request; a rule over a request's objects grounds only when
+    a decision does: past ESEC_LAM_TASK_TIMEOUT its worker is killed, the answer is 504, the pool replaced."""
+    root = tmp_path / "kb"
+    shutil.copytree(kb_copy, root)
+    runaway = {"files": {"x.lp": "big(X, N) :- object(X), N = 1..200000000.\n"}}
+    settings = Settings(workers=1, kb_dir=root, token=TOKEN, solve_timeout=15, task_timeout=6, cache_entries=0)
+    with TestClient(create_app(settings)) as c:
+        installed = c.put("/v1/kb/domains/runaway", json=runaway, headers=AUTH)
+        assert installed.status_code == 200, installed.text
+        start = time.monotonic()
+        stuck = c.post("/v1/infer", params={"domain": "runaway", "horizon": 1}, json=pick_and_place(3))
+        assert "ESEC_LAM_TASK_TIMEOUT" in _is_error(stuck, 504)["detail"] and time.monotonic() - start < 6 + 3
+        assert c.get("/readyz").status_code in (200, 503)  # 503 while the new pool starts
+        assert c.post("/v1/infer", params={"horizon": 1}, json=pick_and_place(3)).status_code == 200
+        assert c.get("/readyz").status_code == 200
