@@ -15,7 +15,7 @@ from typing import Any
 from prometheus_client import CollectorRegistry, Counter, Gauge, Histogram
 
 from kb import KnowledgeBase
-from kb.errors import KnowledgeBaseError
+from kb.errors import KnowledgeBaseError, SolveTimeout
 from kb.knowledge import available_domains
 from service.body import HTTPProblem
 from service.session_store import SessionStore
@@ -140,6 +140,8 @@ class ServiceState:
         start = time.perf_counter()
         try:
             return await asyncio.wait_for(pool.run(fn, *args), self.settings.task_timeout), pool
+        except SolveTimeout:  # the worker's own limit (a TimeoutError too): answered 504 as it is
+            raise
         except TimeoutError:
             # a worker stuck past any sane time (grounding without bound): kill the pool, answer at once
             # while a new one starts

@@ -155,8 +155,7 @@ def test_bad_input_is_a_clear_4xx(client, name, kwargs, status, fragment):
 
 
 def test_solve_over_its_time_limit_is_504(kb_copy):
-    with TestClient(create_app(Settings(workers=1, kb_dir=kb_copy, solve_timeout=1e-6, cache_entries=0,
-                                         task_timeout=3600))) as c:
+    with TestClient(create_app(Settings(workers=1, kb_dir=kb_copy, solve_timeout=1e-6, cache_entries=0))) as c:
         # 40 objects: no event's solve can finish before the solver is first waited on
         response = c.post("/v1/infer", json=pick_and_place(40))
     assert response.status_code == 504 and "exceeded the time limit" in response.json()["detail"]
