@@ -30,7 +30,7 @@ from kb.schema import EventChain
 from service.body import HTTPProblem
 from service.middleware import RequestContext
 from service.problems import DESCRIPTIONS
-from service.routes import health, infer, kb, sessions
+from service.routes import drafts, health, infer, kb, sessions, ui
 from service.settings import Settings
 from service.state import ServiceState
 
@@ -140,9 +140,10 @@ def create_app(settings: Settings | None = None) -> FastAPI:
                   description="Manipulation understanding over enriched Semantic Event Chains: video, detections or "
                               "esec/1 event chains in; current and next primitive, rollout, segments and "
                               "explanations out (CONTRACT section 3).")
-    for router in (infer.router, sessions.router, kb.router, health.router):
+    for router in (infer.router, sessions.router, kb.router, drafts.router, health.router):
         app.include_router(router)
     _docs(app)
+    ui.mount(app)
     _handlers(app)
 
     app.add_middleware(RequestContext)
