@@ -10,7 +10,6 @@ from pathlib import Path
 from pydantic import Field
 from pydantic_settings import BaseSettings, SettingsConfigDict
 
-from kb.knowledge import DEFAULT_ROOT
 from kb.vocabulary import DEFAULT_DOMAIN
 
 
@@ -25,8 +24,14 @@ class Settings(BaseSettings):
     max_tasks_per_worker: int = Field(2000, ge=1)
     #: requests waiting for or running on a worker; beyond it: 429 with Retry-After
     queue_limit: int = Field(64, ge=1)
-    #: seconds one event may take to solve (504 beyond)
+    #: seconds one event may take to solve (504 beyond); also the wall-clock limit of a rule check
     solve_timeout: float = Field(10.0, gt=0)
+    #: seconds one request may hold a worker (a whole chain's decisions, a video's perception): past it the
+    #: worker is killed, the pool replaced and the request answered 504; rules grounding without bound on a
+    #: request's facts cannot hold a worker for ever
+    task_timeout: float = Field(300.0, gt=0)
+    #: the memory cap (address space, MB) of the child process that checks rule text (422 beyond)
+    rule_check_mb: float = Field(1024.0, ge=256)
     max_upload_mb: float = Field(50.0, gt=0)
     max_body_mb: float = Field(10.0, gt=0)
     #: sessions: idle expiry, how many at once, how many events each
@@ -35,7 +40,13 @@ class Settings(BaseSettings):
     max_session_events: int = Field(10_000, ge=1)
     #: bearer token for changing the knowledge base; none configured = changes disabled
     token: str | None = None
-    kb_dir: Path = DEFAULT_ROOT
+    #: the KB served (rules/ and domains/); unset: $XDG_DATA_HOME/esec-lam/kb, the bundled rules and domains
+    #: linked in and installed domains written there (service.datadir), never into the package
+    kb_dir: Path | None = None
     default_domain: str = DEFAULT_DOMAIN
+    def kb_root(self) -> Path:
+        from service.datadir import data_root
+        return Path(self.kb_dir) if self.kb_dir is not None else data_root()
+
     #: identical requests answered from memory (a decision is a pure function of KB and input)
     cache_entries: int = Field(512, ge=0)

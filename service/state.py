@@ -8,17 +8,33 @@ import hashlib
 import json
 import time
 from collections import OrderedDict
+from concurrent.futures.process import BrokenProcessPool
 from pathlib import Path
 from typing import Any
 
 from prometheus_client import CollectorRegistry, Counter, Gauge, Histogram
 
 from kb import KnowledgeBase
+from kb.errors import KnowledgeBaseError, SolveTimeout
 from kb.knowledge import available_domains
 from service.body import HTTPProblem
 from service.session_store import SessionStore
 from service.settings import Settings
 from service.workers import Pool, kb_digest, warm
+
+
+def require_kb(root: Path) -> list[str]:
+    """The domains of the knowledge base at ``root``; raises KnowledgeBaseError saying what is
+    missing where it holds none."""
+    core = sorted((root / "rules").glob("*.lp"))
+    domains = available_domains(root)
+    if not core or not domains:
+        missing = " and ".join(what for what, absent in (("no rules/*.lp", not core),
+                                                         ("no domains/*/*.lp", not domains)) if absent)
+        raise KnowledgeBaseError(f"{root} is not a knowledge base ({missing}): ESEC_LAM_KB_DIR must hold rules/*.lp, "
+                                 f"the core rules (a copy of the bundled kb/rules), and domains/<name>/*.lp, one "
+                                 f"folder of rule files per domain (at least one, e.g. a copy of kb/domains/kitchen)")
+    return domains
 
 
 class Metrics:
@@ -79,15 +95,14 @@ class ServiceState:
         self.generation = 0
         self.pool: Pool | None = None
         self.reload_lock = asyncio.Lock()
+        self.replacing: asyncio.Task | None = None
         self.started = time.time()
+        self.root = settings.kb_root()
 
-    @property
-    def root(self) -> Path:
-        return Path(self.settings.kb_dir)
 
     def validate_kb(self) -> tuple[list[str], str]:
         """Load every domain of the KB directory in this process (raises RuleError, ...)."""
-        domains = available_domains(self.root)
+        domains = require_kb(self.root)
         for domain in domains:
             KnowledgeBase.load(domain, self.root).compiled  # noqa: B018 -- checks and compiles
         return domains, kb_digest(self.root, domains)
@@ -117,16 +132,39 @@ class ServiceState:
         if self.inflight >= self.settings.queue_limit:
             raise HTTPProblem(429, f"{self.inflight} requests are queued or running (limit "
                                    f"{self.settings.queue_limit}); retry later", {"Retry-After": "1"})
+        if self.replacing is not None and not self.replacing.done():  # the pool was killed: wait for the new one
+            await asyncio.shield(self.replacing)
         pool = self.pool  # the whole answer comes from this generation
         self.inflight += 1
         self.metrics.queue.set(self.inflight)
         start = time.perf_counter()
         try:
-            return await pool.run(fn, *args), pool
+            return await asyncio.wait_for(pool.run(fn, *args), self.settings.task_timeout), pool
+        except SolveTimeout:  # the worker's own limit (a TimeoutError too): answered 504 as it is
+            raise
+        except TimeoutError:
+            # a worker stuck past any sane time (grounding without bound): kill the pool, answer at once
+            # while a new one starts
+            pool.kill()
+            self._replace(pool)
+            raise HTTPProblem(504, f"the request held a worker past ESEC_LAM_TASK_TIMEOUT "
+                                   f"({self.settings.task_timeout:g} s); the worker was stopped") from None
+        except BrokenProcessPool:
+            # a worker died (killed, out of memory): the pool is replaced once, whoever sees it first
+            replacing = self._replace(pool)
+            if replacing is not None:
+                await asyncio.shield(replacing)
+            raise
         finally:
             self.inflight -= 1
             self.metrics.queue.set(self.inflight)
             self.metrics.solve.labels(kind).observe(time.perf_counter() - start)
+
+    def _replace(self, pool: Pool) -> asyncio.Task | None:
+        """Start a new pool in place of ``pool`` unless that is under way or done already."""
+        if self.pool is pool and (self.replacing is None or self.replacing.done()):
+            self.replacing = asyncio.create_task(self.start_pool())
+        return self.replacing if self.replacing is not None and not self.replacing.done() else None
 
     def shutdown(self) -> None:
         if self.pool is not None:
