@@ -20,14 +20,16 @@ from kb.asp.syntax import parse_files
 from kb.compile import Compiled, compile_program
 from kb.errors import Diagnostic, RuleError, UnknownDomain
 from kb.explain.explainer import Proofs
-from kb.lint import check_files, library_problems
+from kb.lint import check_files, library_problems, located
 
 DEFAULT_ROOT = Path(__file__).resolve().parent
 
 
 def available_domains(root: Path = DEFAULT_ROOT) -> list[str]:
     domains = root / "domains"
-    return sorted(p.name for p in domains.iterdir() if p.is_dir() and any(p.glob("*.lp"))) if domains.is_dir() else []
+    # dotted folders are a service's staging and backup copies, never domains
+    return sorted(p.name for p in domains.iterdir()
+                  if p.is_dir() and not p.name.startswith(".") and any(p.glob("*.lp"))) if domains.is_dir() else []
 
 
 def domain_files(domain: str, root: Path = DEFAULT_ROOT) -> list[Path]:
@@ -66,20 +68,39 @@ class Library:
         return self.thresholds.get(primitive, int(self.constants.get("tau_feas", 600)))
 
 _CONSTANTS = ("tau_feas", "gamma", "alpha", "effect_conf", "sigma_unit")
+#: what the library's atoms hold, argument by argument (names are constants or strings)
+_SHAPES = {("signature", 3): (str, str, str), ("signature", 4): (str, str, str, str),
+           ("pre", 5): (str, str, int, int, str), ("post", 5): (str, str, int, int, str), ("cue", 3): (str, int, str),
+           ("affords_category", 3): (str, str, int), ("role_category", 2): (str, str), ("prior", 3): (str, str, int),
+           ("template", 2): (str, str)}
 
 
 def read_library(paths: list[Path]) -> Library:
-    ctl = clingo.Control(["--warn=none"])
-    for path in paths:
-        ctl.load(str(path))
+    """Ground the base program once and read what it defines. What grounding rejects (an unsafe
+    variable) and atoms of another shape than the reader expects (a ``#const`` that turned a
+    relation type into a number) raise RuleError."""
+    messages: list[str] = []
+    ctl = clingo.Control(["--warn=none"], logger=lambda _code, msg: messages.append(msg), message_limit=50)
     probe = " ".join(f"const_value(\"{c}\", {c})." for c in _CONSTANTS)
-    ctl.add("base", [], probe)
-    ctl.ground([("base", [])])
+    try:
+        for path in paths:
+            ctl.load(str(path))
+        ctl.add("base", [], probe)
+        ctl.ground([("base", [])])
+    except RuntimeError as exc:
+        raise RuleError(located(messages, str(paths[-1])) or [Diagnostic(str(paths[-1]), 0, 0, str(exc))]) from exc
+    wrong: list[str] = []
 
     def atoms(name: str, arity: int) -> Iterator[list[Any]]:  # the values of the facts name/arity
+        shape = _SHAPES.get((name, arity))
         for atom in ctl.symbolic_atoms.by_signature(name, arity):
             if atom.is_fact:
-                yield [_py(a) for a in atom.symbol.arguments]
+                values = [_py(a) for a in atom.symbol.arguments]
+                if shape is None or all(isinstance(v, t) for v, t in zip(values, shape)):
+                    yield values
+                else:
+                    wrong.append(f"{atom.symbol}: {name}/{arity} takes "
+                                 f"({', '.join('a number' if t is int else 'a name' for t in shape)})")
 
     # the library in effect (kb/rules/library.lp): hand-written unless a learned file redefines it
     slots: dict[str, dict[int, str]] = defaultdict(dict)
@@ -98,7 +119,7 @@ def read_library(paths: list[Path]) -> Library:
     roles: dict[str, set[str]] = defaultdict(set)
     for c, r in atoms("role_category", 2):
         roles[c].add(r)
-    return Library(
+    library = Library(
         signatures=signatures,
         pre={p: tuple(sorted(c)) for p, c in conditions["pre"].items()},
         post={p: tuple(sorted(c)) for p, c in conditions["post"].items()},
@@ -113,6 +134,9 @@ def read_library(paths: list[Path]) -> Library:
         thresholds={p: t for p, t in atoms("threshold", 2)},
         learned=frozenset(p for (p,) in atoms("learned", 1)),
     )
+    if wrong:
+        raise RuleError([Diagnostic(str(paths[-1]), 0, 0, w) for w in wrong[:20]])
+    return library
 
 
 def _py(symbol: clingo.Symbol) -> int | str:

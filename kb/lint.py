@@ -3,7 +3,10 @@
 Files are checked once, when loaded:
 
 * parse errors are reported as ``file:line:column``;
-* ``#script`` blocks are refused (they would run arbitrary code inside the service);
+* ``#script`` blocks are refused (they would run arbitrary code inside the service), and so is
+  ``#include`` (clingo would open any file the server can read while it parses, before any check);
+* what grounding rejects (an unsafe variable) is reported as ``file:line:column`` too
+  (kb.knowledge.read_library, with :func:`located`);
 * a relation value a rule names that the vocabulary does not know is a warning;
 * the look-ahead's parts take the step as the first argument of every atom they define;
 * each primitive needs 1..10 pre-conditions and at most 10 post-conditions (the
@@ -82,7 +85,36 @@ def _characters(path: Path) -> list[Diagnostic]:
             if not (char.isascii() and (char.isprintable() or char == "\t")):
                 return [Diagnostic(str(path), number, column,
                                    f"character {char!r} outside a comment (rule code is ASCII)")]
-    return []
+    return _includes(str(path), text)
+
+
+_INCLUDE_TOKENS = re.compile(r'%\*.*?\*%|%[^\n]*|"(?:\\.|[^"\\])*"|#include\b', re.S)
+
+
+def _includes(name: str, text: str) -> list[Diagnostic]:
+    """``#include`` directives outside comments and strings. clingo resolves them while it
+    parses, so they are found in the text, before clingo sees it."""
+    found = []
+    for m in _INCLUDE_TOKENS.finditer(text):
+        if m.group() == "#include":
+            line = text.count("\n", 0, m.start()) + 1
+            column = m.start() - (text.rfind("\n", 0, m.start()) + 1) + 1
+            found.append(Diagnostic(name, line, column, "#include is refused: it would read other files of the "
+                                                        "server; send every rule file itself"))
+    return found
+
+
+def located(messages: list[str], fallback: str) -> list[Diagnostic]:
+    """clingo's messages as diagnostics (``file:line:column[-end]: severity: message``)."""
+    findings = []
+    for msg in messages:
+        m = _MESSAGE.match(msg.strip())
+        if m:
+            findings.append(Diagnostic(m["file"], int(m["line"]), int(m["col"]), " ".join(m["msg"].split()),
+                                       "error" if m["sev"] == "error" else "warning"))
+        else:
+            findings.append(Diagnostic(fallback, 0, 0, " ".join(msg.split())))
+    return findings
 
 
 def _step_findings(statements: list[ast.AST]) -> list[Diagnostic]:
@@ -135,14 +167,7 @@ def check_files(paths: list[Path]) -> list[Diagnostic]:
         if bad:
             findings.extend(bad)
             continue
-        for msg in _parse_messages(path, check):
-            m = _MESSAGE.match(msg.strip())
-            if m:
-                findings.append(Diagnostic(m["file"], int(m["line"]), int(m["col"]),
-                                           m["msg"].strip().replace("\n", " "),
-                                           "error" if m["sev"] == "error" else "warning"))
-            else:
-                findings.append(Diagnostic(str(path), 0, 0, msg.strip()))
+        findings.extend(located(_parse_messages(path, check), str(path)))
     if not any(d.severity == "error" for d in findings):
         findings.extend(_step_findings(statements))
     return findings

@@ -9,7 +9,7 @@ The CLI and the HTTP service both call this; neither holds pipeline logic of its
 from __future__ import annotations
 
 import json
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from importlib import resources
 from pathlib import Path
 from typing import Any
@@ -64,16 +64,19 @@ def example_clip() -> Path:
     return Path(str(resources.files("perception").joinpath("examples", EXAMPLE_CLIP)))
 
 
+def example_profile() -> Path:
+    return example_clip().with_suffix(".profile.json")
+
+
 def default_detector(options: PerceptionOptions, video: Path) -> Detector:
-    """Hands (MediaPipe) and objects (the colour profile given, the clip's own where it ships
-    one as NAME.profile.json beside it, else motion)."""
-    profile = options.profile or (video.with_suffix(".profile.json") if video.with_suffix(".profile.json").is_file()
-                                  else None)
+    """Hands (MediaPipe) and objects: by the colour profile given, else by motion. Only the profile
+    the caller passes counts (CLI --profile, the HTTP form field ``profile``), never a file found
+    beside the video, so the CLI and the service decide the same video the same."""
     detectors: list[Detector] = []
     if options.hands:
         from perception.detectors.hands import HandDetector
         detectors.append(HandDetector())
-    detectors.append(ObjectSegmenter(Profile.read(profile) if profile else None))
+    detectors.append(ObjectSegmenter(Profile.read(options.profile) if options.profile else None))
     return Stack(detectors)
 
 
@@ -108,6 +111,8 @@ def read_input(path: str | Path | None, options: PerceptionOptions = DEFAULT_OPT
     """Read a file of any supported kind, or a TUM RGB-D folder (None: the bundled example clip)."""
     file = example_clip() if path is None else Path(path)
     name = f"(bundled example {EXAMPLE_CLIP})" if path is None else str(path)
+    if path is None and options.profile is None:  # the bundled example runs with the profile it ships with
+        options = replace(options, profile=example_profile())
     if is_kit_take(file):  # replayed 3D boxes: no detector runs
         return _perceived(read_kit_take(file, options.fps or 30.0), name, options, domain)
     if file.is_dir() and not is_tum(file):
@@ -124,12 +129,32 @@ def read_input(path: str | Path | None, options: PerceptionOptions = DEFAULT_OPT
     return read_document(document, str(path), options, domain, base=file.parent)
 
 
+INPUTS = ('an esec/1 event chain ({"format": "esec/1", "objects": [...], "events": [...]}), detections '
+          '({"format": "detections/1", "width", "height", "fps", "frames": [...]}), or a Something-Else or VISOR '
+          'annotation file')
+
+
+def _recognised(document: Any, options: PerceptionOptions) -> None:
+    """Inputs no reader takes, named with what would be taken (the readers only know detections)."""
+    if isinstance(document, dict) and "format" in document and document["format"] not in ("esec/1", "detections/1"):
+        raise ChainError([Problem("format", f"unknown format {document['format']!r}; expected \"esec/1\" (an event "
+                                            f"chain) or \"detections/1\" (detections)")])
+    if isinstance(document, dict) and not document:
+        raise ChainError([Problem("body", f"an empty object; send {INPUTS}")])
+    if isinstance(document, list) and "width" not in options.replay:
+        what = "an empty list" if not document else "a list (COCO results?), whose image size this path cannot take"
+        raise ChainError([Problem("body", f"{what}; send {INPUTS}")])
+    if not isinstance(document, dict | list):
+        raise ChainError([Problem("body", f"a JSON {type(document).__name__}; send {INPUTS}")])
+
+
 def read_document(document: Any, name: str, options: PerceptionOptions = DEFAULT_OPTIONS,
                   domain: str | None = None, base: Path | None = None) -> Source:
     """An already decoded JSON input: an esec/1 chain, or detections in any replayed format
     (depth files named by a detections/1 document are read from ``base``; without it, refused)."""
     if isinstance(document, dict) and document.get("format") == "esec/1":
         return _from_document(document, name, domain)
+    _recognised(document, options)
     recording = read_detections(document, base=base, **options.replay)
     return _perceived(recording, name, options, domain)
 

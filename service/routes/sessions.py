@@ -13,7 +13,8 @@ from kb.reasoner import MAX_HORIZON, MAX_TOP_K
 from kb.vocabulary import DEFAULT_DOMAIN
 from service.body import HTTPProblem, read_json
 from service.deps import State
-from service.session_store import SessionsFull
+from service.problems import problems
+from service.session_store import Conflict, SessionsFull
 from service.workers import decide_tail
 
 router = APIRouter(prefix="/v1/sessions", tags=["sessions"])
@@ -28,6 +29,21 @@ class NewSession(BaseModel):
     rollout: Literal["greedy", "joint"] = "greedy"
 
 
+APPEND = {"requestBody": {"required": True, "content": {"application/json": {"schema": {
+    "type": "object", "description": "events (esec/1, with the objects they introduce) or frames of detections "
+                                     "(detections/1); an event re-sent under a k the session holds must be the same",
+    "properties": {
+        "objects": {"type": "array", "items": {"$ref": "#/components/schemas/ObjectSpec"}},
+        "events": {"type": "array", "minItems": 1, "items": {"$ref": "#/components/schemas/Event"},
+                   "description": "consecutive k, continuing the session's (k may be left out)"},
+        "frames": {"type": "array", "items": {"type": "object"}, "description": "detections/1 frames"},
+        "width": {"type": "integer", "minimum": 1}, "height": {"type": "integer", "minimum": 1},
+        "fps": {"type": "number", "exclusiveMinimum": 0}}},
+    "example": {"objects": [{"id": "hand", "category": "hand"}, {"id": "cup", "category": "cup"}],
+                "events": [{"k": 0, "relations": [{"type": "contact", "subject": "hand", "object": "cup",
+                                                   "value": "N", "confidence": 0.9}]}]}}}}}
+
+
 def _session(state, sid: str):
     session = state.sessions.get(sid)
     if session is None:
@@ -35,7 +51,13 @@ def _session(state, sid: str):
     return session
 
 
-@router.post("", status_code=201, summary="Start a session")
+LINKS = {name: {"operationId": op, "parameters": {"sid": "$response.body#/id"}}
+         for name, op in (("AppendEvents", "append_events"), ("ReadSession", "read_session"),
+                          ("EndSession", "end_session"))}
+
+
+@router.post("", status_code=201, summary="Start a session", operation_id="create_session",
+             responses={201: {"links": LINKS}, **problems(413, 422, 429)})
 async def create(body: NewSession, state: State) -> dict[str, Any]:
     from kb.knowledge import domain_files
     domain_files(body.domain, state.root)  # an unknown domain fails now, not at the first append
@@ -48,6 +70,7 @@ async def create(body: NewSession, state: State) -> dict[str, Any]:
 
 
 @router.post("/{sid}/events", summary="Append events or frames; the decision for the latest event",
+             operation_id="append_events", openapi_extra=APPEND, responses=problems(404, 409, 413, 422, 429, 503, 504),
              response_model=SessionDecision, response_model_exclude_unset=True)
 async def append(sid: str, request: Request, state: State) -> SessionDecision:
     session = _session(state, sid)
@@ -60,13 +83,22 @@ async def append(sid: str, request: Request, state: State) -> SessionDecision:
 
 async def _append(session, sid: str, body: dict[str, Any], state) -> SessionDecision:
     sizes = len(session.objects), len(session.events), len(session.frames)
-    session.append(body, state.settings.max_session_events)
+    try:
+        appended = session.append(body, state.settings.max_session_events)
+    except Conflict as exc:
+        raise HTTPProblem(409, str(exc)) from exc
+    if not appended.added and appended.last is not None:  # a retry of events the session holds
+        return await _answer_again(session, sid, appended.last, state)
     from_k = 0 if session.frames else sizes[1]
     try:
         (decision, per_event, chain), _ = await state.submit(decide_tail, session.document(from_k), session.options,
                                                           from_k)
-    except BaseException:
+    except ChainError as exc:
         session.rollback(*sizes)  # a rejected append leaves the session as it was
+        key = "frames" if session.frames or "frames" in body else "events"
+        raise ChainError([appended.located(p, key) for p in exc.problems]) from exc
+    except BaseException:
+        session.rollback(*sizes)
         raise
     session.per_event = [e for e in session.per_event if e.k < from_k] + per_event
     perceived = {"chain": chain} if chain is not None else {}  # left out for sessions fed events
@@ -76,7 +108,17 @@ async def _append(session, sid: str, body: dict[str, Any], state) -> SessionDeci
                            events=len(session.per_event), segments=segments(session.per_event))
 
 
-@router.get("/{sid}", summary="The chain so far and its segments")
+async def _answer_again(session, sid: str, k: int, state) -> SessionDecision:
+    """The answer an append ending at event k had: the decision for k over the chain up to it."""
+    document = session.document(k)
+    document = {**document, "events": document["events"][:k + 1]} if "events" in document else document
+    (decision, _, _), _ = await state.submit(decide_tail, document, session.options, k)
+    return SessionDecision(**decision.fields(), domain=session.domain, session=sid, events=k + 1,
+                           segments=segments(session.per_event[:k + 1]))
+
+
+@router.get("/{sid}", summary="The chain so far and its segments", operation_id="read_session",
+            responses=problems(404))
 async def read(sid: str, state: State) -> dict[str, Any]:
     session = _session(state, sid)
     chain = session.perceived or session.document()
@@ -85,7 +127,8 @@ async def read(sid: str, state: State) -> dict[str, Any]:
             "segments": [s.data() for s in segments(session.per_event)]}
 
 
-@router.delete("/{sid}", status_code=204, summary="End a session")
+@router.delete("/{sid}", status_code=204, summary="End a session", operation_id="end_session",
+               responses=problems(404))
 async def delete(sid: str, state: State) -> Response:
     if not state.sessions.delete(sid):
         raise HTTPProblem(404, f"no session {sid!r}")
