@@ -72,7 +72,11 @@ _CONSTANTS = ("tau_feas", "gamma", "alpha", "effect_conf", "sigma_unit")
 _SHAPES = {("signature", 3): (str, str, str), ("signature", 4): (str, str, str, str),
            ("pre", 5): (str, str, int, int, str), ("post", 5): (str, str, int, int, str), ("cue", 3): (str, int, str),
            ("affords_category", 3): (str, str, int), ("role_category", 2): (str, str), ("prior", 3): (str, str, int),
-           ("template", 2): (str, str)}
+           ("template", 2): (str, str),
+           # the library in effect (kb/rules/library.lp), read in place of the hand-written facts
+           ("slot", 3): (str, int, str), ("cond", 6): (str, str, str, int, int, str), ("psi", 3): (str, str, int),
+           ("weight", 7): (str, str, str, int, int, str, int), ("threshold", 2): (str, int),
+           ("learned", 1): (str,), ("fixture_category", 1): (str,)}
 
 
 def read_library(paths: list[Path]) -> Library:
@@ -102,6 +106,9 @@ def read_library(paths: list[Path]) -> Library:
                     wrong.append(f"{atom.symbol}: {name}/{arity} takes "
                                  f"({', '.join('a number' if t is int else 'a name' for t in shape)})")
 
+    for name in ("pre", "post"):  # what an expert wrote, checked as written (cond/6 follows from it)
+        for _ in atoms(name, 5):
+            pass
     # the library in effect (kb/rules/library.lp): hand-written unless a learned file redefines it
     slots: dict[str, dict[int, str]] = defaultdict(dict)
     for p, i, r in atoms("slot", 3):
