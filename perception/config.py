@@ -10,6 +10,7 @@ covers a large share of the frame.
 from __future__ import annotations
 
 from dataclasses import dataclass, fields
+from typing import Any
 
 
 @dataclass(frozen=True)
@@ -91,14 +92,9 @@ class PerceptionConfig:
     default_fps: float = 30.0
 
     def __post_init__(self) -> None:
-        for f in fields(self):
-            value = getattr(self, f.name)
-            if not value >= 0:
-                raise ValueError(f"PerceptionConfig.{f.name} must be >= 0, got {value!r}")
-        for name in ("min_score", "least_support", "mask_support", "inside_share", "on_overlap", "surface_area",
-                     "off_surface_support", "hand_over_support", "rest_share", "match_iou", "gap_score", "tau_event"):
-            if getattr(self, name) > 1:
-                raise ValueError(f"PerceptionConfig.{name} is a share in [0, 1], got {getattr(self, name)!r}")
+        check_ranges(self, ("min_score", "least_support", "mask_support", "inside_share", "on_overlap",
+                            "surface_area", "off_surface_support", "hand_over_support", "rest_share", "match_iou",
+                            "gap_score", "tau_event"))
         for name in ("mask_support", "off_surface_support", "hand_over_support"):
             if getattr(self, name) < self.least_support:
                 raise ValueError(f"PerceptionConfig.{name} is a support in [least_support, 1], got "
@@ -107,6 +103,19 @@ class PerceptionConfig:
     def frames(self, seconds: float, fps: float) -> int:
         """A duration in frames at ``fps`` (at least one)."""
         return max(1, round(seconds * fps))
+
+
+def check_ranges(config: Any, shares: tuple[str, ...]) -> None:
+    """Every field of a config dataclass >= 0 and those named in ``shares`` <= 1, else a ValueError
+    naming the field."""
+    kind = type(config).__name__
+    for f in fields(config):
+        value = getattr(config, f.name)
+        if not value >= 0:
+            raise ValueError(f"{kind}.{f.name} must be >= 0, got {value!r}")
+    for name in shares:
+        if getattr(config, name) > 1:
+            raise ValueError(f"{kind}.{name} is a share in [0, 1], got {getattr(config, name)!r}")
 
 
 DEFAULT_CONFIG = PerceptionConfig()

@@ -10,7 +10,9 @@ is the worst common case; time-of-flight and stereo sensors are better or compar
 
 from __future__ import annotations
 
-from dataclasses import dataclass, fields
+from dataclasses import dataclass
+
+from perception.config import check_ranges
 
 
 @dataclass(frozen=True)
@@ -66,13 +68,7 @@ class Config3D:
     fallback: float = 0.8
 
     def __post_init__(self) -> None:
-        for f in fields(self):
-            value = getattr(self, f.name)
-            if not value >= 0:
-                raise ValueError(f"Config3D.{f.name} must be >= 0, got {value!r}")
-        for name in ("inner", "on_rise", "inside_share", "fallback"):
-            if getattr(self, name) > 1:
-                raise ValueError(f"Config3D.{name} is a share in [0, 1], got {getattr(self, name)!r}")
+        check_ranges(self, ("inner", "on_rise", "inside_share", "fallback"))
 
     def noise(self, z):
         """sigma of a depth reading at z metres."""

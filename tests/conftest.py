@@ -1,6 +1,7 @@
 from __future__ import annotations
 
 import copy
+import shutil
 from pathlib import Path
 from typing import Any
 
@@ -45,3 +46,11 @@ def edited(document: dict, path: str, value: Any) -> dict:
     else:
         node[last] = value
     return doc
+
+
+def copy_kb(folder: Path) -> Path:
+    """A writable copy of the bundled knowledge base (rules and domains) as ``folder/kb``."""
+    root = folder / "kb"
+    shutil.copytree(REPO / "kb" / "rules", root / "rules")
+    shutil.copytree(REPO / "kb" / "domains", root / "domains")
+    return root

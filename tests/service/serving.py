@@ -47,7 +47,8 @@ class Server:
 
 
 @contextmanager
-def serve(folder: Path, env: dict[str, str] | None = None, **settings: object) -> Iterator[Server]:
+def serve(folder: Path, env: dict[str, str] | None = None, ready_within: float = 90,
+          **settings: object) -> Iterator[Server]:
     """``esec-lam serve`` with ESEC_LAM_* ``settings`` (and more ``env``), ready on return, stopped after."""
     port = free_port()
     env = {**os.environ, **(env or {}), **{f"ESEC_LAM_{k.upper()}": str(v) for k, v in settings.items()}}
@@ -58,7 +59,7 @@ def serve(folder: Path, env: dict[str, str] | None = None, **settings: object) -
                                    env=env, stdout=out, stderr=subprocess.STDOUT, text=True)
     server = Server(f"http://127.0.0.1:{port}", process, log)
     try:
-        server.ready()
+        server.ready(ready_within)
         yield server
     finally:
         process.terminate()

@@ -5,7 +5,6 @@ from __future__ import annotations
 
 import copy
 import json
-import shutil
 import threading
 
 import pytest
@@ -14,7 +13,7 @@ from fastapi.testclient import TestClient
 from kb.testing.scenes import pick_and_place
 from service.app import create_app
 from service.settings import Settings
-from tests.conftest import REPO
+from tests.conftest import copy_kb
 from tests.service.test_cli import CARTOON_PROFILE
 
 TOKEN = "s3cret"
@@ -23,10 +22,7 @@ AUTH = {"Authorization": f"Bearer {TOKEN}"}
 
 @pytest.fixture(scope="module")
 def kb_copy(tmp_path_factory):
-    root = tmp_path_factory.mktemp("kb") / "kb"
-    shutil.copytree(REPO / "kb" / "rules", root / "rules")
-    shutil.copytree(REPO / "kb" / "domains", root / "domains")
-    return root
+    return copy_kb(tmp_path_factory.mktemp("kb"))
 
 
 @pytest.fixture(scope="module")

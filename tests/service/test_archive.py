@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import io
 import json
-import shutil
 import tarfile
 import zipfile
 
@@ -14,7 +13,7 @@ from fastapi.testclient import TestClient
 from perception.synthetic import RgbdScene
 from service.app import create_app
 from service.settings import Settings
-from tests.conftest import REPO
+from tests.conftest import copy_kb
 from tests.perception.test_depth import _write
 from tests.perception.test_kit import make_take
 from tests.perception.test_tum import make_tum
@@ -22,9 +21,7 @@ from tests.perception.test_tum import make_tum
 
 @pytest.fixture(scope="module")
 def client(tmp_path_factory):
-    root = tmp_path_factory.mktemp("kb") / "kb"
-    shutil.copytree(REPO / "kb" / "rules", root / "rules")
-    shutil.copytree(REPO / "kb" / "domains", root / "domains")
+    root = copy_kb(tmp_path_factory.mktemp("kb"))
     with TestClient(create_app(Settings(workers=1, kb_dir=root, max_upload_mb=4, cache_entries=0))) as c:
         yield c
 

@@ -5,7 +5,6 @@ an answer, the previous KB stays, and the server is healthy afterwards."""
 from __future__ import annotations
 
 import os
-import shutil
 import signal
 import socket
 import subprocess
@@ -17,18 +16,11 @@ import httpx
 import pytest
 
 from kb.testing.scenes import pick_and_place
-from tests.conftest import REPO
+from tests.conftest import copy_kb
 from tests.service.serving import Server, serve
 
 TOKEN = "fault-token"
 AUTH = {"Authorization": f"Bearer {TOKEN}"}
-
-
-def _kb(folder: Path) -> Path:
-    root = folder / "kb"
-    shutil.copytree(REPO / "kb" / "rules", root / "rules")
-    shutil.copytree(REPO / "kb" / "domains", root / "domains")
-    return root
 
 
 def _workers(server: Server) -> list[int]:
@@ -56,7 +48,7 @@ def _healthy(server: Server) -> None:
 def server(tmp_path_factory):
     folder = tmp_path_factory.mktemp("faults")
     (folder / "tmp").mkdir()
-    with serve(folder, {"TMPDIR": str(folder / "tmp")}, workers=2, kb_dir=_kb(folder), token=TOKEN,
+    with serve(folder, {"TMPDIR": str(folder / "tmp")}, workers=2, kb_dir=copy_kb(folder), token=TOKEN,
                cache_entries=0) as running:
         running.folder = folder
         yield running
@@ -167,7 +159,7 @@ def test_a_full_disk_during_an_install_keeps_the_previous_kb(tmp_path):
     if not _tmpfs(disk, "400k"):
         pytest.skip("a small tmpfs needs root and mount(2)")
     try:
-        root = _kb(disk)
+        root = copy_kb(disk)
         with serve(tmp_path, workers=1, kb_dir=root, token=TOKEN) as running:
             before = httpx.get(f"{running.url}/readyz").json()["kb_version"]
             files = {p.name: p.read_text() for p in (root / "domains" / "tabletop").glob("*.lp")}

@@ -10,7 +10,6 @@ size (>= 2,000 schemathesis cases, >= 500 rule files) and prints the counts.
 from __future__ import annotations
 
 import os
-import shutil
 import string
 from collections import Counter
 
@@ -21,7 +20,7 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from kb.testing.scenes import pick_and_place
-from tests.conftest import REPO
+from tests.conftest import copy_kb
 from tests.service.serving import serve
 
 FULL = os.environ.get("ESEC_LAM_FUZZ") == "full"
@@ -38,9 +37,7 @@ TRANSIENT = {503, 504}  # documented: a worker restarted / a solve over its time
 @pytest.fixture(scope="module")
 def server(tmp_path_factory):
     folder = tmp_path_factory.mktemp("fuzz")
-    root = folder / "kb"
-    shutil.copytree(REPO / "kb" / "rules", root / "rules")
-    shutil.copytree(REPO / "kb" / "domains", root / "domains")
+    root = copy_kb(folder)
     with serve(folder, workers=1, kb_dir=root, token=TOKEN, solve_timeout=SOLVE_TIMEOUT, task_timeout=TASK_TIMEOUT,
                queue_limit=64) as running:
         yield running

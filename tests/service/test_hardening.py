@@ -14,7 +14,7 @@ from kb.errors import KnowledgeBaseError
 from kb.testing.scenes import pick_and_place
 from service.app import create_app
 from service.settings import Settings
-from tests.conftest import REPO
+from tests.conftest import REPO, copy_kb
 
 TOKEN = "s3cret"
 AUTH = {"Authorization": f"Bearer {TOKEN}"}
@@ -23,10 +23,7 @@ CHAIN = pick_and_place(4)
 
 @pytest.fixture(scope="module")
 def kb_copy(tmp_path_factory):
-    root = tmp_path_factory.mktemp("kb") / "kb"
-    shutil.copytree(REPO / "kb" / "rules", root / "rules")
-    shutil.copytree(REPO / "kb" / "domains", root / "domains")
-    return root
+    return copy_kb(tmp_path_factory.mktemp("kb"))
 
 
 @pytest.fixture(scope="module")

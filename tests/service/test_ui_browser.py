@@ -21,7 +21,10 @@ import pytest
 
 from kb.testing.scenes import pick_and_place
 from tests.conftest import REPO
-from tests.service.browser import CHROMIUM, start_server
+from tests.service.serving import serve
+
+#: Debian's Chromium (apt-get install chromium): Playwright drives it, no browser is downloaded
+CHROMIUM = os.environ.get("ESEC_LAM_CHROMIUM", "/usr/bin/chromium")
 
 playwright = pytest.importorskip("playwright.sync_api", reason="playwright is not installed (the dev extra)")
 pytestmark = pytest.mark.skipif(not Path(CHROMIUM).exists(),
@@ -50,7 +53,8 @@ def cli_answer():
 
 @pytest.fixture(scope="module")
 def server(tmp_path_factory, cli_answer):
-    yield from start_server(tmp_path_factory.mktemp("ui-server"), {"ESEC_LAM_TOKEN": TOKEN})
+    with serve(tmp_path_factory.mktemp("ui-server"), ready_within=120, workers=1, token=TOKEN) as running:
+        yield running.url
 
 
 @pytest.fixture(scope="module")
