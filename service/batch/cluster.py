@@ -13,6 +13,7 @@ Ray versions that require token authentication get a token made for this cluster
 from __future__ import annotations
 
 import contextlib
+import importlib.util
 import os
 import secrets
 import shutil
@@ -64,8 +65,11 @@ class LocalCluster:
                     "PYTHONPATH": path}
         common = ["--block", "--node-ip-address=127.0.0.1", f"--num-cpus={self.cpus}", "--disable-usage-stats"]
         try:
-            self._start(["--head", f"--port={self.port}", "--include-dashboard=false",
-                         f"--ray-client-server-port={free_port()}", f"--temp-dir={self.folder / 'ray'}", *common])
+            # Ray starts a Ray Client server (on 10001, shared by every cluster) only where its dependency
+            # (grpcio, the ``ray[client]`` extra) is installed, and refuses the port option without it
+            client = [f"--ray-client-server-port={free_port()}"] if importlib.util.find_spec("grpc") else []
+            self._start(["--head", f"--port={self.port}", "--include-dashboard=false", *client,
+                         f"--temp-dir={self.folder / 'ray'}", *common])
             for _ in range(self.nodes - 1):
                 self._start([f"--address={self.address}", *common])
         except BaseException:
