@@ -178,6 +178,10 @@ def library_problems(library: Library) -> list[str]:
     out = []
     for name, slots in library.signatures.items():
         pre, post = library.pre.get(name, ()), library.post.get(name, ())
+        if name in library.learned:  # a linear score (decide.lp): any number of conditions, one pair binds
+            if not pre + post:
+                out.append(f"learned primitive {name} has no condition of positive weight; it is never instantiated")
+            continue
         if not pre or len(pre) > MAX_CONDITIONS or len(post) > MAX_CONDITIONS:
             out.append(f"primitive {name} has {len(pre)} pre- and {len(post)} post-conditions; "
                        f"1..{MAX_CONDITIONS} pre- and at most {MAX_CONDITIONS} post-conditions are supported")

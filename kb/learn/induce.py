@@ -1,6 +1,6 @@
-"""Inducing a primitive's definition from its examples: conditions, weights, threshold, binding.
+"""Inducing the primitives' definitions from their examples: binding, conditions, weights, threshold.
 
-The method (statistical selection with log-odds weights; README, "Learning the library"):
+The method (a discriminative linear model; README, "Learning the library"):
 
 * **binding**: the primitive's arity is that of its labels' arguments (the most common); slot 1 is
   the manipulator, every other slot the most specific kind all its examples' objects share by
@@ -8,22 +8,19 @@ The method (statistical selection with log-odds weights; README, "Learning the l
   where none of them is a surface, else ``patient`` (kb/rules/roles.lp). As in the hand-written
   library, only the third argument is a recipient and only a middle one a tool: a cup that is
   approached is a target, whatever its category could receive.
-* **examples**: positives are the labelled events with their labels' own arguments; negatives are
-  every other (labelled event, binding) whose objects fit those slots: the other primitives'
-  events, and this primitive's events bound to other objects.
-* **conditions**: for every candidate (phase, type, pair of slots, value), f+ and f- are the mean
-  confidence with which it held on the positives and on the negatives, smoothed by half an example
-  (Krichevsky-Trofimov), and its weight is the log-odds ln(f+ / f-). A condition is kept where it
-  held on at least SUPPORT of the positives (mislabelled events and relations the perception missed
-  cannot remove a condition that holds on most of them) and is at least ODDS times as frequent on
-  the positives; at most MAX_CONDITIONS per phase, the heaviest first; at least one pre-condition
-  (the best by f+ - f-) and, for three slots, conditions on two pairs of them.
-* **threshold**: MARGIN times the QUANTILE-th quantile (the example at or below it) of the
-  positives' weighted sigma (pre before, post after, their mean): idle still means that nothing
-  fits nearly as well as the demonstrations did, and an event a quarter weaker than they were (lower
-  confidences) is still recognised; within [MIN_TAU, MAX_TAU].
+* **instances**: at every labelled event, every binding of every learned primitive whose objects
+  fit its slots; the labelled one (the label's primitive with its own arguments) is the answer.
+* **conditions and weights**: every candidate (phase, type, pair of slots, value) is a feature
+  (the confidence with which it held); the weights of all primitives are fitted jointly, as the
+  multinomial logistic regression over each event's instances and idle (kb/learn/model.py, L1:
+  a condition that tells a primitive from none of its confusers weighs 0 and is dropped; one that
+  argues against it weighs less than 0). Weights are written in permille.
+* **threshold**: the model's bias theta, fitted with it against the events labelled idle and at
+  least THETA_MIN (an instance with nothing in its favour is not feasible: idle means nothing
+  fits); threshold(P, T) with T = 500 theta, as decide.lp compares 2T with the weighted sum.
 * **psi**: transitions between consecutive runs of labels, add-one smoothed over the domain's
-  primitives (and from ``idle``: how chains begin).
+  primitives (and from ``idle``: how chains begin), written as log-probabilities: a learned
+  primitive's scores are log-odds, and a probability in permille beside them would not count.
 """
 
 from __future__ import annotations
@@ -35,14 +32,9 @@ from dataclasses import dataclass
 import numpy as np
 
 from kb.learn.examples import Condition, Examples
+from kb.learn.model import fit, instances
 from kb.vocabulary import IDLE
 
-SUPPORT = 0.5        # a condition holds on at least this share of the positives (confidence-weighted)
-ODDS = 2.0           # ... and is at least this many times as frequent as on the negatives
-MAX_CONDITIONS = 10  # per phase (kb/rules/decide.lp's unit is exact up to 10)
-QUANTILE = 0.1
-MARGIN = 0.75
-MIN_TAU, MAX_TAU = 0.2, 0.9
 THIN = 5             # fewer examples than this (or all from one chain): the report says the data is thin
 
 
@@ -57,7 +49,7 @@ class Learned:
     examples: int
     chains: int
     negatives: int
-    sigma: tuple[float, ...]                                    # the positives' sigma
+    scores: tuple[float, ...]                                   # the model's score of each example
 
     @property
     def thin(self) -> bool:
@@ -95,56 +87,41 @@ def fits(categories: tuple[str, ...], kinds: tuple[str, ...], roles: dict[str, f
     return True
 
 
-def sigma(features: np.ndarray, conditions: list[Condition], weights: np.ndarray) -> np.ndarray:
-    """Weighted sigma of every example: (pre + post) / 2, a phase without conditions counting 0."""
-    phase = np.array([c[0] == "pre" for c in conditions])
-    out = np.zeros(len(features))
-    for mask in (phase, ~phase):
-        w = weights * mask
-        if w.sum() > 0:
-            out += features @ w / w.sum()
-    return out / 2
-
-
-def induce(primitive: str, ex: Examples, roles: dict[str, frozenset[str]], receiving: frozenset[str]) -> Learned:
-    """The definition of ``primitive`` from the examples of its arity (module doc)."""
-    own = ex.positive & (ex.label == primitive)
-    kinds = slot_kinds([ex.categories[n] for n in np.flatnonzero(own)], ex.arity, roles, receiving)
-    fitting = np.array([fits(c, kinds, roles, receiving) for c in ex.categories], bool)
-    negative = fitting & ~own
-    pos, neg = ex.features[own], ex.features[negative]
-    f_pos = (pos.sum(0) + 0.5) / (len(pos) + 1)
-    f_neg = (neg.sum(0) + 0.5) / (len(neg) + 1)
-    held = pos.mean(0) if len(pos) else np.zeros(len(ex.conditions))
-    odds = np.log(f_pos / f_neg)
-    chosen: list[int] = []
-    for phase in ("pre", "post"):
-        ok = [c for c, cond in enumerate(ex.conditions)
-              if cond[0] == phase and held[c] >= SUPPORT and odds[c] >= math.log(ODDS)]
-        chosen += sorted(ok, key=lambda c: (-odds[c] * held[c], c))[:MAX_CONDITIONS]
-    if not any(ex.conditions[c][0] == "pre" for c in chosen):
-        pre = [c for c, cond in enumerate(ex.conditions) if cond[0] == "pre"]
-        chosen.append(max(pre, key=lambda c: (held[c] - f_neg[c], -c)))
-    if ex.arity == 3:
-        pairs = {ex.conditions[c][2:4] for c in chosen}
-        if len(pairs) < 2:  # the rules bind three slots through two related pairs (candidates.lp)
-            other = [c for c, cond in enumerate(ex.conditions) if cond[2:4] not in pairs and cond[0] == "pre"]
-            chosen.append(max(other, key=lambda c: (held[c] - f_neg[c], -c)))
-    chosen.sort()
-    weights = np.zeros(len(ex.conditions))
-    weights[chosen] = np.maximum(odds[chosen], math.log(ODDS) / 2)
-    s = sigma(pos, ex.conditions, weights) if len(pos) else np.zeros(0)
-    low = float(np.quantile(s, QUANTILE, method="lower")) if len(s) else MAX_TAU
-    tau = float(np.clip(MARGIN * low, MIN_TAU, MAX_TAU))
-    return Learned(primitive, kinds,
-                   tuple((ex.conditions[c], max(1, round(1000 * weights[c])), float(held[c]), float(f_neg[c]))
-                         for c in chosen),
-                   math.floor(tau * 100) * 10, int(own.sum()), len(set(ex.chain[own].tolist())),
-                   int(negative.sum()), tuple(float(x) for x in s))
+def induce_all(examples: dict[int, Examples], primitives: list[str], arities: dict[str, int],
+               roles: dict[str, frozenset[str]], receiving: frozenset[str]) -> list[Learned]:
+    """The definitions of ``primitives`` (each with examples), fitted jointly (module doc)."""
+    kinds, fitting, own = {}, {}, {}
+    for p in primitives:
+        ex = examples[arities[p]]
+        own[p] = ex.positive & (ex.label == p)
+        kinds[p] = slot_kinds([ex.categories[n] for n in np.flatnonzero(own[p])], ex.arity, roles, receiving)
+        fitting[p] = np.array([fits(c, kinds[p], roles, receiving) for c in ex.categories], bool) | own[p]
+    features = {a: ex.features for a, ex in examples.items()}
+    inst = instances(examples, primitives, arities, fitting)
+    model = fit(inst, features)
+    out = []
+    for n, p in enumerate(primitives):
+        ex = examples[arities[p]]
+        pos, neg = ex.features[own[p]], ex.features[fitting[p] & ~own[p]]
+        f_pos = pos.mean(0) if len(pos) else np.zeros(len(ex.conditions))
+        f_neg = neg.mean(0) if len(neg) else np.zeros(len(ex.conditions))
+        w = np.round(1000 * model.weights[n]).astype(int)
+        if not (w > 0).any():  # the rules bind a primitive through a condition in its favour
+            w[int(np.argmax(f_pos - f_neg))] = 1
+        chosen = np.flatnonzero(w)
+        scores = pos @ (w / 1000) - model.theta[n] if len(pos) else np.zeros(0)
+        out.append(Learned(p, kinds[p],
+                           tuple((ex.conditions[c], int(w[c]), float(f_pos[c]), float(f_neg[c])) for c in chosen),
+                           round(500 * model.theta[n]), int(own[p].sum()),
+                           len(set(ex.chain[own[p]].tolist())), int((fitting[p] & ~own[p]).sum()),
+                           tuple(float(x) for x in scores)))
+    return out
 
 
 def transition_prior(sequences: list[list[str]], primitives: list[str]) -> dict[tuple[str, str], int]:
-    """psi(P | P0) permille from the runs of consecutive labels, add-one smoothed; P0 = idle: the first."""
+    """1000 ln psi(P | P0) from the runs of consecutive labels, add-one smoothed; P0 = idle: the first.
+    A log-probability, so that `next` (lookahead.lp: the pre-conditions' linear score plus gamma
+    times this) is the log-linear model of the label sequences given the state."""
     counts: Counter[tuple[str, str]] = Counter()
     for seq in sequences:
         runs = [p for i, p in enumerate(seq) if i == 0 or seq[i - 1] != p]
@@ -153,5 +130,5 @@ def transition_prior(sequences: list[list[str]], primitives: list[str]) -> dict[
     for p0 in [IDLE, *primitives]:
         total = sum(counts[(p0, p)] for p in primitives) + len(primitives)
         for p in primitives:
-            out[(p0, p)] = round(1000 * (counts[(p0, p)] + 1) / total)
+            out[(p0, p)] = round(1000 * math.log((counts[(p0, p)] + 1) / total))
     return out

@@ -53,8 +53,11 @@ link(P, J, I, B, A) :- link(P, I, J, A, B).
 % (share: the weight of a pair's conditions in its phase, permille)
 share(P, Ph, I, J, M * 1000 / N) :- cond(P, Ph, _, I, J, _), I < J,
     M = #sum{ W, Ty, V : weight(P, Ph, Ty, I, J, V, W) }, N = #sum{ W, Ty, X, Y, V : weight(P, Ph, Ty, X, Y, V, W) }.
-alone(P, I, J) :- share(P, pre, I, J, S), tau(P, T), S >= T.
-alone(P, I, J) :- cond(P, _, _, I, J, _), I < J, arity(P, 3), tau(P, T),
+alone(P, I, J) :- share(P, pre, I, J, S), tau(P, T), S >= T, not learned(P).
+% (a learned primitive's score is linear, its threshold a bias: any pair of its conditions may bind it)
+alone(P, I, J) :- learned(P), arity(P, 3), cond(P, _, _, I, J, _), I < J.
+strong(P, I, J, A, B) :- learned(P), alone(P, I, J), seen(P, I, J, A, B).
+alone(P, I, J) :- cond(P, _, _, I, J, _), I < J, arity(P, 3), tau(P, T), not learned(P),
     #sum{ S, Ph : share(P, Ph, I, J, S) } >= 2 * T.
 % observed(P, Ph, I, J, A, B, S): the weight of P's conditions of phase Ph on (I, J) that (A, B)
 % shows, permille rounded up (a bound: it must not fall short of what the pair can score)

@@ -19,9 +19,15 @@
 % ---- units ----------------------------------------------------------------------------
 % unit(P, Ph, Ty, I, J, V, U): what a satisfied condition is worth per permille of confidence,
 % its share of the phase's weight (library.lp): sigma_unit / N where all weigh the same
-unit(P, Ph, Ty, I, J, V, sigma_unit * W / N) :- weight(P, Ph, Ty, I, J, V, W),
+unit(P, Ph, Ty, I, J, V, sigma_unit * W / N) :- weight(P, Ph, Ty, I, J, V, W), not learned(P),
     N = #sum{ X, Ty2, I2, J2, V2 : weight(P, Ph, Ty2, I2, J2, V2, X) }, N > 0.
-cues(P, N) :- primitive(P), N = #count{ I, F : cue(P, I, F) }, N > 0.
+% a learned primitive's weights are its linear model's (library.lp): sigma_unit per 1000 of weight
+unit(P, Ph, Ty, I, J, V, sigma_unit * W / 1000) :- weight(P, Ph, Ty, I, J, V, W), learned(P).
+unit(P, Ph, Ty, I, J, V, -sigma_unit * W / 1000) :- against(P, Ph, Ty, I, J, V, W).
+% (a learned primitive's model is its score: the cues of a hand-written definition it replaced
+% do not bias it)
+cue_of(P, I, F) :- cue(P, I, F), not learned(P).
+cues(P, N) :- primitive(P), N = #count{ I, F : cue_of(P, I, F) }, N > 0.
 % specificity: how many relations a primitive speaks about; breaks exact ties only,
 % in favour of the instance that accounts for more of the scene (push over move)
 conditions(P, N) :- primitive(P), N = #count{ Ph, Ty, I, J, V : cond(P, Ph, Ty, I, J, V) }.
@@ -29,13 +35,18 @@ conditions(P, N) :- primitive(P), N = #count{ Ph, Ty, I, J, V : cond(P, Ph, Ty, 
 % ---- the affordance term alpha * A_u ---------------------------------------------------
 affordance_term(P, Args, Y) :- instance(P, Args),
     Y = #sum{ alpha * W / 1000 * sigma_unit / N, I, F :
-              cue(P, I, F), pos(Args, I, O), affords(O, F, W), cues(P, N) }.
+              cue_of(P, I, F), pos(Args, I, O), affords(O, F, W), cues(P, N) }.
 
 % ---- current: the transition from S_k-1 to S_k -----------------------------------------
 % transition(P, Args, Ph, Ty, A, B, V, W): condition Ty(A, B) = V of phase Ph holds (conf. W)
 transition(P, Args, pre, Ty, A, B, V, W)  :- pre_of(P, Args, Ty, A, B, V), before(S),
                                              holds(S, Ty, A, B, V, W).
 transition(P, Args, post, Ty, A, B, V, W) :- post_of(P, Args, Ty, A, B, V), holds(0, Ty, A, B, V, W).
+% contrary(P, Args, Ph, Ty, A, B, V, W): a relation that argues against P holds (conf. W)
+contrary(P, Args, pre, Ty, A, B, V, W) :- instance(P, Args), against(P, pre, Ty, I, J, V, _), pos(Args, I, A),
+                                          pos(Args, J, B), before(S), holds(S, Ty, A, B, V, W).
+contrary(P, Args, post, Ty, A, B, V, W) :- instance(P, Args), against(P, post, Ty, I, J, V, _), pos(Args, I, A),
+                                           pos(Args, J, B), holds(0, Ty, A, B, V, W).
 % candidate(P, Args, X, Y): X = sigma_pre + sigma_post (twice the mean), Y = alpha * A_u
 % (phase(Ph, F): phase Ph counts F times; with reasoning=off only the post-conditions count)
 phase(pre, 1) :- reasoning != off.
@@ -43,18 +54,22 @@ phase(post, 1) :- reasoning != off.
 phase(post, 2) :- reasoning = off.
 candidate(P, Args, X, Y) :- instance(P, Args), affordance_term(P, Args, Y),
     X = #sum{ W * U * F, Ph, Ty, A, B, V : transition(P, Args, Ph, Ty, A, B, V, W), pos(Args, I, A),
-                                           pos(Args, J, B), unit(P, Ph, Ty, I, J, V, U), phase(Ph, F) },
+                                           pos(Args, J, B), unit(P, Ph, Ty, I, J, V, U), phase(Ph, F);
+              W * U * F, Ph, Ty, A, B, V, against : contrary(P, Args, Ph, Ty, A, B, V, W), pos(Args, I, A),
+                                           pos(Args, J, B), unit(P, Ph, Ty, I, J, V, U), phase(Ph, F), U < 0 },
     tau(P, T), X >= 2 * T * sigma_unit.
 
 % ---- the choice ------------------------------------------------------------------------
-% The weak constraints rank the candidates: the objective, then (on exact ties) the more
+% The weak constraints rank the candidates: the objective (sigma's margin over the primitive's
+% threshold: the same order as sigma where all share tau_feas; a learned threshold is its
+% model's bias), then (on exact ties) the more
 % specific primitive, then the first in clingo's order of terms, which best/3 (below)
 % computes bottom-up so that the look-ahead can follow the same pick.
 { current(P, Args) : candidate(P, Args, _, _) } 1.
-:~ current(P, Args), candidate(P, Args, X, Y). [-(X + 2 * Y)@12, current]
+:~ current(P, Args), candidate(P, Args, X, Y), tau(P, T). [-(X - 2 * T * sigma_unit + 2 * Y)@12, current]
 :~ current(P, _), conditions(P, N). [-N@11, current]
 :~ current(P, Args), not best(0, P, Args). [1@10, current]
-score(0, P, Args, X + 2 * Y) :- candidate(P, Args, X, Y).
+score(0, P, Args, X - 2 * T * sigma_unit + 2 * Y) :- candidate(P, Args, X, Y), tau(P, T).
 evidence(0, Ph, Ty, A, B, V, W) :- current(P, Args), transition(P, Args, Ph, Ty, A, B, V, W).
 
 % ---- argmax, bottom-up: best(T, P, Args) is the top-ranked instance of decision T --------

@@ -7,12 +7,16 @@
 % writes a file of its own, added on top with `--rules` or shipped in a domain):
 %   learned(P)                  the learned definition of P replaces any written by hand
 %   bind(P, I, R)               argument slot I of P is of kind R (its signature)
-%   pre(P, Ty, I, J, V, W)      a pre-condition of weight W (permille; its log-odds)
-%   post(P, Ty, I, J, V, W)     a post-condition of weight W
+%   pre(P, Ty, I, J, V, W)      a pre-condition of weight W (permille, a log-odds); W < 0: a
+%   post(P, Ty, I, J, V, W)     relation that argues against P where it holds (against/7)
 %   threshold(P, T)             P is feasible from sigma >= T (permille); any P may have one
-%   learned_prior(P0, P, W)     psi from the label sequences; where given, replaces prior/3
+% A learned primitive's score is linear, as the model it was fitted as (kb/learn/induce.py):
+% its weights are not shared out over its conditions (decide.lp, unit/7), and its
+% threshold is its bias: it is feasible where the weighted sum of what holds reaches 2T.
+%   learned_prior(P0, P, W)     psi from the label sequences as 1000 ln psi (<= 0, log-linear
+%                               with the learned scores); where given, replaces prior/3
 % The other rules read only what this file derives: primitive/1, arity/2, slot/3,
-% cond/6, weight/7, tau/2 and psi/3.
+% cond/6, weight/7, against/7, tau/2 and psi/3.
 % =============================================================================
 #defined learned/1.
 #defined bind/3.
@@ -39,11 +43,15 @@ slot(P, I, R) :- bind(P, I, R), learned(P).
 % ---- conditions: cond(P, Ph, Ty, I, J, V) of phase Ph (pre or post), weight/7 -----------
 cond(P, pre, Ty, I, J, V)  :- pre(P, Ty, I, J, V), not learned(P).
 cond(P, post, Ty, I, J, V) :- post(P, Ty, I, J, V), not learned(P).
-cond(P, pre, Ty, I, J, V)  :- pre(P, Ty, I, J, V, _), learned(P).
-cond(P, post, Ty, I, J, V) :- post(P, Ty, I, J, V, _), learned(P).
+% (a learned condition of negative weight is no condition of P: it binds nothing and is no
+% effect; against(P, Ph, Ty, I, J, V, W) counts W against P where it holds)
+cond(P, pre, Ty, I, J, V)  :- pre(P, Ty, I, J, V, W), learned(P), W > 0.
+cond(P, post, Ty, I, J, V) :- post(P, Ty, I, J, V, W), learned(P), W > 0.
 weight(P, Ph, Ty, I, J, V, 1000) :- cond(P, Ph, Ty, I, J, V), not learned(P).
-weight(P, pre, Ty, I, J, V, W)   :- pre(P, Ty, I, J, V, W), learned(P).
-weight(P, post, Ty, I, J, V, W)  :- post(P, Ty, I, J, V, W), learned(P).
+weight(P, pre, Ty, I, J, V, W)   :- pre(P, Ty, I, J, V, W), learned(P), W > 0.
+weight(P, post, Ty, I, J, V, W)  :- post(P, Ty, I, J, V, W), learned(P), W > 0.
+against(P, pre, Ty, I, J, V, -W)  :- pre(P, Ty, I, J, V, W), learned(P), W < 0.
+against(P, post, Ty, I, J, V, -W) :- post(P, Ty, I, J, V, W), learned(P), W < 0.
 
 % ---- feasibility threshold and transition prior ------------------------------------------
 tau(P, T) :- primitive(P), threshold(P, T).

@@ -6,8 +6,10 @@ from __future__ import annotations
 import copy
 import json
 import re
+from itertools import permutations
 from pathlib import Path
 
+import clingo
 import numpy as np
 import pytest
 
@@ -15,8 +17,11 @@ from kb import KnowledgeBase, Options, Reasoner, parse_chain
 from kb.facts import decision_facts
 from kb.knowledge import check_files, domain_files
 from kb.learn import learn_files
+from kb.learn.examples import state_of
+from kb.learn.induce import fits
+from kb.reasoner import MAX_TOP_K
 from kb.schema import SymbolTable
-from kb.vocabulary import RELATION_VALUES
+from kb.vocabulary import RELATION_VALUES, value_from_asp
 from service.cli import main
 from tests.kb.scenarios import SCENES, VARIANTS, chain, instance
 
@@ -72,9 +77,14 @@ def planted(tmp_path_factory) -> tuple[Path, object]:
 def test_the_planted_conditions_are_recovered(planted):
     out, result = planted
     (lift,) = [i for i in result.learned if i.primitive == "lift"]
-    assert {c for c, *_ in lift.conditions} == PLANTED
+    weights = {c: w for c, w, _, _ in lift.conditions}
+    assert all(weights.get(c, 0) > 0 for c in PLANTED)  # every planted condition argues for lift
+    assert max(weights, key=weights.get) in PLANTED
+    # on average the planted conditions weigh at least twice as much as the others in lift's favour
+    others = [w for c, w in weights.items() if c not in PLANTED and w > 0]
+    assert sum(weights[c] for c in PLANTED) / len(PLANTED) >= 2 * sum(others) / max(1, len(others))
     assert lift.slots[0] == "manipulator" and lift.slots[2] == "support"
-    assert all(w > 0 for _, w, _, _ in lift.conditions) and 200 <= lift.threshold <= 900
+    assert lift.threshold >= 250  # nothing in lift's favour: not feasible (idle means nothing fits)
     assert not any(d.severity == "error" for d in check_files([*domain_files("kitchen"), out]))
     text = out.read_text()
     assert "learned(lift)." in text and "learned_prior(lift, approach," in text
@@ -212,3 +222,70 @@ def test_infer_adds_rule_files_and_refuses_bad_ones(tmp_path, capsys):
     assert main(["infer", str(doc), "--rules", str(broken)]) == 2
     assert "broken.lp:1" in capsys.readouterr().err
     assert main(["infer", str(doc), "--rules", str(tmp_path / "none.lp")]) == 2
+
+
+# ---- the rules decide as the fitted model scores ------------------------------------------------------
+
+def _model_margins(kb: KnowledgeBase, chain, k: int) -> dict[tuple[str, tuple[str, ...]], tuple[int, int]]:
+    """Per learned instance (of objects that fit its slots), its weighted sum X and its margin over
+    2T, in decide.lp's integer units, computed from the learned weights alone."""
+    lib, su = kb.library, int(kb.library.constants["sigma_unit"])
+    receiving = frozenset(c for c, f in lib.category_affordances.items() if f.get("receiving", 0) >= 500)
+    category = {o.id: o.category for o in chain.objects}
+    before, now = state_of(chain, max(0, k - 1)), state_of(chain, k)
+    ids = [o.id for o in chain.objects]
+    out = {}
+    for p in lib.learned:
+        slots = lib.signatures[p]
+        conds = [(ph, (ty, i, j, value_from_asp(v, ty)), w) for (q, ph, (ty, i, j, v)), w in lib.weights.items()
+                 if q == p]
+        conds += [(ph, c, -w) for (q, ph, c), w in _against(kb).items() if q == p]
+        for args in permutations(ids, len(slots)):
+            cats = tuple(category[a] for a in args)
+            if "manipulator" not in lib.category_roles.get(cats[0], ()) or \
+                    not fits(cats, slots, lib.category_roles, receiving):
+                continue
+            x = 0
+            for ph, (ty, i, j, v), w in conds:
+                held = (before if ph == "pre" else now).get((ty, args[i - 1], args[j - 1]))
+                if held is not None and held[0] == v:
+                    x += round(held[1] * 1000) * int(su * w / 1000)
+            out[(p, args)] = (x, x - 2 * lib.threshold(p) * su)
+    return out
+
+
+def _against(kb: KnowledgeBase) -> dict[tuple[str, str, tuple], int]:
+    """against/7 as library.lp derives it: the learned conditions of negative weight."""
+    ctl = clingo.Control(["--warn=none"])
+    for f in kb.files:
+        ctl.load(str(f))
+    ctl.ground([("base", [])])
+    return {(str(a.symbol.arguments[0]), str(a.symbol.arguments[1]),
+             (str(a.symbol.arguments[2]), a.symbol.arguments[3].number, a.symbol.arguments[4].number,
+              value_from_asp(str(a.symbol.arguments[5]), str(a.symbol.arguments[2])))): a.symbol.arguments[6].number
+            for a in ctl.symbolic_atoms.by_signature("against", 7)}
+
+
+def test_the_rules_decide_as_the_fitted_model_scores(planted):
+    """On the training chains: every learned candidate the rules score, they score as the model
+    does (weights and threshold as written), and the best learned one is the model's argmax."""
+    out, _ = planted
+    kb = KnowledgeBase.from_files("kitchen", [*domain_files("kitchen"), out])
+    reasoner, su = Reasoner(kb), int(kb.library.constants["sigma_unit"])
+    compared = 0
+    for file in sorted(out.parent.glob("chain*.json"))[:4]:
+        chain_ = parse_chain(json.loads(file.read_text()))
+        for k in range(1, len(chain_.events)):
+            d = reasoner.decide_event(chain_, k, Options(horizon=1, top_k=MAX_TOP_K))
+            margins = _model_margins(kb, chain_, k)
+            ranked = [(i.primitive, tuple(i.args), i.score) for i in (d.current, *d.alternatives)
+                      if i.primitive in kb.library.learned]
+            for p, args, score in ranked:  # a learned primitive has no cue: its score is X / 2
+                assert score == round(margins[(p, args)][0] / 2 / (1000 * su), 4), (file.name, k, p, args)
+            feasible = {key: m for key, m in margins.items() if m[1] >= 0}
+            assert {(p, a) for p, a, _ in ranked} <= set(feasible)
+            if ranked:
+                best = max(m for _, m in feasible.values())
+                assert margins[ranked[0][:2]][1] == best, (file.name, k)
+                compared += 1
+    assert compared >= 10

@@ -1,0 +1,142 @@
+"""The library as one multiclass linear model, fitted jointly over all primitives.
+
+At every labelled event the reasoner picks one instance (a primitive and a binding of its slots)
+or `idle`: an argmax. The model scores an instance of P with features f (the confidence with
+which each candidate condition held, kb/learn/examples.py) as
+
+    s(P, f) = w_P . f - theta_P           (idle scores 0)
+
+and is fitted as a conditional logit over the event's instances and idle (multinomial logistic
+regression, L1- and lightly L2-regularised, proximal gradient): a weight is positive where the
+relation tells P from the instances it competes with, negative where it argues against P, and 0
+(the condition is dropped) where it tells nothing. theta_P, the bias, is fitted with it against
+the events labelled idle, and kept at or above THETA_MIN so that an instance of which nothing
+holds is never feasible: idle still means that nothing fits. kb/rules/decide.lp reproduces the
+score exactly in integers: weights permille, threshold(P, T) with 2T = 1000 theta.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from kb.vocabulary import IDLE
+
+L1 = 0.004           # per event: the price of a condition (sparsity)
+L2 = 0.001
+THETA_MIN = 0.5      # an instance with nothing in its favour scores at most -THETA_MIN
+STEPS = 1500
+RATE = 0.5
+
+
+@dataclass(frozen=True)
+class Instances:
+    """Every (event, primitive, binding) the model chooses among, struct of arrays.
+
+    ``features[n]`` are instance n's condition features over its arity's candidate conditions
+    (rows of that arity's Examples: ``row[n]``); ``event[n]`` its event (0..E-1), ``primitive[n]``
+    the primitive's index, ``gold[n]`` whether it is the event's labelled instance. ``idle[e]``:
+    event e is labelled idle (then no instance is gold)."""
+
+    primitives: tuple[str, ...]
+    arity: tuple[int, ...]             # per primitive
+    primitive: np.ndarray              # (N,) int
+    event: np.ndarray                  # (N,) int
+    row: np.ndarray                    # (N,) int: the row of the arity's Examples
+    gold: np.ndarray                   # (N,) bool
+    idle: np.ndarray                   # (E,) bool
+
+    def __post_init__(self) -> None:
+        n = len(self.primitive)
+        if not (len(self.event) == len(self.row) == len(self.gold) == n):
+            raise ValueError("instances' arrays differ in length")
+        if n and self.event.max() >= len(self.idle):
+            raise ValueError("an instance of an event that is not counted")
+
+
+@dataclass(frozen=True)
+class Model:
+    primitives: tuple[str, ...]
+    weights: tuple[np.ndarray, ...]    # per primitive, over its arity's candidate conditions
+    theta: np.ndarray                  # per primitive
+
+    def scores(self, inst: Instances, features: dict[int, np.ndarray]) -> np.ndarray:
+        out = np.zeros(len(inst.primitive))
+        for p, w in enumerate(self.weights):
+            at = inst.primitive == p
+            out[at] = features[inst.arity[p]][inst.row[at]] @ w - self.theta[p]
+        return out
+
+
+def _softmax_by_event(scores: np.ndarray, event: np.ndarray, events: int) -> tuple[np.ndarray, np.ndarray]:
+    """Per instance its probability, per event idle's (score 0), the softmax within each event."""
+    top = np.zeros(events)
+    np.maximum.at(top, event, scores)
+    e = np.exp(scores - top[event])
+    idle = np.exp(-top)
+    total = idle.copy()
+    np.add.at(total, event, e)
+    return e / total[event], idle / total
+
+
+def fit(inst: Instances, features: dict[int, np.ndarray], l1: float | None = None, steps: int = STEPS) -> Model:
+    """The L1-regularised conditional logit of the module doc, by proximal gradient descent with
+    momentum (FISTA) on the mean log-loss over the events."""
+    l1 = L1 if l1 is None else l1
+    events = len(inst.idle)
+    counted = np.zeros(events, bool)
+    counted[inst.event[inst.gold]] = True
+    counted |= inst.idle
+    n = max(1, int(counted.sum()))
+    keep = counted[inst.event]
+    x = {p: features[inst.arity[p]][inst.row[keep & (inst.primitive == p)]] for p in range(len(inst.primitives))}
+    y = {p: inst.gold[keep & (inst.primitive == p)].astype(float) for p in range(len(inst.primitives))}
+    ev = inst.event[keep]
+    prim = inst.primitive[keep]
+    order = {p: np.flatnonzero(prim == p) for p in range(len(inst.primitives))}
+    w = [np.zeros(x[p].shape[1]) for p in range(len(inst.primitives))]
+    theta = np.full(len(inst.primitives), THETA_MIN)
+    w_prev, theta_prev = [a.copy() for a in w], theta.copy()
+    for step in range(1, steps + 1):
+        mom = (step - 1) / (step + 2)
+        v = [a + mom * (a - b) for a, b in zip(w, w_prev)]
+        vt = theta + mom * (theta - theta_prev)
+        s = np.zeros(len(ev))
+        for p, at in order.items():
+            s[at] = x[p] @ v[p] - vt[p]
+        prob, _ = _softmax_by_event(s, ev, events)
+        w_prev, theta_prev = w, theta
+        w, theta = [], vt.copy()
+        for p, at in order.items():
+            g = prob[at] - y[p]
+            grad = x[p].T @ g / n + L2 * v[p]
+            step_w = v[p] - RATE * grad
+            w.append(np.sign(step_w) * np.maximum(np.abs(step_w) - RATE * l1, 0.0))
+            theta[p] = max(THETA_MIN, vt[p] + RATE * g.sum() / n)
+    return Model(inst.primitives, tuple(w), theta)
+
+
+def instances(examples: dict, primitives: list[str], arities: dict[str, int], fitting: dict[str, np.ndarray]
+              ) -> Instances:
+    """The instances of ``primitives`` at every labelled event: each binding of P's arity whose
+    objects fit its slots (``fitting[P]``, over that arity's example rows)."""
+    keys: dict[tuple[int, int], int] = {}
+    idle: list[bool] = []
+    cols: dict[str, list[np.ndarray]] = {"primitive": [], "event": [], "row": [], "gold": []}
+    for ex in examples.values():  # every arity's rows list the same labelled events
+        for c, k, label in zip(ex.chain, ex.k, ex.label):
+            if (c, k) not in keys:
+                keys[(c, k)] = len(keys)
+                idle.append(label == IDLE)
+    for p, name in enumerate(primitives):
+        ex = examples[arities[name]]
+        rows = np.flatnonzero(fitting[name])
+        event = np.array([keys[(c, k)] for c, k in zip(ex.chain[rows], ex.k[rows])], int)
+        cols["primitive"].append(np.full(len(rows), p))
+        cols["event"].append(event)
+        cols["row"].append(rows)
+        cols["gold"].append(ex.positive[rows] & (ex.label[rows] == name))
+    cat = {k: np.concatenate(v) if v else np.zeros(0, int) for k, v in cols.items()}
+    return Instances(tuple(primitives), tuple(arities[p] for p in primitives), cat["primitive"].astype(int),
+                     cat["event"].astype(int), cat["row"].astype(int), cat["gold"].astype(bool), np.array(idle, bool))
