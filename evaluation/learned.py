@@ -30,8 +30,8 @@ from kb.knowledge import DEFAULT_ROOT, domain_files
 from kb.learn.library import learn, write_checked
 
 DOMAIN = "tabletop"
-#: the shipped learned library (`esec-lam kb learn --metaworld`), added on top of the domain; not
-#: loaded by default: on the test seeds it decides worse than the hand-written one (README)
+#: the shipped learned library (`esec-lam kb learn --metaworld`), added on top of the domain; not yet
+#: loaded by default (it would change every tabletop answer; README has its measured rows)
 SHIPPED_PATH = DEFAULT_ROOT / "learn" / "tabletop.lp"
 
 

@@ -57,27 +57,21 @@ class Instances:
 
 @dataclass(frozen=True)
 class Model:
+    """The fitted model: per primitive its weights w_P and bias theta_P (module doc)."""
+
     primitives: tuple[str, ...]
     weights: tuple[np.ndarray, ...]    # per primitive, over its arity's candidate conditions
     theta: np.ndarray                  # per primitive
 
-    def scores(self, inst: Instances, features: dict[int, np.ndarray]) -> np.ndarray:
-        out = np.zeros(len(inst.primitive))
-        for p, w in enumerate(self.weights):
-            at = inst.primitive == p
-            out[at] = features[inst.arity[p]][inst.row[at]] @ w - self.theta[p]
-        return out
 
-
-def _softmax_by_event(scores: np.ndarray, event: np.ndarray, events: int) -> tuple[np.ndarray, np.ndarray]:
-    """Per instance its probability, per event idle's (score 0), the softmax within each event."""
+def _softmax_by_event(scores: np.ndarray, event: np.ndarray, events: int) -> np.ndarray:
+    """Per instance its probability under the softmax within its event, idle (score 0) included."""
     top = np.zeros(events)
     np.maximum.at(top, event, scores)
     e = np.exp(scores - top[event])
-    idle = np.exp(-top)
-    total = idle.copy()
+    total = np.exp(-top)
     np.add.at(total, event, e)
-    return e / total[event], idle / total
+    return e / total[event]
 
 
 def fit(inst: Instances, features: dict[int, np.ndarray], l1: float | None = None, steps: int = STEPS) -> Model:
@@ -105,7 +99,7 @@ def fit(inst: Instances, features: dict[int, np.ndarray], l1: float | None = Non
         s = np.zeros(len(ev))
         for p, at in order.items():
             s[at] = x[p] @ v[p] - vt[p]
-        prob, _ = _softmax_by_event(s, ev, events)
+        prob = _softmax_by_event(s, ev, events)
         w_prev, theta_prev = w, theta
         w, theta = [], vt.copy()
         for p, at in order.items():
