@@ -1,0 +1,112 @@
+"""The learned tabletop library against the hand-written one and the classical eSEC, from the cache.
+
+    python benchmarks/learned_library.py [--test-seeds 2 3] [--loso]
+
+What `esec-lam eval learned` measures, on the episodes already in the Meta-World cache
+(~/.cache/esec-lam/metaworld) of any recorded version: the truth and masks paths need no depth, so
+episodes recorded before depth was (cache v1) serve as they are and nothing is simulated again.
+Learned on train seeds 0-1, truth and masks chains pooled (as `esec-lam kb learn --metaworld`);
+rows per path: hand-written, learned, classical eSEC (templates of the same path's train chains),
+the bigram (next). ``--loso``: leave-one-seed-out on the train seeds instead (0 <-> 1), the
+protocol the learner's choices were made with; the test seeds are then not read. Prints figures.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import tempfile
+from pathlib import Path
+
+import numpy as np
+
+from evaluation.classical import ClassicalESEC
+from evaluation.datasets import metaworld as mw
+from evaluation.labelled import labelled_chain
+from evaluation.learned import _baselines, _scores, decide
+from evaluation.simulated import classical_next, classical_top1
+from kb import KnowledgeBase, parse_chain
+from kb.knowledge import domain_files
+from kb.learn.library import learn, write_checked
+from perception.detections import Frame, Recording
+
+
+def cached_episode(task: str, seed: int) -> mw.Episode:
+    """The episode from the cache, the newest version recorded (v1: without depth)."""
+    for version in range(mw.VERSION, 0, -1):
+        key = f"{task}_s{seed}_320x240_front_n{mw.MAX_STEPS}_v{version}"
+        meta_file = mw.cache_dir() / f"{key}.json"
+        if not meta_file.is_file():
+            continue
+        if version == mw.VERSION:
+            return mw.record_episode(task, seed)
+        meta = json.loads(meta_file.read_text())
+        with np.load(mw.cache_dir() / f"{key}.npz") as arrays:
+            labels = list(arrays["labels"])
+        frames = [Frame(i, mw.boxes_from_labels(lab, meta["names"], meta["categories"]), i / meta["fps"])
+                  for i, lab in enumerate(labels)]
+        h, w = labels[0].shape
+        return mw.Episode(task, seed, Recording(w, h, frames, meta["fps"], domain="tabletop"), [],
+                          [{tuple(p) for p in c} for c in meta["contacts"]],
+                          {n: np.asarray(p, float) for n, p in meta["positions"].items()}, meta["phases"],
+                          meta["success"], dict(zip(meta["names"], meta["categories"])), "front")
+    raise SystemExit(f"{task} seed {seed} is not in the cache {mw.cache_dir()}")
+
+
+def chains(path: str, seeds: set[int], noise: str = "clean") -> list[dict]:
+    out = []
+    for task in mw.TASKS:
+        for seed in sorted(seeds):
+            doc = labelled_chain(cached_episode(task, seed), path, noise=noise)
+            out.append({"task": task, "seed": seed, "chain": doc,
+                        "labels": [e["label"] if isinstance(e["label"], str) else e["label"]["primitive"]
+                                   for e in doc["events"]]})
+    return out
+
+
+def learned(train: list[dict]) -> KnowledgeBase:
+    base = domain_files("tabletop")
+    result = learn([parse_chain(t["chain"]) for t in train], "tabletop", base, score=False)
+    out = Path(tempfile.mkdtemp(prefix="esec-learned-")) / "learned.lp"
+    write_checked(result.text, out, "tabletop", base)
+    return KnowledgeBase.from_files("tabletop", [*base, out])
+
+
+def row(name: str, results: list[dict]) -> str:
+    s = _scores(results)
+    return (f"  {name:12s} Top-1 {100 * s['top1']:5.1f}  Top-5 {100 * s['top5']:5.1f}  next {100 * s['next_top1']:5.1f}"
+            f"  idle {100 * s['idle_share']:5.1f}  events {s['n']}")
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--test-seeds", type=int, nargs="+", default=[2, 3])
+    parser.add_argument("--loso", action="store_true")
+    args = parser.parse_args()
+    hand = KnowledgeBase.from_files("tabletop", domain_files("tabletop"))
+    primitives = sorted(set(hand.library.signatures) | {"idle"})
+    splits = [({0}, {1}), ({1}, {0})] if args.loso else [({0, 1}, set(args.test_seeds))]
+    cases = (("truth", "clean"), ("masks", "clean"), ("masks", "high"))
+    got: dict[tuple[str, str], dict[str, list]] = {c: {"hand-written": [], "learned": []} for c in cases}
+    extra: dict[tuple[str, str], list[str]] = {c: [] for c in cases}
+    for train_seeds, test_seeds in splits:
+        kb = learned(chains("truth", train_seeds) + chains("masks", train_seeds))
+        for path, noise in cases:
+            test = chains(path, test_seeds, noise)
+            got[(path, noise)]["hand-written"] += [{**t, **decide(hand, t["chain"])} for t in test]
+            got[(path, noise)]["learned"] += [{**t, **decide(kb, t["chain"])} for t in test]
+            train = chains(path, train_seeds)
+            classical = ClassicalESEC().fit((t["chain"], t["labels"]) for t in train)
+            bigram = _baselines(train, test, primitives)["bigram"]["next_top1"]
+            extra[(path, noise)].append(f"  classical    Top-1 {100 * classical_top1(classical, test)['top1']:5.1f}"
+                                        f"  next {100 * classical_next(classical, test)['top1']:5.1f}"
+                                        f"  (bigram next {100 * bigram:5.1f}; train seeds {sorted(train_seeds)})")
+    for (path, noise), rows in got.items():
+        print(f"{path}, {noise}:")
+        for name, results in rows.items():
+            print(row(name, results))
+        print("\n".join(extra[(path, noise)]))
+
+
+if __name__ == "__main__":
+    main()
