@@ -180,6 +180,9 @@ class Decision(EventDecision):
     per_event: list[EventSummary]
     domain: str
     chain: dict[str, Any] | None = Field(None, description="the extracted esec/1 chain (video or detections in)")
+    detections: dict[str, Any] | None = Field(
+        None, description="what perception saw, where asked for (video or detections in): a detections/1 document "
+                          "whose every detection carries the track id the chain's objects are named by; masks left out")
 
 
 class SessionDecision(EventDecision):

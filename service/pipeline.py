@@ -14,17 +14,21 @@ from importlib import resources
 from pathlib import Path
 from typing import Any
 
+import numpy as np
+
 from kb import EventChain, parse_chain
 from kb.errors import ChainError, Problem
 from kb.vocabulary import DEFAULT_DOMAIN
 from perception.config import DEFAULT_CONFIG, PerceptionConfig
-from perception.detections import Recording
+from perception.detections import Frame, Recording
 from perception.detectors import Detector, Stack
 from perception.detectors.objects import ObjectSegmenter, Profile
 from perception.formats import read_detections
+from perception.formats.detections_json import write_detections_json
 from perception.formats.kit import is_kit_take, read_kit_take
 from perception.formats.tum import is_tum, read_tum
 from perception.perceive import Progress, detect_rgbd, detect_video, perceive
+from perception.tracking import assign_ids
 from perception.video import SUFFIXES, Video
 
 EXAMPLE_CHAIN = "pick_and_place.json"
@@ -55,6 +59,19 @@ class Source:
     def document(self) -> dict[str, Any]:
         """The chain's esec/1 document (`chain` in responses, `esec-lam perceive`'s output)."""
         return self.chain.document()
+
+    def detections(self, config: PerceptionConfig = DEFAULT_CONFIG) -> dict[str, Any] | None:
+        """What perception saw (`detections` in responses): the recording's detections/1 document,
+        every detection with the track id that names its object in the chain (the tracker's, where
+        the input gave none), masks and depth left out (an overlay draws boxes and keypoints)."""
+        if self.recording is None:
+            return None
+        frames = self.recording.frames
+        given = all(np.all(f.detections.track != "") for f in frames)
+        ids = [f.detections.track for f in frames] if given else assign_ids(self.recording, config)
+        seen = [Frame(f.index, replace(f.detections, track=np.asarray(i, dtype=str), mask=None), f.time)
+                for f, i in zip(frames, ids)]
+        return write_detections_json(replace(self.recording, frames=seen, camera=None))
 
 
 DEFAULT_OPTIONS = PerceptionOptions()

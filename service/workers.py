@@ -23,6 +23,7 @@ from typing import Any
 from kb import KnowledgeBase, Options, Reasoner
 from kb.decision import Decision, EventDecision, EventSummary
 from kb.knowledge import domain_files
+from service.progress import ProgressFile
 
 # ---- inside a worker -------------------------------------------------------------------------
 
@@ -42,11 +43,12 @@ def _reasoner(domain: str) -> Reasoner:
     return _REASONERS[domain]
 
 
-def decide_document(document: dict[str, Any], options: dict[str, Any], domain: str | None = None) -> Decision:
-    """The CONTRACT section 3 response for an esec/1 document or detections (`chain` added for those),
-    in ``domain`` where given instead of the document's own."""
+def decide_document(document: dict[str, Any], options: dict[str, Any], domain: str | None = None,
+                    detections: bool = False) -> Decision:
+    """The CONTRACT section 3 response for an esec/1 document or detections (`chain` added for those,
+    and `detections` where asked), in ``domain`` where given instead of the document's own."""
     from service.pipeline import read_document
-    return _decide(read_document(document, "request", domain=domain), options)
+    return _decide(read_document(document, "request", domain=domain), options, detections)
 
 
 def decide_tail(document: dict[str, Any], options: dict[str, Any], from_k: int
@@ -59,15 +61,25 @@ def decide_tail(document: dict[str, Any], options: dict[str, Any], from_k: int
     return decision, per_event, source.document if source.perceived else None
 
 
-def decide_video(path: str, options: dict[str, Any], perception: dict[str, Any], domain: str | None) -> Decision:
+def decide_video(path: str, options: dict[str, Any], perception: dict[str, Any], domain: str | None,
+                 detections: bool = False, progress: str | None = None) -> Decision:
+    """A video's or an archive's decision; the frames perceived are reported to the file ``progress``
+    where given (service.progress)."""
     from service.pipeline import PerceptionOptions, read_input
     perception = {**perception, "profile": Path(perception["profile"]) if perception.get("profile") else None}
-    return _decide(read_input(path, PerceptionOptions(**perception), domain), options)
+    reporter = ProgressFile(progress) if progress else None
+    source = read_input(path, PerceptionOptions(**perception), domain, progress=reporter)
+    if reporter is not None:
+        reporter.finish()
+    return _decide(source, options, detections)
 
 
-def _decide(source, options: dict[str, Any]) -> Decision:
+def _decide(source, options: dict[str, Any], detections: bool = False) -> Decision:
     decision = _reasoner(source.chain.domain).decide(source.chain, Options(**options))
-    return decision.model_copy(update={"chain": source.document}) if source.perceived else decision
+    if not source.perceived:
+        return decision
+    return decision.model_copy(update={"chain": source.document} | (
+        {"detections": source.detections()} if detections else {}))
 
 
 def warm(domain: str) -> str:
