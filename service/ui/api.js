@@ -38,19 +38,43 @@ export const query = (options) => {
 
 export const infer = (document, options) => request('POST', `/v1/infer${query(options)}`, { json: document });
 
+const NDJSON = 'application/x-ndjson';
+
 // A file upload (video, zip) with progress: fetch cannot report upload progress, XMLHttpRequest can.
+// Accept: application/x-ndjson makes the service stream what it perceives, one JSON object a line:
+// {"progress": {phase, frames_done, frames_total}}..., then {"result", "kb_version"} or {"error"}.
+// onProgress(phase, at): ('upload', share or null), ('sent', null), ('perceive', the progress line).
 export function upload(file, options, onProgress, fields = {}) {
   return new Promise((resolve, reject) => {
     const xhr = new XMLHttpRequest();
     xhr.open('POST', `/v1/infer${query(options)}`);
+    xhr.setRequestHeader('accept', `${NDJSON}, application/json`);
     xhr.upload.onprogress = (e) => onProgress('upload', e.lengthComputable ? e.loaded / e.total : null);
-    xhr.upload.onload = () => onProgress('perceive', null);
+    xhr.upload.onload = () => onProgress('sent', null);
+    const streamed = () => xhr.status === 200 && (xhr.getResponseHeader('content-type') || '').startsWith(NDJSON);
+    let read = 0, last = null;
+    const lines = () => {   // the complete lines received so far
+      const text = xhr.responseText;
+      for (let end = text.indexOf('\n', read); end >= 0; end = text.indexOf('\n', read)) {
+        const line = JSON.parse(text.slice(read, end)); read = end + 1;
+        if (line.progress) onProgress('perceive', line.progress); else last = line;
+      }
+    };
+    xhr.onprogress = () => { if (streamed()) lines(); };
     xhr.onerror = () => reject(new ApiError(0, 'the request failed (network)'));
     xhr.onload = () => {
+      const requestId = xhr.getResponseHeader('x-request-id');
+      if (streamed()) {
+        lines();
+        if (last && last.result) resolve({ body: last.result, version: last.kb_version });
+        else if (last && last.error) reject(new ApiError(last.error.status, last.error.detail, last.error.request_id || requestId));
+        else reject(new ApiError(0, 'the stream ended before the answer'));
+        return;
+      }
       let body = xhr.responseText;
       try { body = JSON.parse(body); } catch { /* keep text */ }
       if (xhr.status >= 200 && xhr.status < 300) resolve({ body, version: xhr.getResponseHeader('x-kb-version') });
-      else reject(new ApiError(xhr.status, body && body.detail !== undefined ? body.detail : body, xhr.getResponseHeader('x-request-id')));
+      else reject(new ApiError(xhr.status, body && body.detail !== undefined ? body.detail : body, requestId));
     };
     const form = new FormData();
     form.append('file', file, file.name);

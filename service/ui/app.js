@@ -50,7 +50,14 @@ window.esecMatrix = matrix;   // for measuring in the browser (draw time of the 
 legend($('matrix-legend'));
 
 const player = new Player({ video: $('video'), canvas: $('overlay'), scrub: $('scrub'), play: $('play'), position: $('position'), note: $('player-note') },
-  { onEvent: (col) => { matrix.setNow(col); ticks(); } });
+  { onEvent: (col) => { matrix.setNow(col); ticks(); }, onPosition: (x, n) => cursor(x, n) });
+
+// the timeline's cursor: where the player is, in event units (segments are as wide as their events)
+function cursor(x, n) {
+  const c = $('timeline-cursor');
+  c.hidden = false; c.style.left = `${(100 * x) / n}%`;
+  c.dataset.position = x.toFixed(3);
+}
 
 function options() {
   return { horizon: $('opt-horizon').value, top_k: $('opt-topk').value, rollout: $('opt-rollout').value,
@@ -75,31 +82,55 @@ async function run() {
   if (!input) return;
   $('run').disabled = true;
   const started = performance.now();
-  const row = $('progress-row'), bar = $('progress');
+  const row = $('progress-row'), bar = $('progress'), label = $('progress-label'), time = $('progress-time');
   let timer = null;
+  const perceived = input.kind === 'video' || input.kind === 'zip';
+  row.hidden = !perceived;
   try {
     let result;
     if (input.kind === 'chain' || input.kind === 'detections') {
       status(`Deciding ${input.name}…`);
-      result = await api.infer(input.document, options());
+      result = await api.infer(input.document, { ...options(), detections: input.kind === 'detections' || undefined });
     } else {
       status(`Sending ${input.name} (${(input.file.size / 1e6).toFixed(1)} MB)…`);
-      row.hidden = false; bar.value = 0;
-      timer = setInterval(() => { $('progress-time').textContent = `${((performance.now() - started) / 1000).toFixed(0)} s`; }, 250);
-      result = await api.upload(input.file, { ...options(), fps: $('opt-fps').value || undefined }, (phase, fraction) => {
-        if (phase === 'upload') { $('progress-label').textContent = 'Uploading'; if (fraction !== null) bar.value = 100 * fraction; } else {
-          $('progress-label').textContent = 'Perceiving and deciding (the service reports no finer progress)'; bar.removeAttribute('value');
-        }
-      }, input.profile ? { profile: input.profile } : {});
+      bar.value = 0; bar.dataset.updates = '0'; bar.dataset.phase = 'upload';
+      timer = setInterval(() => { time.textContent = `${((performance.now() - started) / 1000).toFixed(0)} s`; }, 250);
+      result = await api.upload(input.file, { ...options(), fps: $('opt-fps').value || undefined, detections: true },
+        (phase, at) => showProgress(phase, at), input.profile ? { profile: input.profile } : {});
     }
     show(result.body, result.version);
-    status(`${input.name}: ${state.chain.events.length} events, ${result.body.segments.length} segments, in ${((performance.now() - started) / 1000).toFixed(1)} s.`);
+    const frames = result.body.detections ? `, ${result.body.detections.frames.length} frames perceived` : '';
+    if (perceived) label.textContent = `Perceived${bar.dataset.phase === 'deciding' ? ` all ${bar.dataset.frames} frames` : ''} and decided`;
+    status(`${input.name}: ${state.chain.events.length} events, ${result.body.segments.length} segments${frames}, in ${((performance.now() - started) / 1000).toFixed(1)} s.`);
   } catch (e) {
     status(`${input.name}: ${e.message}`, true);
+    if (perceived) label.textContent = `Stopped: ${label.textContent}`;
   } finally {
-    clearInterval(timer); row.hidden = true; $('run').disabled = false;
+    clearInterval(timer); $('run').disabled = false;
+    if (perceived) time.textContent = `${((performance.now() - started) / 1000).toFixed(1)} s`;
   }
 }
+
+// upload: the share of the file sent; perceiving: the frames done of all (the stream's progress lines)
+function showProgress(phase, at) {
+  const bar = $('progress'), label = $('progress-label');
+  bar.dataset.phase = phase;
+  if (phase === 'upload') {
+    label.textContent = 'Uploading';
+    if (at === null) bar.removeAttribute('value'); else bar.value = 100 * at;
+    return;
+  }
+  bar.dataset.updates = String(Number(bar.dataset.updates || 0) + 1);
+  if (phase === 'sent') { label.textContent = 'Sent; waiting for a worker'; bar.removeAttribute('value'); return; }
+  const { phase: step, frames_done: done, frames_total: total } = at;
+  bar.dataset.phase = step; bar.dataset.frames = String(done);
+  if (total) bar.value = Math.min(100, (100 * done) / total); else bar.removeAttribute('value');
+  label.textContent = step === 'deciding' ? `Perceived all ${done} frames; deciding`
+    : `Perceiving: frame ${done}${total ? ` of ${total}` : ''}`;
+  bar.setAttribute('aria-valuetext', label.textContent);
+}
+
+let videoUrl = null;
 
 function show(answer, version) {
   state.answer = answer;
@@ -109,9 +140,13 @@ function show(answer, version) {
   $('inspect').hidden = false;
   $('matrix-size').textContent = `(${new Set(state.chain.events.flatMap((e) => e.relations.map((r) => `${r.subject}|${r.object}`))).size} pairs × ${state.chain.events.length} events)`;
   matrix.setChain(state.chain);
-  const source = state.input.kind === 'video' ? { kind: 'video', url: URL.createObjectURL(state.input.file) }
-    : state.input.kind === 'detections' ? { kind: 'detections', document: state.input.document } : { kind: 'chain' };
-  if (state.input.kind === 'zip') source.kind = 'chain';
+  if (videoUrl) URL.revokeObjectURL(videoUrl);
+  videoUrl = null;
+  // the video plays from the file the browser holds (an object URL): nothing is fetched twice
+  let source = { kind: 'chain' };
+  if (state.input.kind === 'video') source = { kind: 'video', url: (videoUrl = URL.createObjectURL(state.input.file)), detections: answer.detections };
+  else if (answer.detections) source = { kind: 'detections', document: answer.detections };
+  else if (state.input.kind === 'detections') source = { kind: 'detections', document: state.input.document };
   player.load(source, state.chain, (col) => label(currentAt(col)));
   selectEvent(state.chain.events.length - 1);
   for (const f of state.listeners) f();
@@ -127,14 +162,15 @@ function ticks() {
 }
 
 let asked = 0;
-async function selectEvent(col) {
+// decide event col; the player goes to event `at` (a segment: its first event, decided at its last)
+async function selectEvent(col, at = col) {
   if (!state.chain || col < 0 || col >= state.chain.events.length) return;
   state.selected = col;
-  const k = state.chain.events[col].k;
-  drawTimeline($('timeline'), state.answer.segments, { onSelect: (to) => selectEvent(state.chain.events.findIndex((e) => e.k === to)), selected: k });
+  const k = state.chain.events[col].k, index = (k) => state.chain.events.findIndex((e) => e.k === k);
+  drawTimeline($('timeline'), state.answer.segments, { onSelect: (to, s) => selectEvent(index(to), index(s.from_k)), selected: k });
   ticks();
   matrix.select(col);
-  player.showEvent(col);
+  player.showEvent(at);
   let answer = state.decisions.get(col);
   const mine = ++asked;
   if (!answer) {
@@ -171,10 +207,12 @@ async function example(kind) {
       const document = (await api.request('GET', 'examples/chain.json')).body;
       state.input = { kind: 'chain', document, name: 'the bundled chain (kb/examples/pick_and_place.json)' };
     } else {
-      const blob = await (await fetch('examples/clip.mp4')).blob();
+      // the bundled clip's frames as VP8 (browsers play no MPEG-4 part 2, the mp4's codec): the
+      // page uploads and plays this one file
+      const blob = await (await fetch('examples/clip.webm')).blob();
       const profile = await (await fetch('examples/clip.profile.json')).text();   // its objects' colours
-      state.input = { kind: 'video', file: new File([blob], 'pick_and_place.mp4', { type: 'video/mp4' }), profile,
-                      name: 'the bundled clip (perception/examples/pick_and_place.mp4, with its colour profile)' };
+      state.input = { kind: 'video', file: new File([blob], 'pick_and_place.webm', { type: 'video/webm' }), profile,
+                      name: 'the bundled clip (perception/examples/pick_and_place.mp4 as VP8 WebM, with its colour profile)' };
     }
     $('run').disabled = false;
     await run();

@@ -1,13 +1,15 @@
 // The input with overlays, synchronised with the events.
 //
-// What is drawn is what the input and the answer hold, nothing more:
-// - detections JSON: the uploaded frames themselves, so boxes, track ids with their recent path,
-//   hand keypoints, and lines between the boxes of the pairs whose relation at the current event
-//   is a contact or a static spatial relation;
-// - a video: the video, with the current event's relations listed over it (the API answers the
-//   event chain, not per-frame boxes, so there is nothing to place boxes or lines with);
+// What is drawn is what perception saw (the answer's `detections`, POST /v1/infer?detections=true:
+// every detection with the track id that names its object in the chain) and the event chain:
+// - a video: the video itself, with the boxes, track ids and hand keypoints of the frame shown
+//   over it, and lines between the boxes of the pairs whose relation at the current event is a
+//   contact or a static spatial relation;
+// - detections JSON: the same drawn on a blank canvas of the document's width and height;
 // - an esec/1 chain: a schematic of the current event (objects on a circle, since a chain holds
 //   no positions; lines for contacts and static relations).
+// The player reports where it is in event units (event k + the share of the way to event k+1) so
+// the timeline's cursor follows the video.
 
 import { trackColour, valueColour } from './colours.js';
 
@@ -15,42 +17,44 @@ const SPATIAL = new Set(['inside', 'on', 'above', 'below', 'around']);
 const shown = (r) => (r.type === 'contact' && r.value === 'T') || (r.type === 'ssr' && SPATIAL.has(r.value));
 
 export class Player {
-  constructor({ video, canvas, scrub, play, position, note }, { onEvent = () => {} } = {}) {
-    Object.assign(this, { video, canvas, scrub, play, position, note, onEvent });
-    this.kind = null; this.chain = null; this.col = -1; this.timer = null; this.labelOf = () => '';
+  constructor({ video, canvas, scrub, play, position, note }, { onEvent = () => {}, onPosition = () => {} } = {}) {
+    Object.assign(this, { video, canvas, scrub, play, position, note, onEvent, onPosition });
+    this.kind = null; this.chain = null; this.col = -1; this.timer = null; this.labelOf = () => ''; this.frames = null;
     scrub.addEventListener('input', () => this.#seek(Number(scrub.value)));
     play.addEventListener('click', () => this.toggle());
     video.addEventListener('timeupdate', () => this.#fromVideo());
     video.addEventListener('seeked', () => this.#fromVideo());
     video.addEventListener('loadedmetadata', () => { this.#size(video.videoWidth, video.videoHeight); this.#fromVideo(); });
+    video.addEventListener('play', () => this.#follow());
     video.addEventListener('ended', () => { this.play.textContent = 'Play'; });
-    video.addEventListener('error', () => {   // a codec this browser lacks: the events without the picture
+    video.addEventListener('error', () => {   // a codec this browser lacks: what was seen, without the picture
       if (this.kind !== 'video') return;
-      this.load({ kind: 'chain' }, this.chain, this.labelOf);
-      this.note.textContent = `This browser cannot play the video (${video.error?.message || 'unsupported codec'}); ` + this.note.textContent;
+      const why = `This browser cannot play the video (${video.error?.message || 'unsupported codec'}); `;
+      this.load(this.seen ? { kind: 'detections', document: this.seen } : { kind: 'chain' }, this.chain, this.labelOf);
+      this.note.textContent = why + this.note.textContent;
     });
   }
 
-  // source: {kind: 'video', url} | {kind: 'detections', document} | {kind: 'chain'}; chain: esec/1
+  // source: {kind: 'video', url, detections?} | {kind: 'detections', document} | {kind: 'chain'}; chain: esec/1
   load(source, chain, labelOf) {
     this.stop();
     this.kind = source.kind; this.chain = chain; this.labelOf = labelOf || (() => '');
     this.events = chain.events || [];
+    this.seen = source.kind === 'video' ? source.detections : source.kind === 'detections' ? source.document : null;
+    this.frames = null;
     this.video.hidden = source.kind !== 'video';
-    if (source.kind !== 'video') this.video.removeAttribute('src');
+    if (source.kind !== 'video') { this.video.removeAttribute('src'); this.video.load(); }
+    if (this.seen) this.#frames(this.seen);
     if (source.kind === 'video') {
+      this.fps = this.seen?.fps || chain.fps || 30;
       this.video.src = source.url;
-      this.fps = chain.fps || 30;
       this.scrub.max = '1000'; this.scrub.step = '1';
-      this.note.textContent = 'Video: the current event\'s relations are listed over it. The API answers the event chain, not per-frame boxes, so boxes and relation lines are drawn for detections input only.';
+      this.note.textContent = this.seen
+        ? 'Video with what perception saw: boxes, track ids, hand keypoints; lines join the pairs in contact or in a static relation at the current event.'
+        : 'Video: the current event\'s relations are listed over it (the answer holds no detections).';
     } else if (source.kind === 'detections') {
-      const doc = source.document;
-      this.frames = [...doc.frames].sort((a, b) => a.frame - b.frame);
-      this.frameIndex = new Map(this.frames.map((f, i) => [f.frame, i]));
-      this.fps = doc.fps || 30;
-      this.#size(doc.width, doc.height);
       this.scrub.max = String(Math.max(0, this.frames.length - 1)); this.scrub.step = '1';
-      this.note.textContent = 'Detections as uploaded: boxes, tracks (recent path), keypoints; lines join the pairs in contact or in a static relation at the current event.';
+      this.note.textContent = 'Detections as perceived: boxes, tracks (recent path), keypoints; lines join the pairs in contact or in a static relation at the current event.';
       this.#seek(0);
     } else {
       this.#size(640, 300);
@@ -60,42 +64,57 @@ export class Player {
     }
   }
 
+  #frames(doc) {
+    this.frames = [...doc.frames].sort((a, b) => a.frame - b.frame);
+    this.frameNumbers = this.frames.map((f) => f.frame);
+    this.frameIndex = new Map(this.frames.map((f, i) => [f.frame, i]));
+    this.fps = doc.fps || 30;
+    this.#size(doc.width, doc.height);
+  }
+
+  // the last frame at or before frame number n (binary search: the video asks at every repaint)
+  #frameAt(n) {
+    let lo = 0, hi = this.frameNumbers.length - 1;
+    if (hi < 0 || n < this.frameNumbers[0]) return 0;
+    while (lo < hi) { const mid = (lo + hi + 1) >> 1; if (this.frameNumbers[mid] <= n) lo = mid; else hi = mid - 1; }
+    return lo;
+  }
+
+  // where the player is in event units: col + the share of the way to the next event, by `at(e)`
+  // (an event's time, frame or index) of the position `x`; `end` closes the last event's stretch
+  #report(x, at, end) {
+    const n = this.events.length;
+    if (!n) return;
+    const col = this.eventAtBy(x, at), a = at(this.events[col], col);
+    const b = col + 1 < n ? at(this.events[col + 1], col + 1) : end;
+    const share = x < a ? 0 : b > a ? Math.min(1, (x - a) / (b - a)) : 0;
+    this.onPosition(col + share, n);
+  }
+
+  eventAtBy(x, at) {
+    let col = 0;
+    for (let i = 0; i < this.events.length; i++) if (at(this.events[i], i) <= x + 1e-6) col = i;
+    return col;
+  }
+
   #size(w, h) { if (w && h) { this.canvas.width = w; this.canvas.height = h; } }
 
-  eventAt(frame) {   // the last event at or before frame
-    let col = 0;
-    for (let i = 0; i < this.events.length; i++) if ((this.events[i].frame ?? i) <= frame) col = i;
-    return col;
-  }
+  eventAt(frame) { return this.eventAtBy(frame, (e, i) => e.frame ?? i); }
 
-  eventAtTime(t) {
-    let col = 0;
-    for (let i = 0; i < this.events.length; i++) {
-      const e = this.events[i];
-      const et = e.time ?? (e.frame !== undefined ? e.frame / this.fps : i);
-      if (et <= t + 1e-6) col = i;
-    }
-    return col;
-  }
+  #time(e, i) { return e.time ?? (e.frame !== undefined ? e.frame / this.fps : i); }
 
-  // jump to an event (from the timeline or the matrix)
+  // jump to an event (from the timeline or the matrix): the video seeks to its time
   showEvent(col) {
     const e = this.events[col];
     if (!e) return;
     if (this.kind === 'video') {
-      const t = e.time ?? (e.frame ?? 0) / this.fps;
+      const t = this.#time(e, col);
       if (Number.isFinite(t) && Math.abs(this.video.currentTime - t) > 1e-3) this.video.currentTime = t;
       this.#setEvent(col, true);
     } else if (this.kind === 'detections') {
-      const i = this.frameIndex.get(e.frame) ?? this.#nearestFrame(e.frame ?? 0);
+      const i = this.frameIndex.get(e.frame) ?? this.#frameAt(e.frame ?? 0);
       this.scrub.value = String(i); this.#drawFrame(i, true);
     } else { this.scrub.value = String(col); this.#drawSchematic(col, true); }
-  }
-
-  #nearestFrame(frame) {
-    let best = 0;
-    this.frames.forEach((f, i) => { if (f.frame <= frame) best = i; });
-    return best;
   }
 
   #seek(v) {
@@ -126,6 +145,12 @@ export class Player {
     if (!this.video.paused) this.video.pause();
   }
 
+  // while the video plays, the overlay follows every repaint (timeupdate comes only a few times a second)
+  #follow() {
+    const step = () => { if (this.kind !== 'video' || this.video.paused || this.video.ended) return; this.#fromVideo(); requestAnimationFrame(step); };
+    requestAnimationFrame(step);
+  }
+
   #setEvent(col, notify) {
     const changed = col !== this.col;
     this.col = col;
@@ -136,7 +161,16 @@ export class Player {
     if (this.kind !== 'video') return;
     const t = this.video.currentTime, d = this.video.duration || 0;
     if (d) this.scrub.value = String(Math.round((t / d) * 1000));
-    const col = this.eventAtTime(t);
+    const time = (e, i) => this.#time(e, i);
+    const col = this.eventAtBy(t, time);
+    this.#report(t, time, d || t);
+    if (this.frames) {
+      const i = this.#frameAt(Math.round(t * this.fps + 1e-6));
+      this.position.textContent = `${t.toFixed(2)} s · frame ${this.frames[i]?.frame ?? '—'} · event ${this.events[col]?.k ?? '—'}`;
+      this.#setEvent(col, true);
+      this.#drawFrame(i, false, col, true);
+      return;
+    }
     this.position.textContent = `${t.toFixed(2)} s · event ${this.events[col]?.k ?? '—'}`;
     this.#setEvent(col, true);
     this.#drawVideoOverlay(col);
@@ -159,15 +193,19 @@ export class Player {
     lines.forEach((r, i) => { ctx.fillStyle = prev.get(`${r.type}|${r.subject}|${r.object}`) !== r.value ? '#ffd54f' : '#e0e0e0'; ctx.fillText(text(r), 14, 10 + (i + 2) * (size + 4)); });
   }
 
-  #drawFrame(i, notify) {
+  // the boxes, tracks, keypoints and relation lines of frame i: over the video, or on a blank canvas
+  #drawFrame(i, notify, col = null, over = false) {
     const f = this.frames[i];
     if (!f) return;
-    const col = this.eventAt(f.frame);
-    this.position.textContent = `frame ${f.frame} · event ${this.events[col]?.k ?? '—'}`;
-    this.#setEvent(col, notify);
+    if (col === null) {
+      col = this.eventAt(f.frame);
+      this.position.textContent = `frame ${f.frame} · event ${this.events[col]?.k ?? '—'}`;
+      this.#setEvent(col, notify);
+      this.#report(f.frame, (e, j) => e.frame ?? j, this.frameNumbers.at(-1) + 1);
+    }
     const ctx = this.canvas.getContext('2d');
     const w = this.canvas.width, h = this.canvas.height;
-    ctx.fillStyle = '#1b1f27'; ctx.fillRect(0, 0, w, h);
+    if (over) ctx.clearRect(0, 0, w, h); else { ctx.fillStyle = '#1b1f27'; ctx.fillRect(0, 0, w, h); }
     const lw = Math.max(1.5, w / 400), size = Math.max(11, Math.round(h / 36));
     ctx.font = `${size}px system-ui, sans-serif`;
     // recent paths of the tracks
@@ -185,6 +223,7 @@ export class Player {
     }
     ctx.globalAlpha = 1;
     const centre = new Map();
+    let keypoints = 0, lines = 0;
     for (const d of f.detections) {
       const [x1, y1, x2, y2] = d.box, c = trackColour(d.track || d.category);
       if (d.track) centre.set(d.track, [(x1 + x2) / 2, (y1 + y2) / 2]);
@@ -194,21 +233,28 @@ export class Player {
       ctx.fillStyle = '#fff'; ctx.fillText(name, x1 + 4, Math.max(size, y1 - 4));
       for (const [x, y, s] of d.keypoints || []) {
         ctx.fillStyle = `rgba(255,235,59,${Math.max(0.3, s ?? 1)})`; ctx.beginPath(); ctx.arc(x, y, lw * 1.5, 0, 7); ctx.fill();
+        keypoints++;
       }
     }
     const e = this.events[col];
     for (const r of (e?.relations || []).filter(shown)) {
       const a = centre.get(r.subject), b = centre.get(r.object);
       if (!a || !b) continue;
-      relationLine(ctx, a, b, r, lw, size);
+      relationLine(ctx, a, b, r, lw, size); lines++;
     }
-    ctx.fillStyle = '#fff'; ctx.fillText(`event ${e?.k ?? '—'} · ${this.labelOf(col)}`, 8, h - 8);
+    const head = `event ${e?.k ?? '—'} · ${this.labelOf(col)}`;
+    if (over) { ctx.fillStyle = 'rgba(0,0,0,0.55)'; ctx.fillRect(0, h - size - 12, ctx.measureText(head).width + 16, size + 12); }
+    ctx.fillStyle = '#fff'; ctx.fillText(head, 8, h - 8);
+    // what is drawn, for whoever checks it (a test, a screen reader's description)
+    Object.assign(this.canvas.dataset, { frame: f.frame, boxes: f.detections.length, keypoints, lines });
+    this.canvas.setAttribute('aria-label', `Frame ${f.frame}: ${f.detections.length} boxes, ${keypoints} hand keypoints, ${lines} relation lines; ${head}`);
   }
 
   #drawSchematic(col, notify) {
     const e = this.events[col];
     this.position.textContent = `event ${e?.k ?? '—'}`;
     this.#setEvent(col, notify);
+    this.#report(col, (_, j) => j, this.events.length);
     const ctx = this.canvas.getContext('2d');
     const w = this.canvas.width, h = this.canvas.height;
     ctx.fillStyle = '#1b1f27'; ctx.fillRect(0, 0, w, h);

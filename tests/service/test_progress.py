@@ -63,9 +63,9 @@ def test_detections_are_added_only_where_asked(client):
 
 
 def test_a_video_streams_its_progress_then_the_answer(client, video):
-    plain = upload(client, video, "")
+    plain = upload(client, video, "&fps=5")
     assert plain.headers["content-type"] == "application/json" and "detections" not in plain.json()
-    streamed = upload(client, video, "&detections=true", accept=NDJSON)
+    streamed = upload(client, video, "&fps=5&detections=true", accept=NDJSON)
     assert streamed.status_code == 200 and streamed.headers["content-type"].startswith(NDJSON)
     got = lines(streamed)
     progress = [line["progress"] for line in got[:-1]]
@@ -76,8 +76,13 @@ def test_a_video_streams_its_progress_then_the_answer(client, video):
     result = got[-1]["result"]
     assert got[-1]["kb_version"] == plain.headers["x-kb-version"]
     assert {k: v for k, v in result.items() if k != "detections"} == plain.json()
-    assert len(result["detections"]["frames"]) == len({e["frame"] for e in result["chain"]["events"]} |
-                                                      {f["frame"] for f in result["detections"]["frames"]})
+    # sampled at 5 of the video's 15 frames a second: the frames keep the video's numbers, and the
+    # document's fps places them (frame / fps is the time in the video, as the chain's events say)
+    seen = result["detections"]
+    assert [f["frame"] for f in seen["frames"]][:3] == [0, 3, 6] and seen["fps"] == pytest.approx(15)
+    frames = {f["frame"] for f in seen["frames"]}
+    for event in result["chain"]["events"]:
+        assert event["frame"] in frames and event["time"] == pytest.approx(event["frame"] / seen["fps"], abs=1e-3)
 
 
 def test_a_streamed_error_reads_like_the_plain_one(client):

@@ -8,11 +8,10 @@ Browser figures (load time, matrix draw time, proof opening) are printed; run wi
 
 from __future__ import annotations
 
+import contextlib
+import io
 import json
 import os
-import subprocess
-import sys
-import threading
 from pathlib import Path
 from urllib.parse import urlparse
 
@@ -20,6 +19,7 @@ import httpx
 import pytest
 
 from kb.testing.scenes import pick_and_place
+from service.cli import main
 from tests.conftest import REPO
 from tests.service.serving import serve
 
@@ -37,22 +37,16 @@ OUT = Path(os.environ.get("ESEC_LAM_TEST_OUTPUT", REPO / "test-output")) / "ui"
 
 @pytest.fixture(scope="module")
 def cli_answer():
-    """The CLI's answer for the bundled chain, computed while the server starts."""
-    result: dict = {}
-
-    def run():
-        done = subprocess.run([sys.executable, "-m", "service.cli", "infer", str(EXAMPLE), "--json"], cwd=REPO,
-                              capture_output=True, text=True, timeout=300, check=True)
-        result["answer"] = json.loads(done.stdout)
-
-    thread = threading.Thread(target=run)
-    thread.start()
-    yield lambda: (thread.join(), result["answer"])[1]
-    thread.join()
+    """The CLI's answer for the bundled chain (`esec-lam infer FILE --json`, its main called here: a
+    second interpreter would only add its start-up to the suite's time)."""
+    out = io.StringIO()
+    with contextlib.redirect_stdout(out):
+        assert main(["infer", str(EXAMPLE), "--json"]) == 0
+    return json.loads(out.getvalue())
 
 
 @pytest.fixture(scope="module")
-def server(tmp_path_factory, cli_answer):
+def server(tmp_path_factory):
     with serve(tmp_path_factory.mktemp("ui-server"), ready_within=120, workers=1, token=TOKEN) as running:
         yield running.url
 
@@ -118,7 +112,7 @@ def test_ui_loads_within_300_ms(page, server):
 
 def test_upload_gives_the_clis_segments_and_the_last_events_proof(page, server, cli_answer):
     run_example(page, server)
-    expected = cli_answer()
+    expected = cli_answer
     segments = page.get_by_test_id("segment").all()
     got = [(s.get_attribute("data-primitive"), int(s.get_attribute("data-from")), int(s.get_attribute("data-to")),
             s.inner_text()) for s in segments]
@@ -154,8 +148,14 @@ def test_upload_gives_the_clis_segments_and_the_last_events_proof(page, server, 
 def test_detections_upload_draws_boxes_over_the_frames(page, server, tmp_path):
     from perception.formats.detections_json import write_detections_json
     from perception.scenes import Scene
+    document = write_detections_json(Scene().recording())
+    for frame in document["frames"]:  # a hand's keypoints: the four corners of its box
+        for d in frame["detections"]:
+            if d["category"] == "hand":
+                x1, y1, x2, y2 = d["box"]
+                d["keypoints"] = [[x1, y1, 0.9], [x2, y1, 0.9], [x2, y2, 0.9], [x1, y2, 0.9]]
     path = tmp_path / "detections.json"
-    path.write_text(json.dumps(write_detections_json(Scene().recording())))
+    path.write_text(json.dumps(document))
     page.goto(f"{server}/ui")
     page.get_by_test_id("upload").set_input_files(str(path))
     page.get_by_role("button", name="Run").click()
@@ -165,8 +165,72 @@ def test_detections_upload_draws_boxes_over_the_frames(page, server, tmp_path):
         const d = c.getContext('2d').getImageData(0, 0, c.width, c.height).data; let n = 0;
         for (let i = 0; i < d.length; i += 4) if (d[i] > 120 || d[i + 1] > 120 || d[i + 2] > 120) n++; return n; }""")
     assert painted > 500
-    assert "Detections as uploaded" in page.locator("#player-note").inner_text()
+    assert "Detections as perceived" in page.locator("#player-note").inner_text()
+    overlay = page.locator("#overlay")
+    assert int(overlay.get_attribute("data-boxes")) > 0 and "boxes" in overlay.get_attribute("aria-label")
+    assert int(overlay.get_attribute("data-keypoints")) == 4 * sum(
+        d["category"] == "hand" for f in document["frames"] if f["frame"] == int(overlay.get_attribute("data-frame"))
+        for d in f["detections"])
+    # the timeline's cursor follows the frames: the last segment clicked, the cursor at its first event
+    last = page.get_by_test_id("segment").last
+    last.click()
+    first_k = int(last.get_attribute("data-from"))
+    cursor_at(page, first_k)
     shot(page, "inspect-detections")
+
+
+def cursor_at(page, position: float) -> None:
+    """Wait for the timeline's cursor at ``position`` (event units: k and the share of the way to k+1)."""
+    page.wait_for_function(f"() => Math.abs(document.getElementById('timeline-cursor').dataset.position - {position})"
+                           " < 0.05")
+
+
+def painted(page, threshold: int = 0) -> int:
+    """The overlay's pixels drawn on (over a video the canvas is cleared: opaque means drawn)."""
+    return page.evaluate(f"""() => {{ const c = document.getElementById('overlay');
+        const d = c.getContext('2d').getImageData(0, 0, c.width, c.height).data; let n = 0;
+        for (let i = 3; i < d.length; i += 4) if (d[i] > {threshold}) n++; return n; }}""")
+
+
+def test_the_bundled_clip_plays_under_what_perception_saw(page, server):
+    page.goto(f"{server}/ui")
+    page.get_by_label("Video fps").fill("10")   # a third of the clip's frames: the same path, in a third of the time
+    page.get_by_role("button", name="Bundled clip").click()
+    page.get_by_test_id("segment").first.wait_for()
+    # the progress streamed while the clip was perceived reached every frame
+    bar = page.get_by_test_id("progress")
+    assert bar.get_attribute("data-phase") == "deciding" and float(bar.get_attribute("value")) == 100
+    assert int(bar.get_attribute("data-updates")) >= 2
+    assert page.locator("#progress-label").inner_text() == "Perceived all 235 frames and decided"
+    assert "frames perceived" in page.locator("#status").inner_text()
+    # the video plays from the file the page holds (no second download), the overlay drawn over it
+    page.wait_for_function("() => document.getElementById('video').readyState >= 2")
+    assert page.evaluate("() => document.getElementById('video').src").startswith("blob:")
+    page.wait_for_function("() => Number(document.getElementById('overlay').dataset.boxes) > 0")
+    overlay = page.locator("#overlay")
+    assert painted(page) > 2000
+    assert "Video with what perception saw" in page.locator("#player-note").inner_text()
+    # a segment clicked seeks the video to its first event; the cursor is there
+    segment = page.get_by_test_id("segment").nth(1)
+    start = int(segment.get_attribute("data-from"))
+    segment.click()
+    cursor_at(page, start)
+    at = page.evaluate("() => document.getElementById('video').currentTime")
+    assert at > 0
+    shot(page, "inspect-video")
+    # played (from the keyboard), the cursor moves on and the overlay follows the frames
+    frame = int(overlay.get_attribute("data-frame"))
+    page.locator("#play").focus()
+    page.keyboard.press("Space")
+    page.wait_for_function(f"() => document.getElementById('video').currentTime > {at} + 0.5")
+    page.keyboard.press("Space")
+    assert float(page.get_by_test_id("timeline-cursor").get_attribute("data-position")) > start
+    assert int(overlay.get_attribute("data-frame")) > frame
+    shot(page, "inspect-video-played")
+    # a phone: nothing wider than the screen
+    page.set_viewport_size({"width": 390, "height": 844})
+    assert page.evaluate("() => document.documentElement.scrollWidth") <= 390
+    shot(page, "phone-video", full=False)
 
 
 def test_a_broken_rule_gets_file_line_column_diagnostics(page, server):
