@@ -233,6 +233,20 @@ def test_the_bundled_clip_plays_under_what_perception_saw(page, server):
     shot(page, "phone-video", full=False)
 
 
+def test_a_video_the_browser_cannot_play_gets_its_boxes_on_a_blank_canvas(page, server):
+    # the bundled mp4 itself: MPEG-4 part 2, which no browser plays (perceived at 5 fps, by motion)
+    page.goto(f"{server}/ui")
+    page.get_by_label("Video fps").fill("5")
+    page.get_by_test_id("upload").set_input_files(str(REPO / "perception" / "examples" / "pick_and_place.mp4"))
+    page.get_by_role("button", name="Run").click()
+    page.get_by_test_id("segment").first.wait_for()
+    page.wait_for_function("() => document.getElementById('player-note').innerText.includes('cannot play')")
+    assert page.locator("#video").is_hidden()
+    assert "Detections as perceived" in page.locator("#player-note").inner_text()
+    assert int(page.locator("#overlay").get_attribute("data-boxes")) > 0
+    shot(page, "inspect-unplayable-video")
+
+
 def test_a_broken_rule_gets_file_line_column_diagnostics(page, server):
     page.goto(f"{server}/ui")
     page.get_by_role("tab", name="Rules").click()
