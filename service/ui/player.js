@@ -29,9 +29,10 @@ export class Player {
     video.addEventListener('ended', () => { this.play.textContent = 'Play'; });
     video.addEventListener('error', () => {   // a codec this browser lacks: what was seen, without the picture
       if (this.kind !== 'video') return;
-      const why = `This browser cannot play the video (${video.error?.message || 'unsupported codec'}); `;
+      const why = `This browser cannot play the video (${video.error?.message || 'unsupported codec'}); `, col = this.col;
       this.load(this.seen ? { kind: 'detections', document: this.seen } : { kind: 'chain' }, this.chain, this.labelOf);
       this.note.textContent = why + this.note.textContent;
+      if (col >= 0) this.showEvent(col);   // where the page was: the event selected
     });
   }
 
