@@ -21,6 +21,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from kb.learn.examples import Examples
 from kb.vocabulary import IDLE
 
 L1 = 0.004           # per event: the price of a condition (sparsity)
@@ -71,7 +72,8 @@ def _softmax_by_event(scores: np.ndarray, event: np.ndarray, events: int) -> np.
     e = np.exp(scores - top[event])
     total = np.exp(-top)
     np.add.at(total, event, e)
-    return e / total[event]
+    share: np.ndarray = e / total[event]
+    return share
 
 
 def fit(inst: Instances, features: dict[int, np.ndarray], l1: float | None = None, steps: int = STEPS) -> Model:
@@ -111,8 +113,8 @@ def fit(inst: Instances, features: dict[int, np.ndarray], l1: float | None = Non
     return Model(inst.primitives, tuple(w), theta)
 
 
-def instances(examples: dict, primitives: list[str], arities: dict[str, int], fitting: dict[str, np.ndarray]
-              ) -> Instances:
+def instances(examples: dict[int, Examples], primitives: list[str], arities: dict[str, int],
+              fitting: dict[str, np.ndarray]) -> Instances:
     """The instances of ``primitives`` at every labelled event: each binding of P's arity whose
     objects fit its slots (``fitting[P]``, over that arity's example rows)."""
     keys: dict[tuple[int, int], int] = {}
