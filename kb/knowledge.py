@@ -63,9 +63,17 @@ class Library:
     weights: dict[tuple[str, str, Condition], int] = field(default_factory=dict)
     thresholds: dict[str, int] = field(default_factory=dict)  # primitive -> tau, permille
     learned: frozenset[str] = frozenset()                     # primitives a learned file defines
+    scales: dict[str, int] = field(default_factory=dict)      # primitive -> its margin's divisor (library.lp)
 
     def threshold(self, primitive: str) -> int:
         return self.thresholds.get(primitive, int(self.constants.get("tau_feas", 600)))
+
+    def margin(self, primitive: str, sigma2: int, cue: int) -> int:
+        """What decide.lp ranks `current` by: 2 sigma's margin over the primitive's threshold, on the
+        scale shared by learned and hand-written primitives, plus the affordance term (units; the
+        margin of a candidate is never negative, so // is clingo's division)."""
+        unit = int(self.constants["sigma_unit"])
+        return (sigma2 - 2 * self.threshold(primitive) * unit) // self.scales.get(primitive, 1) + 2 * cue
 
 _CONSTANTS = ("tau_feas", "gamma", "alpha", "effect_conf", "sigma_unit")
 #: what the library's atoms hold, argument by argument (names are constants or strings)
@@ -75,7 +83,7 @@ _SHAPES = {("signature", 3): (str, str, str), ("signature", 4): (str, str, str, 
            ("template", 2): (str, str),
            # the library in effect (kb/rules/library.lp), read in place of the hand-written facts
            ("slot", 3): (str, int, str), ("cond", 6): (str, str, str, int, int, str), ("psi", 3): (str, str, int),
-           ("weight", 7): (str, str, str, int, int, str, int), ("threshold", 2): (str, int),
+           ("weight", 7): (str, str, str, int, int, str, int), ("threshold", 2): (str, int), ("scale", 2): (str, int),
            ("learned", 1): (str,), ("fixture_category", 1): (str,)}
 
 
@@ -140,6 +148,7 @@ def read_library(paths: list[Path]) -> Library:
         weights={(p, ph, (ty, i, j, v)): w for p, ph, ty, i, j, v, w in atoms("weight", 7)},
         thresholds={p: t for p, t in atoms("threshold", 2)},
         learned=frozenset(p for (p,) in atoms("learned", 1)),
+        scales={p: d for p, d in atoms("scale", 2)},
     )
     if wrong:
         raise RuleError([Diagnostic(str(paths[-1]), 0, 0, w) for w in wrong[:20]])

@@ -62,14 +62,15 @@ candidate(P, Args, X, Y) :- instance(P, Args), affordance_term(P, Args, Y),
 % ---- the choice ------------------------------------------------------------------------
 % The weak constraints rank the candidates: the objective (sigma's margin over the primitive's
 % threshold: the same order as sigma where all share tau_feas; a learned threshold is its
-% model's bias), then (on exact ties) the more
+% model's bias, a learned margin on the hand-written scale, scale/2 in library.lp), then (on exact ties) the more
 % specific primitive, then the first in clingo's order of terms, which best/3 (below)
 % computes bottom-up so that the look-ahead can follow the same pick.
 { current(P, Args) : candidate(P, Args, _, _) } 1.
-:~ current(P, Args), candidate(P, Args, X, Y), tau(P, T). [-(X - 2 * T * sigma_unit + 2 * Y)@12, current]
+:~ current(P, Args), candidate(P, Args, X, Y), tau(P, T), scale(P, D).
+    [-((X - 2 * T * sigma_unit) / D + 2 * Y)@12, current]
 :~ current(P, _), conditions(P, N). [-N@11, current]
 :~ current(P, Args), not best(0, P, Args). [1@10, current]
-score(0, P, Args, X - 2 * T * sigma_unit + 2 * Y) :- candidate(P, Args, X, Y), tau(P, T).
+score(0, P, Args, (X - 2 * T * sigma_unit) / D + 2 * Y) :- candidate(P, Args, X, Y), tau(P, T), scale(P, D).
 evidence(0, Ph, Ty, A, B, V, W) :- current(P, Args), transition(P, Args, Ph, Ty, A, B, V, W).
 
 % ---- argmax, bottom-up: best(T, P, Args) is the top-ranked instance of decision T --------

@@ -16,7 +16,7 @@
 %   learned_prior(P0, P, W)     psi from the label sequences as 1000 ln psi (<= 0, log-linear
 %                               with the learned scores); where given, replaces prior/3
 % The other rules read only what this file derives: primitive/1, arity/2, slot/3,
-% cond/6, weight/7, against/7, tau/2 and psi/3.
+% cond/6, weight/7, against/7, tau/2, scale/2 and psi/3.
 % =============================================================================
 #defined learned/1.
 #defined bind/3.
@@ -59,3 +59,21 @@ tau(P, tau_feas) :- primitive(P), not threshold(P, _).
 learned_priors :- learned_prior(_, _, _).
 psi(P0, P, W) :- prior(P0, P, W), not learned_priors.
 psi(P0, P, W) :- learned_prior(P0, P, W).
+
+% ---- one scale for the margins of both kinds --------------------------------------------
+% A hand-written margin (2 sigma - 2 tau_feas) lies in [0, 2(1000 - tau_feas)] permille; a learned
+% one (the model's logit over its bias) in [0, R], R the largest margin any learned primitive can
+% reach (per relation and state one value holds: the best of its values counts). `current` ranks
+% a learned margin divided by scale(P, D), D the least integer that brings R within the
+% hand-written range: either library's full evidence is worth the same, and the order within each
+% library is its own (the learned model's argmax among its primitives, sigma's among the rest).
+% Without it a learned logit (up to ~8) outranks any hand-written margin (at most 0.8) whatever
+% the hand-written primitive accounts for.
+best_value(P, Ph, Ty, I, J, M) :- learned(P), weight(P, Ph, Ty, I, J, _, _),
+    M = #max{ W, V : weight(P, Ph, Ty, I, J, V, W) }.
+reach(P, S - 2 * T) :- learned(P), tau(P, T), S = #sum{ M, Ph, Ty, I, J : best_value(P, Ph, Ty, I, J, M) }.
+learned_reach(R) :- learned(_), R = #max{ S : reach(_, S) }.
+headroom(2 * (1000 - tau_feas)).
+scale(P, 1) :- primitive(P), not learned(P).
+scale(P, (R + H - 1) / H) :- learned(P), learned_reach(R), headroom(H), R > H.
+scale(P, 1) :- learned(P), learned_reach(R), headroom(H), R <= H.
