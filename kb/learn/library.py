@@ -107,13 +107,44 @@ def _block(item: Learned, precision: float | None, recall: float | None) -> str:
 
 
 def render(domain: str, learned: list[Learned], priors: dict[tuple[str, str], int], kept: list[str],
-           n_chains: int, command: str, scores: dict[str, tuple[float | None, float | None]]) -> str:
+           n_chains: int, command: str, scores: dict[str, tuple[float | None, float | None]],
+           scale: tuple[int, int] | None = None) -> str:
     text = HEADER.format(domain=domain, n=n_chains, command=command, kept=", ".join(kept) or "none")
     for item in learned:
         text += "\n" + _block(item, *scores.get(item.primitive, (None, None)))
+    if scale is not None:
+        text += (f"\n% ---- a learned margin is worth 1/D of a hand-written one: calibrated on the training chains "
+                 f"({scale[1]} events\n% decided right where a hand-written primitive was feasible too)\n"
+                 f"margin_scale({scale[0]}).\n")
     text += "\n% ---- psi: transitions between consecutive runs of labels, add-one smoothed, as 1000 ln psi\n"
     text += "\n".join(f"learned_prior({a}, {b}, {w})." for (a, b), w in sorted(priors.items())) + "\n"
     return text
+
+
+def _calibrate(kb: KnowledgeBase, chains: list[EventChain]) -> tuple[int, int]:
+    """The common scale of kb/rules/library.lp calibrated on the training chains: the largest D at
+    which every labelled event whose best learned candidate is the label keeps it against the best
+    hand-written one (margin L / D >= H), at most the D of the ranges; and how many events bound it."""
+    from kb.reasoner import MAX_TOP_K, Options, Reasoner
+
+    library = kb.library
+    ranges = max((library.scales.get(p, 1) for p in library.learned), default=1)
+    reasoner, options = Reasoner(kb), Options(horizon=1, top_k=MAX_TOP_K, time_limit=60.0)
+    bound, events = float(ranges), 0
+    for chain in chains:
+        for k in range(1, len(chain.events)):
+            label = chain.events[k].label
+            if label is None or label.primitive not in library.learned:
+                continue
+            d = reasoner.decide_event(chain, k, options)
+            margins = [(c.primitive in library.learned, 2 * c.score - 2 * library.threshold(c.primitive) / 1000,
+                        c.primitive) for c in [d.current, *d.alternatives] if c.primitive != IDLE]
+            best = max((m for m in margins if m[0]), default=None, key=lambda m: m[1])
+            hand = max((m[1] for m in margins if not m[0]), default=0.0)
+            if best is not None and best[2] == label.primitive and hand > 0:
+                events += 1
+                bound = min(bound, best[1] / hand)
+    return max(1, int(bound)), events
 
 
 def _training_scores(kb: KnowledgeBase, chains: list[EventChain]) -> dict[str, tuple[float | None, float | None]]:
@@ -180,6 +211,11 @@ def learn(chains: list[EventChain], domain: str, base: list[Path], command: str 
     primitives = sorted(set(library.signatures) | names)
     priors = transition_prior([[e.label.primitive if e.label else "" for e in c.events] for c in chains], primitives)
     text = render(domain, learned, priors, kept, len(chains), command, {})
+    with tempfile.TemporaryDirectory() as tmp:
+        draft = Path(tmp) / "learned.lp"
+        draft.write_text(text)
+        scale = _calibrate(KnowledgeBase.from_files(domain, [*base, draft]), chains)
+    text = render(domain, learned, priors, kept, len(chains), command, {}, scale)
     if not score:
         return Result(text, _report(domain, learned, kept, {}, len(chains), time.perf_counter() - began),
                       tuple(learned), time.perf_counter() - began)
@@ -187,7 +223,7 @@ def learn(chains: list[EventChain], domain: str, base: list[Path], command: str 
         draft = Path(tmp) / "learned.lp"
         draft.write_text(text)
         scores = _training_scores(KnowledgeBase.from_files(domain, [*base, draft]), chains)
-    text = render(domain, learned, priors, kept, len(chains), command, scores)
+    text = render(domain, learned, priors, kept, len(chains), command, scores, scale)
     seconds = time.perf_counter() - began
     return Result(text, _report(domain, learned, kept, scores, len(chains), seconds), tuple(learned), seconds)
 

@@ -102,7 +102,7 @@ post(move, ssr, 1, 2, below, 166).              % held on 56% of the examples, 7
 post(move, dsr, 1, 2, moving_together, 148).    % held on 50% of the examples, 2% of the others
 threshold(move, 802).
 
-% ---- open(M, O): 19 examples in 11 chains, 411 other bindings; training chains: precision 0.56, recall 0.26
+% ---- open(M, O): 19 examples in 11 chains, 411 other bindings; training chains: precision 0.62, recall 0.26
 learned(open).
 bind(open, 1, manipulator).
 bind(open, 2, target).
@@ -166,6 +166,10 @@ post(retreat, dsr, 1, 2, getting_close, -1001). % held on 0% of the examples, 36
 post(retreat, dsr, 1, 2, moving_apart, 1578).   % held on 83% of the examples, 27% of the others
 post(retreat, dsr, 1, 2, halting_together, 1680).% held on 7% of the examples, 1% of the others
 threshold(retreat, 250).
+
+% ---- a learned margin is worth 1/D of a hand-written one: calibrated on the training chains (23 events
+% decided right where a hand-written primitive was feasible too)
+margin_scale(5).
 
 % ---- psi: transitions between consecutive runs of labels, add-one smoothed, as 1000 ln psi
 learned_prior(approach, approach, -4111).

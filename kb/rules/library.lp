@@ -13,6 +13,8 @@
 % A learned primitive's score is linear, as the model it was fitted as (kb/learn/induce.py):
 % its weights are not shared out over its conditions (decide.lp, unit/7), and its
 % threshold is its bias: it is feasible where the weighted sum of what holds reaches 2T.
+%   margin_scale(D)             a learned margin is worth 1/D of a hand-written one (calibrated on
+%                               the training chains; below)
 %   learned_prior(P0, P, W)     psi from the label sequences as 1000 ln psi (<= 0, log-linear
 %                               with the learned scores); where given, replaces prior/3
 % The other rules read only what this file derives: primitive/1, arity/2, slot/3,
@@ -24,6 +26,7 @@
 #defined post/6.
 #defined threshold/2.
 #defined learned_prior/3.
+#defined margin_scale/1.
 
 primitive(P) :- signature(P, _, _).
 primitive(P) :- signature(P, _, _, _).
@@ -74,6 +77,10 @@ best_value(P, Ph, Ty, I, J, M) :- learned(P), weight(P, Ph, Ty, I, J, _, _),
 reach(P, S - 2 * T) :- learned(P), tau(P, T), S = #sum{ M, Ph, Ty, I, J : best_value(P, Ph, Ty, I, J, M) }.
 learned_reach(R) :- learned(_), R = #max{ S : reach(_, S) }.
 headroom(2 * (1000 - tau_feas)).
+% `kb learn` calibrates D on its training chains (margin_scale/1, kb/learn/library.py): the largest
+% D at which no training event the model decides right goes to a hand-written primitive, at most
+% the D of the ranges; a learned file without it gets the D of the ranges.
 scale(P, 1) :- primitive(P), not learned(P).
-scale(P, (R + H - 1) / H) :- learned(P), learned_reach(R), headroom(H), R > H.
-scale(P, 1) :- learned(P), learned_reach(R), headroom(H), R <= H.
+scale(P, D) :- learned(P), margin_scale(D).
+scale(P, (R + H - 1) / H) :- learned(P), not margin_scale(_), learned_reach(R), headroom(H), R > H.
+scale(P, 1) :- learned(P), not margin_scale(_), learned_reach(R), headroom(H), R <= H.
