@@ -23,6 +23,14 @@ What it does, on 127.0.0.1 only:
   ``distinct`` changes one relation's confidence by the request's index (a counter over the
   whole run, so no two bodies are ever equal and the cache never hits): every request is
   solved by a worker process. Each cell starts with ``C`` warm-up requests that are not counted.
+* ``sessions`` (``--sessions N``, at concurrency ``--session-concurrency``): each of ``C`` robots
+  opens a session (``POST /v1/sessions``, horizon 3) and appends the events of its own busy scene
+  (``kb.testing.scenes.scene("busy", --objects, seed=robot)``: its own confidences and its own
+  changing pairs, so no two appends anywhere carry the same event) one event per request, the
+  objects with the first; N appends in all, each answered by one solved decision. Reported as
+  decisions/s, p50, p99 and errors against the sessions target (>= 150 decisions/s, p99 <= 100 ms
+  at 16 sessions). Then one session alone appends ``--growth`` events (1,000): the p50 of its
+  appends 0..9 and of its last ten says whether a decision gets slower as a session grows.
 * Memory: the resident set (``VmRSS`` of ``/proc/PID/status``) of the server and of every
   process under it (the solver workers, multiprocessing's resource tracker; children read from
   ``/proc/PID/task/*/children``), before and after ``--long`` repeated requests at concurrency 16
@@ -44,6 +52,7 @@ import asyncio
 import json
 import os
 import signal
+import statistics
 import sys
 import time
 from dataclasses import dataclass, field
@@ -53,10 +62,11 @@ ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
 from benchmarks.serving import HOST, Server, process_tree  # noqa: E402
-from kb.testing.scenes import pick_and_place  # noqa: E402
+from kb.testing.scenes import pick_and_place, scene  # noqa: E402
 
 MARKER = 0.123456789  # a confidence that appears once in the serialised chain and is replaced per request
 TARGET_RPS, TARGET_P99_MS, TARGET_RSS_MB = 200.0, 100.0, 50.0
+TARGET_DECISIONS = 150.0  # decisions/s of 16 concurrent sessions (p99 and errors as above)
 
 
 # ---- the request bodies ---------------------------------------------------------------------------
@@ -143,6 +153,7 @@ class Connection:
         self.port, self.timeout = port, timeout
         self.reader: asyncio.StreamReader | None = None
         self.writer: asyncio.StreamWriter | None = None
+        self.body = b""  # of the last answer
 
     async def send(self, request: bytes) -> str:
         """The answer's status code, or the name of what went wrong (the connection is then closed)."""
@@ -165,7 +176,7 @@ class Connection:
         fields = dict(line.lower().split(":", 1) for line in head[1:] if ":" in line)
         if "content-length" not in fields:
             raise ValueError("an answer without Content-Length")
-        await self.reader.readexactly(int(fields["content-length"]))
+        self.body = await self.reader.readexactly(int(fields["content-length"]))
         if fields.get("connection", "").strip() == "close":
             self.close()
         return status
@@ -176,8 +187,8 @@ class Connection:
         self.reader = self.writer = None
 
 
-def _request(body: bytes) -> bytes:
-    return (f"POST /v1/infer?horizon=3 HTTP/1.1\r\nHost: {HOST}\r\nContent-Type: application/json\r\n"
+def _request(body: bytes, path: str = "/v1/infer?horizon=3") -> bytes:
+    return (f"POST {path} HTTP/1.1\r\nHost: {HOST}\r\nContent-Type: application/json\r\n"
             f"Content-Length: {len(body)}\r\n\r\n").encode() + body
 
 
@@ -231,6 +242,91 @@ def run_cell(server: Server, bodies: Bodies, mode: str, concurrency: int, n: int
     return result
 
 
+# ---- sessions: robots appending their own events ----------------------------------------------------
+
+
+class Robot:
+    """One session's appends: the events of its own busy scene, one a request, the objects with the first."""
+
+    def __init__(self, n_objects: int, seed: int, events: int):
+        document = scene("busy", n_objects, events, seed=seed)
+        self.objects, self.events, self.next = document["objects"], document["events"], 0
+
+    def append(self, sid: str) -> bytes:
+        event = self.events[self.next % len(self.events)]
+        body = {"events": [{**event, "k": self.next}], **({"objects": self.objects} if self.next == 0 else {})}
+        self.next += 1
+        return _request(json.dumps(body, separators=(",", ":")).encode(), f"/v1/sessions/{sid}/events")
+
+
+async def _open(connection: Connection) -> str | None:
+    if await connection.send(_request(b'{"horizon":3}', "/v1/sessions")) != "201":
+        return None
+    return json.loads(connection.body)["id"]
+
+
+async def _sessions(port: int, args: argparse.Namespace, result: Result, events: int) -> list[float]:
+    """Closed loop: ``C`` robots append until ``N`` appends are done; the latencies of each robot's
+    appends in order are returned for the growth check (one robot)."""
+    robots = [Robot(args.objects, seed, events) for seed in range(result.concurrency)]
+    connections = [Connection(port, args.request_timeout) for _ in robots]
+    sids = await asyncio.gather(*(_open(c) for c in connections))
+    if None in sids:
+        raise RuntimeError("POST /v1/sessions failed")
+    issued, order = 0, []
+    start = time.perf_counter()
+    deadline = start + args.max_seconds
+
+    async def loop(robot: Robot, connection: Connection, sid: str) -> None:
+        nonlocal issued
+        while issued < args.sessions or (result.concurrency == 1 and robot.next < events):
+            if time.perf_counter() >= deadline:
+                result.bounded = True
+                return
+            issued += 1
+            request = robot.append(sid)
+            t = time.perf_counter()
+            status = await connection.send(request)
+            elapsed = time.perf_counter() - t
+            result.statuses[status] = result.statuses.get(status, 0) + 1
+            order.append(elapsed)
+            if status == "200":
+                result.latencies.append(elapsed)
+            else:
+                result.errors += 1
+
+    try:
+        await asyncio.gather(*(loop(r, c, s) for r, c, s in zip(robots, connections, sids, strict=True)))
+        result.elapsed = time.perf_counter() - start
+    finally:
+        for connection in connections:
+            connection.close()
+    return order
+
+
+def sessions(server: Server, args: argparse.Namespace) -> int:
+    """The sessions table row and the growth check; the errors of both."""
+    result = Result("sessions", server.workers, args.session_concurrency)
+    asyncio.run(_sessions(server.port, args, result, max(args.sessions, 1)))
+    print(row(result), flush=True)  # a request is one decision: req/s are decisions/s
+    errors = result.errors
+    if args.growth:
+        alone = Result("growth", server.workers, 1)
+        saved = args.sessions, args.max_seconds
+        args.sessions, args.max_seconds = args.growth, max(args.max_seconds, args.long_seconds)
+        try:
+            order = asyncio.run(_sessions(server.port, args, alone, args.growth))
+        finally:
+            args.sessions, args.max_seconds = saved
+        if len(order) >= 20:
+            early, late = statistics.median(order[:10]) * 1000, statistics.median(order[-10:]) * 1000
+            print(f"session growth: one session alone, {len(order)} appends of one event ({alone.errors} errors): "
+                  f"p50 of appends 0..9 {early:.1f} ms, of appends {len(order) - 10}..{len(order) - 1} "
+                  f"{late:.1f} ms ({late / early:.2f}x)", flush=True)
+        errors += alone.errors
+    return errors
+
+
 HEADER = (f"| {'mode':<8} | {'workers':>7} | {'concurrency':>11} | {'requests':>8} | {'req/s':>7} | "
           f"{'p50 ms':>7} | {'p99 ms':>7} | {'errors':>6} |")
 
@@ -238,8 +334,9 @@ HEADER = (f"| {'mode':<8} | {'workers':>7} | {'concurrency':>11} | {'requests':>
 def row(r: Result) -> str:
     note = ""
     if r.concurrency == 16:
-        ok = r.rps >= TARGET_RPS and r.percentile_ms(0.99) <= TARGET_P99_MS and r.errors == 0
-        note = f" target >= {TARGET_RPS:g} req/s, p99 <= {TARGET_P99_MS:g} ms, 0 errors: {'meets' if ok else 'MISSES'}"
+        rate, unit = (TARGET_DECISIONS, "decisions/s") if r.mode == "sessions" else (TARGET_RPS, "req/s")
+        ok = r.rps >= rate and r.percentile_ms(0.99) <= TARGET_P99_MS and r.errors == 0
+        note = f" target >= {rate:g} {unit}, p99 <= {TARGET_P99_MS:g} ms, 0 errors: {'meets' if ok else 'MISSES'}"
     if r.bounded:
         note += f" (time bound {r.elapsed:.0f} s reached)"
     if r.errors:
@@ -279,7 +376,12 @@ def main() -> None:
     p.add_argument("--workers", type=int, nargs="+", default=[1, 2], help="solver processes (ESEC_LAM_WORKERS)")
     p.add_argument("--repeated", type=int, default=300, help="requests per repeated cell")
     p.add_argument("--distinct", type=int, default=80, help="requests per distinct cell")
-    p.add_argument("--objects", type=int, default=10, help="objects of the pick-and-place chain")
+    p.add_argument("--objects", type=int, default=10, help="objects of the pick-and-place chain and of the sessions")
+    p.add_argument("--sessions", type=int, default=480, help="appends of the sessions cell (0: skip it)")
+    p.add_argument("--session-concurrency", type=int, default=16, help="sessions appending at once")
+    p.add_argument("--growth", type=int, default=1000, help="events of the one-session growth check (0: skip)")
+    p.add_argument("--modes", nargs="+", default=["repeated", "distinct"], choices=["repeated", "distinct"],
+                   help="the /v1/infer cells of the table (--modes with --concurrency; --sessions apart)")
     p.add_argument("--cache-entries", type=int, default=512, help="ESEC_LAM_CACHE_ENTRIES of the server")
     p.add_argument("--max-seconds", type=float, default=60.0, help="time bound of one table cell")
     p.add_argument("--request-timeout", type=float, default=60.0, help="client timeout of one request, seconds")
@@ -313,10 +415,12 @@ def main() -> None:
             server = Server(w, args.cache_entries, args.ready_timeout)
             try:
                 for mode, n in (("repeated", args.repeated), ("distinct", args.distinct)):
-                    for c in args.concurrency:
+                    for c in args.concurrency if mode in args.modes else ():
                         r = run_cell(server, bodies, mode, c, n, args)
                         all_errors += r.errors
                         print(row(r), flush=True)
+                if args.sessions:
+                    all_errors += sessions(server, args)
             except BaseException:
                 server.stop()
                 raise

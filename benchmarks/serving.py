@@ -82,7 +82,7 @@ class Server:
 # ---- resident memory from /proc ----------------------------------------------------------------------
 
 
-def _rss_kb(pid: int) -> int | None:
+def _rss_kb(pid: int | str) -> int | None:
     try:
         for line in Path(f"/proc/{pid}/status").read_text().splitlines():
             if line.startswith("VmRSS:"):
@@ -90,6 +90,11 @@ def _rss_kb(pid: int) -> int | None:
     except OSError:
         return None
     return None
+
+
+def rss_mb(pid: int | str = "self") -> float:
+    """The resident set of one process (this one by default), MB."""
+    return (_rss_kb(pid) or 0) / 1024
 
 
 def _children(pid: int) -> list[int]:

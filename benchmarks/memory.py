@@ -1,0 +1,74 @@
+"""Resident memory of one process that decides many events, as a solver worker does.
+
+    python benchmarks/memory.py [--decisions 100000] [--every 5000] [--objects 10] [--horizon 3]
+                                [--chain 100]
+
+One Reasoner (the kitchen domain, loaded once) decides ``--decisions`` events in this process, the
+way a service worker does between two replacements (``max_tasks_per_worker``): the events of busy
+scenes (kb.testing.scenes) of ``--objects`` objects, ``--chain`` events each, a new seed for every
+chain, so that relations, confidences and the pairs that change differ from chain to chain and
+almost no two decisions see the same facts. The object ids are the same in every chain (clingo
+interns every symbol it sees for the life of the process: a stream of ever new ids grows any
+clingo process; the service bounds that by replacing its workers). Prints the resident set
+(VmRSS) at the start and every ``--every`` decisions, the decisions per second of CPU time, and the
+growth over the run against the target (<= 50 MB over 100,000 decisions). Figures only.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
+
+from benchmarks.serving import rss_mb
+from kb import KnowledgeBase, Options, Reasoner, parse_chain
+from kb.schema import SymbolTable
+from kb.testing.scenes import scene
+
+TARGET_MB = 50.0
+
+
+def main() -> None:
+    p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("--decisions", type=int, default=100_000)
+    p.add_argument("--every", type=int, default=5000, help="print the resident set every this many decisions")
+    p.add_argument("--objects", type=int, default=10)
+    p.add_argument("--horizon", type=int, default=3)
+    p.add_argument("--chain", type=int, default=100, help="events per chain (a new seed for each)")
+    p.add_argument("--domain", default="kitchen")
+    args = p.parse_args()
+
+    reasoner = Reasoner(KnowledgeBase.load(args.domain))
+    options = Options(horizon=args.horizon)
+    first = parse_chain(scene("busy", args.objects, args.chain, seed=0))
+    reasoner.decide_event(first, 0, options)  # the look-ahead's steps are unrolled on first use
+    start_mb = rss_mb()
+    print(f"memory: {args.decisions} decisions, busy scenes of {args.objects} objects, H={args.horizon}, "
+          f"{args.chain} events a chain; RSS at start {start_mb:.1f} MB", flush=True)
+    done, seed, cpu = 0, 0, time.process_time()
+    window = cpu
+    while done < args.decisions:
+        chain = first if seed == 0 else parse_chain(scene("busy", args.objects, args.chain, seed=seed))
+        table = SymbolTable.of(chain)
+        for k in range(min(args.chain, args.decisions - done)):
+            reasoner.decide_event(chain, k, options, table)
+            done += 1
+            if done % args.every == 0:
+                now = time.process_time()
+                print(f"{done:>7} decisions: RSS {rss_mb():.1f} MB ({rss_mb() - start_mb:+.1f}), "
+                      f"{args.every / (now - window):.1f} decisions per CPU second", flush=True)
+                window = now
+        seed += 1
+    growth = rss_mb() - start_mb
+    scaled = growth * 100_000 / args.decisions
+    verdict = "meets" if growth <= TARGET_MB else "MISSES"
+    print(f"growth over {done} decisions: {growth:+.1f} MB [target <= {TARGET_MB:g} MB over 100,000: {verdict}"
+          + (f"; {scaled:+.1f} MB if it went on linearly to 100,000]" if done < 100_000 else "]")
+          + f"; {done / (time.process_time() - cpu):.1f} decisions per CPU second")
+
+
+if __name__ == "__main__":
+    main()
