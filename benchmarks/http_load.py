@@ -1,15 +1,18 @@
 """Throughput, latency and memory of the HTTP service (`esec-lam serve`) under a fixed concurrency.
 
     python benchmarks/http_load.py [--concurrency 1 4 16] [--workers 1 2] [--repeated 300] [--distinct 80]
+                                   [--sessions 480] [--growth 1000] [--memo-entries 512]
                                    [--long 20000] [--long-distinct 2000] [--no-long] [--cache-entries 512]
 
 What it does, on 127.0.0.1 only:
 
 * For each worker count it starts the server as a subprocess
   (``python -m service.cli serve --port P --workers W``, ``ESEC_LAM_CACHE_ENTRIES`` from
-  ``--cache-entries``) on a free port, waits for ``GET /readyz`` and, at the end, stops it
-  (SIGTERM, then SIGKILL after a grace period; also on Ctrl-C and on errors). The server's log
-  goes to a temporary file, whose tail is printed if it fails to start.
+  ``--cache-entries``, ``ESEC_LAM_MEMO_ENTRIES`` from each of ``--memo-entries``: the table is
+  repeated per value, e.g. ``--memo-entries 0 512`` for the workers' decision memo off and on) on a
+  free port, waits for ``GET /readyz`` and, at the end, stops it (SIGTERM, then SIGKILL after a
+  grace period; also on Ctrl-C and on errors). The server's log goes to a temporary file, whose
+  tail is printed if it fails to start.
 * The load generator is ``C`` keep-alive HTTP/1.1 connections (plain asyncio streams sending
   prepared bytes: see ``Connection``) and ``C`` tasks, each sending its next request as soon as
   its previous one is answered (a closed loop at concurrency ``C``), until ``N`` requests are done
@@ -76,7 +79,7 @@ class Bodies:
     """The chain serialised once; a distinct body is the template with one confidence changed."""
 
     def __init__(self, n_objects: int):
-        document = pick_and_place(n_objects)
+        document = pick_and_place(n_objects)  # distinct bodies differ in the last event: the others recur
         self.repeated = json.dumps(document, separators=(",", ":")).encode()
         # the last relation of the last event (a pair of distractors far apart) carries the marker
         document["events"][-1]["relations"][-1]["confidence"] = MARKER
@@ -127,6 +130,7 @@ class Result:
     statuses: dict[str, int] = field(default_factory=dict)
     elapsed: float = 0.0
     bounded: bool = False  # stopped by the time bound before N requests
+    memo: str = "-"  # the workers' ESEC_LAM_MEMO_ENTRIES ("-": the server's default)
 
     @property
     def requests(self) -> int:
@@ -232,8 +236,12 @@ async def _load(port: int, bodies: Bodies, mode: str, concurrency: int, n: int, 
             connection.close()
 
 
+def _memo(server: Server) -> str:
+    return "-" if server.memo_entries is None else str(server.memo_entries)
+
+
 def run_cell(server: Server, bodies: Bodies, mode: str, concurrency: int, n: int, args: argparse.Namespace) -> Result:
-    result = Result(mode, server.workers, concurrency)
+    result = Result(mode, server.workers, concurrency, memo=_memo(server))
     asyncio.run(_load(server.port, bodies, mode, concurrency, n, args.max_seconds, args.request_timeout, result,
                       warmup=concurrency))
     if server.process.poll() is not None:
@@ -306,7 +314,7 @@ async def _sessions(port: int, args: argparse.Namespace, result: Result, events:
 
 def sessions(server: Server, args: argparse.Namespace) -> int:
     """The sessions table row and the growth check; the errors of both."""
-    result = Result("sessions", server.workers, args.session_concurrency)
+    result = Result("sessions", server.workers, args.session_concurrency, memo=_memo(server))
     asyncio.run(_sessions(server.port, args, result, max(args.sessions, 1)))
     print(row(result), flush=True)  # a request is one decision: req/s are decisions/s
     errors = result.errors
@@ -327,7 +335,7 @@ def sessions(server: Server, args: argparse.Namespace) -> int:
     return errors
 
 
-HEADER = (f"| {'mode':<8} | {'workers':>7} | {'concurrency':>11} | {'requests':>8} | {'req/s':>7} | "
+HEADER = (f"| {'mode':<8} | {'memo':>5} | {'workers':>7} | {'concurrency':>11} | {'requests':>8} | {'req/s':>7} | "
           f"{'p50 ms':>7} | {'p99 ms':>7} | {'errors':>6} |")
 
 
@@ -341,7 +349,7 @@ def row(r: Result) -> str:
         note += f" (time bound {r.elapsed:.0f} s reached)"
     if r.errors:
         note += " statuses " + ", ".join(f"{k}: {v}" for k, v in sorted(r.statuses.items()))
-    return (f"| {r.mode:<8} | {r.workers:>7} | {r.concurrency:>11} | {r.requests:>8} | {r.rps:>7.1f} | "
+    return (f"| {r.mode:<8} | {r.memo:>5} | {r.workers:>7} | {r.concurrency:>11} | {r.requests:>8} | {r.rps:>7.1f} | "
             f"{r.percentile_ms(0.5):>7.1f} | {r.percentile_ms(0.99):>7.1f} | {r.errors:>6} |{note}")
 
 
@@ -383,6 +391,8 @@ def main() -> None:
     p.add_argument("--modes", nargs="+", default=["repeated", "distinct"], choices=["repeated", "distinct"],
                    help="the /v1/infer cells of the table (--modes with --concurrency; --sessions apart)")
     p.add_argument("--cache-entries", type=int, default=512, help="ESEC_LAM_CACHE_ENTRIES of the server")
+    p.add_argument("--memo-entries", type=int, nargs="+", default=[None],
+                   help="ESEC_LAM_MEMO_ENTRIES of the workers, one table per value (default: the server's)")
     p.add_argument("--max-seconds", type=float, default=60.0, help="time bound of one table cell")
     p.add_argument("--request-timeout", type=float, default=60.0, help="client timeout of one request, seconds")
     p.add_argument("--ready-timeout", type=float, default=120.0, help="seconds to wait for /readyz")
@@ -411,8 +421,8 @@ def main() -> None:
     all_errors = 0
     last: Server | None = None
     try:
-        for w in args.workers:
-            server = Server(w, args.cache_entries, args.ready_timeout)
+        for memo, w in ((m, w) for m in args.memo_entries for w in args.workers):
+            server = Server(w, args.cache_entries, args.ready_timeout, memo)
             try:
                 for mode, n in (("repeated", args.repeated), ("distinct", args.distinct)):
                     for c in args.concurrency if mode in args.modes else ():
@@ -424,12 +434,13 @@ def main() -> None:
             except BaseException:
                 server.stop()
                 raise
-            if args.run_long and w == args.rss_workers and w == args.workers[-1]:
+            if args.run_long and w == args.rss_workers and w == args.workers[-1] and memo == args.memo_entries[-1]:
                 last = server  # the memory runs reuse it (warm: what it holds after the table is the baseline)
             else:
                 server.stop()
         if args.run_long:
-            server = last or Server(args.rss_workers, args.cache_entries, args.ready_timeout)
+            server = last or Server(args.rss_workers, args.cache_entries, args.ready_timeout,
+                                    args.memo_entries[-1])
             last = server
             memory(server, bodies, args)
     except KeyboardInterrupt:

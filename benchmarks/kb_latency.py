@@ -2,7 +2,7 @@
 
     python benchmarks/kb_latency.py [--families friendly resting busy hands clip metaworld]
                                     [--sizes 10 20 40 80] [--horizons 3] [--reps 3] [--big-reps 1]
-                                    [--explain-sizes 10 40] [--history 1000]
+                                    [--explain-sizes 10 40] [--history 1000] [--growing 10 40]
 
 Families (kb.testing.scenes; every pair of objects carries all three relations, the dense case):
   friendly   a hand picks a cup off a table among resting distractors, touching nothing else
@@ -20,8 +20,11 @@ the load adds; both are printed), next to the numpy reference (kb.testing.refere
 decision on bindings prepared beforehand; skipped above N=40, where its brute force of every
 binding takes seconds) and to clingo on the facts alone (what `esec-lam kb facts` writes, read,
 ground and solved with no rules: the floor of any ASP design), and the rule instances the
-relevance filter lets through (instance/2). Then events early and late in a long chain, and the
-explanation's cost per family. Prints figures; nothing is asserted.
+relevance filter lets through (instance/2). Then events early and late in a long chain, the
+explanation's cost per family, and a chain re-sent with one more event each time (what a client of
+``/v1/infer`` does with a growing chain: every request decides every event) with the decision memo
+(kb.memo) off and on, in the same run. Every other figure is measured with the memo off, so that
+each decision is solved. Prints figures; nothing is asserted.
 """
 
 from __future__ import annotations
@@ -159,6 +162,26 @@ def history(reasoner: Reasoner, length: int, reps: int) -> None:
               f"cpu p50 {statistics.median(cpu):.2f}ms")
 
 
+def growing(kb: KnowledgeBase, sizes: list[int], events: int, reps: int) -> None:
+    """A busy chain decided as a whole (per_event, H=3) after each of its events, memo off and on."""
+    print(f"\ngrowing chain: busy, {events} events, decide(chain[:j]) for j = 1..{events} (per_event, H=3), "
+          "CPU ms per request")
+    print(f"{'N':>3} {'memo off':>9} {'memo on':>9} {'x':>5} {'hits':>5}")
+    for n in sizes:
+        document = scene("busy", n, events)
+        prefixes = [parse_chain({**document, "events": document["events"][:j]}) for j in range(1, events + 1)]
+        off, on = [], []
+        for _ in range(reps):
+            memo = Reasoner(kb)  # a fresh memo per pass: the first pass's figures, repeated
+            plain = Reasoner(kb, memo_entries=0)
+            for chain in prefixes:
+                off.append(timed(plain.decide, chain, Options(horizon=3))[0])
+                on.append(timed(memo.decide, chain, Options(horizon=3))[0])
+        a, b = statistics.mean(off), statistics.mean(on)
+        print(f"{n:>3} {a:>7.1f}ms {b:>7.1f}ms {a / b:>5.1f} {memo.memo.hits:>5}")
+        sys.stdout.flush()
+
+
 def explain_table(reasoner: Reasoner, args: argparse.Namespace, perceived: dict[str, dict[str, Any]]) -> None:
     kb = reasoner.kb
     t = time.perf_counter()
@@ -193,16 +216,19 @@ def main() -> None:
     p.add_argument("--events", type=int, default=7, help="events per chain")
     p.add_argument("--explain-sizes", type=int, nargs="*", default=[10, 40])
     p.add_argument("--history", type=int, default=1000, help="length of the long chain (0: skip)")
+    p.add_argument("--growing", type=int, nargs="*", default=[10, 40], help="sizes of the growing chain")
     p.add_argument("--clip", help="an esec/1 chain of the bundled clip, perceived before (default: perceive it)")
     args = p.parse_args()
 
-    reasoner = Reasoner(KnowledgeBase.load("kitchen"))
+    reasoner = Reasoner(KnowledgeBase.load("kitchen"), memo_entries=0)  # every decision solved
     perceived = perceived_chains(args.families, args.clip)
     latency(reasoner, args, perceived)
     if args.history:
         history(reasoner, args.history, args.reps)
     if args.explain_sizes:
         explain_table(reasoner, args, perceived)
+    if args.growing:
+        growing(reasoner.kb, args.growing, args.events, args.reps)
 
 
 if __name__ == "__main__":

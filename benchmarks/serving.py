@@ -28,12 +28,14 @@ def free_port() -> int:
 class Server:
     """``esec-lam serve`` as a subprocess on a free port of 127.0.0.1."""
 
-    def __init__(self, workers: int, cache_entries: int, ready_timeout: float):
-        self.workers = workers
+    def __init__(self, workers: int, cache_entries: int, ready_timeout: float, memo_entries: int | None = None):
+        self.workers, self.memo_entries = workers, memo_entries
         self.port = free_port()
         self.url = f"http://{HOST}:{self.port}"
         self.log = tempfile.NamedTemporaryFile(prefix="esec-lam-http-load-", suffix=".log", delete=False)  # noqa: SIM115
         env = {**os.environ, "ESEC_LAM_HOST": HOST, "ESEC_LAM_CACHE_ENTRIES": str(cache_entries)}
+        if memo_entries is not None:
+            env["ESEC_LAM_MEMO_ENTRIES"] = str(memo_entries)
         command = [sys.executable, "-m", "service.cli", "serve", "--host", HOST, "--port", str(self.port),
                    "--workers", str(workers)]
         self.process = subprocess.Popen(command, cwd=ROOT, env=env, stdout=self.log, stderr=subprocess.STDOUT,

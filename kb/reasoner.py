@@ -38,6 +38,7 @@ from kb.explain.proof import ProofProgram
 from kb.explain.supports import Supports
 from kb.facts import decision_facts
 from kb.knowledge import KnowledgeBase
+from kb.memo import DEFAULT_ENTRIES, Memo, memo_key
 from kb.schema import EventChain, SymbolTable, category_constant
 from kb.vocabulary import IDLE, value_from_asp
 
@@ -262,18 +263,26 @@ def decode(answer: Answer, kb: KnowledgeBase, table: SymbolTable, k: int, option
 
 
 class Reasoner:
-    """Decides event chains against one loaded knowledge base."""
+    """Decides event chains against one loaded knowledge base; the answers of the last
+    ``memo_entries`` distinct decisions are remembered on their exact facts (kb.memo)."""
 
-    def __init__(self, kb: KnowledgeBase):
+    def __init__(self, kb: KnowledgeBase, memo_entries: int = DEFAULT_ENTRIES):
         self.kb = kb
+        self.memo = Memo(memo_entries)
 
     def decide_event(self, chain: EventChain, k: int, options: Options = Options(),
                      table: SymbolTable | None = None) -> EventDecision:
         table = table or SymbolTable.of(chain)
         categories = {category_constant(o.category) for o in chain.objects}
         rollout = "greedy" if len(chain.objects) > options.joint_limit else options.rollout
-        answer = solve_event(self.kb, decision_facts(chain, k, table, confidence="confidence" not in options.ablate),
-                             options, k, categories, rollout=rollout)
+        facts = decision_facts(chain, k, table, confidence="confidence" not in options.ablate)
+        # the categories are in the facts; the explained answers are never kept
+        key = None if options.explain else memo_key(facts, options.steps, rollout, sorted(options.ablate))
+        answer = self.memo.get(key) if key is not None else None
+        if answer is None:
+            answer = solve_event(self.kb, facts, options, k, categories, rollout=rollout)
+            if key is not None:
+                self.memo.put(key, answer)
         decision = decode(answer, self.kb, table, k, options)
         if answer.supports is not None:
             explanation = explain(self.kb.proofs, answer.supports, decision, proof_goals(answer.atoms),

@@ -22,6 +22,9 @@ class Settings(BaseSettings):
     #: tasks, because clingo never frees the symbols it interns and a long-lived process grows
     workers: int = Field(2, ge=1, le=64)
     max_tasks_per_worker: int = Field(2000, ge=1)
+    #: decisions each worker remembers on their exact facts, per domain (kb.memo; 0: none): a chain
+    #: re-sent with one more event, or a retried append, is then looked up instead of solved again
+    memo_entries: int = Field(512, ge=0, le=100_000)
     #: requests waiting for or running on a worker; beyond it: 429 with Retry-After
     queue_limit: int = Field(64, ge=1)
     #: seconds one event may take to solve (504 beyond); also the wall-clock limit of a rule check

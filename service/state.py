@@ -113,7 +113,8 @@ class ServiceState:
         async with self.reload_lock:
             domains, version = await asyncio.to_thread(self.validate_kb)
             s = self.settings
-            pool = Pool.start(self.root, s.workers, s.max_tasks_per_worker, self.generation + 1, version)
+            pool = Pool.start(self.root, s.workers, s.max_tasks_per_worker, self.generation + 1, version,
+                              s.memo_entries)
             try:  # every worker loads the default domain before the pool takes requests
                 await asyncio.gather(*(pool.run(warm, s.default_domain if s.default_domain in domains
                                                 else domains[0]) for _ in range(s.workers)))

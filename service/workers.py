@@ -27,18 +27,19 @@ from kb.knowledge import domain_files
 # ---- inside a worker -------------------------------------------------------------------------
 
 _ROOT: Path | None = None
+_MEMO_ENTRIES = 0
 _REASONERS: dict[str, Reasoner] = {}
 
 
-def _init(root: str) -> None:
-    global _ROOT
-    _ROOT = Path(root)
+def _init(root: str, memo_entries: int = 0) -> None:
+    global _ROOT, _MEMO_ENTRIES
+    _ROOT, _MEMO_ENTRIES = Path(root), memo_entries
     _REASONERS.clear()
 
 
 def _reasoner(domain: str) -> Reasoner:
     if domain not in _REASONERS:
-        _REASONERS[domain] = Reasoner(KnowledgeBase.load(domain, _ROOT))
+        _REASONERS[domain] = Reasoner(KnowledgeBase.load(domain, _ROOT), _MEMO_ENTRIES)
     return _REASONERS[domain]
 
 
@@ -98,11 +99,13 @@ class Pool:
     version: str
 
     @classmethod
-    def start(cls, root: Path, workers: int, max_tasks: int, generation: int, version: str) -> Pool:
+    def start(cls, root: Path, workers: int, max_tasks: int, generation: int, version: str,
+              memo_entries: int = 0) -> Pool:
         # spawn: workers must not inherit the server's event loop and threads (and the pool's
         # max_tasks_per_child needs a start method other than fork)
         executor = ProcessPoolExecutor(workers, mp_context=multiprocessing.get_context("spawn"),
-                                       initializer=_init, initargs=(str(root),), max_tasks_per_child=max_tasks)
+                                       initializer=_init, initargs=(str(root), memo_entries),
+                                       max_tasks_per_child=max_tasks)
         return cls(executor, generation, version)
 
     async def run(self, fn, *args: Any) -> Any:
