@@ -287,7 +287,7 @@ async def _sessions(port: int, args: argparse.Namespace, result: Result, events:
 
     async def loop(robot: Robot, connection: Connection, sid: str) -> None:
         nonlocal issued
-        while issued < args.sessions or (result.concurrency == 1 and robot.next < events):
+        while issued < args.sessions:
             if time.perf_counter() >= deadline:
                 result.bounded = True
                 return
@@ -314,10 +314,12 @@ async def _sessions(port: int, args: argparse.Namespace, result: Result, events:
 
 def sessions(server: Server, args: argparse.Namespace) -> int:
     """The sessions table row and the growth check; the errors of both."""
-    result = Result("sessions", server.workers, args.session_concurrency, memo=_memo(server))
-    asyncio.run(_sessions(server.port, args, result, max(args.sessions, 1)))
-    print(row(result), flush=True)  # a request is one decision: req/s are decisions/s
-    errors = result.errors
+    errors = 0
+    if args.sessions:
+        result = Result("sessions", server.workers, args.session_concurrency, memo=_memo(server))
+        asyncio.run(_sessions(server.port, args, result, -(-args.sessions // args.session_concurrency) + 1))
+        print(row(result), flush=True)  # a request is one decision: req/s are decisions/s
+        errors += result.errors
     if args.growth:
         alone = Result("growth", server.workers, 1)
         saved = args.sessions, args.max_seconds
@@ -328,7 +330,8 @@ def sessions(server: Server, args: argparse.Namespace) -> int:
             args.sessions, args.max_seconds = saved
         if len(order) >= 20:
             early, late = statistics.median(order[:10]) * 1000, statistics.median(order[-10:]) * 1000
-            print(f"session growth: one session alone, {len(order)} appends of one event ({alone.errors} errors): "
+            statuses = ", ".join(f"{k}: {v}" for k, v in sorted(alone.statuses.items()))
+            print(f"session growth: one session alone, {len(order)} appends of one event (statuses {statuses}): "
                   f"p50 of appends 0..9 {early:.1f} ms, of appends {len(order) - 10}..{len(order) - 1} "
                   f"{late:.1f} ms ({late / early:.2f}x)", flush=True)
         errors += alone.errors
@@ -388,7 +391,7 @@ def main() -> None:
     p.add_argument("--sessions", type=int, default=480, help="appends of the sessions cell (0: skip it)")
     p.add_argument("--session-concurrency", type=int, default=16, help="sessions appending at once")
     p.add_argument("--growth", type=int, default=1000, help="events of the one-session growth check (0: skip)")
-    p.add_argument("--modes", nargs="+", default=["repeated", "distinct"], choices=["repeated", "distinct"],
+    p.add_argument("--modes", nargs="*", default=["repeated", "distinct"], choices=["repeated", "distinct"],
                    help="the /v1/infer cells of the table (--modes with --concurrency; --sessions apart)")
     p.add_argument("--cache-entries", type=int, default=512, help="ESEC_LAM_CACHE_ENTRIES of the server")
     p.add_argument("--memo-entries", type=int, nargs="+", default=[None],
@@ -429,7 +432,7 @@ def main() -> None:
                         r = run_cell(server, bodies, mode, c, n, args)
                         all_errors += r.errors
                         print(row(r), flush=True)
-                if args.sessions:
+                if args.sessions or args.growth:
                     all_errors += sessions(server, args)
             except BaseException:
                 server.stop()
