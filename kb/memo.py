@@ -17,6 +17,7 @@ structures belong to the Control that solved them) are not kept.
 from __future__ import annotations
 
 import hashlib
+import threading
 from collections import OrderedDict
 from typing import TYPE_CHECKING
 
@@ -43,24 +44,28 @@ class Memo:
         self.entries = entries
         self.answers: OrderedDict[bytes, Answer] = OrderedDict()
         self.hits = self.misses = 0
+        self._lock = threading.Lock()  # a Reasoner may serve several threads
 
     def get(self, key: bytes) -> Answer | None:
-        answer = self.answers.get(key)
-        if answer is None:
-            self.misses += 1
-            return None
-        self.answers.move_to_end(key)
-        self.hits += 1
-        return answer
+        with self._lock:
+            answer = self.answers.get(key)
+            if answer is None:
+                self.misses += 1
+                return None
+            self.answers.move_to_end(key)
+            self.hits += 1
+            return answer
 
     def put(self, key: bytes, answer: Answer) -> None:
         if self.entries == 0 or answer.supports is not None:
             return
-        self.answers[key] = answer
-        self.answers.move_to_end(key)
-        while len(self.answers) > self.entries:
-            self.answers.popitem(last=False)
+        with self._lock:
+            self.answers[key] = answer
+            self.answers.move_to_end(key)
+            while len(self.answers) > self.entries:
+                self.answers.popitem(last=False)
 
     def clear(self) -> None:
-        self.answers.clear()
-        self.hits = self.misses = 0
+        with self._lock:
+            self.answers.clear()
+            self.hits = self.misses = 0
