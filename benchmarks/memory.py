@@ -64,9 +64,9 @@ def main() -> None:
         seed += 1
     growth = rss_mb() - start_mb
     scaled = growth * 100_000 / args.decisions
-    verdict = "meets" if growth <= TARGET_MB else "MISSES"
-    print(f"growth over {done} decisions: {growth:+.1f} MB [target <= {TARGET_MB:g} MB over 100,000: {verdict}"
-          + (f"; {scaled:+.1f} MB if it went on linearly to 100,000]" if done < 100_000 else "]")
+    verdict = ("meets" if growth <= TARGET_MB else "MISSES") if done >= 100_000 else (
+        f"not shown by {done}; {scaled:+.1f} MB if it went on linearly")
+    print(f"growth over {done} decisions: {growth:+.1f} MB [target <= {TARGET_MB:g} MB over 100,000: {verdict}]"
           + f"; {done / (time.process_time() - cpu):.1f} decisions per CPU second")
 
 
