@@ -28,7 +28,7 @@ from dataclasses import replace
 
 import numpy as np
 
-from evaluation.datasets.metaworld import Episode
+from evaluation.datasets.metaworld import RENDERED_DEPTH, Episode
 from evaluation.truth import ground_truth
 from kb.schema import EventChain
 from perception.config import DEFAULT_CONFIG
@@ -62,7 +62,7 @@ def event_chain_of(episode: Episode, path: str, *, noise: str = "clean", seed: i
     if path == "truth":
         tracks = build_tracks(recording)
         return event_chain(tracks, ground_truth(episode, tracks), TRUTH_CONFIG, domain=DOMAIN)
-    return perceive(recording)
+    return perceive(recording, config3d=RENDERED_DEPTH)
 
 
 def event_labels(chain: EventChain, episode: Episode) -> list[str]:

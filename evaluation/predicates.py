@@ -16,7 +16,7 @@ from typing import Any
 
 import numpy as np
 
-from evaluation.datasets.metaworld import Episode
+from evaluation.datasets.metaworld import RENDERED_DEPTH, Episode
 from evaluation.truth import ground_truth
 from kb.vocabulary import RELATION_TYPES, RELATION_VALUES
 from perception.relations import extract
@@ -30,8 +30,8 @@ def confusions(episode: Episode, path: str = "masks") -> dict[str, np.ndarray]:
     """Per relation type, the (values, values) counts: rows the simulator's value, columns perception's."""
     if path not in PATHS:
         raise ValueError(f"unknown path {path!r}; experiment 0 paths: {', '.join(PATHS)}")
-    tracks = build_tracks(episode.rgbd_recording if path == "rgbd" else episode.recording)
-    truth, seen = ground_truth(episode, tracks), with_3d(tracks, extract(tracks))
+    tracks = build_tracks(episode.rgbd_recording if path == "rgbd" else episode.recording, config3d=RENDERED_DEPTH)
+    truth, seen = ground_truth(episode, tracks), with_3d(tracks, extract(tracks), config3d=RENDERED_DEPTH)
     out = {}
     for kind in RELATION_TYPES:
         n = len(RELATION_VALUES[kind])

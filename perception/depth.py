@@ -17,19 +17,23 @@ Geometry per object: bounds in the gravity frame (of the visible points, deepene
 camera to the object's width: ``_hidden_depth``), centre (of the bounds: steadier than the
 mean of the visible points, which moves as a hand covers part of a table), bounds,
 ``quality`` (valid share of its sampled pixels times how fully its point count measures it);
-per pair ``gap``: the smallest point-to-point distance (scipy's cKDTree), computed for pairs
-whose bounds come within ``around_gap``, each object resampled finely where it nears the other
-(``_near_part``); for the others the gap of the bounds, a lower bound that decides every
-threshold the same way. ``tolerance``: what depth noise at both ranges and the spacing of the
-points compared can hide of that gap. ``enclosed``: i within j's bounds with j's points rising
-on three sides of it (inside). ``top``: the height of j's points over i's footprint (what i
-rests on or hangs over; a table's bounds reach up to its walls). A 3D box's geometry is exact:
-bounds from its corners, gaps between boxes, tolerance 0, enclosed where one box holds the
-other, top its upper face, quality 1.
+per pair ``gap``: the smallest point-to-point distance, computed for pairs whose bounds come
+within ``around_gap``, each object resampled finely where it nears the other (``_near_part``),
+both cut to their facing parts and compared directly or with scipy's cKDTree (``_nearest``, which
+stops at twice around_gap); for the others the gap of the bounds, a lower bound that decides
+every threshold the same way. ``tolerance``: what the spacing of the points compared can hide of
+that gap (the image's resolution at both ranges); ``noise``: the pair's combined depth noise,
+which biases a smallest distance low rather than hiding a contact, so it widens the confidence
+band and the stacked-faces test (perception.relations3d), not the gap's threshold. ``enclosed``:
+i within j's bounds with j's points rising on three sides of it (inside). ``top``: the height of
+j's points over i's footprint (what i rests on or hangs over; a table's bounds reach up to its
+walls). A 3D box's geometry is exact: bounds from its corners, gaps between boxes, tolerance and
+noise 0, enclosed where one box holds the other, top its upper face, quality 1.
 """
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -42,7 +46,9 @@ from perception.config3d import DEFAULT_3D, Config3D
 from perception.detections import Detections
 
 NONE, DEPTH, BOX3D = 0, 1, 2  # Geometry.kind: where an object's 3D reading came from
-PER_OBJECT, PER_PAIR = ("centre", "lo", "hi", "quality", "kind"), ("gap", "tolerance", "enclosed", "top")
+#: point pairs up to which a smallest distance is computed directly (numpy), a KD-tree past it
+BRUTE_FORCE = 4096
+PER_OBJECT, PER_PAIR = ("centre", "lo", "hi", "quality", "kind"), ("gap", "tolerance", "noise", "enclosed", "top")
 
 
 class DepthFileError(ValueError):
@@ -88,7 +94,8 @@ class Geometry:
     lo: np.ndarray       # (n, 3) bounds
     hi: np.ndarray       # (n, 3)
     gap: np.ndarray      # (n, n) smallest surface distance, 0 on the diagonal
-    tolerance: np.ndarray  # (n, n) what noise and point spacing can hide of that gap
+    tolerance: np.ndarray  # (n, n) what the point spacing can hide of that gap
+    noise: np.ndarray      # (n, n) the pair's combined depth noise (noise_sigmas standard deviations)
     enclosed: np.ndarray   # (n, n) bool: i lies within j's bounds with j's walls around it
     top: np.ndarray      # (n, n) height of j's top where i is (over i's footprint), NaN: j not there
     quality: np.ndarray  # (n,) in [0, 1]
@@ -97,8 +104,9 @@ class Geometry:
     @classmethod
     def empty(cls, n: int) -> Geometry:
         nan3 = np.full((n, 3), np.nan, np.float32)
-        return cls(nan3, nan3.copy(), nan3.copy(), np.full((n, n), np.nan, np.float32),
-                   np.full((n, n), np.nan, np.float32), np.zeros((n, n), bool), np.full((n, n), np.nan, np.float32),
+        def pairs():
+            return np.full((n, n), np.nan, np.float32)
+        return cls(nan3, nan3.copy(), nan3.copy(), pairs(), pairs(), pairs(), np.zeros((n, n), bool), pairs(),
                    np.zeros(n, np.float32), np.zeros(n, np.int8))
 
 
@@ -111,6 +119,7 @@ class Space:
     hi: np.ndarray       # (T, M, 3)
     gap: np.ndarray      # (T, M, M)
     tolerance: np.ndarray  # (T, M, M)
+    noise: np.ndarray      # (T, M, M)
     enclosed: np.ndarray   # (T, M, M) bool
     top: np.ndarray      # (T, M, M)
     quality: np.ndarray  # (T, M)
@@ -188,47 +197,51 @@ def box_owners(xyxy: np.ndarray, width: int, height: int) -> np.ndarray:
     return owner
 
 
-def _object_mask(detections: Detections, k: int, width: int, height: int, config: Config3D,
-                 owner: np.ndarray | None) -> np.ndarray:
-    """(H, W) the pixels of detection k: its mask, else its box's central part (less smaller
-    boxes). They are sampled on the image lattice of every step-th column and row (``_lattice``):
-    a fixed lattice, so an object's points stay the same from frame to frame (its bounds do not
-    jitter) where its pixel count varies."""
-    if detections.mask is not None and detections.mask[k].any():
-        return detections.mask[k]
+def _box_window(xyxy: np.ndarray, width: int, height: int) -> tuple[int, int, int, int]:
+    """A box's whole pixels (v0, v1, u0, u1), clipped to the image: a mask lies within its box."""
+    x1, y1 = np.floor(xyxy[:2]).astype(int).clip(0, [width, height])
+    x2, y2 = np.ceil(xyxy[2:]).astype(int).clip(0, [width, height])
+    return int(y1), int(max(y2, y1)), int(x1), int(max(x2, x1))
+
+
+def _object_region(detections: Detections, k: int, width: int, height: int, config: Config3D,
+                   owner: Callable[[], np.ndarray]) -> tuple[np.ndarray, int, int]:
+    """The pixels of detection k as a crop of the image (mask, row v0, column u0): its mask within
+    its box, else its box's central part (less smaller boxes, ``owner``). Cropping to the box
+    first keeps the cost to the object's size, not the image's."""
+    v0, v1, u0, u1 = _box_window(detections.xyxy[k], width, height)
+    if detections.mask is not None:
+        crop = detections.mask[k, v0:v1, u0:u1]
+        if crop.any():
+            return crop, v0, u0
     x1, y1, x2, y2 = detections.xyxy[k]
     mx, my = (x2 - x1) * (1 - config.inner) / 2, (y2 - y1) * (1 - config.inner) / 2
-    u0, u1 = int(np.clip(np.floor(x1 + mx), 0, width - 1)), int(np.clip(np.ceil(x2 - mx), 1, width))
+    c0, c1 = int(np.clip(np.floor(x1 + mx), 0, width - 1)), int(np.clip(np.ceil(x2 - mx), 1, width))
     # down to the box's lower edge: where an object meets its support (the background there is the
     # support's near part, at the object's depth, which the trimming keeps and contact wants)
-    v0, v1 = int(np.clip(np.floor(y1 + my), 0, height - 1)), int(np.clip(np.ceil(y2), 1, height))
-    region = np.zeros((height, width), bool)
-    region[v0:max(v1, v0 + 1), u0:max(u1, u0 + 1)] = True
-    return region & (owner == k) if owner is not None else region
+    r0, r1 = int(np.clip(np.floor(y1 + my), 0, height - 1)), int(np.clip(np.ceil(y2), 1, height))
+    r1, c1 = max(r1, r0 + 1), max(c1, c0 + 1)
+    return owner()[r0:r1, c0:c1] == k, r0, c0
 
 
 @dataclass
 class _Cloud:
     """One object's trimmed points and what they were sampled from."""
 
-    mask: np.ndarray     # (H, W) its pixels
+    mask: np.ndarray     # (h, w) its pixels, a crop of the image at row v0, column u0
+    v0: int
+    u0: int
     points: np.ndarray   # (k, 3) gravity frame
     depth: float         # median depth, m
     spread: tuple[float, float]  # the trimming's accepted depth range
     step: int
 
 
-def _trimmed(index: np.ndarray, flat: np.ndarray, config: Config3D) -> tuple[np.ndarray, np.ndarray, float]:
-    """Valid pixels of ``index``, their depths, and the valid share."""
-    z = flat[index]
-    valid = ~np.isnan(z)
-    share = float(valid.mean()) if len(z) else 0.0
-    return index[valid], z[valid], share
-
-
 def _lattice(mask: np.ndarray, v0: int, u0: int, width: int, config: Config3D) -> tuple[np.ndarray, int]:
     """Flat indices (in the whole image) of the pixels of ``mask`` (a crop at row v0, column u0) on
-    the image's lattice of every step-th row and column, step chosen for about max_points."""
+    the image's lattice of every step-th row and column, step chosen for about max_points: a
+    fixed lattice, so an object's points stay the same from frame to frame (its bounds do not
+    jitter) where its pixel count varies."""
     step = max(1, int(np.ceil(np.sqrt(np.count_nonzero(mask) / config.max_points))))
     dv, du = (-v0) % step, (-u0) % step
     rows, cols = np.nonzero(mask[dv::step, du::step])
@@ -240,18 +253,39 @@ def _near_part(cloud: _Cloud, other: Detections, k: int, depth: float, camera: C
     """``cloud``'s object resampled, on a finer lattice, where it comes near detection k of
     ``other`` in the image (k's box grown by around_gap at k's depth): a table's 400 points are
     centimetres apart, too coarse for a gap to a cup; the table around the cup is not."""
-    height = cloud.mask.shape[0]
+    h, w = cloud.mask.shape
     x1, y1, x2, y2 = other.xyxy[k]
     grow = config.around_gap * camera.fx / max(depth, 1e-3)
-    u0, u1 = int(max(0, np.floor(x1 - grow))), int(min(width, np.ceil(x2 + grow)))
-    v0, v1 = int(max(0, np.floor(y1 - grow))), int(min(height, np.ceil(y2 + grow)))
-    index, step = _lattice(cloud.mask[v0:v1, u0:u1], v0, u0, width, config)
+    u0, u1 = max(cloud.u0, int(np.floor(x1 - grow))), min(cloud.u0 + w, int(np.ceil(x2 + grow)))
+    v0, v1 = max(cloud.v0, int(np.floor(y1 - grow))), min(cloud.v0 + h, int(np.ceil(y2 + grow)))
+    if u1 <= u0 or v1 <= v0:
+        return cloud.points, cloud.step
+    index, step = _lattice(cloud.mask[v0 - cloud.v0:v1 - cloud.v0, u0 - cloud.u0:u1 - cloud.u0], v0, u0, width,
+                           config)
     z = flat[index]
     keep = (z >= cloud.spread[0]) & (z <= cloud.spread[1])
     index, z = index[keep], z[keep]
     if len(z) == 0:
         return cloud.points, cloud.step
     return camera.backproject(index % width, index // width, z) @ rotation.T, step
+
+
+def _nearest(a: np.ndarray, b: np.ndarray, bound: float) -> float:
+    """The smallest distance between point sets a and b, inf where it is over ``bound`` (past it a
+    gap decides nothing, nor moves a confidence). Only the facing parts are compared: a point
+    farther than ``bound`` outside the other set's bounds along any axis is farther than it from
+    all of them, so each set is first cut to the other's bounds grown by ``bound``."""
+    a = a[np.all((a >= b.min(0) - bound) & (a <= b.max(0) + bound), axis=1)]
+    if len(a) == 0:
+        return np.inf
+    b = b[np.all((b >= a.min(0) - bound) & (b <= a.max(0) + bound), axis=1)]
+    if len(b) == 0:
+        return np.inf
+    small, large = (a, b) if len(a) <= len(b) else (b, a)
+    if len(small) * len(large) <= BRUTE_FORCE:
+        d = np.sqrt(((small[:, None] - large[None]) ** 2).sum(-1).min())
+        return float(d) if d <= bound else np.inf
+    return float(cKDTree(large).query(small, k=1, distance_upper_bound=bound)[0].min())
 
 
 def _enclosed(lo: np.ndarray, hi: np.ndarray, points: np.ndarray) -> bool:
@@ -287,15 +321,21 @@ def depth_geometry(detections: Detections, depth: np.ndarray, camera: Camera, up
     rotation = gravity_basis(up)
     pixel = 1.0 / min(camera.fx, camera.fy)
     clouds: list[_Cloud | None] = []
-    unmasked = detections.mask is None or not detections.mask.any((1, 2)).all()
-    owner = box_owners(detections.xyxy, width, height) if unmasked else None
+    owners: list[np.ndarray] = []
+
+    def owner() -> np.ndarray:  # computed once, where some detection has no mask
+        if not owners:
+            owners.append(box_owners(detections.xyxy, width, height))
+        return owners[0]
     for k in range(n):  # one pass per object (n of them); the pairs are vectorised or KD-queried below
-        mask = _object_mask(detections, k, width, height, config, owner)
-        index, step = _lattice(mask, 0, 0, width, config)
-        index, z, share = _trimmed(index, flat, config)
-        spread = (0.0, np.inf)
+        mask, v0, u0 = _object_region(detections, k, width, height, config, owner)
+        index, step = _lattice(mask, v0, u0, width, config)
+        z = flat[index]
+        valid = ~np.isnan(z)
+        share = float(valid.mean()) if len(z) else 0.0
+        index, z = index[valid], z[valid]
+        spread, median = (0.0, np.inf), float(np.median(z)) if len(z) else np.nan
         if len(z) >= config.min_points:
-            median = float(np.median(z))
             half = max(config.trim_sigmas * 1.4826 * float(np.median(np.abs(z - median))), config.trim_floor)
             spread = (median - half, median + half)
             keep = (z >= spread[0]) & (z <= spread[1])
@@ -304,7 +344,7 @@ def depth_geometry(detections: Detections, depth: np.ndarray, camera: Camera, up
             clouds.append(None)
             continue
         points = camera.backproject(index % width, index // width, z) @ rotation.T
-        clouds.append(_Cloud(mask, points, float(np.median(z)), spread, step))
+        clouds.append(_Cloud(mask, v0, u0, points, median, spread, step))
         out.lo[k], out.hi[k] = _hidden_depth(points)
         out.centre[k] = (out.lo[k] + out.hi[k]) / 2
         out.quality[k] = share * min(1.0, len(z) / config.full_points)
@@ -313,18 +353,19 @@ def depth_geometry(detections: Detections, depth: np.ndarray, camera: Camera, up
     gap = _bounds_gap(out.lo, out.hi)
     noise = np.array([config.noise(c.depth) if c else np.nan for c in clouds])
     spacing = np.array([c.depth * pixel * c.step if c else np.nan for c in clouds])
-    tolerance = config.noise_sigmas * np.hypot(noise[:, None], noise[None]) + (spacing[:, None] + spacing[None]) / 2
+    tolerance = (spacing[:, None] + spacing[None]) / 2
+    pair_noise = config.noise_sigmas * np.hypot(noise[:, None], noise[None])
     near = np.argwhere(np.triu(have[:, None] & have[None] & (gap <= config.around_gap), 1))
+    beyond = 2 * config.around_gap
     for i, j in near:  # KD queries only where the bounds come near (few pairs in a scene)
         a, b = clouds[i], clouds[j]
         pa, sa = (_near_part(a, detections, j, b.depth, camera, flat, rotation, width, config) if a.step > 1
                   else (a.points, 1))
         pb, sb = (_near_part(b, detections, i, a.depth, camera, flat, rotation, width, config) if b.step > 1
                   else (b.points, 1))
-        small, large = (pa, pb) if len(pa) <= len(pb) else (pb, pa)
-        gap[i, j] = gap[j, i] = float(cKDTree(large).query(small, k=1)[0].min())
-        tolerance[i, j] = tolerance[j, i] = (config.noise_sigmas * np.hypot(noise[i], noise[j])
-                                             + (a.depth * sa + b.depth * sb) * pixel / 2)
+        nearest = _nearest(pa, pb, beyond)
+        gap[i, j] = gap[j, i] = nearest if np.isfinite(nearest) else max(gap[i, j], beyond)
+        tolerance[i, j] = tolerance[j, i] = (a.depth * sa + b.depth * sb) * pixel / 2
         contained = [(i, j)] if np.all(out.lo[i] >= out.lo[j]) and np.all(out.hi[i] <= out.hi[j]) else []
         contained += [(j, i)] if np.all(out.lo[j] >= out.lo[i]) and np.all(out.hi[j] <= out.hi[i]) else []
         for inner, outer in contained:
@@ -333,6 +374,7 @@ def depth_geometry(detections: Detections, depth: np.ndarray, camera: Camera, up
     both = have[:, None] & have[None]
     out.gap = np.where(both, gap, np.nan).astype(np.float32)
     out.tolerance = np.where(both, tolerance, np.nan).astype(np.float32)
+    out.noise = np.where(both, pair_noise, np.nan).astype(np.float32)
     np.fill_diagonal(out.gap, np.where(have, 0.0, np.nan))
     out.top = _tops(out.lo, out.hi, clouds)
     return out
@@ -375,6 +417,7 @@ def box_geometry(box3d: np.ndarray, up: np.ndarray) -> Geometry:
     out.gap = np.where(have[:, None] & have[None], gap, np.nan).astype(np.float32)
     both = have[:, None] & have[None]
     out.tolerance = np.where(both, 0.0, np.nan).astype(np.float32)
+    out.noise = out.tolerance.copy()
     out.enclosed = both & np.all(lo[:, None] >= lo[None], -1) & np.all(hi[:, None] <= hi[None], -1)
     np.fill_diagonal(out.enclosed, False)
     out.top = np.where(both, out.hi[None, :, 2], np.nan).astype(np.float32)

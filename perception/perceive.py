@@ -18,6 +18,7 @@ from pathlib import Path
 from kb.schema import EventChain
 from kb.vocabulary import DEFAULT_DOMAIN
 from perception.config import DEFAULT_CONFIG, PerceptionConfig
+from perception.config3d import DEFAULT_3D, Config3D
 from perception.detections import Frame, Recording
 from perception.detectors import Detector
 from perception.events import event_chain
@@ -30,16 +31,19 @@ from perception.video import Video
 Progress = Callable[[int, int | None], None]  # (frames done, frames in all or None)
 
 
-def perceive(recording: Recording, config: PerceptionConfig = DEFAULT_CONFIG) -> EventChain:
-    """The esec/1 event chain of a recording of detections."""
+def perceive(recording: Recording, config: PerceptionConfig = DEFAULT_CONFIG,
+             config3d: Config3D = DEFAULT_3D) -> EventChain:
+    """The esec/1 event chain of a recording of detections (``config3d``: the metric thresholds and
+    the depth sensor's noise, where the recording has depth)."""
     if not recording.frames:
         from kb.errors import ChainError, Problem
         raise ChainError([Problem("frames", "no frames to perceive")])
-    tracks = build_tracks(recording, config)
+    tracks = build_tracks(recording, config, config3d)
     if not tracks.ids:
         from kb.errors import ChainError, Problem
         raise ChainError([Problem("frames", "nothing was detected in any frame")])
-    return event_chain(tracks, with_3d(tracks, extract(tracks, config), config), config, recording.domain)
+    return event_chain(tracks, with_3d(tracks, extract(tracks, config), config, config3d), config,
+                       recording.domain)
 
 
 def detect_rgbd(folder: TumFolder, detector: Detector, *, stride: int | None = None, fps: float | None = None,

@@ -37,7 +37,7 @@ import numpy as np
 from perception.config import DEFAULT_CONFIG, PerceptionConfig
 from perception.config3d import DEFAULT_3D, Config3D
 from perception.depth import NONE
-from perception.relations import CONTACT, DSR, SSR, Relations, _lagged, _moving, _support, halting, recent
+from perception.relations import CONTACT, DSR, SSR, Relations, _moving, _support, halting, recent
 from perception.tracks import Tracks
 
 FOOT = 0.005  # m each side: a footprint's least half-width (a thin object still covers an area)
@@ -57,6 +57,20 @@ class Relations3D(Relations):
 
 def _pair(a: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return a[:, :, None], a[:, None, :]
+
+
+def _trend(a: np.ndarray, lag: int, fps: float) -> np.ndarray:
+    """(T, ...) the rate of change of ``a`` per second at every frame: the least-squares slope over
+    the lag + 1 frames up to it (the mean rate over the window, as the end-point difference, but
+    robust to one frame's jitter: a hand covering part of a held puck moves its centre a few
+    millimetres). Before the lag-th frame the first frame stands for the ones before it (the
+    scene at rest until the recording starts); where the window has gaps, the end-point difference."""
+    padded = np.concatenate([np.repeat(a[:1], lag, 0), a])
+    steps = np.arange(lag + 1) - lag / 2
+    weights = steps / (steps ** 2).sum()
+    windows = np.lib.stride_tricks.sliding_window_view(padded, lag + 1, axis=0)       # (T, ..., lag + 1)
+    slope = (windows @ weights) * fps
+    return np.where(np.isnan(slope), (padded[lag:] - padded[:-lag]) * fps / lag, slope)
 
 
 def with_3d(tracks: Tracks, flat: Relations, config: PerceptionConfig = DEFAULT_CONFIG,
@@ -82,6 +96,7 @@ def with_3d(tracks: Tracks, flat: Relations, config: PerceptionConfig = DEFAULT_
     # ---- contact -------------------------------------------------------------------------------
     gap = np.nan_to_num(space.gap, nan=np.inf)
     threshold = cfg.contact_gap + np.nan_to_num(space.tolerance)
+    noise = np.nan_to_num(space.noise)
     lo, hi = space.lo, space.hi
     alo, blo = lo[:, :, None], lo[:, None, :]
     ahi, bhi = hi[:, :, None], hi[:, None, :]
@@ -90,14 +105,17 @@ def with_3d(tracks: Tracks, flat: Relations, config: PerceptionConfig = DEFAULT_
     reach = np.minimum(ahi, bhi)[..., :2] - np.maximum(alo, blo)[..., :2] + 2 * FOOT
     overlap = np.all(reach > 0, axis=-1)
     # stacked objects touch on faces the camera rarely sees (the cup's top under the hand): i's
-    # bottom level with j's top over a shared footprint is contact too, in either order
-    level = overlap & (np.abs(clearance) <= threshold)
+    # bottom level with j's top over a shared footprint is contact too, in either order. A bottom
+    # and a top are read off different faces, each at its noise and often at an edge the other
+    # hides, so the pair's noise widens that test (the gap between seen surfaces, where noise only
+    # lowers a smallest distance, keeps the plain threshold)
+    lift = np.abs(clearance) - noise
+    level = overlap & (lift <= threshold)
     stacked = level | np.swapaxes(level, 1, 2)
-    distance = np.where(stacked, np.minimum(gap, np.minimum(np.abs(clearance), np.swapaxes(np.abs(clearance), 1, 2))),
-                        gap)
+    distance = np.where(stacked, np.minimum(gap, np.minimum(lift, np.swapaxes(lift, 1, 2))), gap)
     touch = distance <= threshold
     contact = np.where(touch, CONTACT["T"], CONTACT["N"])
-    contact_g = support_of(np.abs(threshold - distance), threshold)
+    contact_g = support_of(np.abs(threshold - distance), threshold + noise)
 
     # ---- static spatial relations --------------------------------------------------------------
     side = np.maximum(np.minimum(ahi, bhi) - np.maximum(alo, blo), 0)                 # (T, M, M, 3)
@@ -105,7 +123,10 @@ def with_3d(tracks: Tracks, flat: Relations, config: PerceptionConfig = DEFAULT_
     volume = np.prod(np.maximum(extent, 1e-3), axis=-1)
     av, bv = _pair(volume)
     share_in = np.prod(side, axis=-1) / np.maximum(av, 1e-9)
-    (acz, bcz) = _pair(space.centre[..., 2])
+    # a hand's height is that of its lowest part, where it grips or presses (its fingers, a gripper's
+    # pads), not the middle of the wrist above them: a hand holding a cup by its sides is level with it
+    hand = np.broadcast_to(tracks.is_hand[None, :], (t, m))
+    (acz, bcz) = _pair(np.where(hand, lo[..., 2], space.centre[..., 2]))
     inside = space.enclosed & (share_in >= cfg.inside_share) & (bv >= cfg.inside_larger * av)
     on = touch & overlap & (acz > bcz)
     above = overlap & ~touch & (clearance >= -cfg.above_slack)
@@ -127,16 +148,14 @@ def with_3d(tracks: Tracks, flat: Relations, config: PerceptionConfig = DEFAULT_
     # ---- dynamic spatial relations ---------------------------------------------------------------
     fps = tracks.fps
     lag = config.frames(config.window, fps)
-    dt = lag / fps
     centre = np.where((kind != NONE)[..., None], space.centre, np.nan)
-    velocity = (centre - _lagged(centre, lag)) / dt                                   # (T, M, 3) m/s
+    velocity = _trend(centre, lag, fps)                                              # (T, M, 3) m/s
     speed = np.linalg.norm(velocity, axis=-1)
     moving = _moving(speed, cfg.move_speed, config.rest_share)
     amove, bmove = _pair(moving)
     dist = np.linalg.norm(centre[:, :, None] - centre[:, None, :], axis=-1)
-    rate = (dist - _lagged(dist, lag)) / dt
+    rate = _trend(dist, lag, fps)
     rel = np.linalg.norm(velocity[:, :, None] - velocity[:, None, :], axis=-1)
-    hand = np.broadcast_to(tracks.is_hand[None, :], (t, m))
     a_hand, b_hand = _pair(hand)
     merged_contact = np.where(both, contact, flat.contact)
     touching = merged_contact == CONTACT["T"]

@@ -38,13 +38,14 @@ from __future__ import annotations
 import json
 import os
 from collections.abc import Callable
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 import numpy as np
 
 from kb.errors import PerceptionError
 from perception.camera import Camera
+from perception.config3d import DEFAULT_3D, Config3D
 from perception.detections import Detections, Frame, Recording
 
 VERSION = 2  # 2: depth and intrinsics recorded
@@ -64,6 +65,11 @@ HELD = ("grasp", "lift", "move", "place", "insert")
 MIN_RUN = 3          # control steps: shorter phase runs merge into the run before
 FRONT = {"lookat": (0.0, 0.65, 0.12), "azimuth": -60.0, "elevation": -30.0, "distance": 1.2}
 UPSIDE_DOWN = {"corner"}
+
+
+#: the metric relations' settings for MuJoCo's rendered depth, which is exact: no sensor noise (the
+#: default models a structured-light sensor's, which would widen every stacked-contact test by 7 mm)
+RENDERED_DEPTH: Config3D = replace(DEFAULT_3D, noise_base=0.0, noise_quad=0.0)
 
 
 def cache_dir() -> Path:
