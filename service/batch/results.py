@@ -21,6 +21,22 @@ from kb.errors import ChainError, Problem
 RETRIED_ON_RESUME = frozenset({"worker"})
 
 
+@dataclass(frozen=True)
+class Line:
+    """One result line, encoded where it was answered: its JSON text (without the newline) and what
+    the writer counts it by. A worker sends this back rather than the line's objects: a string
+    crosses processes as one copy, where an explained response's nested dicts (tens of kB) are
+    pickled in the worker and rebuilt in the driver only to be encoded again."""
+
+    input: str
+    ok: bool
+    text: str
+
+    @classmethod
+    def of(cls, line: dict[str, Any]) -> Line:
+        return cls(line["input"], bool(line["ok"]), json.dumps(line))
+
+
 def input_key(text: str) -> str:
     """The recording an output line's ``input`` names (relative to the working folder)."""
     return os.path.realpath(text)
@@ -68,11 +84,11 @@ class Results:
         results._file = path.open("a")
         return results
 
-    def write(self, line: dict[str, Any]) -> None:
+    def write(self, line: Line) -> None:
         assert self._file is not None, "write after close"
-        self._file.write(json.dumps(line) + "\n")
+        self._file.write(line.text + "\n")
         self._file.flush()
-        self.answered.add(input_key(line["input"]))
+        self.answered.add(input_key(line.input))
 
     def close(self) -> None:
         if self._file is not None:

@@ -4,9 +4,15 @@ Without an address the command starts a Ray runtime of its own on this machine (
 CPUs, default all) and stops it when done; with ``--address HOST:PORT`` the tasks run on that
 cluster, whose nodes must have esec-lam installed and see the recordings under the same paths
 (a shared file system). Either way it is the same code: a task per input answers it with
-``service.batch.work.answer``, whose worker process keeps the knowledge base it loaded, so a
+``service.batch.work.answer_line``, whose worker process keeps the knowledge base it loaded, so a
 worker compiles the rules once, not once per input; a worker process is replaced after
-``MAX_CALLS`` inputs (clingo never frees the symbols it interns).
+``MAX_CALLS`` inputs (clingo never frees the symbols it interns). A task returns its line already
+encoded as JSON (``Line``), which the driver only writes.
+
+Ray's own cost is kept off the tasks' CPUs: the settings (a kB) travel inside each task rather
+than through the object store, and a runtime of its own runs without what only a dashboard or the
+state API reads (metrics, task events, the log monitor's 10 Hz rescans, the agent's 5 s node
+scans); on this 2-core machine those took 3 to 4 % of the CPU the workers need.
 
 Nothing is lost: an input whose worker process dies (killed, out of memory, its node gone) is
 run again by Ray, up to ``retries`` more times, and then written as an error of kind ``worker``;
@@ -26,13 +32,18 @@ from typing import Any
 
 from kb.errors import ChainError, Problem
 from service.batch.inputs import Job
-from service.batch.results import Results
-from service.batch.work import Settings, answer, failure
+from service.batch.results import Line, Results
+from service.batch.work import Settings, answer_line, failure
 
 #: inputs a worker process answers before Ray replaces it (as the HTTP service's workers)
 MAX_CALLS = 2000
 #: times a task whose worker died is run again before the input is reported
 DEFAULT_RETRIES = 2
+#: a runtime of its own serves no dashboard, metrics or state API: what feeds them is turned off
+#: (environment for the processes it starts; the log monitor only feeds log_to_driver, off here)
+QUIET_ENV = {"RAY_LOG_MONITOR_MANY_FILES_THRESHOLD": "0", "LOG_NAME_UPDATE_INTERVAL_S": "60",
+             "REPORTER_UPDATE_INTERVAL_MS": "60000"}
+QUIET_CONFIG = {"enable_metrics_collection": False, "task_events_report_interval_ms": 0}
 
 
 def _ray():
@@ -58,9 +69,11 @@ class Runtime:
         start = time.perf_counter()
         quiet: dict[str, Any] = {"log_to_driver": False, "logging_level": logging.WARNING}
         if self.address is None:
+            for name, value in QUIET_ENV.items():
+                os.environ.setdefault(name, value)
             # "local" always starts a runtime of its own, never joins one found running on this machine
             ray.init(address="local", num_cpus=self.workers or os.cpu_count() or 1, include_dashboard=False,
-                     object_store_memory=256 * 2**20, **quiet)
+                     object_store_memory=256 * 2**20, _system_config=QUIET_CONFIG, **quiet)
         else:
             try:
                 ray.init(address=self.address, **quiet)
@@ -97,20 +110,19 @@ class Counts:
         return self.done / self.seconds if self.seconds > 0 else 0.0
 
 
-def _lost(job: Job, exc: Exception, since: float, kind: str) -> dict[str, Any]:
+def _lost(job: Job, exc: Exception, since: float, kind: str) -> Line:
     detail = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
-    return {"input": job.input, "ok": False, "error": failure(kind, f"{type(exc).__name__}: {detail}"),
-            "seconds": round(time.perf_counter() - since, 3)}
+    return Line.of({"input": job.input, "ok": False, "error": failure(kind, f"{type(exc).__name__}: {detail}"),
+                    "seconds": round(time.perf_counter() - since, 3)})
 
 
 def run(jobs: Iterable[Job], settings: Settings, results: Results, runtime: Runtime,
-        retries: int = DEFAULT_RETRIES, on_result: Callable[[dict[str, Any], Counts], None] | None = None,
+        retries: int = DEFAULT_RETRIES, on_result: Callable[[Line, Counts], None] | None = None,
         counts: Counts | None = None) -> Counts:
     """Answer every job on ``runtime``, writing each line to ``results`` as it arrives; ``counts``
     (kept up to date, also when interrupted) says how many were answered."""
     ray = _ray()
-    task = ray.remote(num_cpus=1, max_retries=retries, retry_exceptions=False, max_calls=MAX_CALLS)(answer)
-    shared = ray.put(settings)
+    task = ray.remote(num_cpus=1, max_retries=retries, retry_exceptions=False, max_calls=MAX_CALLS)(answer_line)
     queue = iter(jobs)
     pending: dict[Any, tuple[Job, float]] = {}
     counts = counts if counts is not None else Counts()
@@ -119,7 +131,7 @@ def run(jobs: Iterable[Job], settings: Settings, results: Results, runtime: Runt
     def submit() -> None:
         job = next(queue, None)
         if job is not None:
-            pending[task.remote(job, shared)] = (job, time.perf_counter())
+            pending[task.remote(job, settings)] = (job, time.perf_counter())
 
     try:
         for _ in range(runtime.in_flight):
@@ -135,8 +147,8 @@ def run(jobs: Iterable[Job], settings: Settings, results: Results, runtime: Runt
                 except ray.exceptions.RayError as exc:      # its worker process died on every try
                     line = _lost(job, exc, since, "worker")
                 results.write(line)
-                counts.ok += bool(line["ok"])
-                counts.failed += not line["ok"]
+                counts.ok += line.ok
+                counts.failed += not line.ok
                 counts.seconds = time.perf_counter() - start
                 if on_result is not None:
                     on_result(line, counts)
@@ -155,7 +167,7 @@ class Progress:
 
         self.bar = tqdm(total=total, desc="batch", unit="input", file=sys.stderr, dynamic_ncols=True, smoothing=0.1)
 
-    def __call__(self, line: dict[str, Any], counts: Counts) -> None:
+    def __call__(self, line: Line, counts: Counts) -> None:
         self.bar.set_postfix({"ok": counts.ok, "failed": counts.failed}, refresh=False)
         self.bar.update(1)
 

@@ -29,6 +29,7 @@ from kb import KnowledgeBase, Options, Reasoner
 from kb.errors import ChainError, EsecError, KnowledgeBaseError, PerceptionError, SolveError
 from kb.knowledge import DEFAULT_ROOT, domain_files
 from service.batch.inputs import Job
+from service.batch.results import Line
 from service.pipeline import PerceptionOptions, read_input
 
 
@@ -97,3 +98,8 @@ def answer(job: Job, settings: Settings) -> dict[str, Any]:
         line = {"input": job.input, "ok": False, "error": error}
     line["seconds"] = round(time.perf_counter() - start, 3)
     return line
+
+
+def answer_line(job: Job, settings: Settings) -> Line:
+    """``answer`` encoded as the line the output file gets: what a batch task returns."""
+    return Line.of(answer(job, settings))

@@ -14,8 +14,8 @@ from kb import Options
 from kb.errors import ChainError
 from kb.knowledge import DEFAULT_ROOT
 from service.batch.inputs import discover
-from service.batch.results import Results, read_lines, segment_rows, write_table
-from service.batch.work import Settings, answer
+from service.batch.results import Line, Results, read_lines, segment_rows, write_table
+from service.batch.work import Settings, answer, answer_line
 from service.cli import main
 
 CHAIN = DEFAULT_ROOT / "examples" / "pick_and_place.json"
@@ -91,6 +91,15 @@ def test_answer_is_the_cli_response(tmp_path, capsys):
     assert line["response"] == json.loads(out) and line["seconds"] > 0
 
 
+def test_a_task_returns_its_line_encoded():
+    job = discover([str(CHAIN)]).jobs[0]
+    encoded = answer_line(job, Settings())
+    assert (encoded.input, encoded.ok) == (str(CHAIN), True) and "\n" not in encoded.text
+    decoded = json.loads(encoded.text)
+    assert decoded["response"] == answer(job, Settings())["response"] and set(decoded) == {"input", "ok", "response",
+                                                                                             "seconds"}
+
+
 @pytest.mark.parametrize(("content", "domain", "kind", "detail"), [
     ("{", None, "input", "is not JSON"),
     ('{"format": "detections/1", "frames": []}', None, "input", "width: Field required"),
@@ -120,7 +129,7 @@ def test_resume_keeps_answers_and_drops_cut_lines_and_lost_workers(tmp_path, mon
     out.write_text("".join(json.dumps(x) + "\n" for x in lines) + '{"input": "d.json", "ok": tr')
     with Results.open(out, resume=True) as results:
         assert results.answered == {str(tmp_path / "a.json"), str(tmp_path / "b.json")} and results.dropped == 2
-        results.write({"input": "c.json", "ok": True, "response": {}, "seconds": 2})
+        results.write(Line.of({"input": "c.json", "ok": True, "response": {}, "seconds": 2}))
     assert [x["input"] for x in read_lines(out)] == ["a.json", "b.json", "c.json"]
     assert out.read_text().endswith("\n")
 
