@@ -12,7 +12,8 @@ encoded as JSON (``Line``), which the driver only writes.
 Ray's own cost is kept off the tasks' CPUs: the settings (a kB) travel inside each task rather
 than through the object store, and a runtime of its own runs without what only a dashboard or the
 state API reads (metrics, task events, the log monitor's 10 Hz rescans, the agent's 5 s node
-scans); on this 2-core machine those took 3 to 4 % of the CPU the workers need.
+scans): during a 2-worker batch on this 2-core machine, Ray's processes besides the workers took
+36-45 ms of CPU a second with them, 21 without (of the 2000 the workers could use).
 
 Nothing is lost: an input whose worker process dies (killed, out of memory, its node gone) is
 run again by Ray, up to ``retries`` more times, and then written as an error of kind ``worker``;
