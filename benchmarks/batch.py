@@ -27,6 +27,18 @@ Configurations, each timed "once started" over the same inputs, start-up stated 
 
 The machine is shared: the load average is printed before and after each configuration, next to
 the figures; ratios are only worth reading from a run on a quiet machine (load below 1 before).
+Last run here (``--videos 10 --cli-sample 3``), load 10.8 falling to 7.9 with other agents working,
+so each row shows the CPU share it got more than its scaling (the sequential loop got a third of a
+core; the later rows more as the load fell):
+
+                  det in/s  x seq  x cli  video in/s  x seq  x cli   start-up
+    sequential        0.78   1.00  12.50        0.72   1.00  10.18   10.9 s
+    cli loop          0.06   0.08   1.00        0.07   0.10   1.00   paid per input (sample of 3)
+    2 procs           0.59   0.76   9.46        0.71   0.98  10.02   as sequential
+    local 1           1.10   1.42  17.70        0.86   1.20  12.23   30.4 s (Ray 17.3 s)
+    local 2           1.72   2.21  27.57        0.96   1.33  13.52   26.0 s (Ray 11.7 s)
+    cluster           2.76   3.54  44.26        1.78   2.48  25.26   42.8 s (Ray 30.9 s)
+    sequential cores (CPU / wall): det 0.33, video 0.36
 """
 
 from __future__ import annotations
@@ -41,6 +53,7 @@ import sys
 import tempfile
 import time
 from pathlib import Path
+from typing import Any
 
 from perception.formats.detections_json import write_detections_json
 from perception.noise import degrade
@@ -151,7 +164,7 @@ def cli_loop(jobs: list[Job]) -> float:
 
 
 def on_ray(jobs: dict[str, list[Job]], folder: Path, workers: int | None, address: str | None = None
-           ) -> dict[str, float]:
+           ) -> dict[str, Any]:
     start = time.perf_counter()
     with Runtime(address, workers) as runtime:
         with Results.open(folder / f"warm-{workers}-{address}.jsonl") as results:
@@ -161,15 +174,18 @@ def on_ray(jobs: dict[str, list[Job]], folder: Path, workers: int | None, addres
             path = folder / f"{name}-{workers}-{address}.jsonl"
             with Results.open(path) as results:
                 counts = run(jobs[name], SETTINGS, results, runtime)
-            assert counts.failed == 0, path
             out[name] = counts.rate
-            seconds = [line["seconds"] for line in read_lines(path)]
+            lines = read_lines(path)
+            if counts.failed:  # stated beside the figures, not lost with the run (a loaded machine can time solves out)
+                failed = [line for line in lines if not line["ok"]]
+                out[f"{name} failed"] = f"{counts.failed} failed, first: {failed[0]['error']}"
+            seconds = [line["seconds"] for line in lines]
             # a task far slower than the others paid for loading the rules: the warm-up missed a worker
             out[f"{name} slowest"] = max(seconds) / statistics.median(seconds) if seconds else 0.0
     return out
 
 
-def _child(folder: Path, workers: int | None, address: str | None, env: dict[str, str]) -> dict[str, float]:
+def _child(folder: Path, workers: int | None, address: str | None, env: dict[str, str]) -> dict[str, Any]:
     """One Ray configuration in a process of its own (Ray keeps one connection, and its token, per process)."""
     command = [sys.executable, __file__, "--only", str(folder)]
     command += ["--workers", str(workers)] if workers else []
@@ -180,7 +196,7 @@ def _child(folder: Path, workers: int | None, address: str | None, env: dict[str
     return json.loads(done.stdout.splitlines()[-1])
 
 
-def table(rows: dict[str, dict[str, float]], sample: int) -> str:
+def table(rows: dict[str, dict[str, Any]], sample: int) -> str:
     base, cli = rows["sequential"], rows.get("cli loop")
 
     def ratio(row: dict[str, float], of: dict[str, float] | None, key: str) -> str:
@@ -196,6 +212,7 @@ def table(rows: dict[str, dict[str, float]], sample: int) -> str:
                    f"{row['vid']:11.2f} {ratio(row, base, 'vid')} {ratio(row, cli, 'vid')}   {startup}")
     out.append(f"sequential cores (CPU / wall): det {base['det cores']:.2f}, video {base['vid cores']:.2f}")
     for name, row in rows.items():
+        out += [f"{name}: {key.split()[0]} {row[key]}" for key in (f"{s} failed" for s in SETS) if key in row]
         slow = [f"{key.split()[0]} {row[key]:.1f}x" for key in (f"{s} slowest" for s in SETS) if row.get(key, 0) > 3]
         if slow:
             out.append(f"{name}: a timed task ran {', '.join(slow)} the median (a worker loaded the rules then)")
@@ -229,7 +246,7 @@ def main() -> None:
         jobs = find_inputs(folder)
         print(f"{args.detections} detection files, {args.videos} videos (320x240, 79 frames); {os.cpu_count()} cores; "
               f"{load()}", flush=True)
-        rows: dict[str, dict[str, float]] = {"sequential": sequential(jobs, folder)}
+        rows: dict[str, dict[str, Any]] = {"sequential": sequential(jobs, folder)}
         print(f"sequential done; {load()}", flush=True)
         if "cli" in configs:
             sample = {name: jobs[name][: args.cli_sample] for name in SETS}
