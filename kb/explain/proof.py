@@ -30,6 +30,7 @@ kb.explain.supports turns what the grounding reports into bounded, well-founded 
 
 from __future__ import annotations
 
+import contextlib
 import itertools
 from collections import Counter, defaultdict
 from collections.abc import Callable, Iterable, Iterator
@@ -79,11 +80,19 @@ class Source:
 
 
 def _display_path(filename: str) -> str:
+    """A rule file as a proof names it: ``kb/rules/decide.lp`` for the bundled rules, and a file of a
+    knowledge base served from elsewhere (a data directory, ``ESEC_LAM_KB_DIR``) by its place in that
+    base's layout (``kb/domains/mine/x.lp``), so an answer never shows where the server keeps its
+    files; any other file (``--rules`` of the caller's own) as given."""
     path = Path(filename)
-    try:  # kb/rules/decide.lp for the bundled rules, the path as given otherwise
+    with contextlib.suppress(ValueError):
         return path.resolve().relative_to(Path(__file__).resolve().parents[2]).as_posix()
-    except ValueError:
-        return filename
+    parts = path.parts
+    if len(parts) >= 3 and parts[-2] == "rules":
+        return Path("kb", *parts[-2:]).as_posix()
+    if len(parts) >= 4 and parts[-3] == "domains":
+        return Path("kb", *parts[-3:]).as_posix()
+    return filename
 
 
 class _SourceText:

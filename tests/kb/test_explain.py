@@ -17,7 +17,7 @@ from kb.explain.supports import MAX_DEPTH, MAX_NODES, tree_depth, tree_size
 from kb.explain.trace import TAU_SAL, Relations, changed_pairs, consistency
 from kb.facts import decision_facts
 from kb.testing.scenes import pick_and_place
-from tests.conftest import REPO
+from tests.conftest import REPO, copy_kb
 from tests.kb.scenarios import SCENES, VARIANTS, chain
 
 CASES = [pytest.param(s, v, id=f"{s.name}-{v}") for s in SCENES for v in VARIANTS]
@@ -116,6 +116,16 @@ def test_proof_of_current_reaches_the_transition_facts(reasoner):
     leaves = {(n["input"]["k"], n["input"]["type"], n["input"]["value"], n["input"]["confidence"])
               for n, _ in nodes(tree) if "type" in n.get("input", {})}
     assert {(0, "contact", "N", 0.9), (1, "contact", "T", 0.92), (1, "dsr", "halting_together", 0.8)} <= leaves
+
+
+def test_proof_names_rule_files_by_their_place_in_the_knowledge_base(tmp_path):
+    """A knowledge base served from a data directory is cited as the bundled one is, never by the
+    server's own folder."""
+    root = copy_kb(tmp_path)
+    kb = KnowledgeBase.load("kitchen", root)
+    tree = Reasoner(kb).decide_event(parse_chain(chain(SCENES[1])), 1, EXPLAIN).explanation.proof
+    rules = {n["rule"].rsplit(":", 1)[0] for n, _ in nodes(tree) if n.get("rule")}
+    assert "kb/rules/decide.lp" in rules and not any(str(tmp_path) in r for r in rules), rules
 
 
 def test_weak_constraints_and_margin(reasoner):
