@@ -8,6 +8,7 @@
     |   +-- RuleError         parse errors or refused constructs, with file:line:column
     +-- SolveError            the solver failed on valid input
     |   +-- SolveTimeout      the solve ran past its time limit
+    |       +-- GroundTimeout grounding ran past it (the rules ground without bound on this input)
     +-- PerceptionError       a detector backend cannot run (model missing, bad export)
 
 Third-party errors (pydantic, clingo, OpenCV, torch) are translated where they arise, with the
@@ -98,6 +99,20 @@ class SolveTimeout(SolveError, TimeoutError):
 
     def __reduce__(self) -> tuple[Any, ...]:
         return SolveTimeout, (self.seconds, self.k)
+
+
+class GroundTimeout(SolveTimeout):
+    """Grounding one event ran past the time limit: the rules ground without bound (or nearly) on
+    this input. clingo's grounder cannot be interrupted, so the grounding goes on in a thread of the
+    process that raised this until it ends or runs out of memory (kb.reasoner.Options.bounded_grounding)."""
+
+    def __init__(self, seconds: float, k: int):
+        super().__init__(seconds, k)
+        self.args = (f"grounding event k={k} exceeded the time limit of {seconds:g} s: do the rules ground "
+                     f"without bound on this input?",)
+
+    def __reduce__(self) -> tuple[Any, ...]:
+        return GroundTimeout, (self.seconds, self.k)
 
 
 class MediaError(ChainError):

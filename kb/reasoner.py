@@ -11,6 +11,7 @@ kb.decision.
 
 from __future__ import annotations
 
+import threading
 import time
 from collections.abc import Callable, Iterable, Sequence
 from dataclasses import dataclass, replace
@@ -32,7 +33,7 @@ from kb.decision import (
     Step,
     segments,
 )
-from kb.errors import SolveError, SolveTimeout
+from kb.errors import GroundTimeout, SolveError, SolveTimeout
 from kb.explain.explainer import explain
 from kb.explain.proof import ProofProgram
 from kb.explain.supports import Supports
@@ -71,6 +72,10 @@ class Options:
     explain: bool = False
     #: parts of the model switched off (keys of ABLATIONS); for the evaluation's ablation
     ablate: frozenset[str] = frozenset()
+    #: ground in a helper thread and give up after `time_limit` (GroundTimeout): clingo's grounder cannot be
+    #: interrupted, so that thread grounds on until it ends or the memory cap stops it, and the process is
+    #: to be replaced after such a timeout (the service's workers are). Off, grounding has no time limit.
+    bounded_grounding: bool = False
 
     def __post_init__(self) -> None:
         if isinstance(self.ablate, str):
@@ -132,6 +137,27 @@ def _best_model(ctl: clingo.Control, options: Options, k: int,
     return best[-1]
 
 
+def _ground(ctl: clingo.Control, options: Options, k: int) -> None:
+    if not options.bounded_grounding:
+        ctl.ground([("base", [])])
+        return
+    failed: list[BaseException] = []
+
+    def ground() -> None:  # clingo releases the GIL while it grounds, so the caller's thread waits on the clock
+        try:
+            ctl.ground([("base", [])])
+        except BaseException as exc:  # MemoryError where the process's memory cap is hit
+            failed.append(exc)
+
+    thread = threading.Thread(target=ground, name=f"ground-k{k}", daemon=True)
+    thread.start()
+    thread.join(options.time_limit)
+    if thread.is_alive():
+        raise GroundTimeout(options.time_limit, k)
+    if failed:
+        raise failed[0]
+
+
 def decided_control(kb: KnowledgeBase, facts: str, options: Options, k: int = 0,
                     categories: Iterable[str] | None = None, mode: RolloutMode = "greedy",
                     program: ProofProgram | None = None) -> tuple[clingo.Control, Atoms, Atoms]:
@@ -147,7 +173,7 @@ def decided_control(kb: KnowledgeBase, facts: str, options: Options, k: int = 0,
     ctl = clingo.Control(["--warn=none", *(arg for c in constants for arg in ("-c", c))])
     kb.compiled.load_into(ctl, categories if categories is not None else kb.compiled.by_category, options.steps)
     ctl.add("base", [], facts)
-    ctl.ground([("base", [])])
+    _ground(ctl, options, k)
     pick = program.chosen(ctl) if program is not None else None
     symbols, chosen = _best_model(ctl, options, k, pick)
     if program is not None and pick is None:  # every choice is shown: the shown atoms fix the answer

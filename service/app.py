@@ -33,6 +33,7 @@ from service.problems import DESCRIPTIONS
 from service.routes import drafts, health, infer, kb, sessions, ui
 from service.settings import Settings
 from service.state import ServiceState
+from service.workers import WorkerOutOfMemory
 
 log = logging.getLogger("esec_lam.http")
 
@@ -78,6 +79,10 @@ def _handlers(app: FastAPI) -> None:
     async def broken_pool(request: Request, exc: BrokenProcessPool):
         # a worker died (killed, out of memory): ServiceState.submit started a fresh pool; retry
         return _error(request, 503, "a worker process died; the pool was restarted", {"Retry-After": "1"})
+
+    @app.exception_handler(WorkerOutOfMemory)
+    async def out_of_memory(request: Request, exc: WorkerOutOfMemory):  # the pool is being replaced
+        return _error(request, 503, str(exc))
 
     @app.exception_handler(OSError)
     async def os_error(request: Request, exc: OSError):  # the disk is full, say: the change was not made

@@ -17,11 +17,12 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from kb import KnowledgeBase, Options, Reasoner
+from kb import KnowledgeBase, Reasoner
 from kb.decision import to_json
 from kb.errors import Diagnostic, RuleError
 from kb.knowledge import domain_files
 from kb.lint import check_files
+from service.workers import options_of, task
 
 #: drafts kept compiled per worker (each holds a compiled KB: a few MB)
 KEPT = 2
@@ -117,6 +118,7 @@ def _draft(root: Path, domain: str, files: dict[str, str]) -> _Draft:
     return draft
 
 
+@task
 def decide_with_draft(root: str, domain: str | None, files: dict[str, str], document: dict[str, Any],
                       options: dict[str, Any]) -> str:
     """The CONTRACT section 3 response (its JSON text) for ``document`` under the draft rules
@@ -124,7 +126,7 @@ def decide_with_draft(root: str, domain: str | None, files: dict[str, str], docu
     from service.pipeline import read_document
     source = read_document(document, "request", domain=domain)
     draft = _draft(Path(root), source.chain.domain, files)
-    decision = draft.reasoner.decide(source.chain, Options(**options))
+    decision = draft.reasoner.decide(source.chain, options_of(options))
     if source.perceived:
         decision = decision.model_copy(update={"chain": source.document})
     # proof nodes cite the written copies: name them as the client did

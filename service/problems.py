@@ -37,8 +37,10 @@ DESCRIPTIONS = {
     415: "unsupported media type",
     422: "invalid input: each problem names the field (loc), the reason (msg) and its type",
     429: "too many requests queued (ESEC_LAM_QUEUE_LIMIT) or sessions open; see Retry-After",
-    503: "starting, or a worker died and the pool was restarted; see Retry-After",
-    504: "solving ran past ESEC_LAM_SOLVE_TIMEOUT, or the request held a worker past ESEC_LAM_TASK_TIMEOUT",
+    503: "starting, or a worker died and the pool was restarted (see Retry-After), or the decision needed more "
+         "memory than a worker may use (ESEC_LAM_WORKER_MEMORY_MB)",
+    504: "grounding or solving an event ran past ESEC_LAM_SOLVE_TIMEOUT, or the request held a worker past "
+         "ESEC_LAM_TASK_TIMEOUT",
     507: "no space left on the device to install the domain; nothing was changed",
 }
 

@@ -7,7 +7,8 @@ runs in a fresh ``python -m service.rulecheck`` with an address-space limit (RLI
 memory cap), a CPU-time limit and a wall-clock timeout after which it is killed; the server
 awaits it without blocking and answers 422 when a limit is hit.
 
-The child reads ``{"base": [paths], "files": {name: text}, "domain": name}`` on standard
+The child reads ``{"base": [paths], "files": {name: text}, "domain": name}`` (or a draft of the
+rule editor, ``{"draft": true, "root", "domain", "files"}``, checked by service.drafts) on standard
 input, writes the files to a temporary folder of its own, checks and compiles them after the
 base files, and prints ``{"diagnostics": [...]}``, each file named as the caller knows it
 (``x.lp``, ``rules/decide.lp``), never by a server path.
@@ -51,13 +52,23 @@ async def check_rules(files: dict[str, str], base: list[Path], root: Path, domai
                       limits: Limits) -> list[Diagnostic]:
     """Every finding for ``files`` loaded after ``base`` (paths under ``root``); raises
     LimitExceeded when the check runs past ``limits``."""
-    request = json.dumps({"base": [str(p) for p in base], "root": str(root), "files": files, "domain": domain})
+    return await _in_child({"base": [str(p) for p in base], "root": str(root), "files": files, "domain": domain},
+                           limits)
+
+
+async def check_draft(root: Path, domain: str, files: dict[str, str], limits: Limits) -> list[Diagnostic]:
+    """service.drafts.check_draft (installed files replaced or added) in the bounded child; raises
+    LimitExceeded as check_rules does, ValueError for a key naming no installed file."""
+    return await _in_child({"draft": True, "root": str(root), "files": files, "domain": domain}, limits)
+
+
+async def _in_child(request: dict, limits: Limits) -> list[Diagnostic]:
     env = {**os.environ, "PYTHONPATH": os.pathsep.join(p for p in sys.path if p)}
     child = await asyncio.create_subprocess_exec(
         sys.executable, "-m", "service.rulecheck", stdin=asyncio.subprocess.PIPE, stdout=asyncio.subprocess.PIPE,
         stderr=asyncio.subprocess.PIPE, preexec_fn=_limit(limits), env=env, start_new_session=True)
     try:
-        out, err = await asyncio.wait_for(child.communicate(request.encode()), limits.seconds)
+        out, err = await asyncio.wait_for(child.communicate(json.dumps(request).encode()), limits.seconds)
     except TimeoutError:
         raise LimitExceeded(f"checking the rules ran past {limits.seconds:g} s (ESEC_LAM_SOLVE_TIMEOUT) and was "
                             f"stopped: do they ground without bound?") from None
@@ -74,7 +85,10 @@ async def check_rules(files: dict[str, str], base: list[Path], root: Path, domai
             raise LimitExceeded(f"checking the rules needed more than the cap of {limits.memory_mb:g} MB "
                                 f"(ESEC_LAM_RULE_CHECK_MB) and was stopped: do they ground without bound?")
         raise RuntimeError(f"the rule checker failed: {text[-2000:]}")
-    return [Diagnostic(**d) for d in json.loads(out)["diagnostics"]]
+    answer = json.loads(out)
+    if "refused" in answer:
+        raise ValueError(answer["refused"])
+    return [Diagnostic(**d) for d in answer["diagnostics"]]
 
 
 # ---- in the child ---------------------------------------------------------------------------------
@@ -110,7 +124,16 @@ def _run(request: dict) -> list[Diagnostic]:
 
 
 def main() -> int:
-    diagnostics = _run(json.loads(sys.stdin.read()))
+    request = json.loads(sys.stdin.read())
+    if request.get("draft"):
+        from service.drafts import check_draft
+        try:
+            diagnostics = check_draft(Path(request["root"]), request["domain"], request["files"])
+        except ValueError as exc:  # a key naming no installed file
+            sys.stdout.write(json.dumps({"refused": str(exc)}))
+            return 0
+    else:
+        diagnostics = _run(request)
     sys.stdout.write(json.dumps({"diagnostics": [asdict(d) for d in diagnostics]}))
     return 0
 

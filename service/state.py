@@ -15,12 +15,12 @@ from typing import Any
 from prometheus_client import CollectorRegistry, Counter, Gauge, Histogram
 
 from kb import KnowledgeBase
-from kb.errors import KnowledgeBaseError, SolveTimeout
+from kb.errors import GroundTimeout, KnowledgeBaseError, SolveTimeout
 from kb.knowledge import available_domains
 from service.body import HTTPProblem
 from service.session_store import SessionStore
 from service.settings import Settings
-from service.workers import Pool, kb_digest, warm
+from service.workers import Pool, WorkerOutOfMemory, kb_digest, warm
 
 
 def require_kb(root: Path) -> list[str]:
@@ -113,7 +113,8 @@ class ServiceState:
         async with self.reload_lock:
             domains, version = await asyncio.to_thread(self.validate_kb)
             s = self.settings
-            pool = Pool.start(self.root, s.workers, s.max_tasks_per_worker, self.generation + 1, version)
+            pool = Pool.start(self.root, s.workers, s.max_tasks_per_worker, self.generation + 1, version,
+                              s.worker_memory_mb)
             try:  # every worker loads the default domain before the pool takes requests
                 await asyncio.gather(*(pool.run(warm, s.default_domain if s.default_domain in domains
                                                 else domains[0]) for _ in range(s.workers)))
@@ -140,6 +141,11 @@ class ServiceState:
         start = time.perf_counter()
         try:
             return await asyncio.wait_for(pool.run(fn, *args), self.settings.task_timeout), pool
+        except (GroundTimeout, WorkerOutOfMemory):
+            # answered as they are; that worker has a grounding thread running on or a heap at its cap: a new
+            # pool takes over, the old one finishes what it has
+            self._replace(pool)
+            raise
         except SolveTimeout:  # the worker's own limit (a TimeoutError too): answered 504 as it is
             raise
         except TimeoutError:

@@ -8,13 +8,23 @@ answer comes wholly from the old or wholly from the new rules.
 
 The functions below run inside the workers; they take plain data (JSON-like dicts) and return
 the typed decisions of kb.decision, which is what crosses the process boundary.
+
+A worker's memory is capped (RLIMIT_AS, ``ESEC_LAM_WORKER_MEMORY_MB``) and its grounding bounded in
+time (kb.reasoner.Options.bounded_grounding): a task past either raises WorkerOutOfMemory or
+GroundTimeout, answered at once, and the server replaces the pool (ServiceState.submit), since such
+a worker has a grounding thread running on or a heap grown to its cap.
 """
 
 from __future__ import annotations
 
 import asyncio
+import atexit
+import functools
 import hashlib
 import multiprocessing
+import os
+import resource
+import sys
 from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass
 from pathlib import Path
@@ -22,18 +32,65 @@ from typing import Any
 
 from kb import KnowledgeBase, Options, Reasoner
 from kb.decision import Decision, EventDecision, EventSummary
+from kb.errors import GroundTimeout
 from kb.knowledge import domain_files
+
+
+class WorkerOutOfMemory(Exception):
+    """A task needed more memory than a worker may use (``ESEC_LAM_WORKER_MEMORY_MB``)."""
+
+    def __init__(self, cap_mb: float):
+        self.cap_mb = cap_mb
+        super().__init__(f"the decision needed more memory than a worker may use ({cap_mb:g} MB, "
+                         f"ESEC_LAM_WORKER_MEMORY_MB) and was stopped; the worker is replaced")
+
+    def __reduce__(self) -> tuple[Any, ...]:
+        return WorkerOutOfMemory, (self.cap_mb,)
+
 
 # ---- inside a worker -------------------------------------------------------------------------
 
 _ROOT: Path | None = None
 _REASONERS: dict[str, Reasoner] = {}
+_MEMORY_MB: float = 0.0
 
 
-def _init(root: str) -> None:
-    global _ROOT
+def _init(root: str, memory_mb: float | None = None) -> None:
+    global _ROOT, _MEMORY_MB
     _ROOT = Path(root)
     _REASONERS.clear()
+    if memory_mb:
+        _MEMORY_MB = memory_mb
+        cap = int(memory_mb * 2**20)
+        resource.setrlimit(resource.RLIMIT_AS, (cap, cap))
+
+
+def _leave_at_once() -> None:
+    # a grounding thread runs on in this worker: the interpreter's teardown would free the Control
+    # under it (a segfault at exit), so the worker leaves without one
+    sys.stdout.flush()
+    sys.stderr.flush()
+    os._exit(0)
+
+
+def task(fn):
+    """A function run in a worker: its MemoryError (the cap hit) becomes WorkerOutOfMemory; after a
+    GroundTimeout the worker will leave without the interpreter's teardown."""
+    @functools.wraps(fn)
+    def run(*args: Any, **kwargs: Any) -> Any:
+        try:
+            return fn(*args, **kwargs)
+        except MemoryError:
+            raise WorkerOutOfMemory(_MEMORY_MB) from None
+        except GroundTimeout:
+            atexit.register(_leave_at_once)
+            raise
+    return run
+
+
+def options_of(options: dict[str, Any]) -> Options:
+    """A request's options as a worker decides with them: grounding bounded by the time limit."""
+    return Options(**options, bounded_grounding=True)
 
 
 def _reasoner(domain: str) -> Reasoner:
@@ -42,6 +99,7 @@ def _reasoner(domain: str) -> Reasoner:
     return _REASONERS[domain]
 
 
+@task
 def decide_document(document: dict[str, Any], options: dict[str, Any], domain: str | None = None) -> Decision:
     """The CONTRACT section 3 response for an esec/1 document or detections (`chain` added for those),
     in ``domain`` where given instead of the document's own."""
@@ -49,16 +107,18 @@ def decide_document(document: dict[str, Any], options: dict[str, Any], domain: s
     return _decide(read_document(document, "request", domain=domain), options)
 
 
+@task
 def decide_tail(document: dict[str, Any], options: dict[str, Any], from_k: int
                 ) -> tuple[EventDecision, list[EventSummary], dict[str, Any] | None]:
     """A session's append: the decision for the last event, current/next for events from_k on, and
     the chain where it was perceived."""
     from service.pipeline import read_document
     source = read_document(document, "session")
-    decision, per_event = _reasoner(source.chain.domain).decide_tail(source.chain, from_k, Options(**options))
+    decision, per_event = _reasoner(source.chain.domain).decide_tail(source.chain, from_k, options_of(options))
     return decision, per_event, source.document if source.perceived else None
 
 
+@task
 def decide_video(path: str, options: dict[str, Any], perception: dict[str, Any], domain: str | None) -> Decision:
     from service.pipeline import PerceptionOptions, read_input
     perception = {**perception, "profile": Path(perception["profile"]) if perception.get("profile") else None}
@@ -66,10 +126,11 @@ def decide_video(path: str, options: dict[str, Any], perception: dict[str, Any],
 
 
 def _decide(source, options: dict[str, Any]) -> Decision:
-    decision = _reasoner(source.chain.domain).decide(source.chain, Options(**options))
+    decision = _reasoner(source.chain.domain).decide(source.chain, options_of(options))
     return decision.model_copy(update={"chain": source.document}) if source.perceived else decision
 
 
+@task
 def warm(domain: str) -> str:
     """Load a domain in this worker (readiness); returns the worker's process name."""
     _reasoner(domain)
@@ -98,11 +159,13 @@ class Pool:
     version: str
 
     @classmethod
-    def start(cls, root: Path, workers: int, max_tasks: int, generation: int, version: str) -> Pool:
+    def start(cls, root: Path, workers: int, max_tasks: int, generation: int, version: str,
+              memory_mb: float | None = None) -> Pool:
         # spawn: workers must not inherit the server's event loop and threads (and the pool's
         # max_tasks_per_child needs a start method other than fork)
         executor = ProcessPoolExecutor(workers, mp_context=multiprocessing.get_context("spawn"),
-                                       initializer=_init, initargs=(str(root),), max_tasks_per_child=max_tasks)
+                                       initializer=_init, initargs=(str(root), memory_mb),
+                                       max_tasks_per_child=max_tasks)
         return cls(executor, generation, version)
 
     async def run(self, fn, *args: Any) -> Any:

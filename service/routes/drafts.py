@@ -24,11 +24,15 @@ from fastapi.responses import PlainTextResponse, Response
 from pydantic import AfterValidator, BaseModel, ConfigDict, Field
 
 from kb import KnowledgeBase
+from kb.errors import Diagnostic, RuleError
 from kb.knowledge import available_domains
+from kb.vocabulary import DEFAULT_DOMAIN
 from service.body import HTTPProblem
 from service.deps import DecisionQuery, State
-from service.drafts import check_draft, decide_with_draft
+from service.drafts import decide_with_draft
+from service.problems import problems
 from service.routes.infer import respond
+from service.rulecheck import LimitExceeded, Limits, check_draft
 
 router = APIRouter(prefix="/v1/kb", tags=["knowledge base"])
 NAME = r"^[a-z][a-z0-9_]{0,63}$"
@@ -102,20 +106,36 @@ async def library(name: Annotated[str, PathParam(pattern=NAME)], state: State) -
     return _LIBRARIES[key]
 
 
-@router.post("/drafts/check", summary="Check draft rules (installed files replaced or added) without installing")
+async def _checked(state: State, domain: str, files: dict[str, str]) -> list[Diagnostic]:
+    """The draft's findings, from the rule-check child (service.rulecheck): grounding rule text from a
+    request in the server process could take its CPU and memory without bound."""
+    if domain not in available_domains(state.root):
+        raise HTTPProblem(422, [{"loc": "domain", "msg": f"no domain {domain!r}", "type": "domain"}])
+    s = state.settings
+    try:
+        return await check_draft(state.root, domain, files, Limits(s.solve_timeout, s.rule_check_mb))
+    except LimitExceeded as exc:
+        raise HTTPProblem(422, str(exc)) from exc
+
+
+@router.post("/drafts/check", summary="Check draft rules (installed files replaced or added) without installing",
+             responses=problems(413, 415, 422))
 async def check_draft_rules(body: DraftRules, state: State) -> dict[str, Any]:
-    if body.domain not in available_domains(state.root):
-        raise HTTPProblem(422, [{"loc": "domain", "msg": f"no domain {body.domain!r}"}])
-    findings = await asyncio.to_thread(check_draft, state.root, body.domain, body.files)
+    findings = await _checked(state, body.domain, body.files)
     return {"ok": not any(d.severity == "error" for d in findings),
             "diagnostics": [{"file": d.file, "line": d.line, "column": d.column, "severity": d.severity,
                              "message": d.message} for d in findings]}
 
 
 @router.post("/drafts/infer", summary="Decide an input with draft rules, without installing them",
-             responses={422: {"description": "invalid input or rules (file:line:column)"}})
+             responses=problems(413, 415, 422, 429, 503, 504))
 async def infer_with_draft(body: Draft, state: State, decision: DecisionQuery) -> Response:
     options = decision.as_dict(state.settings.solve_timeout)
-    answer, pool = await state.submit(decide_with_draft, str(state.root), body.domain, body.files, body.input,
+    own = body.input.get("domain")
+    domain = body.domain or (own if isinstance(own, str) else DEFAULT_DOMAIN)
+    # checked in the bounded child first: the worker compiles only rules known to ground within the limits
+    if errors := [d for d in await _checked(state, domain, body.files) if d.severity == "error"]:
+        raise RuleError(errors)
+    answer, pool = await state.submit(decide_with_draft, str(state.root), domain, body.files, body.input,
                                       options, kind="draft")
     return respond(answer.encode(), pool.version)

@@ -248,3 +248,37 @@ def test_ablations_are_switches_of_the_one_reasoner(kitchen):
         Options(ablate={"memory"})
     with pytest.raises(ValueError, match="a set of names"):
         Options(ablate="roles")
+
+
+BOUNDED = """
+import os, pickle, sys, time
+from pathlib import Path
+from kb import KnowledgeBase, Options, Reasoner, parse_chain
+from kb.errors import GroundTimeout
+from kb.testing.scenes import pick_and_place
+chain = pick_and_place(3)
+for event in chain["events"]:
+    event["relations"][0]["confidence"] = 0.3
+kb = KnowledgeBase.load("runaway", Path(sys.argv[1]))
+kb.compiled  # compiled before the clock starts
+reasoner = Reasoner(kb)
+start = time.monotonic()
+try:
+    reasoner.decide(parse_chain(chain), Options(horizon=1, time_limit=1.5, bounded_grounding=True))
+except GroundTimeout as exc:
+    again = pickle.loads(pickle.dumps(exc))
+    print(type(again).__name__, round(time.monotonic() - start, 2), again, flush=True)
+os._exit(0)  # the abandoned grounding runs on in a thread of this process
+"""
+
+
+def test_bounded_grounding_gives_up_on_rules_that_ground_without_bound(tmp_path):
+    from tests.conftest import copy_kb
+    root = copy_kb(tmp_path)
+    (root / "domains" / "runaway").mkdir()
+    (root / "domains" / "runaway" / "runaway.lp").write_text(
+        "big(N) :- rel(_, _, _, _, _, P), P < 500, N = 1..200000000.\n")
+    out = subprocess.run([sys.executable, "-c", BOUNDED, str(root)], capture_output=True, text=True, timeout=120,
+                         cwd=REPO).stdout.split(maxsplit=2)
+    assert out[0] == "GroundTimeout" and "grounding event k=" in out[2], out
+    assert 1.5 <= float(out[1]) < 1.5 + 1, out

@@ -174,3 +174,65 @@ def test_a_full_disk_during_an_install_keeps_the_previous_kb(tmp_path):
             _healthy(running)
     finally:
         subprocess.run(["umount", str(disk)], capture_output=True)
+
+
+#: grounds nothing at check time, and without bound on a request holding a relation of confidence below 0.5
+RUNAWAY = "big(N) :- rel(_, _, _, _, _, P), P < 500, N = 1..200000000.\n"
+
+
+def _doubtful(events: int) -> dict:
+    chain = pick_and_place(events)
+    for event in chain["events"]:
+        event["relations"][0]["confidence"] = 0.3
+    return chain
+
+
+def _install_runaway(server: Server) -> None:
+    installed = httpx.put(f"{server.url}/v1/kb/domains/runaway", json={"files": {"runaway.lp": RUNAWAY}},
+                          headers=AUTH, timeout=120)
+    assert installed.status_code == 200, installed.text
+
+
+def _bounded_server(tmp_path: Path, **settings: object):
+    folder = tmp_path
+    return serve(folder, workers=1, kb_dir=copy_kb(folder), token=TOKEN, cache_entries=0, task_timeout=300,
+                 **settings)
+
+
+def test_a_decision_grounding_without_bound_answers_within_the_solve_timeout(tmp_path):
+    with _bounded_server(tmp_path, solve_timeout=8) as running:
+        running.folder = tmp_path
+        _install_runaway(running)
+        calm = httpx.post(f"{running.url}/v1/infer", params={"domain": "runaway", "horizon": 1},
+                          json=pick_and_place(3), timeout=60)
+        assert calm.status_code == 200, calm.text  # and the worker has loaded the domain
+        before = _workers(running)
+        start = time.monotonic()
+        stuck = httpx.post(f"{running.url}/v1/infer", params={"domain": "runaway", "horizon": 1},
+                           json=_doubtful(3), timeout=60)
+        seconds = time.monotonic() - start
+        assert stuck.status_code == 504 and stuck.json()["request_id"] == stuck.headers["x-request-id"], stuck.text
+        assert "grounding event k=" in stuck.json()["detail"] and seconds < 8 + 1, (seconds, stuck.text)
+        assert httpx.get(f"{running.url}/healthz", timeout=2).status_code == 200  # alive while the pool is replaced
+        running.ready(60)
+        _healthy(running)
+        assert not set(before) & set(_workers(running))  # the worker with the grounding thread was replaced
+
+
+def test_a_worker_over_its_memory_cap_answers_and_is_replaced(tmp_path):
+    # 900 MB: a warm worker maps about 0.7 GB, so the runaway grounding reaches the cap within seconds,
+    # long before the solve timeout
+    with _bounded_server(tmp_path, solve_timeout=120, worker_memory_mb=900) as running:
+        running.folder = tmp_path
+        _install_runaway(running)
+        before = _workers(running)
+        start = time.monotonic()
+        capped = httpx.post(f"{running.url}/v1/infer", params={"domain": "runaway", "horizon": 1},
+                            json=_doubtful(3), timeout=120)
+        seconds = time.monotonic() - start
+        assert capped.status_code == 503, (seconds, capped.text)
+        assert "ESEC_LAM_WORKER_MEMORY_MB" in capped.json()["detail"] and seconds < 120, (seconds, capped.text)
+        assert capped.json()["request_id"] == capped.headers["x-request-id"]
+        running.ready(60)
+        _healthy(running)
+        assert not set(before) & set(_workers(running))

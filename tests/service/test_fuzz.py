@@ -15,6 +15,7 @@ from collections import Counter
 
 import httpx
 import pytest
+import requests
 import schemathesis
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
@@ -32,6 +33,9 @@ TOKEN = "fuzz-token"
 SOLVE_TIMEOUT = 8
 TASK_TIMEOUT = 40
 TRANSIENT = {503, 504}  # documented: a worker restarted / a solve over its time limit
+#: a client's patience: an answer may wait behind a task that holds the one worker up to TASK_TIMEOUT (then killed
+#: and the pool replaced), on a machine shared with other jobs; no answer within it is a hang
+PATIENCE = TASK_TIMEOUT + 60
 
 
 @pytest.fixture(scope="module")
@@ -73,7 +77,12 @@ def test_every_operation_answers_every_generated_input(server):
         @given(case=operation.as_strategy())
         @settings(max_examples=EXAMPLES, deadline=None, database=None, suppress_health_check=list(HealthCheck))
         def call(case):
-            response = case.call(timeout=SOLVE_TIMEOUT + 30)
+            try:
+                response = case.call(timeout=PATIENCE)
+            except requests.Timeout:  # recorded, not raised: hypothesis would retry it as a flaky failure
+                failures.append(f"{case.method} {case.formatted_path} hung: {case.as_curl_command()}")
+                statuses["hang"] += 1
+                return
             statuses[response.status_code] += 1
             failures.extend(problems(response, f"{case.method} {case.formatted_path}"))
 
@@ -91,7 +100,7 @@ def test_session_scenarios_follow_the_links(server):
 
     class Sessions(schema.as_state_machine()):
         def get_call_kwargs(self, case):
-            return {"timeout": SOLVE_TIMEOUT + 30}
+            return {"timeout": PATIENCE}
 
         def validate_response(self, response, case, **kwargs):
             seen[(case.method, case.operation.path, response.status_code)] += 1
@@ -144,37 +153,52 @@ rule_file = st.one_of(st.lists(statement, min_size=1, max_size=8).map("\n".join)
 def test_generated_rule_texts_never_make_a_server_error(server):
     failures: list[str] = []
     outcome: Counter = Counter()
-    installs = {"n": 0}
+    installs = {"n": 0, "drafts": 0}
 
-    @given(text=rule_file, domain=st.sampled_from([None, None, None, "tabletop"]), install=st.booleans())
-    @settings(max_examples=RULE_CHECKS, deadline=None, database=None, suppress_health_check=list(HealthCheck))
-    def thrown(text, domain, install):
-        body = {"files": {"fuzz.lp": text}, **({"domain": domain} if domain else {})}
+    def post(what: str, text: str, url: str, **kwargs) -> httpx.Response | None:
         try:
-            checked = httpx.post(f"{server.url}/v1/kb/check", json=body, timeout=SOLVE_TIMEOUT + 30)
+            answer = httpx.post(url, timeout=PATIENCE, **kwargs)
         except httpx.TimeoutException:
-            failures.append(f"check hung: {text!r}")
-            return
-        failures.extend(problems(checked, f"check {text!r}"))
-        outcome["check ok" if checked.status_code == 200 and checked.json()["ok"] else
-                f"check {checked.status_code}"] += 1
+            failures.append(f"{what} hung: {text!r}")
+            outcome[f"{what} hang"] += 1
+            return None
+        failures.extend(problems(answer, f"{what} {text!r}"))
+        outcome[f"{what} {answer.status_code}"] += 1
+        return answer
+
+    @given(text=rule_file, domain=st.sampled_from([None, None, None, "tabletop"]), install=st.booleans(),
+           draft=st.booleans())
+    @settings(max_examples=RULE_CHECKS, deadline=None, database=None, suppress_health_check=list(HealthCheck))
+    def thrown(text, domain, install, draft):
+        outcome["rule files"] += 1
+        body = {"files": {"fuzz.lp": text}, **({"domain": domain} if domain else {})}
+        checked = post("check", text, f"{server.url}/v1/kb/check", json=body)
+        if checked is not None and checked.status_code == 200 and checked.json()["ok"]:
+            outcome["check ok"] += 1
+        if draft:  # the rule editor's check, then a decision with the draft where it passes
+            drafted = post("draft check", text, f"{server.url}/v1/kb/drafts/check",
+                           json={"domain": "tabletop", "files": {"fuzz.lp": text}})
+            if drafted is not None and drafted.status_code == 200 and drafted.json()["ok"] \
+                    and installs["drafts"] < RULE_INSTALLS:
+                installs["drafts"] += 1
+                post("draft infer", text, f"{server.url}/v1/kb/drafts/infer", params={"horizon": 1},
+                     json={"domain": "tabletop", "files": {"fuzz.lp": text}, "input": pick_and_place(3)})
         if install and installs["n"] < RULE_INSTALLS:
             installs["n"] += 1
-            put = httpx.put(f"{server.url}/v1/kb/domains/fuzz", json={"files": {"fuzz.lp": text}},
-                            headers={"Authorization": f"Bearer {TOKEN}"}, timeout=SOLVE_TIMEOUT + 120)
+            try:
+                put = httpx.put(f"{server.url}/v1/kb/domains/fuzz", json={"files": {"fuzz.lp": text}},
+                                headers={"Authorization": f"Bearer {TOKEN}"}, timeout=PATIENCE + 60)
+            except httpx.TimeoutException:
+                failures.append(f"install hung: {text!r}")
+                outcome["install hang"] += 1
+                return
             failures.extend(problems(put, f"install {text!r}"))
             outcome[f"install {put.status_code}"] += 1
             if put.status_code == 200:  # the new domain decides, or says why not
-                try:
-                    decided = httpx.post(f"{server.url}/v1/infer", params={"domain": "fuzz", "horizon": 1},
-                                         json=pick_and_place(3), timeout=TASK_TIMEOUT + 60)
-                except httpx.TimeoutException:
-                    failures.append(f"infer hung with {text!r}")
-                    return
-                failures.extend(problems(decided, f"infer with {text!r}"))
-                outcome[f"infer {decided.status_code}"] += 1
+                post("infer", text, f"{server.url}/v1/infer", params={"domain": "fuzz", "horizon": 1},
+                     json=pick_and_place(3))
 
     thrown()
-    print(f"\nrule files: {outcome}")
+    print(f"\nrule files: {dict(sorted(outcome.items()))}")
     assert not failures, failures[:5]
     assert httpx.get(f"{server.url}/readyz", timeout=5).status_code == 200

@@ -85,6 +85,15 @@ def test_a_runaway_check_is_stopped_within_its_time_and_the_server_answers_meanw
     assert health and all(s == 200 and t < 0.5 for s, t in health), health
 
 
+def test_a_runaway_draft_check_is_stopped_in_the_child_not_the_server(client):
+    runaway = {"domain": "kitchen", "files": {"x.lp": "p(X) :- X = 1..200000000. q(X) :- p(X)."}}
+    start = time.monotonic()
+    answer = client.post("/v1/kb/drafts/check", json=runaway)
+    assert "ran past 4 s" in _is_error(answer, 422)["detail"] and time.monotonic() - start < 4 + 1
+    drafted = client.post("/v1/kb/drafts/infer", json={**runaway, "input": CHAIN})
+    assert "ran past 4 s" in _is_error(drafted, 422)["detail"]
+
+
 def test_a_check_over_its_memory_cap_is_a_422(kb_copy):
     settings = Settings(workers=1, kb_dir=kb_copy, solve_timeout=30, rule_check_mb=300)
     with TestClient(create_app(settings)) as c:
