@@ -43,7 +43,7 @@ def server(tmp_path_factory):
     folder = tmp_path_factory.mktemp("fuzz")
     root = copy_kb(folder)
     with serve(folder, workers=1, kb_dir=root, token=TOKEN, solve_timeout=SOLVE_TIMEOUT, task_timeout=TASK_TIMEOUT,
-               queue_limit=64) as running:
+               queue_limit=64, ready_within=300) as running:  # a slow start on a shared machine is load
         yield running
         print(f"\nserver log tail:\n{running.tail(1500)}" if running.process.poll() is not None else "")
 

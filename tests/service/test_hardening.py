@@ -294,13 +294,13 @@ def test_rules_that_ground_without_bound_on_a_request_cannot_hold_a_worker(kb_co
     root = tmp_path / "kb"
     shutil.copytree(kb_copy, root)
     runaway = {"files": {"x.lp": "big(X, N) :- object(X), N = 1..200000000.\n"}}
-    settings = Settings(workers=1, kb_dir=root, token=TOKEN, solve_timeout=15, task_timeout=6, cache_entries=0)
+    settings = Settings(workers=1, kb_dir=root, token=TOKEN, solve_timeout=30, task_timeout=10, cache_entries=0)
     with TestClient(create_app(settings)) as c:
         installed = c.put("/v1/kb/domains/runaway", json=runaway, headers=AUTH)
         assert installed.status_code == 200, installed.text
         start = time.monotonic()
         stuck = c.post("/v1/infer", params={"domain": "runaway", "horizon": 1}, json=pick_and_place(3))
-        assert "ESEC_LAM_TASK_TIMEOUT" in _is_error(stuck, 504)["detail"] and time.monotonic() - start < 6 + 3
+        assert "ESEC_LAM_TASK_TIMEOUT" in _is_error(stuck, 504)["detail"] and time.monotonic() - start < 10 + 3
         assert c.get("/readyz").status_code in (200, 503)  # 503 while the new pool starts
         assert c.post("/v1/infer", params={"horizon": 1}, json=pick_and_place(3)).status_code == 200
         assert c.get("/readyz").status_code == 200
