@@ -204,10 +204,17 @@ def cmd_batch(args: argparse.Namespace) -> int:
 
 def cmd_kb_check(args: argparse.Namespace) -> int:
     root = Path(args.dir) if args.dir else DEFAULT_ROOT
+    core = sorted((DEFAULT_ROOT / "rules").glob("*.lp"))
     if (root / "rules").is_dir():
         targets = {d: domain_files(d, root) for d in available_domains(root)}
-    else:  # a folder of .lp files: check it as a domain overlay on the core rules
-        targets = {root.name: sorted((DEFAULT_ROOT / "rules").glob("*.lp")) + sorted(root.glob("*.lp"))}
+    elif root.is_file() and root.suffix == ".lp":  # one rule file: an overlay on the core rules
+        targets = {root.stem: [*core, root]}
+    elif root.is_dir() and list(root.glob("*.lp")):  # a folder of .lp files: a domain overlay on the core rules
+        targets = {root.name: core + sorted(root.glob("*.lp"))}
+    else:
+        print(f"esec-lam: {root}: not a knowledge base root (rules/ and domains/), a folder of .lp files or an "
+              f".lp file", file=sys.stderr)
+        return 2
     status = 0
     seen: set[str] = set()
     for domain, files in targets.items():
@@ -305,7 +312,8 @@ def parser() -> argparse.ArgumentParser:
 
     kb = sub.add_parser("kb", help="knowledge base tools").add_subparsers(dest="kb_command", required=True)
     check = kb.add_parser("check", help="parse and validate .lp rule files")
-    check.add_argument("dir", nargs="?", help="a knowledge base root, or a folder of .lp files (a domain)")
+    check.add_argument("dir", nargs="?", help="a knowledge base root, a folder of .lp files (a domain) or one "
+                                              ".lp file (default: the bundled rules)")
     check.set_defaults(run=cmd_kb_check)
     facts = kb.add_parser("facts", help="write the ASP facts of an event chain's decision")
     facts.add_argument("file")

@@ -87,6 +87,20 @@ def test_kb_check_reports_file_line_column(capsys, tmp_path):
     assert f"{tmp_path / 'broken.lp'}:2:" in err and "syntax error" in err
 
 
+def test_kb_check_takes_one_rule_file(capsys, tmp_path):
+    (tmp_path / "unsafe.lp").write_text("p(X) :- not q(X).\n")
+    code, _, err = run(capsys, "kb", "check", str(tmp_path / "unsafe.lp"))
+    assert code == 2 and f"{tmp_path / 'unsafe.lp'}:1:1: error: unsafe" in err
+
+
+@pytest.mark.parametrize("name", ["missing", "empty", "notes.txt"])
+def test_kb_check_refuses_what_holds_no_rules(capsys, tmp_path, name):
+    (tmp_path / "empty").mkdir()
+    (tmp_path / "notes.txt").write_text("p.")
+    code, out, err = run(capsys, "kb", "check", str(tmp_path / name))
+    assert code == 2 and "not a knowledge base root" in err and not out  # nothing checked and called fine
+
+
 def test_kb_facts_then_plain_clingo(capsys, tmp_path):
     """The expert's path: facts written by the CLI, solved by python -m clingo without glue."""
     path = tmp_path / "grasp.json"
