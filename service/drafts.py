@@ -82,7 +82,12 @@ def _renamed(exc: RuleError, names: dict[str, str], root: Path) -> RuleError:
             return str(Path(file).relative_to(root))
         except ValueError:
             return Path(file).name
-    return RuleError([Diagnostic(name(d.file), d.line, d.column, d.message, d.severity) for d in exc.diagnostics])
+    def message(text: str) -> str:  # clingo's notes cite other files by their written paths
+        for path, key in names.items():
+            text = text.replace(path, key)
+        return text.replace(str(root) + "/", "")
+    return RuleError([Diagnostic(name(d.file), d.line, d.column, message(d.message), d.severity)
+                      for d in exc.diagnostics])
 
 
 @dataclass

@@ -72,7 +72,8 @@ class Draft(BaseModel):
     input: Annotated[dict[str, Any], Field(description="an esec/1 chain or detections")]
 
 
-@router.get("/files/{path:path}", summary="The text of an installed rule file", response_class=PlainTextResponse)
+@router.get("/files/{path:path}", summary="The text of an installed rule file", response_class=PlainTextResponse,
+            responses=problems(404))
 async def read_file(path: str, state: State) -> PlainTextResponse:
     root = state.root.resolve()
     installed = {str(p.relative_to(root)) for p in root.glob("rules/*.lp")} | {
@@ -94,7 +95,8 @@ def _library(root, name: str) -> dict[str, Any]:
 _LIBRARIES: dict[tuple[str, int, str], dict[str, Any]] = {}
 
 
-@router.get("/domains/{name}/library", summary="A domain's templates, priors, cues, affordances and constants")
+@router.get("/domains/{name}/library", summary="A domain's templates, priors, cues, affordances and constants",
+            responses=problems(404))
 async def library(name: Annotated[str, PathParam(pattern=NAME)], state: State) -> dict[str, Any]:
     if name not in available_domains(state.root):
         raise HTTPProblem(404, f"no domain {name!r}")

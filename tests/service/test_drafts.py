@@ -59,6 +59,13 @@ def test_broken_draft_rules_are_located_as_the_client_named_them(client, files, 
     assert decided.status_code == 422 and decided.json()["detail"][0]["loc"].startswith(where)
 
 
+def test_draft_diagnostics_name_no_server_path(client):
+    checked = client.post("/v1/kb/drafts/check", json={"files": {"mine.lp": "#const a = 1. #const a = 2. p(a)."}})
+    d = checked.json()["diagnostics"][0]
+    assert d["file"] == "mine.lp" and "redefinition of constant" in d["message"], d
+    assert "mine.lp:1:1-14" in d["message"] and "/tmp" not in checked.text and "esec-lam-" not in checked.text
+
+
 def test_an_installed_file_sent_back_unchanged_checks_clean(client):
     text = (DEFAULT_ROOT / "rules" / "interface.lp").read_text()  # its #const lines would clash if added
     checked = client.post("/v1/kb/drafts/check", json={"domain": "kitchen", "files": {"rules/interface.lp": text}})

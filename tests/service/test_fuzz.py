@@ -49,8 +49,11 @@ def server(tmp_path_factory):
 
 
 def problems(response, what: str) -> list[str]:
-    """What is wrong with an answer: a server error, or a 4xx without a JSON body and request id."""
+    """What is wrong with an answer: a server error, a 4xx without a JSON body and request id, or a server
+    folder named (the temporary folders of checks, drafts and uploads)."""
     status = response.status_code
+    if any(folder in response.text for folder in ("esec-lam-check-", "esec-lam-draft-", "esec-lam-upload")):
+        return [f"{what}: {status} names a server folder: {response.text[:300]}"]
     if status >= 500 and status not in TRANSIENT:
         return [f"{what}: {status} {response.text[:300]}"]
     if 400 <= status < 500 or status in TRANSIENT:
