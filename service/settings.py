@@ -30,8 +30,8 @@ class Settings(BaseSettings):
     #: worker is killed, the pool replaced and the request answered 504; rules grounding without bound on a
     #: request's facts cannot hold a worker for ever
     task_timeout: float = Field(300.0, gt=0)
-    #: the memory cap (address space, MB) of each worker process (503 beyond; the worker replaced). A worker
-    #: deciding the bundled chains maps about 0.6 GB, one perceiving a video about 1.5 GB (mostly libraries)
+    #: the memory cap (address space, MB) of each worker process (503 beyond; the worker replaced). A warm worker
+    #: maps about 0.7 GB, one that has perceived the bundled video about 1.6 GB (mostly libraries)
     worker_memory_mb: float = Field(4096.0, ge=512)
     #: the memory cap (address space, MB) of the child process that checks rule text (422 beyond)
     rule_check_mb: float = Field(1024.0, ge=256)
