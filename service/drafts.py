@@ -19,7 +19,7 @@ from typing import Any
 
 from kb import KnowledgeBase, Reasoner
 from kb.decision import to_json
-from kb.errors import Diagnostic, RuleError
+from kb.errors import Diagnostic, RuleError, SolveError, SolveTimeout
 from kb.knowledge import domain_files
 from kb.lint import check_files
 from service.workers import options_of, task
@@ -131,7 +131,12 @@ def decide_with_draft(root: str, domain: str | None, files: dict[str, str], docu
     from service.pipeline import read_document
     source = read_document(document, "request", domain=domain)
     draft = _draft(Path(root), source.chain.domain, files)
-    decision = draft.reasoner.decide(source.chain, options_of(options))
+    try:
+        decision = draft.reasoner.decide(source.chain, options_of(options))
+    except SolveTimeout:
+        raise
+    except SolveError as exc:  # e.g. no answer set: the draft's rules are at fault, not the server (422)
+        raise RuleError([Diagnostic(", ".join(sorted(files)), 0, 0, f"with these draft rules {exc}")]) from None
     if source.perceived:
         decision = decision.model_copy(update={"chain": source.document})
     # proof nodes cite the written copies: name them as the client did

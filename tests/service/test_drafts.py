@@ -59,6 +59,13 @@ def test_broken_draft_rules_are_located_as_the_client_named_them(client, files, 
     assert decided.status_code == 422 and decided.json()["detail"][0]["loc"].startswith(where)
 
 
+def test_draft_rules_without_an_answer_are_a_422_naming_them(client):
+    decided = client.post("/v1/kb/drafts/infer", json={"files": {"mine.lp": ":- ."}, "input": pick_and_place(3)})
+    assert decided.status_code == 422, decided.text
+    problem = decided.json()["detail"][0]
+    assert problem["loc"].startswith("mine.lp") and "unsatisfiable" in problem["msg"] and problem["type"] == "rule"
+
+
 def test_draft_diagnostics_name_no_server_path(client):
     checked = client.post("/v1/kb/drafts/check", json={"files": {"mine.lp": "#const a = 1. #const a = 2. p(a)."}})
     d = checked.json()["diagnostics"][0]
