@@ -16,6 +16,7 @@ from kb.errors import (
     SolveError,
     SolveTimeout,
     UnknownDomain,
+    Unsatisfiable,
 )
 from kb.knowledge import KnowledgeBase, available_domains
 from kb.reasoner import Options, Reasoner
@@ -35,6 +36,7 @@ __all__ = [
     "SolveError",
     "SolveTimeout",
     "UnknownDomain",
+    "Unsatisfiable",
     "available_domains",
     "parse_chain",
 ]

@@ -91,6 +91,19 @@ class SolveError(EsecError):
     """clingo failed on input that passed validation."""
 
 
+class Unsatisfiable(SolveError):
+    """A domain's rules have no answer set for an event of valid input (a constraint that every
+    candidate violates, ``:- .``): the rules chosen for the input are at fault, not the server."""
+
+    def __init__(self, domain: str, k: int):
+        self.domain = domain
+        self.k = k
+        super().__init__(f"the rules of domain {domain!r} have no answer for event k={k} (unsatisfiable)")
+
+    def __reduce__(self) -> tuple[Any, ...]:
+        return Unsatisfiable, (self.domain, self.k)
+
+
 class SolveTimeout(SolveError, TimeoutError):
     def __init__(self, seconds: float, k: int):
         self.seconds = seconds

@@ -33,7 +33,7 @@ from kb.decision import (
     Step,
     segments,
 )
-from kb.errors import GroundTimeout, SolveError, SolveTimeout
+from kb.errors import GroundTimeout, SolveError, SolveTimeout, Unsatisfiable
 from kb.explain.explainer import explain
 from kb.explain.proof import ProofProgram
 from kb.explain.supports import Supports
@@ -119,7 +119,7 @@ class Answer:
         return self.atoms.get(name, [])
 
 
-def _best_model(ctl: clingo.Control, options: Options, k: int,
+def _best_model(ctl: clingo.Control, options: Options, k: int, domain: str,
                 chosen: Callable[[clingo.Model], list[clingo.Symbol]] | None = None,
                 ) -> tuple[Sequence[clingo.Symbol], list[clingo.Symbol]]:
     """The shown atoms of the optimal answer, and the atoms ``chosen`` picks of it."""
@@ -134,7 +134,7 @@ def _best_model(ctl: clingo.Control, options: Options, k: int,
             raise SolveTimeout(options.time_limit, k)
         result = handle.get()
     if not result.satisfiable or not best:
-        raise SolveError(f"the knowledge base has no answer for event k={k} (unsatisfiable)")
+        raise Unsatisfiable(domain, k)
     return best[-1]
 
 
@@ -176,7 +176,7 @@ def decided_control(kb: KnowledgeBase, facts: str, options: Options, k: int = 0,
     ctl.add("base", [], facts)
     _ground(ctl, options, k)
     pick = program.chosen(ctl) if program is not None else None
-    symbols, chosen = _best_model(ctl, options, k, pick)
+    symbols, chosen = _best_model(ctl, options, k, kb.domain, pick)
     if program is not None and pick is None:  # every choice is shown: the shown atoms fix the answer
         chosen = [s for s in symbols if (s.name, len(s.arguments)) in program.choices]
     return ctl, symbols, chosen

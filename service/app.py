@@ -25,7 +25,16 @@ from fastapi.responses import HTMLResponse, JSONResponse
 from fastapi.staticfiles import StaticFiles
 from starlette.exceptions import HTTPException as StarletteHTTPException
 
-from kb.errors import ChainError, EsecError, PerceptionError, RuleError, SolveError, SolveTimeout, UnknownDomain
+from kb.errors import (
+    ChainError,
+    EsecError,
+    PerceptionError,
+    RuleError,
+    SolveError,
+    SolveTimeout,
+    UnknownDomain,
+    Unsatisfiable,
+)
 from kb.schema import EventChain
 from service.body import HTTPProblem
 from service.middleware import RequestContext
@@ -74,6 +83,10 @@ def _handlers(app: FastAPI) -> None:
     @app.exception_handler(UnknownDomain)
     async def unknown_domain(request: Request, exc: UnknownDomain):
         return _error(request, 422, [{"loc": "domain", "msg": str(exc), "type": "domain"}])
+
+    @app.exception_handler(Unsatisfiable)
+    async def unsatisfiable(request: Request, exc: Unsatisfiable):  # the domain's rules reject every answer
+        return _error(request, 422, [{"loc": "domain", "msg": str(exc), "type": "rules"}])
 
     @app.exception_handler(BrokenProcessPool)
     async def broken_pool(request: Request, exc: BrokenProcessPool):

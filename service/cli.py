@@ -21,7 +21,7 @@ from pathlib import Path
 
 from kb import ChainError, EsecError, KnowledgeBase, Options, Reasoner
 from kb.decision import Decision, Effect, Evidence, Instance, Segment, Step, to_json
-from kb.errors import Problem, RuleError
+from kb.errors import Problem, RuleError, Unsatisfiable
 from kb.explain.supports import tree_size as proof_size
 from kb.facts import decision_facts
 from kb.knowledge import DEFAULT_ROOT, available_domains, domain_files
@@ -392,6 +392,9 @@ def main(argv: list[str] | None = None) -> int:
     except ChainError as exc:
         for problem in exc.problems:
             print(f"error: {problem}", file=sys.stderr)
+        return 2
+    except Unsatisfiable as exc:  # the rules chosen (a domain, --rules) reject every answer: the caller's to fix
+        print(f"error: {exc}", file=sys.stderr)
         return 2
     except (EsecError, ValueError) as exc:
         print(f"error: {exc}", file=sys.stderr)

@@ -230,3 +230,10 @@ def test_perceiving_a_video_shows_a_progress_bar(capsys, cartoon, tmp_path):
     read_input(cartoon[0], PerceptionOptions(profile=cartoon[1], hands=False), progress=progress)
     progress.close()
     assert "perceiving" in shown.getvalue() and "frame" in shown.getvalue()
+
+
+def test_rules_with_no_answer_exit_2_naming_the_domain(capsys, tmp_path):
+    rules = tmp_path / "nothing.lp"
+    rules.write_text(":- object(_).\n")
+    assert main(["infer", str(REPO / "kb" / "examples" / "pick_and_place.json"), "--rules", str(rules)]) == 2
+    assert "domain 'kitchen' have no answer for event k=0" in capsys.readouterr().err

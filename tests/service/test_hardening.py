@@ -304,3 +304,13 @@ def test_rules_that_ground_without_bound_on_a_request_cannot_hold_a_worker(kb_co
         assert c.get("/readyz").status_code in (200, 503)  # 503 while the new pool starts
         assert c.post("/v1/infer", params={"horizon": 1}, json=pick_and_place(3)).status_code == 200
         assert c.get("/readyz").status_code == 200
+
+
+def test_rules_with_no_answer_for_a_request_are_a_422_naming_the_domain(client):
+    """An installed domain whose constraint rejects every answer once a request's objects are there:
+    the rules chosen are at fault, not the server (and not a 500)."""
+    installed = client.put("/v1/kb/domains/nothing", json={"files": {"x.lp": ":- object(_).\n"}}, headers=AUTH)
+    assert installed.status_code == 200, installed.text
+    detail = _is_error(client.post("/v1/infer", params={"domain": "nothing", "horizon": 1},
+                                   json=pick_and_place(3)), 422)["detail"]
+    assert detail[0]["loc"] == "domain" and "'nothing'" in detail[0]["msg"] and "no answer" in detail[0]["msg"]
