@@ -8,6 +8,7 @@
     |   +-- RuleError         parse errors or refused constructs, with file:line:column
     +-- SolveError            the solver failed on valid input
     |   +-- SolveTimeout      the solve ran past its time limit
+    |       +-- GroundTimeout grounding ran past it (the rules ground without bound on this input)
     +-- PerceptionError       a detector backend cannot run (model missing, bad export)
 
 Third-party errors (pydantic, clingo, OpenCV, torch) are translated where they arise, with the
@@ -90,6 +91,19 @@ class SolveError(EsecError):
     """clingo failed on input that passed validation."""
 
 
+class Unsatisfiable(SolveError):
+    """A domain's rules have no answer set for an event of valid input (a constraint that every
+    candidate violates, ``:- .``): the rules chosen for the input are at fault, not the server."""
+
+    def __init__(self, domain: str, k: int):
+        self.domain = domain
+        self.k = k
+        super().__init__(f"the rules of domain {domain!r} have no answer for event k={k} (unsatisfiable)")
+
+    def __reduce__(self) -> tuple[Any, ...]:
+        return Unsatisfiable, (self.domain, self.k)
+
+
 class SolveTimeout(SolveError, TimeoutError):
     def __init__(self, seconds: float, k: int):
         self.seconds = seconds
@@ -98,6 +112,20 @@ class SolveTimeout(SolveError, TimeoutError):
 
     def __reduce__(self) -> tuple[Any, ...]:
         return SolveTimeout, (self.seconds, self.k)
+
+
+class GroundTimeout(SolveTimeout):
+    """Grounding one event ran past the time limit: the rules ground without bound (or nearly) on
+    this input. clingo's grounder cannot be interrupted, so the grounding goes on in a thread of the
+    process that raised this until it ends or runs out of memory (kb.reasoner.Options.bounded_grounding)."""
+
+    def __init__(self, seconds: float, k: int):
+        super().__init__(seconds, k)
+        self.args = (f"grounding event k={k} exceeded the time limit of {seconds:g} s: do the rules ground "
+                     f"without bound on this input?",)
+
+    def __reduce__(self) -> tuple[Any, ...]:
+        return GroundTimeout, (self.seconds, self.k)
 
 
 class MediaError(ChainError):

@@ -11,6 +11,7 @@ kb.decision.
 
 from __future__ import annotations
 
+import threading
 import time
 from collections.abc import Callable, Iterable, Sequence
 from dataclasses import dataclass, replace
@@ -32,12 +33,13 @@ from kb.decision import (
     Step,
     segments,
 )
-from kb.errors import SolveError, SolveTimeout
+from kb.errors import GroundTimeout, SolveError, SolveTimeout, Unsatisfiable
 from kb.explain.explainer import explain
 from kb.explain.proof import ProofProgram
 from kb.explain.supports import Supports
 from kb.facts import decision_facts
 from kb.knowledge import KnowledgeBase
+from kb.memo import DEFAULT_ENTRIES, Memo, memo_key
 from kb.schema import EventChain, SymbolTable, category_constant
 from kb.vocabulary import IDLE, value_from_asp
 
@@ -71,6 +73,10 @@ class Options:
     explain: bool = False
     #: parts of the model switched off (keys of ABLATIONS); for the evaluation's ablation
     ablate: frozenset[str] = frozenset()
+    #: ground in a helper thread and give up after `time_limit` (GroundTimeout): clingo's grounder cannot be
+    #: interrupted, so that thread grounds on until it ends or the memory cap stops it, and the process is
+    #: to be replaced after such a timeout (the service's workers are). Off, grounding has no time limit.
+    bounded_grounding: bool = False
 
     def __post_init__(self) -> None:
         if isinstance(self.ablate, str):
@@ -113,7 +119,7 @@ class Answer:
         return self.atoms.get(name, [])
 
 
-def _best_model(ctl: clingo.Control, options: Options, k: int,
+def _best_model(ctl: clingo.Control, options: Options, k: int, domain: str,
                 chosen: Callable[[clingo.Model], list[clingo.Symbol]] | None = None,
                 ) -> tuple[Sequence[clingo.Symbol], list[clingo.Symbol]]:
     """The shown atoms of the optimal answer, and the atoms ``chosen`` picks of it."""
@@ -128,8 +134,29 @@ def _best_model(ctl: clingo.Control, options: Options, k: int,
             raise SolveTimeout(options.time_limit, k)
         result = handle.get()
     if not result.satisfiable or not best:
-        raise SolveError(f"the knowledge base has no answer for event k={k} (unsatisfiable)")
+        raise Unsatisfiable(domain, k)
     return best[-1]
+
+
+def _ground(ctl: clingo.Control, options: Options, k: int) -> None:
+    if not options.bounded_grounding:
+        ctl.ground([("base", [])])
+        return
+    failed: list[BaseException] = []
+
+    def ground() -> None:  # clingo releases the GIL while it grounds, so the caller's thread waits on the clock
+        try:
+            ctl.ground([("base", [])])
+        except BaseException as exc:  # MemoryError where the process's memory cap is hit
+            failed.append(exc)
+
+    thread = threading.Thread(target=ground, name=f"ground-k{k}", daemon=True)
+    thread.start()
+    thread.join(options.time_limit)
+    if thread.is_alive():
+        raise GroundTimeout(options.time_limit, k)
+    if failed:
+        raise failed[0]
 
 
 def decided_control(kb: KnowledgeBase, facts: str, options: Options, k: int = 0,
@@ -147,9 +174,9 @@ def decided_control(kb: KnowledgeBase, facts: str, options: Options, k: int = 0,
     ctl = clingo.Control(["--warn=none", *(arg for c in constants for arg in ("-c", c))])
     kb.compiled.load_into(ctl, categories if categories is not None else kb.compiled.by_category, options.steps)
     ctl.add("base", [], facts)
-    ctl.ground([("base", [])])
+    _ground(ctl, options, k)
     pick = program.chosen(ctl) if program is not None else None
-    symbols, chosen = _best_model(ctl, options, k, pick)
+    symbols, chosen = _best_model(ctl, options, k, kb.domain, pick)
     if program is not None and pick is None:  # every choice is shown: the shown atoms fix the answer
         chosen = [s for s in symbols if (s.name, len(s.arguments)) in program.choices]
     return ctl, symbols, chosen
@@ -264,18 +291,26 @@ def decode(answer: Answer, kb: KnowledgeBase, table: SymbolTable, k: int, option
 
 
 class Reasoner:
-    """Decides event chains against one loaded knowledge base."""
+    """Decides event chains against one loaded knowledge base; the answers of the last
+    ``memo_entries`` distinct decisions are remembered on their exact facts (kb.memo)."""
 
-    def __init__(self, kb: KnowledgeBase):
+    def __init__(self, kb: KnowledgeBase, memo_entries: int = DEFAULT_ENTRIES):
         self.kb = kb
+        self.memo = Memo(memo_entries)
 
     def decide_event(self, chain: EventChain, k: int, options: Options = Options(),
                      table: SymbolTable | None = None) -> EventDecision:
         table = table or SymbolTable.of(chain)
         categories = {category_constant(o.category) for o in chain.objects}
         rollout = "greedy" if len(chain.objects) > options.joint_limit else options.rollout
-        answer = solve_event(self.kb, decision_facts(chain, k, table, confidence="confidence" not in options.ablate),
-                             options, k, categories, rollout=rollout)
+        facts = decision_facts(chain, k, table, confidence="confidence" not in options.ablate)
+        # the categories are in the facts; the explained answers are never kept
+        key = None if options.explain else memo_key(facts, options.steps, rollout, sorted(options.ablate))
+        answer = self.memo.get(key) if key is not None else None
+        if answer is None:
+            answer = solve_event(self.kb, facts, options, k, categories, rollout=rollout)
+            if key is not None:
+                self.memo.put(key, answer)
         decision = decode(answer, self.kb, table, k, options)
         if answer.supports is not None:
             explanation = explain(self.kb.proofs, answer.supports, decision, proof_goals(answer.atoms),

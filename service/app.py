@@ -25,7 +25,16 @@ from fastapi.responses import HTMLResponse, JSONResponse
 from fastapi.staticfiles import StaticFiles
 from starlette.exceptions import HTTPException as StarletteHTTPException
 
-from kb.errors import ChainError, EsecError, PerceptionError, RuleError, SolveError, SolveTimeout, UnknownDomain
+from kb.errors import (
+    ChainError,
+    EsecError,
+    PerceptionError,
+    RuleError,
+    SolveError,
+    SolveTimeout,
+    UnknownDomain,
+    Unsatisfiable,
+)
 from kb.schema import EventChain
 from service.body import HTTPProblem
 from service.middleware import RequestContext
@@ -33,6 +42,7 @@ from service.problems import DESCRIPTIONS
 from service.routes import drafts, health, infer, kb, sessions, ui
 from service.settings import Settings
 from service.state import ServiceState
+from service.workers import WorkerOutOfMemory
 
 log = logging.getLogger("esec_lam.http")
 
@@ -74,10 +84,18 @@ def _handlers(app: FastAPI) -> None:
     async def unknown_domain(request: Request, exc: UnknownDomain):
         return _error(request, 422, [{"loc": "domain", "msg": str(exc), "type": "domain"}])
 
+    @app.exception_handler(Unsatisfiable)
+    async def unsatisfiable(request: Request, exc: Unsatisfiable):  # the domain's rules reject every answer
+        return _error(request, 422, [{"loc": "domain", "msg": str(exc), "type": "rules"}])
+
     @app.exception_handler(BrokenProcessPool)
     async def broken_pool(request: Request, exc: BrokenProcessPool):
         # a worker died (killed, out of memory): ServiceState.submit started a fresh pool; retry
         return _error(request, 503, "a worker process died; the pool was restarted", {"Retry-After": "1"})
+
+    @app.exception_handler(WorkerOutOfMemory)
+    async def out_of_memory(request: Request, exc: WorkerOutOfMemory):  # the pool is being replaced
+        return _error(request, 503, str(exc))
 
     @app.exception_handler(OSError)
     async def os_error(request: Request, exc: OSError):  # the disk is full, say: the change was not made

@@ -17,11 +17,12 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from kb import KnowledgeBase, Options, Reasoner
+from kb import KnowledgeBase, Reasoner
 from kb.decision import to_json
-from kb.errors import Diagnostic, RuleError
+from kb.errors import Diagnostic, RuleError, SolveError, SolveTimeout
 from kb.knowledge import domain_files
 from kb.lint import check_files
+from service.workers import options_of, task
 
 #: drafts kept compiled per worker (each holds a compiled KB: a few MB)
 KEPT = 2
@@ -81,7 +82,12 @@ def _renamed(exc: RuleError, names: dict[str, str], root: Path) -> RuleError:
             return str(Path(file).relative_to(root))
         except ValueError:
             return Path(file).name
-    return RuleError([Diagnostic(name(d.file), d.line, d.column, d.message, d.severity) for d in exc.diagnostics])
+    def message(text: str) -> str:  # clingo's notes cite other files by their written paths
+        for path, key in names.items():
+            text = text.replace(path, key)
+        return text.replace(str(root) + "/", "")
+    return RuleError([Diagnostic(name(d.file), d.line, d.column, message(d.message), d.severity)
+                      for d in exc.diagnostics])
 
 
 @dataclass
@@ -117,6 +123,7 @@ def _draft(root: Path, domain: str, files: dict[str, str]) -> _Draft:
     return draft
 
 
+@task
 def decide_with_draft(root: str, domain: str | None, files: dict[str, str], document: dict[str, Any],
                       options: dict[str, Any]) -> str:
     """The CONTRACT section 3 response (its JSON text) for ``document`` under the draft rules
@@ -124,7 +131,12 @@ def decide_with_draft(root: str, domain: str | None, files: dict[str, str], docu
     from service.pipeline import read_document
     source = read_document(document, "request", domain=domain)
     draft = _draft(Path(root), source.chain.domain, files)
-    decision = draft.reasoner.decide(source.chain, Options(**options))
+    try:
+        decision = draft.reasoner.decide(source.chain, options_of(options))
+    except SolveTimeout:
+        raise
+    except SolveError as exc:  # e.g. no answer set: the draft's rules are at fault, not the server (422)
+        raise RuleError([Diagnostic(", ".join(sorted(files)), 0, 0, f"with these draft rules {exc}")]) from None
     if source.perceived:
         decision = decision.model_copy(update={"chain": source.document})
     # proof nodes cite the written copies: name them as the client did

@@ -22,6 +22,9 @@ class Settings(BaseSettings):
     #: tasks, because clingo never frees the symbols it interns and a long-lived process grows
     workers: int = Field(2, ge=1, le=64)
     max_tasks_per_worker: int = Field(2000, ge=1)
+    #: decisions each worker remembers on their exact facts, per domain (kb.memo; 0: none): a chain
+    #: re-sent with one more event, or a retried append, is then looked up instead of solved again
+    memo_entries: int = Field(512, ge=0, le=100_000)
     #: requests waiting for or running on a worker; beyond it: 429 with Retry-After
     queue_limit: int = Field(64, ge=1)
     #: seconds one event may take to solve (504 beyond); also the wall-clock limit of a rule check
@@ -30,6 +33,9 @@ class Settings(BaseSettings):
     #: worker is killed, the pool replaced and the request answered 504; rules grounding without bound on a
     #: request's facts cannot hold a worker for ever
     task_timeout: float = Field(300.0, gt=0)
+    #: the memory cap (address space, MB) of each worker process (503 beyond; the worker replaced). A warm worker
+    #: maps about 0.7 GB, one that has perceived the bundled video about 1.6 GB (mostly libraries)
+    worker_memory_mb: float = Field(4096.0, ge=512)
     #: the memory cap (address space, MB) of the child process that checks rule text (422 beyond)
     rule_check_mb: float = Field(1024.0, ge=256)
     max_upload_mb: float = Field(50.0, gt=0)

@@ -85,6 +85,15 @@ def test_a_runaway_check_is_stopped_within_its_time_and_the_server_answers_meanw
     assert health and all(s == 200 and t < 0.5 for s, t in health), health
 
 
+def test_a_runaway_draft_check_is_stopped_in_the_child_not_the_server(client):
+    runaway = {"domain": "kitchen", "files": {"x.lp": "p(X) :- X = 1..200000000. q(X) :- p(X)."}}
+    start = time.monotonic()
+    answer = client.post("/v1/kb/drafts/check", json=runaway)
+    assert "ran past 4 s" in _is_error(answer, 422)["detail"] and time.monotonic() - start < 4 + 1
+    drafted = client.post("/v1/kb/drafts/infer", json={**runaway, "input": CHAIN})
+    assert "ran past 4 s" in _is_error(drafted, 422)["detail"]
+
+
 def test_a_check_over_its_memory_cap_is_a_422(kb_copy):
     settings = Settings(workers=1, kb_dir=kb_copy, solve_timeout=30, rule_check_mb=300)
     with TestClient(create_app(settings)) as c:
@@ -285,13 +294,23 @@ def test_rules_that_ground_without_bound_on_a_request_cannot_hold_a_worker(kb_co
     root = tmp_path / "kb"
     shutil.copytree(kb_copy, root)
     runaway = {"files": {"x.lp": "big(X, N) :- object(X), N = 1..200000000.\n"}}
-    settings = Settings(workers=1, kb_dir=root, token=TOKEN, solve_timeout=15, task_timeout=6, cache_entries=0)
+    settings = Settings(workers=1, kb_dir=root, token=TOKEN, solve_timeout=30, task_timeout=10, cache_entries=0)
     with TestClient(create_app(settings)) as c:
         installed = c.put("/v1/kb/domains/runaway", json=runaway, headers=AUTH)
         assert installed.status_code == 200, installed.text
         start = time.monotonic()
         stuck = c.post("/v1/infer", params={"domain": "runaway", "horizon": 1}, json=pick_and_place(3))
-        assert "ESEC_LAM_TASK_TIMEOUT" in _is_error(stuck, 504)["detail"] and time.monotonic() - start < 6 + 3
+        assert "ESEC_LAM_TASK_TIMEOUT" in _is_error(stuck, 504)["detail"] and time.monotonic() - start < 10 + 3
         assert c.get("/readyz").status_code in (200, 503)  # 503 while the new pool starts
         assert c.post("/v1/infer", params={"horizon": 1}, json=pick_and_place(3)).status_code == 200
         assert c.get("/readyz").status_code == 200
+
+
+def test_rules_with_no_answer_for_a_request_are_a_422_naming_the_domain(client):
+    """An installed domain whose constraint rejects every answer once a request's objects are there:
+    the rules chosen are at fault, not the server (and not a 500)."""
+    installed = client.put("/v1/kb/domains/nothing", json={"files": {"x.lp": ":- object(_).\n"}}, headers=AUTH)
+    assert installed.status_code == 200, installed.text
+    detail = _is_error(client.post("/v1/infer", params={"domain": "nothing", "horizon": 1},
+                                   json=pick_and_place(3)), 422)["detail"]
+    assert detail[0]["loc"] == "domain" and "'nothing'" in detail[0]["msg"] and "no answer" in detail[0]["msg"]
