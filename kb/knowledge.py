@@ -68,12 +68,6 @@ class Library:
     def threshold(self, primitive: str) -> int:
         return self.thresholds.get(primitive, int(self.constants.get("tau_feas", 600)))
 
-    def margin(self, primitive: str, sigma2: int, cue: int) -> int:
-        """What decide.lp ranks `current` by: 2 sigma's margin over the primitive's threshold, on the
-        scale shared by learned and hand-written primitives, plus the affordance term (units; the
-        margin of a candidate is never negative, so // is clingo's division)."""
-        unit = int(self.constants["sigma_unit"])
-        return (sigma2 - 2 * self.threshold(primitive) * unit) // self.scales.get(primitive, 1) + 2 * cue
 
 _CONSTANTS = ("tau_feas", "gamma", "alpha", "effect_conf", "sigma_unit")
 #: what the library's atoms hold, argument by argument (names are constants or strings)

@@ -253,9 +253,9 @@ def decode(answer: Answer, kb: KnowledgeBase, table: SymbolTable, k: int, option
     """One event's decision: current, alternatives, next and the rollout."""
     d = _Decoder(kb, table)
     evidence = read(atoms.Evidence, answer.atoms)
-    # ranked as decide.lp ranks them: by the margin over each primitive's own threshold, on one scale
-    ranked = sorted(read(atoms.Candidate, answer.atoms),
-                    key=lambda c: (-kb.library.margin(c.primitive.name, c.sigma2, c.cue), str(c.atom)))
+    # ranked as decide.lp ranks them (rank/3: the margin over each primitive's own threshold, on one scale)
+    margin = {r.instance: r.margin for r in read(atoms.Rank, answer.atoms)}
+    ranked = sorted(read(atoms.Candidate, answer.atoms), key=lambda c: (-margin[c.instance], str(c.atom)))
     chosen = next((c.instance for c in read(atoms.Current, answer.atoms)), None)
     current = next((Current(primitive=c.primitive.name, args=d.args(c.args), score=d.score(c.objective // 2), k=k,
                             sigma=d.score(c.sigma2 // 2), evidence=d.evidence(evidence, 0))

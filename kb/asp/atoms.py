@@ -85,6 +85,25 @@ class Candidate(Atom):
         return self.primitive, self.args
 
 
+@_atom("rank", 3)
+@dataclass(frozen=True)
+class Rank(Atom):
+    """rank(P, Args, M): the margin `current` ranks candidate P(Args) by (decide.lp), in units."""
+
+    primitive: Symbol
+    args: Symbol
+    margin: int
+
+    @classmethod
+    def of(cls, s: Symbol) -> Rank:
+        p, args, m = s.arguments
+        return cls(p, args, m.number)
+
+    @property
+    def instance(self) -> tuple[Symbol, Symbol]:
+        return self.primitive, self.args
+
+
 @_atom("current", 2)
 @dataclass(frozen=True)
 class Current(Atom):

@@ -72,6 +72,8 @@
 %   current(P, Args)            the transition that just happened (idle: none shown)
 %   candidate(P, Args, X, Y)    every feasible current instance: X = 2*sigma, Y = affordance
 %                               term, both in units of sigma_unit*1000 (for alternatives)
+%   rank(P, Args, M)            what `current` ranks each candidate by (decide.lp's score of
+%                               step 0: the margin over its threshold, on the shared scale)
 %   choose(T, P, Args)          the primitive of step T (T = 1 is `next`)
 %   gain(T, Part, X)            what step T scored: Part in {sigma(Ty, A, B), prior, affordance}
 %   effect(T, Ty, A, B, V)      the relations step T sets (its post-conditions)
@@ -80,6 +82,7 @@
 %   role(O, R)                  roles inferred for this decision
 #show current/2.
 #show candidate/4.
+#show rank(P, Args, M) : score(0, P, Args, M).
 #show choose/3.
 #show gain/3.
 #show effect/5.
