@@ -118,8 +118,8 @@ def scene(family: str, n: int = 10, events: int = len(_PHASES), seed: int = 0,
     objects = ([{"id": h, "category": "hand", "score": 0.97} for h in names]
                + [{"id": c, "category": "cup", "score": 0.92} for c in cups]
                + [{"id": "table", "category": "table", "score": 0.99}] + _distractors(n - 2 * hands - 1))
-    distractors = [o["id"] for o in objects[2 * hands + 1:]]
-    order = {o["id"]: i for i, o in enumerate(objects)}
+    distractors = [str(o["id"]) for o in objects[2 * hands + 1:]]
+    order = {str(o["id"]): i for i, o in enumerate(objects)}
 
     def put(state: dict[tuple[str, str], tuple[str, str, str]], a: str, b: str, values: tuple[str, str, str]) -> None:
         if order[a] > order[b]:  # the converse for the other order (contact and dsr are symmetric)
