@@ -395,6 +395,20 @@ def _entry(dets: Detections, k: int) -> dict[str, Any]:
     return out
 
 
+def _frame_rate(recording: Recording) -> float | None:
+    """The rate the frame numbers count at, so that ``frame / fps`` reads back each frame's time.
+
+    A sampled video keeps the video's frame numbers and reports the sampled rate as its ``fps``
+    (every 3rd frame of 30 fps: frames 0, 3, 6 at 10 fps), so the rate comes from the frames' times
+    where they have them."""
+    timed = [f for f in recording if f.time is not None and f.time > 0]
+    if not timed:
+        return recording.fps
+    last = timed[-1]
+    assert last.time is not None
+    return round(last.index / last.time, 9)
+
+
 def write_detections_json(recording: Recording) -> dict[str, Any]:
     """The ``detections/1`` document of ``recording``, masks as compressed RLE (``json.dump`` it).
 
@@ -402,8 +416,9 @@ def write_detections_json(recording: Recording) -> dict[str, Any]:
     """
     doc: dict[str, Any] = {"format": FORMAT, "domain": recording.domain,
                            "width": recording.width, "height": recording.height}
-    if recording.fps is not None:
-        doc["fps"] = recording.fps
+    rate = _frame_rate(recording)
+    if rate is not None:
+        doc["fps"] = rate
     doc["frames"] = [{"frame": f.index, "detections": [_entry(f.detections, k) for k in range(len(f.detections))]}
                      for f in recording]
     return doc

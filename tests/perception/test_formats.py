@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import copy
 import json
+from dataclasses import replace
 
 import numpy as np
 import pytest
@@ -140,6 +141,18 @@ def test_round_trip(tmp_path):
         for name in ("xyxy", "confidence", "category", "track", "mask", "keypoints"):
             left, right = getattr(a.detections, name), getattr(b.detections, name)
             assert (left is None and right is None) or np.array_equal(left, right, equal_nan=name == "keypoints")
+
+
+def test_a_sampled_recording_keeps_its_frame_times(tmp_path):
+    """Every 3rd frame of a 30 fps video: frame numbers count at 30 fps, the sampled rate is 10."""
+    rec = read_detections_json(DOC)
+    frames = [replace(f, index=3 * k, time=3 * k / 30) for k, f in enumerate(rec)]
+    sampled = replace(rec, frames=frames, fps=10.0)
+    doc = write_detections_json(sampled)
+    assert doc["fps"] == 30
+    path = tmp_path / "detections.json"
+    path.write_text(json.dumps(doc))
+    assert [f.time for f in read_detections(path)] == pytest.approx([f.time for f in frames])
 
 
 def edit(path: str, value):
