@@ -71,13 +71,7 @@ class Source:
         ids = [f.detections.track for f in frames] if given else assign_ids(self.recording, config)
         seen = [Frame(f.index, replace(f.detections, track=np.asarray(i, dtype=str), mask=None), f.time)
                 for f, i in zip(frames, ids)]
-        # frame / fps is a frame's time in the document; a video sampled at a lower rate keeps its frame
-        # numbers, so the rate that places them is the video's own, not the sampled one
-        timed = [(f.index, f.time) for f in frames if f.time is not None]
-        fps = self.recording.fps
-        if len(timed) > 1 and timed[-1][1] > timed[0][1]:
-            fps = (timed[-1][0] - timed[0][0]) / (timed[-1][1] - timed[0][1])
-        return write_detections_json(replace(self.recording, frames=seen, camera=None, fps=fps))
+        return write_detections_json(replace(self.recording, frames=seen, camera=None))
 
 
 DEFAULT_OPTIONS = PerceptionOptions()
