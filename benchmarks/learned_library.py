@@ -66,7 +66,7 @@ def chains(path: str, seeds: set[int], noise: str = "clean") -> list[dict]:
 
 def learned(train: list[dict]) -> KnowledgeBase:
     base = domain_files("tabletop")
-    result = learn([parse_chain(t["chain"]) for t in train], "tabletop", base, score=False)
+    result = learn([parse_chain(t["chain"]) for t in train], "tabletop", base, score=False, context=True)
     out = Path(tempfile.mkdtemp(prefix="esec-learned-")) / "learned.lp"
     write_checked(result.text, out, "tabletop", base)
     return KnowledgeBase.from_files("tabletop", [*base, out])

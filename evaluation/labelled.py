@@ -69,5 +69,7 @@ def learn_tabletop(out: str | Path | None = None, report: str | Path | None = No
     tasks = list(tasks or mw.TASKS)
     with tempfile.TemporaryDirectory() as tmp:
         files = [f for path in paths for f in write_chains(tasks, list(seeds), path, Path(tmp))]
-        command = f"esec-lam kb learn --metaworld: {len(tasks)} tasks, seeds {list(seeds)}, paths {list(paths)}"
-        return learn_files(files, "tabletop", out, Path(report) if report else None, command=command)
+        command = (f"esec-lam kb learn --metaworld: {len(tasks)} tasks, seeds {list(seeds)}, paths {list(paths)}, "
+                   "context slot")
+        return learn_files(files, "tabletop", out, Path(report) if report else None, command=command,
+                           context=True)  # chosen by leave-one-seed-out (README, "Learning the library")

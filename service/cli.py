@@ -145,7 +145,8 @@ def cmd_kb_learn(args: argparse.Namespace) -> int:
         domain_files(args.domain, _root(args))
         result = learn_files([Path(c) for c in args.chains], args.domain, Path(args.output),
                              Path(args.report) if args.report else None, _root(args),
-                             command="esec-lam kb learn " + " ".join(Path(c).name for c in args.chains))
+                             command="esec-lam kb learn " + " ".join(Path(c).name for c in args.chains),
+                             context=args.context)
     for item in result.learned:
         print(f"{item.primitive}: {item.examples} examples, {len(item.conditions)} conditions, "
               f"threshold {item.threshold / 1000:.2f}" + ("  (thin data)" if item.thin else ""), file=sys.stderr)
@@ -327,6 +328,9 @@ def parser() -> argparse.ArgumentParser:
     learn.add_argument("--domain", help="the domain whose library is learned (the chains' domain)")
     learn.add_argument("-o", "--output", help="the .lp file to write (checked first; never half-written)")
     learn.add_argument("--report", help="also write a Markdown report here")
+    learn.add_argument("--context", action="store_true",
+                       help="learn two-argument primitives with a third, context slot: the scene's support "
+                            "(on with --metaworld; README, 'Learning the library')")
     learn.add_argument("--metaworld", action="store_true",
                        help="learn the tabletop library from the Meta-World train seeds (the `sim` extra); "
                             "-o defaults to kb/learn/tabletop.lp")

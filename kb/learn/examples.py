@@ -5,7 +5,11 @@ primitive, read as the rules read it (kb/rules/state.lp): contact and dsr hold f
 a pair, an ssr value implies its converse for the other order unless that order is given, UNK
 never holds. Its feature on an example is the confidence with which it held (0 where it did not):
 the pre-condition in the state before the event (the event itself at k = 0, as state.lp does), the
-post-condition in the event's own state.
+post-condition in the event's own state. A *change* condition (phase ``change``, value
+``(v0, v1)``) is the transition of one relation: Ty(i, j) was v0 before and is v1 after (v0 = v1:
+it stayed), the core of an eSEC event, which a sum over pre and post separately cannot express;
+its feature is the product of the two confidences, in permille as kb/rules/decide.lp computes it
+(W0 * W1 / 1000, integer division).
 """
 
 from __future__ import annotations
@@ -19,14 +23,21 @@ from kb.schema import EventChain
 from kb.vocabulary import RELATION_VALUES, SSR_CONVERSE, SYMMETRIC_TYPES
 
 PHASES = ("pre", "post")
-Condition = tuple[str, str, int, int, str]  # (phase, type, slot i, slot j, value)
+CHANGE = "change"
+Value = str | tuple[str, str]               # a relation's value; a change condition's (before, after)
+Condition = tuple[str, str, int, int, Value]  # (phase, type, slot i, slot j, value)
 State = dict[tuple[str, str, str], tuple[str, float]]
 
 
-def candidate_conditions(arity: int) -> list[Condition]:
-    """Every condition a primitive of ``arity`` slots may have: one per phase, type, pair, value."""
-    return [(ph, ty, i, j, v) for ph in PHASES for i, j in combinations(range(1, arity + 1), 2)
-            for ty, values in RELATION_VALUES.items() for v in values if v != "UNK"]
+def candidate_conditions(arity: int, changes: bool = True) -> list[Condition]:
+    """Every condition a primitive of ``arity`` slots may have: one per phase, type, pair, value
+    (and with ``changes`` one per type, pair and pair of values, the change conditions)."""
+    pairs = list(combinations(range(1, arity + 1), 2))
+    known = {ty: [v for v in values if v != "UNK"] for ty, values in RELATION_VALUES.items()}
+    out: list[Condition] = [(ph, ty, i, j, v) for ph in PHASES for i, j in pairs for ty in known for v in known[ty]]
+    if changes:
+        out += [(CHANGE, ty, i, j, (v0, v1)) for i, j in pairs for ty in known for v0 in known[ty] for v1 in known[ty]]
+    return out
 
 
 def state_of(chain: EventChain, k: int) -> State:
@@ -76,30 +87,46 @@ def bindings(chain: EventChain, arity: int, manipulators: frozenset[str]) -> lis
     return [b for b in permutations(ids, arity) if b[0] in first]
 
 
+def context_of(chain: EventChain, supports: frozenset[str]) -> str | None:
+    """The object a widened primitive's context slot is bound to in ``chain``'s labels: the first
+    (by id) of a support category, None where the chain has none."""
+    return min((o.id for o in chain.objects if o.category in supports), default=None)
+
+
 def collect(chains: list[EventChain], arity: int, manipulators: frozenset[str],
-            arities: dict[str, int]) -> Examples:
+            arities: dict[str, int], changes: bool = True, widened: frozenset[str] = frozenset(),
+            supports: frozenset[str] = frozenset()) -> Examples:
     """The examples of one arity over the labelled events of ``chains``. A label without
-    arguments (or with another number of them) makes no positive example of this arity."""
-    conditions = candidate_conditions(arity)
+    arguments (or with another number of them) makes no positive example of this arity. A
+    primitive of ``widened`` has a context slot after its labels' two arguments: the chain's
+    support (``context_of``), so that its conditions may speak of how the target stands to it."""
+    conditions = candidate_conditions(arity, changes)
     index = {c: n for n, c in enumerate(conditions)}
     rows, labels, positive, which, ks, args, cats = [], [], [], [], [], [], []
     for c, chain in enumerate(chains):
         category = {o.id: o.category for o in chain.objects}
         states = [state_of(chain, k) for k in range(len(chain.events))]
         tuples = bindings(chain, arity, manipulators)
+        context = context_of(chain, supports)
         for k, event in enumerate(chain.events):
             if event.label is None:
                 continue
             before, now = states[max(0, k - 1)], states[k]
             own = tuple(event.label.args or ())
+            if event.label.primitive in widened and len(own) == 2 and context is not None and context not in own:
+                own = (*own, context)
             for b in tuples:
                 row = np.zeros(len(conditions), np.float32)
-                for (ph, state) in (("pre", before), ("post", now)):
-                    for i, j in combinations(range(1, arity + 1), 2):
-                        for ty in RELATION_VALUES:
-                            held = state.get((ty, b[i - 1], b[j - 1]))
-                            if held is not None:
-                                row[index[(ph, ty, i, j, held[0])]] = held[1]
+                for i, j in combinations(range(1, arity + 1), 2):
+                    for ty in RELATION_VALUES:
+                        was, held = before.get((ty, b[i - 1], b[j - 1])), now.get((ty, b[i - 1], b[j - 1]))
+                        if was is not None:
+                            row[index[("pre", ty, i, j, was[0])]] = was[1]
+                        if held is not None:
+                            row[index[("post", ty, i, j, held[0])]] = held[1]
+                        if changes and was is not None and held is not None:
+                            row[index[(CHANGE, ty, i, j, (was[0], held[0]))]] = \
+                                (round(was[1] * 1000) * round(held[1] * 1000) // 1000) / 1000
                 rows.append(row)
                 labels.append(event.label.primitive)
                 positive.append(b == own and arities.get(event.label.primitive) == arity)

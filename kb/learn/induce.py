@@ -31,7 +31,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from kb.learn.examples import Condition, Examples
+from kb.learn.examples import CHANGE, Condition, Examples
 from kb.learn.model import fit, instances
 from kb.vocabulary import IDLE
 
@@ -106,8 +106,9 @@ def induce_all(examples: dict[int, Examples], primitives: list[str], arities: di
         f_pos = pos.mean(0) if len(pos) else np.zeros(len(ex.conditions))
         f_neg = neg.mean(0) if len(neg) else np.zeros(len(ex.conditions))
         w = np.round(1000 * model.weights[n]).astype(int)
-        if not (w > 0).any():  # the rules bind a primitive through a condition in its favour
-            w[int(np.argmax(f_pos - f_neg))] = 1
+        plain = np.array([c[0] != CHANGE for c in ex.conditions])
+        if not (w[plain] > 0).any():  # the rules bind a primitive through a pre- or post-condition in its favour
+            w[int(np.argmax(np.where(plain, f_pos - f_neg, -np.inf)))] = 1
         chosen = np.flatnonzero(w)
         scores = pos @ (w / 1000) - model.theta[n] if len(pos) else np.zeros(0)
         out.append(Learned(p, kinds[p],

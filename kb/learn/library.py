@@ -23,10 +23,18 @@ from pathlib import Path
 
 from kb.errors import ChainError, Problem, RuleError
 from kb.knowledge import DEFAULT_ROOT, KnowledgeBase, Library, domain_files
-from kb.learn.examples import collect
+from kb.learn.examples import CHANGE, collect, context_of
 from kb.learn.induce import Learned, induce_all, transition_prior
 from kb.schema import EventChain, label_problems, parse_chain
 from kb.vocabulary import IDLE, value_to_asp
+
+#: ``context``: a primitive whose labels name two arguments (manipulator, target) is learned with a
+#: third, context slot, the scene's support, so that its conditions may speak of how the target stands
+#: to it (README, "Learning the library": leave-one-seed-out on the Meta-World train seeds, truth
+#: 75.3 -> 82.9 %); off by default, since its answers then name three arguments where the labels name
+#: two (a library learned from the KB scenario table decides 58 of its 64 cases with it, 64 without)
+#: change conditions (kb/learn/examples.py): Ty(i, j) went from v0 to v1
+CHANGES = True
 
 HEADER = """% =============================================================================
 % esec-lam knowledge base :: {domain} :: primitive library LEARNED from {n} labelled chains
@@ -100,7 +108,8 @@ def _block(item: Learned, precision: float | None, recall: float | None) -> str:
              f"learned({p})."]
     lines += [f"bind({p}, {i}, {kind})." for i, kind in enumerate(item.slots, start=1)]
     for (phase, ty, i, j, v), w, fp, fn in item.conditions:
-        lines.append(f"{phase}({p}, {ty}, {i}, {j}, {value_to_asp(v)}, {w}).".ljust(48)
+        value = ", ".join(value_to_asp(x) for x in v) if phase == CHANGE else value_to_asp(str(v))
+        lines.append(f"{phase}({p}, {ty}, {i}, {j}, {value}, {w}).".ljust(48)
                      + f"% held on {fp:.0%} of the examples, {fn:.0%} of the others")
     lines.append(f"threshold({p}, {item.threshold}).")
     return "\n".join(lines) + "\n"
@@ -191,9 +200,11 @@ def _report(domain: str, learned: list[Learned], kept: list[str], scores: Scores
     return "\n".join(lines) + "\n"
 
 
-def learn(chains: list[EventChain], domain: str, base: list[Path], command: str = "", score: bool = True) -> Result:
+def learn(chains: list[EventChain], domain: str, base: list[Path], command: str = "", score: bool = True,
+          context: bool = False) -> Result:
     """Induce the library of ``domain`` (its rule files ``base``) from labelled ``chains``; ``score``:
-    decide the training chains with the learned file for the precision and recall of the comments."""
+    decide the training chains with the learned file for the precision and recall of the comments;
+    ``context``: the context slot (the comment above learn)."""
     began = time.perf_counter()
     kb = KnowledgeBase.from_files(domain, base)
     library = kb.library
@@ -202,7 +213,12 @@ def learn(chains: list[EventChain], domain: str, base: list[Path], command: str 
     receiving = frozenset(c for c, f in library.category_affordances.items() if f.get("receiving", 0) >= 500)
     arities = _arities(chains, library)
     labelled = sorted({e.label.primitive for c in chains for e in c.events if e.label is not None} - {IDLE})
-    examples = {n: collect(chains, n, manipulators, arities) for n in sorted({arities[p] for p in labelled})}
+    supports = frozenset(c for c, r in roles.items() if "support" in r)
+    widened = frozenset(p for p in labelled if arities[p] == 2) if context and any(
+        context_of(c, supports) is not None for c in chains) else frozenset()
+    arities |= {p: 3 for p in widened}
+    examples = {n: collect(chains, n, manipulators, arities, CHANGES, widened, supports)
+                for n in sorted({arities[p] for p in labelled})}
     learned = induce_all(examples, [p for p in labelled
                                     if (examples[arities[p]].positive & (examples[arities[p]].label == p)).any()],
                          arities, roles, receiving)
@@ -249,12 +265,12 @@ def write_checked(text: str, out: Path, domain: str, base: list[Path]) -> None:
 
 
 def learn_files(paths: list[Path], domain: str, out: Path, report: Path | None = None,
-                root: Path = DEFAULT_ROOT, command: str = "") -> Result:
+                root: Path = DEFAULT_ROOT, command: str = "", context: bool = False) -> Result:
     """Read, learn, check and write (module doc); raises ChainError or RuleError with nothing written."""
     base = base_files(domain, out, root)
     library = KnowledgeBase.from_files(domain, base).library
     chains = read_chains(paths, domain, set(library.signatures))
-    result = learn(chains, domain, base, command)
+    result = learn(chains, domain, base, command, context=context)
     write_checked(result.text, out, domain, base)
     if report is not None:
         fd, tmp = tempfile.mkstemp(prefix=f".{report.name}.", suffix=".tmp", dir=report.parent)

@@ -24,7 +24,7 @@ import numpy as np
 from kb.learn.examples import Examples
 from kb.vocabulary import IDLE
 
-L1 = 0.004           # per event: the price of a condition (sparsity)
+L1 = 0.001           # per event: the price of a condition (sparsity)
 L2 = 0.001
 THETA_MIN = 0.5      # an instance with nothing in its favour scores at most -THETA_MIN
 STEPS = 1500

@@ -40,6 +40,9 @@ link(P, I, J, A, B) :- cond(P, pre, Ty, I, J, V), slot(P, I, R), fills(A, R), sl
                        reachable(Ty, A, B, V).
 link(P, I, J, A, B) :- cond(P, post, Ty, I, J, V), slot(P, I, R), fills(A, R), slot(P, J, S), fills(B, S),
                        holds(0, Ty, A, B, V, _), has_previous, not holds(-1, Ty, A, B, V, _).
+% a learned change of positive weight links the pair on which it happened
+link(P, I, J, A, B) :- change_weight(P, Ty, I, J, V0, V1, W), W > 0, slot(P, I, R), fills(A, R), slot(P, J, S),
+                       fills(B, S), before(T), holds(T, Ty, A, B, V0, _), holds(0, Ty, A, B, V1, _).
 link(P, J, I, B, A) :- link(P, I, J, A, B).
 
 % ---- bindings -------------------------------------------------------------------------------
@@ -56,7 +59,9 @@ share(P, Ph, I, J, M * 1000 / N) :- cond(P, Ph, _, I, J, _), I < J,
 alone(P, I, J) :- share(P, pre, I, J, S), tau(P, T), S >= T, not learned(P).
 % (a learned primitive's score is linear, its threshold a bias: any pair of its conditions may bind it)
 alone(P, I, J) :- learned(P), arity(P, 3), cond(P, _, _, I, J, _), I < J.
+alone(P, I, J) :- learned(P), arity(P, 3), change_weight(P, _, I, J, _, _, W), W > 0, I < J.
 strong(P, I, J, A, B) :- learned(P), alone(P, I, J), seen(P, I, J, A, B).
+seen(P, I, J, A, B) :- learned(P), alone(P, I, J), link(P, I, J, A, B).
 alone(P, I, J) :- cond(P, _, _, I, J, _), I < J, arity(P, 3), tau(P, T), not learned(P),
     #sum{ S, Ph : share(P, Ph, I, J, S) } >= 2 * T.
 % observed(P, Ph, I, J, A, B, S): the weight of P's conditions of phase Ph on (I, J) that (A, B)

@@ -24,6 +24,8 @@ unit(P, Ph, Ty, I, J, V, sigma_unit * W / N) :- weight(P, Ph, Ty, I, J, V, W), n
 % a learned primitive's weights are its linear model's (library.lp): sigma_unit per 1000 of weight
 unit(P, Ph, Ty, I, J, V, sigma_unit * W / 1000) :- weight(P, Ph, Ty, I, J, V, W), learned(P).
 unit(P, Ph, Ty, I, J, V, -sigma_unit * W / 1000) :- against(P, Ph, Ty, I, J, V, W).
+change_unit(P, Ty, I, J, V0, V1, sigma_unit * W / 1000) :- change_weight(P, Ty, I, J, V0, V1, W), W > 0.
+change_unit(P, Ty, I, J, V0, V1, -sigma_unit * -W / 1000) :- change_weight(P, Ty, I, J, V0, V1, W), W < 0.
 % (a learned primitive's model is its score: the cues of a hand-written definition it replaced
 % do not bias it)
 cue_of(P, I, F) :- cue(P, I, F), not learned(P).
@@ -47,16 +49,23 @@ contrary(P, Args, pre, Ty, A, B, V, W) :- instance(P, Args), against(P, pre, Ty,
                                           pos(Args, J, B), before(S), holds(S, Ty, A, B, V, W).
 contrary(P, Args, post, Ty, A, B, V, W) :- instance(P, Args), against(P, post, Ty, I, J, V, _), pos(Args, I, A),
                                            pos(Args, J, B), holds(0, Ty, A, B, V, W).
+% turned(P, Args, Ty, A, B, V0, V1, W): a learned change of P happened, Ty(A, B) went from V0
+% (before) to V1 (at k); W the product of the two confidences, permille
+turned(P, Args, Ty, A, B, V0, V1, W0 * W1 / 1000) :- instance(P, Args), change_weight(P, Ty, I, J, V0, V1, _),
+    pos(Args, I, A), pos(Args, J, B), before(S), holds(S, Ty, A, B, V0, W0), holds(0, Ty, A, B, V1, W1).
 % candidate(P, Args, X, Y): X = sigma_pre + sigma_post (twice the mean), Y = alpha * A_u
 % (phase(Ph, F): phase Ph counts F times; with reasoning=off only the post-conditions count)
 phase(pre, 1) :- reasoning != off.
 phase(post, 1) :- reasoning != off.
 phase(post, 2) :- reasoning = off.
+phase(change, 1) :- reasoning != off.
 candidate(P, Args, X, Y) :- instance(P, Args), affordance_term(P, Args, Y),
     X = #sum{ W * U * F, Ph, Ty, A, B, V : transition(P, Args, Ph, Ty, A, B, V, W), pos(Args, I, A),
                                            pos(Args, J, B), unit(P, Ph, Ty, I, J, V, U), phase(Ph, F);
               W * U * F, Ph, Ty, A, B, V, against : contrary(P, Args, Ph, Ty, A, B, V, W), pos(Args, I, A),
-                                           pos(Args, J, B), unit(P, Ph, Ty, I, J, V, U), phase(Ph, F), U < 0 },
+                                           pos(Args, J, B), unit(P, Ph, Ty, I, J, V, U), phase(Ph, F), U < 0;
+              W * U * F, change, Ty, A, B, V0, V1 : turned(P, Args, Ty, A, B, V0, V1, W), pos(Args, I, A),
+                                           pos(Args, J, B), change_unit(P, Ty, I, J, V0, V1, U), phase(change, F) },
     tau(P, T), X >= 2 * T * sigma_unit.
 
 % ---- the choice ------------------------------------------------------------------------

@@ -9,6 +9,9 @@
 %   bind(P, I, R)               argument slot I of P is of kind R (its signature)
 %   pre(P, Ty, I, J, V, W)      a pre-condition of weight W (permille, a log-odds); W < 0: a
 %   post(P, Ty, I, J, V, W)     relation that argues against P where it holds (against/7)
+%   change(P, Ty, I, J, V0, V1, W)  a transition of weight W (W < 0: against P): Ty(I, J) was V0
+%                               before and is V1 after (V0 = V1: it stayed), worth W times the
+%                               product of the two confidences (change_weight/7)
 %   threshold(P, T)             P is feasible from sigma >= T (permille); any P may have one
 % A learned primitive's score is linear, as the model it was fitted as (kb/learn/induce.py):
 % its weights are not shared out over its conditions (decide.lp, unit/7), and its
@@ -18,13 +21,14 @@
 %   learned_prior(P0, P, W)     psi from the label sequences as 1000 ln psi (<= 0, log-linear
 %                               with the learned scores); where given, replaces prior/3
 % The other rules read only what this file derives: primitive/1, arity/2, slot/3,
-% cond/6, weight/7, against/7, tau/2, scale/2 and psi/3.
+% cond/6, weight/7, against/7, change_weight/7, tau/2, scale/2 and psi/3.
 % =============================================================================
 #defined learned/1.
 #defined bind/3.
 #defined pre/6.
 #defined post/6.
 #defined threshold/2.
+#defined change/7.
 #defined learned_prior/3.
 #defined margin_scale/1.
 
@@ -55,6 +59,8 @@ weight(P, pre, Ty, I, J, V, W)   :- pre(P, Ty, I, J, V, W), learned(P), W > 0.
 weight(P, post, Ty, I, J, V, W)  :- post(P, Ty, I, J, V, W), learned(P), W > 0.
 against(P, pre, Ty, I, J, V, -W)  :- pre(P, Ty, I, J, V, W), learned(P), W < 0.
 against(P, post, Ty, I, J, V, -W) :- post(P, Ty, I, J, V, W), learned(P), W < 0.
+% (a change binds P along its pair where it happened, candidates.lp; it is no effect)
+change_weight(P, Ty, I, J, V0, V1, W) :- change(P, Ty, I, J, V0, V1, W), learned(P), W != 0.
 
 % ---- feasibility threshold and transition prior ------------------------------------------
 tau(P, T) :- primitive(P), threshold(P, T).
@@ -74,7 +80,10 @@ psi(P0, P, W) :- learned_prior(P0, P, W).
 % the hand-written primitive accounts for.
 best_value(P, Ph, Ty, I, J, M) :- learned(P), weight(P, Ph, Ty, I, J, _, _),
     M = #max{ W, V : weight(P, Ph, Ty, I, J, V, W) }.
-reach(P, S - 2 * T) :- learned(P), tau(P, T), S = #sum{ M, Ph, Ty, I, J : best_value(P, Ph, Ty, I, J, M) }.
+best_change(P, Ty, I, J, M) :- change_weight(P, Ty, I, J, _, _, _),
+    M = #max{ W, V0, V1 : change_weight(P, Ty, I, J, V0, V1, W) }.
+reach(P, S - 2 * T) :- learned(P), tau(P, T), S = #sum{ M, Ph, Ty, I, J : best_value(P, Ph, Ty, I, J, M);
+                                                       M, change, Ty, I, J : best_change(P, Ty, I, J, M), M > 0 }.
 learned_reach(R) :- learned(_), R = #max{ S : reach(_, S) }.
 headroom(2 * (1000 - tau_feas)).
 % `kb learn` calibrates D on its training chains (margin_scale/1, kb/learn/library.py): the largest

@@ -234,6 +234,7 @@ def _model_margins(kb: KnowledgeBase, chain, k: int) -> dict[tuple[str, tuple[st
     category = {o.id: o.category for o in chain.objects}
     before, now = state_of(chain, max(0, k - 1)), state_of(chain, k)
     ids = [o.id for o in chain.objects]
+    changes = _changes(kb)
     out = {}
     for p in lib.learned:
         slots = lib.signatures[p]
@@ -250,6 +251,12 @@ def _model_margins(kb: KnowledgeBase, chain, k: int) -> dict[tuple[str, tuple[st
                 held = (before if ph == "pre" else now).get((ty, args[i - 1], args[j - 1]))
                 if held is not None and held[0] == v:
                     x += round(held[1] * 1000) * int(su * w / 1000)
+            for (q, ty, i, j, v0, v1), w in changes.items():
+                if q != p:
+                    continue
+                was, held = before.get((ty, args[i - 1], args[j - 1])), now.get((ty, args[i - 1], args[j - 1]))
+                if was is not None and held is not None and (was[0], held[0]) == (v0, v1):
+                    x += round(was[1] * 1000) * round(held[1] * 1000) // 1000 * int(su * w / 1000)
             out[(p, args)] = (x, x - 2 * lib.threshold(p) * su)
     return out
 
@@ -264,6 +271,20 @@ def _against(kb: KnowledgeBase) -> dict[tuple[str, str, tuple], int]:
              (str(a.symbol.arguments[2]), a.symbol.arguments[3].number, a.symbol.arguments[4].number,
               value_from_asp(str(a.symbol.arguments[5]), str(a.symbol.arguments[2])))): a.symbol.arguments[6].number
             for a in ctl.symbolic_atoms.by_signature("against", 7)}
+
+
+def _changes(kb: KnowledgeBase) -> dict[tuple[str, str, int, int, str, str], int]:
+    """change_weight/7 as library.lp derives it: the learned change conditions and their weights."""
+    ctl = clingo.Control(["--warn=none"])
+    for f in kb.files:
+        ctl.load(str(f))
+    ctl.ground([("base", [])])
+    out = {}
+    for a in ctl.symbolic_atoms.by_signature("change_weight", 7):
+        p, ty, i, j, v0, v1, w = a.symbol.arguments
+        out[(str(p), str(ty), i.number, j.number, value_from_asp(str(v0), str(ty)),
+             value_from_asp(str(v1), str(ty)))] = w.number
+    return out
 
 
 def test_the_rules_decide_as_the_fitted_model_scores(planted):
