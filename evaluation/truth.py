@@ -6,6 +6,12 @@ in perception's format (``perception.relations.Relations``, (T, M, M) value indi
 confidence 1, for the tracks of the episode's ground-truth detections:
 
 * contact   T where MuJoCo reports a contact between the two entities (dist <= 1 mm), else N;
+            and for two entities fixed to the world (every body welded to it: drawer-open's cabinet
+            and the table) T where their collision geoms come within that 1 mm
+            (``mj_geomDistance`` at the episode's reset, ``fixed_contacts``): MuJoCo never tests
+            such a pair for contact (bodies with the same weld are filtered before collision), so
+            its contact list is silent about them, not a measurement that they are apart (the
+            cabinet stands 2 cm into the table top at every seed: distance -0.02 m);
 * SSR       in contact: ``on`` for the higher of the two, ``below`` for the lower; apart:
             ``above`` / ``below`` where one is over the other (horizontal distance under
             OVER_RADIUS and height difference over ABOVE_HEIGHT), ``around`` within
@@ -27,8 +33,11 @@ completed on either path: a limit of that rule, reported, not worked around).
 
 from __future__ import annotations
 
+from functools import lru_cache
+
 import numpy as np
 
+from evaluation.datasets import metaworld as mw
 from evaluation.datasets.metaworld import Episode
 from perception.config import DEFAULT_CONFIG, PerceptionConfig
 from perception.relations import CONTACT, DSR, SSR, Relations, halting, recent
@@ -41,6 +50,42 @@ MOVE_SPEED = 0.03    # m/s: an entity moves above this speed
 APPROACH_SPEED = 0.05  # m/s: the distance of a pair changes at least this fast
 TOGETHER_SPEED = 0.03  # m/s: two moving entities move together below this relative speed
 SURFACES = frozenset({"table"})
+CONTACT_DIST = 1e-3  # m: MuJoCo's contacts are read at dist <= 1 mm (evaluation.datasets.metaworld)
+
+
+@lru_cache(maxsize=64)
+def fixed_contacts(task: str, seed: int) -> tuple[frozenset[tuple[str, str]], dict[str, tuple[float, ...]]]:
+    """The pairs (sorted names) of ``task``'s entities that are both fixed to the world and whose
+    collision geoms come within CONTACT_DIST of each other, after the episode's seeded reset.
+
+    Fixed bodies do not move, so one reset answers for every frame. Which entity is where is
+    checked against the episode's recorded positions by the caller; this builds the same seeded
+    environment as the recording (the cabinet's place on the table is drawn from the seed)."""
+    mujoco, _, envs = mw._import()
+    spec = mw.TASKS[task]
+    env = envs[f"{spec.env}-goal-observable"](seed=seed)
+    try:
+        env.reset()
+        model, data = env.model, env.data
+        mujoco.mj_forward(model, data)
+        names = ["hand", *spec.objects, "table"]
+        bodies = [mw.HAND_BODIES, *(b for _, b in spec.objects.values()), mw.TABLE_BODIES]
+        body_entity = mw._body_entities(model, bodies)
+        collides = (model.geom_contype > 0) | (model.geom_conaffinity > 0)
+        geoms = [np.flatnonzero(collides & (body_entity[model.geom_bodyid] == k)) for k in range(len(names))]
+        fixed = [k for k in range(len(names))
+                 if (body_entity == k).any() and (model.body_weldid[body_entity == k] == 0).all()]
+        out = set()
+        centres = {names[k]: tuple(float(v) for v in data.xipos[(body_entity == k) & (model.body_mass > 0)].mean(0))
+                   for k in fixed if ((body_entity == k) & (model.body_mass > 0)).any()}
+        for n, a in enumerate(fixed):
+            for b in fixed[n + 1:]:
+                if any(mujoco.mj_geomDistance(model, data, int(x), int(y), 2 * CONTACT_DIST, None) <= CONTACT_DIST
+                       for x in geoms[a] for y in geoms[b]):
+                    out.add(tuple(sorted((names[a], names[b]))))
+        return frozenset(out), centres
+    finally:
+        env.close()
 
 
 def ground_truth(episode: Episode, tracks: Tracks, config: PerceptionConfig = DEFAULT_CONFIG) -> Relations:
@@ -51,8 +96,14 @@ def ground_truth(episode: Episode, tracks: Tracks, config: PerceptionConfig = DE
     pos = np.stack([episode.positions[n][frames] for n in names], axis=1)          # (T, M, 3)
     touching = np.zeros((t, m, m), bool)
     index = {n: j for j, n in enumerate(names)}
+    fixed, centres = fixed_contacts(episode.task, episode.seed)
+    for name, centre in centres.items():
+        if name in episode.positions and np.abs(episode.positions[name][0] - centre).max() > CONTACT_DIST:
+            raise ValueError(f"{episode.task} seed {episode.seed}: the fixed entity {name!r} is at "
+                             f"{np.round(centre, 4).tolist()} after a seeded reset, recorded at "
+                             f"{np.round(episode.positions[name][0], 4).tolist()}: not the recorded scene")
     for row, f in enumerate(frames):
-        for a, b in episode.contacts[f]:
+        for a, b in episode.contacts[f] | fixed:
             if a in index and b in index:
                 touching[row, index[a], index[b]] = touching[row, index[b], index[a]] = True
     off = ~np.eye(m, dtype=bool)[None]
