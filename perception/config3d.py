@@ -48,8 +48,11 @@ class Config3D:
     #: inside: the share of i's box within j's, and j's volume at least this many times i's
     inside_share: float = 0.85
     inside_larger: float = 1.5
-    #: around: the gap between the two under this many metres
+    #: point-to-point gaps are computed for pairs whose bounds come within this many metres (others:
+    #: the bounds' gap, a lower bound that decides contact the same way)
     around_gap: float = 0.08
+    #: around: the two objects' centres within this many metres (near as wholes, as eSEC's around)
+    around_dist: float = 0.12
 
     # ---- dynamic spatial relations (over PerceptionConfig.window) -----------------------------------
     #: an object moves above this speed, m/s, and rests again below half of it

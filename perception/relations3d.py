@@ -16,8 +16,9 @@ came from (perception.depth: NONE = the image, DEPTH, BOX3D).
                     j's >= inside_share, j's volume inside_larger times i's;
            on       touching, footprints (the bounds seen from above) overlapping, i's centre higher;
                     below is its mirror;
-           above    footprints overlapping, apart, i's bottom over j's top where i is (less above_slack);
-           around   gap within around_gap;
+           above    one's centre within the other's footprint, apart, i's bottom over j's top where
+                    i is (less above_slack);
+           around   centres within around_dist;
   DSR      from the centres' distance and velocities over the 2D rules' window, in m/s: moving
            (with hysteresis) above move_speed; moving_together when both move with a relative
            speed under together_speed (fixed_moving_together in contact with no hand);
@@ -104,6 +105,12 @@ def with_3d(tracks: Tracks, flat: Relations, config: PerceptionConfig = DEFAULT_
     clearance = alo[..., 2] - np.where(np.isnan(space.top), bhi[..., 2], space.top)
     reach = np.minimum(ahi, bhi)[..., :2] - np.maximum(alo, blo)[..., :2] + 2 * FOOT
     overlap = np.all(reach > 0, axis=-1)
+    # one lies over the other where the centre of one is within the other's footprint: bounds that
+    # merely overlap at a corner (a hand in front of a cabinet, each box loose about its object in
+    # the camera's horizontal axes) are side by side, not one over the other
+    ac, bc = space.centre[:, :, None, :2], space.centre[:, None, :, :2]
+    within = np.all((ac >= blo[..., :2] - FOOT) & (ac <= bhi[..., :2] + FOOT), axis=-1)
+    over = within | np.swapaxes(within, 1, 2)
     # stacked objects touch on faces the camera rarely sees (the cup's top under the hand): i's
     # bottom level with j's top over a shared footprint is contact too, in either order. A bottom
     # and a top are read off different faces, each at its noise and often at an edge the other
@@ -129,10 +136,13 @@ def with_3d(tracks: Tracks, flat: Relations, config: PerceptionConfig = DEFAULT_
     (acz, bcz) = _pair(np.where(hand, lo[..., 2], space.centre[..., 2]))
     inside = space.enclosed & (share_in >= cfg.inside_share) & (bv >= cfg.inside_larger * av)
     on = touch & overlap & (acz > bcz)
-    above = overlap & ~touch & (clearance >= -cfg.above_slack)
+    above = over & ~touch & (clearance >= -cfg.above_slack)
     below = np.swapaxes(above, 1, 2)
     under = np.swapaxes(on, 1, 2)
-    around = gap <= cfg.around_gap
+    # around: the two near each other as wholes, their centres within around_dist (a surface gap
+    # would make a hand by a large cabinet's far corner near it)
+    apart_by = np.linalg.norm(space.centre[:, :, None] - space.centre[:, None, :], axis=-1)
+    around = apart_by <= cfg.around_dist
     rise = np.abs(acz - bcz)
     choice = [inside, on, under, above, below, around]
     values = [SSR["inside"], SSR["on"], SSR["below"], SSR["above"], SSR["below"], SSR["around"]]
@@ -141,9 +151,9 @@ def with_3d(tracks: Tracks, flat: Relations, config: PerceptionConfig = DEFAULT_
                contact_g * support_of(rise, band), np.swapaxes(contact_g * support_of(rise, band), 1, 2),
                support_of(clearance + cfg.above_slack, band), np.swapaxes(support_of(clearance + cfg.above_slack, band),
                                                                         1, 2),
-               support_of(cfg.around_gap - gap, cfg.around_gap)]
+               support_of(cfg.around_dist - apart_by, cfg.around_dist)]
     ssr = np.select(choice, values, SSR["none"])
-    ssr_g = np.select(choice, support, support_of(gap - cfg.around_gap, cfg.around_gap))
+    ssr_g = np.select(choice, support, support_of(apart_by - cfg.around_dist, cfg.around_dist))
 
     # ---- dynamic spatial relations ---------------------------------------------------------------
     fps = tracks.fps
