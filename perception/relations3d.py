@@ -74,6 +74,15 @@ def _trend(a: np.ndarray, lag: int, fps: float) -> np.ndarray:
     return np.where(np.isnan(slope), (padded[lag:] - padded[:-lag]) * fps / lag, slope)
 
 
+def _rigid_velocity(low: np.ndarray, high: np.ndarray) -> np.ndarray:
+    """Per axis, the velocity both of an object's bounds share: their common sign with the smaller
+    magnitude, 0 where they disagree. A rigid object that moves moves both of its faces; a face
+    that moves alone is one being covered or uncovered (the drawer sliding out in front of its
+    cabinet, a hand passing before it) or a hand opening, and the object's centre is not moving."""
+    same = np.sign(low) == np.sign(high)
+    return np.where(same, np.sign(low) * np.minimum(np.abs(low), np.abs(high)), 0.0)
+
+
 def with_3d(tracks: Tracks, flat: Relations, config: PerceptionConfig = DEFAULT_CONFIG,
             config3d: Config3D = DEFAULT_3D) -> Relations | Relations3D:
     """``flat`` (the 2D rules' relations) with every cell that has 3D geometry decided in 3D."""
@@ -108,7 +117,7 @@ def with_3d(tracks: Tracks, flat: Relations, config: PerceptionConfig = DEFAULT_
     # one lies over the other where the centre of one is within the other's footprint: bounds that
     # merely overlap at a corner (a hand in front of a cabinet, each box loose about its object in
     # the camera's horizontal axes) are side by side, not one over the other
-    ac, bc = space.centre[:, :, None, :2], space.centre[:, None, :, :2]
+    ac = space.centre[:, :, None, :2]
     within = np.all((ac >= blo[..., :2] - FOOT) & (ac <= bhi[..., :2] + FOOT), axis=-1)
     over = within | np.swapaxes(within, 1, 2)
     # stacked objects touch on faces the camera rarely sees (the cup's top under the hand): i's
@@ -158,13 +167,20 @@ def with_3d(tracks: Tracks, flat: Relations, config: PerceptionConfig = DEFAULT_
     # ---- dynamic spatial relations ---------------------------------------------------------------
     fps = tracks.fps
     lag = config.frames(config.window, fps)
-    centre = np.where((kind != NONE)[..., None], space.centre, np.nan)
-    velocity = _trend(centre, lag, fps)                                              # (T, M, 3) m/s
+    have = (kind != NONE)[..., None]
+    centre = np.where(have, space.centre, np.nan)
+    rigid = _rigid_velocity(_trend(np.where(have, lo, np.nan), lag, fps),
+                            _trend(np.where(have, hi, np.nan), lag, fps))
+    velocity = np.where(hand[..., None], _trend(centre, lag, fps), rigid)          # (T, M, 3) m/s
     speed = np.linalg.norm(velocity, axis=-1)
     moving = _moving(speed, cfg.move_speed, config.rest_share)
     amove, bmove = _pair(moving)
-    dist = np.linalg.norm(centre[:, :, None] - centre[:, None, :], axis=-1)
-    rate = _trend(dist, lag, fps)
+    offset = centre[:, :, None] - centre[:, None, :]
+    dist = np.linalg.norm(offset, axis=-1)
+    # the rate the centres' distance changes at, from the two velocities along the line between the
+    # centres (d|c_i - c_j|/dt), so that it shares their robustness to occlusion
+    direction = offset / np.maximum(dist, 1e-9)[..., None]
+    rate = ((velocity[:, :, None] - velocity[:, None, :]) * direction).sum(-1)
     rel = np.linalg.norm(velocity[:, :, None] - velocity[:, None, :], axis=-1)
     a_hand, b_hand = _pair(hand)
     merged_contact = np.where(both, contact, flat.contact)
