@@ -380,23 +380,44 @@ def depth_geometry(detections: Detections, depth: np.ndarray, camera: Camera, up
     return out
 
 
+LEVEL = 0.01  # m: the height bins in which a support's surface is found (``_tops``)
+
+
 def _tops(lo: np.ndarray, hi: np.ndarray, clouds: list[_Cloud | None]) -> np.ndarray:
-    """(n, n) the highest point of j over i's footprint (grown by half i's width, at least 1 cm),
-    NaN where none of j's points is there: the height of the surface i would rest on or hang
-    over, which j's bounds do not give (a table's rise to its walls), vectorised over all points."""
+    """(n, n) the height of j's surface over i's footprint (grown by half i's width, at least 1 cm),
+    NaN where none of j's points is there: the height i would rest on or hang over, which j's
+    bounds do not give (a table's rise to its walls). The surface is the highest LEVEL-bin of
+    those points holding at least half as many as the fullest one: a horizontal face gathers its
+    points at one height, a wall or a front face spreads them over many, so a rim beside i does
+    not become the level under it; the height is that of the highest point in that bin or the next
+    (a face's top bin is part-filled), and an object seen only from the side (no bin stands out)
+    gives its highest point. Vectorised over all points."""
     n = len(lo)
     top = np.full((n, n), np.nan, np.float32)
     owners = [k for k, c in enumerate(clouds) if c is not None]
     if not owners:
         return top
     points = np.concatenate([clouds[k].points for k in owners])
-    starts = np.cumsum([0] + [len(clouds[k].points) for k in owners[:-1]])
+    owner = np.repeat(np.arange(len(owners)), [len(clouds[k].points) for k in owners])
     margin = np.maximum(0.5 * np.max(hi[:, :2] - lo[:, :2], axis=1), 0.01)[:, None]       # (n, 1)
     over = ((points[None, :, 0] >= lo[:, None, 0] - margin) & (points[None, :, 0] <= hi[:, None, 0] + margin)
             & (points[None, :, 1] >= lo[:, None, 1] - margin) & (points[None, :, 1] <= hi[:, None, 1] + margin))
-    heights = np.where(over, points[None, :, 2], -np.inf)                                   # (n, P)
-    highest = np.maximum.reduceat(heights, starts, axis=1)                                  # (n, owners)
-    top[:, owners] = np.where(np.isfinite(highest), highest, np.nan)
+    level = np.floor(points[:, 2] / LEVEL).astype(np.int64)
+    level -= level.min()
+    bins = int(level.max()) + 1
+    rows, cols = np.nonzero(over)                                                           # (i, point)
+    counts = np.bincount((rows * len(owners) + owner[cols]) * bins + level[cols],
+                         minlength=n * len(owners) * bins).reshape(n, len(owners), bins)
+    full = counts >= np.maximum(counts.max(-1, keepdims=True), 1) / 2                      # (n, owners, bins)
+    highest = bins - 1 - np.argmax(full[..., ::-1], axis=-1)                               # its highest such bin
+    # the highest point within that bin and the next (the bin above a face's top one is part-filled:
+    # its edge, which the half-full test can pass over)
+    step = level[None] - highest[:, owner]
+    in_bin = over & (step >= 0) & (step <= 1)                                               # (n, P)
+    heights = np.where(in_bin, points[None, :, 2], -np.inf)
+    starts = np.cumsum([0] + [len(clouds[k].points) for k in owners[:-1]])
+    surface = np.maximum.reduceat(heights, starts, axis=1)                                  # (n, owners)
+    top[:, owners] = np.where(counts.sum(-1) > 0, surface, np.nan)
     return top
 
 
