@@ -48,7 +48,12 @@ from perception.detections import Detections
 NONE, DEPTH, BOX3D = 0, 1, 2  # Geometry.kind: where an object's 3D reading came from
 #: point pairs up to which a smallest distance is computed directly (numpy), a KD-tree past it
 BRUTE_FORCE = 4096
-PER_OBJECT, PER_PAIR = ("centre", "lo", "hi", "quality", "kind"), ("gap", "tolerance", "noise", "enclosed", "top")
+PER_OBJECT = ("centre", "lo", "hi", "quality", "kind", "hidden")
+PER_PAIR = ("gap", "tolerance", "noise", "enclosed", "top")
+#: Geometry.hidden bits: the object's lower / upper silhouette in the image is an occlusion edge
+HIDDEN_FOOT, HIDDEN_TOP = 1, 2
+#: a reading this much nearer than an object's own, just past its silhouette, hides its continuation
+OCCLUDER_STEP = 0.02
 
 
 class DepthFileError(ValueError):
@@ -100,6 +105,7 @@ class Geometry:
     top: np.ndarray      # (n, n) height of j's top where i is (over i's footprint), NaN: j not there
     quality: np.ndarray  # (n,) in [0, 1]
     kind: np.ndarray     # (n,) int8: NONE, DEPTH, BOX3D
+    hidden: np.ndarray   # (n,) int8: HIDDEN_FOOT | HIDDEN_TOP, where something nearer cuts it off
 
     @classmethod
     def empty(cls, n: int) -> Geometry:
@@ -107,7 +113,7 @@ class Geometry:
         def pairs():
             return np.full((n, n), np.nan, np.float32)
         return cls(nan3, nan3.copy(), nan3.copy(), pairs(), pairs(), pairs(), np.zeros((n, n), bool), pairs(),
-                   np.zeros(n, np.float32), np.zeros(n, np.int8))
+                   np.zeros(n, np.float32), np.zeros(n, np.int8), np.zeros(n, np.int8))
 
 
 @dataclass
@@ -124,6 +130,7 @@ class Space:
     top: np.ndarray      # (T, M, M)
     quality: np.ndarray  # (T, M)
     kind: np.ndarray     # (T, M) int8
+    hidden: np.ndarray   # (T, M) int8: HIDDEN_FOOT | HIDDEN_TOP
 
     @classmethod
     def empty(cls, t: int, m: int) -> Space:
@@ -304,6 +311,32 @@ def _enclosed(lo: np.ndarray, hi: np.ndarray, points: np.ndarray) -> bool:
     return sum(sides) >= 3
 
 
+def _hidden_ends(mask: np.ndarray, v0: int, u0: int, depth: np.ndarray, own: float) -> int:
+    """HIDDEN_FOOT where most of the columns of ``mask`` (a crop at row v0, column u0) end, at their
+    lowest pixel, against a reading OCCLUDER_STEP nearer than ``own`` (the object's median depth) in
+    the next two image rows below: there the object does not end, something in front hides the
+    rest (a table's rim before the foot of a puck). HIDDEN_TOP likewise above its highest pixels.
+    Seen from above, an object's foot is its image's lower edge and its top the upper one."""
+    height = depth.shape[0]
+    cols = np.flatnonzero(mask.any(0))
+    if len(cols) == 0 or not np.isfinite(own):
+        return 0
+    rows = np.arange(mask.shape[0])[:, None]
+    low = v0 + np.where(mask[:, cols], rows, -1).max(0)
+    high = v0 + np.where(mask[:, cols], rows, mask.shape[0]).min(0)
+    out = 0
+    for flag, edge, step in ((HIDDEN_FOOT, low, 1), (HIDDEN_TOP, high, -1)):
+        near = np.zeros(len(cols), bool)
+        for k in (1, 2):
+            r = edge + step * k
+            inside = (r >= 0) & (r < height)
+            z = np.full(len(cols), np.nan)
+            z[inside] = depth[r[inside], u0 + cols[inside]]
+            near |= z < own - OCCLUDER_STEP
+        out |= flag if near.mean() > 0.5 else 0
+    return out
+
+
 def depth_geometry(detections: Detections, depth: np.ndarray, camera: Camera, up: np.ndarray | None = None,
                    config: Config3D = DEFAULT_3D) -> Geometry:
     """The Geometry of ``detections`` from a registered depth image (module doc)."""
@@ -349,6 +382,7 @@ def depth_geometry(detections: Detections, depth: np.ndarray, camera: Camera, up
         out.centre[k] = (out.lo[k] + out.hi[k]) / 2
         out.quality[k] = share * min(1.0, len(z) / config.full_points)
         out.kind[k] = DEPTH
+        out.hidden[k] = _hidden_ends(mask, v0, u0, depth, median)
     have = out.kind == DEPTH
     gap = _bounds_gap(out.lo, out.hi)
     noise = np.array([config.noise(c.depth) if c else np.nan for c in clouds])

@@ -37,7 +37,7 @@ import numpy as np
 
 from perception.config import DEFAULT_CONFIG, PerceptionConfig
 from perception.config3d import DEFAULT_3D, Config3D
-from perception.depth import NONE
+from perception.depth import HIDDEN_FOOT, HIDDEN_TOP, NONE
 from perception.relations import CONTACT, DSR, SSR, Relations, _moving, _support, halting, recent
 from perception.tracks import Tracks
 
@@ -83,6 +83,24 @@ def _rigid_velocity(low: np.ndarray, high: np.ndarray) -> np.ndarray:
     return np.where(same, np.sign(low) * np.minimum(np.abs(low), np.abs(high)), 0.0)
 
 
+def _completed(lo: np.ndarray, hi: np.ndarray, hidden: np.ndarray, hand: np.ndarray,
+               share: float = 0.9) -> tuple[np.ndarray, np.ndarray]:
+    """The bounds with a hidden foot or top (perception.depth: something nearer cuts the object's
+    silhouette off there) moved out to the object's own height, a rigid object's, which does not
+    change: the ``share`` quantile of its visible heights over the recording (occlusion only
+    shortens it). A hand changes shape, and is left as seen."""
+    heights = hi[..., 2] - lo[..., 2]
+    height = np.full(lo.shape[1], np.nan)
+    seen = np.isfinite(heights).any(0) & ~hand
+    if seen.any():
+        height[seen] = np.nanquantile(heights[:, seen], share, axis=0)
+    foot, top = (hidden & HIDDEN_FOOT) > 0, (hidden & HIDDEN_TOP) > 0
+    lo, hi = lo.copy(), hi.copy()
+    lo[..., 2] = np.where(foot & ~top & ~np.isnan(height), np.fmin(lo[..., 2], hi[..., 2] - height), lo[..., 2])
+    hi[..., 2] = np.where(top & ~foot & ~np.isnan(height), np.fmax(hi[..., 2], lo[..., 2] + height), hi[..., 2])
+    return lo, hi
+
+
 def with_3d(tracks: Tracks, flat: Relations, config: PerceptionConfig = DEFAULT_CONFIG,
             config3d: Config3D = DEFAULT_3D) -> Relations | Relations3D:
     """``flat`` (the 2D rules' relations) with every cell that has 3D geometry decided in 3D."""
@@ -107,7 +125,8 @@ def with_3d(tracks: Tracks, flat: Relations, config: PerceptionConfig = DEFAULT_
     gap = np.nan_to_num(space.gap, nan=np.inf)
     threshold = cfg.contact_gap + np.nan_to_num(space.tolerance)
     noise = np.nan_to_num(space.noise)
-    lo, hi = space.lo, space.hi
+    hand = np.broadcast_to(tracks.is_hand[None, :], (t, m))
+    lo, hi = _completed(space.lo, space.hi, space.hidden, tracks.is_hand)
     alo, blo = lo[:, :, None], lo[:, None, :]
     ahi, bhi = hi[:, :, None], hi[:, None, :]
     # i's bottom over j's top where i is (j's bounds where none of j is seen under i)
@@ -141,7 +160,6 @@ def with_3d(tracks: Tracks, flat: Relations, config: PerceptionConfig = DEFAULT_
     share_in = np.prod(side, axis=-1) / np.maximum(av, 1e-9)
     # a hand's height is that of its lowest part, where it grips or presses (its fingers, a gripper's
     # pads), not the middle of the wrist above them: a hand holding a cup by its sides is level with it
-    hand = np.broadcast_to(tracks.is_hand[None, :], (t, m))
     (acz, bcz) = _pair(np.where(hand, lo[..., 2], space.centre[..., 2]))
     inside = space.enclosed & (share_in >= cfg.inside_share) & (bv >= cfg.inside_larger * av)
     on = touch & overlap & (acz > bcz)
@@ -169,8 +187,8 @@ def with_3d(tracks: Tracks, flat: Relations, config: PerceptionConfig = DEFAULT_
     lag = config.frames(config.window, fps)
     have = (kind != NONE)[..., None]
     centre = np.where(have, space.centre, np.nan)
-    rigid = _rigid_velocity(_trend(np.where(have, lo, np.nan), lag, fps),
-                            _trend(np.where(have, hi, np.nan), lag, fps))
+    rigid = _rigid_velocity(_trend(np.where(have, space.lo, np.nan), lag, fps),
+                            _trend(np.where(have, space.hi, np.nan), lag, fps))
     velocity = np.where(hand[..., None], _trend(centre, lag, fps), rigid)          # (T, M, 3) m/s
     speed = np.linalg.norm(velocity, axis=-1)
     moving = _moving(speed, cfg.move_speed, config.rest_share)
