@@ -74,15 +74,6 @@ def _trend(a: np.ndarray, lag: int, fps: float) -> np.ndarray:
     return np.where(np.isnan(slope), (padded[lag:] - padded[:-lag]) * fps / lag, slope)
 
 
-def _rigid_velocity(low: np.ndarray, high: np.ndarray) -> np.ndarray:
-    """Per axis, the velocity both of an object's bounds share: their common sign with the smaller
-    magnitude, 0 where they disagree. A rigid object that moves moves both of its faces; a face
-    that moves alone is one being covered or uncovered (the drawer sliding out in front of its
-    cabinet, a hand passing before it) or a hand opening, and the object's centre is not moving."""
-    same = np.sign(low) == np.sign(high)
-    return np.where(same, np.sign(low) * np.minimum(np.abs(low), np.abs(high)), 0.0)
-
-
 def _completed(lo: np.ndarray, hi: np.ndarray, hidden: np.ndarray, hand: np.ndarray,
                share: float = 0.9) -> tuple[np.ndarray, np.ndarray]:
     """The bounds with a hidden foot or top (perception.depth: something nearer cuts the object's
@@ -187,18 +178,12 @@ def with_3d(tracks: Tracks, flat: Relations, config: PerceptionConfig = DEFAULT_
     lag = config.frames(config.window, fps)
     have = (kind != NONE)[..., None]
     centre = np.where(have, space.centre, np.nan)
-    rigid = _rigid_velocity(_trend(np.where(have, space.lo, np.nan), lag, fps),
-                            _trend(np.where(have, space.hi, np.nan), lag, fps))
-    velocity = np.where(hand[..., None], _trend(centre, lag, fps), rigid)          # (T, M, 3) m/s
+    velocity = _trend(centre, lag, fps)                                              # (T, M, 3) m/s
     speed = np.linalg.norm(velocity, axis=-1)
     moving = _moving(speed, cfg.move_speed, config.rest_share)
     amove, bmove = _pair(moving)
-    offset = centre[:, :, None] - centre[:, None, :]
-    dist = np.linalg.norm(offset, axis=-1)
-    # the rate the centres' distance changes at, from the two velocities along the line between the
-    # centres (d|c_i - c_j|/dt), so that it shares their robustness to occlusion
-    direction = offset / np.maximum(dist, 1e-9)[..., None]
-    rate = ((velocity[:, :, None] - velocity[:, None, :]) * direction).sum(-1)
+    dist = np.linalg.norm(centre[:, :, None] - centre[:, None, :], axis=-1)
+    rate = _trend(dist, lag, fps)
     rel = np.linalg.norm(velocity[:, :, None] - velocity[:, None, :], axis=-1)
     a_hand, b_hand = _pair(hand)
     merged_contact = np.where(both, contact, flat.contact)
