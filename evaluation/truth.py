@@ -6,12 +6,12 @@ in perception's format (``perception.relations.Relations``, (T, M, M) value indi
 confidence 1, for the tracks of the episode's ground-truth detections:
 
 * contact   T where MuJoCo reports a contact between the two entities (dist <= 1 mm), else N;
-            and for two entities fixed to the world (every body welded to it: drawer-open's cabinet
-            and the table) T where their collision geoms come within that 1 mm
-            (``mj_geomDistance`` at the episode's reset, ``fixed_contacts``): MuJoCo never tests
-            such a pair for contact (bodies with the same weld are filtered before collision), so
-            its contact list is silent about them, not a measurement that they are apart (the
-            cabinet stands 2 cm into the table top at every seed: distance -0.02 m);
+            and for two entities with parts fixed to the world (drawer-open's cabinet, the coffee
+            machine's body, the basket, the table) T where those parts' collision geoms come within
+            that 1 mm (``mj_geomDistance`` at the episode's reset, ``fixed_contacts``): MuJoCo never
+            tests such bodies against each other (bodies with the same weld are filtered before
+            collision), so its contact list is silent about them, not a measurement that they are
+            apart (the cabinet stands 2 cm into the table top: distance -0.02 m at seed 0);
 * SSR       in contact: ``on`` for the higher of the two, ``below`` for the lower; apart:
             ``above`` / ``below`` where one is over the other (horizontal distance under
             OVER_RADIUS and height difference over ABOVE_HEIGHT), ``around`` within
@@ -55,12 +55,13 @@ CONTACT_DIST = 1e-3  # m: MuJoCo's contacts are read at dist <= 1 mm (evaluation
 
 @lru_cache(maxsize=64)
 def fixed_contacts(task: str, seed: int) -> tuple[frozenset[tuple[str, str]], dict[str, tuple[float, ...]]]:
-    """The pairs (sorted names) of ``task``'s entities that are both fixed to the world and whose
-    collision geoms come within CONTACT_DIST of each other, after the episode's seeded reset.
+    """The pairs (sorted names) of ``task``'s entities whose parts fixed to the world have collision
+    geoms within CONTACT_DIST of each other after the episode's seeded reset, and the centres
+    (metres) there of the entities wholly fixed.
 
-    Fixed bodies do not move, so one reset answers for every frame. Which entity is where is
-    checked against the episode's recorded positions by the caller; this builds the same seeded
-    environment as the recording (the cabinet's place on the table is drawn from the seed)."""
+    Fixed bodies do not move, so one reset answers for every frame. This builds the same seeded
+    environment as the recording (the cabinet's place on the table is drawn from the seed); the
+    caller checks the centres against the episode's recorded positions."""
     mujoco, _, envs = mw._import()
     spec = mw.TASKS[task]
     env = envs[f"{spec.env}-goal-observable"](seed=seed)
@@ -73,15 +74,18 @@ def fixed_contacts(task: str, seed: int) -> tuple[frozenset[tuple[str, str]], di
         body_entity = mw._body_entities(model, bodies)
         collides = (model.geom_contype > 0) | (model.geom_conaffinity > 0)
         geoms = [np.flatnonzero(collides & (body_entity[model.geom_bodyid] == k)) for k in range(len(names))]
-        fixed = [k for k in range(len(names))
-                 if (body_entity == k).any() and (model.body_weldid[body_entity == k] == 0).all()]
+        # the bodies MuJoCo never tests against each other: those welded to the world (an entity
+        # may hold some on joints too: the coffee machine's button, tested as usual)
+        static = model.body_weldid[model.geom_bodyid] == 0
+        fixed = [k for k in range(len(names)) if (static & (body_entity[model.geom_bodyid] == k)).any()]
         out = set()
         centres = {names[k]: tuple(float(v) for v in data.xipos[(body_entity == k) & (model.body_mass > 0)].mean(0))
-                   for k in fixed if ((body_entity == k) & (model.body_mass > 0)).any()}
+                   for k in fixed if (model.body_weldid[body_entity == k] == 0).all()
+                   and ((body_entity == k) & (model.body_mass > 0)).any()}
         for n, a in enumerate(fixed):
             for b in fixed[n + 1:]:
                 if any(mujoco.mj_geomDistance(model, data, int(x), int(y), 2 * CONTACT_DIST, None) <= CONTACT_DIST
-                       for x in geoms[a] for y in geoms[b]):
+                       for x in geoms[a][static[geoms[a]]] for y in geoms[b][static[geoms[b]]]):
                     out.add(tuple(sorted((names[a], names[b]))))
         return frozenset(out), centres
     finally:
