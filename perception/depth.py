@@ -52,7 +52,7 @@ PER_OBJECT = ("centre", "lo", "hi", "quality", "kind", "hidden")
 PER_PAIR = ("gap", "tolerance", "noise", "enclosed", "top")
 #: Geometry.hidden bits: the object's lower / upper silhouette in the image is an occlusion edge
 HIDDEN_FOOT, HIDDEN_TOP = 1, 2
-#: a reading this much nearer than an object's own, just past its silhouette, hides its continuation
+#: a reading this much nearer than an object's edge, just past its silhouette, hides its continuation
 OCCLUDER_STEP = 0.02
 
 
@@ -311,27 +311,32 @@ def _enclosed(lo: np.ndarray, hi: np.ndarray, points: np.ndarray) -> bool:
     return sum(sides) >= 3
 
 
-def _hidden_ends(mask: np.ndarray, v0: int, u0: int, depth: np.ndarray, own: float) -> int:
-    """HIDDEN_FOOT where most of the columns of ``mask`` (a crop at row v0, column u0) end, at their
-    lowest pixel, against a reading OCCLUDER_STEP nearer than ``own`` (the object's median depth) in
-    the next two image rows below: there the object does not end, something in front hides the
-    rest (a table's rim before the foot of a puck). HIDDEN_TOP likewise above its highest pixels.
-    Seen from above, an object's foot is its image's lower edge and its top the upper one."""
+def _hidden_ends(mask: np.ndarray, v0: int, u0: int, depth: np.ndarray) -> int:
+    """HIDDEN_FOOT where most of the columns in which ``mask`` (a crop at row v0, column u0) reaches
+    lowest (within a tenth of its height, at least 2 rows, of its lowest pixel) end against a
+    reading OCCLUDER_STEP nearer than their own lowest pixel in the next two image rows: there the
+    object does not end, something in front hides the rest (the table's rim before a puck's foot or
+    the foot of a basket's pole). HIDDEN_TOP likewise above its highest pixels. Seen from above,
+    an object's foot is its image's lower edge and its top the upper one."""
     height = depth.shape[0]
     cols = np.flatnonzero(mask.any(0))
-    if len(cols) == 0 or not np.isfinite(own):
+    if len(cols) == 0:
         return 0
     rows = np.arange(mask.shape[0])[:, None]
-    low = v0 + np.where(mask[:, cols], rows, -1).max(0)
-    high = v0 + np.where(mask[:, cols], rows, mask.shape[0]).min(0)
+    low = np.where(mask[:, cols], rows, -1).max(0)
+    high = np.where(mask[:, cols], rows, mask.shape[0]).min(0)
+    reach = max(2, int(0.1 * (low.max() - high.min() + 1)))
     out = 0
-    for flag, edge, step in ((HIDDEN_FOOT, low, 1), (HIDDEN_TOP, high, -1)):
-        near = np.zeros(len(cols), bool)
+    for flag, edge, step, extreme in ((HIDDEN_FOOT, low, 1, low >= low.max() - reach),
+                                      (HIDDEN_TOP, high, -1, high <= high.min() + reach)):
+        r0, c = v0 + edge[extreme], u0 + cols[extreme]
+        own = depth[r0, c]
+        near = np.zeros(len(c), bool)
         for k in (1, 2):
-            r = edge + step * k
+            r = r0 + step * k
             inside = (r >= 0) & (r < height)
-            z = np.full(len(cols), np.nan)
-            z[inside] = depth[r[inside], u0 + cols[inside]]
+            z = np.full(len(c), np.nan, np.float32)
+            z[inside] = depth[r[inside], c[inside]]
             near |= z < own - OCCLUDER_STEP
         out |= flag if near.mean() > 0.5 else 0
     return out
@@ -382,7 +387,7 @@ def depth_geometry(detections: Detections, depth: np.ndarray, camera: Camera, up
         out.centre[k] = (out.lo[k] + out.hi[k]) / 2
         out.quality[k] = share * min(1.0, len(z) / config.full_points)
         out.kind[k] = DEPTH
-        out.hidden[k] = _hidden_ends(mask, v0, u0, depth, median)
+        out.hidden[k] = _hidden_ends(mask, v0, u0, depth)
     have = out.kind == DEPTH
     gap = _bounds_gap(out.lo, out.hi)
     noise = np.array([config.noise(c.depth) if c else np.nan for c in clouds])

@@ -92,6 +92,26 @@ def _completed(lo: np.ndarray, hi: np.ndarray, hidden: np.ndarray, hand: np.ndar
     return lo, hi
 
 
+def _rests(clearance: np.ndarray, over: np.ndarray, hand: np.ndarray, space, kind: np.ndarray, fps: float,
+           config: PerceptionConfig, cfg: Config3D) -> np.ndarray:
+    """``clearance`` (i's bottom over j's top) set to 0 where i stands on j unseen: i is no hand,
+    its foot is hidden (perception.depth.HIDDEN_FOOT: something in front cuts it off), it never
+    moves in the recording (its centre slower than move_speed over every window, as in DSR), and
+    j is the highest of the objects under it. Gravity: a fixture stands on what is beneath it,
+    and where its foot cannot be seen (a basket's pole behind the table's rim) that is the best
+    reading of where it ends. An object that moves may hang on a hinge or in a hand (a door over
+    the table), and one with its foot in view keeps its measured clearance."""
+    lag = config.frames(config.window, fps)
+    centre = np.where((kind != NONE)[..., None], space.centre, np.nan)
+    moves = _moving(np.linalg.norm(_trend(centre, lag, fps), axis=-1), cfg.move_speed, config.rest_share)
+    still = ~(moves & (kind != NONE)).any(0)[None]                  # never moving while seen: a fixture
+    standing = still & ~hand & ((space.hidden & HIDDEN_FOOT) > 0) & (kind != NONE)             # (T, M)
+    under = over & (clearance >= 0) & ~np.isnan(space.top)                                    # j below i
+    height = np.where(under, space.top, -np.inf)
+    support = under & (height >= height.max(-1, keepdims=True))
+    return np.where(standing[..., None] & support, 0.0, clearance)
+
+
 def with_3d(tracks: Tracks, flat: Relations, config: PerceptionConfig = DEFAULT_CONFIG,
             config3d: Config3D = DEFAULT_3D) -> Relations | Relations3D:
     """``flat`` (the 2D rules' relations) with every cell that has 3D geometry decided in 3D."""
@@ -130,6 +150,7 @@ def with_3d(tracks: Tracks, flat: Relations, config: PerceptionConfig = DEFAULT_
     ac = space.centre[:, :, None, :2]
     within = np.all((ac >= blo[..., :2] - FOOT) & (ac <= bhi[..., :2] + FOOT), axis=-1)
     over = within | np.swapaxes(within, 1, 2)
+    clearance = _rests(clearance, over & both, hand, space, kind, tracks.fps, config, cfg)
     # stacked objects touch on faces the camera rarely sees (the cup's top under the hand): i's
     # bottom level with j's top over a shared footprint is contact too, in either order. A bottom
     # and a top are read off different faces, each at its noise and often at an edge the other
