@@ -317,14 +317,15 @@ def _hidden_ends(mask: np.ndarray, v0: int, u0: int, depth: np.ndarray) -> int:
     reading OCCLUDER_STEP nearer than their own lowest pixel in the next two image rows: there the
     object does not end, something in front hides the rest (the table's rim before a puck's foot or
     the foot of a basket's pole). HIDDEN_TOP likewise above its highest pixels. Seen from above,
-    an object's foot is its image's lower edge and its top the upper one."""
+    an object's foot is its image's lower edge and its top the upper one. Every column: a thin
+    part (a pole) may be one column wide."""
     height = depth.shape[0]
-    cols = np.flatnonzero(mask.any(0))
+    high = np.argmax(mask, axis=0)                         # first pixel per column (0 where none)
+    cols = np.flatnonzero(mask[high, np.arange(mask.shape[1])])
     if len(cols) == 0:
         return 0
-    rows = np.arange(mask.shape[0])[:, None]
-    low = np.where(mask[:, cols], rows, -1).max(0)
-    high = np.where(mask[:, cols], rows, mask.shape[0]).min(0)
+    high = high[cols]
+    low = mask.shape[0] - 1 - np.argmax(mask[::-1, cols], axis=0)
     reach = max(2, int(0.1 * (low.max() - high.min() + 1)))
     out = 0
     for flag, edge, step, extreme in ((HIDDEN_FOOT, low, 1, low >= low.max() - reach),
