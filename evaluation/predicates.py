@@ -19,19 +19,25 @@ import numpy as np
 from evaluation.datasets.metaworld import RENDERED_DEPTH, Episode
 from evaluation.truth import ground_truth
 from kb.vocabulary import RELATION_TYPES, RELATION_VALUES
-from perception.relations import extract
+from perception.relations import Relations, extract
 from perception.relations3d import with_3d
 from perception.tracking import build_tracks
 
 PATHS = ("masks", "rgbd")
 
 
-def confusions(episode: Episode, path: str = "masks") -> dict[str, np.ndarray]:
-    """Per relation type, the (values, values) counts: rows the simulator's value, columns perception's."""
+def relations(episode: Episode, path: str = "masks") -> tuple[list[str], Relations, Relations]:
+    """The episode's track ids, the simulator's relations and perception's on ``path``."""
     if path not in PATHS:
         raise ValueError(f"unknown path {path!r}; experiment 0 paths: {', '.join(PATHS)}")
     tracks = build_tracks(episode.rgbd_recording if path == "rgbd" else episode.recording, config3d=RENDERED_DEPTH)
-    truth, seen = ground_truth(episode, tracks), with_3d(tracks, extract(tracks), config3d=RENDERED_DEPTH)
+    return (list(tracks.ids), ground_truth(episode, tracks),
+            with_3d(tracks, extract(tracks), config3d=RENDERED_DEPTH))
+
+
+def confusions(episode: Episode, path: str = "masks") -> dict[str, np.ndarray]:
+    """Per relation type, the (values, values) counts: rows the simulator's value, columns perception's."""
+    _, truth, seen = relations(episode, path)
     out = {}
     for kind in RELATION_TYPES:
         n = len(RELATION_VALUES[kind])
