@@ -27,8 +27,11 @@ which biases a smallest distance low rather than hiding a contact, so it widens 
 band and the stacked-faces test (perception.relations3d), not the gap's threshold. ``enclosed``:
 i within j's bounds with j's points rising on three sides of it (inside). ``top``: the height of
 j's points over i's footprint (what i rests on or hangs over; a table's bounds reach up to its
-walls). A 3D box's geometry is exact: bounds from its corners, gaps between boxes, tolerance and
-noise 0, enclosed where one box holds the other, top its upper face, quality 1.
+walls): its highest well-filled 1 cm level (``_tops``). ``hidden``: whether the object's silhouette
+ends at its foot or top against something nearer (``_hidden_ends``; perception.relations3d
+completes such a rigid object to its own height). A 3D box's geometry is exact: bounds from its
+corners, gaps between boxes, tolerance and noise 0, enclosed where one box holds the other, top
+its upper face, quality 1, nothing hidden.
 """
 
 from __future__ import annotations
@@ -297,13 +300,16 @@ def _nearest(a: np.ndarray, b: np.ndarray, bound: float) -> float:
 
 def _enclosed(lo: np.ndarray, hi: np.ndarray, points: np.ndarray) -> bool:
     """Whether ``points`` (a container's) rise beside the box lo..hi on at least three of its four
-    horizontal sides, within its own width of it: walls around it, not just a large box around it
-    (a table's bounds hold everything on it, its surface does not surround it)."""
+    horizontal sides, within its own width of it and across its own extent: walls around it, not
+    just a large box around it (a table's bounds hold everything on it, its surface does not
+    surround it, nor does one wall of it)."""
     margin = max(float(np.max(hi[:2] - lo[:2])), 0.01)
     x, y, z = points.T
     rising = z >= lo[2]
-    along_x = rising & (y >= lo[1] - margin) & (y <= hi[1] + margin)
-    along_y = rising & (x >= lo[0] - margin) & (x <= hi[0] + margin)
+    # a side's wall faces the box: it lies across the box's own extent (a wall along one side,
+    # which reaches past the box's front and back, is not also its front and back wall)
+    along_x = rising & (y >= lo[1]) & (y <= hi[1])
+    along_y = rising & (x >= lo[0]) & (x <= hi[0])
     sides = [np.any(along_x & (x < lo[0]) & (x >= lo[0] - margin)),
              np.any(along_x & (x > hi[0]) & (x <= hi[0] + margin)),
              np.any(along_y & (y < lo[1]) & (y >= lo[1] - margin)),

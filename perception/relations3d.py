@@ -25,6 +25,11 @@ came from (perception.depth: NONE = the image, DEPTH, BOX3D).
            getting_close / moving_apart past approach_speed while one of them moves;
            halting_together as in 2D.
 
+Occlusion: a rigid object (no hand) whose foot or top is hidden (perception.depth: its silhouette
+ends there against something nearer) has its bounds completed to its own height over the
+recording (``_completed``), and a fixture, never moving, with a hidden foot stands on the highest
+object under it (``_rests``).
+
 Confidence = min(s_i, s_j) * g * q: g in [0.5, 1] the margin to the threshold (relations.py),
 q = min(q_i, q_j) the objects' measurement quality (valid depth share times point count).
 """
