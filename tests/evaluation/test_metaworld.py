@@ -7,6 +7,7 @@ cannot render here (no EGL/OSMesa). Episodes are small (160x120) and recorded on
 from __future__ import annotations
 
 import sys
+from dataclasses import replace
 
 import numpy as np
 import pytest
@@ -14,7 +15,7 @@ import pytest
 from evaluation.datasets import metaworld as mw
 from evaluation.episodes import detect_frames, event_chain_of, event_labels, fit_profile
 from evaluation.predicates import confusions, summarise
-from evaluation.truth import ground_truth
+from evaluation.truth import fixed_contacts, ground_truth
 from kb.errors import PerceptionError
 from perception.relations import CONTACT, DSR, SSR
 from perception.tracking import build_tracks
@@ -150,6 +151,21 @@ def test_ground_truth_relations_follow_the_simulator(pick_place):
     assert (gt.dsr[moved, hand, puck] == DSR["moving_together"]).mean() > 0.8
     first = int(np.argmax(touching))
     assert (gt.dsr[:first, hand, puck] == DSR["getting_close"]).any()
+
+
+def test_fixtures_standing_on_the_table_touch_it_in_the_truth(drawer_open, pick_place):
+    # MuJoCo never tests two world-welded bodies against each other: the cabinet's contact with the
+    # table comes from its geometry (2 cm into the table top), for every frame; the puck's from MuJoCo
+    assert all(("cabinet", "table") not in c for c in drawer_open.contacts)
+    assert fixed_contacts("drawer-open", 0)[0] == {("cabinet", "table")}
+    assert fixed_contacts("pick-place", 0)[0] == set()
+    tracks = build_tracks(drawer_open.recording)
+    gt = ground_truth(drawer_open, tracks)
+    cabinet, table = tracks.ids.index("cabinet"), tracks.ids.index("table")
+    assert (gt.contact[:, cabinet, table] == CONTACT["T"]).all() and (gt.ssr[:, cabinet, table] == SSR["on"]).all()
+    shifted = replace(drawer_open, seed=3)  # another seed's reset puts the cabinet elsewhere
+    with pytest.raises(ValueError, match="not the recorded scene"):
+        ground_truth(shifted, tracks)
 
 
 def test_every_path_gives_a_labelled_event_chain(pick_place):
