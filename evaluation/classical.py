@@ -135,6 +135,11 @@ class ClassicalESEC:
         """The label of each event k >= 1 (None at event 0, which has no transition)."""
         return [None, *(ranked[0][2] for ranked in self._ranked(chain))]
 
+    def ranked(self, chain: dict[str, Any], top: int = 5) -> list[list[str]]:
+        """The distinct labels of each event k >= 1 in the order of their nearest template (Top-5;
+        the first is ``recognise``'s); empty at event 0."""
+        return [[], *(list(dict.fromkeys(label for _, _, label, _ in ranked))[:top] for ranked in self._ranked(chain))]
+
     def predict(self, chain: dict[str, Any], top: int = 5) -> list[list[str]]:
         """The next primitive at each event k >= 1, ranked (empty at event 0)."""
         out: list[list[str]] = [[]]

@@ -19,11 +19,15 @@ from pathlib import Path
 from typing import Any
 
 from evaluation import next_primitive, simulated
+from evaluation.learned_report import aims_section, generalisation_section
+from evaluation.scoring import HAND, LEARNED
 from evaluation.sequences import DEFAULT_DATA
 from evaluation.sequences import DataMissing as SequencesMissing
 from kb.errors import PerceptionError
 
 EXPERIMENTS = simulated.EXPERIMENTS  # "next" also runs EPIC-100 / Assembly101
+#: `esec-lam eval learned`: the experiments that carry the learned library's rows
+LEARNED_EXPERIMENTS = ("recognition", "next", "robustness", "ablation", "generalisation")
 
 #: Tables 2-5 of the paper (Top-1 %), EPIC-KITCHENS-100 / Assembly101
 PAPER = {
@@ -53,6 +57,9 @@ AIMS = {"recognition masks": 0.90, "recognition video": 0.80, "next margin": 0.0
         "contact rgbd": 0.95, "ssr rgbd": 0.90, "dsr rgbd": 0.90}
 
 
+NAMES = {HAND: "esec-lam hand-written", LEARNED: "esec-lam learned", "classical eSEC": "classical eSEC"}
+
+
 def _pct(x: float | None) -> str:
     return "-" if x is None else f"{100 * x:.1f}"
 
@@ -63,19 +70,26 @@ def _table(head: list[str], rows: list[list[str]]) -> str:
 
 
 def run(out: Path, data: Path = DEFAULT_DATA, quick: bool = False, workers: int | None = None,
-        experiments: tuple[str, ...] = EXPERIMENTS) -> dict[str, Any]:
-    """Run ``experiments`` (all by default) and write the report, the JSON and the plots into ``out``."""
+        experiments: tuple[str, ...] = EXPERIMENTS, test_seeds: tuple[int, ...] | None = None,
+        sequences: bool = True) -> dict[str, Any]:
+    """Run ``experiments`` (all by default) and write the report, the JSON and the plots into ``out``;
+    ``test_seeds`` replace the protocol's Meta-World test seeds, ``sequences=False`` leaves out the
+    annotation sequences (EPIC-100, Assembly101, KIT) of experiment 2."""
     if unknown := sorted(set(experiments) - set(EXPERIMENTS)):
         raise ValueError(f"unknown experiment {', '.join(unknown)}; experiments: {', '.join(EXPERIMENTS)}")
     began = time.perf_counter()
     results: dict[str, Any] = {"quick": quick, "python": platform.python_version(), "skipped": {}}
-    if "next" in experiments:
+    if "next" in experiments and sequences:
         try:
             results["sequences"] = next_primitive.run(data, quick=quick)
         except SequencesMissing as exc:
             results["skipped"]["EPIC-100 / Assembly101"] = str(exc)
     protocol = simulated.Protocol.quick() if quick else simulated.Protocol.full()
     protocol = replace(protocol, experiments=tuple(experiments), workers=workers or protocol.workers)
+    if test_seeds:
+        if overlap := sorted(set(test_seeds) & set(protocol.train_seeds)):
+            raise ValueError(f"test seeds {overlap} are train seeds {list(protocol.train_seeds)}")
+        protocol = replace(protocol, test_seeds=tuple(test_seeds))
     try:
         results["metaworld"] = simulated.run(protocol)
     except PerceptionError as exc:  # Meta-World not installed (DataMissing), or MuJoCo cannot render here
@@ -120,10 +134,13 @@ def markdown(r: dict[str, Any], plots: dict[str, str]) -> str:
                       for k in ("contact", "ssr", "dsr")] + [""]
     if m and "recognition" in m:
         rec = m["recognition"]
-        rows = [[path, _pct(v["esec-lam"]["top1"]), _pct(v["classical eSEC"]["top1"]), str(v["esec-lam"]["n"])]
+        methods = [k for k in (HAND, LEARNED, "classical eSEC") if k in next(iter(rec.values()))]
+        rows = [[path, *(f"{_pct(v[k]['top1'])} ({_pct(v[k].get('top5'))})" for k in methods), str(v[HAND]["n"])]
                 for path, v in rec.items()]
         lines += ["## Experiment 1: action recognition (event-level `current`, Meta-World)", "",
-                  _table(["Path", "esec-lam", "classical eSEC", "Events"], rows), "",
+                  _table(["Path", *(f"{NAMES[k]} Top-1 (Top-5)" for k in methods), "Events"], rows), "",
+                  "Top-5: the decision's candidates in decide.lp's order (`current`, then `alternatives`), distinct "
+                  "primitives; the classical eSEC's: the labels of its nearest templates.", "",
                   f"Paper (EPIC-100 / Assembly101): eSEC-LAM {PAPER['recognition']['eSEC-LAM']}, classical eSEC "
                   f"{PAPER['recognition']['classical eSEC']}. {PROTOCOL_NOTES['recognition']}", ""]
         for path in rec:
@@ -137,16 +154,21 @@ def markdown(r: dict[str, Any], plots: dict[str, str]) -> str:
         rob = m["robustness"]
         levels = list(rob)
         lines += ["## Experiment 3: robustness to perception noise (masks path)", "",
-                  _table(["Method", *levels], [[meth, *(_pct(rob[n][meth]) for n in levels)]
-                                               for meth in ("esec-lam", "classical eSEC")]), "",
+                  _table(["Method", *levels], [[NAMES[meth], *(_pct(rob[n][meth]) for n in levels)]
+                                               for meth in (HAND, LEARNED, "classical eSEC") if meth in rob["clean"]]),
+                  "",
                   f"Paper (EPIC-100, clean/low/medium/high): eSEC-LAM {PAPER['robustness']['eSEC-LAM']}, classical "
                   f"{PAPER['robustness']['classical eSEC']}. {PROTOCOL_NOTES['robustness']}", ""]
         if "robustness" in plots:
             lines += [f"![robustness]({plots['robustness']})", ""]
         top = levels[-1]
         lost = {meth: rob["clean"][meth] - rob[top][meth] for meth in ("esec-lam", "classical eSEC")}
+        if LEARNED in rob["clean"]:
+            lines += [f"Learned library: {_pct(rob['clean'][LEARNED])} -> {_pct(rob[top][LEARNED])}, idle at "
+                      f"{_pct(rob[top].get('learned_idle_share'))} % of the events at {top} noise (hand-written: "
+                      f"{_pct(rob[top].get('idle_share'))} %).", ""]
         met = lost["esec-lam"] <= AIMS["robustness share"] * max(lost["classical eSEC"], 0)
-        lines += [f"Loss clean -> {top}: esec-lam {_pct(lost['esec-lam'])} points, classical eSEC "
+        lines += [f"Loss clean -> {top}: esec-lam hand-written {_pct(lost['esec-lam'])} points, classical eSEC "
                   f"{_pct(lost['classical eSEC'])} points (aim: esec-lam loses at most half of the classical loss: "
                   f"{'met' if met else 'missed'}).", ""]
     if m and "ablation" in m:
@@ -156,7 +178,12 @@ def markdown(r: dict[str, Any], plots: dict[str, str]) -> str:
                   _table(["Variant", *ab, "Paper EPIC-100 / Assembly101"],
                          [[v, *(_pct(ab[p][v]) for p in ab), str(PAPER["ablation"].get(v, "-"))] for v in variants]),
                   "", PROTOCOL_NOTES["ablation"], ""]
+        if "ablation learned" in m:
+            al = m["ablation learned"]
+            lines += ["The same switches with the learned library added:", "",
+                      _table(["Variant", *al], [[v, *(_pct(al[p][v]) for p in al)] for v in variants]), ""]
     if m:
+        lines += generalisation_section(m) + aims_section(m)
         lines += _why(m)
     if m and "explanation" in m:
         ex = m["explanation"]
@@ -262,7 +289,8 @@ def _next_section(seq: dict[str, Any] | None, m: dict[str, Any] | None) -> list[
     if m and "next" in m:
         for path, methods in m["next"].items():
             for method, v in methods.items():
-                rows.append([f"Meta-World ({path})", method, _pct(v["top1"]), _pct(v.get("top5")), "-", "-"])
+                rows.append([f"Meta-World ({path})", NAMES.get(method, method), _pct(v["top1"]), _pct(v.get("top5")),
+                             "-", "-"])
     lines += [_table(["Dataset", "Method", "Top-1", "Top-5", "Top-1 (boundaries)", "Top-5 (boundaries)"], rows), "",
               f"Paper (EPIC-100 / Assembly101, Top-1): eSEC-LAM {PAPER['next']['eSEC-LAM']}. "
               f"{PROTOCOL_NOTES['next']}", ""]
@@ -272,8 +300,11 @@ def _next_section(seq: dict[str, Any] | None, m: dict[str, Any] | None) -> list[
             best = max((v["boundaries"]["top1"], k) for k, v in ds["methods"].items() if k != "esec-lam psi")
             lines.append(_margin_aim(f"{name}, at boundaries", ours, *best))
     for path, methods in ((m or {}).get("next") or {}).items():
-        best = max((v["top1"], k) for k, v in methods.items() if k != "esec-lam")
-        lines.append(_margin_aim(f"Meta-World ({path})", methods["esec-lam"]["top1"], *best))
+        best = max((v["top1"], k) for k, v in methods.items() if k not in (HAND, LEARNED))
+        for ours in (k for k in (HAND, LEARNED) if k in methods):
+            lines.append(_margin_aim(f"Meta-World ({path}), {NAMES[ours]}", methods[ours]["top1"], *best))
+    if m and "next" in m:
+        lines.append("esec-lam's `next` is one answer (the first step of the rollout), not a ranked list: no Top-5.")
     lines.append("")
     return lines
 
@@ -293,8 +324,8 @@ def _plots(r: dict[str, Any], out: Path) -> dict[str, str]:
     if "robustness" in m:
         levels = list(m["robustness"])
         fig, ax = plt.subplots(figsize=(5, 3.2))
-        for meth in ("esec-lam", "classical eSEC"):
-            ax.plot(levels, [100 * m["robustness"][n][meth] for n in levels], marker="o", label=meth)
+        for meth in (k for k in (HAND, LEARNED, "classical eSEC") if k in m["robustness"]["clean"]):
+            ax.plot(levels, [100 * m["robustness"][n][meth] for n in levels], marker="o", label=NAMES[meth])
         ax.set(xlabel="noise level", ylabel="Top-1 %", title="Recognition under perception noise", ylim=(0, 100))
         ax.legend()
         fig.tight_layout()

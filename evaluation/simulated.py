@@ -4,13 +4,17 @@
 
 Protocol: the expert episodes of every task for the train seeds fit what is learned (the
 classical eSEC's templates, the video path's colour profile, the count baselines of
-experiment 2); the test seeds are scored. Every job (one episode through one path, noise
-level, ablation) runs in a process pool, with a progress bar; recording an episode the
-first time is a job too (episodes are cached, evaluation/datasets/metaworld.py).
+experiment 2, and the learned library: evaluation.learned, learned here with kb.learn from the
+train seeds' labelled chains, so every run measures the learner as it is now); the test seeds
+are scored. Every esec-lam row is measured twice, with the hand-written tabletop library
+("esec-lam") and with that learned file added on top of it ("esec-lam learned"). Every job
+(one episode through one path, noise level, ablation, library) runs in a process pool, with a
+progress bar; recording an episode the first time is a job too (episodes are cached, evaluation/datasets/metaworld.py).
 
 Scores are event-level (evaluation.episodes: an event's label is the expert's phase at its
 first frame; event 0 is left out):
-  recognition  Top-1 of `current`, and its confusion matrix (experiments 1, 3, 4);
+  recognition  Top-1 of `current`, and its confusion matrix (experiments 1, 3, 4); Top-5 from the
+               decision's ranked candidates (`current` first, then `alternatives`, distinct primitives);
   next         Top-1 of `next` against the next different expert phase after event k's own
                (experiment 2; the reasoner returns one `next`, so no Top-5 for it; the count
                baselines are given the true phase history, esec-lam the perceived chain only);
@@ -23,30 +27,46 @@ first frame; event 0 is left out):
 from __future__ import annotations
 
 import os
+import tempfile
 import time
-from collections import Counter
-from collections.abc import Iterable
 from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass, field
 from multiprocessing import get_context
+from pathlib import Path
 from typing import Any
 
 import numpy as np
 from tqdm import tqdm
 
-from evaluation.baselines import Bigram, Majority
+from evaluation import libraries
 from evaluation.classical import ClassicalESEC
 from evaluation.datasets import metaworld as mw
 from evaluation.episodes import event_chain_of, event_labels, fit_profile
 from evaluation.predicates import PATHS as PREDICATE_PATHS
 from evaluation.predicates import confusions, summarise
+from evaluation.scoring import (
+    HAND,
+    LEARNED,
+    _abstention,
+    _next_baselines,
+    _no_confusion,
+    classical_next,
+    classical_top1,
+    generalisation,
+    top1,
+)
 from kb import KnowledgeBase, Options, Reasoner
 from kb.explain.trace import changed_pairs, consistency
+from kb.knowledge import domain_files
+from kb.reasoner import MAX_TOP_K
 from kb.vocabulary import value_from_asp
 from perception.noise import LEVELS
 
 ABLATIONS = ("confidence", "affordance", "roles", "primitives")
-EXPERIMENTS = ("predicates", "recognition", "next", "robustness", "ablation", "explanation")
+EXPERIMENTS = ("predicates", "recognition", "next", "robustness", "ablation", "explanation", "generalisation")
+#: a second camera of the Meta-World model for the cross-camera rows ("corner": the model's own
+#: view from the front corner, rendered upside down and turned; evaluation/datasets/metaworld.py)
+OTHER_CAMERA = "corner"
 
 
 @dataclass(frozen=True)
@@ -60,6 +80,11 @@ class Protocol:
     workers: int = field(default_factory=lambda: os.cpu_count() or 1)
     experiments: tuple[str, ...] = EXPERIMENTS
     label: str = "full"  # or "quick"
+    #: learn a library from the train seeds (evaluation.libraries) and measure it beside the hand-written
+    learned: bool = True
+    camera: str | None = OTHER_CAMERA           # generalisation: tested on this camera's test episodes
+    camera_tasks: tuple[str, ...] | None = None  # ... of these tasks (None: every task)
+    time_learning: bool = True                   # time `kb learn` on ten chains (the aim's figure)
 
     @classmethod
     def full(cls) -> Protocol:
@@ -68,36 +93,41 @@ class Protocol:
     @classmethod
     def quick(cls) -> Protocol:
         return cls(("pick-place", "drawer-open", "push"), (0,), (1,), noise=("clean", "high"),
-                   ablations=("primitives",), label="quick")
+                   ablations=("primitives",), label="quick", camera_tasks=("pick-place",), time_learning=False)
 
 
 # ---- jobs (run in the pool's processes) -------------------------------------------------------
 
-_REASONER = None
+_REASONERS: dict[tuple[str, ...], Reasoner] = {}
 
 
-def _reasoner():
-    global _REASONER
-    if _REASONER is None:
-        _REASONER = Reasoner(KnowledgeBase.load("tabletop"))
-    return _REASONER
+def _reasoner(rules: tuple[str, ...] = ()) -> Reasoner:
+    """The tabletop reasoner, with the rule files ``rules`` (a learned library) added; one per process."""
+    if rules not in _REASONERS:
+        kb = KnowledgeBase.load("tabletop") if not rules else \
+            KnowledgeBase.from_files("tabletop", [*domain_files("tabletop"), *map(Path, rules)])
+        _REASONERS[rules] = Reasoner(kb)
+    return _REASONERS[rules]
 
 
-def record(task: str, seed: int) -> tuple[str, int, int]:
+def record(task: str, seed: int, camera: str = "front") -> tuple[str, int, int]:
     """Record (or find in the cache) one episode: (task, seed, frames)."""
-    return task, seed, len(mw.record_episode(task, seed).frames)
+    return task, seed, len(mw.record_episode(task, seed, camera=camera).frames)
 
 
 def decide(job: dict[str, Any]) -> dict[str, Any]:
-    """One episode through one path, noise level and ablation: its chain, labels and decisions."""
-    episode = mw.record_episode(job["task"], job["seed"])
+    """One episode through one path, noise level, ablation and library: its chain, labels and decisions."""
+    episode = mw.record_episode(job["task"], job["seed"], camera=job.get("camera", "front"))
     chain = event_chain_of(episode, job["path"], noise=job["noise"], seed=job["seed"], profile=job.get("profile"))
     labels = event_labels(chain, episode)
-    reasoner = _reasoner()
-    options = Options(horizon=1, ablate=frozenset(job["ablate"]), explain=job["explain"])
+    reasoner = _reasoner(tuple(job.get("rules", ())))
+    options = Options(horizon=1, ablate=frozenset(job["ablate"]), explain=job["explain"], top_k=MAX_TOP_K)
     decisions = [reasoner.decide_event(chain, k, options) for k in range(len(chain.events))]
     out = {**{k: v for k, v in job.items() if k != "profile"}, "chain": chain.document(), "labels": labels,
            "current": [d.current.primitive for d in decisions],
+           # the primitives in the order decide.lp ranks their instances, current first (Top-5)
+           "ranked": [list(dict.fromkeys([d.current.primitive, *(a.primitive for a in d.alternatives)]))[:5]
+                      for d in decisions],
            "next": [d.next.primitive for d in decisions]}
     if job["explain"]:
         out["stability"] = consistency(chain, decisions)
@@ -126,76 +156,6 @@ def _grounded(chain, decisions, labels, library) -> list[bool]:
     return out
 
 
-# ---- scoring -------------------------------------------------------------------------------------
-
-def _next_targets(labels: list[str]) -> list[tuple[int, str]]:
-    """(k, the next expert phase after event k's own) for every event k >= 1 that has one."""
-    out = []
-    for k in range(1, len(labels)):
-        following = next((label for label in labels[k + 1:] if label != labels[k]), None)
-        if following is not None:
-            out.append((k, following))
-    return out
-
-
-def _runs(labels: list[str]) -> list[str]:
-    return [label for i, label in enumerate(labels) if i == 0 or labels[i - 1] != label]
-
-
-def top1(results: Iterable[dict[str, Any]], key: str = "current") -> dict[str, Any]:
-    """Event-level Top-1 over events k >= 1: of `current` against event k's label, or of `next`
-    against the next different label after it (what the expert does next)."""
-    hits = total = 0
-    confusion: Counter[tuple[str, str]] = Counter()
-    for r in results:
-        pairs = (zip(r["labels"][1:], r["current"][1:]) if key == "current"
-                 else ((gold, r["next"][k]) for k, gold in _next_targets(r["labels"])))
-        for g, p in pairs:
-            hits += g == p
-            total += 1
-            confusion[(g, p)] += 1
-    return {"top1": hits / total if total else 0.0, "n": total, "confusion": _matrix(confusion)}
-
-
-def _matrix(confusion: Counter[tuple[str, str]]) -> dict[str, Any]:
-    labels = sorted({g for g, _ in confusion} | {p for _, p in confusion})
-    return {"labels": labels, "counts": [[confusion[(g, p)] for p in labels] for g in labels]}
-
-
-def classical_top1(model: ClassicalESEC, results: Iterable[dict[str, Any]]) -> dict[str, Any]:
-    as_decided = [{"labels": r["labels"], "current": [None, *model.recognise(r["chain"])[1:]]} for r in results]
-    return top1(as_decided)
-
-
-def classical_next(model: ClassicalESEC, results: Iterable[dict[str, Any]]) -> dict[str, Any]:
-    """The classical eSEC's next (nearest template's follower) on the same targets as `next`."""
-    hits1 = hits5 = n = 0
-    for r in results:
-        ranked = model.predict(r["chain"])
-        for k, gold in _next_targets(r["labels"]):
-            hits1 += bool(ranked[k]) and ranked[k][0] == gold
-            hits5 += gold in ranked[k][:5]
-            n += 1
-    return {"top1": hits1 / n if n else 0.0, "top5": hits5 / n if n else 0.0, "n": n}
-
-
-def _next_baselines(train: list[dict[str, Any]], test: list[dict[str, Any]], primitives: list[str]) -> dict:
-    """The count baselines on the same targets as `next`, fitted on the train episodes' phase
-    sequences (runs collapsed) and given the true phase history up to event k (an oracle)."""
-    out = {}
-    for method in (Majority(primitives), Bigram(primitives)):
-        method.fit([_runs(r["labels"]) for r in train])
-        hits1 = hits5 = n = 0
-        for r in test:
-            for k, gold in _next_targets(r["labels"]):
-                ranking = method.rank(_runs(r["labels"][:k + 1]))
-                hits1 += ranking[0] == gold
-                hits5 += gold in ranking[:5]
-                n += 1
-        out[method.name] = {"top1": hits1 / n if n else 0.0, "top5": hits5 / n if n else 0.0, "n": n}
-    return out
-
-
 # ---- the run ---------------------------------------------------------------------------------------
 
 def _pool_map(fn, jobs: list, workers: int, label: str) -> list:
@@ -207,40 +167,88 @@ def _pool_map(fn, jobs: list, workers: int, label: str) -> list:
         return [f.result() for f in tqdm(futures, desc=label, leave=False)]
 
 
+def _learn(protocol: Protocol, folder: Path) -> dict[str, Any]:
+    """The run's learned libraries (evaluation.libraries.plan), learned in the pool from the train
+    seeds' labelled chains; the `kb learn` timing and the scenario table of the main one."""
+    paths = libraries.LEARN_PATHS
+    docs = _pool_map(libraries.labelled, [(t, s, p) for t in protocol.tasks for s in protocol.train_seeds
+                                          for p in paths], protocol.workers, "label")
+    plan = libraries.plan(protocol.tasks, protocol.train_seeds, folder, "generalisation" in protocol.experiments)
+    learned = _pool_map(libraries.learn_library, [(libraries.chains_for(docs, v["episodes"]), Path(v["file"]))
+                                                  for v in plan.values()], protocol.workers, "learn")
+    for v, (_, seconds) in zip(plan.values(), learned):
+        v["seconds"] = round(seconds, 1)
+    # timed alone, before the decisions fill the pool (the aim is a time on this machine)
+    timing = libraries.learn_timing(docs, folder) if protocol.time_learning else None
+    return {"libraries": plan, "timing": timing, "paths": list(paths)}
+
+
+def _apply(item: tuple[Any, tuple]) -> Any:
+    """A pool job of any kind: (function, arguments)."""
+    fn, args = item
+    return fn(*args)
+
+
 def run(protocol: Protocol) -> dict[str, Any]:
     """Every Meta-World experiment of the protocol (raises DataMissing without Meta-World)."""
+    with tempfile.TemporaryDirectory(prefix="esec-eval-") as folder:
+        return _run(protocol, Path(folder))
+
+
+def _run(protocol: Protocol, folder: Path) -> dict[str, Any]:
     began = time.perf_counter()
     mw.record_episode(protocol.tasks[0], protocol.train_seeds[0])  # fails fast, with the install hint
-    episodes = [(t, s) for t in protocol.tasks for s in (*protocol.train_seeds, *protocol.test_seeds)]
-    frames = _pool_map(record, episodes, protocol.workers, "record")
+    want = set(protocol.experiments)
     train = [(t, s) for t in protocol.tasks for s in protocol.train_seeds]
     test = [(t, s) for t in protocol.tasks for s in protocol.test_seeds]
+    episodes = [(t, s) for t in protocol.tasks for s in (*protocol.train_seeds, *protocol.test_seeds)]
+    camera = protocol.camera if protocol.learned and "generalisation" in want else None
+    camera_test = [(t, s) for t, s in test if t in (protocol.camera_tasks or protocol.tasks)] if camera else []
+    camera_paths = [p for p in ("masks", "rgbd") if p in protocol.paths] if camera else []
+    frames = _pool_map(record, [*episodes, *((t, s, camera) for t, s in camera_test)], protocol.workers, "record")
     profile = fit_profile([mw.record_episode(t, s) for t, s in train]) if "video" in protocol.paths else None
+    learning = _learn(protocol, folder) if protocol.learned and want - {"predicates", "explanation"} else None
+    libs = {"hand": ()} | ({name: (v["file"],) for name, v in learning["libraries"].items()} if learning else {})
 
-    def job(t, s, path, noise="clean", ablate=(), explain=False):
+    def job(t, s, path, noise="clean", ablate=(), explain=False, library="hand", cam="front"):
         return {"task": t, "seed": s, "path": path, "noise": noise, "ablate": tuple(ablate), "explain": explain,
-                "profile": profile if path == "video" else None}
+                "profile": profile if path == "video" else None, "library": library, "rules": libs[library],
+                "camera": cam}
 
-    want = set(protocol.experiments)
     both = [p for p in ("truth", "masks") if p in protocol.paths]  # the paths ablation and explanation use
+    mine = [lib for lib in ("hand", "learned") if lib in libs]
     jobs = []
-    if want & {"recognition", "next", "robustness", "ablation"}:  # the clean decisions, train and test
-        jobs += [job(t, s, p) for p in protocol.paths for t, s in train + test]
+    if want & {"recognition", "next", "robustness", "ablation", "generalisation"}:  # clean decisions
+        jobs += [job(t, s, p) for p in protocol.paths for t, s in train]
+        jobs += [job(t, s, p, library=lib) for lib in mine for p in protocol.paths for t, s in test]
     if "robustness" in want and "masks" in protocol.paths:
-        jobs += [job(t, s, "masks", n) for n in protocol.noise if n != "clean" for t, s in test]
+        jobs += [job(t, s, "masks", n, library=lib) for lib in mine for n in protocol.noise if n != "clean"
+                 for t, s in test]
     if "ablation" in want:
-        jobs += [job(t, s, p, ablate=(a,)) for a in protocol.ablations for p in both for t, s in test]
+        jobs += [job(t, s, p, ablate=(a,), library=lib) for lib in mine for a in protocol.ablations for p in both
+                 for t, s in test]
     if "explanation" in want:
         jobs += [job(t, s, p, explain=True) for p in both for t, s in test]
-    done = _pool_map(decide, jobs, protocol.workers, "decide")
+    if "generalisation" in want and learning:
+        jobs += [job(t, s, p, library=name) for name in libs if name.startswith(("loto", "seeds")) for p in both
+                 for t, s in test if not name.startswith("loto") or name == f"loto {t}"]
+        jobs += [job(t, s, p, library=lib, cam=camera) for lib in mine for p in camera_paths for t, s in camera_test]
+    extra = [(libraries.scenario_table, (learning["libraries"]["learned"]["file"],))] if learning else []
+    results = _pool_map(_apply, [*((decide, (j,)) for j in jobs), *extra], protocol.workers, "decide")
+    done = results[:len(jobs)]
+    if learning:  # the KB scenario table with the learned file (an aim), decided in the same pool
+        learning["scenario_table"] = results[len(jobs)]
 
-    def pick(path, seeds, noise="clean", ablate=(), explain=False):
+    def pick(path, seeds, noise="clean", ablate=(), explain=False, library="hand", cam="front"):
         return [r for r in done if r["path"] == path and r["seed"] in seeds and r["noise"] == noise
-                and r["ablate"] == tuple(ablate) and r["explain"] == explain]
+                and r["ablate"] == tuple(ablate) and r["explain"] == explain and r["library"] == library
+                and r["camera"] == cam]
 
     tests, trains = set(protocol.test_seeds), set(protocol.train_seeds)
     classical = {p: ClassicalESEC().fit((r["chain"], r["labels"]) for r in pick(p, trains)) for p in protocol.paths}
     primitives = sorted(set(_reasoner().kb.library.signatures) | {"idle"})
+    rows = {HAND: "hand", LEARNED: "learned"}
+    rows = {name: lib for name, lib in rows.items() if lib in libs}
     out: dict[str, Any] = {
         "protocol": {"tasks": list(protocol.tasks), "train_seeds": list(protocol.train_seeds),
                      "test_seeds": list(protocol.test_seeds), "noise_seeds": "the episode's seed",
@@ -248,42 +256,44 @@ def run(protocol: Protocol) -> dict[str, Any]:
                      "episodes": len(episodes), "frames": sum(f for _, _, f in frames),
                      "test_events": {p: top1(pick(p, tests))["n"] for p in protocol.paths}},
     }
+    if learning:
+        out["learning"] = learning
     if "predicates" in want:
         counts = _pool_map(predicates, test, protocol.workers, "predicates")
         out["predicates"] = {path: summarise({k: sum(c[path][k] for c in counts) for k in counts[0][path]})
                              for path in PREDICATE_PATHS}
     if "recognition" in want:
-        out["recognition"] = {p: {"esec-lam": {**top1(pick(p, tests)), **_abstention(pick(p, tests))},
+        out["recognition"] = {p: {**{name: {**top1(pick(p, tests, library=lib)),
+                                            **_abstention(pick(p, tests, library=lib))} for name, lib in rows.items()},
                                   "classical eSEC": classical_top1(classical[p], pick(p, tests))}
                               for p in protocol.paths}
     if "next" in want:
-        out["next"] = {p: {"esec-lam": {k: v for k, v in top1(pick(p, tests), "next").items() if k != "confusion"},
+        out["next"] = {p: {**{name: _no_confusion(top1(pick(p, tests, library=lib), "next"))
+                              for name, lib in rows.items()},
                            **_next_baselines(pick(p, trains), pick(p, tests), primitives),
                            "classical eSEC": classical_next(classical[p], pick(p, tests))}
                        for p in both}
     if "robustness" in want and "masks" in protocol.paths:
-        out["robustness"] = {n: {"esec-lam": top1(pick("masks", tests, n))["top1"],
+        out["robustness"] = {n: {**{name: top1(pick("masks", tests, n, library=lib))["top1"]
+                                    for name, lib in rows.items()},
                                  "classical eSEC": classical_top1(classical["masks"], pick("masks", tests, n))["top1"],
-                                 **_abstention(pick("masks", tests, n))}
+                                 **_abstention(pick("masks", tests, n)),
+                                 **({"learned_idle_share": _abstention(pick("masks", tests, n, library="learned"))
+                                     ["idle_share"]} if "learned" in libs else {})}
                              for n in protocol.noise}
     if "ablation" in want:
-        out["ablation"] = {p: {"full": top1(pick(p, tests))["top1"],
-                               **{f"w/o {a}": top1(pick(p, tests, ablate=(a,)))["top1"] for a in protocol.ablations}}
-                           for p in both}
+        for key, lib in (("ablation", "hand"), ("ablation learned", "learned")):
+            if lib in libs:
+                out[key] = {p: {"full": top1(pick(p, tests, library=lib))["top1"],
+                                **{f"w/o {a}": top1(pick(p, tests, ablate=(a,), library=lib))["top1"]
+                                   for a in protocol.ablations}} for p in both}
     if "explanation" in want:
         out["explanation"] = {p: _explanation(pick(p, tests, explain=True)) for p in both}
+    if "generalisation" in want and learning:
+        out["generalisation"] = generalisation(protocol.tasks, protocol.train_seeds, tests, both, camera,
+                                               camera_paths, pick, classical)
     out["seconds"] = round(time.perf_counter() - began, 1)
     return out
-
-
-def _abstention(results: list[dict[str, Any]]) -> dict[str, float]:
-    """How often `current` is idle (k >= 1), and the mean confidence of the chains' relations:
-    sigma weighs every matched condition by its confidence, so uniformly low confidences keep
-    every primitive under tau_feas."""
-    currents = [c for r in results for c in r["current"][1:]]
-    confidences = [rel["confidence"] for r in results for e in r["chain"]["events"] for rel in e["relations"]]
-    return {"idle_share": sum(c == "idle" for c in currents) / len(currents) if currents else 0.0,
-            "mean_confidence": sum(confidences) / len(confidences) if confidences else 0.0}
 
 
 def _explanation(results: list[dict[str, Any]]) -> dict[str, Any]:

@@ -335,9 +335,10 @@ def parser() -> argparse.ArgumentParser:
 
     evaluate = sub.add_parser("eval", help="the paper's experiments (Meta-World needs the `sim` extra)")
     evaluate.add_argument("experiment", choices=["all", "predicates", "recognition", "next", "robustness",
-                                                 "ablation", "explanation", "learned"])
+                                                 "ablation", "explanation", "generalisation", "learned"])
     evaluate.add_argument("--quick", action="store_true", help="a few episodes and a sample of sequences")
-    evaluate.add_argument("--test-seeds", type=int, nargs="+", help="learned: the Meta-World test seeds (default 2-6)")
+    evaluate.add_argument("--test-seeds", type=int, nargs="+",
+                          help="the Meta-World test seeds (default 2-6; --quick: 1)")
     evaluate.add_argument("--out", type=Path, default=Path("eval-report"), help="folder for report.md, JSON, plots")
     evaluate.add_argument("--data", type=Path, help="the shared annotation data (default: ../shared/data)")
     evaluate.add_argument("--workers", type=_positive, help="processes (default: one per core)")
@@ -354,31 +355,17 @@ def _positive(text: str) -> int:
 
 def cmd_eval(args: argparse.Namespace) -> int:
     # the evaluation is a separate layer, imported on use: serving never loads it
-    from evaluation.report import EXPERIMENTS, run
+    from evaluation.report import EXPERIMENTS, LEARNED_EXPERIMENTS, run
     from evaluation.sequences import DEFAULT_DATA
 
-    if args.experiment == "learned":
-        return _eval_learned(args)
-    experiments = EXPERIMENTS if args.experiment == "all" else (args.experiment,)
-    run(args.out, args.data or DEFAULT_DATA, quick=args.quick, workers=args.workers, experiments=experiments)
+    if args.experiment == "learned":  # the learned library's rows beside the hand-written (no EPIC-100 part)
+        experiments, sequences = LEARNED_EXPERIMENTS, False
+    else:
+        experiments, sequences = (EXPERIMENTS if args.experiment == "all" else (args.experiment,)), True
+    run(args.out, args.data or DEFAULT_DATA, quick=args.quick, workers=args.workers, experiments=experiments,
+        test_seeds=tuple(args.test_seeds) if args.test_seeds else None, sequences=sequences)
     print((args.out / "report.md").read_text())
     print(f"written: {args.out / 'report.md'}, {args.out / 'results.json'}", file=sys.stderr)
-    return 0
-
-
-def _eval_learned(args: argparse.Namespace) -> int:
-    """The learned library against the hand-written one and the classical eSEC (evaluation.learned)."""
-    from evaluation.datasets.metaworld import TASKS
-    from evaluation.learned import compare, markdown
-
-    if args.quick:
-        results = compare(["pick-place", "drawer-open", "push"], (0,), (1,), generalisation=False)
-    else:
-        results = compare(list(TASKS), (0, 1), tuple(args.test_seeds or (2, 3, 4, 5, 6)))
-    args.out.mkdir(parents=True, exist_ok=True)
-    (args.out / "learned.json").write_text(json.dumps(results, indent=1))
-    (args.out / "learned.md").write_text(markdown(results))
-    print(markdown(results))
     return 0
 
 

@@ -57,5 +57,5 @@ def test_the_report_puts_the_papers_numbers_beside_ours():
         "ablation": {"masks": {"full": 0.5, "w/o roles": 0.25}}}}
     text = markdown(results, {})
     assert "| esec-lam | 50.0 | 40.0 |" in text and "| classical eSEC | 60.0 | 20.0 |" in text
-    assert "esec-lam 10.0 points, classical eSEC 40.0 points" in text and "classical loss: met" in text
+    assert "esec-lam hand-written 10.0 points, classical eSEC 40.0 points" in text and "classical loss: met" in text
     assert "| w/o roles | 25.0 | (39.8, 40.6) |" in text

@@ -1,0 +1,106 @@
+"""The learned libraries the evaluation measures, learned by the run itself with kb.learn.
+
+    docs = [labelled(task, seed, path) for ...]             # labelled esec/1 chains (evaluation.labelled)
+    path, seconds = learn_library(docs, folder / "learned.lp")
+
+Every learned row of the report is a library learned here, from the protocol's train seeds, through
+kb.learn's public path (``learn`` then ``write_checked``: checked with the domain before it is
+written), on the paths `esec-lam kb learn --metaworld` pools (evaluation.labelled.LEARN_PATHS). So a
+run measures the learner as it is when the run starts, never a copy of it or a stale file; the
+shipped kb/learn/tabletop.lp is the same recipe on train seeds 0-1 of all twelve tasks.
+
+Also the two aims of issue 13 that are not Meta-World scores: the KB scenario table (tests/kb/
+scenarios.py, 16 primitives x 4 variants) decided with and without a learned file, and the time
+`kb learn` takes on ten demonstrations.
+"""
+
+from __future__ import annotations
+
+import os
+import time
+from pathlib import Path
+from typing import Any
+
+from evaluation.datasets import metaworld as mw
+from evaluation.labelled import LEARN_PATHS, labelled_chain
+from kb import KnowledgeBase, Options, Reasoner, parse_chain
+from kb.knowledge import domain_files
+from kb.learn.library import learn, write_checked
+
+DOMAIN = "tabletop"
+#: what `kb learn` is timed on (issue 13: "on 10 demonstrations of a task ... under 60 s")
+TIMED_CHAINS = 10
+#: the scenario table's domains where both libraries apply (the learned file is tabletop's)
+SCENARIO_DOMAINS = ("tabletop",)
+
+
+def labelled(task: str, seed: int, path: str, camera: str = "front") -> dict[str, Any]:
+    """One labelled chain (a pool job): {task, seed, path, camera, chain}."""
+    doc = labelled_chain(mw.record_episode(task, seed, camera=camera), path)
+    return {"task": task, "seed": seed, "path": path, "camera": camera, "chain": doc}
+
+
+def learn_library(docs: list[dict[str, Any]], out: Path, score: bool = False) -> tuple[str, float]:
+    """Learn the tabletop library from labelled chains ``docs`` and write it, checked, to ``out``
+    (a pool job): (the file, seconds spent learning). ``score``: also decide the training chains for
+    the file's precision and recall comments, as `esec-lam kb learn` does (what the timing aim times)."""
+    base = domain_files(DOMAIN)
+    began = time.perf_counter()
+    result = learn([parse_chain(d) for d in docs], DOMAIN, base, command="esec-lam eval", score=score)
+    seconds = time.perf_counter() - began
+    write_checked(result.text, out, DOMAIN, base)
+    return str(out), seconds
+
+
+def plan(tasks: tuple[str, ...], train_seeds: tuple[int, ...], folder: Path,
+         generalisation: bool) -> dict[str, dict[str, Any]]:
+    """The libraries a run learns: name -> {file, the train chains' (task, seed) it learns from}.
+
+    ``learned``: every task, every train seed. With ``generalisation``: ``loto <task>`` (every task but
+    that one) and ``seeds <n>`` (the first n train seeds of every task, n < all)."""
+    everything = [(t, s) for t in tasks for s in train_seeds]
+    out = {"learned": everything}
+    if generalisation:
+        out |= {f"loto {task}": [(t, s) for t, s in everything if t != task] for task in tasks if len(tasks) > 1}
+        out |= {f"seeds {n}": [(t, s) for t, s in everything if s in train_seeds[:n]]
+                for n in range(1, len(train_seeds))}
+    return {name: {"file": str(folder / f"{name.replace(' ', '_')}.lp"), "episodes": eps} for name, eps in out.items()}
+
+
+def chains_for(docs: list[dict[str, Any]], episodes: list[tuple[str, int]]) -> list[dict[str, Any]]:
+    """The labelled chains (on LEARN_PATHS, front camera) of ``episodes``, in a fixed order."""
+    wanted = set(episodes)
+    return [d["chain"] for d in docs if (d["task"], d["seed"]) in wanted and d["path"] in LEARN_PATHS
+            and d["camera"] == "front"]
+
+
+def learn_timing(docs: list[dict[str, Any]], folder: Path) -> dict[str, Any]:
+    """`kb learn` (training-set scoring included) on the first TIMED_CHAINS train chains, timed here,
+    in this process, with the machine's load: the aim is under 60 s on this machine."""
+    picked = [d for d in docs if d["path"] in LEARN_PATHS and d["camera"] == "front"][:TIMED_CHAINS]
+    _, seconds = learn_library([d["chain"] for d in picked], folder / "timed.lp", score=True)
+    return {"chains": len(picked), "seconds": round(seconds, 1), "load": round(os.getloadavg()[0], 2),
+            "tasks": sorted({d["task"] for d in picked})}
+
+
+def scenario_table(rules: str) -> dict[str, Any]:
+    """The KB scenario table decided with the hand-written library and with ``rules`` added, per domain
+    where both apply: hits of `current` at event 1. Needs the repository's tests/ (not installed)."""
+    try:
+        from tests.kb.scenarios import SCENES, VARIANTS, chain, instance
+    except ImportError as exc:  # an installed package without the repository's tests
+        return {"skipped": f"tests/kb/scenarios.py is not importable here ({exc})"}
+    out: dict[str, Any] = {}
+    options = Options(horizon=1)
+    for domain in SCENARIO_DOMAINS:
+        base = domain_files(domain)
+        hand = Reasoner(KnowledgeBase.from_files(domain, base))
+        learned = Reasoner(KnowledgeBase.from_files(domain, [*base, Path(rules)]))
+        hits = {"hand-written": 0, "learned": 0}
+        for scene in SCENES:
+            for variant in VARIANTS:
+                doc = parse_chain({**chain(scene, variant), "domain": domain})
+                for name, reasoner in (("hand-written", hand), ("learned", learned)):
+                    hits[name] += instance(reasoner.decide_event(doc, 1, options).current) == scene.current
+        out[domain] = {**hits, "cases": len(SCENES) * len(VARIANTS)}
+    return out
