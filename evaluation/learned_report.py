@@ -110,7 +110,7 @@ def aims(m: dict[str, Any]) -> list[str]:
         out.append(f"- Robustness, clean -> {top} noise, the learned model loses at most half of what classical eSEC "
                    f"loses: learned {100 * lost[LEARNED]:.1f} points, classical eSEC {100 * lost['classical eSEC']:.1f}"
                    f" (allowed {100 * allowed:.1f}): "
-                   + ("met." if lost[LEARNED] <= allowed
+                   + ("met." if lost[LEARNED] <= allowed + 1e-9  # (scores are fractions of whole events)
                       else f"missed by {100 * (lost[LEARNED] - allowed):.1f} points."))
     else:
         out.append("- Robustness (learned loses at most half of the classical loss): not measured.")

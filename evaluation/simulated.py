@@ -183,9 +183,8 @@ def _learn(protocol: Protocol, folder: Path) -> dict[str, Any]:
     return {"libraries": plan, "timing": timing, "paths": list(paths)}
 
 
-def _apply(item: tuple[Any, tuple]) -> Any:
-    """A pool job of any kind: (function, arguments)."""
-    fn, args = item
+def _apply(fn: Any, args: tuple) -> Any:
+    """A pool job of any kind (the pool passes a tuple job's items as the arguments)."""
     return fn(*args)
 
 

@@ -27,8 +27,43 @@ def test_eval_all_quick_writes_the_report(tmp_path, capsys):
             assert f"## {section}" in text
         assert (out / "robustness.png").stat().st_size > 1000
         assert "Aim, recognition on the ground-truth-mask path" in text
+        _the_learned_rows_are_there(results["metaworld"], text)
     else:
         assert "Skipped: Meta-World" in text and "pip install metaworld" in text
+
+
+def _the_learned_rows_are_there(m: dict, text: str) -> None:
+    """The learned library's rows (issue 13) of the quick run, side by side with the hand-written."""
+    p = m["protocol"]
+    libs = m["learning"]["libraries"]
+    # learned by this run from the protocol's train seeds (every task), one library per held-out task
+    assert libs["learned"]["episodes"] == [[t, s] for t in p["tasks"] for s in p["train_seeds"]]  # (JSON lists)
+    assert {f"loto {t}" for t in p["tasks"]} <= set(libs)
+    for path, rows in m["recognition"].items():
+        for name in ("esec-lam", "esec-lam learned", "classical eSEC"):
+            assert rows[name]["n"] == rows["esec-lam"]["n"] == p["test_events"][path]  # the same test events
+            assert 0 <= rows[name]["top1"] <= rows[name]["top5"] <= 1
+    methods = {"esec-lam", "esec-lam learned", "majority", "bigram", "trigram", "classical eSEC"}
+    assert methods <= set(m["next"]["truth"])
+    assert all("esec-lam learned" in level for level in m["robustness"].values())
+    assert set(m["ablation learned"]) == set(m["ablation"])
+    g = m["generalisation"]
+    held = g["leave-one-task-out"]["truth"]
+    assert held["learned on the other tasks"]["n"] == held["learned on every task"]["n"] == p["test_events"]["truth"]
+    assert list(g["learning curve"]["truth"]) == [str(n) for n in range(1, len(p["train_seeds"]) + 1)]
+    assert g["camera"]["camera"] == "corner" and g["camera"]["masks"]["events"] > 0
+    table = m["learning"]["scenario_table"]
+    assert "skipped" in table or table["tabletop"]["hand-written"] == table["tabletop"]["cases"] == 64
+    for section in ("| esec-lam learned |", "## Generalisation of the learned library", "Leave-one-task-out",
+                    "**Another camera**", "## Aims of issue 13", "Meta-World recognition, truth path >= 95.0 %",
+                    "KB scenario table", "The same switches with the learned library added"):
+        assert section in text, section
+
+
+def test_eval_learned_checks_its_seeds_first(capsys):
+    # `eval learned` goes through the report's run: a test seed that is a train seed is refused before anything runs
+    assert main(["eval", "learned", "--quick", "--test-seeds", "0"]) == 1
+    assert "test seeds [0] are train seeds [0]" in capsys.readouterr().err
 
 
 def test_a_missing_data_folder_is_reported_not_raised(tmp_path):
@@ -56,6 +91,6 @@ def test_the_report_puts_the_papers_numbers_beside_ours():
                        "high": {"esec-lam": 0.4, "classical eSEC": 0.2}},
         "ablation": {"masks": {"full": 0.5, "w/o roles": 0.25}}}}
     text = markdown(results, {})
-    assert "| esec-lam | 50.0 | 40.0 |" in text and "| classical eSEC | 60.0 | 20.0 |" in text
+    assert "| esec-lam hand-written | 50.0 | 40.0 |" in text and "| classical eSEC | 60.0 | 20.0 |" in text
     assert "esec-lam hand-written 10.0 points, classical eSEC 40.0 points" in text and "classical loss: met" in text
     assert "| w/o roles | 25.0 | (39.8, 40.6) |" in text

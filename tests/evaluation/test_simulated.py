@@ -42,3 +42,18 @@ def test_protocols():
     assert len(full.tasks) >= 10 and len(full.test_seeds) == 5
     assert not set(full.train_seeds) & set(full.test_seeds) and not set(quick.train_seeds) & set(quick.test_seeds)
     assert quick.label == "quick" and len(quick.tasks) < len(full.tasks)
+
+
+def test_top5_counts_the_label_among_the_ranked_primitives():
+    ranked = [{"labels": ["approach", "grasp", "lift"], "current": ["idle", "approach", "move"],
+               "ranked": [["idle"], ["approach", "grasp"], ["move", "place", "lift"]], "next": ["x", "y", "z"]}]
+    r = top1(ranked)
+    assert (r["top1"], r["top5"]) == (0.0, 1.0)  # grasp 2nd at k=1, lift 3rd at k=2
+    assert "top5" not in top1(RESULTS)  # results without a ranking have no Top-5
+
+
+def test_the_quick_protocol_learns_and_tests_another_camera_on_few_episodes():
+    quick, full = Protocol.quick(), Protocol.full()
+    assert quick.learned and quick.camera and quick.camera != "front" and len(quick.camera_tasks) == 1
+    assert not quick.time_learning and full.time_learning and full.camera_tasks is None
+    assert "generalisation" in full.experiments
