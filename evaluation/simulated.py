@@ -84,6 +84,7 @@ class Protocol:
     learned: bool = True
     camera: str | None = OTHER_CAMERA           # generalisation: tested on this camera's test episodes
     camera_tasks: tuple[str, ...] | None = None  # ... of these tasks (None: every task)
+    camera_seeds: int = 1                        # ... and the first this many test seeds (recording is slow)
     time_learning: bool = True                   # time `kb learn` on ten chains (the aim's figure)
 
     @classmethod
@@ -202,7 +203,8 @@ def _run(protocol: Protocol, folder: Path) -> dict[str, Any]:
     test = [(t, s) for t in protocol.tasks for s in protocol.test_seeds]
     episodes = [(t, s) for t in protocol.tasks for s in (*protocol.train_seeds, *protocol.test_seeds)]
     camera = protocol.camera if protocol.learned and "generalisation" in want else None
-    camera_test = [(t, s) for t, s in test if t in (protocol.camera_tasks or protocol.tasks)] if camera else []
+    camera_test = [(t, s) for t, s in test if t in (protocol.camera_tasks or protocol.tasks)
+                   and s in protocol.test_seeds[:protocol.camera_seeds]] if camera else []
     camera_paths = [p for p in ("masks", "rgbd") if p in protocol.paths] if camera else []
     frames = _pool_map(record, [*episodes, *((t, s, camera) for t, s in camera_test)], protocol.workers, "record")
     profile = fit_profile([mw.record_episode(t, s) for t, s in train]) if "video" in protocol.paths else None
