@@ -1,6 +1,7 @@
 """The paper's section 4, measured here: one Markdown report with its tables, plots and JSON.
 
-    esec-lam eval all [--quick] [--out eval-report] [--data ../shared/data]
+    esec-lam eval all [--quick] [--test-seeds 2 3] [--out eval-report] [--data ../shared/data]
+    esec-lam eval learned [--quick] [--test-seeds 2 3]     # the learned library's experiments only
 
 Runs experiment 2 on EPIC-100 / Assembly101 (evaluation.next_primitive) and every Meta-World
 experiment (evaluation.simulated), then writes ``report.md``, ``results.json`` and the PNG

@@ -21,7 +21,12 @@ first frame; event 0 is left out):
   explanation  grounding: the share of correctly recognised events whose trace for `current`
                holds a relation that changed at that event with a type and value among the
                primitive's post-conditions (the transition that defines it); stability: the
-               temporal consistency of kb.explain.trace over each chain (experiment 5).
+               temporal consistency of kb.explain.trace over each chain (experiment 5);
+  generalisation  the learned library on what it was not learned from: leave-one-task-out (a
+               library per task, learned on the other tasks' train chains, deciding that task's test
+               chains), the learning curve (libraries learned on the first n train seeds of every
+               task) and another camera (OTHER_CAMERA's episodes of the first test seed, masks and
+               rgbd paths, with the library and the classical eSEC's templates of the front camera).
 """
 
 from __future__ import annotations
