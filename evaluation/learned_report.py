@@ -42,9 +42,10 @@ def generalisation_section(m: dict[str, Any]) -> list[str]:
              f"Test seeds {p['test_seeds']}; every library learned by this run with kb.learn from the train "
              f"seeds' labelled chains ({', '.join(learning['paths'])} pooled, as `esec-lam kb learn --metaworld`).",
              ""]
-    for path, rows in g["leave-one-task-out"].items():
+    held = g["leave-one-task-out"].get("held out", [])
+    for path, rows in ((k, v) for k, v in g["leave-one-task-out"].items() if k != "held out"):
         lines += [f"**Leave-one-task-out, {path} path** (each task's test chains decided with a library learned "
-                  "on the other tasks' train chains):", "",
+                  f"on the other tasks' train chains; held out: {', '.join(held)}):", "",
                   _table(head, [_row(name, s) for name, s in rows.items()]), ""]
     for path, rows in g["learning curve"].items():
         lines += [f"**Learning curve, {path} path** (train seeds per task; the protocol has "
@@ -120,7 +121,9 @@ def aims(m: dict[str, Any]) -> list[str]:
                    f"({table.get('skipped', 'no learned library')}).")
     for domain, t in ((d, t) for d, t in table.items() if d != "skipped"):
         short = t["hand-written"] - t["learned"]
-        out.append(f"- KB scenario table ({domain}, tests/kb/scenarios.py), the learned library no worse than the "
+        variants = ", ".join(t.get("variants", ["all"]))
+        out.append(f"- KB scenario table ({domain}, tests/kb/scenarios.py, variants {variants}), the learned library "
+                   "no worse than the "
                    f"hand-written one: learned {t['learned']} / {t['cases']}, hand-written {t['hand-written']} / "
                    f"{t['cases']}: " + ("met." if short <= 0 else f"missed by {short} cases."))
     timing = learning.get("timing")

@@ -53,15 +53,17 @@ def learn_library(docs: list[dict[str, Any]], out: Path, score: bool = False) ->
 
 
 def plan(tasks: tuple[str, ...], train_seeds: tuple[int, ...], folder: Path,
-         generalisation: bool) -> dict[str, dict[str, Any]]:
+         generalisation: bool, held_out: tuple[str, ...] | None = None) -> dict[str, dict[str, Any]]:
     """The libraries a run learns: name -> {file, the train chains' (task, seed) it learns from}.
 
     ``learned``: every task, every train seed. With ``generalisation``: ``loto <task>`` (every task but
-    that one) and ``seeds <n>`` (the first n train seeds of every task, n < all)."""
+    that one, for each task of ``held_out``, None: every task) and ``seeds <n>`` (the first n train
+    seeds of every task, n < all)."""
     everything = [(t, s) for t in tasks for s in train_seeds]
     out = {"learned": everything}
     if generalisation:
-        out |= {f"loto {task}": [(t, s) for t, s in everything if t != task] for task in tasks if len(tasks) > 1}
+        out |= {f"loto {task}": [(t, s) for t, s in everything if t != task] for task in tasks
+                if len(tasks) > 1 and task in (held_out or tasks)}
         out |= {f"seeds {n}": [(t, s) for t, s in everything if s in train_seeds[:n]]
                 for n in range(1, len(train_seeds))}
     return {name: {"file": str(folder / f"{name.replace(' ', '_')}.lp"), "episodes": eps} for name, eps in out.items()}
@@ -83,9 +85,10 @@ def learn_timing(docs: list[dict[str, Any]], folder: Path) -> dict[str, Any]:
             "tasks": sorted({d["task"] for d in picked})}
 
 
-def scenario_table(rules: str) -> dict[str, Any]:
+def scenario_table(rules: str, variants: tuple[str, ...] | None = None) -> dict[str, Any]:
     """The KB scenario table decided with the hand-written library and with ``rules`` added, per domain
-    where both apply: hits of `current` at event 1. Needs the repository's tests/ (not installed)."""
+    where both apply: hits of `current` at event 1, in ``variants`` (None: all four). Needs the
+    repository's tests/ (not installed)."""
     try:
         from tests.kb.scenarios import SCENES, VARIANTS, chain, instance
     except ImportError as exc:  # an installed package without the repository's tests
@@ -98,9 +101,9 @@ def scenario_table(rules: str) -> dict[str, Any]:
         learned = Reasoner(KnowledgeBase.from_files(domain, [*base, Path(rules)]))
         hits = {"hand-written": 0, "learned": 0}
         for scene in SCENES:
-            for variant in VARIANTS:
+            for variant in variants or VARIANTS:
                 doc = parse_chain({**chain(scene, variant), "domain": domain})
                 for name, reasoner in (("hand-written", hand), ("learned", learned)):
                     hits[name] += instance(reasoner.decide_event(doc, 1, options).current) == scene.current
-        out[domain] = {**hits, "cases": len(SCENES) * len(VARIANTS)}
+        out[domain] = {**hits, "cases": len(SCENES) * len(variants or VARIANTS), "variants": list(variants or VARIANTS)}
     return out

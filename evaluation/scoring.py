@@ -107,9 +107,9 @@ def _no_confusion(scores: dict[str, Any]) -> dict[str, Any]:
     return {k: v for k, v in scores.items() if k not in ("confusion", "top5")}
 
 
-def generalisation(tasks: tuple[str, ...], train_seeds: tuple[int, ...], tests: set[int], both: list[str],
-                   camera: str | None, camera_paths: list[str], pick: Callable[..., list[dict[str, Any]]],
-                   classical: dict[str, ClassicalESEC]) -> dict[str, Any]:
+def generalisation(tasks: tuple[str, ...], held_out: tuple[str, ...], train_seeds: tuple[int, ...], tests: set[int],
+                   both: list[str], camera: str | None, camera_paths: list[str],
+                   pick: Callable[..., list[dict[str, Any]]], classical: dict[str, ClassicalESEC]) -> dict[str, Any]:
     """Leave-one-task-out, the learning curve and the other camera, on the test seeds (recognition
     Top-1 / Top-5 and next Top-1 of each library; the classical eSEC beside the camera rows)."""
     def scores(results: list[dict[str, Any]]) -> dict[str, Any]:
@@ -119,11 +119,16 @@ def generalisation(tasks: tuple[str, ...], train_seeds: tuple[int, ...], tests: 
 
     out: dict[str, Any] = {"leave-one-task-out": {}, "learning curve": {}, "camera": {"camera": camera}}
     for p in both:
-        if len(tasks) > 1:
-            held = [r for t in tasks for r in pick(p, tests, library=f"loto {t}") if r["task"] == t]
+        if len(tasks) > 1 and held_out:
+            held = [r for t in held_out for r in pick(p, tests, library=f"loto {t}") if r["task"] == t]
+
+            def same(library: str, p=p) -> list[dict[str, Any]]:  # the held-out tasks' test chains
+                return [r for r in pick(p, tests, library=library) if r["task"] in held_out]
+
             out["leave-one-task-out"][p] = {"learned on the other tasks": scores(held),
-                                            "learned on every task": scores(pick(p, tests, library="learned")),
-                                            "hand-written": scores(pick(p, tests))}
+                                            "learned on every task": scores(same("learned")),
+                                            "hand-written": scores(same("hand"))}
+            out["leave-one-task-out"]["held out"] = list(held_out)
         n_all = len(train_seeds)
         out["learning curve"][p] = {**{str(n): scores(pick(p, tests, library=f"seeds {n}")) for n in range(1, n_all)},
                                     str(n_all): scores(pick(p, tests, library="learned"))}

@@ -91,6 +91,8 @@ class Protocol:
     camera_tasks: tuple[str, ...] | None = None  # ... of these tasks (None: every task)
     camera_seeds: int = 1                        # ... and the first this many test seeds (recording is slow)
     time_learning: bool = True                   # time `kb learn` on ten chains (the aim's figure)
+    held_out: tuple[str, ...] | None = None      # leave-one-task-out for these tasks (None: every task)
+    scenario_variants: tuple[str, ...] | None = None  # of the KB scenario table (None: all four)
 
     @classmethod
     def full(cls) -> Protocol:
@@ -99,7 +101,8 @@ class Protocol:
     @classmethod
     def quick(cls) -> Protocol:
         return cls(("pick-place", "drawer-open", "push"), (0,), (1,), noise=("clean", "high"),
-                   ablations=("primitives",), label="quick", camera_tasks=("pick-place",), time_learning=False)
+                   ablations=("primitives",), label="quick", camera_tasks=("pick-place",), time_learning=False,
+                   held_out=("pick-place",), scenario_variants=("clean",))
 
 
 # ---- jobs (run in the pool's processes) -------------------------------------------------------
@@ -179,7 +182,8 @@ def _learn(protocol: Protocol, folder: Path) -> dict[str, Any]:
     paths = libraries.LEARN_PATHS
     docs = _pool_map(libraries.labelled, [(t, s, p) for t in protocol.tasks for s in protocol.train_seeds
                                           for p in paths], protocol.workers, "label")
-    plan = libraries.plan(protocol.tasks, protocol.train_seeds, folder, "generalisation" in protocol.experiments)
+    plan = libraries.plan(protocol.tasks, protocol.train_seeds, folder, "generalisation" in protocol.experiments,
+                          protocol.held_out)
     learned = _pool_map(libraries.learn_library, [(libraries.chains_for(docs, v["episodes"]), Path(v["file"]))
                                                   for v in plan.values()], protocol.workers, "learn")
     for v, (_, seconds) in zip(plan.values(), learned):
@@ -239,7 +243,8 @@ def _run(protocol: Protocol, folder: Path) -> dict[str, Any]:
         jobs += [job(t, s, p, library=name) for name in libs if name.startswith(("loto", "seeds")) for p in both
                  for t, s in test if not name.startswith("loto") or name == f"loto {t}"]
         jobs += [job(t, s, p, library=lib, cam=camera) for lib in mine for p in camera_paths for t, s in camera_test]
-    extra = [(libraries.scenario_table, (learning["libraries"]["learned"]["file"],))] if learning else []
+    extra = [(libraries.scenario_table, (learning["libraries"]["learned"]["file"], protocol.scenario_variants))
+             ] if learning else []
     results = _pool_map(_apply, [*((decide, (j,)) for j in jobs), *extra], protocol.workers, "decide")
     done = results[:len(jobs)]
     if learning:  # the KB scenario table with the learned file (an aim), decided in the same pool
@@ -296,8 +301,8 @@ def _run(protocol: Protocol, folder: Path) -> dict[str, Any]:
     if "explanation" in want:
         out["explanation"] = {p: _explanation(pick(p, tests, explain=True)) for p in both}
     if "generalisation" in want and learning:
-        out["generalisation"] = generalisation(protocol.tasks, protocol.train_seeds, tests, both, camera,
-                                               camera_paths, pick, classical)
+        out["generalisation"] = generalisation(protocol.tasks, protocol.held_out or protocol.tasks,
+                                               protocol.train_seeds, tests, both, camera, camera_paths, pick, classical)
     out["seconds"] = round(time.perf_counter() - began, 1)
     return out
 

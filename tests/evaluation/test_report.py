@@ -38,7 +38,8 @@ def _the_learned_rows_are_there(m: dict, text: str) -> None:
     libs = m["learning"]["libraries"]
     # learned by this run from the protocol's train seeds (every task), one library per held-out task
     assert libs["learned"]["episodes"] == [[t, s] for t in p["tasks"] for s in p["train_seeds"]]  # (JSON lists)
-    assert {f"loto {t}" for t in p["tasks"]} <= set(libs)
+    held_out = m["generalisation"]["leave-one-task-out"]["held out"]
+    assert held_out and {f"loto {t}" for t in held_out} <= set(libs) and set(held_out) <= set(p["tasks"])
     for path, rows in m["recognition"].items():
         for name in ("esec-lam", "esec-lam learned", "classical eSEC"):
             assert rows[name]["n"] == rows["esec-lam"]["n"] == p["test_events"][path]  # the same test events
@@ -49,11 +50,12 @@ def _the_learned_rows_are_there(m: dict, text: str) -> None:
     assert set(m["ablation learned"]) == set(m["ablation"])
     g = m["generalisation"]
     held = g["leave-one-task-out"]["truth"]
-    assert held["learned on the other tasks"]["n"] == held["learned on every task"]["n"] == p["test_events"]["truth"]
+    n = held["learned on the other tasks"]["n"]
+    assert 0 < n == held["learned on every task"]["n"] == held["hand-written"]["n"]  # the same held-out chains
     assert list(g["learning curve"]["truth"]) == [str(n) for n in range(1, len(p["train_seeds"]) + 1)]
     assert g["camera"]["camera"] == "corner" and g["camera"]["masks"]["events"] > 0
     table = m["learning"]["scenario_table"]
-    assert "skipped" in table or table["tabletop"]["hand-written"] == table["tabletop"]["cases"] == 64
+    assert "skipped" in table or table["tabletop"]["hand-written"] == table["tabletop"]["cases"] == 16  # clean
     for section in ("| esec-lam learned |", "## Generalisation of the learned library", "Leave-one-task-out",
                     "**Another camera**", "## Aims of issue 13", "Meta-World recognition, truth path >= 95.0 %",
                     "KB scenario table", "The same switches with the learned library added"):

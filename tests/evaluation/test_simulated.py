@@ -56,4 +56,4 @@ def test_the_quick_protocol_learns_and_tests_another_camera_on_few_episodes():
     quick, full = Protocol.quick(), Protocol.full()
     assert quick.learned and quick.camera and quick.camera != "front" and len(quick.camera_tasks) == 1
     assert not quick.time_learning and full.time_learning and full.camera_tasks is None
-    assert "generalisation" in full.experiments
+    assert "generalisation" in full.experiments and full.held_out is None and len(quick.held_out) == 1
