@@ -53,6 +53,7 @@ def write_chains(tasks: list[str], seeds: list[int], path: str, out: Path) -> li
 #: the paths the shipped tabletop library learns from (pooled: the simulator's relations and the
 #: 2D perception of the ground-truth masks, so that it holds for both)
 LEARN_PATHS = ("truth", "masks")
+LEARN_CONTEXT = True  # the context slot, chosen by leave-one-seed-out (README, "Learning the library")
 TRAIN_SEEDS = (0, 1)
 
 
@@ -72,4 +73,4 @@ def learn_tabletop(out: str | Path | None = None, report: str | Path | None = No
         command = (f"esec-lam kb learn --metaworld: {len(tasks)} tasks, seeds {list(seeds)}, paths {list(paths)}, "
                    "context slot")
         return learn_files(files, "tabletop", out, Path(report) if report else None, command=command,
-                           context=True)  # chosen by leave-one-seed-out (README, "Learning the library")
+                           context=LEARN_CONTEXT)

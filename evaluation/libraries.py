@@ -22,7 +22,7 @@ from pathlib import Path
 from typing import Any
 
 from evaluation.datasets import metaworld as mw
-from evaluation.labelled import LEARN_PATHS, labelled_chain
+from evaluation.labelled import LEARN_CONTEXT, LEARN_PATHS, labelled_chain
 from kb import KnowledgeBase, Options, Reasoner, parse_chain
 from kb.knowledge import domain_files
 from kb.learn.library import learn, write_checked
@@ -46,7 +46,8 @@ def learn_library(docs: list[dict[str, Any]], out: Path, score: bool = False) ->
     the file's precision and recall comments, as `esec-lam kb learn` does (what the timing aim times)."""
     base = domain_files(DOMAIN)
     began = time.perf_counter()
-    result = learn([parse_chain(d) for d in docs], DOMAIN, base, command="esec-lam eval", score=score)
+    result = learn([parse_chain(d) for d in docs], DOMAIN, base, command="esec-lam eval", score=score,
+                   context=LEARN_CONTEXT)
     seconds = time.perf_counter() - began
     write_checked(result.text, out, DOMAIN, base)
     return str(out), seconds
