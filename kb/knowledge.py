@@ -53,7 +53,7 @@ class Library:
     pre: dict[str, tuple[Condition, ...]]
     post: dict[str, tuple[Condition, ...]]
     cues: dict[str, tuple[tuple[int, str], ...]]
-    priors: dict[tuple[str, str], int]
+    priors: dict[tuple[str, str], int]           # psi/3: permille, or 1000 ln psi where log_priors
     category_affordances: dict[str, dict[str, int]]
     category_roles: dict[str, frozenset[str]]
     fixtures: frozenset[str] = frozenset()  # categories of surfaces that are context, never patients
@@ -64,6 +64,7 @@ class Library:
     thresholds: dict[str, int] = field(default_factory=dict)  # primitive -> tau, permille
     learned: frozenset[str] = frozenset()                     # primitives a learned file defines
     scales: dict[str, int] = field(default_factory=dict)      # primitive -> its margin's divisor (library.lp)
+    log_priors: bool = False                                  # a learned file's priors: 1000 ln psi
 
     def threshold(self, primitive: str) -> int:
         return self.thresholds.get(primitive, int(self.constants.get("tau_feas", 600)))
@@ -134,6 +135,7 @@ def read_library(paths: list[Path]) -> Library:
         post={p: tuple(sorted(c)) for p, c in conditions["post"].items()},
         cues={p: tuple(sorted(c)) for p, c in cues.items()},
         priors={(a, b): w for a, b, w in atoms("psi", 3)},
+        log_priors=any(a.is_fact for a in ctl.symbolic_atoms.by_signature("learned_priors", 0)),
         category_affordances=dict(affordances),
         category_roles={c: frozenset(r) for c, r in roles.items()},
         fixtures=frozenset(c for (c,) in atoms("fixture_category", 1)),

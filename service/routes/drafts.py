@@ -16,6 +16,7 @@ named as the client named the files.
 from __future__ import annotations
 
 import asyncio
+import math
 from typing import Annotated, Any
 
 from fastapi import APIRouter
@@ -83,10 +84,16 @@ async def read_file(path: str, state: State) -> PlainTextResponse:
     return PlainTextResponse((root / path).read_text())
 
 
+def _permille(weight: int, log: bool) -> int:
+    """psi in permille; a learned file states it as 1000 ln psi (log-linear with its scores)."""
+    return round(1000 * math.exp(weight / 1000)) if log else weight
+
+
 def _library(root, name: str) -> dict[str, Any]:
     lib = KnowledgeBase.load(name, root).library
     return {"domain": name, "constants": lib.constants, "templates": lib.templates,
-            "priors": [{"after": a, "primitive": b, "permille": w} for (a, b), w in sorted(lib.priors.items())],
+            "priors": [{"after": a, "primitive": b, "permille": _permille(w, lib.log_priors)}
+                       for (a, b), w in sorted(lib.priors.items())],
             "cues": {p: [{"slot": i, "affordance": f} for i, f in cues] for p, cues in sorted(lib.cues.items())},
             "affordances": lib.category_affordances, "roles": {c: sorted(r) for c, r in lib.category_roles.items()}}
 

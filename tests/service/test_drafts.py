@@ -4,6 +4,7 @@ draft rules checked and decided without being installed."""
 from __future__ import annotations
 
 import json
+import shutil
 
 import pytest
 from fastapi.testclient import TestClient
@@ -13,6 +14,7 @@ from kb.testing.scenes import pick_and_place
 from service.app import create_app
 from service.drafts import draft_files
 from service.settings import Settings
+from tests.conftest import copy_kb
 
 
 @pytest.fixture(scope="module")
@@ -44,6 +46,21 @@ def test_a_domains_library(client):
     assert body["templates"]["grasp"] == "the {r1} {a1} grasps {a2}"
     assert body["constants"]["tau_feas"] == 600 and body["priors"] and body["cues"]
     assert client.get("/v1/kb/domains/space/library").status_code == 404
+
+
+def test_a_learned_librarys_priors_read_in_permille(tmp_path):
+    """A learned file states psi as 1000 ln psi; the library route shows every domain's in permille."""
+    root = copy_kb(tmp_path)
+    shutil.copy(DEFAULT_ROOT / "learn" / "tabletop.lp", root / "domains" / "tabletop" / "learned.lp")
+    with TestClient(create_app(Settings(workers=1, kb_dir=root))) as c:
+        learned = c.get("/v1/kb/domains/tabletop/library").json()["priors"]
+        hand = c.get("/v1/kb/domains/kitchen/library").json()["priors"]
+    for priors in (learned, hand):  # each row a distribution over what comes after
+        assert priors and all(0 <= p["permille"] <= 1000 for p in priors)
+        after: dict[str, int] = {}
+        for p in priors:
+            after[p["after"]] = after.get(p["after"], 0) + p["permille"]
+        assert all(total == pytest.approx(1000, abs=20) for total in after.values())
 
 
 @pytest.mark.parametrize(("files", "where"), [
