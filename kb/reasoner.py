@@ -265,7 +265,7 @@ def decode(answer: Answer, kb: KnowledgeBase, table: SymbolTable, k: int, option
 
     gains: dict[int, dict[str, int]] = {}
     for g in read(atoms.Gain, answer.atoms):
-        parts = gains.setdefault(g.step, {"sigma": 0, "prior": 0, "affordance": 0})
+        parts = gains.setdefault(g.step, {"sigma": 0, "prior": 0, "affordance": 0, "next": 0})
         parts[g.part] += g.units
     effects: dict[int, list[Effect]] = {}
     for e in read(atoms.Effect, answer.atoms):
@@ -276,7 +276,7 @@ def decode(answer: Answer, kb: KnowledgeBase, table: SymbolTable, k: int, option
         if step not in steps:
             rollout.append(Step(step=step, primitive=IDLE, args=[], score=0.0, effects=[]))
             continue
-        part = gains.get(step, {"sigma": 0, "prior": 0, "affordance": 0})
+        part = gains.get(step, {"sigma": 0, "prior": 0, "affordance": 0, "next": 0})
         rollout.append(Step(step=step, primitive=steps[step].primitive.name, args=d.args(steps[step].args),
                             score=d.score(sum(part.values())), sigma=d.score(part["sigma"]),
                             prior=d.score(part["prior"]),

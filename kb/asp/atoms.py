@@ -156,7 +156,8 @@ class Evidence(Atom):
 @_atom("gain", 3)
 @dataclass(frozen=True)
 class Gain(Atom):
-    """gain(T, Part, X): step T's score, part by part (sigma, prior, affordance), in units."""
+    """gain(T, Part, X): step T's score, part by part (sigma, prior, affordance; next: a learned next
+    model's score), in units."""
 
     step: int
     part: str

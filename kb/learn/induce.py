@@ -87,15 +87,23 @@ def fits(categories: tuple[str, ...], kinds: tuple[str, ...], roles: dict[str, f
     return True
 
 
-def induce_all(examples: dict[int, Examples], primitives: list[str], arities: dict[str, int],
-               roles: dict[str, frozenset[str]], receiving: frozenset[str]) -> list[Learned]:
-    """The definitions of ``primitives`` (each with examples), fitted jointly (module doc)."""
+def bindable(examples: dict[int, Examples], primitives: list[str], arities: dict[str, int],
+             roles: dict[str, frozenset[str]], receiving: frozenset[str]
+             ) -> tuple[dict[str, tuple[str, ...]], dict[str, np.ndarray], dict[str, np.ndarray]]:
+    """Per primitive its slot kinds, which example rows' objects fit them, and its own examples."""
     kinds, fitting, own = {}, {}, {}
     for p in primitives:
         ex = examples[arities[p]]
         own[p] = ex.positive & (ex.label == p)
         kinds[p] = slot_kinds([ex.categories[n] for n in np.flatnonzero(own[p])], ex.arity, roles, receiving)
         fitting[p] = np.array([fits(c, kinds[p], roles, receiving) for c in ex.categories], bool) | own[p]
+    return kinds, fitting, own
+
+
+def induce_all(examples: dict[int, Examples], primitives: list[str], arities: dict[str, int],
+               roles: dict[str, frozenset[str]], receiving: frozenset[str]) -> list[Learned]:
+    """The definitions of ``primitives`` (each with examples), fitted jointly (module doc)."""
+    kinds, fitting, own = bindable(examples, primitives, arities, roles, receiving)
     features = {a: ex.features for a, ex in examples.items()}
     inst = instances(examples, primitives, arities, fitting)
     model = fit(inst, features)

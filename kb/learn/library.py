@@ -24,7 +24,8 @@ from pathlib import Path
 from kb.errors import ChainError, Problem, RuleError
 from kb.knowledge import DEFAULT_ROOT, KnowledgeBase, Library, domain_files
 from kb.learn.examples import CHANGE, collect, context_of
-from kb.learn.induce import Learned, induce_all, transition_prior
+from kb.learn.following import NextModel, fit_next, following
+from kb.learn.induce import Learned, bindable, induce_all, transition_prior
 from kb.schema import EventChain, label_problems, parse_chain
 from kb.vocabulary import IDLE, value_to_asp
 
@@ -115,12 +116,27 @@ def _block(item: Learned, precision: float | None, recall: float | None) -> str:
     return "\n".join(lines) + "\n"
 
 
+def _next_block(model: NextModel, arities: dict[str, int]) -> str:
+    lines = ["% ---- next (kb/learn/following.py): the following phase scored from the state S_k reached, per",
+             "% learned primitive other than the current one: next_pre weights, next_after(P0, P, W) the weight",
+             "% of P after P0, next_bias; read by kb/rules/lookahead.lp in place of the pre-conditions"]
+    for p, name in enumerate(model.primitives):
+        for (_, ty, i, j, v), w in zip(model.conditions[arities[name]], model.state[p]):
+            if w:
+                lines.append(f"next_pre({name}, {ty}, {i}, {j}, {value_to_asp(str(v))}, {int(w)}).")
+        lines.append(f"next_bias({name}, {model.bias[p]}).")
+    lines += [f"next_after({a}, {b}, {w})." for (a, b), w in sorted(model.after.items())]
+    return "\n".join(lines) + "\n"
+
+
 def render(domain: str, learned: list[Learned], priors: dict[tuple[str, str], int], kept: list[str],
            n_chains: int, command: str, scores: dict[str, tuple[float | None, float | None]],
-           scale: tuple[int, int] | None = None) -> str:
+           scale: tuple[int, int] | None = None, following_block: str = "") -> str:
     text = HEADER.format(domain=domain, n=n_chains, command=command, kept=", ".join(kept) or "none")
     for item in learned:
         text += "\n" + _block(item, *scores.get(item.primitive, (None, None)))
+    if following_block:
+        text += "\n" + following_block
     if scale is not None:
         text += (f"\n% ---- a learned margin is worth 1/D of a hand-written one: calibrated on the training chains "
                  f"({scale[1]} events\n% decided right where a hand-written primitive was feasible too)\n"
@@ -223,15 +239,19 @@ def learn(chains: list[EventChain], domain: str, base: list[Path], command: str 
                                     if (examples[arities[p]].positive & (examples[arities[p]].label == p)).any()],
                          arities, roles, receiving)
     names = {i.primitive for i in learned}
+    _, fitting, _ = bindable(examples, [i.primitive for i in learned], arities, roles, receiving)
+    contexts = {c: context_of(chain, supports) for c, chain in enumerate(chains)}
+    nxt = _next_block(fit_next(examples, [i.primitive for i in learned], arities, fitting,
+                               following(chains, widened, contexts)), arities)
     kept = sorted(set(library.signatures) - names)
     primitives = sorted(set(library.signatures) | names)
     priors = transition_prior([[e.label.primitive if e.label else "" for e in c.events] for c in chains], primitives)
-    text = render(domain, learned, priors, kept, len(chains), command, {})
+    text = render(domain, learned, priors, kept, len(chains), command, {}, None, nxt)
     with tempfile.TemporaryDirectory() as tmp:
         draft = Path(tmp) / "learned.lp"
         draft.write_text(text)
         scale = _calibrate(KnowledgeBase.from_files(domain, [*base, draft]), chains)
-    text = render(domain, learned, priors, kept, len(chains), command, {}, scale)
+    text = render(domain, learned, priors, kept, len(chains), command, {}, scale, nxt)
     if not score:
         return Result(text, _report(domain, learned, kept, {}, len(chains), time.perf_counter() - began),
                       tuple(learned), time.perf_counter() - began)
@@ -239,7 +259,7 @@ def learn(chains: list[EventChain], domain: str, base: list[Path], command: str 
         draft = Path(tmp) / "learned.lp"
         draft.write_text(text)
         scores = _training_scores(KnowledgeBase.from_files(domain, [*base, draft]), chains)
-    text = render(domain, learned, priors, kept, len(chains), command, scores, scale)
+    text = render(domain, learned, priors, kept, len(chains), command, scores, scale, nxt)
     seconds = time.perf_counter() - began
     return Result(text, _report(domain, learned, kept, scores, len(chains), seconds), tuple(learned), seconds)
 

@@ -473,6 +473,152 @@ change(retreat, dsr, 2, 3, stable, stable, -1646).% held on 23% of the examples,
 change(retreat, dsr, 2, 3, halting_together, halting_together, 941).% held on 11% of the examples, 0% of the others
 threshold(retreat, 250).
 
+% ---- next (kb/learn/following.py): the following phase scored from the state S_k reached, per
+% learned primitive other than the current one: next_pre weights, next_after(P0, P, W) the weight
+% of P after P0, next_bias; read by kb/rules/lookahead.lp in place of the pre-conditions
+next_bias(approach, 7503).
+next_pre(close, contact, 1, 2, t, 413).
+next_pre(close, ssr, 1, 2, on, 2984).
+next_pre(close, ssr, 1, 2, above, -476).
+next_pre(close, dsr, 1, 2, moving_apart, 856).
+next_pre(close, contact, 1, 3, n, 813).
+next_pre(close, dsr, 1, 3, getting_close, 564).
+next_pre(close, contact, 2, 3, t, -396).
+next_pre(close, contact, 2, 3, n, 579).
+next_pre(close, ssr, 2, 3, on, -327).
+next_pre(close, ssr, 2, 3, above, 554).
+next_pre(close, dsr, 2, 3, stable, 424).
+next_bias(close, 2805).
+next_pre(grasp, ssr, 1, 2, above, 2162).
+next_pre(grasp, ssr, 1, 2, none, -449).
+next_pre(grasp, contact, 1, 3, n, 4454).
+next_pre(grasp, dsr, 1, 3, getting_close, 270).
+next_pre(grasp, dsr, 1, 3, moving_apart, -647).
+next_pre(grasp, dsr, 1, 3, stable, 1956).
+next_pre(grasp, contact, 2, 3, t, 774).
+next_pre(grasp, contact, 2, 3, n, -737).
+next_pre(grasp, ssr, 2, 3, on, 988).
+next_pre(grasp, ssr, 2, 3, above, -740).
+next_pre(grasp, dsr, 2, 3, getting_close, 23).
+next_pre(grasp, dsr, 2, 3, stable, 292).
+next_bias(grasp, 4706).
+next_pre(insert, contact, 1, 2, t, 615).
+next_pre(insert, contact, 1, 2, n, -232).
+next_pre(insert, ssr, 1, 2, above, 688).
+next_pre(insert, ssr, 1, 2, none, -860).
+next_pre(insert, dsr, 1, 2, getting_close, -300).
+next_pre(insert, dsr, 1, 2, moving_together, 809).
+next_pre(insert, ssr, 1, 3, none, 1265).
+next_pre(insert, contact, 2, 3, n, 718).
+next_pre(insert, ssr, 2, 3, around, 49).
+next_pre(insert, dsr, 2, 3, getting_close, 508).
+next_pre(insert, dsr, 2, 3, stable, -591).
+next_bias(insert, 500).
+next_pre(lift, contact, 1, 2, t, 1072).
+next_pre(lift, ssr, 1, 2, above, 545).
+next_pre(lift, ssr, 1, 2, below, 1364).
+next_pre(lift, ssr, 1, 2, around, -551).
+next_pre(lift, dsr, 1, 2, stable, 1748).
+next_pre(lift, contact, 1, 3, n, 1287).
+next_pre(lift, contact, 2, 3, t, 901).
+next_pre(lift, contact, 2, 3, n, -797).
+next_pre(lift, ssr, 2, 3, on, 1032).
+next_pre(lift, ssr, 2, 3, above, -807).
+next_pre(lift, dsr, 2, 3, stable, 77).
+next_bias(lift, 2712).
+next_pre(move, contact, 1, 2, n, 156).
+next_pre(move, ssr, 1, 2, above, 622).
+next_pre(move, ssr, 1, 2, below, 679).
+next_pre(move, ssr, 1, 2, around, 722).
+next_pre(move, ssr, 1, 2, none, -1175).
+next_pre(move, dsr, 1, 2, moving_apart, -472).
+next_pre(move, dsr, 1, 2, halting_together, -174).
+next_pre(move, ssr, 1, 3, above, 572).
+next_pre(move, dsr, 1, 3, moving_apart, 1118).
+next_pre(move, ssr, 2, 3, on, 291).
+next_pre(move, dsr, 2, 3, moving_apart, 1774).
+next_pre(move, dsr, 2, 3, stable, -1366).
+next_bias(move, 500).
+next_pre(open, contact, 1, 2, t, -195).
+next_pre(open, ssr, 1, 2, on, -293).
+next_pre(open, ssr, 1, 2, above, -1008).
+next_pre(open, ssr, 1, 2, around, 1559).
+next_pre(open, ssr, 1, 2, none, -874).
+next_pre(open, dsr, 1, 2, getting_close, -960).
+next_pre(open, dsr, 1, 2, moving_apart, -223).
+next_pre(open, dsr, 1, 3, getting_close, 291).
+next_pre(open, dsr, 1, 3, stable, -592).
+next_pre(open, contact, 2, 3, t, -915).
+next_pre(open, ssr, 2, 3, on, -820).
+next_pre(open, ssr, 2, 3, above, 832).
+next_pre(open, dsr, 2, 3, getting_close, 38).
+next_pre(open, dsr, 2, 3, moving_apart, -878).
+next_bias(open, 500).
+next_pre(place, contact, 1, 2, t, 823).
+next_pre(place, contact, 1, 2, n, -496).
+next_pre(place, ssr, 1, 2, above, 460).
+next_pre(place, dsr, 1, 2, getting_close, -659).
+next_pre(place, dsr, 1, 3, getting_close, -72).
+next_pre(place, contact, 2, 3, n, 464).
+next_pre(place, ssr, 2, 3, above, 446).
+next_pre(place, dsr, 2, 3, moving_apart, 1294).
+next_pre(place, dsr, 2, 3, stable, -199).
+next_bias(place, 1786).
+next_pre(release, contact, 1, 2, t, 541).
+next_pre(release, ssr, 1, 2, above, 1242).
+next_pre(release, ssr, 1, 2, below, 1573).
+next_pre(release, dsr, 1, 2, getting_close, 514).
+next_pre(release, dsr, 1, 2, moving_apart, -608).
+next_pre(release, dsr, 1, 2, halting_together, 670).
+next_pre(release, dsr, 1, 2, moving_together, 1373).
+next_pre(release, contact, 1, 3, n, -108).
+next_pre(release, ssr, 1, 3, above, 542).
+next_pre(release, dsr, 1, 3, getting_close, -23).
+next_pre(release, dsr, 1, 3, moving_apart, -52).
+next_pre(release, dsr, 1, 3, halting_together, -7).
+next_pre(release, contact, 2, 3, n, 786).
+next_pre(release, ssr, 2, 3, on, 376).
+next_pre(release, ssr, 2, 3, above, 616).
+next_pre(release, dsr, 2, 3, getting_close, 274).
+next_pre(release, dsr, 2, 3, stable, -2740).
+next_bias(release, 500).
+next_pre(retreat, contact, 1, 2, n, -43).
+next_pre(retreat, ssr, 1, 2, on, 565).
+next_pre(retreat, ssr, 1, 2, above, -193).
+next_pre(retreat, ssr, 1, 2, below, 312).
+next_pre(retreat, ssr, 1, 2, around, -37).
+next_pre(retreat, ssr, 1, 2, none, -1142).
+next_pre(retreat, dsr, 1, 2, getting_close, 420).
+next_pre(retreat, dsr, 1, 2, moving_apart, 1353).
+next_pre(retreat, dsr, 1, 2, stable, 455).
+next_pre(retreat, dsr, 1, 2, moving_together, -541).
+next_pre(retreat, ssr, 1, 3, above, 2914).
+next_pre(retreat, dsr, 1, 3, getting_close, 458).
+next_pre(retreat, dsr, 1, 3, moving_apart, 441).
+next_pre(retreat, dsr, 1, 3, stable, 109).
+next_pre(retreat, contact, 2, 3, t, -308).
+next_pre(retreat, dsr, 2, 3, getting_close, 672).
+next_pre(retreat, dsr, 2, 3, moving_apart, 652).
+next_pre(retreat, dsr, 2, 3, stable, -1431).
+next_pre(retreat, dsr, 2, 3, halting_together, 633).
+next_bias(retreat, 500).
+next_after(approach, close, 1125).
+next_after(approach, grasp, 1548).
+next_after(approach, lift, 354).
+next_after(approach, open, 3494).
+next_after(approach, place, -773).
+next_after(approach, retreat, 431).
+next_after(close, retreat, 1676).
+next_after(grasp, insert, 1599).
+next_after(grasp, move, 2118).
+next_after(grasp, retreat, -1846).
+next_after(insert, release, 476).
+next_after(lift, move, 1105).
+next_after(move, place, 2473).
+next_after(open, retreat, 2833).
+next_after(release, grasp, -233).
+next_after(release, retreat, 2709).
+
 % ---- a learned margin is worth 1/D of a hand-written one: calibrated on the training chains (31 events
 % decided right where a hand-written primitive was feasible too)
 margin_scale(10).

@@ -20,8 +20,13 @@
 %                               the training chains; below)
 %   learned_prior(P0, P, W)     psi from the label sequences as 1000 ln psi (<= 0, log-linear
 %                               with the learned scores); where given, replaces prior/3
+%   next_pre(P, Ty, I, J, V, W), next_after(P0, P, W), next_bias(P, B)
+%                               a learned model of `next` (kb/learn/following.py): P after P0 from the
+%                               state reached; where given, lookahead.lp ranks the learned primitives
+%                               by it (next_model, next_weight/6 and next_follow/3 below)
 % The other rules read only what this file derives: primitive/1, arity/2, slot/3,
-% cond/6, weight/7, against/7, change_weight/7, tau/2, scale/2 and psi/3.
+% cond/6, weight/7, against/7, change_weight/7, tau/2, scale/2, psi/3 and next_model/0,
+% next_weight/6, next_follow/3, next_offset/2.
 % =============================================================================
 #defined learned/1.
 #defined bind/3.
@@ -31,6 +36,9 @@
 #defined change/7.
 #defined learned_prior/3.
 #defined margin_scale/1.
+#defined next_pre/6.
+#defined next_after/3.
+#defined next_bias/2.
 
 primitive(P) :- signature(P, _, _).
 primitive(P) :- signature(P, _, _, _).
@@ -93,3 +101,9 @@ scale(P, 1) :- primitive(P), not learned(P).
 scale(P, D) :- learned(P), margin_scale(D).
 scale(P, (R + H - 1) / H) :- learned(P), not margin_scale(_), learned_reach(R), headroom(H), R > H.
 scale(P, 1) :- learned(P), not margin_scale(_), learned_reach(R), headroom(H), R <= H.
+
+% ---- the learned model of next ----------------------------------------------------------
+next_model :- next_bias(P, _), learned(P).
+next_weight(P, Ty, I, J, V, W) :- next_pre(P, Ty, I, J, V, W), learned(P), W != 0.
+next_follow(P0, P, W) :- next_after(P0, P, W), learned(P).
+next_offset(P, B) :- next_bias(P, B), learned(P).

@@ -6,6 +6,7 @@
 % post-conditions of the steps before i predict (set with confidence effect_conf;
 % every other relation keeps its value: inertia).
 %   score of step i = sigma_pre(state before i) + gamma * psi(u | u_i-1) + alpha * A_u
+% (A library with a learned model of next ranks its steps by that model: below.)
 % Feasible: sigma_pre >= tau(P) and the primitive changes the state (one whose
 % effects all hold already is no step).
 %   greedy (default): `next` is chosen by the weak constraints; every later step is the
@@ -43,7 +44,7 @@ already(i, Ty, A, B, V) :- post_of(_, _, Ty, A, B, V), changed(i, Ty, A, B, V, _
 already(i, Ty, A, B, V) :- post_of(_, _, Ty, A, B, V), holds(0, Ty, A, B, V, _),
                            not touched(i, Ty, A, B).
 effective(i, P, Args) :- post_of(P, Args, Ty, A, B, V), not already(i, Ty, A, B, V).
-feasible(i, P, Args) :- effective(i, P, Args), tau(P, T),
+feasible(i, P, Args) :- effective(i, P, Args), tau(P, T), not next_model,
     #sum{ W * U, Ty, A, B, V : sat(i, P, Args, Ty, A, B, V, W), pos(Args, I, A), pos(Args, J, B),
                                unit(P, pre, Ty, I, J, V, U) } >= T * sigma_unit.
 
@@ -51,12 +52,28 @@ feasible(i, P, Args) :- effective(i, P, Args), tau(P, T),
 previous(i, P) :- done(h, P, _).
 previous(i, idle) :- not acted(h).
 
+% ---- a learned model of next (library.lp: next_model) --------------------------------------------
+% Where the library has one, a step is one of its learned primitives other than the one before,
+% ranked by that model alone: its state weights over the state before the step, its weight after
+% the previous primitive, less its bias (permille; kb/learn/following.py). The pre-conditions'
+% sigma describes the transition into a phase, not which phase follows.
+standing(i, Ty, A, B, V, W) :- changed(i, Ty, A, B, V, W).
+standing(i, Ty, A, B, V, W) :- holds(0, Ty, A, B, V, W), not touched(i, Ty, A, B).
+feasible(i, P, Args) :- next_model, instance(P, Args), next_offset(P, _), not previous(i, P).
+follows(i, P, Args, X - B) :- feasible(i, P, Args), next_model, next_offset(P, B),
+    X = #sum{ W * C / 1000, Ty, A, B2, V : next_weight(P, Ty, I, J, V, W), pos(Args, I, A), pos(Args, J, B2),
+                                          standing(i, Ty, A, B2, V, C);
+              W, after : previous(i, P0), next_follow(P0, P, W) }.
+chosen(i) :- choose(i, _, _).
+:- next_model, weighs(i), feasible(i, _, _), not chosen(i).
+
 % ---- the choice --------------------------------------------------------------------------------
 weighs(i) :- i = 1.
 weighs(i) :- mode(joint).
 { choose(i, P, Args) : feasible(i, P, Args) } 1 :- weighs(i).
 choose(i, P, Args) :- best(i, P, Args), i > 1, mode(greedy).
-score(i, P, Args, X) :- feasible(i, P, Args), mode(greedy),
+score(i, P, Args, X) :- follows(i, P, Args, X), mode(greedy).
+score(i, P, Args, X) :- feasible(i, P, Args), mode(greedy), not next_model,
     X = #sum{ W * U, sigma, Ty, A, B, V : sat(i, P, Args, Ty, A, B, V, W), pos(Args, I, A), pos(Args, J, B),
                                           unit(P, pre, Ty, I, J, V, U);
               W * gamma / 1000 * sigma_unit, prior : previous(i, P0), psi(P0, P, W);
@@ -73,10 +90,12 @@ did(i, P, Args) :- best(i, P, Args), mode(greedy).
 did(i, P, Args) :- choose(i, P, Args), mode(joint).
 
 % ---- what a step scores; the weak constraints (below current's, 12..10) -------------------------
-gain(i, sigma(Ty, A, B), W * U) :- choose(i, P, Args), sat(i, P, Args, Ty, A, B, V, W), pos(Args, I, A),
+% (in units, as every gain: the learned score is permille)
+gain(i, next, X * sigma_unit) :- choose(i, P, Args), follows(i, P, Args, X).
+gain(i, sigma(Ty, A, B), W * U) :- choose(i, P, Args), not next_model, sat(i, P, Args, Ty, A, B, V, W), pos(Args, I, A),
                                    pos(Args, J, B), unit(P, pre, Ty, I, J, V, U).
-gain(i, prior, W * gamma / 1000 * sigma_unit) :- choose(i, P, _), previous(i, P0), psi(P0, P, W).
-gain(i, affordance, Y) :- choose(i, P, Args), affordance_term(P, Args, Y), Y > 0.
+gain(i, prior, W * gamma / 1000 * sigma_unit) :- choose(i, P, _), previous(i, P0), psi(P0, P, W), not next_model.
+gain(i, affordance, Y) :- choose(i, P, Args), affordance_term(P, Args, Y), Y > 0, not next_model.
 :~ gain(i, Part, X), weighs(i). [-X@6, i, Part]
 :~ choose(i, P, _), conditions(P, N), weighs(i). [-N@5, i, specificity]
 :~ choose(i, P, Args), weighs(i), mode(greedy), not best(i, P, Args). [1@4, i, order]

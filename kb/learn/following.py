@@ -1,0 +1,103 @@
+"""A learned model of `next`: which primitive the demonstrator performs after the current one.
+
+`next` at event k is the next *different* phase of the demonstration, started from the state S_k
+the current step has reached, by a primitive other than the current one. It is fitted as its own
+conditional logit (kb/learn/model.py), over every binding u(b) of every learned primitive u other
+than the event's own label, at every labelled event that has a following phase:
+
+    s(u, b | S_k, P0) = sum_c w_u,c f_c(S_k, b) + a(P0, u) - beta_u
+
+f_c the confidence with which relation c (type, pair of u's slots, value) holds in S_k on b,
+a(P0, u) the weight of u following P0 (the primitive decided at k: a bigram fitted jointly with
+the state, so that the state only has to tell apart what the label sequence leaves open) and
+beta_u u's bias. The answer is the label of the next phase with its own arguments. Written as
+next_pre/6, next_after/3 and next_bias/2 (permille), read by kb/rules/lookahead.lp: with them,
+the look-ahead's step ranks the learned primitives by this score and nothing else (the current
+model's weights describe the transition *into* a phase, not which one comes next).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from kb.learn.examples import Condition, Examples
+from kb.learn.model import Instances, fit
+from kb.schema import EventChain
+from kb.vocabulary import IDLE
+
+#: the price of a state condition or transition weight in the next model (chosen by leave-one-seed-out)
+L1_NEXT = 0.002
+
+
+@dataclass(frozen=True)
+class NextModel:
+    """Per learned primitive its state weights (over ``conditions`` of its arity), its weights per
+    preceding primitive, and its bias; all permille."""
+
+    primitives: tuple[str, ...]
+    conditions: dict[int, list[Condition]]
+    state: tuple[np.ndarray, ...]
+    after: dict[tuple[str, str], int]
+    bias: tuple[int, ...]
+
+
+def following(chains: list[EventChain], widened: frozenset[str], context: dict[int, str | None]
+              ) -> dict[tuple[int, int], tuple[str, tuple[str, ...]]]:
+    """(chain, k) -> the next different label after event k's and its arguments (widened ones with
+    their context slot), for every labelled event that has one."""
+    out = {}
+    for c, chain in enumerate(chains):
+        labels = [e.label for e in chain.events]
+        for k, here in enumerate(labels):
+            if here is None:
+                continue
+            later = next((x for x in labels[k + 1:] if x is not None and x.primitive != here.primitive), None)
+            if later is None or later.primitive == IDLE:
+                continue
+            args = tuple(later.args or ())
+            if later.primitive in widened and len(args) == 2 and context.get(c) not in (None, *args):
+                args = (*args, str(context[c]))
+            out[(c, k)] = (later.primitive, args)
+    return out
+
+
+def fit_next(examples: dict[int, Examples], primitives: list[str], arities: dict[str, int],
+             fitting: dict[str, np.ndarray], targets: dict[tuple[int, int], tuple[str, tuple[str, ...]]],
+             l1: float = L1_NEXT) -> NextModel:
+    """The model of the module doc: instances are the example rows (bindings at labelled events)
+    of each primitive's arity at events with a following phase, the event's own label left out."""
+    before = [IDLE, *primitives]
+    keys = {key: n for n, key in enumerate(sorted(targets))}
+    cols: dict[str, list[np.ndarray]] = {"primitive": [], "event": [], "row": [], "gold": []}
+    state_cols = {a: np.array([c[0] == "post" for c in ex.conditions]) for a, ex in examples.items()}
+    features = {}
+    for a, ex in examples.items():
+        onehot = (ex.label[:, None] == np.array(before, dtype=object)[None, :]).astype(np.float32)
+        features[a] = np.hstack([ex.features[:, state_cols[a]], onehot])
+    for p, name in enumerate(primitives):
+        ex = examples[arities[name]]
+        event = np.array([keys.get((c, k), -1) for c, k in zip(ex.chain, ex.k)], int)
+        rows = np.flatnonzero(fitting[name] & (event >= 0) & (ex.label != name))
+        gold = np.array([targets[(ex.chain[r], ex.k[r])] == (name, ex.args[r]) for r in rows], bool)
+        cols["primitive"].append(np.full(len(rows), p))
+        cols["event"].append(event[rows])
+        cols["row"].append(rows)
+        cols["gold"].append(gold)
+    cat = {k: np.concatenate(v) for k, v in cols.items()}
+    inst = Instances(tuple(primitives), tuple(arities[p] for p in primitives), cat["primitive"].astype(int),
+                     cat["event"].astype(int), cat["row"].astype(int), cat["gold"].astype(bool),
+                     np.zeros(len(keys), bool))
+    model = fit(inst, features, l1=l1)
+    state: list[np.ndarray] = []
+    after: dict[tuple[str, str], int] = {}
+    bias: list[int] = []
+    for p, name in enumerate(primitives):
+        n = int(state_cols[arities[name]].sum())
+        w = np.round(1000 * model.weights[p]).astype(int)
+        state.append(w[:n])
+        after |= {(p0, name): int(x) for p0, x in zip(before, w[n:]) if x}
+        bias.append(round(1000 * model.theta[p]))
+    conditions = {a: [c for c, s in zip(ex.conditions, state_cols[a]) if s] for a, ex in examples.items()}
+    return NextModel(tuple(primitives), conditions, tuple(state), after, tuple(bias))
