@@ -10,189 +10,194 @@
 % Primitives without examples keep their hand-written definitions: cut, pour, press, push, remove, stir, tilt.
 % =============================================================================
 
-% ---- approach(M, O, X): 132 examples in 48 chains, 298 other bindings; training chains: precision 0.99, recall 1.00
+% ---- approach(M, O, X): 132 examples in 48 chains, 298 other bindings; training chains: precision 0.97, recall 1.00
 learned(approach).
 bind(approach, 1, manipulator).
 bind(approach, 2, target).
 bind(approach, 3, support).
-pre(approach, contact, 1, 2, t, -612).          % held on 6% of the examples, 25% of the others
-pre(approach, contact, 1, 2, n, 752).           % held on 84% of the examples, 67% of the others
-pre(approach, ssr, 1, 2, on, 1149).             % held on 5% of the examples, 1% of the others
-pre(approach, ssr, 1, 2, above, 157).           % held on 39% of the examples, 25% of the others
-pre(approach, ssr, 1, 2, below, -420).          % held on 0% of the examples, 12% of the others
-pre(approach, ssr, 1, 2, around, -980).         % held on 2% of the examples, 7% of the others
-pre(approach, ssr, 1, 2, none, 409).            % held on 46% of the examples, 47% of the others
-pre(approach, dsr, 1, 2, moving_apart, -431).   % held on 5% of the examples, 23% of the others
-pre(approach, dsr, 1, 2, stable, 1002).         % held on 40% of the examples, 12% of the others
-pre(approach, dsr, 1, 2, moving_together, -245).% held on 0% of the examples, 6% of the others
-pre(approach, ssr, 1, 3, above, 3718).          % held on 92% of the examples, 92% of the others
-pre(approach, dsr, 1, 3, getting_close, -1377). % held on 7% of the examples, 35% of the others
-pre(approach, dsr, 1, 3, moving_apart, -9).     % held on 17% of the examples, 36% of the others
-pre(approach, dsr, 1, 3, stable, 922).          % held on 39% of the examples, 13% of the others
-pre(approach, contact, 2, 3, n, -572).          % held on 39% of the examples, 67% of the others
-pre(approach, ssr, 2, 3, inside, -375).         % held on 0% of the examples, 2% of the others
-pre(approach, ssr, 2, 3, on, 166).              % held on 55% of the examples, 29% of the others
-pre(approach, ssr, 2, 3, above, -775).          % held on 39% of the examples, 68% of the others
-pre(approach, dsr, 2, 3, getting_close, -231).  % held on 0% of the examples, 7% of the others
-pre(approach, dsr, 2, 3, moving_apart, -1410).  % held on 0% of the examples, 16% of the others
-post(approach, contact, 1, 2, n, -5).           % held on 71% of the examples, 73% of the others
-post(approach, ssr, 1, 2, on, 154).             % held on 3% of the examples, 0% of the others
-post(approach, ssr, 1, 2, above, 146).          % held on 46% of the examples, 24% of the others
-post(approach, ssr, 1, 2, below, -181).         % held on 3% of the examples, 12% of the others
-post(approach, ssr, 1, 2, around, -372).        % held on 5% of the examples, 5% of the others
-post(approach, dsr, 1, 2, getting_close, -394). % held on 39% of the examples, 29% of the others
-post(approach, dsr, 1, 2, stable, 317).         % held on 22% of the examples, 8% of the others
-post(approach, ssr, 1, 3, above, 1589).         % held on 91% of the examples, 93% of the others
-post(approach, dsr, 1, 3, getting_close, 784).  % held on 31% of the examples, 25% of the others
-post(approach, dsr, 1, 3, moving_apart, -472).  % held on 27% of the examples, 57% of the others
-post(approach, contact, 2, 3, t, -178).         % held on 49% of the examples, 34% of the others
-post(approach, contact, 2, 3, n, 722).          % held on 45% of the examples, 63% of the others
-post(approach, ssr, 2, 3, inside, -375).        % held on 0% of the examples, 2% of the others
-post(approach, ssr, 2, 3, above, 153).          % held on 46% of the examples, 64% of the others
-post(approach, dsr, 2, 3, moving_apart, -398).  % held on 8% of the examples, 13% of the others
-post(approach, dsr, 2, 3, stable, -434).        % held on 65% of the examples, 67% of the others
-change(approach, contact, 1, 2, t, t, -258).    % held on 3% of the examples, 11% of the others
-change(approach, contact, 1, 2, t, n, 409).     % held on 3% of the examples, 12% of the others
-change(approach, contact, 1, 2, n, n, -1135).   % held on 67% of the examples, 60% of the others
-change(approach, ssr, 1, 2, on, on, 149).       % held on 2% of the examples, 0% of the others
-change(approach, ssr, 1, 2, on, above, 157).    % held on 1% of the examples, 0% of the others
-change(approach, ssr, 1, 2, above, below, 64).  % held on 3% of the examples, 2% of the others
-change(approach, ssr, 1, 2, above, around, -426).% held on 0% of the examples, 2% of the others
-change(approach, ssr, 1, 2, around, above, -518).% held on 0% of the examples, 3% of the others
-change(approach, ssr, 1, 2, around, below, -205).% held on 0% of the examples, 1% of the others
-change(approach, ssr, 1, 2, around, around, -729).% held on 0% of the examples, 1% of the others
-change(approach, ssr, 1, 2, around, none, 1516).% held on 2% of the examples, 1% of the others
-change(approach, ssr, 1, 2, none, above, 816).  % held on 11% of the examples, 1% of the others
-change(approach, ssr, 1, 2, none, around, 1572).% held on 5% of the examples, 0% of the others
-change(approach, ssr, 1, 2, none, none, -1530). % held on 30% of the examples, 44% of the others
-change(approach, dsr, 1, 2, getting_close, getting_close, -314).% held on 11% of the examples, 18% of the others
-change(approach, dsr, 1, 2, getting_close, stable, 785).% held on 2% of the examples, 1% of the others
-change(approach, dsr, 1, 2, moving_apart, getting_close, 528).% held on 5% of the examples, 3% of the others
-change(approach, dsr, 1, 2, moving_apart, moving_apart, -1400).% held on 0% of the examples, 18% of the others
-change(approach, dsr, 1, 2, stable, getting_close, 461).% held on 16% of the examples, 5% of the others
-change(approach, ssr, 1, 3, above, above, 1502).% held on 85% of the examples, 87% of the others
-change(approach, dsr, 1, 3, moving_apart, getting_close, 376).% held on 13% of the examples, 7% of the others
-change(approach, dsr, 1, 3, moving_apart, moving_apart, -177).% held on 5% of the examples, 28% of the others
-change(approach, dsr, 1, 3, stable, stable, 76).% held on 21% of the examples, 6% of the others
-change(approach, contact, 2, 3, t, t, -921).    % held on 44% of the examples, 26% of the others
-change(approach, contact, 2, 3, t, n, 46).      % held on 10% of the examples, 5% of the others
-change(approach, contact, 2, 3, n, t, 202).     % held on 5% of the examples, 7% of the others
-change(approach, contact, 2, 3, n, n, -684).    % held on 34% of the examples, 58% of the others
-change(approach, ssr, 2, 3, inside, inside, -375).% held on 0% of the examples, 2% of the others
-change(approach, ssr, 2, 3, on, above, 46).     % held on 10% of the examples, 5% of the others
-change(approach, ssr, 2, 3, above, on, 210).    % held on 5% of the examples, 6% of the others
-change(approach, ssr, 2, 3, above, above, -879).% held on 34% of the examples, 59% of the others
-change(approach, dsr, 2, 3, stable, moving_apart, -355).% held on 1% of the examples, 6% of the others
+pre(approach, contact, 1, 2, t, -477).          % held on 6% of the examples, 25% of the others
+pre(approach, contact, 1, 2, n, 902).           % held on 84% of the examples, 67% of the others
+pre(approach, ssr, 1, 2, on, 1053).             % held on 5% of the examples, 1% of the others
+pre(approach, ssr, 1, 2, above, 448).           % held on 39% of the examples, 25% of the others
+pre(approach, ssr, 1, 2, below, -722).          % held on 0% of the examples, 12% of the others
+pre(approach, ssr, 1, 2, around, -1191).        % held on 2% of the examples, 7% of the others
+pre(approach, ssr, 1, 2, none, 214).            % held on 46% of the examples, 47% of the others
+pre(approach, dsr, 1, 2, getting_close, -300).  % held on 18% of the examples, 38% of the others
+pre(approach, dsr, 1, 2, moving_apart, -479).   % held on 5% of the examples, 23% of the others
+pre(approach, dsr, 1, 2, stable, 1265).         % held on 40% of the examples, 12% of the others
+pre(approach, dsr, 1, 2, moving_together, -333).% held on 0% of the examples, 6% of the others
+pre(approach, contact, 1, 3, n, -374).          % held on 60% of the examples, 69% of the others
+pre(approach, ssr, 1, 3, above, 3650).          % held on 92% of the examples, 92% of the others
+pre(approach, dsr, 1, 3, getting_close, -1516). % held on 7% of the examples, 35% of the others
+pre(approach, dsr, 1, 3, moving_apart, -348).   % held on 17% of the examples, 36% of the others
+pre(approach, dsr, 1, 3, stable, 609).          % held on 39% of the examples, 13% of the others
+pre(approach, contact, 2, 3, t, -294).          % held on 55% of the examples, 70% of the others
+pre(approach, ssr, 2, 3, inside, -222).         % held on 0% of the examples, 2% of the others
+pre(approach, dsr, 2, 3, getting_close, -589).  % held on 0% of the examples, 7% of the others
+pre(approach, dsr, 2, 3, moving_apart, -1740).  % held on 0% of the examples, 16% of the others
+post(approach, ssr, 1, 2, on, 384).             % held on 3% of the examples, 0% of the others
+post(approach, ssr, 1, 2, above, 487).          % held on 46% of the examples, 24% of the others
+post(approach, ssr, 1, 2, below, -297).         % held on 3% of the examples, 12% of the others
+post(approach, ssr, 1, 2, around, -155).        % held on 5% of the examples, 5% of the others
+post(approach, dsr, 1, 2, getting_close, -327). % held on 39% of the examples, 29% of the others
+post(approach, dsr, 1, 2, moving_apart, -70).   % held on 11% of the examples, 43% of the others
+post(approach, dsr, 1, 2, stable, 498).         % held on 22% of the examples, 8% of the others
+post(approach, dsr, 1, 2, halting_together, -237).% held on 1% of the examples, 2% of the others
+post(approach, contact, 1, 3, n, -374).         % held on 60% of the examples, 69% of the others
+post(approach, ssr, 1, 3, above, 1422).         % held on 91% of the examples, 93% of the others
+post(approach, dsr, 1, 3, getting_close, 579).  % held on 31% of the examples, 25% of the others
+post(approach, dsr, 1, 3, moving_apart, -514).  % held on 27% of the examples, 57% of the others
+post(approach, contact, 2, 3, t, -727).         % held on 49% of the examples, 73% of the others
+post(approach, contact, 2, 3, n, 1245).         % held on 45% of the examples, 24% of the others
+post(approach, ssr, 2, 3, inside, -222).        % held on 0% of the examples, 2% of the others
+post(approach, ssr, 2, 3, above, 582).          % held on 46% of the examples, 25% of the others
+post(approach, dsr, 2, 3, getting_close, -262). % held on 5% of the examples, 8% of the others
+post(approach, dsr, 2, 3, moving_apart, -921).  % held on 8% of the examples, 13% of the others
+change(approach, contact, 1, 2, t, t, -121).    % held on 3% of the examples, 11% of the others
+change(approach, contact, 1, 2, t, n, 291).     % held on 3% of the examples, 12% of the others
+change(approach, contact, 1, 2, n, n, -459).    % held on 67% of the examples, 60% of the others
+change(approach, ssr, 1, 2, on, on, 100).       % held on 2% of the examples, 0% of the others
+change(approach, ssr, 1, 2, on, above, 583).    % held on 1% of the examples, 0% of the others
+change(approach, ssr, 1, 2, above, above, -6).  % held on 32% of the examples, 15% of the others
+change(approach, ssr, 1, 2, above, below, 153). % held on 3% of the examples, 2% of the others
+change(approach, ssr, 1, 2, above, around, -270).% held on 0% of the examples, 2% of the others
+change(approach, ssr, 1, 2, around, above, -23).% held on 0% of the examples, 3% of the others
+change(approach, ssr, 1, 2, around, below, -73).% held on 0% of the examples, 1% of the others
+change(approach, ssr, 1, 2, around, around, -255).% held on 0% of the examples, 1% of the others
+change(approach, ssr, 1, 2, around, none, 767). % held on 2% of the examples, 1% of the others
+change(approach, ssr, 1, 2, none, above, 1093). % held on 11% of the examples, 1% of the others
+change(approach, ssr, 1, 2, none, around, 556). % held on 5% of the examples, 0% of the others
+change(approach, ssr, 1, 2, none, none, -701).  % held on 30% of the examples, 44% of the others
+change(approach, dsr, 1, 2, getting_close, getting_close, -47).% held on 11% of the examples, 18% of the others
+change(approach, dsr, 1, 2, getting_close, stable, 302).% held on 2% of the examples, 1% of the others
+change(approach, dsr, 1, 2, moving_apart, getting_close, 622).% held on 5% of the examples, 3% of the others
+change(approach, dsr, 1, 2, moving_apart, moving_apart, -1636).% held on 0% of the examples, 18% of the others
+change(approach, contact, 1, 3, n, n, -374).    % held on 60% of the examples, 69% of the others
+change(approach, ssr, 1, 3, above, above, 1167).% held on 85% of the examples, 87% of the others
+change(approach, dsr, 1, 3, moving_apart, getting_close, 199).% held on 13% of the examples, 7% of the others
+change(approach, dsr, 1, 3, moving_apart, moving_apart, -146).% held on 5% of the examples, 28% of the others
+change(approach, contact, 2, 3, t, t, -1197).   % held on 44% of the examples, 65% of the others
+change(approach, ssr, 2, 3, inside, inside, -222).% held on 0% of the examples, 2% of the others
+change(approach, dsr, 2, 3, moving_apart, moving_apart, -245).% held on 0% of the examples, 7% of the others
+change(approach, dsr, 2, 3, stable, moving_apart, -172).% held on 1% of the examples, 6% of the others
+change(approach, dsr, 2, 3, stable, stable, 365).% held on 58% of the examples, 55% of the others
 threshold(approach, 250).
 
-% ---- close(M, O, X): 5 examples in 2 chains, 425 other bindings; training chains: precision 1.00, recall 1.00
+% ---- close(M, O, X): 5 examples in 2 chains, 425 other bindings; training chains: precision 1.00, recall 0.60
 learned(close).
 bind(close, 1, manipulator).
 bind(close, 2, target).
 bind(close, 3, support).
-pre(close, contact, 1, 2, n, 283).              % held on 100% of the examples, 72% of the others
-pre(close, dsr, 1, 2, getting_close, 975).      % held on 100% of the examples, 31% of the others
-pre(close, contact, 1, 3, n, 196).              % held on 100% of the examples, 66% of the others
-pre(close, dsr, 1, 3, getting_close, 1250).     % held on 100% of the examples, 26% of the others
-pre(close, dsr, 1, 3, moving_apart, -329).      % held on 0% of the examples, 31% of the others
-pre(close, contact, 2, 3, t, -132).             % held on 0% of the examples, 39% of the others
-pre(close, contact, 2, 3, n, 190).              % held on 100% of the examples, 58% of the others
-pre(close, ssr, 2, 3, on, -119).                % held on 0% of the examples, 37% of the others
-pre(close, ssr, 2, 3, above, 183).              % held on 100% of the examples, 58% of the others
-post(close, contact, 1, 2, n, 193).             % held on 100% of the examples, 72% of the others
-post(close, ssr, 1, 2, above, -11).             % held on 0% of the examples, 31% of the others
-post(close, ssr, 1, 2, none, 382).              % held on 80% of the examples, 47% of the others
-post(close, contact, 1, 3, n, 196).             % held on 100% of the examples, 66% of the others
-post(close, contact, 2, 3, n, 21).              % held on 100% of the examples, 57% of the others
-post(close, ssr, 2, 3, above, 9).               % held on 100% of the examples, 58% of the others
-post(close, dsr, 2, 3, moving_apart, 1521).     % held on 60% of the examples, 11% of the others
-post(close, dsr, 2, 3, stable, -778).           % held on 40% of the examples, 67% of the others
-change(close, contact, 1, 2, n, n, 543).        % held on 100% of the examples, 61% of the others
-change(close, dsr, 1, 2, getting_close, getting_close, 341).% held on 60% of the examples, 15% of the others
-change(close, contact, 1, 3, n, n, 196).        % held on 100% of the examples, 66% of the others
-change(close, dsr, 1, 3, getting_close, getting_close, 202).% held on 60% of the examples, 11% of the others
-change(close, dsr, 1, 3, getting_close, moving_apart, 159).% held on 40% of the examples, 13% of the others
-change(close, dsr, 1, 3, moving_apart, moving_apart, -28).% held on 0% of the examples, 21% of the others
-change(close, contact, 2, 3, n, n, 408).        % held on 100% of the examples, 50% of the others
-change(close, ssr, 2, 3, above, above, 403).    % held on 100% of the examples, 51% of the others
-change(close, dsr, 2, 3, moving_apart, moving_apart, 91).% held on 20% of the examples, 5% of the others
-change(close, dsr, 2, 3, stable, moving_apart, 472).% held on 40% of the examples, 4% of the others
-change(close, dsr, 2, 3, stable, stable, -662). % held on 40% of the examples, 56% of the others
-threshold(close, 1580).
+pre(close, contact, 1, 2, t, -96).              % held on 0% of the examples, 19% of the others
+pre(close, contact, 1, 2, n, 327).              % held on 100% of the examples, 72% of the others
+pre(close, ssr, 1, 2, around, -123).            % held on 0% of the examples, 6% of the others
+pre(close, ssr, 1, 2, none, 352).               % held on 80% of the examples, 46% of the others
+pre(close, dsr, 1, 2, getting_close, 969).      % held on 100% of the examples, 31% of the others
+pre(close, contact, 1, 3, n, 34).               % held on 100% of the examples, 66% of the others
+pre(close, dsr, 1, 3, getting_close, 1097).     % held on 100% of the examples, 26% of the others
+pre(close, dsr, 1, 3, moving_apart, -335).      % held on 0% of the examples, 31% of the others
+pre(close, contact, 2, 3, t, -458).             % held on 0% of the examples, 66% of the others
+pre(close, contact, 2, 3, n, 504).              % held on 100% of the examples, 31% of the others
+pre(close, ssr, 2, 3, on, -445).                % held on 0% of the examples, 64% of the others
+pre(close, ssr, 2, 3, above, 498).              % held on 100% of the examples, 31% of the others
+post(close, contact, 1, 2, t, -58).             % held on 0% of the examples, 20% of the others
+post(close, contact, 1, 2, n, 296).             % held on 100% of the examples, 72% of the others
+post(close, ssr, 1, 2, around, -34).            % held on 0% of the examples, 5% of the others
+post(close, ssr, 1, 2, none, 800).              % held on 80% of the examples, 47% of the others
+post(close, dsr, 1, 2, getting_close, 302).     % held on 60% of the examples, 32% of the others
+post(close, dsr, 1, 2, moving_apart, -4).       % held on 20% of the examples, 33% of the others
+post(close, contact, 1, 3, n, 34).              % held on 100% of the examples, 66% of the others
+post(close, contact, 2, 3, t, -197).            % held on 0% of the examples, 66% of the others
+post(close, contact, 2, 3, n, 367).             % held on 100% of the examples, 30% of the others
+post(close, ssr, 2, 3, on, -177).               % held on 0% of the examples, 64% of the others
+post(close, ssr, 2, 3, above, 354).             % held on 100% of the examples, 31% of the others
+post(close, dsr, 2, 3, moving_apart, 1189).     % held on 60% of the examples, 11% of the others
+post(close, dsr, 2, 3, stable, -379).           % held on 40% of the examples, 67% of the others
+change(close, contact, 1, 2, n, n, 648).        % held on 100% of the examples, 61% of the others
+change(close, ssr, 1, 2, none, none, 278).      % held on 60% of the examples, 40% of the others
+change(close, dsr, 1, 2, getting_close, getting_close, 595).% held on 60% of the examples, 15% of the others
+change(close, contact, 1, 3, n, n, 34).         % held on 100% of the examples, 66% of the others
+change(close, dsr, 1, 3, getting_close, getting_close, 42).% held on 60% of the examples, 11% of the others
+change(close, dsr, 1, 3, getting_close, moving_apart, 184).% held on 40% of the examples, 13% of the others
+change(close, dsr, 1, 3, moving_apart, moving_apart, -34).% held on 0% of the examples, 21% of the others
+change(close, contact, 2, 3, t, t, -56).        % held on 0% of the examples, 59% of the others
+change(close, contact, 2, 3, n, n, 732).        % held on 100% of the examples, 23% of the others
+change(close, ssr, 2, 3, on, on, -45).          % held on 0% of the examples, 57% of the others
+change(close, ssr, 2, 3, above, above, 727).    % held on 100% of the examples, 23% of the others
+change(close, dsr, 2, 3, stable, moving_apart, 508).% held on 40% of the examples, 4% of the others
+change(close, dsr, 2, 3, stable, stable, -168). % held on 40% of the examples, 56% of the others
+threshold(close, 1643).
 
 % ---- grasp(M, O, X): 16 examples in 12 chains, 414 other bindings; training chains: precision 0.89, recall 1.00
 learned(grasp).
 bind(grasp, 1, manipulator).
 bind(grasp, 2, target).
 bind(grasp, 3, support).
-pre(grasp, ssr, 1, 2, above, 578).              % held on 69% of the examples, 28% of the others
-pre(grasp, ssr, 1, 2, none, -337).              % held on 0% of the examples, 49% of the others
-pre(grasp, dsr, 1, 2, getting_close, 1045).     % held on 100% of the examples, 29% of the others
-pre(grasp, contact, 1, 3, n, 834).              % held on 94% of the examples, 65% of the others
-pre(grasp, dsr, 1, 3, getting_close, 1430).     % held on 100% of the examples, 24% of the others
-pre(grasp, contact, 2, 3, t, 592).              % held on 100% of the examples, 36% of the others
-pre(grasp, contact, 2, 3, n, -549).             % held on 0% of the examples, 61% of the others
-pre(grasp, ssr, 2, 3, on, 613).                 % held on 100% of the examples, 34% of the others
-pre(grasp, ssr, 2, 3, above, -552).             % held on 0% of the examples, 61% of the others
-post(grasp, contact, 1, 2, t, 880).             % held on 81% of the examples, 17% of the others
-post(grasp, contact, 1, 2, n, -173).            % held on 19% of the examples, 75% of the others
-post(grasp, ssr, 1, 2, above, -404).            % held on 6% of the examples, 32% of the others
-post(grasp, ssr, 1, 2, below, 1127).            % held on 75% of the examples, 7% of the others
-post(grasp, ssr, 1, 2, around, 302).            % held on 19% of the examples, 5% of the others
-post(grasp, ssr, 1, 2, none, -305).             % held on 0% of the examples, 49% of the others
-post(grasp, dsr, 1, 2, moving_apart, -84).      % held on 0% of the examples, 34% of the others
-post(grasp, dsr, 1, 2, halting_together, 293).  % held on 4% of the examples, 2% of the others
-post(grasp, contact, 1, 3, n, 834).             % held on 94% of the examples, 65% of the others
-post(grasp, dsr, 1, 3, moving_apart, -563).     % held on 25% of the examples, 49% of the others
-post(grasp, dsr, 2, 3, moving_apart, 253).      % held on 68% of the examples, 9% of the others
-change(grasp, contact, 1, 2, n, t, 314).        % held on 62% of the examples, 6% of the others
-change(grasp, ssr, 1, 2, above, above, -26).    % held on 6% of the examples, 21% of the others
-change(grasp, ssr, 1, 2, above, below, 616).    % held on 44% of the examples, 1% of the others
-change(grasp, ssr, 1, 2, above, around, 542).   % held on 19% of the examples, 0% of the others
-change(grasp, ssr, 1, 2, around, below, 21).    % held on 19% of the examples, 0% of the others
-change(grasp, ssr, 1, 2, none, none, -47).      % held on 0% of the examples, 41% of the others
-change(grasp, dsr, 1, 2, getting_close, halting_together, 316).% held on 4% of the examples, 0% of the others
-change(grasp, contact, 1, 3, n, n, 834).        % held on 94% of the examples, 65% of the others
-change(grasp, ssr, 1, 3, above, above, 53).     % held on 98% of the examples, 86% of the others
-change(grasp, dsr, 1, 3, getting_close, getting_close, 443).% held on 69% of the examples, 9% of the others
-change(grasp, dsr, 1, 3, getting_close, moving_apart, -32).% held on 25% of the examples, 13% of the others
-change(grasp, contact, 2, 3, t, n, 946).        % held on 69% of the examples, 4% of the others
-change(grasp, contact, 2, 3, n, n, -499).       % held on 0% of the examples, 53% of the others
-change(grasp, ssr, 2, 3, on, above, 946).       % held on 69% of the examples, 4% of the others
-change(grasp, ssr, 2, 3, above, above, -501).   % held on 0% of the examples, 53% of the others
-change(grasp, dsr, 2, 3, stable, moving_apart, 104).% held on 55% of the examples, 2% of the others
-threshold(grasp, 1653).
+pre(grasp, ssr, 1, 2, above, 591).              % held on 69% of the examples, 28% of the others
+pre(grasp, ssr, 1, 2, none, -269).              % held on 0% of the examples, 49% of the others
+pre(grasp, dsr, 1, 2, getting_close, 1068).     % held on 100% of the examples, 29% of the others
+pre(grasp, contact, 1, 3, n, 612).              % held on 94% of the examples, 65% of the others
+pre(grasp, dsr, 1, 3, getting_close, 1493).     % held on 100% of the examples, 24% of the others
+pre(grasp, dsr, 1, 3, moving_apart, -92).       % held on 0% of the examples, 32% of the others
+pre(grasp, contact, 2, 3, t, 137).              % held on 100% of the examples, 64% of the others
+pre(grasp, contact, 2, 3, n, -80).              % held on 0% of the examples, 33% of the others
+pre(grasp, ssr, 2, 3, on, 160).                 % held on 100% of the examples, 62% of the others
+pre(grasp, ssr, 2, 3, above, -84).              % held on 0% of the examples, 33% of the others
+pre(grasp, dsr, 2, 3, stable, 59).              % held on 88% of the examples, 62% of the others
+post(grasp, contact, 1, 2, t, 776).             % held on 81% of the examples, 17% of the others
+post(grasp, contact, 1, 2, n, -99).             % held on 19% of the examples, 75% of the others
+post(grasp, ssr, 1, 2, above, -276).            % held on 6% of the examples, 32% of the others
+post(grasp, ssr, 1, 2, below, 925).             % held on 75% of the examples, 7% of the others
+post(grasp, ssr, 1, 2, around, 382).            % held on 19% of the examples, 5% of the others
+post(grasp, ssr, 1, 2, none, -291).             % held on 0% of the examples, 49% of the others
+post(grasp, dsr, 1, 2, moving_apart, -208).     % held on 0% of the examples, 34% of the others
+post(grasp, dsr, 1, 2, halting_together, 240).  % held on 4% of the examples, 2% of the others
+post(grasp, contact, 1, 3, n, 612).             % held on 94% of the examples, 65% of the others
+post(grasp, dsr, 1, 3, moving_apart, -508).     % held on 25% of the examples, 49% of the others
+post(grasp, contact, 2, 3, n, 123).             % held on 69% of the examples, 29% of the others
+post(grasp, ssr, 2, 3, above, 103).             % held on 69% of the examples, 30% of the others
+post(grasp, dsr, 2, 3, moving_apart, 187).      % held on 68% of the examples, 9% of the others
+change(grasp, contact, 1, 2, n, t, 177).        % held on 62% of the examples, 6% of the others
+change(grasp, ssr, 1, 2, above, below, 421).    % held on 44% of the examples, 1% of the others
+change(grasp, ssr, 1, 2, above, around, 624).   % held on 19% of the examples, 0% of the others
+change(grasp, dsr, 1, 2, getting_close, halting_together, 274).% held on 4% of the examples, 0% of the others
+change(grasp, contact, 1, 3, n, n, 612).        % held on 94% of the examples, 65% of the others
+change(grasp, dsr, 1, 3, getting_close, getting_close, 532).% held on 69% of the examples, 9% of the others
+change(grasp, contact, 2, 3, t, n, 1047).       % held on 69% of the examples, 4% of the others
+change(grasp, ssr, 2, 3, on, above, 1047).      % held on 69% of the examples, 4% of the others
+change(grasp, dsr, 2, 3, stable, moving_apart, 199).% held on 55% of the examples, 2% of the others
+threshold(grasp, 1533).
 
 % ---- insert(M, O, X): 2 examples in 2 chains, 109 other bindings; training chains: precision 1.00, recall 0.50; THIN DATA
 learned(insert).
 bind(insert, 1, manipulator).
 bind(insert, 2, target).
 bind(insert, 3, recipient).
-pre(insert, contact, 1, 2, t, 638).             % held on 95% of the examples, 18% of the others
-pre(insert, contact, 1, 2, n, -449).            % held on 0% of the examples, 78% of the others
-pre(insert, ssr, 1, 2, above, 96).              % held on 50% of the examples, 29% of the others
-pre(insert, dsr, 1, 2, getting_close, -293).    % held on 0% of the examples, 36% of the others
-pre(insert, dsr, 1, 2, moving_together, 1127).  % held on 84% of the examples, 6% of the others
-pre(insert, ssr, 1, 3, none, 345).              % held on 96% of the examples, 57% of the others
-pre(insert, dsr, 1, 3, getting_close, 344).     % held on 100% of the examples, 33% of the others
-pre(insert, contact, 2, 3, n, 301).             % held on 95% of the examples, 74% of the others
-pre(insert, ssr, 2, 3, around, 312).            % held on 45% of the examples, 18% of the others
-pre(insert, dsr, 2, 3, getting_close, 1135).    % held on 100% of the examples, 19% of the others
-pre(insert, dsr, 2, 3, stable, -77).            % held on 0% of the examples, 50% of the others
-post(insert, ssr, 1, 2, below, 185).            % held on 50% of the examples, 10% of the others
-post(insert, ssr, 1, 2, none, -414).            % held on 0% of the examples, 52% of the others
-post(insert, dsr, 1, 2, moving_together, 192).  % held on 50% of the examples, 7% of the others
-post(insert, ssr, 1, 3, above, 336).            % held on 50% of the examples, 21% of the others
-post(insert, ssr, 2, 3, above, 338).            % held on 38% of the examples, 1% of the others
-change(insert, contact, 1, 2, n, n, -336).      % held on 0% of the examples, 66% of the others
-change(insert, ssr, 1, 2, above, above, 181).   % held on 50% of the examples, 22% of the others
-change(insert, ssr, 1, 2, below, below, 200).   % held on 50% of the examples, 6% of the others
-change(insert, dsr, 1, 2, moving_together, moving_together, 230).% held on 50% of the examples, 3% of the others
-change(insert, ssr, 1, 3, none, above, 1092).   % held on 46% of the examples, 3% of the others
-change(insert, dsr, 1, 3, getting_close, moving_apart, 226).% held on 50% of the examples, 14% of the others
-change(insert, contact, 2, 3, n, t, 197).       % held on 41% of the examples, 3% of the others
-change(insert, ssr, 2, 3, around, above, 564).  % held on 34% of the examples, 0% of the others
-change(insert, dsr, 2, 3, getting_close, halting_together, 60).% held on 31% of the examples, 3% of the others
+pre(insert, contact, 1, 2, t, 712).             % held on 95% of the examples, 18% of the others
+pre(insert, contact, 1, 2, n, -471).            % held on 0% of the examples, 78% of the others
+pre(insert, dsr, 1, 2, getting_close, -277).    % held on 0% of the examples, 36% of the others
+pre(insert, dsr, 1, 2, moving_together, 1243).  % held on 84% of the examples, 6% of the others
+pre(insert, ssr, 1, 3, none, 503).              % held on 96% of the examples, 57% of the others
+pre(insert, dsr, 1, 3, getting_close, 576).     % held on 100% of the examples, 33% of the others
+pre(insert, contact, 2, 3, t, -18).             % held on 0% of the examples, 16% of the others
+pre(insert, contact, 2, 3, n, 390).             % held on 95% of the examples, 74% of the others
+pre(insert, ssr, 2, 3, around, 397).            % held on 45% of the examples, 18% of the others
+pre(insert, dsr, 2, 3, getting_close, 1305).    % held on 100% of the examples, 19% of the others
+pre(insert, dsr, 2, 3, stable, -9).             % held on 0% of the examples, 50% of the others
+post(insert, ssr, 1, 2, below, 56).             % held on 50% of the examples, 10% of the others
+post(insert, dsr, 1, 2, moving_together, 190).  % held on 50% of the examples, 7% of the others
+post(insert, ssr, 1, 3, above, 135).            % held on 50% of the examples, 21% of the others
+post(insert, ssr, 2, 3, above, 276).            % held on 38% of the examples, 1% of the others
+post(insert, dsr, 2, 3, halting_together, 51).  % held on 31% of the examples, 4% of the others
+change(insert, contact, 1, 2, n, n, -188).      % held on 0% of the examples, 66% of the others
+change(insert, ssr, 1, 2, above, above, 29).    % held on 50% of the examples, 22% of the others
+change(insert, ssr, 1, 2, below, below, 197).   % held on 50% of the examples, 6% of the others
+change(insert, dsr, 1, 2, moving_together, moving_together, 302).% held on 50% of the examples, 3% of the others
+change(insert, ssr, 1, 3, none, above, 948).    % held on 46% of the examples, 3% of the others
+change(insert, dsr, 1, 3, getting_close, moving_apart, 106).% held on 50% of the examples, 14% of the others
+change(insert, contact, 2, 3, n, t, 190).       % held on 41% of the examples, 3% of the others
+change(insert, ssr, 2, 3, around, above, 503).  % held on 34% of the examples, 0% of the others
+change(insert, dsr, 2, 3, getting_close, halting_together, 125).% held on 31% of the examples, 3% of the others
 threshold(insert, 250).
 
 % ---- lift(M, O, X): 3 examples in 3 chains, 427 other bindings; training chains: precision 1.00, recall 0.33; THIN DATA
@@ -200,121 +205,123 @@ learned(lift).
 bind(lift, 1, manipulator).
 bind(lift, 2, target).
 bind(lift, 3, support).
-pre(lift, contact, 1, 2, t, 550).               % held on 97% of the examples, 19% of the others
-pre(lift, contact, 1, 2, n, -174).              % held on 0% of the examples, 73% of the others
-pre(lift, ssr, 1, 2, below, 258).               % held on 67% of the examples, 8% of the others
-pre(lift, dsr, 1, 2, getting_close, 177).       % held on 100% of the examples, 32% of the others
-pre(lift, dsr, 1, 3, getting_close, 262).       % held on 100% of the examples, 26% of the others
-pre(lift, contact, 2, 3, t, 116).               % held on 100% of the examples, 38% of the others
-pre(lift, contact, 2, 3, n, -49).               % held on 0% of the examples, 59% of the others
-pre(lift, ssr, 2, 3, on, 146).                  % held on 100% of the examples, 36% of the others
-pre(lift, ssr, 2, 3, above, -64).               % held on 0% of the examples, 59% of the others
-post(lift, contact, 1, 2, t, 387).              % held on 97% of the examples, 19% of the others
-post(lift, contact, 1, 2, n, -64).              % held on 0% of the examples, 73% of the others
-post(lift, ssr, 1, 2, below, 156).              % held on 67% of the examples, 9% of the others
-post(lift, dsr, 1, 2, moving_together, 401).    % held on 67% of the examples, 4% of the others
-post(lift, dsr, 1, 3, moving_apart, 478).       % held on 100% of the examples, 47% of the others
-post(lift, contact, 2, 3, n, 138).              % held on 100% of the examples, 57% of the others
-post(lift, ssr, 2, 3, above, 113).              % held on 100% of the examples, 58% of the others
-post(lift, dsr, 2, 3, moving_apart, 554).       % held on 100% of the examples, 11% of the others
-post(lift, dsr, 2, 3, stable, -78).             % held on 0% of the examples, 67% of the others
-change(lift, contact, 1, 2, t, t, 794).         % held on 94% of the examples, 8% of the others
-change(lift, ssr, 1, 2, below, below, 293).     % held on 67% of the examples, 4% of the others
-change(lift, dsr, 1, 2, getting_close, moving_together, 486).% held on 67% of the examples, 1% of the others
-change(lift, dsr, 1, 3, getting_close, moving_apart, 1020).% held on 100% of the examples, 13% of the others
-change(lift, contact, 2, 3, t, n, 1083).        % held on 100% of the examples, 6% of the others
-change(lift, ssr, 2, 3, on, above, 1083).       % held on 100% of the examples, 6% of the others
-change(lift, dsr, 2, 3, stable, moving_apart, 964).% held on 97% of the examples, 3% of the others
-threshold(lift, 1577).
+pre(lift, contact, 1, 2, t, 560).               % held on 97% of the examples, 19% of the others
+pre(lift, contact, 1, 2, n, -130).              % held on 0% of the examples, 73% of the others
+pre(lift, ssr, 1, 2, below, 109).               % held on 67% of the examples, 8% of the others
+pre(lift, dsr, 1, 2, getting_close, 215).       % held on 100% of the examples, 32% of the others
+pre(lift, dsr, 1, 3, getting_close, 218).       % held on 100% of the examples, 26% of the others
+pre(lift, dsr, 2, 3, stable, 35).               % held on 97% of the examples, 63% of the others
+post(lift, contact, 1, 2, t, 227).              % held on 97% of the examples, 19% of the others
+post(lift, dsr, 1, 2, moving_together, 256).    % held on 67% of the examples, 4% of the others
+post(lift, dsr, 1, 3, moving_apart, 515).       % held on 100% of the examples, 47% of the others
+post(lift, contact, 2, 3, t, -202).             % held on 0% of the examples, 66% of the others
+post(lift, contact, 2, 3, n, 407).              % held on 100% of the examples, 30% of the others
+post(lift, ssr, 2, 3, on, -150).                % held on 0% of the examples, 63% of the others
+post(lift, ssr, 2, 3, above, 370).              % held on 100% of the examples, 31% of the others
+post(lift, dsr, 2, 3, moving_apart, 459).       % held on 100% of the examples, 11% of the others
+change(lift, contact, 1, 2, t, t, 819).         % held on 94% of the examples, 8% of the others
+change(lift, ssr, 1, 2, below, below, 154).     % held on 67% of the examples, 4% of the others
+change(lift, dsr, 1, 2, getting_close, moving_together, 318).% held on 67% of the examples, 1% of the others
+change(lift, dsr, 1, 3, getting_close, moving_apart, 942).% held on 100% of the examples, 13% of the others
+change(lift, contact, 2, 3, t, t, -88).         % held on 0% of the examples, 59% of the others
+change(lift, contact, 2, 3, t, n, 860).         % held on 100% of the examples, 6% of the others
+change(lift, ssr, 2, 3, on, on, -62).           % held on 0% of the examples, 57% of the others
+change(lift, ssr, 2, 3, on, above, 860).        % held on 100% of the examples, 6% of the others
+change(lift, dsr, 2, 3, stable, moving_apart, 774).% held on 97% of the examples, 3% of the others
+threshold(lift, 1362).
 
-% ---- move(M, O, X): 16 examples in 12 chains, 414 other bindings; training chains: precision 1.00, recall 1.00
+% ---- move(M, O, X): 16 examples in 12 chains, 414 other bindings; training chains: precision 1.00, recall 0.94
 learned(move).
 bind(move, 1, manipulator).
 bind(move, 2, target).
 bind(move, 3, support).
-pre(move, contact, 1, 2, t, 1334).              % held on 97% of the examples, 16% of the others
-pre(move, contact, 1, 2, n, -787).              % held on 0% of the examples, 75% of the others
-pre(move, ssr, 1, 2, below, 567).               % held on 69% of the examples, 6% of the others
-pre(move, ssr, 1, 2, none, -332).               % held on 0% of the examples, 49% of the others
-pre(move, dsr, 1, 2, halting_together, -334).   % held on 0% of the examples, 1% of the others
-pre(move, dsr, 1, 3, moving_apart, 601).        % held on 75% of the examples, 29% of the others
-pre(move, contact, 2, 3, t, -1).                % held on 0% of the examples, 40% of the others
-pre(move, contact, 2, 3, n, 346).               % held on 100% of the examples, 57% of the others
-pre(move, ssr, 2, 3, above, 276).               % held on 100% of the examples, 57% of the others
-pre(move, dsr, 2, 3, moving_apart, 1600).       % held on 100% of the examples, 8% of the others
-pre(move, dsr, 2, 3, stable, -590).             % held on 0% of the examples, 66% of the others
-post(move, ssr, 1, 2, above, -708).             % held on 22% of the examples, 31% of the others
-post(move, ssr, 1, 2, none, -129).              % held on 6% of the examples, 49% of the others
-post(move, dsr, 1, 2, moving_apart, -350).      % held on 22% of the examples, 33% of the others
-post(move, dsr, 1, 3, moving_apart, 876).       % held on 88% of the examples, 46% of the others
-post(move, contact, 2, 3, t, -714).             % held on 6% of the examples, 40% of the others
-post(move, ssr, 2, 3, on, -609).                % held on 6% of the examples, 37% of the others
-post(move, dsr, 2, 3, getting_close, 151).      % held on 12% of the examples, 7% of the others
-post(move, dsr, 2, 3, moving_apart, 609).       % held on 84% of the examples, 9% of the others
-post(move, dsr, 2, 3, stable, -1074).           % held on 0% of the examples, 69% of the others
-change(move, contact, 1, 2, t, n, 430).         % held on 20% of the examples, 8% of the others
-change(move, contact, 1, 2, n, n, -685).        % held on 0% of the examples, 64% of the others
-change(move, ssr, 1, 2, above, above, -42).     % held on 22% of the examples, 20% of the others
-change(move, ssr, 1, 2, above, none, 637).      % held on 6% of the examples, 3% of the others
-change(move, ssr, 1, 2, below, none, -168).     % held on 0% of the examples, 1% of the others
-change(move, ssr, 1, 2, none, none, -280).      % held on 0% of the examples, 41% of the others
-change(move, dsr, 1, 2, getting_close, moving_apart, -683).% held on 0% of the examples, 12% of the others
-change(move, dsr, 1, 2, getting_close, stable, 387).% held on 6% of the examples, 1% of the others
-change(move, dsr, 1, 2, getting_close, moving_together, 153).% held on 25% of the examples, 1% of the others
-change(move, dsr, 1, 2, halting_together, moving_apart, -219).% held on 0% of the examples, 1% of the others
-change(move, dsr, 1, 3, getting_close, moving_apart, 129).% held on 25% of the examples, 13% of the others
-change(move, dsr, 1, 3, moving_apart, moving_apart, 232).% held on 62% of the examples, 19% of the others
-change(move, dsr, 2, 3, moving_apart, getting_close, 320).% held on 12% of the examples, 2% of the others
-change(move, dsr, 2, 3, moving_apart, moving_apart, 1281).% held on 84% of the examples, 2% of the others
-change(move, dsr, 2, 3, moving_apart, stable, -252).% held on 0% of the examples, 3% of the others
-threshold(move, 300).
+pre(move, contact, 1, 2, t, 1252).              % held on 97% of the examples, 16% of the others
+pre(move, contact, 1, 2, n, -601).              % held on 0% of the examples, 75% of the others
+pre(move, ssr, 1, 2, below, 529).               % held on 69% of the examples, 6% of the others
+pre(move, ssr, 1, 2, none, -99).                % held on 0% of the examples, 49% of the others
+pre(move, dsr, 1, 2, halting_together, -284).   % held on 0% of the examples, 1% of the others
+pre(move, dsr, 1, 3, moving_apart, 542).        % held on 75% of the examples, 29% of the others
+pre(move, contact, 2, 3, t, -156).              % held on 0% of the examples, 68% of the others
+pre(move, contact, 2, 3, n, 577).               % held on 100% of the examples, 29% of the others
+pre(move, ssr, 2, 3, on, -84).                  % held on 0% of the examples, 66% of the others
+pre(move, ssr, 2, 3, above, 518).               % held on 100% of the examples, 29% of the others
+pre(move, dsr, 2, 3, moving_apart, 1621).       % held on 100% of the examples, 8% of the others
+pre(move, dsr, 2, 3, stable, -455).             % held on 0% of the examples, 66% of the others
+post(move, ssr, 1, 2, above, -530).             % held on 22% of the examples, 31% of the others
+post(move, ssr, 1, 2, none, -10).               % held on 6% of the examples, 49% of the others
+post(move, dsr, 1, 2, moving_apart, -257).      % held on 22% of the examples, 33% of the others
+post(move, dsr, 1, 3, moving_apart, 834).       % held on 88% of the examples, 46% of the others
+post(move, contact, 2, 3, t, -943).             % held on 6% of the examples, 68% of the others
+post(move, ssr, 2, 3, on, -841).                % held on 6% of the examples, 65% of the others
+post(move, dsr, 2, 3, getting_close, 171).      % held on 12% of the examples, 7% of the others
+post(move, dsr, 2, 3, moving_apart, 604).       % held on 84% of the examples, 9% of the others
+post(move, dsr, 2, 3, stable, -843).            % held on 0% of the examples, 69% of the others
+change(move, contact, 1, 2, t, n, 318).         % held on 20% of the examples, 8% of the others
+change(move, contact, 1, 2, n, n, -483).        % held on 0% of the examples, 64% of the others
+change(move, ssr, 1, 2, above, none, 461).      % held on 6% of the examples, 3% of the others
+change(move, ssr, 1, 2, below, none, -109).     % held on 0% of the examples, 1% of the others
+change(move, ssr, 1, 2, none, none, -75).       % held on 0% of the examples, 41% of the others
+change(move, dsr, 1, 2, getting_close, moving_apart, -721).% held on 0% of the examples, 12% of the others
+change(move, dsr, 1, 2, getting_close, stable, 398).% held on 6% of the examples, 1% of the others
+change(move, dsr, 1, 2, getting_close, moving_together, 27).% held on 25% of the examples, 1% of the others
+change(move, dsr, 1, 2, halting_together, moving_apart, -90).% held on 0% of the examples, 1% of the others
+change(move, dsr, 1, 2, moving_together, moving_apart, 34).% held on 6% of the examples, 2% of the others
+change(move, dsr, 1, 3, getting_close, moving_apart, 57).% held on 25% of the examples, 13% of the others
+change(move, dsr, 1, 3, moving_apart, moving_apart, 270).% held on 62% of the examples, 19% of the others
+change(move, contact, 2, 3, n, t, -122).        % held on 6% of the examples, 6% of the others
+change(move, contact, 2, 3, n, n, 197).         % held on 81% of the examples, 21% of the others
+change(move, ssr, 2, 3, above, on, -95).        % held on 6% of the examples, 6% of the others
+change(move, ssr, 2, 3, above, above, 130).     % held on 81% of the examples, 22% of the others
+change(move, dsr, 2, 3, moving_apart, getting_close, 353).% held on 12% of the examples, 2% of the others
+change(move, dsr, 2, 3, moving_apart, moving_apart, 1390).% held on 84% of the examples, 2% of the others
+change(move, dsr, 2, 3, moving_apart, stable, -228).% held on 0% of the examples, 3% of the others
+threshold(move, 331).
 
-% ---- open(M, O, X): 19 examples in 11 chains, 411 other bindings; training chains: precision 1.00, recall 1.00
+% ---- open(M, O, X): 19 examples in 11 chains, 411 other bindings; training chains: precision 0.95, recall 1.00
 learned(open).
 bind(open, 1, manipulator).
 bind(open, 2, target).
 bind(open, 3, support).
-pre(open, contact, 1, 2, n, -240).              % held on 53% of the examples, 73% of the others
-pre(open, ssr, 1, 2, above, -1132).             % held on 5% of the examples, 31% of the others
-pre(open, ssr, 1, 2, around, 347).              % held on 21% of the examples, 5% of the others
-pre(open, ssr, 1, 2, none, -580).               % held on 32% of the examples, 47% of the others
-pre(open, dsr, 1, 2, getting_close, -954).      % held on 26% of the examples, 32% of the others
-pre(open, dsr, 1, 2, moving_apart, 1056).       % held on 47% of the examples, 16% of the others
-pre(open, dsr, 1, 3, getting_close, 1481).      % held on 79% of the examples, 24% of the others
-pre(open, dsr, 1, 3, moving_apart, -1065).      % held on 5% of the examples, 32% of the others
-pre(open, ssr, 2, 3, above, 797).               % held on 84% of the examples, 58% of the others
-pre(open, dsr, 2, 3, getting_close, 150).       % held on 26% of the examples, 4% of the others
-pre(open, dsr, 2, 3, moving_apart, -1049).      % held on 0% of the examples, 12% of the others
-pre(open, dsr, 2, 3, stable, 783).              % held on 63% of the examples, 63% of the others
-post(open, contact, 1, 2, t, 703).              % held on 41% of the examples, 18% of the others
-post(open, contact, 1, 2, n, -146).             % held on 52% of the examples, 74% of the others
-post(open, ssr, 1, 2, below, 1190).             % held on 32% of the examples, 8% of the others
-post(open, ssr, 1, 2, none, -348).              % held on 37% of the examples, 48% of the others
-post(open, dsr, 1, 2, getting_close, -151).     % held on 11% of the examples, 33% of the others
-post(open, dsr, 1, 2, moving_apart, 1645).      % held on 67% of the examples, 31% of the others
-post(open, dsr, 1, 2, moving_together, -271).   % held on 0% of the examples, 4% of the others
-post(open, contact, 2, 3, t, 503).              % held on 15% of the examples, 40% of the others
-post(open, ssr, 2, 3, above, 393).              % held on 87% of the examples, 57% of the others
-post(open, dsr, 2, 3, getting_close, 592).      % held on 37% of the examples, 6% of the others
-post(open, dsr, 2, 3, moving_apart, 71).        % held on 16% of the examples, 11% of the others
-post(open, dsr, 2, 3, stable, -630).            % held on 37% of the examples, 68% of the others
-post(open, dsr, 2, 3, halting_together, 167).   % held on 9% of the examples, 3% of the others
-change(open, contact, 1, 2, n, n, -982).        % held on 37% of the examples, 63% of the others
-change(open, ssr, 1, 2, above, above, -320).    % held on 3% of the examples, 21% of the others
-change(open, ssr, 1, 2, below, below, 106).     % held on 16% of the examples, 4% of the others
-change(open, dsr, 1, 2, getting_close, getting_close, -465).% held on 0% of the examples, 16% of the others
-change(open, dsr, 1, 2, getting_close, halting_together, 83).% held on 5% of the examples, 0% of the others
-change(open, dsr, 1, 2, moving_apart, moving_apart, 936).% held on 32% of the examples, 12% of the others
-change(open, dsr, 1, 3, moving_apart, moving_apart, -609).% held on 0% of the examples, 22% of the others
-change(open, contact, 2, 3, t, n, -140).        % held on 0% of the examples, 7% of the others
-change(open, contact, 2, 3, n, n, 502).         % held on 79% of the examples, 49% of the others
-change(open, ssr, 2, 3, on, above, -140).       % held on 0% of the examples, 7% of the others
-change(open, ssr, 2, 3, above, above, 1049).    % held on 82% of the examples, 50% of the others
-change(open, dsr, 2, 3, getting_close, stable, 329).% held on 11% of the examples, 1% of the others
-change(open, dsr, 2, 3, moving_apart, moving_apart, -102).% held on 0% of the examples, 5% of the others
-change(open, dsr, 2, 3, stable, getting_close, 1049).% held on 21% of the examples, 1% of the others
-change(open, dsr, 2, 3, stable, moving_apart, 1220).% held on 16% of the examples, 4% of the others
-change(open, dsr, 2, 3, stable, stable, -1315). % held on 26% of the examples, 58% of the others
+pre(open, contact, 1, 2, n, -150).              % held on 53% of the examples, 73% of the others
+pre(open, ssr, 1, 2, above, -1016).             % held on 5% of the examples, 31% of the others
+pre(open, ssr, 1, 2, none, -18).                % held on 32% of the examples, 47% of the others
+pre(open, dsr, 1, 2, getting_close, -1164).     % held on 26% of the examples, 32% of the others
+pre(open, dsr, 1, 2, moving_apart, 913).        % held on 47% of the examples, 16% of the others
+pre(open, dsr, 1, 2, moving_together, -145).    % held on 0% of the examples, 4% of the others
+pre(open, dsr, 1, 3, getting_close, 1249).      % held on 79% of the examples, 24% of the others
+pre(open, dsr, 1, 3, moving_apart, -919).       % held on 5% of the examples, 32% of the others
+pre(open, contact, 2, 3, n, 89).                % held on 79% of the examples, 29% of the others
+pre(open, ssr, 2, 3, on, -174).                 % held on 11% of the examples, 66% of the others
+pre(open, ssr, 2, 3, above, 1181).              % held on 84% of the examples, 29% of the others
+pre(open, dsr, 2, 3, moving_apart, -1023).      % held on 0% of the examples, 12% of the others
+pre(open, dsr, 2, 3, stable, 1007).             % held on 63% of the examples, 63% of the others
+post(open, contact, 1, 2, t, 551).              % held on 41% of the examples, 18% of the others
+post(open, contact, 1, 2, n, -25).              % held on 52% of the examples, 74% of the others
+post(open, ssr, 1, 2, below, 769).              % held on 32% of the examples, 8% of the others
+post(open, ssr, 1, 2, none, -256).              % held on 37% of the examples, 48% of the others
+post(open, dsr, 1, 2, moving_apart, 1516).      % held on 67% of the examples, 31% of the others
+post(open, dsr, 1, 2, moving_together, -291).   % held on 0% of the examples, 4% of the others
+post(open, ssr, 2, 3, on, -286).                % held on 7% of the examples, 65% of the others
+post(open, ssr, 2, 3, above, 857).              % held on 87% of the examples, 29% of the others
+post(open, dsr, 2, 3, getting_close, 490).      % held on 37% of the examples, 6% of the others
+post(open, dsr, 2, 3, stable, -415).            % held on 37% of the examples, 68% of the others
+post(open, dsr, 2, 3, halting_together, 257).   % held on 9% of the examples, 3% of the others
+change(open, contact, 1, 2, n, n, -602).        % held on 37% of the examples, 63% of the others
+change(open, ssr, 1, 2, above, above, -217).    % held on 3% of the examples, 21% of the others
+change(open, dsr, 1, 2, getting_close, getting_close, -516).% held on 0% of the examples, 16% of the others
+change(open, dsr, 1, 2, moving_apart, getting_close, 51).% held on 11% of the examples, 3% of the others
+change(open, dsr, 1, 2, moving_apart, moving_apart, 519).% held on 32% of the examples, 12% of the others
+change(open, dsr, 1, 3, getting_close, moving_apart, 29).% held on 36% of the examples, 13% of the others
+change(open, dsr, 1, 3, moving_apart, moving_apart, -890).% held on 0% of the examples, 22% of the others
+change(open, contact, 2, 3, t, n, -221).        % held on 0% of the examples, 7% of the others
+change(open, contact, 2, 3, n, n, 789).         % held on 79% of the examples, 21% of the others
+change(open, ssr, 2, 3, on, above, -221).       % held on 0% of the examples, 7% of the others
+change(open, ssr, 2, 3, above, above, 1334).    % held on 82% of the examples, 22% of the others
+change(open, dsr, 2, 3, getting_close, stable, 109).% held on 11% of the examples, 1% of the others
+change(open, dsr, 2, 3, moving_apart, moving_apart, -112).% held on 0% of the examples, 5% of the others
+change(open, dsr, 2, 3, stable, getting_close, 945).% held on 21% of the examples, 1% of the others
+change(open, dsr, 2, 3, stable, moving_apart, 1135).% held on 16% of the examples, 4% of the others
+change(open, dsr, 2, 3, stable, stable, -871).  % held on 26% of the examples, 58% of the others
 threshold(open, 250).
 
 % ---- place(M, O, X): 4 examples in 4 chains, 426 other bindings; training chains: precision 1.00, recall 0.75; THIN DATA
@@ -322,306 +329,295 @@ learned(place).
 bind(place, 1, manipulator).
 bind(place, 2, target).
 bind(place, 3, support).
-pre(place, contact, 1, 2, t, 898).              % held on 95% of the examples, 18% of the others
-pre(place, contact, 1, 2, n, -231).             % held on 0% of the examples, 73% of the others
-pre(place, ssr, 1, 2, above, 28).               % held on 50% of the examples, 29% of the others
-pre(place, dsr, 1, 2, getting_close, -394).     % held on 0% of the examples, 32% of the others
-pre(place, dsr, 1, 2, moving_apart, 394).       % held on 24% of the examples, 17% of the others
-pre(place, dsr, 1, 2, halting_together, 174).   % held on 17% of the examples, 1% of the others
-pre(place, dsr, 1, 2, moving_together, 28).     % held on 50% of the examples, 4% of the others
-pre(place, dsr, 1, 3, getting_close, -123).     % held on 0% of the examples, 27% of the others
-pre(place, dsr, 1, 3, moving_apart, 396).       % held on 75% of the examples, 30% of the others
-pre(place, contact, 2, 3, t, -143).             % held on 0% of the examples, 39% of the others
-pre(place, contact, 2, 3, n, 575).              % held on 100% of the examples, 58% of the others
-pre(place, ssr, 2, 3, on, -51).                 % held on 0% of the examples, 37% of the others
-pre(place, ssr, 2, 3, above, 494).              % held on 100% of the examples, 58% of the others
-pre(place, dsr, 2, 3, moving_apart, 1096).      % held on 100% of the examples, 10% of the others
-pre(place, dsr, 2, 3, stable, -97).             % held on 0% of the examples, 64% of the others
-post(place, contact, 1, 2, t, 523).             % held on 73% of the examples, 19% of the others
-post(place, contact, 1, 2, n, -258).            % held on 22% of the examples, 73% of the others
-post(place, ssr, 1, 2, below, 75).              % held on 50% of the examples, 9% of the others
-post(place, ssr, 1, 2, none, -220).             % held on 0% of the examples, 48% of the others
-post(place, dsr, 1, 2, moving_apart, 477).      % held on 50% of the examples, 33% of the others
-post(place, dsr, 1, 2, moving_together, 226).   % held on 50% of the examples, 4% of the others
-post(place, dsr, 1, 3, getting_close, 152).     % held on 50% of the examples, 26% of the others
-post(place, dsr, 1, 3, moving_apart, -56).      % held on 25% of the examples, 48% of the others
-post(place, dsr, 1, 3, halting_together, 525).  % held on 22% of the examples, 0% of the others
-post(place, dsr, 2, 3, getting_close, 1013).    % held on 69% of the examples, 6% of the others
-post(place, dsr, 2, 3, stable, -636).           % held on 0% of the examples, 67% of the others
-change(place, contact, 1, 2, t, t, 634).        % held on 70% of the examples, 8% of the others
-change(place, contact, 1, 2, n, n, -76).        % held on 0% of the examples, 62% of the others
-change(place, ssr, 1, 2, above, above, 659).    % held on 50% of the examples, 20% of the others
-change(place, ssr, 1, 2, below, below, 142).    % held on 50% of the examples, 4% of the others
-change(place, dsr, 1, 2, moving_apart, moving_apart, 603).% held on 24% of the examples, 12% of the others
-change(place, dsr, 1, 2, halting_together, moving_apart, 203).% held on 17% of the examples, 1% of the others
-change(place, dsr, 1, 2, moving_together, moving_together, 375).% held on 50% of the examples, 1% of the others
-change(place, dsr, 1, 3, moving_apart, getting_close, 399).% held on 50% of the examples, 8% of the others
-change(place, dsr, 1, 3, halting_together, halting_together, 159).% held on 14% of the examples, 0% of the others
-change(place, contact, 2, 3, t, t, -22).        % held on 0% of the examples, 32% of the others
-change(place, contact, 2, 3, n, t, 282).        % held on 22% of the examples, 6% of the others
-change(place, ssr, 2, 3, above, on, 333).       % held on 22% of the examples, 6% of the others
-change(place, dsr, 2, 3, moving_apart, getting_close, 1337).% held on 69% of the examples, 1% of the others
-threshold(place, 1190).
+pre(place, contact, 1, 2, t, 767).              % held on 95% of the examples, 18% of the others
+pre(place, contact, 1, 2, n, -61).              % held on 0% of the examples, 73% of the others
+pre(place, dsr, 1, 2, getting_close, -408).     % held on 0% of the examples, 32% of the others
+pre(place, dsr, 1, 2, moving_apart, 425).       % held on 24% of the examples, 17% of the others
+pre(place, dsr, 1, 2, halting_together, 198).   % held on 17% of the examples, 1% of the others
+pre(place, dsr, 1, 3, getting_close, -163).     % held on 0% of the examples, 27% of the others
+pre(place, dsr, 1, 3, moving_apart, 336).       % held on 75% of the examples, 30% of the others
+pre(place, contact, 2, 3, t, -323).             % held on 0% of the examples, 66% of the others
+pre(place, contact, 2, 3, n, 790).              % held on 100% of the examples, 31% of the others
+pre(place, ssr, 2, 3, on, -247).                % held on 0% of the examples, 64% of the others
+pre(place, ssr, 2, 3, above, 726).              % held on 100% of the examples, 31% of the others
+pre(place, dsr, 2, 3, moving_apart, 981).       % held on 100% of the examples, 10% of the others
+post(place, contact, 1, 2, t, 492).             % held on 73% of the examples, 19% of the others
+post(place, contact, 1, 2, n, -189).            % held on 22% of the examples, 73% of the others
+post(place, dsr, 1, 2, moving_apart, 491).      % held on 50% of the examples, 33% of the others
+post(place, dsr, 1, 2, moving_together, 162).   % held on 50% of the examples, 4% of the others
+post(place, dsr, 1, 3, getting_close, 217).     % held on 50% of the examples, 26% of the others
+post(place, dsr, 1, 3, moving_apart, -162).     % held on 25% of the examples, 48% of the others
+post(place, dsr, 1, 3, halting_together, 608).  % held on 22% of the examples, 0% of the others
+post(place, contact, 2, 3, n, 236).             % held on 75% of the examples, 30% of the others
+post(place, ssr, 2, 3, above, 95).              % held on 75% of the examples, 31% of the others
+post(place, dsr, 2, 3, getting_close, 838).     % held on 69% of the examples, 6% of the others
+post(place, dsr, 2, 3, stable, -441).           % held on 0% of the examples, 67% of the others
+change(place, contact, 1, 2, t, t, 649).        % held on 70% of the examples, 8% of the others
+change(place, ssr, 1, 2, above, above, 668).    % held on 50% of the examples, 20% of the others
+change(place, ssr, 1, 2, below, below, 19).     % held on 50% of the examples, 4% of the others
+change(place, dsr, 1, 2, moving_apart, moving_apart, 593).% held on 24% of the examples, 12% of the others
+change(place, dsr, 1, 2, halting_together, moving_apart, 261).% held on 17% of the examples, 1% of the others
+change(place, dsr, 1, 2, moving_together, moving_together, 336).% held on 50% of the examples, 1% of the others
+change(place, dsr, 1, 3, moving_apart, getting_close, 462).% held on 50% of the examples, 8% of the others
+change(place, dsr, 1, 3, halting_together, halting_together, 229).% held on 14% of the examples, 0% of the others
+change(place, contact, 2, 3, t, t, -192).       % held on 0% of the examples, 59% of the others
+change(place, contact, 2, 3, n, t, 143).        % held on 22% of the examples, 6% of the others
+change(place, contact, 2, 3, n, n, 307).        % held on 75% of the examples, 23% of the others
+change(place, ssr, 2, 3, on, on, -122).         % held on 0% of the examples, 57% of the others
+change(place, ssr, 2, 3, above, on, 198).       % held on 22% of the examples, 6% of the others
+change(place, ssr, 2, 3, above, above, 195).    % held on 75% of the examples, 24% of the others
+change(place, dsr, 2, 3, moving_apart, getting_close, 1277).% held on 69% of the examples, 1% of the others
+threshold(place, 1133).
 
-% ---- release(M, O, X): 16 examples in 16 chains, 414 other bindings; training chains: precision 0.89, recall 1.00
+% ---- release(M, O, X): 16 examples in 16 chains, 414 other bindings; training chains: precision 0.84, recall 1.00
 learned(release).
 bind(release, 1, manipulator).
 bind(release, 2, target).
 bind(release, 3, support).
-pre(release, contact, 1, 2, t, 771).            % held on 96% of the examples, 16% of the others
-pre(release, contact, 1, 2, n, -451).           % held on 0% of the examples, 75% of the others
-pre(release, ssr, 1, 2, below, 757).            % held on 62% of the examples, 7% of the others
-pre(release, dsr, 1, 2, moving_apart, -184).    % held on 0% of the examples, 18% of the others
-pre(release, dsr, 1, 2, halting_together, 261). % held on 9% of the examples, 1% of the others
-pre(release, dsr, 1, 2, moving_together, 1528). % held on 50% of the examples, 2% of the others
-pre(release, dsr, 1, 3, getting_close, -342).   % held on 42% of the examples, 26% of the others
-pre(release, contact, 2, 3, t, -346).           % held on 0% of the examples, 40% of the others
-pre(release, contact, 2, 3, n, 473).            % held on 100% of the examples, 57% of the others
-pre(release, ssr, 2, 3, on, -260).              % held on 0% of the examples, 38% of the others
-pre(release, ssr, 2, 3, above, 405).            % held on 100% of the examples, 57% of the others
-pre(release, dsr, 2, 3, getting_close, 711).    % held on 24% of the examples, 4% of the others
-pre(release, dsr, 2, 3, stable, -212).          % held on 6% of the examples, 65% of the others
-post(release, contact, 1, 2, n, 297).           % held on 96% of the examples, 72% of the others
-post(release, ssr, 1, 2, above, 26).            % held on 62% of the examples, 30% of the others
-post(release, ssr, 1, 2, around, 179).          % held on 25% of the examples, 5% of the others
-post(release, dsr, 1, 2, moving_apart, 820).    % held on 81% of the examples, 31% of the others
-post(release, dsr, 1, 3, moving_apart, 401).    % held on 88% of the examples, 46% of the others
-post(release, contact, 2, 3, n, -149).          % held on 19% of the examples, 59% of the others
-post(release, ssr, 2, 3, above, -272).          % held on 19% of the examples, 60% of the others
-post(release, dsr, 2, 3, getting_close, 45).    % held on 18% of the examples, 7% of the others
-post(release, dsr, 2, 3, moving_apart, 132).    % held on 25% of the examples, 11% of the others
-post(release, dsr, 2, 3, stable, -178).         % held on 31% of the examples, 68% of the others
-post(release, dsr, 2, 3, halting_together, 12). % held on 22% of the examples, 2% of the others
-change(release, contact, 1, 2, t, n, 1720).     % held on 93% of the examples, 6% of the others
-change(release, contact, 1, 2, n, n, -368).     % held on 0% of the examples, 64% of the others
-change(release, ssr, 1, 2, below, around, 239). % held on 25% of the examples, 0% of the others
-change(release, ssr, 1, 2, below, none, 554).   % held on 12% of the examples, 1% of the others
-change(release, dsr, 1, 2, getting_close, moving_apart, 737).% held on 36% of the examples, 10% of the others
-change(release, dsr, 1, 2, getting_close, stable, -174).% held on 0% of the examples, 1% of the others
-change(release, dsr, 1, 2, moving_apart, moving_apart, -126).% held on 0% of the examples, 13% of the others
-change(release, dsr, 1, 2, halting_together, moving_apart, 304).% held on 9% of the examples, 0% of the others
-change(release, dsr, 1, 2, moving_together, moving_apart, 703).% held on 31% of the examples, 1% of the others
-change(release, dsr, 1, 3, getting_close, moving_apart, -321).% held on 29% of the examples, 13% of the others
-change(release, contact, 2, 3, t, t, -268).     % held on 0% of the examples, 33% of the others
-change(release, contact, 2, 3, n, t, 836).      % held on 71% of the examples, 4% of the others
-change(release, contact, 2, 3, n, n, -120).     % held on 19% of the examples, 52% of the others
-change(release, ssr, 2, 3, on, on, -208).       % held on 0% of the examples, 31% of the others
-change(release, ssr, 2, 3, above, on, 902).     % held on 71% of the examples, 3% of the others
-change(release, ssr, 2, 3, above, above, -228). % held on 19% of the examples, 53% of the others
-change(release, dsr, 2, 3, getting_close, getting_close, 96).% held on 11% of the examples, 1% of the others
-change(release, dsr, 2, 3, getting_close, stable, -105).% held on 0% of the examples, 1% of the others
-change(release, dsr, 2, 3, getting_close, halting_together, 157).% held on 11% of the examples, 0% of the others
-change(release, dsr, 2, 3, moving_apart, moving_apart, 335).% held on 25% of the examples, 4% of the others
-change(release, dsr, 2, 3, moving_apart, stable, 39).% held on 24% of the examples, 2% of the others
-change(release, dsr, 2, 3, stable, stable, -20).% held on 6% of the examples, 58% of the others
-threshold(release, 737).
+pre(release, contact, 1, 2, t, 665).            % held on 96% of the examples, 16% of the others
+pre(release, contact, 1, 2, n, -275).           % held on 0% of the examples, 75% of the others
+pre(release, ssr, 1, 2, below, 523).            % held on 62% of the examples, 7% of the others
+pre(release, dsr, 1, 2, moving_apart, -226).    % held on 0% of the examples, 18% of the others
+pre(release, dsr, 1, 2, halting_together, 258). % held on 9% of the examples, 1% of the others
+pre(release, dsr, 1, 2, moving_together, 1430). % held on 50% of the examples, 2% of the others
+pre(release, dsr, 1, 3, getting_close, -370).   % held on 42% of the examples, 26% of the others
+pre(release, contact, 2, 3, t, -536).           % held on 0% of the examples, 68% of the others
+pre(release, contact, 2, 3, n, 704).            % held on 100% of the examples, 29% of the others
+pre(release, ssr, 2, 3, on, -446).              % held on 0% of the examples, 66% of the others
+pre(release, ssr, 2, 3, above, 632).            % held on 100% of the examples, 29% of the others
+pre(release, dsr, 2, 3, getting_close, 547).    % held on 24% of the examples, 4% of the others
+post(release, contact, 1, 2, t, -6).            % held on 0% of the examples, 20% of the others
+post(release, contact, 1, 2, n, 453).           % held on 96% of the examples, 72% of the others
+post(release, ssr, 1, 2, around, 120).          % held on 25% of the examples, 5% of the others
+post(release, dsr, 1, 2, moving_apart, 793).    % held on 81% of the examples, 31% of the others
+post(release, dsr, 1, 3, moving_apart, 404).    % held on 88% of the examples, 46% of the others
+post(release, dsr, 2, 3, moving_apart, 80).     % held on 25% of the examples, 11% of the others
+change(release, contact, 1, 2, t, n, 1702).     % held on 93% of the examples, 6% of the others
+change(release, contact, 1, 2, n, n, -167).     % held on 0% of the examples, 64% of the others
+change(release, ssr, 1, 2, below, around, 199). % held on 25% of the examples, 0% of the others
+change(release, ssr, 1, 2, below, none, 578).   % held on 12% of the examples, 1% of the others
+change(release, dsr, 1, 2, getting_close, moving_apart, 752).% held on 36% of the examples, 10% of the others
+change(release, dsr, 1, 2, getting_close, stable, -192).% held on 0% of the examples, 1% of the others
+change(release, dsr, 1, 2, moving_apart, moving_apart, -201).% held on 0% of the examples, 13% of the others
+change(release, dsr, 1, 2, halting_together, moving_apart, 331).% held on 9% of the examples, 0% of the others
+change(release, dsr, 1, 2, moving_together, moving_apart, 708).% held on 31% of the examples, 1% of the others
+change(release, dsr, 1, 3, getting_close, moving_apart, -390).% held on 29% of the examples, 13% of the others
+change(release, contact, 2, 3, t, t, -444).     % held on 0% of the examples, 61% of the others
+change(release, contact, 2, 3, n, t, 599).      % held on 71% of the examples, 4% of the others
+change(release, ssr, 2, 3, on, on, -382).       % held on 0% of the examples, 59% of the others
+change(release, ssr, 2, 3, above, on, 677).     % held on 71% of the examples, 3% of the others
+change(release, dsr, 2, 3, getting_close, getting_close, 52).% held on 11% of the examples, 1% of the others
+change(release, dsr, 2, 3, getting_close, stable, -178).% held on 0% of the examples, 1% of the others
+change(release, dsr, 2, 3, getting_close, halting_together, 114).% held on 11% of the examples, 0% of the others
+change(release, dsr, 2, 3, moving_apart, moving_apart, 326).% held on 25% of the examples, 4% of the others
+change(release, dsr, 2, 3, moving_apart, stable, 13).% held on 24% of the examples, 2% of the others
+threshold(release, 725).
 
-% ---- retreat(M, O, X): 43 examples in 34 chains, 387 other bindings; training chains: precision 0.98, recall 0.95
+% ---- retreat(M, O, X): 43 examples in 34 chains, 387 other bindings; training chains: precision 0.98, recall 0.93
 learned(retreat).
 bind(retreat, 1, manipulator).
 bind(retreat, 2, target).
 bind(retreat, 3, support).
-pre(retreat, contact, 1, 2, n, -353).           % held on 61% of the examples, 74% of the others
-pre(retreat, ssr, 1, 2, around, 263).           % held on 14% of the examples, 5% of the others
-pre(retreat, dsr, 1, 2, moving_apart, 1718).    % held on 61% of the examples, 13% of the others
-pre(retreat, dsr, 1, 2, moving_together, -571). % held on 5% of the examples, 4% of the others
-pre(retreat, contact, 1, 3, n, 356).            % held on 72% of the examples, 66% of the others
-pre(retreat, dsr, 1, 3, moving_apart, 565).     % held on 72% of the examples, 26% of the others
-pre(retreat, dsr, 1, 3, halting_together, 97).  % held on 2% of the examples, 0% of the others
-pre(retreat, contact, 2, 3, t, -63).            % held on 32% of the examples, 39% of the others
-pre(retreat, ssr, 2, 3, on, -150).              % held on 30% of the examples, 37% of the others
-pre(retreat, dsr, 2, 3, getting_close, 1037).   % held on 21% of the examples, 3% of the others
-pre(retreat, dsr, 2, 3, moving_apart, 796).     % held on 34% of the examples, 9% of the others
-pre(retreat, dsr, 2, 3, stable, -264).          % held on 30% of the examples, 67% of the others
-pre(retreat, dsr, 2, 3, halting_together, 996). % held on 11% of the examples, 0% of the others
-post(retreat, contact, 1, 2, t, -454).          % held on 11% of the examples, 20% of the others
-post(retreat, dsr, 1, 2, getting_close, -981).  % held on 0% of the examples, 36% of the others
-post(retreat, dsr, 1, 2, stable, -120).         % held on 1% of the examples, 13% of the others
-post(retreat, dsr, 1, 2, halting_together, 556).% held on 7% of the examples, 1% of the others
-post(retreat, dsr, 1, 2, moving_together, -128).% held on 0% of the examples, 5% of the others
-post(retreat, contact, 1, 3, n, 356).           % held on 72% of the examples, 66% of the others
-post(retreat, ssr, 1, 3, above, 1547).          % held on 94% of the examples, 92% of the others
-post(retreat, dsr, 1, 3, getting_close, -304).  % held on 0% of the examples, 30% of the others
-post(retreat, dsr, 1, 3, moving_apart, 2302).   % held on 95% of the examples, 42% of the others
-post(retreat, contact, 2, 3, t, -21).           % held on 49% of the examples, 37% of the others
-post(retreat, contact, 2, 3, n, -555).          % held on 40% of the examples, 59% of the others
-post(retreat, ssr, 2, 3, on, -227).             % held on 44% of the examples, 35% of the others
-post(retreat, ssr, 2, 3, above, -69).           % held on 45% of the examples, 60% of the others
-post(retreat, dsr, 2, 3, moving_apart, -760).   % held on 4% of the examples, 12% of the others
-post(retreat, dsr, 2, 3, stable, -626).         % held on 49% of the examples, 68% of the others
-post(retreat, dsr, 2, 3, halting_together, 866).% held on 19% of the examples, 2% of the others
-change(retreat, contact, 1, 2, n, n, -206).     % held on 59% of the examples, 62% of the others
-change(retreat, ssr, 1, 2, above, above, -68).  % held on 18% of the examples, 21% of the others
-change(retreat, ssr, 1, 2, below, below, -43).  % held on 5% of the examples, 5% of the others
-change(retreat, ssr, 1, 2, below, none, 892).   % held on 7% of the examples, 1% of the others
-change(retreat, ssr, 1, 2, around, none, 36).   % held on 5% of the examples, 1% of the others
-change(retreat, ssr, 1, 2, none, below, 501).   % held on 2% of the examples, 0% of the others
-change(retreat, ssr, 1, 2, none, none, -585).   % held on 21% of the examples, 42% of the others
-change(retreat, dsr, 1, 2, getting_close, getting_close, -89).% held on 0% of the examples, 18% of the others
-change(retreat, dsr, 1, 2, moving_apart, moving_apart, 1197).% held on 56% of the examples, 8% of the others
-change(retreat, dsr, 1, 2, halting_together, halting_together, 25).% held on 5% of the examples, 0% of the others
-change(retreat, dsr, 1, 2, moving_together, moving_apart, -81).% held on 5% of the examples, 2% of the others
-change(retreat, contact, 1, 3, n, n, 356).      % held on 72% of the examples, 66% of the others
-change(retreat, dsr, 1, 3, moving_apart, moving_apart, 223).% held on 69% of the examples, 15% of the others
-change(retreat, dsr, 1, 3, halting_together, moving_apart, 120).% held on 2% of the examples, 0% of the others
-change(retreat, contact, 2, 3, n, t, -168).     % held on 15% of the examples, 5% of the others
-change(retreat, ssr, 2, 3, above, on, -458).    % held on 12% of the examples, 5% of the others
-change(retreat, dsr, 2, 3, getting_close, stable, 1225).% held on 9% of the examples, 1% of the others
-change(retreat, dsr, 2, 3, moving_apart, moving_apart, -107).% held on 2% of the examples, 5% of the others
-change(retreat, dsr, 2, 3, moving_apart, halting_together, 651).% held on 5% of the examples, 0% of the others
-change(retreat, dsr, 2, 3, stable, stable, -1646).% held on 23% of the examples, 60% of the others
-change(retreat, dsr, 2, 3, halting_together, halting_together, 941).% held on 11% of the examples, 0% of the others
+pre(retreat, ssr, 1, 2, around, 175).           % held on 14% of the examples, 5% of the others
+pre(retreat, dsr, 1, 2, moving_apart, 1764).    % held on 61% of the examples, 13% of the others
+pre(retreat, dsr, 1, 2, moving_together, -565). % held on 5% of the examples, 4% of the others
+pre(retreat, contact, 1, 3, n, 183).            % held on 72% of the examples, 66% of the others
+pre(retreat, dsr, 1, 3, getting_close, -191).   % held on 19% of the examples, 28% of the others
+pre(retreat, dsr, 1, 3, moving_apart, 519).     % held on 72% of the examples, 26% of the others
+pre(retreat, dsr, 1, 3, halting_together, 115). % held on 2% of the examples, 0% of the others
+pre(retreat, contact, 2, 3, t, -499).           % held on 32% of the examples, 69% of the others
+pre(retreat, ssr, 2, 3, on, -557).              % held on 30% of the examples, 67% of the others
+pre(retreat, ssr, 2, 3, above, 335).            % held on 62% of the examples, 28% of the others
+pre(retreat, dsr, 2, 3, getting_close, 877).    % held on 21% of the examples, 3% of the others
+pre(retreat, dsr, 2, 3, moving_apart, 757).     % held on 34% of the examples, 9% of the others
+pre(retreat, dsr, 2, 3, halting_together, 922). % held on 11% of the examples, 0% of the others
+post(retreat, contact, 1, 2, t, -806).          % held on 11% of the examples, 20% of the others
+post(retreat, contact, 1, 2, n, 65).            % held on 82% of the examples, 72% of the others
+post(retreat, ssr, 1, 2, above, 144).           % held on 30% of the examples, 31% of the others
+post(retreat, ssr, 1, 2, below, -66).           % held on 7% of the examples, 9% of the others
+post(retreat, dsr, 1, 2, getting_close, -693).  % held on 0% of the examples, 36% of the others
+post(retreat, dsr, 1, 2, halting_together, 417).% held on 7% of the examples, 1% of the others
+post(retreat, dsr, 1, 2, moving_together, -24). % held on 0% of the examples, 5% of the others
+post(retreat, contact, 1, 3, n, 183).           % held on 72% of the examples, 66% of the others
+post(retreat, ssr, 1, 3, above, 1767).          % held on 94% of the examples, 92% of the others
+post(retreat, dsr, 1, 3, getting_close, -371).  % held on 0% of the examples, 30% of the others
+post(retreat, dsr, 1, 3, moving_apart, 2159).   % held on 95% of the examples, 42% of the others
+post(retreat, contact, 2, 3, t, -259).          % held on 49% of the examples, 67% of the others
+post(retreat, ssr, 2, 3, on, -464).             % held on 44% of the examples, 65% of the others
+post(retreat, dsr, 2, 3, moving_apart, -806).   % held on 4% of the examples, 12% of the others
+post(retreat, dsr, 2, 3, stable, -259).         % held on 49% of the examples, 68% of the others
+post(retreat, dsr, 2, 3, halting_together, 933).% held on 19% of the examples, 2% of the others
+change(retreat, contact, 1, 2, t, n, -148).     % held on 19% of the examples, 8% of the others
+change(retreat, ssr, 1, 2, below, below, -186). % held on 5% of the examples, 5% of the others
+change(retreat, ssr, 1, 2, below, none, 749).   % held on 7% of the examples, 1% of the others
+change(retreat, ssr, 1, 2, none, below, 570).   % held on 2% of the examples, 0% of the others
+change(retreat, ssr, 1, 2, none, none, -158).   % held on 21% of the examples, 42% of the others
+change(retreat, dsr, 1, 2, moving_apart, moving_apart, 758).% held on 56% of the examples, 8% of the others
+change(retreat, dsr, 1, 2, halting_together, halting_together, 6).% held on 5% of the examples, 0% of the others
+change(retreat, dsr, 1, 2, moving_together, moving_apart, -93).% held on 5% of the examples, 2% of the others
+change(retreat, contact, 1, 3, n, n, 183).      % held on 72% of the examples, 66% of the others
+change(retreat, dsr, 1, 3, moving_apart, moving_apart, 171).% held on 69% of the examples, 15% of the others
+change(retreat, dsr, 1, 3, halting_together, moving_apart, 142).% held on 2% of the examples, 0% of the others
+change(retreat, contact, 2, 3, n, t, -102).     % held on 15% of the examples, 5% of the others
+change(retreat, ssr, 2, 3, on, on, -347).       % held on 30% of the examples, 60% of the others
+change(retreat, ssr, 2, 3, above, on, -409).    % held on 12% of the examples, 5% of the others
+change(retreat, ssr, 2, 3, above, above, 668).  % held on 45% of the examples, 22% of the others
+change(retreat, dsr, 2, 3, getting_close, stable, 965).% held on 9% of the examples, 1% of the others
+change(retreat, dsr, 2, 3, moving_apart, moving_apart, -218).% held on 2% of the examples, 5% of the others
+change(retreat, dsr, 2, 3, moving_apart, halting_together, 573).% held on 5% of the examples, 0% of the others
+change(retreat, dsr, 2, 3, stable, stable, -1343).% held on 23% of the examples, 60% of the others
+change(retreat, dsr, 2, 3, halting_together, halting_together, 867).% held on 11% of the examples, 0% of the others
 threshold(retreat, 250).
 
 % ---- next (kb/learn/following.py): the following phase scored from the state S_k reached, per
 % learned primitive other than the current one: next_pre weights, next_after(P0, P, W) the weight
 % of P after P0, next_bias; read by kb/rules/lookahead.lp in place of the pre-conditions
-next_bias(approach, 7503).
-next_pre(close, contact, 1, 2, t, 413).
-next_pre(close, ssr, 1, 2, on, 2984).
-next_pre(close, ssr, 1, 2, above, -476).
-next_pre(close, dsr, 1, 2, moving_apart, 856).
-next_pre(close, contact, 1, 3, n, 813).
-next_pre(close, dsr, 1, 3, getting_close, 564).
-next_pre(close, contact, 2, 3, t, -396).
-next_pre(close, contact, 2, 3, n, 579).
-next_pre(close, ssr, 2, 3, on, -327).
-next_pre(close, ssr, 2, 3, above, 554).
-next_pre(close, dsr, 2, 3, stable, 424).
-next_bias(close, 2805).
-next_pre(grasp, ssr, 1, 2, above, 2162).
-next_pre(grasp, ssr, 1, 2, none, -449).
-next_pre(grasp, contact, 1, 3, n, 4454).
-next_pre(grasp, dsr, 1, 3, getting_close, 270).
-next_pre(grasp, dsr, 1, 3, moving_apart, -647).
-next_pre(grasp, dsr, 1, 3, stable, 1956).
-next_pre(grasp, contact, 2, 3, t, 774).
-next_pre(grasp, contact, 2, 3, n, -737).
-next_pre(grasp, ssr, 2, 3, on, 988).
-next_pre(grasp, ssr, 2, 3, above, -740).
-next_pre(grasp, dsr, 2, 3, getting_close, 23).
-next_pre(grasp, dsr, 2, 3, stable, 292).
-next_bias(grasp, 4706).
-next_pre(insert, contact, 1, 2, t, 615).
-next_pre(insert, contact, 1, 2, n, -232).
-next_pre(insert, ssr, 1, 2, above, 688).
-next_pre(insert, ssr, 1, 2, none, -860).
-next_pre(insert, dsr, 1, 2, getting_close, -300).
-next_pre(insert, dsr, 1, 2, moving_together, 809).
-next_pre(insert, ssr, 1, 3, none, 1265).
-next_pre(insert, contact, 2, 3, n, 718).
-next_pre(insert, ssr, 2, 3, around, 49).
-next_pre(insert, dsr, 2, 3, getting_close, 508).
-next_pre(insert, dsr, 2, 3, stable, -591).
+next_bias(approach, 7391).
+next_pre(close, ssr, 1, 2, on, 2885).
+next_pre(close, ssr, 1, 2, above, -490).
+next_pre(close, ssr, 1, 2, none, 498).
+next_pre(close, dsr, 1, 2, moving_apart, 953).
+next_pre(close, contact, 1, 3, n, 755).
+next_pre(close, dsr, 1, 3, getting_close, 603).
+next_pre(close, contact, 2, 3, t, -1087).
+next_pre(close, contact, 2, 3, n, 1365).
+next_pre(close, ssr, 2, 3, on, -1031).
+next_pre(close, ssr, 2, 3, above, 1341).
+next_pre(close, dsr, 2, 3, stable, 1145).
+next_bias(close, 2516).
+next_pre(grasp, ssr, 1, 2, above, 2439).
+next_pre(grasp, ssr, 1, 2, none, -576).
+next_pre(grasp, dsr, 1, 2, getting_close, 10).
+next_pre(grasp, dsr, 1, 2, stable, 106).
+next_pre(grasp, contact, 1, 3, n, 3688).
+next_pre(grasp, dsr, 1, 3, getting_close, 242).
+next_pre(grasp, dsr, 1, 3, moving_apart, -636).
+next_pre(grasp, dsr, 1, 3, stable, 1917).
+next_pre(grasp, contact, 2, 3, t, -87).
+next_pre(grasp, contact, 2, 3, n, 224).
+next_pre(grasp, ssr, 2, 3, above, 215).
+next_pre(grasp, dsr, 2, 3, stable, 646).
+next_bias(grasp, 3752).
+next_pre(insert, contact, 1, 2, t, 647).
+next_pre(insert, contact, 1, 2, n, -346).
+next_pre(insert, ssr, 1, 2, above, 586).
+next_pre(insert, dsr, 1, 2, getting_close, -409).
+next_pre(insert, dsr, 1, 2, moving_together, 1106).
+next_pre(insert, ssr, 1, 3, none, 1202).
+next_pre(insert, contact, 2, 3, n, 646).
+next_pre(insert, ssr, 2, 3, around, 361).
+next_pre(insert, dsr, 2, 3, getting_close, 1188).
+next_pre(insert, dsr, 2, 3, stable, -564).
 next_bias(insert, 500).
-next_pre(lift, contact, 1, 2, t, 1072).
-next_pre(lift, ssr, 1, 2, above, 545).
-next_pre(lift, ssr, 1, 2, below, 1364).
-next_pre(lift, ssr, 1, 2, around, -551).
-next_pre(lift, dsr, 1, 2, stable, 1748).
-next_pre(lift, contact, 1, 3, n, 1287).
-next_pre(lift, contact, 2, 3, t, 901).
-next_pre(lift, contact, 2, 3, n, -797).
-next_pre(lift, ssr, 2, 3, on, 1032).
-next_pre(lift, ssr, 2, 3, above, -807).
-next_pre(lift, dsr, 2, 3, stable, 77).
-next_bias(lift, 2712).
-next_pre(move, contact, 1, 2, n, 156).
-next_pre(move, ssr, 1, 2, above, 622).
-next_pre(move, ssr, 1, 2, below, 679).
-next_pre(move, ssr, 1, 2, around, 722).
-next_pre(move, ssr, 1, 2, none, -1175).
-next_pre(move, dsr, 1, 2, moving_apart, -472).
-next_pre(move, dsr, 1, 2, halting_together, -174).
-next_pre(move, ssr, 1, 3, above, 572).
-next_pre(move, dsr, 1, 3, moving_apart, 1118).
-next_pre(move, ssr, 2, 3, on, 291).
-next_pre(move, dsr, 2, 3, moving_apart, 1774).
-next_pre(move, dsr, 2, 3, stable, -1366).
+next_pre(lift, contact, 1, 2, t, 1173).
+next_pre(lift, ssr, 1, 2, above, 772).
+next_pre(lift, ssr, 1, 2, below, 1477).
+next_pre(lift, ssr, 1, 2, around, -181).
+next_pre(lift, dsr, 1, 2, stable, 1653).
+next_pre(lift, contact, 1, 3, n, 605).
+next_pre(lift, contact, 2, 3, t, 225).
+next_pre(lift, contact, 2, 3, n, -32).
+next_pre(lift, ssr, 2, 3, on, 367).
+next_pre(lift, ssr, 2, 3, above, -55).
+next_pre(lift, dsr, 2, 3, stable, 584).
+next_bias(lift, 2176).
+next_pre(move, contact, 1, 2, n, 127).
+next_pre(move, ssr, 1, 2, above, 535).
+next_pre(move, ssr, 1, 2, below, 431).
+next_pre(move, ssr, 1, 2, around, 596).
+next_pre(move, ssr, 1, 2, none, -896).
+next_pre(move, dsr, 1, 2, moving_apart, -640).
+next_pre(move, dsr, 1, 2, halting_together, -226).
+next_pre(move, ssr, 1, 3, above, 313).
+next_pre(move, dsr, 1, 3, moving_apart, 1133).
+next_pre(move, contact, 2, 3, n, 910).
+next_pre(move, ssr, 2, 3, above, 745).
+next_pre(move, dsr, 2, 3, moving_apart, 1414).
+next_pre(move, dsr, 2, 3, stable, -908).
 next_bias(move, 500).
-next_pre(open, contact, 1, 2, t, -195).
-next_pre(open, ssr, 1, 2, on, -293).
-next_pre(open, ssr, 1, 2, above, -1008).
-next_pre(open, ssr, 1, 2, around, 1559).
-next_pre(open, ssr, 1, 2, none, -874).
-next_pre(open, dsr, 1, 2, getting_close, -960).
-next_pre(open, dsr, 1, 2, moving_apart, -223).
-next_pre(open, dsr, 1, 3, getting_close, 291).
-next_pre(open, dsr, 1, 3, stable, -592).
-next_pre(open, contact, 2, 3, t, -915).
-next_pre(open, ssr, 2, 3, on, -820).
-next_pre(open, ssr, 2, 3, above, 832).
-next_pre(open, dsr, 2, 3, getting_close, 38).
-next_pre(open, dsr, 2, 3, moving_apart, -878).
+next_pre(open, contact, 1, 2, t, -772).
+next_pre(open, ssr, 1, 2, on, -61).
+next_pre(open, ssr, 1, 2, above, -809).
+next_pre(open, ssr, 1, 2, around, 1445).
+next_pre(open, ssr, 1, 2, none, -148).
+next_pre(open, dsr, 1, 2, getting_close, -909).
+next_pre(open, dsr, 1, 2, moving_apart, -58).
+next_pre(open, dsr, 1, 3, getting_close, 224).
+next_pre(open, dsr, 1, 3, moving_apart, -143).
+next_pre(open, dsr, 1, 3, stable, -666).
+next_pre(open, contact, 2, 3, t, -1203).
+next_pre(open, contact, 2, 3, n, 725).
+next_pre(open, ssr, 2, 3, on, -1357).
+next_pre(open, ssr, 2, 3, above, 1862).
+next_pre(open, dsr, 2, 3, moving_apart, -1102).
+next_pre(open, dsr, 2, 3, stable, 593).
 next_bias(open, 500).
-next_pre(place, contact, 1, 2, t, 823).
-next_pre(place, contact, 1, 2, n, -496).
-next_pre(place, ssr, 1, 2, above, 460).
-next_pre(place, dsr, 1, 2, getting_close, -659).
-next_pre(place, dsr, 1, 3, getting_close, -72).
-next_pre(place, contact, 2, 3, n, 464).
-next_pre(place, ssr, 2, 3, above, 446).
-next_pre(place, dsr, 2, 3, moving_apart, 1294).
-next_pre(place, dsr, 2, 3, stable, -199).
-next_bias(place, 1786).
-next_pre(release, contact, 1, 2, t, 541).
-next_pre(release, ssr, 1, 2, above, 1242).
-next_pre(release, ssr, 1, 2, below, 1573).
-next_pre(release, dsr, 1, 2, getting_close, 514).
-next_pre(release, dsr, 1, 2, moving_apart, -608).
-next_pre(release, dsr, 1, 2, halting_together, 670).
-next_pre(release, dsr, 1, 2, moving_together, 1373).
-next_pre(release, contact, 1, 3, n, -108).
-next_pre(release, ssr, 1, 3, above, 542).
-next_pre(release, dsr, 1, 3, getting_close, -23).
-next_pre(release, dsr, 1, 3, moving_apart, -52).
-next_pre(release, dsr, 1, 3, halting_together, -7).
-next_pre(release, contact, 2, 3, n, 786).
-next_pre(release, ssr, 2, 3, on, 376).
-next_pre(release, ssr, 2, 3, above, 616).
-next_pre(release, dsr, 2, 3, getting_close, 274).
-next_pre(release, dsr, 2, 3, stable, -2740).
+next_pre(place, contact, 1, 2, t, 711).
+next_pre(place, contact, 1, 2, n, -343).
+next_pre(place, ssr, 1, 2, above, 595).
+next_pre(place, dsr, 1, 2, getting_close, -523).
+next_pre(place, dsr, 1, 3, getting_close, -82).
+next_pre(place, contact, 2, 3, t, -413).
+next_pre(place, contact, 2, 3, n, 1085).
+next_pre(place, ssr, 2, 3, on, -358).
+next_pre(place, ssr, 2, 3, above, 1059).
+next_pre(place, dsr, 2, 3, moving_apart, 865).
+next_bias(place, 1619).
+next_pre(release, contact, 1, 2, t, 218).
+next_pre(release, ssr, 1, 2, above, 1102).
+next_pre(release, ssr, 1, 2, below, 1194).
+next_pre(release, dsr, 1, 2, getting_close, 557).
+next_pre(release, dsr, 1, 2, moving_apart, -636).
+next_pre(release, dsr, 1, 2, halting_together, 606).
+next_pre(release, dsr, 1, 2, moving_together, 1318).
+next_pre(release, contact, 1, 3, n, -41).
+next_pre(release, ssr, 1, 3, above, 436).
+next_pre(release, dsr, 1, 3, getting_close, -205).
+next_pre(release, dsr, 1, 3, moving_apart, -195).
+next_pre(release, dsr, 1, 3, halting_together, -69).
+next_pre(release, contact, 2, 3, n, 1654).
+next_pre(release, ssr, 2, 3, above, 1442).
+next_pre(release, dsr, 2, 3, getting_close, 232).
+next_pre(release, dsr, 2, 3, stable, -1920).
 next_bias(release, 500).
-next_pre(retreat, contact, 1, 2, n, -43).
-next_pre(retreat, ssr, 1, 2, on, 565).
-next_pre(retreat, ssr, 1, 2, above, -193).
-next_pre(retreat, ssr, 1, 2, below, 312).
-next_pre(retreat, ssr, 1, 2, around, -37).
-next_pre(retreat, ssr, 1, 2, none, -1142).
-next_pre(retreat, dsr, 1, 2, getting_close, 420).
-next_pre(retreat, dsr, 1, 2, moving_apart, 1353).
-next_pre(retreat, dsr, 1, 2, stable, 455).
-next_pre(retreat, dsr, 1, 2, moving_together, -541).
-next_pre(retreat, ssr, 1, 3, above, 2914).
-next_pre(retreat, dsr, 1, 3, getting_close, 458).
-next_pre(retreat, dsr, 1, 3, moving_apart, 441).
-next_pre(retreat, dsr, 1, 3, stable, 109).
-next_pre(retreat, contact, 2, 3, t, -308).
-next_pre(retreat, dsr, 2, 3, getting_close, 672).
-next_pre(retreat, dsr, 2, 3, moving_apart, 652).
-next_pre(retreat, dsr, 2, 3, stable, -1431).
-next_pre(retreat, dsr, 2, 3, halting_together, 633).
+next_pre(retreat, contact, 1, 2, n, 283).
+next_pre(retreat, ssr, 1, 2, on, 813).
+next_pre(retreat, ssr, 1, 2, none, -533).
+next_pre(retreat, dsr, 1, 2, getting_close, 506).
+next_pre(retreat, dsr, 1, 2, moving_apart, 1091).
+next_pre(retreat, dsr, 1, 2, stable, 354).
+next_pre(retreat, dsr, 1, 2, moving_together, -414).
+next_pre(retreat, contact, 1, 3, n, -187).
+next_pre(retreat, ssr, 1, 3, above, 3243).
+next_pre(retreat, dsr, 1, 3, getting_close, 249).
+next_pre(retreat, dsr, 1, 3, moving_apart, 231).
+next_pre(retreat, contact, 2, 3, t, -1302).
+next_pre(retreat, contact, 2, 3, n, 760).
+next_pre(retreat, ssr, 2, 3, on, -378).
+next_pre(retreat, ssr, 2, 3, above, 800).
+next_pre(retreat, dsr, 2, 3, moving_apart, 51).
+next_pre(retreat, dsr, 2, 3, stable, -827).
+next_pre(retreat, dsr, 2, 3, halting_together, 298).
 next_bias(retreat, 500).
-next_after(approach, close, 1125).
-next_after(approach, grasp, 1548).
-next_after(approach, lift, 354).
-next_after(approach, open, 3494).
-next_after(approach, place, -773).
-next_after(approach, retreat, 431).
-next_after(close, retreat, 1676).
-next_after(grasp, insert, 1599).
-next_after(grasp, move, 2118).
-next_after(grasp, retreat, -1846).
-next_after(insert, release, 476).
-next_after(lift, move, 1105).
-next_after(move, place, 2473).
-next_after(open, retreat, 2833).
-next_after(release, grasp, -233).
-next_after(release, retreat, 2709).
+next_after(approach, close, 1056).
+next_after(approach, grasp, 1566).
+next_after(approach, lift, 247).
+next_after(approach, open, 3458).
+next_after(approach, place, -709).
+next_after(approach, retreat, 331).
+next_after(close, retreat, 1225).
+next_after(grasp, insert, 1415).
+next_after(grasp, move, 2100).
+next_after(grasp, retreat, -1747).
+next_after(insert, release, 515).
+next_after(lift, move, 1117).
+next_after(move, place, 2380).
+next_after(open, retreat, 3140).
+next_after(release, retreat, 2896).
 
 % ---- a learned margin is worth 1/D of a hand-written one: calibrated on the training chains (31 events
 % decided right where a hand-written primitive was feasible too)
-margin_scale(10).
+margin_scale(8).
 
 % ---- psi: transitions between consecutive runs of labels, add-one smoothed, as 1000 ln psi
 learned_prior(approach, approach, -4111).
