@@ -39,15 +39,19 @@ def main() -> None:
     p.add_argument("--horizon", type=int, default=3)
     p.add_argument("--chain", type=int, default=100, help="events per chain (a new seed for each)")
     p.add_argument("--domain", default="kitchen")
+    p.add_argument("--memo-entries", type=int, default=0, help="the decision memo (kb.memo); off by default: "
+                   "every decision is solved")
+    p.add_argument("--ablate", nargs="*", default=[], help="ablations (kb.reasoner.ABLATIONS); `confidence` makes "
+                   "every weight 1000, so far fewer distinct symbols reach clingo: the control for symbol interning")
     args = p.parse_args()
 
-    reasoner = Reasoner(KnowledgeBase.load(args.domain))
-    options = Options(horizon=args.horizon)
+    reasoner = Reasoner(KnowledgeBase.load(args.domain), memo_entries=args.memo_entries)
+    options = Options(horizon=args.horizon, ablate=frozenset(args.ablate))
     first = parse_chain(scene("busy", args.objects, args.chain, seed=0))
     reasoner.decide_event(first, 0, options)  # the look-ahead's steps are unrolled on first use
     start_mb = rss_mb()
     print(f"memory: {args.decisions} decisions, busy scenes of {args.objects} objects, H={args.horizon}, "
-          f"{args.chain} events a chain; RSS at start {start_mb:.1f} MB", flush=True)
+          f"{args.chain} events a chain, ablated: {sorted(args.ablate) or 'none'}, memo {args.memo_entries}; RSS at start {start_mb:.1f} MB", flush=True)
     done, seed, cpu = 0, 0, time.process_time()
     window = cpu
     while done < args.decisions:
