@@ -51,7 +51,8 @@ def main() -> None:
     reasoner.decide_event(first, 0, options)  # the look-ahead's steps are unrolled on first use
     start_mb = rss_mb()
     print(f"memory: {args.decisions} decisions, busy scenes of {args.objects} objects, H={args.horizon}, "
-          f"{args.chain} events a chain, ablated: {sorted(args.ablate) or 'none'}, memo {args.memo_entries}; RSS at start {start_mb:.1f} MB", flush=True)
+          f"{args.chain} events a chain, ablated: {sorted(args.ablate) or 'none'}, memo {args.memo_entries}; "
+          f"RSS at start {start_mb:.1f} MB", flush=True)
     done, seed, cpu = 0, 0, time.process_time()
     window = cpu
     while done < args.decisions:
