@@ -21,14 +21,24 @@ import sys
 import time
 from pathlib import Path
 
+import clingo
+
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 
 from benchmarks.serving import rss_mb
 from kb import KnowledgeBase, Options, Reasoner, parse_chain
+from kb.facts import decision_facts
 from kb.schema import SymbolTable
 from kb.testing.scenes import scene
 
 TARGET_MB = 50.0
+
+
+def facts_alone(facts: str) -> None:
+    ctl = clingo.Control(["--warn=none"])
+    ctl.add("base", [], facts)
+    ctl.ground([("base", [])])
+    ctl.solve()
 
 
 def main() -> None:
@@ -43,6 +53,9 @@ def main() -> None:
                    "every decision is solved")
     p.add_argument("--ablate", nargs="*", default=[], help="ablations (kb.reasoner.ABLATIONS); `confidence` makes "
                    "every weight 1000, so far fewer distinct symbols reach clingo: the control for symbol interning")
+    p.add_argument("--facts-only", action="store_true", help="each event's facts alone (`esec-lam kb facts`: "
+                   "read, ground, solved in a fresh Control with no rules): what clingo keeps of the symbols it "
+                   "has seen, without the rules' derived atoms")
     args = p.parse_args()
 
     reasoner = Reasoner(KnowledgeBase.load(args.domain), memo_entries=args.memo_entries)
@@ -50,8 +63,9 @@ def main() -> None:
     first = parse_chain(scene("busy", args.objects, args.chain, seed=0))
     reasoner.decide_event(first, 0, options)  # the look-ahead's steps are unrolled on first use
     start_mb = rss_mb()
+    alone = ", facts alone" if args.facts_only else ""
     print(f"memory: {args.decisions} decisions, busy scenes of {args.objects} objects, H={args.horizon}, "
-          f"{args.chain} events a chain, ablated: {sorted(args.ablate) or 'none'}, memo {args.memo_entries}; "
+          f"{args.chain} events a chain{alone}, ablated: {sorted(args.ablate) or 'none'}, memo {args.memo_entries}; "
           f"RSS at start {start_mb:.1f} MB", flush=True)
     done, seed, cpu = 0, 0, time.process_time()
     window = cpu
@@ -59,7 +73,10 @@ def main() -> None:
         chain = first if seed == 0 else parse_chain(scene("busy", args.objects, args.chain, seed=seed))
         table = SymbolTable.of(chain)
         for k in range(min(args.chain, args.decisions - done)):
-            reasoner.decide_event(chain, k, options, table)
+            if args.facts_only:
+                facts_alone(decision_facts(chain, k, table, confidence="confidence" not in options.ablate))
+            else:
+                reasoner.decide_event(chain, k, options, table)
             done += 1
             if done % args.every == 0:
                 now = time.process_time()

@@ -25,17 +25,17 @@ engaging(dsr, V) :- V = (getting_close; moving_apart; halting_together;
 related(contact, t).
 related(ssr, V) :- V = (on; inside; above; below; around).
 engaged(M) :- role(M, manipulator).
-focus(O) :- role(M, manipulator), holds(_, Ty, M, O, V, _), engaging(Ty, V), not role(O, manipulator),
+focus(O) :- role(M, manipulator), shows(Ty, M, O, V), engaging(Ty, V), not role(O, manipulator),
             not fixture(O).
 engaged(O) :- focus(O).
-engaged(X) :- focus(O), holds(_, Ty, O, X, V, _), related(Ty, V).
+engaged(X) :- focus(O), shows(Ty, O, X, V), related(Ty, V).
 
 % ---- values the look-ahead can produce ------------------------------------------------------
 reachable(Ty, A, B, V) :- effect_of(_, _, Ty, A, B, V), engaged(A), engaged(B).
 
 % ---- links between argument slots -----------------------------------------------------------
 link(P, I, J, A, B) :- cond(P, pre, Ty, I, J, V), slot(P, I, R), fills(A, R), slot(P, J, S), fills(B, S),
-                       holds(_, Ty, A, B, V, _).
+                       shows(Ty, A, B, V).
 link(P, I, J, A, B) :- cond(P, pre, Ty, I, J, V), slot(P, I, R), fills(A, R), slot(P, J, S), fills(B, S),
                        reachable(Ty, A, B, V).
 link(P, I, J, A, B) :- cond(P, post, Ty, I, J, V), slot(P, I, R), fills(A, R), slot(P, J, S), fills(B, S),
@@ -53,19 +53,40 @@ link(P, J, I, B, A) :- link(P, I, J, A, B).
 % (share: the weight of a pair's conditions in its phase, permille)
 share(P, Ph, I, J, M * 1000 / N) :- cond(P, Ph, _, I, J, _), I < J,
     M = #sum{ W, Ty, V : weight(P, Ph, Ty, I, J, V, W) }, N = #sum{ W, Ty, X, Y, V : weight(P, Ph, Ty, X, Y, V, W) }.
-alone(P, I, J) :- share(P, pre, I, J, S), tau(P, T), S >= T, not learned(P).
+% (alone, seen, strong bind three-argument primitives only: a two-argument one is bound by its link)
+alone(P, I, J) :- share(P, pre, I, J, S), tau(P, T), S >= T, not learned(P), arity(P, 3).
 % (a learned primitive's score is linear, its threshold a bias: any pair of its conditions may bind it)
 alone(P, I, J) :- learned(P), arity(P, 3), cond(P, _, _, I, J, _), I < J.
 strong(P, I, J, A, B) :- learned(P), alone(P, I, J), seen(P, I, J, A, B).
 alone(P, I, J) :- cond(P, _, _, I, J, _), I < J, arity(P, 3), tau(P, T), not learned(P),
     #sum{ S, Ph : share(P, Ph, I, J, S) } >= 2 * T.
+% seen(P, I, J, A, B): the pair (A, B) may make (I, J) of P strong. A pair scores the shares of the
+% distinct conditions it shows, so a hand-written primitive's pair reaches its threshold either on one
+% condition whose own shares reach it (sufficient/5) or on two or more: a pair that shows a single
+% insufficient condition (contact n between things apart, dsr stable: almost every pair of a dense
+% scene) is never strong, and is not seen, so no aggregate is grounded for it. A learned pair is
+% strong on any condition (above). Exact: the strong pairs are those of scoring every pair that
+% shows any condition. (phase_weight: the weight of a phase's conditions; value_share: one
+% condition's share of it, rounded up as observed/7 rounds)
+phase_weight(P, Ph, N) :- weight(P, Ph, _, _, _, _, _), N = #sum{ W, Ty, X, Y, V : weight(P, Ph, Ty, X, Y, V, W) }.
+value_share(P, Ph, I, J, Ty, V, (W * 1000 + N - 1) / N) :- alone(P, I, J), weight(P, Ph, Ty, I, J, V, W),
+    phase_weight(P, Ph, N), not learned(P).
+sufficient(P, I, J, Ty, V) :- value_share(P, pre, I, J, Ty, V, S), tau(P, T), S >= T.
+sufficient(P, I, J, Ty, V) :- value_share(P, _, I, J, Ty, V, _), tau(P, T),
+    #sum{ S, Ph : value_share(P, Ph, I, J, Ty, V, S) } >= 2 * T.
+pair_cond(P, I, J, Ty, V) :- alone(P, I, J), cond(P, _, Ty, I, J, V).
+seen(P, I, J, A, B) :- sufficient(P, I, J, Ty, V), slot(P, I, R), fills(A, R), slot(P, J, Q), fills(B, Q),
+                       shows(Ty, A, B, V).
+seen(P, I, J, A, B) :- pair_cond(P, I, J, Ty, V), pair_cond(P, I, J, Ty2, V2), (Ty, V) < (Ty2, V2),
+                       slot(P, I, R), fills(A, R), slot(P, J, Q), fills(B, Q),
+                       shows(Ty, A, B, V), shows(Ty2, A, B, V2), not learned(P).
+seen(P, I, J, A, B) :- learned(P), pair_cond(P, I, J, Ty, V), slot(P, I, R), fills(A, R), slot(P, J, Q),
+                       fills(B, Q), shows(Ty, A, B, V).
 % observed(P, Ph, I, J, A, B, S): the weight of P's conditions of phase Ph on (I, J) that (A, B)
 % shows, permille rounded up (a bound: it must not fall short of what the pair can score)
-seen(P, I, J, A, B) :- alone(P, I, J), cond(P, _, Ty, I, J, V), slot(P, I, R), fills(A, R), slot(P, J, Q),
-                       fills(B, Q), holds(_, Ty, A, B, V, _).
-observed(P, Ph, I, J, A, B, (M * 1000 + N - 1) / N) :- seen(P, I, J, A, B), cond(P, Ph, _, I, J, _),
-    M = #sum{ W, Ty, V : weight(P, Ph, Ty, I, J, V, W), holds(_, Ty, A, B, V, _) },
-    N = #sum{ W, Ty, X, Y, V : weight(P, Ph, Ty, X, Y, V, W) }.
+pair_phase(P, Ph, I, J) :- alone(P, I, J), cond(P, Ph, _, I, J, _).
+observed(P, Ph, I, J, A, B, (M * 1000 + N - 1) / N) :- seen(P, I, J, A, B), pair_phase(P, Ph, I, J),
+    phase_weight(P, Ph, N), M = #sum{ W, Ty, V : weight(P, Ph, Ty, I, J, V, W), shows(Ty, A, B, V) }.
 strong(P, I, J, A, B) :- alone(P, I, J), observed(P, pre, I, J, A, B, S), tau(P, T), S >= T.
 strong(P, I, J, A, B) :- alone(P, I, J), seen(P, I, J, A, B), arity(P, 3), tau(P, T),
     #sum{ S, Ph : observed(P, Ph, I, J, A, B, S) } >= 2 * T.

@@ -30,12 +30,12 @@ bears(S) :- holds(T, ssr, X, S, on, _), holds(T, contact, X, S, t, _).
 role(S, support) :- bears(S).
 % recipient: something is inside it, its category can receive, or (for a category
 % without priors) a held object is brought above it while it is no support.
-role(C, recipient) :- holds(_, ssr, _, C, inside, _).
+role(C, recipient) :- shows(ssr, _, C, inside).
 role(C, recipient) :- affords(C, receiving, W), W >= 500.
-held(O) :- role(M, manipulator), holds(_, contact, M, O, t, _), not role(O, manipulator).
+held(O) :- role(M, manipulator), shows(contact, M, O, t), not role(O, manipulator).
 supportive(S) :- bears(S).
 supportive(S) :- category(S, C), role_category(C, support).
-role(C, recipient) :- held(O), holds(_, ssr, O, C, above, _), not supportive(C), not known(C).
+role(C, recipient) :- held(O), shows(ssr, O, C, above), not supportive(C), not known(C).
 % tool: held by a manipulator while touching a third object it does not rest on.
 role(X, tool) :- role(M, manipulator), holds(T, contact, M, X, t, _),
                  holds(T, contact, X, Y, t, _), Y != M, not role(Y, manipulator),
@@ -47,8 +47,8 @@ role(X, tool) :- role(M, manipulator), holds(T, contact, M, X, t, _),
 % is its doing: dsr is symmetric and cannot say which of the two moves.
 known(O) :- category(O, C), role_category(C, _).
 known(O) :- category(O, C), category_affords(C, _, _).
-free_mover(O) :- holds(_, dsr, O, _, (getting_close; moving_apart), _), object(O), not touches(O).
-touches(O) :- holds(_, contact, O, _, t, _).
+free_mover(O) :- shows(dsr, O, _, (getting_close; moving_apart)), object(O), not touches(O).
+touches(O) :- shows(contact, O, _, t).
 handed :- category(_, C), role_category(C, manipulator).
 role(O, manipulator) :- free_mover(O), not known(O), not handed.
 

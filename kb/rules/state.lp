@@ -23,6 +23,10 @@ holds(S, Ty, A, B, V, W)  :- rel(S, Ty, A, B, V, W), W > 0, V != unk.
 holds(S, Ty, B, A, V2, W) :- rel(S, Ty, A, B, V, W), W > 0, converse(Ty, V, V2),
                              not given(S, Ty, B, A).
 given(S, ssr, A, B) :- rel(S, ssr, A, B, _, _).
+% shows(Ty, A, B, V): V held in either state. The rules that do not ask which state or with what
+% confidence read this one projection (gringo makes one of its own for every body that leaves those
+% arguments anonymous: at N = 40 that is 14,000 auxiliary atoms a sixth of the grounding time).
+shows(Ty, A, B, V) :- holds(_, Ty, A, B, V, _).
 
 % ---- the state before the decided event ----------------------------------------
 % At the first event there is no previous state: the state itself stands in for it,
