@@ -85,10 +85,11 @@ def perceived_chains(names: list[str], clip: str | None) -> dict[str, dict[str, 
             out["clip"] = read_input(None).document
     if "metaworld" in names:
         try:
-            from evaluation.datasets.metaworld import CACHE, record_episode
+            from evaluation.datasets.metaworld import cache_dir, record_episode
             from evaluation.episodes import event_chain_of
-            if not any(CACHE.glob("pick-place_s0_*.json")):
-                raise FileNotFoundError(f"no cached pick-place episode under {CACHE}")
+            cache = cache_dir()
+            if not any(cache.glob("pick-place_s0_*.json")):
+                raise FileNotFoundError(f"no cached pick-place episode under {cache}")
             out["metaworld"] = event_chain_of(record_episode("pick-place", 0), "truth").document()
         except (ImportError, FileNotFoundError) as exc:
             print(f"metaworld: skipped ({exc})")
