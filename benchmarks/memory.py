@@ -1,7 +1,7 @@
 """Resident memory of one process that decides many events, as a solver worker does.
 
     python benchmarks/memory.py [--decisions 100000] [--every 5000] [--objects 10] [--horizon 3]
-                                [--chain 100]
+                                [--chain 100] [--memo-entries 0] [--ablate confidence] [--facts-only]
 
 One Reasoner (the kitchen domain, loaded once) decides ``--decisions`` events in this process, the
 way a service worker does between two replacements (``max_tasks_per_worker``): the events of busy
@@ -11,7 +11,10 @@ almost no two decisions see the same facts. The object ids are the same in every
 interns every symbol it sees for the life of the process: a stream of ever new ids grows any
 clingo process; the service bounds that by replacing its workers). Prints the resident set
 (VmRSS) at the start and every ``--every`` decisions, the decisions per second of CPU time, and the
-growth over the run against the target (<= 50 MB over 100,000 decisions). Figures only.
+growth over the run against the target (<= 50 MB over 100,000 decisions). ``--facts-only`` runs clingo
+on each event's facts alone (no rules) and ``--ablate confidence`` makes every weight 1000: together
+they separate clingo's warm-up, the rules' derived atoms and the interning of new confidence terms.
+Figures only.
 """
 
 from __future__ import annotations
