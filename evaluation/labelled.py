@@ -53,6 +53,7 @@ def write_chains(tasks: list[str], seeds: list[int], path: str, out: Path) -> li
 #: the paths the shipped tabletop library learns from (pooled: the simulator's relations and the
 #: 2D perception of the ground-truth masks, so that it holds for both)
 LEARN_PATHS = ("truth", "masks")
+LEARN_CONTEXT = True  # the context slot, chosen by leave-one-seed-out (README, "Learning the library")
 TRAIN_SEEDS = (0, 1)
 
 
@@ -69,5 +70,7 @@ def learn_tabletop(out: str | Path | None = None, report: str | Path | None = No
     tasks = list(tasks or mw.TASKS)
     with tempfile.TemporaryDirectory() as tmp:
         files = [f for path in paths for f in write_chains(tasks, list(seeds), path, Path(tmp))]
-        command = f"esec-lam kb learn --metaworld: {len(tasks)} tasks, seeds {list(seeds)}, paths {list(paths)}"
-        return learn_files(files, "tabletop", out, Path(report) if report else None, command=command)
+        command = (f"esec-lam kb learn --metaworld: {len(tasks)} tasks, seeds {list(seeds)}, paths {list(paths)}, "
+                   "context slot")
+        return learn_files(files, "tabletop", out, Path(report) if report else None, command=command,
+                           context=LEARN_CONTEXT)

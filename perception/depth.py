@@ -27,8 +27,11 @@ which biases a smallest distance low rather than hiding a contact, so it widens 
 band and the stacked-faces test (perception.relations3d), not the gap's threshold. ``enclosed``:
 i within j's bounds with j's points rising on three sides of it (inside). ``top``: the height of
 j's points over i's footprint (what i rests on or hangs over; a table's bounds reach up to its
-walls). A 3D box's geometry is exact: bounds from its corners, gaps between boxes, tolerance and
-noise 0, enclosed where one box holds the other, top its upper face, quality 1.
+walls): its highest well-filled 1 cm level (``_tops``). ``hidden``: whether the object's silhouette
+ends at its foot or top against something nearer (``_hidden_ends``; perception.relations3d
+completes such a rigid object to its own height). A 3D box's geometry is exact: bounds from its
+corners, gaps between boxes, tolerance and noise 0, enclosed where one box holds the other, top
+its upper face, quality 1, nothing hidden.
 """
 
 from __future__ import annotations
@@ -48,7 +51,12 @@ from perception.detections import Detections
 NONE, DEPTH, BOX3D = 0, 1, 2  # Geometry.kind: where an object's 3D reading came from
 #: point pairs up to which a smallest distance is computed directly (numpy), a KD-tree past it
 BRUTE_FORCE = 4096
-PER_OBJECT, PER_PAIR = ("centre", "lo", "hi", "quality", "kind"), ("gap", "tolerance", "noise", "enclosed", "top")
+PER_OBJECT = ("centre", "lo", "hi", "quality", "kind", "hidden")
+PER_PAIR = ("gap", "tolerance", "noise", "enclosed", "top")
+#: Geometry.hidden bits: the object's lower / upper silhouette in the image is an occlusion edge
+HIDDEN_FOOT, HIDDEN_TOP = 1, 2
+#: a reading this much nearer than an object's edge, just past its silhouette, hides its continuation
+OCCLUDER_STEP = 0.02
 
 
 class DepthFileError(ValueError):
@@ -100,6 +108,7 @@ class Geometry:
     top: np.ndarray      # (n, n) height of j's top where i is (over i's footprint), NaN: j not there
     quality: np.ndarray  # (n,) in [0, 1]
     kind: np.ndarray     # (n,) int8: NONE, DEPTH, BOX3D
+    hidden: np.ndarray   # (n,) int8: HIDDEN_FOOT | HIDDEN_TOP, where something nearer cuts it off
 
     @classmethod
     def empty(cls, n: int) -> Geometry:
@@ -107,7 +116,7 @@ class Geometry:
         def pairs():
             return np.full((n, n), np.nan, np.float32)
         return cls(nan3, nan3.copy(), nan3.copy(), pairs(), pairs(), pairs(), np.zeros((n, n), bool), pairs(),
-                   np.zeros(n, np.float32), np.zeros(n, np.int8))
+                   np.zeros(n, np.float32), np.zeros(n, np.int8), np.zeros(n, np.int8))
 
 
 @dataclass
@@ -124,6 +133,7 @@ class Space:
     top: np.ndarray      # (T, M, M)
     quality: np.ndarray  # (T, M)
     kind: np.ndarray     # (T, M) int8
+    hidden: np.ndarray   # (T, M) int8: HIDDEN_FOOT | HIDDEN_TOP
 
     @classmethod
     def empty(cls, t: int, m: int) -> Space:
@@ -290,18 +300,53 @@ def _nearest(a: np.ndarray, b: np.ndarray, bound: float) -> float:
 
 def _enclosed(lo: np.ndarray, hi: np.ndarray, points: np.ndarray) -> bool:
     """Whether ``points`` (a container's) rise beside the box lo..hi on at least three of its four
-    horizontal sides, within its own width of it: walls around it, not just a large box around it
-    (a table's bounds hold everything on it, its surface does not surround it)."""
+    horizontal sides, within its own width of it and across its own extent: walls around it, not
+    just a large box around it (a table's bounds hold everything on it, its surface does not
+    surround it, nor does one wall of it)."""
     margin = max(float(np.max(hi[:2] - lo[:2])), 0.01)
     x, y, z = points.T
     rising = z >= lo[2]
-    along_x = rising & (y >= lo[1] - margin) & (y <= hi[1] + margin)
-    along_y = rising & (x >= lo[0] - margin) & (x <= hi[0] + margin)
+    # a side's wall faces the box: it lies across the box's own extent (a wall along one side,
+    # which reaches past the box's front and back, is not also its front and back wall)
+    along_x = rising & (y >= lo[1]) & (y <= hi[1])
+    along_y = rising & (x >= lo[0]) & (x <= hi[0])
     sides = [np.any(along_x & (x < lo[0]) & (x >= lo[0] - margin)),
              np.any(along_x & (x > hi[0]) & (x <= hi[0] + margin)),
              np.any(along_y & (y < lo[1]) & (y >= lo[1] - margin)),
              np.any(along_y & (y > hi[1]) & (y <= hi[1] + margin))]
     return sum(sides) >= 3
+
+
+def _hidden_ends(mask: np.ndarray, v0: int, u0: int, depth: np.ndarray) -> int:
+    """HIDDEN_FOOT where most of the columns in which ``mask`` (a crop at row v0, column u0) reaches
+    lowest (within a tenth of its height, at least 2 rows, of its lowest pixel) end against a
+    reading OCCLUDER_STEP nearer than their own lowest pixel in the next two image rows: there the
+    object does not end, something in front hides the rest (the table's rim before a puck's foot or
+    the foot of a basket's pole). HIDDEN_TOP likewise above its highest pixels. Seen from above,
+    an object's foot is its image's lower edge and its top the upper one. Every column: a thin
+    part (a pole) may be one column wide."""
+    height = depth.shape[0]
+    high = np.argmax(mask, axis=0)                         # first pixel per column (0 where none)
+    cols = np.flatnonzero(mask[high, np.arange(mask.shape[1])])
+    if len(cols) == 0:
+        return 0
+    high = high[cols]
+    low = mask.shape[0] - 1 - np.argmax(mask[::-1, cols], axis=0)
+    reach = max(2, int(0.1 * (low.max() - high.min() + 1)))
+    out = 0
+    for flag, edge, step, extreme in ((HIDDEN_FOOT, low, 1, low >= low.max() - reach),
+                                      (HIDDEN_TOP, high, -1, high <= high.min() + reach)):
+        r0, c = v0 + edge[extreme], u0 + cols[extreme]
+        own = depth[r0, c]
+        near = np.zeros(len(c), bool)
+        for k in (1, 2):
+            r = r0 + step * k
+            inside = (r >= 0) & (r < height)
+            z = np.full(len(c), np.nan, np.float32)
+            z[inside] = depth[r[inside], c[inside]]
+            near |= z < own - OCCLUDER_STEP
+        out |= flag if near.mean() > 0.5 else 0
+    return out
 
 
 def depth_geometry(detections: Detections, depth: np.ndarray, camera: Camera, up: np.ndarray | None = None,
@@ -349,6 +394,7 @@ def depth_geometry(detections: Detections, depth: np.ndarray, camera: Camera, up
         out.centre[k] = (out.lo[k] + out.hi[k]) / 2
         out.quality[k] = share * min(1.0, len(z) / config.full_points)
         out.kind[k] = DEPTH
+        out.hidden[k] = _hidden_ends(mask, v0, u0, depth)
     have = out.kind == DEPTH
     gap = _bounds_gap(out.lo, out.hi)
     noise = np.array([config.noise(c.depth) if c else np.nan for c in clouds])
@@ -380,23 +426,44 @@ def depth_geometry(detections: Detections, depth: np.ndarray, camera: Camera, up
     return out
 
 
+LEVEL = 0.01  # m: the height bins in which a support's surface is found (``_tops``)
+
+
 def _tops(lo: np.ndarray, hi: np.ndarray, clouds: list[_Cloud | None]) -> np.ndarray:
-    """(n, n) the highest point of j over i's footprint (grown by half i's width, at least 1 cm),
-    NaN where none of j's points is there: the height of the surface i would rest on or hang
-    over, which j's bounds do not give (a table's rise to its walls), vectorised over all points."""
+    """(n, n) the height of j's surface over i's footprint (grown by half i's width, at least 1 cm),
+    NaN where none of j's points is there: the height i would rest on or hang over, which j's
+    bounds do not give (a table's rise to its walls). The surface is the highest LEVEL-bin of
+    those points holding at least half as many as the fullest one: a horizontal face gathers its
+    points at one height, a wall or a front face spreads them over many, so a rim beside i does
+    not become the level under it; the height is that of the highest point in that bin or the next
+    (a face's top bin is part-filled), and an object seen only from the side (no bin stands out)
+    gives its highest point. Vectorised over all points."""
     n = len(lo)
     top = np.full((n, n), np.nan, np.float32)
     owners = [k for k, c in enumerate(clouds) if c is not None]
     if not owners:
         return top
     points = np.concatenate([clouds[k].points for k in owners])
-    starts = np.cumsum([0] + [len(clouds[k].points) for k in owners[:-1]])
+    owner = np.repeat(np.arange(len(owners)), [len(clouds[k].points) for k in owners])
     margin = np.maximum(0.5 * np.max(hi[:, :2] - lo[:, :2], axis=1), 0.01)[:, None]       # (n, 1)
     over = ((points[None, :, 0] >= lo[:, None, 0] - margin) & (points[None, :, 0] <= hi[:, None, 0] + margin)
             & (points[None, :, 1] >= lo[:, None, 1] - margin) & (points[None, :, 1] <= hi[:, None, 1] + margin))
-    heights = np.where(over, points[None, :, 2], -np.inf)                                   # (n, P)
-    highest = np.maximum.reduceat(heights, starts, axis=1)                                  # (n, owners)
-    top[:, owners] = np.where(np.isfinite(highest), highest, np.nan)
+    level = np.floor(points[:, 2] / LEVEL).astype(np.int64)
+    level -= level.min()
+    bins = int(level.max()) + 1
+    rows, cols = np.nonzero(over)                                                           # (i, point)
+    counts = np.bincount((rows * len(owners) + owner[cols]) * bins + level[cols],
+                         minlength=n * len(owners) * bins).reshape(n, len(owners), bins)
+    full = counts >= np.maximum(counts.max(-1, keepdims=True), 1) / 2                      # (n, owners, bins)
+    highest = bins - 1 - np.argmax(full[..., ::-1], axis=-1)                               # its highest such bin
+    # the highest point within that bin and the next (the bin above a face's top one is part-filled:
+    # its edge, which the half-full test can pass over)
+    step = level[None] - highest[:, owner]
+    in_bin = over & (step >= 0) & (step <= 1)                                               # (n, P)
+    heights = np.where(in_bin, points[None, :, 2], -np.inf)
+    starts = np.cumsum([0] + [len(clouds[k].points) for k in owners[:-1]])
+    surface = np.maximum.reduceat(heights, starts, axis=1)                                  # (n, owners)
+    top[:, owners] = np.where(counts.sum(-1) > 0, surface, np.nan)
     return top
 
 

@@ -16,13 +16,19 @@ came from (perception.depth: NONE = the image, DEPTH, BOX3D).
                     j's >= inside_share, j's volume inside_larger times i's;
            on       touching, footprints (the bounds seen from above) overlapping, i's centre higher;
                     below is its mirror;
-           above    footprints overlapping, apart, i's bottom over j's top where i is (less above_slack);
-           around   gap within around_gap;
+           above    one's centre within the other's footprint, apart, i's bottom over j's top where
+                    i is (less above_slack);
+           around   centres within around_dist;
   DSR      from the centres' distance and velocities over the 2D rules' window, in m/s: moving
            (with hysteresis) above move_speed; moving_together when both move with a relative
            speed under together_speed (fixed_moving_together in contact with no hand);
            getting_close / moving_apart past approach_speed while one of them moves;
            halting_together as in 2D.
+
+Occlusion: a rigid object (no hand) whose foot or top is hidden (perception.depth: its silhouette
+ends there against something nearer) has its bounds completed to its own height over the
+recording (``_completed``), and a fixture, never moving, with a hidden foot stands on the highest
+object under it (``_rests``).
 
 Confidence = min(s_i, s_j) * g * q: g in [0.5, 1] the margin to the threshold (relations.py),
 q = min(q_i, q_j) the objects' measurement quality (valid depth share times point count).
@@ -36,7 +42,7 @@ import numpy as np
 
 from perception.config import DEFAULT_CONFIG, PerceptionConfig
 from perception.config3d import DEFAULT_3D, Config3D
-from perception.depth import NONE
+from perception.depth import HIDDEN_FOOT, HIDDEN_TOP, NONE
 from perception.relations import CONTACT, DSR, SSR, Relations, _moving, _support, halting, recent
 from perception.tracks import Tracks
 
@@ -73,6 +79,44 @@ def _trend(a: np.ndarray, lag: int, fps: float) -> np.ndarray:
     return np.where(np.isnan(slope), (padded[lag:] - padded[:-lag]) * fps / lag, slope)
 
 
+def _completed(lo: np.ndarray, hi: np.ndarray, hidden: np.ndarray, hand: np.ndarray,
+               share: float = 0.9) -> tuple[np.ndarray, np.ndarray]:
+    """The bounds with a hidden foot or top (perception.depth: something nearer cuts the object's
+    silhouette off there) moved out to the object's own height, a rigid object's, which does not
+    change: the ``share`` quantile of its visible heights over the recording (occlusion only
+    shortens it). A hand changes shape, and is left as seen."""
+    heights = hi[..., 2] - lo[..., 2]
+    height = np.full(lo.shape[1], np.nan)
+    seen = np.isfinite(heights).any(0) & ~hand
+    if seen.any():
+        height[seen] = np.nanquantile(heights[:, seen], share, axis=0)
+    foot, top = (hidden & HIDDEN_FOOT) > 0, (hidden & HIDDEN_TOP) > 0
+    lo, hi = lo.copy(), hi.copy()
+    lo[..., 2] = np.where(foot & ~top & ~np.isnan(height), np.fmin(lo[..., 2], hi[..., 2] - height), lo[..., 2])
+    hi[..., 2] = np.where(top & ~foot & ~np.isnan(height), np.fmax(hi[..., 2], lo[..., 2] + height), hi[..., 2])
+    return lo, hi
+
+
+def _rests(clearance: np.ndarray, over: np.ndarray, hand: np.ndarray, space, kind: np.ndarray, fps: float,
+           config: PerceptionConfig, cfg: Config3D) -> np.ndarray:
+    """``clearance`` (i's bottom over j's top) set to 0 where i stands on j unseen: i is no hand,
+    its foot is hidden (perception.depth.HIDDEN_FOOT: something in front cuts it off), it never
+    moves in the recording (its centre slower than move_speed over every window, as in DSR), and
+    j is the highest of the objects under it. Gravity: a fixture stands on what is beneath it,
+    and where its foot cannot be seen (a basket's pole behind the table's rim) that is the best
+    reading of where it ends. An object that moves may hang on a hinge or in a hand (a door over
+    the table), and one with its foot in view keeps its measured clearance."""
+    lag = config.frames(config.window, fps)
+    centre = np.where((kind != NONE)[..., None], space.centre, np.nan)
+    moves = _moving(np.linalg.norm(_trend(centre, lag, fps), axis=-1), cfg.move_speed, config.rest_share)
+    still = ~(moves & (kind != NONE)).any(0)[None]                  # never moving while seen: a fixture
+    standing = still & ~hand & ((space.hidden & HIDDEN_FOOT) > 0) & (kind != NONE)             # (T, M)
+    under = over & (clearance >= 0) & ~np.isnan(space.top)                                    # j below i
+    height = np.where(under, space.top, -np.inf)
+    support = under & (height >= height.max(-1, keepdims=True))
+    return np.where(standing[..., None] & support, 0.0, clearance)
+
+
 def with_3d(tracks: Tracks, flat: Relations, config: PerceptionConfig = DEFAULT_CONFIG,
             config3d: Config3D = DEFAULT_3D) -> Relations | Relations3D:
     """``flat`` (the 2D rules' relations) with every cell that has 3D geometry decided in 3D."""
@@ -97,13 +141,21 @@ def with_3d(tracks: Tracks, flat: Relations, config: PerceptionConfig = DEFAULT_
     gap = np.nan_to_num(space.gap, nan=np.inf)
     threshold = cfg.contact_gap + np.nan_to_num(space.tolerance)
     noise = np.nan_to_num(space.noise)
-    lo, hi = space.lo, space.hi
+    hand = np.broadcast_to(tracks.is_hand[None, :], (t, m))
+    lo, hi = _completed(space.lo, space.hi, space.hidden, tracks.is_hand)
     alo, blo = lo[:, :, None], lo[:, None, :]
     ahi, bhi = hi[:, :, None], hi[:, None, :]
     # i's bottom over j's top where i is (j's bounds where none of j is seen under i)
     clearance = alo[..., 2] - np.where(np.isnan(space.top), bhi[..., 2], space.top)
     reach = np.minimum(ahi, bhi)[..., :2] - np.maximum(alo, blo)[..., :2] + 2 * FOOT
     overlap = np.all(reach > 0, axis=-1)
+    # one lies over the other where the centre of one is within the other's footprint: bounds that
+    # merely overlap at a corner (a hand in front of a cabinet, each box loose about its object in
+    # the camera's horizontal axes) are side by side, not one over the other
+    ac = space.centre[:, :, None, :2]
+    within = np.all((ac >= blo[..., :2] - FOOT) & (ac <= bhi[..., :2] + FOOT), axis=-1)
+    over = within | np.swapaxes(within, 1, 2)
+    clearance = _rests(clearance, over & both, hand, space, kind, tracks.fps, config, cfg)
     # stacked objects touch on faces the camera rarely sees (the cup's top under the hand): i's
     # bottom level with j's top over a shared footprint is contact too, in either order. A bottom
     # and a top are read off different faces, each at its noise and often at an edge the other
@@ -125,14 +177,16 @@ def with_3d(tracks: Tracks, flat: Relations, config: PerceptionConfig = DEFAULT_
     share_in = np.prod(side, axis=-1) / np.maximum(av, 1e-9)
     # a hand's height is that of its lowest part, where it grips or presses (its fingers, a gripper's
     # pads), not the middle of the wrist above them: a hand holding a cup by its sides is level with it
-    hand = np.broadcast_to(tracks.is_hand[None, :], (t, m))
     (acz, bcz) = _pair(np.where(hand, lo[..., 2], space.centre[..., 2]))
     inside = space.enclosed & (share_in >= cfg.inside_share) & (bv >= cfg.inside_larger * av)
     on = touch & overlap & (acz > bcz)
-    above = overlap & ~touch & (clearance >= -cfg.above_slack)
+    above = over & ~touch & (clearance >= -cfg.above_slack)
     below = np.swapaxes(above, 1, 2)
     under = np.swapaxes(on, 1, 2)
-    around = gap <= cfg.around_gap
+    # around: the two near each other as wholes, their centres within around_dist (a surface gap
+    # would make a hand by a large cabinet's far corner near it)
+    apart_by = np.linalg.norm(space.centre[:, :, None] - space.centre[:, None, :], axis=-1)
+    around = apart_by <= cfg.around_dist
     rise = np.abs(acz - bcz)
     choice = [inside, on, under, above, below, around]
     values = [SSR["inside"], SSR["on"], SSR["below"], SSR["above"], SSR["below"], SSR["around"]]
@@ -141,14 +195,15 @@ def with_3d(tracks: Tracks, flat: Relations, config: PerceptionConfig = DEFAULT_
                contact_g * support_of(rise, band), np.swapaxes(contact_g * support_of(rise, band), 1, 2),
                support_of(clearance + cfg.above_slack, band), np.swapaxes(support_of(clearance + cfg.above_slack, band),
                                                                         1, 2),
-               support_of(cfg.around_gap - gap, cfg.around_gap)]
+               support_of(cfg.around_dist - apart_by, cfg.around_dist)]
     ssr = np.select(choice, values, SSR["none"])
-    ssr_g = np.select(choice, support, support_of(gap - cfg.around_gap, cfg.around_gap))
+    ssr_g = np.select(choice, support, support_of(apart_by - cfg.around_dist, cfg.around_dist))
 
     # ---- dynamic spatial relations ---------------------------------------------------------------
     fps = tracks.fps
     lag = config.frames(config.window, fps)
-    centre = np.where((kind != NONE)[..., None], space.centre, np.nan)
+    have = (kind != NONE)[..., None]
+    centre = np.where(have, space.centre, np.nan)
     velocity = _trend(centre, lag, fps)                                              # (T, M, 3) m/s
     speed = np.linalg.norm(velocity, axis=-1)
     moving = _moving(speed, cfg.move_speed, config.rest_share)
