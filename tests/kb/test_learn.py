@@ -302,7 +302,9 @@ def test_the_rules_decide_as_the_fitted_model_scores(planted):
             ranked = [(i.primitive, tuple(i.args), i.score) for i in (d.current, *d.alternatives)
                       if i.primitive in kb.library.learned]
             for p, args, score in ranked:  # a learned primitive has no cue: its score is X / 2
-                assert score == round(margins[(p, args)][0] / 2 / (1000 * su), 4), (file.name, k, p, args)
+                # the rules halve X in integers and the answer rounds to 4 decimals: one in the last place
+                expected = margins[(p, args)][0] / 2 / (1000 * su)
+                assert score == pytest.approx(expected, abs=1.01e-4), (file.name, k, p, args)
             feasible = {key: m for key, m in margins.items() if m[1] >= 0}
             assert {(p, a) for p, a, _ in ranked} <= set(feasible)
             if ranked:
