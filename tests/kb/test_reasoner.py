@@ -111,9 +111,12 @@ def test_joint_falls_back_to_greedy_when_too_large(reasoner):
     assert reasoner.decide_event(doc, 2, Options(rollout="joint", joint_limit=12)).rollout_mode == "joint"
 
 
-def test_solve_time_limit_raises_our_timeout(reasoner):
+def test_solve_time_limit_raises_our_timeout(kitchen):
+    # no memo: a solve that happens to finish within the microsecond (clingo solves in its own
+    # thread) would otherwise answer every later try from the memo, and none could time out
+    reasoner = Reasoner(kitchen, memo_entries=0)
     with pytest.raises(SolveTimeout, match="k=3 exceeded the time limit"):
-        for _ in range(5):  # a solve that finishes within a microsecond would be no timeout
+        for _ in range(20):
             reasoner.decide_event(parse_chain(pick_and_place(40)), 3, Options(horizon=3, time_limit=1e-6))
 
 
