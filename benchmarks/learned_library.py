@@ -5,7 +5,8 @@
 What `esec-lam eval learned` measures, on the episodes already in the Meta-World cache
 (~/.cache/esec-lam/metaworld) of any recorded version: the truth and masks paths need no depth, so
 episodes recorded before depth was (cache v1) serve as they are and nothing is simulated again.
-Learned on train seeds 0-1, truth and masks chains pooled (as `esec-lam kb learn --metaworld`);
+Learned on train seeds 0-1, truth and masks chains pooled with the masks chains' noisy copies
+(evaluation.labelled.LEARN_NOISE; as `esec-lam kb learn --metaworld`);
 rows per path: hand-written, learned, classical eSEC (templates of the same path's train chains),
 the bigram (next). ``--loso``: leave-one-seed-out on the train seeds instead (0 <-> 1), the
 protocol the learner's choices were made with; the test seeds are then not read. Prints figures.
@@ -22,7 +23,7 @@ import numpy as np
 
 from evaluation.classical import ClassicalESEC
 from evaluation.datasets import metaworld as mw
-from evaluation.labelled import labelled_chain
+from evaluation.labelled import LEARN_CONTEXT, LEARN_L1, LEARN_NOISE, LEARN_THETA_MIN, NOISY_PATH, labelled_chain
 from evaluation.learned import _baselines, _scores, decide
 from evaluation.simulated import classical_next, classical_top1
 from kb import KnowledgeBase, parse_chain
@@ -64,9 +65,10 @@ def chains(path: str, seeds: set[int], noise: str = "clean") -> list[dict]:
     return out
 
 
-def learned(train: list[dict]) -> KnowledgeBase:
+def learned(train: list[dict], l1: float = LEARN_L1, theta_min: float = LEARN_THETA_MIN) -> KnowledgeBase:
     base = domain_files("tabletop")
-    result = learn([parse_chain(t["chain"]) for t in train], "tabletop", base, score=False, context=True)
+    result = learn([parse_chain(t["chain"]) for t in train], "tabletop", base, score=False, context=LEARN_CONTEXT,
+                   l1=l1, theta_min=theta_min)
     out = Path(tempfile.mkdtemp(prefix="esec-learned-")) / "learned.lp"
     write_checked(result.text, out, "tabletop", base)
     return KnowledgeBase.from_files("tabletop", [*base, out])
@@ -90,7 +92,8 @@ def main() -> None:
     got: dict[tuple[str, str], dict[str, list]] = {c: {"hand-written": [], "learned": []} for c in cases}
     extra: dict[tuple[str, str], list[str]] = {c: [] for c in cases}
     for train_seeds, test_seeds in splits:
-        kb = learned(chains("truth", train_seeds) + chains("masks", train_seeds))
+        kb = learned(chains("truth", train_seeds) + chains("masks", train_seeds)
+                     + [c for level in LEARN_NOISE for c in chains(NOISY_PATH, train_seeds, level)])
         for path, noise in cases:
             test = chains(path, test_seeds, noise)
             got[(path, noise)]["hand-written"] += [{**t, **decide(hand, t["chain"])} for t in test]

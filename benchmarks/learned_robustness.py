@@ -6,7 +6,8 @@
 Each variant is a space-separated list of ``key=value``: ``noise`` the evaluation's own noise levels
 (perception.noise, applied to the masks path's detections as experiment 3 applies them) whose copies
 of the train seeds' masks chains are added to the training chains (the clean truth and masks chains
-are always there), ``l1`` the recognition model's L1 (kb.learn.model.L1), ``copies`` how many draws of each
+are always there), ``l1`` the recognition model's L1 (default kb.learn.model.L1's 0.001: the
+state before evaluation.labelled.LEARN_L1 was chosen), ``copies`` how many draws of each
 noise level (default 1: the evaluation's own draw, seeded by the episode's seed), ``theta`` its bias floor
 (kb.learn.model.THETA_MIN). Protocol of `benchmarks/learned_library.py --loso`: learn on train seed 0,
 test on 1 and back; rows truth clean, masks clean, masks high noise (a level never trained on when
@@ -61,7 +62,7 @@ def run(spec: str) -> str:
     for train_seed, test_seed in ((0, 1), (1, 0)):
         train = [*cached("truth", train_seed, "clean"), *cached("masks", train_seed, "clean"),
                  *(c for n in noise for i in range(copies) for c in cached("masks", train_seed, n, i))]
-        kb = learned(list(train))
+        kb = learned(list(train), l1=model.L1, theta_min=model.THETA_MIN)
         for path, level in CASES:
             got[(path, level)] += [{**t, **decide(kb, t["chain"])} for t in cached(path, test_seed, level)]
     lines = [f"variant {spec!r} (l1 {model.L1}, theta_min {model.THETA_MIN}, "

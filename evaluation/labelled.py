@@ -37,14 +37,14 @@ def labelled_chain(episode: mw.Episode, path: str, *, noise: str = "clean", seed
     return document
 
 
-def write_chains(tasks: list[str], seeds: list[int], path: str, out: Path) -> list[Path]:
-    """Labelled chains of every task and seed through ``path``, one file each under ``out``."""
+def write_chains(tasks: list[str], seeds: list[int], path: str, out: Path, noise: str = "clean") -> list[Path]:
+    """Labelled chains of every task and seed through ``path`` at ``noise``, one file each under ``out``."""
     out.mkdir(parents=True, exist_ok=True)
     written = []
     for task in tasks:
         for seed in seeds:
-            doc = labelled_chain(mw.record_episode(task, seed), path)
-            file = out / f"{task}_s{seed}_{path}.json"
+            doc = labelled_chain(mw.record_episode(task, seed), path, noise=noise)
+            file = out / f"{task}_s{seed}_{path}{'' if noise == 'clean' else '_' + noise}.json"
             file.write_text(json.dumps(doc))
             written.append(file)
     return written
@@ -54,12 +54,22 @@ def write_chains(tasks: list[str], seeds: list[int], path: str, out: Path) -> li
 #: 2D perception of the ground-truth masks, so that it holds for both)
 LEARN_PATHS = ("truth", "masks")
 LEARN_CONTEXT = True  # the context slot, chosen by leave-one-seed-out (README, "Learning the library")
+#: noisy copies of the train chains learned from besides the clean ones: the evaluation's own noise
+#: family (perception.noise, as experiment 3 applies it to the masks path's detections, drawn with the
+#: episode's seed), at the levels named, on NOISY_PATH; high is never trained on (README, "Learning the
+#: library": leave-one-seed-out on the train seeds)
+LEARN_NOISE = ("low", "medium")
+NOISY_PATH = "masks"
+#: the recognition model's L1 and bias floor for the tabletop library (kb.learn.model's L1 0.001 and
+#: THETA_MIN 0.5 are `kb learn`'s defaults), chosen with LEARN_NOISE by the same leave-one-seed-out
+LEARN_L1 = 0.002
+LEARN_THETA_MIN = 0.1
 TRAIN_SEEDS = (0, 1)
 
 
 def learn_tabletop(out: str | Path | None = None, report: str | Path | None = None, *,
                    tasks: list[str] | None = None, seeds: tuple[int, ...] = TRAIN_SEEDS,
-                   paths: tuple[str, ...] = LEARN_PATHS):
+                   paths: tuple[str, ...] = LEARN_PATHS, noise: tuple[str, ...] = LEARN_NOISE):
     """`esec-lam kb learn --metaworld`: the tabletop library from the train seeds' labelled chains."""
     import tempfile
 
@@ -70,7 +80,9 @@ def learn_tabletop(out: str | Path | None = None, report: str | Path | None = No
     tasks = list(tasks or mw.TASKS)
     with tempfile.TemporaryDirectory() as tmp:
         files = [f for path in paths for f in write_chains(tasks, list(seeds), path, Path(tmp))]
+        files += [f for level in noise for f in write_chains(tasks, list(seeds), NOISY_PATH, Path(tmp), level)]
         command = (f"esec-lam kb learn --metaworld: {len(tasks)} tasks, seeds {list(seeds)}, paths {list(paths)}, "
-                   "context slot")
+                   f"{NOISY_PATH} noise {list(noise) or 'none'}, context slot, L1 {LEARN_L1}, "
+                   f"theta_min {LEARN_THETA_MIN}")
         return learn_files(files, "tabletop", out, Path(report) if report else None, command=command,
-                           context=LEARN_CONTEXT)
+                           context=LEARN_CONTEXT, l1=LEARN_L1, theta_min=LEARN_THETA_MIN)

@@ -22,7 +22,15 @@ from pathlib import Path
 from typing import Any
 
 from evaluation.datasets import metaworld as mw
-from evaluation.labelled import LEARN_CONTEXT, LEARN_PATHS, labelled_chain
+from evaluation.labelled import (
+    LEARN_CONTEXT,
+    LEARN_L1,
+    LEARN_NOISE,
+    LEARN_PATHS,
+    LEARN_THETA_MIN,
+    NOISY_PATH,
+    labelled_chain,
+)
 from kb import KnowledgeBase, Options, Reasoner, parse_chain
 from kb.knowledge import domain_files
 from kb.learn.library import learn, write_checked
@@ -34,10 +42,17 @@ TIMED_CHAINS = 10
 SCENARIO_DOMAINS = ("tabletop",)
 
 
-def labelled(task: str, seed: int, path: str, camera: str = "front") -> dict[str, Any]:
-    """One labelled chain (a pool job): {task, seed, path, camera, chain}."""
-    doc = labelled_chain(mw.record_episode(task, seed, camera=camera), path)
-    return {"task": task, "seed": seed, "path": path, "camera": camera, "chain": doc}
+def labelled(task: str, seed: int, path: str, camera: str = "front", noise: str = "clean") -> dict[str, Any]:
+    """One labelled chain (a pool job): {task, seed, path, camera, noise, chain}."""
+    doc = labelled_chain(mw.record_episode(task, seed, camera=camera), path, noise=noise)
+    return {"task": task, "seed": seed, "path": path, "camera": camera, "noise": noise, "chain": doc}
+
+
+def learning_jobs(tasks: tuple[str, ...], seeds: tuple[int, ...]) -> list[tuple[str, int, str, str, str]]:
+    """The `labelled` jobs a run learns from: every task and seed on LEARN_PATHS, clean, and on
+    NOISY_PATH at each LEARN_NOISE level (as `esec-lam kb learn --metaworld`)."""
+    return ([(t, s, p, "front", "clean") for t in tasks for s in seeds for p in LEARN_PATHS]
+            + [(t, s, NOISY_PATH, "front", n) for t in tasks for s in seeds for n in LEARN_NOISE])
 
 
 def learn_library(docs: list[dict[str, Any]], out: Path, score: bool = False) -> tuple[str, float]:
@@ -47,7 +62,7 @@ def learn_library(docs: list[dict[str, Any]], out: Path, score: bool = False) ->
     base = domain_files(DOMAIN)
     began = time.perf_counter()
     result = learn([parse_chain(d) for d in docs], DOMAIN, base, command="esec-lam eval", score=score,
-                   context=LEARN_CONTEXT)
+                   context=LEARN_CONTEXT, l1=LEARN_L1, theta_min=LEARN_THETA_MIN)
     seconds = time.perf_counter() - began
     write_checked(result.text, out, DOMAIN, base)
     return str(out), seconds
@@ -71,7 +86,8 @@ def plan(tasks: tuple[str, ...], train_seeds: tuple[int, ...], folder: Path,
 
 
 def chains_for(docs: list[dict[str, Any]], episodes: list[tuple[str, int]]) -> list[dict[str, Any]]:
-    """The labelled chains (on LEARN_PATHS, front camera) of ``episodes``, in a fixed order."""
+    """The labelled chains (on LEARN_PATHS, front camera; clean, and the noisy copies of
+    learning_jobs) of ``episodes``, in a fixed order."""
     wanted = set(episodes)
     return [d["chain"] for d in docs if (d["task"], d["seed"]) in wanted and d["path"] in LEARN_PATHS
             and d["camera"] == "front"]
@@ -80,7 +96,8 @@ def chains_for(docs: list[dict[str, Any]], episodes: list[tuple[str, int]]) -> l
 def learn_timing(docs: list[dict[str, Any]], folder: Path) -> dict[str, Any]:
     """`kb learn` (training-set scoring included) on the first TIMED_CHAINS train chains, timed here,
     in this process, with the machine's load: the aim is under 60 s on this machine."""
-    picked = [d for d in docs if d["path"] in LEARN_PATHS and d["camera"] == "front"][:TIMED_CHAINS]
+    picked = [d for d in docs if d["path"] in LEARN_PATHS and d["camera"] == "front"
+              and d.get("noise", "clean") == "clean"][:TIMED_CHAINS]
     _, seconds = learn_library([d["chain"] for d in picked], folder / "timed.lp", score=True)
     return {"chains": len(picked), "seconds": round(seconds, 1), "load": round(os.getloadavg()[0], 2),
             "tasks": sorted({d["task"] for d in picked})}

@@ -180,8 +180,8 @@ def _learn(protocol: Protocol, folder: Path) -> dict[str, Any]:
     """The run's learned libraries (evaluation.libraries.plan), learned in the pool from the train
     seeds' labelled chains; the `kb learn` timing and the scenario table of the main one."""
     paths = libraries.LEARN_PATHS
-    docs = _pool_map(libraries.labelled, [(t, s, p) for t in protocol.tasks for s in protocol.train_seeds
-                                          for p in paths], protocol.workers, "label")
+    docs = _pool_map(libraries.labelled, libraries.learning_jobs(protocol.tasks, protocol.train_seeds),
+                     protocol.workers, "label")
     plan = libraries.plan(protocol.tasks, protocol.train_seeds, folder, "generalisation" in protocol.experiments,
                           protocol.held_out)
     learned = _pool_map(libraries.learn_library, [(libraries.chains_for(docs, v["episodes"]), Path(v["file"]))

@@ -101,12 +101,14 @@ def bindable(examples: dict[int, Examples], primitives: list[str], arities: dict
 
 
 def induce_all(examples: dict[int, Examples], primitives: list[str], arities: dict[str, int],
-               roles: dict[str, frozenset[str]], receiving: frozenset[str]) -> list[Learned]:
-    """The definitions of ``primitives`` (each with examples), fitted jointly (module doc)."""
+               roles: dict[str, frozenset[str]], receiving: frozenset[str], l1: float | None = None,
+               theta_min: float | None = None) -> list[Learned]:
+    """The definitions of ``primitives`` (each with examples), fitted jointly (module doc); ``l1``,
+    ``theta_min``: the model's L1 and bias floor (None: kb.learn.model.L1, THETA_MIN)."""
     kinds, fitting, own = bindable(examples, primitives, arities, roles, receiving)
     features = {a: ex.features for a, ex in examples.items()}
     inst = instances(examples, primitives, arities, fitting)
-    model = fit(inst, features)
+    model = fit(inst, features, l1, theta_min=theta_min)
     out = []
     for n, p in enumerate(primitives):
         ex = examples[arities[p]]

@@ -217,10 +217,11 @@ def _report(domain: str, learned: list[Learned], kept: list[str], scores: Scores
 
 
 def learn(chains: list[EventChain], domain: str, base: list[Path], command: str = "", score: bool = True,
-          context: bool = False) -> Result:
+          context: bool = False, l1: float | None = None, theta_min: float | None = None) -> Result:
     """Induce the library of ``domain`` (its rule files ``base``) from labelled ``chains``; ``score``:
     decide the training chains with the learned file for the precision and recall of the comments;
-    ``context``: the context slot (the comment above learn)."""
+    ``context``: the context slot (the comment above learn); ``l1``, ``theta_min``: the recognition
+    model's L1 and bias floor (None: kb.learn.model.L1, THETA_MIN)."""
     began = time.perf_counter()
     kb = KnowledgeBase.from_files(domain, base)
     library = kb.library
@@ -237,7 +238,7 @@ def learn(chains: list[EventChain], domain: str, base: list[Path], command: str 
                 for n in sorted({arities[p] for p in labelled})}
     learned = induce_all(examples, [p for p in labelled
                                     if (examples[arities[p]].positive & (examples[arities[p]].label == p)).any()],
-                         arities, roles, receiving)
+                         arities, roles, receiving, l1, theta_min)
     names = {i.primitive for i in learned}
     _, fitting, _ = bindable(examples, [i.primitive for i in learned], arities, roles, receiving)
     contexts = {c: context_of(chain, supports) for c, chain in enumerate(chains)}
@@ -285,12 +286,13 @@ def write_checked(text: str, out: Path, domain: str, base: list[Path]) -> None:
 
 
 def learn_files(paths: list[Path], domain: str, out: Path, report: Path | None = None,
-                root: Path = DEFAULT_ROOT, command: str = "", context: bool = False) -> Result:
+                root: Path = DEFAULT_ROOT, command: str = "", context: bool = False,
+                l1: float | None = None, theta_min: float | None = None) -> Result:
     """Read, learn, check and write (module doc); raises ChainError or RuleError with nothing written."""
     base = base_files(domain, out, root)
     library = KnowledgeBase.from_files(domain, base).library
     chains = read_chains(paths, domain, set(library.signatures))
-    result = learn(chains, domain, base, command, context=context)
+    result = learn(chains, domain, base, command, context=context, l1=l1, theta_min=theta_min)
     write_checked(result.text, out, domain, base)
     if report is not None:
         fd, tmp = tempfile.mkstemp(prefix=f".{report.name}.", suffix=".tmp", dir=report.parent)

@@ -76,10 +76,14 @@ def _softmax_by_event(scores: np.ndarray, event: np.ndarray, events: int) -> np.
     return share
 
 
-def fit(inst: Instances, features: dict[int, np.ndarray], l1: float | None = None, steps: int = STEPS) -> Model:
+def fit(inst: Instances, features: dict[int, np.ndarray], l1: float | None = None, steps: int = STEPS,
+        theta_min: float | None = None) -> Model:
     """The L1-regularised conditional logit of the module doc, by proximal gradient descent with
-    momentum (FISTA) on the mean log-loss over the events."""
+    momentum (FISTA) on the mean log-loss over the events; ``l1``, ``theta_min``: None for L1, THETA_MIN."""
     l1 = L1 if l1 is None else l1
+    floor = THETA_MIN if theta_min is None else theta_min
+    if floor <= 0:
+        raise ValueError(f"theta_min must be positive (idle must mean that nothing fits), not {floor}")
     events = len(inst.idle)
     counted = np.zeros(events, bool)
     counted[inst.event[inst.gold]] = True
@@ -92,7 +96,7 @@ def fit(inst: Instances, features: dict[int, np.ndarray], l1: float | None = Non
     prim = inst.primitive[keep]
     order = {p: np.flatnonzero(prim == p) for p in range(len(inst.primitives))}
     w = [np.zeros(x[p].shape[1]) for p in range(len(inst.primitives))]
-    theta = np.full(len(inst.primitives), THETA_MIN)
+    theta = np.full(len(inst.primitives), floor)
     w_prev, theta_prev = [a.copy() for a in w], theta.copy()
     for step in range(1, steps + 1):
         mom = (step - 1) / (step + 2)
@@ -109,7 +113,7 @@ def fit(inst: Instances, features: dict[int, np.ndarray], l1: float | None = Non
             grad = x[p].T @ g / n + L2 * v[p]
             step_w = v[p] - RATE * grad
             w.append(np.sign(step_w) * np.maximum(np.abs(step_w) - RATE * l1, 0.0))
-            theta[p] = max(THETA_MIN, vt[p] + RATE * g.sum() / n)
+            theta[p] = max(floor, vt[p] + RATE * g.sum() / n)
     return Model(inst.primitives, tuple(w), theta)
 
 

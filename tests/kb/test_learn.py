@@ -310,3 +310,19 @@ def test_the_rules_decide_as_the_fitted_model_scores(planted):
                 assert margins[ranked[0][:2]][1] == best, (file.name, k)
                 compared += 1
     assert compared >= 10
+
+
+def test_the_bias_floor_and_l1_are_the_callers(tmp_path):
+    """`learn(..., l1=, theta_min=)` (evaluation.labelled's LEARN_L1, LEARN_THETA_MIN for the tabletop
+    library): every threshold at or above the floor given, more L1 keeps fewer conditions, and a floor
+    at or under 0 is refused (an instance with nothing in its favour must stay infeasible)."""
+    from kb.learn.library import learn
+    rng = np.random.default_rng(7)
+    chains = [parse_chain(_planted_chain(rng)) for _ in range(6)]
+    base = domain_files("kitchen")
+    low = learn(chains, "kitchen", base, score=False, theta_min=0.1)
+    assert all(i.threshold >= 50 for i in low.learned)  # 2T = 1000 theta
+    sparse = learn(chains, "kitchen", base, score=False, l1=0.02, theta_min=0.1)
+    assert sum(len(i.conditions) for i in sparse.learned) < sum(len(i.conditions) for i in low.learned)
+    with pytest.raises(ValueError, match="theta_min must be positive"):
+        learn(chains, "kitchen", base, score=False, theta_min=0.0)
