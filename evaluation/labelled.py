@@ -54,16 +54,16 @@ def write_chains(tasks: list[str], seeds: list[int], path: str, out: Path, noise
 #: 2D perception of the ground-truth masks, so that it holds for both)
 LEARN_PATHS = ("truth", "masks")
 LEARN_CONTEXT = True  # the context slot, chosen by leave-one-seed-out (README, "Learning the library")
-#: noisy copies of the train chains learned from besides the clean ones: the evaluation's own noise
+#: noisy copies of the train chains to learn from besides the clean ones: the evaluation's own noise
 #: family (perception.noise, as experiment 3 applies it to the masks path's detections, drawn with the
-#: episode's seed), at the levels named, on NOISY_PATH; high is never trained on (README, "Learning the
-#: library": leave-one-seed-out on the train seeds)
-LEARN_NOISE = ("low", "medium")
+#: episode's seed), at the levels named, on NOISY_PATH. None for the shipped library: the best variant
+#: measured (low + medium, L1 0.002, floor 0.1) gained 3 of 56 high-noise events in leave-one-seed-out
+#: and cost 2 of 146 truth events, within the spread of reruns (README, "Learning the library")
+LEARN_NOISE: tuple[str, ...] = ()
 NOISY_PATH = "masks"
-#: the recognition model's L1 and bias floor for the tabletop library (kb.learn.model's L1 0.001 and
-#: THETA_MIN 0.5 are `kb learn`'s defaults), chosen with LEARN_NOISE by the same leave-one-seed-out
-LEARN_L1 = 0.002
-LEARN_THETA_MIN = 0.1
+#: the recognition model's L1 and bias floor for the tabletop library (kb.learn.model's defaults)
+LEARN_L1 = 0.001
+LEARN_THETA_MIN = 0.5
 TRAIN_SEEDS = (0, 1)
 
 
