@@ -23,12 +23,12 @@ import numpy as np
 
 from evaluation.classical import ClassicalESEC
 from evaluation.datasets import metaworld as mw
-from evaluation.labelled import LEARN_CONTEXT, LEARN_L1, LEARN_NOISE, LEARN_THETA_MIN, NOISY_PATH, labelled_chain
+from evaluation.labelled import LEARN_L1, LEARN_NOISE, LEARN_THETA_MIN, NOISY_PATH, labelled_chain
 from evaluation.learned import _baselines, _scores, decide
+from evaluation.libraries import learn_library
 from evaluation.simulated import classical_next, classical_top1
-from kb import KnowledgeBase, parse_chain
+from kb import KnowledgeBase
 from kb.knowledge import domain_files
-from kb.learn.library import learn, write_checked
 from perception.detections import Frame, Recording
 
 
@@ -66,12 +66,9 @@ def chains(path: str, seeds: set[int], noise: str = "clean") -> list[dict]:
 
 
 def learned(train: list[dict], l1: float = LEARN_L1, theta_min: float = LEARN_THETA_MIN) -> KnowledgeBase:
-    base = domain_files("tabletop")
-    result = learn([parse_chain(t["chain"]) for t in train], "tabletop", base, score=False, context=LEARN_CONTEXT,
-                   l1=l1, theta_min=theta_min)
     out = Path(tempfile.mkdtemp(prefix="esec-learned-")) / "learned.lp"
-    write_checked(result.text, out, "tabletop", base)
-    return KnowledgeBase.from_files("tabletop", [*base, out])
+    learn_library([t["chain"] for t in train], out, l1=l1, theta_min=theta_min)
+    return KnowledgeBase.from_files("tabletop", [*domain_files("tabletop"), out])
 
 
 def row(name: str, results: list[dict]) -> str:

@@ -55,14 +55,16 @@ def learning_jobs(tasks: tuple[str, ...], seeds: tuple[int, ...]) -> list[tuple[
             + [(t, s, NOISY_PATH, "front", n) for t in tasks for s in seeds for n in LEARN_NOISE])
 
 
-def learn_library(docs: list[dict[str, Any]], out: Path, score: bool = False) -> tuple[str, float]:
+def learn_library(docs: list[dict[str, Any]], out: Path, score: bool = False, l1: float = LEARN_L1,
+                  theta_min: float = LEARN_THETA_MIN) -> tuple[str, float]:
     """Learn the tabletop library from labelled chains ``docs`` and write it, checked, to ``out``
     (a pool job): (the file, seconds spent learning). ``score``: also decide the training chains for
-    the file's precision and recall comments, as `esec-lam kb learn` does (what the timing aim times)."""
+    the file's precision and recall comments, as `esec-lam kb learn` does (what the timing aim times);
+    ``l1``, ``theta_min``: the recipe's unless a variant is measured."""
     base = domain_files(DOMAIN)
     began = time.perf_counter()
     result = learn([parse_chain(d) for d in docs], DOMAIN, base, command="esec-lam eval", score=score,
-                   context=LEARN_CONTEXT, l1=LEARN_L1, theta_min=LEARN_THETA_MIN)
+                   context=LEARN_CONTEXT, l1=l1, theta_min=theta_min)
     seconds = time.perf_counter() - began
     write_checked(result.text, out, DOMAIN, base)
     return str(out), seconds

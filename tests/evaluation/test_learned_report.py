@@ -2,8 +2,6 @@
 
 from __future__ import annotations
 
-from pathlib import Path
-
 import pytest
 
 from evaluation.classical import ClassicalESEC
@@ -50,13 +48,13 @@ def test_aims_not_measured_say_so():
     assert text.count("not measured") >= 4 and "not timed" in text
 
 
-def test_the_plan_holds_every_task_out_once_and_grows_the_seeds():
-    libs = plan(("push", "reach", "sweep"), (0, 1), Path("/tmp/x"), generalisation=True)
+def test_the_plan_holds_every_task_out_once_and_grows_the_seeds(tmp_path):
+    libs = plan(("push", "reach", "sweep"), (0, 1), tmp_path, generalisation=True)
     assert libs["learned"]["episodes"] == [(t, s) for t in ("push", "reach", "sweep") for s in (0, 1)]
     assert libs["loto reach"]["episodes"] == [("push", 0), ("push", 1), ("sweep", 0), ("sweep", 1)]
     assert libs["seeds 1"]["episodes"] == [("push", 0), ("reach", 0), ("sweep", 0)]
     assert set(libs) == {"learned", "loto push", "loto reach", "loto sweep", "seeds 1"}
-    assert set(plan(("push",), (0,), Path("/tmp/x"), generalisation=False)) == {"learned"}
+    assert set(plan(("push",), (0,), tmp_path, generalisation=False)) == {"learned"}
 
 
 def test_the_classical_ranking_starts_with_its_recognition():
