@@ -22,7 +22,7 @@ from perception.config3d import DEFAULT_3D, Config3D
 from perception.detections import Frame, Recording
 from perception.detectors import Detector
 from perception.events import event_chain
-from perception.formats.tum import TumFolder
+from perception.formats.rgbd import RgbdSource
 from perception.relations import extract
 from perception.relations3d import with_3d
 from perception.tracking import build_tracks
@@ -46,9 +46,10 @@ def perceive(recording: Recording, config: PerceptionConfig = DEFAULT_CONFIG,
                        recording.domain)
 
 
-def detect_rgbd(folder: TumFolder, detector: Detector, *, stride: int | None = None, fps: float | None = None,
+def detect_rgbd(folder: RgbdSource, detector: Detector, *, stride: int | None = None, fps: float | None = None,
                 domain: str = "kitchen", progress: Progress | None = None) -> Recording:
-    """Run ``detector`` on the sampled colour frames of a TUM RGB-D folder, each with its depth."""
+    """Run ``detector`` on the sampled colour frames of an RGB-D recording (a TUM folder, a ROS bag),
+    each with its depth."""
     frames = []
     for index, time, image in folder.frames(stride=stride, fps=fps):
         frames.append(Frame(index, detector.detect(image, round(time * 1000)), time, folder.depth(index)))

@@ -18,7 +18,7 @@ from pathlib import Path, PurePosixPath
 
 from kb.errors import ChainError, Problem
 from perception.formats.kit import is_kit_take
-from perception.formats.tum import is_tum
+from perception.formats.rgbd import is_rgbd
 
 SUFFIXES = (".zip", ".tar", ".tar.gz", ".tgz")
 MEDIA = {"application/zip": ".zip", "application/x-zip-compressed": ".zip", "application/x-tar": ".tar",
@@ -76,11 +76,12 @@ def _check(members: list[tuple[str, int, bool]], limit: int) -> None:
 def _input(folder: Path) -> Path:
     entries = [p for p in folder.iterdir() if not p.name.startswith(".") and p.name != "__MACOSX"]
     root = entries[0] if len(entries) == 1 and entries[0].is_dir() else folder
-    if is_tum(root) or is_kit_take(root):
+    if is_rgbd(root) or is_kit_take(root):
         return root
     documents = sorted(root.glob("*.json"))
     if len(documents) == 1:
         return documents[0]
     raise ChainError([Problem("file", "the archive must hold a TUM RGB-D folder (rgb.txt, depth.txt, camera.json), "
-                                      "a KIT Bimanual take (3d_objects/) or one detections/1 JSON file with its depth "
-                                      f"files; found {len(documents)} JSON files at its top")])
+                                      "a rosbag2 folder (metadata.yaml), a KIT Bimanual take (3d_objects/) or one "
+                                      f"detections/1 JSON file with its depth files; found {len(documents)} JSON files "
+                                      "at its top")])

@@ -18,6 +18,7 @@ from python_multipart.multipart import MultipartParser, parse_options_header
 from starlette.requests import Request
 
 from kb.errors import ChainError, Problem
+from perception.formats.rosbag import SUFFIX as ROSBAG
 from perception.video import SUFFIXES
 from service.archive import MEDIA, is_archive
 
@@ -124,9 +125,10 @@ async def _save_multipart(request: Request, boundary: bytes, limit: int,
             suffix = Path(name).suffix.lower()
             if is_archive(name):
                 suffix = ".tar.gz" if name.lower().endswith(".tar.gz") else suffix
-            elif suffix not in SUFFIXES:
+            elif suffix not in (*SUFFIXES, ROSBAG):
                 raise HTTPProblem(415, f"unsupported video type {suffix or '(none)'} ({name}); "
-                                       f"supported: {', '.join(SUFFIXES)}, or a zip or tar archive")
+                                       f"supported: {', '.join(SUFFIXES)}, a ROS bag ({ROSBAG}), or a zip or tar "
+                                       "archive")
             state["path"] = Path(tempfile.mkstemp(suffix=suffix, dir=folder)[1])
             state["out"] = state["path"].open("wb")
 

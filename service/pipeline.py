@@ -26,7 +26,7 @@ from perception.detectors.objects import ObjectSegmenter, Profile
 from perception.formats import read_detections
 from perception.formats.detections_json import write_detections_json
 from perception.formats.kit import is_kit_take, read_kit_take
-from perception.formats.tum import is_tum, read_tum
+from perception.formats.rgbd import is_rgbd, open_rgbd
 from perception.perceive import Progress, detect_rgbd, detect_video, perceive
 from perception.tracking import assign_ids
 from perception.video import SUFFIXES, Video
@@ -105,9 +105,9 @@ def example_chain() -> Source:
 
 def detect_file(file: Path, options: PerceptionOptions, domain: str | None = None, detector: Detector | None = None,
                 progress: Progress | None = None) -> Recording:
-    """The detections of a video file or a TUM RGB-D folder (the default detectors unless one is
-    given, closed after)."""
-    folder = read_tum(file) if file.is_dir() else None  # a bad input is the client's error, before any model loads
+    """The detections of a video file or an RGB-D recording (a TUM folder, a ROS bag; the default
+    detectors unless one is given, closed after)."""
+    folder = open_rgbd(file) if is_rgbd(file) else None  # a bad input is the client's error, before any model loads
     if folder is None:
         Video.open(file).close()
     detector = detector or default_detector(options, file)
@@ -132,12 +132,13 @@ def read_input(path: str | Path | None, options: PerceptionOptions = DEFAULT_OPT
         options = replace(options, profile=example_profile())
     if is_kit_take(file):  # replayed 3D boxes: no detector runs
         return _perceived(read_kit_take(file, options.fps or 30.0), name, options, domain)
-    if file.is_dir() and not is_tum(file):
+    if file.is_dir() and not is_rgbd(file):
         raise ChainError([Problem("FILE", f"{path}: a folder must be in the TUM RGB-D layout (rgb.txt, depth.txt, "
-                                          "rgb/, depth/, camera.json) or a KIT Bimanual take (3d_objects/)")])
+                                          "rgb/, depth/, camera.json), a rosbag2 folder (metadata.yaml) or a KIT "
+                                          "Bimanual take (3d_objects/)")])
     if not file.is_file() and not file.is_dir():
         raise ChainError([Problem("FILE", f"{path}: no such file")])
-    if file.is_dir() or file.suffix.lower() in SUFFIXES:
+    if is_rgbd(file) or file.suffix.lower() in SUFFIXES:
         return _perceived(detect_file(file, options, domain, detector, progress), name, options, domain)
     try:
         document = json.loads(file.read_text())

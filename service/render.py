@@ -17,7 +17,7 @@ from kb.decision import Instance
 from kb.errors import ChainError, Problem
 from perception.detections import Detections
 from perception.draw import annotate, matrix_image
-from perception.formats.tum import is_tum, read_tum
+from perception.formats.rgbd import is_rgbd, open_rgbd
 from perception.perceive import Progress, perceive
 from perception.tracking import assign_ids
 from perception.video import SUFFIXES, Video, write_video
@@ -31,9 +31,9 @@ def _name(d: Instance) -> str:
 def render_input(path: str | Path, output: Path, options: PerceptionOptions, domain: str | None, kb_root: Path,
                  matrix: Path | None = None, progress: Progress | None = None) -> list[Path]:
     video_path = Path(path)
-    if video_path.suffix.lower() not in SUFFIXES and not is_tum(video_path):
-        raise ChainError([Problem("FILE", f"render draws on a video ({', '.join(SUFFIXES)}) or a TUM RGB-D folder, "
-                                          f"got {video_path.name}")])
+    if video_path.suffix.lower() not in SUFFIXES and not is_rgbd(video_path):
+        raise ChainError([Problem("FILE", f"render draws on a video ({', '.join(SUFFIXES)}) or an RGB-D recording "
+                                          f"(TUM folder, ROS bag), got {video_path.name}")])
     recording = detect_file(video_path, options, domain, progress=progress)
     for frame, ids in zip(recording.frames, assign_ids(recording, options.config)):
         frame.detections.track = ids
@@ -45,7 +45,7 @@ def render_input(path: str | Path, output: Path, options: PerceptionOptions, dom
 
     def frames():
         k = 0
-        with read_tum(video_path) if video_path.is_dir() else Video.open(video_path) as video:
+        with open_rgbd(video_path) if is_rgbd(video_path) else Video.open(video_path) as video:
             for index, _, image in video.frames(stride=options.stride, fps=options.fps):
                 while k + 1 < len(starts) and starts[k + 1] <= index:
                     k += 1

@@ -76,6 +76,21 @@ def _listing(root: Path, name: str, problems: list[Problem]) -> list[tuple[float
     return out
 
 
+def sampled(times: np.ndarray, native_fps: float, stride: int | None = None, fps: float | None = None) -> list[int]:
+    """The indices of the frames at ``times`` (seconds) that ``stride`` or ``fps`` samples, as
+    Video.frames does: every stride-th frame, or the first frame at or after each period."""
+    if stride is not None and fps is not None:
+        raise ValueError("give stride or fps, not both")
+    if fps is None or fps >= native_fps:
+        return list(range(0, len(times), stride or 1))
+    out, next_pick = [], 0.0
+    for index, time in enumerate(times):
+        if time + 1e-9 >= next_pick:
+            out.append(index)
+            next_pick = time + 1.0 / fps
+    return out
+
+
 def associate(rgb: np.ndarray, depth: np.ndarray, max_difference: float = MAX_DIFFERENCE) -> np.ndarray:
     """(len(rgb),) index of each colour time's depth time (-1: none within max_difference), each
     depth used once, the closest pairs first (TUM's associate.py), vectorised over the candidates."""
@@ -114,17 +129,8 @@ class TumFolder:
 
     def frames(self, stride: int | None = None, fps: float | None = None) -> Iterator[tuple[int, float, np.ndarray]]:
         """(index, seconds, BGR image) of the sampled frames (``stride`` or ``fps``, as Video.frames)."""
-        if stride is not None and fps is not None:
-            raise ValueError("give stride or fps, not both")
-        period = None if fps is None or fps >= self.fps else 1.0 / fps
-        next_pick = 0.0
-        for index, (time, path) in enumerate(zip(self.times, self.rgb, strict=True)):
-            if period is not None:
-                if time + 1e-9 < next_pick:
-                    continue
-                next_pick = time + period
-            elif index % (stride or 1):
-                continue
+        for index in sampled(self.times, self.fps, stride, fps):
+            time, path = self.times[index], self.rgb[index]
             image = cv2.imread(str(path), cv2.IMREAD_COLOR)
             if image is None or image.shape[:2] != (self.height, self.width):
                 got = "not a readable image" if image is None else f"{image.shape[1]}x{image.shape[0]}"

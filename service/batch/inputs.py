@@ -22,7 +22,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from kb.errors import ChainError, Problem
-from perception.formats.tum import is_tum
+from perception.formats.rgbd import is_rgbd
 from perception.video import SUFFIXES
 
 MANIFESTS = (".txt", ".csv")
@@ -48,7 +48,7 @@ def _json(path: Path) -> bool:
 
 #: the recordings a folder is searched for, in this order
 KINDS: tuple[Kind, ...] = (
-    Kind("RGB-D folder (TUM layout)", is_tum),
+    Kind("RGB-D recording (TUM folder, ROS bag)", is_rgbd),
     Kind("video", _video),
     Kind("detections or esec/1 JSON", _json),
 )

@@ -23,6 +23,16 @@ def _boxes(t: int) -> dict[str, tuple[list[float], list[float]]]:
     return {"cup": ([-0.04, -0.04, 0.0], [0.04, 0.04, 0.1]), "hand": ([-0.05, -0.05, 0.1 + z], [0.05, 0.05, 0.16 + z])}
 
 
+def frame_at(scene: RgbdScene, t: int) -> tuple[np.ndarray, np.ndarray]:
+    """(BGR image, depth in metres) of frame t: a grey table, a red cup, a blue hand coming down."""
+    d, labels = scene.render(_boxes(t))
+    image = np.full((scene.height, scene.width, 3), 40, np.uint8)
+    image[labels == TABLE] = (150, 150, 150)
+    for k, name in enumerate(_boxes(t)):
+        image[labels == k] = COLOURS[name]
+    return image, d
+
+
 def make_tum(folder, scene: RgbdScene, frames: int = FRAMES, offset: float = 0.004):
     """A TUM RGB-D folder of the scene: colour and 16-bit depth (5000 per metre, as TUM), depth
     stamped ``offset`` s after colour, as a real sensor's two streams are."""
@@ -30,11 +40,7 @@ def make_tum(folder, scene: RgbdScene, frames: int = FRAMES, offset: float = 0.0
     (folder / "depth").mkdir()
     rgb, depth = ["# timestamp filename"], ["# timestamp filename"]
     for t in range(frames):
-        d, labels = scene.render(_boxes(t))
-        image = np.full((scene.height, scene.width, 3), 40, np.uint8)
-        image[labels == TABLE] = (150, 150, 150)
-        for k, name in enumerate(_boxes(t)):
-            image[labels == k] = COLOURS[name]
+        image, d = frame_at(scene, t)
         stamp = 1305031102.0 + t / 30
         cv2.imwrite(str(folder / "rgb" / f"{stamp:.6f}.png"), image)
         cv2.imwrite(str(folder / "depth" / f"{stamp + offset:.6f}.png"), np.round(np.nan_to_num(d) * 5000)

@@ -1,4 +1,5 @@
-"""/v1/infer with archives: a TUM RGB-D folder, a KIT take, a detections/1 document with depth files."""
+"""/v1/infer with archives and bags: a TUM RGB-D folder, a rosbag2 folder, a rosbag1 file, a KIT take, a
+detections/1 document with depth files."""
 
 from __future__ import annotations
 
@@ -16,6 +17,7 @@ from service.settings import Settings
 from tests.conftest import copy_kb
 from tests.perception.test_depth import _write
 from tests.perception.test_kit import make_take
+from tests.perception.test_rosbag import make_bag
 from tests.perception.test_tum import make_tum
 
 
@@ -69,6 +71,29 @@ def test_a_tum_folder_as_a_zip_with_a_colour_profile(client, tmp_path):
                                                     "profile": (None, json.dumps(profile))})
     assert r.status_code == 200, r.text
     assert _sources(r.json()) == {"depth"}
+
+
+PROFILE = {"cup": {"hsv": [[[0, 240, 200], [5, 255, 240]]], "max": 1},
+           "hand": {"hsv": [[[100, 240, 200], [115, 255, 240]]], "max": 1}}
+
+
+@pytest.mark.parametrize("ros1", [True, False])
+def test_a_ros_bag_as_a_file_or_a_zipped_rosbag2_folder(client, tmp_path, ros1):
+    scene = RgbdScene.tabletop(320, 240)
+    if ros1:
+        upload = ("take.bag", make_bag(tmp_path / "take.bag", scene, ros1=True, frames=8).read_bytes(),
+                  "application/octet-stream")
+    else:
+        upload = ("take.zip", _zip(make_bag(tmp_path / "take", scene, frames=8), "take/"), "application/zip")
+    r = client.post("/v1/infer?hands=false", files={"file": upload, "profile": (None, json.dumps(PROFILE))})
+    assert r.status_code == 200, r.text
+    assert _sources(r.json()) == {"depth"}
+
+
+def test_a_broken_bag_upload_is_named(client):
+    r = client.post("/v1/infer?hands=false", files={"file": ("take.bag", b"#ROSBAG V2.0\nbroken", "application/x-bag")})
+    assert r.status_code == 422, r.text
+    assert "not a readable ROS bag" in r.text
 
 
 def _member_zip(name: str, data: bytes = b"x") -> bytes:
