@@ -53,6 +53,10 @@ def write_chains(tasks: list[str], seeds: list[int], path: str, out: Path, noise
 #: the paths the shipped tabletop library learns from (pooled: the simulator's relations and the
 #: 2D perception of the ground-truth masks, so that it holds for both)
 LEARN_PATHS = ("truth", "masks")
+#: the paths the library serving the `rgbd` path learns from: the simulator's relations and the depth
+#: sensor's own chains (leave-one-seed-out on the train seeds, rgbd Top-1: truth+masks 65.2 %,
+#: truth+masks+rgbd 69.6, truth+rgbd 71.0, rgbd alone 73.9 but truth 60.3; README, "per sensor")
+RGBD_LEARN_PATHS = ("truth", "rgbd")
 LEARN_CONTEXT = True  # the context slot, chosen by leave-one-seed-out (README, "Learning the library")
 #: noisy copies of the train chains to learn from besides the clean ones: the evaluation's own noise
 #: family (perception.noise, as experiment 3 applies it to the masks path's detections, drawn with the

@@ -29,6 +29,7 @@ from evaluation.labelled import (
     LEARN_PATHS,
     LEARN_THETA_MIN,
     NOISY_PATH,
+    RGBD_LEARN_PATHS,
     labelled_chain,
 )
 from kb import KnowledgeBase, Options, Reasoner, parse_chain
@@ -40,6 +41,8 @@ DOMAIN = "tabletop"
 TIMED_CHAINS = 10
 #: the scenario table's domains where both libraries apply (the learned file is tabletop's)
 SCENARIO_DOMAINS = ("tabletop",)
+#: the library the `rgbd` path's learned rows are decided with (plan)
+RGBD_LIBRARY = "learned rgbd"
 
 
 def labelled(task: str, seed: int, path: str, camera: str = "front", noise: str = "clean") -> dict[str, Any]:
@@ -48,10 +51,12 @@ def labelled(task: str, seed: int, path: str, camera: str = "front", noise: str 
     return {"task": task, "seed": seed, "path": path, "camera": camera, "noise": noise, "chain": doc}
 
 
-def learning_jobs(tasks: tuple[str, ...], seeds: tuple[int, ...]) -> list[tuple[str, int, str, str, str]]:
-    """The `labelled` jobs a run learns from: every task and seed on LEARN_PATHS, clean, and on
-    NOISY_PATH at each LEARN_NOISE level (as `esec-lam kb learn --metaworld`)."""
-    return ([(t, s, p, "front", "clean") for t in tasks for s in seeds for p in LEARN_PATHS]
+def learning_jobs(tasks: tuple[str, ...], seeds: tuple[int, ...],
+                  rgbd: bool = False) -> list[tuple[str, int, str, str, str]]:
+    """The `labelled` jobs a run learns from: every task and seed on LEARN_PATHS (and RGBD_LEARN_PATHS
+    with ``rgbd``), clean, and on NOISY_PATH at each LEARN_NOISE level (as `esec-lam kb learn --metaworld`)."""
+    paths = dict.fromkeys([*LEARN_PATHS, *(RGBD_LEARN_PATHS if rgbd else ())])
+    return ([(t, s, p, "front", "clean") for t in tasks for s in seeds for p in paths]
             + [(t, s, NOISY_PATH, "front", n) for t in tasks for s in seeds for n in LEARN_NOISE])
 
 
@@ -71,27 +76,34 @@ def learn_library(docs: list[dict[str, Any]], out: Path, score: bool = False, l1
 
 
 def plan(tasks: tuple[str, ...], train_seeds: tuple[int, ...], folder: Path,
-         generalisation: bool, held_out: tuple[str, ...] | None = None) -> dict[str, dict[str, Any]]:
-    """The libraries a run learns: name -> {file, the train chains' (task, seed) it learns from}.
+         generalisation: bool, held_out: tuple[str, ...] | None = None,
+         rgbd: bool = False) -> dict[str, dict[str, Any]]:
+    """The libraries a run learns: name -> {file, the train chains' (task, seed) it learns from, the
+    paths whose chains it learns from}.
 
-    ``learned``: every task, every train seed. With ``generalisation``: ``loto <task>`` (every task but
-    that one, for each task of ``held_out``, None: every task) and ``seeds <n>`` (the first n train
-    seeds of every task, n < all)."""
+    ``learned``: every task, every train seed, on LEARN_PATHS; with ``rgbd`` also ``learned rgbd``, the
+    same on RGBD_LEARN_PATHS (the library the `rgbd` path's learned rows use: learned from the depth
+    sensor's own chains). With ``generalisation``: ``loto <task>`` (every task but that one, for each
+    task of ``held_out``, None: every task) and ``seeds <n>`` (the first n train seeds of every task,
+    n < all)."""
     everything = [(t, s) for t in tasks for s in train_seeds]
-    out = {"learned": everything}
+    out = {"learned": everything} | ({RGBD_LIBRARY: everything} if rgbd else {})
     if generalisation:
         out |= {f"loto {task}": [(t, s) for t, s in everything if t != task] for task in tasks
                 if len(tasks) > 1 and task in (held_out or tasks)}
         out |= {f"seeds {n}": [(t, s) for t, s in everything if s in train_seeds[:n]]
                 for n in range(1, len(train_seeds))}
-    return {name: {"file": str(folder / f"{name.replace(' ', '_')}.lp"), "episodes": eps} for name, eps in out.items()}
+    return {name: {"file": str(folder / f"{name.replace(' ', '_')}.lp"), "episodes": eps,
+                   "paths": list(RGBD_LEARN_PATHS if name == RGBD_LIBRARY else LEARN_PATHS)}
+            for name, eps in out.items()}
 
 
-def chains_for(docs: list[dict[str, Any]], episodes: list[tuple[str, int]]) -> list[dict[str, Any]]:
-    """The labelled chains (on LEARN_PATHS, front camera; clean, and the noisy copies of
+def chains_for(docs: list[dict[str, Any]], episodes: list[tuple[str, int]],
+               paths: tuple[str, ...] | list[str] = LEARN_PATHS) -> list[dict[str, Any]]:
+    """The labelled chains (on ``paths``, front camera; clean, and the noisy copies of
     learning_jobs) of ``episodes``, in a fixed order."""
     wanted = set(episodes)
-    return [d["chain"] for d in docs if (d["task"], d["seed"]) in wanted and d["path"] in LEARN_PATHS
+    return [d["chain"] for d in docs if (d["task"], d["seed"]) in wanted and d["path"] in paths
             and d["camera"] == "front"]
 
 

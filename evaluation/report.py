@@ -151,7 +151,10 @@ def markdown(r: dict[str, Any], plots: dict[str, str]) -> str:
         lines += ["## Experiment 1: action recognition (event-level `current`, Meta-World)", "",
                   _table(["Path", *(f"{NAMES[k]} Top-1 (Top-5)" for k in methods), "Events"], rows), "",
                   "Top-5: the decision's candidates in decide.lp's order (`current`, then `alternatives`), distinct "
-                  "primitives; the classical eSEC's: the labels of its nearest templates.", "",
+                  "primitives; the classical eSEC's: the labels of its nearest templates."
+                  + (" The learned column of the rgbd path is the library learned from the simulator's relations and "
+                     "the depth sensor's own train chains (truth and rgbd pooled; the other paths': truth and masks)."
+                     if LEARNED in methods and "rgbd" in rec else ""), "",
                   f"Paper (EPIC-100 / Assembly101): eSEC-LAM {PAPER['recognition']['eSEC-LAM']}, classical eSEC "
                   f"{PAPER['recognition']['classical eSEC']}. {PROTOCOL_NOTES['recognition']}", ""]
         for path in rec:

@@ -180,12 +180,13 @@ def _learn(protocol: Protocol, folder: Path) -> dict[str, Any]:
     """The run's learned libraries (evaluation.libraries.plan), learned in the pool from the train
     seeds' labelled chains; the `kb learn` timing and the scenario table of the main one."""
     paths = libraries.LEARN_PATHS
-    docs = _pool_map(libraries.labelled, libraries.learning_jobs(protocol.tasks, protocol.train_seeds),
+    rgbd = "rgbd" in protocol.paths
+    docs = _pool_map(libraries.labelled, libraries.learning_jobs(protocol.tasks, protocol.train_seeds, rgbd),
                      protocol.workers, "label")
     plan = libraries.plan(protocol.tasks, protocol.train_seeds, folder, "generalisation" in protocol.experiments,
-                          protocol.held_out)
-    learned = _pool_map(libraries.learn_library, [(libraries.chains_for(docs, v["episodes"]), Path(v["file"]))
-                                                  for v in plan.values()], protocol.workers, "learn")
+                          protocol.held_out, rgbd)
+    learned = _pool_map(libraries.learn_library, [(libraries.chains_for(docs, v["episodes"], v["paths"]),
+                                                   Path(v["file"])) for v in plan.values()], protocol.workers, "learn")
     for v, (_, seconds) in zip(plan.values(), learned):
         v["seconds"] = round(seconds, 1)
     # timed alone, before the decisions fill the pool (the aim is a time on this machine)
@@ -221,8 +222,11 @@ def _run(protocol: Protocol, folder: Path) -> dict[str, Any]:
     libs = {"hand": ()} | ({name: (v["file"],) for name, v in learning["libraries"].items()} if learning else {})
 
     def job(t, s, path, noise="clean", ablate=(), explain=False, library="hand", cam="front"):
+        # the rgbd path's learned rows: the library learned from the depth sensor's own chains
+        rules = libs[libraries.RGBD_LIBRARY if library == "learned" and path == "rgbd" and
+                     libraries.RGBD_LIBRARY in libs else library]
         return {"task": t, "seed": s, "path": path, "noise": noise, "ablate": tuple(ablate), "explain": explain,
-                "profile": profile if path == "video" else None, "library": library, "rules": libs[library],
+                "profile": profile if path == "video" else None, "library": library, "rules": rules,
                 "camera": cam}
 
     both = [p for p in ("truth", "masks") if p in protocol.paths]  # the paths ablation and explanation use

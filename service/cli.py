@@ -138,7 +138,7 @@ def cmd_kb_learn(args: argparse.Namespace) -> int:
     if args.metaworld:  # the evaluation is a separate layer, imported on use
         from evaluation.labelled import learn_tabletop
 
-        result = learn_tabletop(args.output, args.report)
+        result = learn_tabletop(args.output, args.report, **({"paths": tuple(args.paths)} if args.paths else {}))
     else:
         if not args.chains or not args.domain or not args.output:
             raise ChainError([Problem("kb learn", "give CHAIN.json files, --domain and -o (or --metaworld)")])
@@ -334,6 +334,9 @@ def parser() -> argparse.ArgumentParser:
     learn.add_argument("--metaworld", action="store_true",
                        help="learn the tabletop library from the Meta-World train seeds (the `sim` extra); "
                             "-o defaults to kb/learn/tabletop.lp")
+    learn.add_argument("--paths", nargs="+", choices=("truth", "masks", "rgbd"),
+                       help="with --metaworld: the paths whose chains are pooled (default truth masks; for an "
+                            "RGB-D camera's library: truth rgbd)")
     learn.set_defaults(run=cmd_kb_learn)
     priors.set_defaults(run=cmd_kb_priors)
 

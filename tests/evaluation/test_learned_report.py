@@ -6,7 +6,7 @@ import pytest
 
 from evaluation.classical import ClassicalESEC
 from evaluation.learned_report import aims, aims_section
-from evaluation.libraries import plan
+from evaluation.libraries import RGBD_LIBRARY, chains_for, learning_jobs, plan
 from kb.testing.scenes import pick_and_place
 
 
@@ -55,6 +55,17 @@ def test_the_plan_holds_every_task_out_once_and_grows_the_seeds(tmp_path):
     assert libs["seeds 1"]["episodes"] == [("push", 0), ("reach", 0), ("sweep", 0)]
     assert set(libs) == {"learned", "loto push", "loto reach", "loto sweep", "seeds 1"}
     assert set(plan(("push",), (0,), tmp_path, generalisation=False)) == {"learned"}
+
+
+def test_the_rgbd_path_gets_a_library_of_its_own_sensor(tmp_path):
+    libs = plan(("push",), (0, 1), tmp_path, generalisation=False, rgbd=True)
+    assert set(libs) == {"learned", RGBD_LIBRARY}
+    assert libs["learned"]["paths"] == ["truth", "masks"] and libs[RGBD_LIBRARY]["paths"] == ["truth", "rgbd"]
+    assert sorted({p for _, _, p, _, _ in learning_jobs(("push",), (0,), rgbd=True)}) == ["masks", "rgbd", "truth"]
+    docs = [{"task": "push", "seed": 0, "path": p, "camera": "front", "noise": "clean", "chain": p}
+            for p in ("truth", "masks", "rgbd")]
+    assert chains_for(docs, [("push", 0)], libs[RGBD_LIBRARY]["paths"]) == ["truth", "rgbd"]
+    assert chains_for(docs, [("push", 0)]) == ["truth", "masks"]
 
 
 def test_the_classical_ranking_starts_with_its_recognition():
