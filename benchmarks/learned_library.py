@@ -15,7 +15,9 @@ protocol the learner's choices were made with; the test seeds are then not read.
 from __future__ import annotations
 
 import argparse
+import functools
 import json
+import os
 import tempfile
 from pathlib import Path
 
@@ -29,6 +31,7 @@ from evaluation.libraries import learn_library
 from evaluation.simulated import classical_next, classical_top1
 from kb import KnowledgeBase
 from kb.knowledge import domain_files
+from kb.scoring import DEFAULT_SCORING, SCORINGS
 from perception.detections import Frame, Recording
 
 
@@ -55,6 +58,11 @@ def cached_episode(task: str, seed: int) -> mw.Episode:
 
 
 def chains(path: str, seeds: set[int], noise: str = "clean") -> list[dict]:
+    return list(_chains(path, tuple(sorted(seeds)), noise))
+
+
+@functools.cache
+def _chains(path: str, seeds: tuple[int, ...], noise: str) -> tuple[dict, ...]:
     out = []
     for task in mw.TASKS:
         for seed in sorted(seeds):
@@ -62,12 +70,13 @@ def chains(path: str, seeds: set[int], noise: str = "clean") -> list[dict]:
             out.append({"task": task, "seed": seed, "chain": doc,
                         "labels": [e["label"] if isinstance(e["label"], str) else e["label"]["primitive"]
                                    for e in doc["events"]]})
-    return out
+    return tuple(out)
 
 
-def learned(train: list[dict], l1: float = LEARN_L1, theta_min: float = LEARN_THETA_MIN) -> KnowledgeBase:
+def learned(train: list[dict], l1: float = LEARN_L1, theta_min: float = LEARN_THETA_MIN,
+            scoring: str = DEFAULT_SCORING) -> KnowledgeBase:
     out = Path(tempfile.mkdtemp(prefix="esec-learned-")) / "learned.lp"
-    learn_library([t["chain"] for t in train], out, l1=l1, theta_min=theta_min)
+    learn_library([t["chain"] for t in train], out, l1=l1, theta_min=theta_min, scoring=scoring)
     return KnowledgeBase.from_files("tabletop", [*domain_files("tabletop"), out])
 
 
@@ -81,21 +90,31 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--test-seeds", type=int, nargs="+", default=[2, 3])
     parser.add_argument("--loso", action="store_true")
+    parser.add_argument("--scoring", action="append", choices=SCORINGS, default=[],
+                        help=f"how confidences are scored (kb.scoring; repeat to compare; default {DEFAULT_SCORING})")
+    parser.add_argument("--levels", nargs="*", default=["high"], choices=["low", "medium", "high"],
+                        help="the masks path's noise levels decided besides clean")
     args = parser.parse_args()
+    scorings = args.scoring or [DEFAULT_SCORING]
     hand = KnowledgeBase.from_files("tabletop", domain_files("tabletop"))
     primitives = sorted(set(hand.library.signatures) | {"idle"})
     splits = [({0}, {1}), ({1}, {0})] if args.loso else [({0, 1}, set(args.test_seeds))]
-    cases = (("truth", "clean"), ("masks", "clean"), ("masks", "high"))
-    got: dict[tuple[str, str], dict[str, list]] = {c: {"hand-written": [], "learned": []} for c in cases}
+    cases = (("truth", "clean"), ("masks", "clean"), *(("masks", level) for level in args.levels))
+    names = [f"{lib} {s}" if len(scorings) > 1 else lib for s in scorings for lib in ("hand-written", "learned")]
+    got: dict[tuple[str, str], dict[str, list]] = {c: {n: [] for n in names} for c in cases}
     extra: dict[tuple[str, str], list[str]] = {c: [] for c in cases}
     for train_seeds, test_seeds in splits:
-        kb = learned(chains("truth", train_seeds) + chains("masks", train_seeds)
-                     + [c for level in LEARN_NOISE for c in chains(NOISY_PATH, train_seeds, level)])
+        train_chains = (chains("truth", train_seeds) + chains("masks", train_seeds)
+                        + [c for level in LEARN_NOISE for c in chains(NOISY_PATH, train_seeds, level)])
+        for scoring in scorings:
+            kb = learned(train_chains, scoring=scoring)
+            for path, noise in cases:
+                for lib, base in (("hand-written", hand), ("learned", kb)):
+                    name = f"{lib} {scoring}" if len(scorings) > 1 else lib
+                    got[(path, noise)][name] += [{**t, **decide(base, t["chain"], scoring)}
+                                                 for t in chains(path, test_seeds, noise)]
         for path, noise in cases:
-            test = chains(path, test_seeds, noise)
-            got[(path, noise)]["hand-written"] += [{**t, **decide(hand, t["chain"])} for t in test]
-            got[(path, noise)]["learned"] += [{**t, **decide(kb, t["chain"])} for t in test]
-            train = chains(path, train_seeds)
+            test, train = chains(path, test_seeds, noise), chains(path, train_seeds)
             classical = ClassicalESEC().fit((t["chain"], t["labels"]) for t in train)
             bigram = _baselines(train, test, primitives)["bigram"]["next_top1"]
             extra[(path, noise)].append(f"  classical    Top-1 {100 * classical_top1(classical, test)['top1']:5.1f}"
@@ -106,6 +125,7 @@ def main() -> None:
         for name, results in rows.items():
             print(row(name, results))
         print("\n".join(extra[(path, noise)]))
+    print(f"(load {os.getloadavg()[0]:.1f})")
 
 
 if __name__ == "__main__":

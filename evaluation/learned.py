@@ -20,6 +20,7 @@ from evaluation.scoring import _next_targets, _runs, top1
 from kb import KnowledgeBase, Options, Reasoner, parse_chain
 from kb.knowledge import DEFAULT_ROOT, domain_files
 from kb.reasoner import MAX_TOP_K
+from kb.scoring import DEFAULT_SCORING
 
 DOMAIN = "tabletop"
 #: the shipped learned library (`esec-lam kb learn --metaworld`), added on top of the domain; not yet
@@ -41,9 +42,9 @@ def learned_on(chains: list[dict[str, Any]]) -> KnowledgeBase:
     return KnowledgeBase.from_files(DOMAIN, [*domain_files(DOMAIN), Path(out)])
 
 
-def decide(kb: KnowledgeBase, chain: dict[str, Any]) -> dict[str, Any]:
+def decide(kb: KnowledgeBase, chain: dict[str, Any], scoring: str = DEFAULT_SCORING) -> dict[str, Any]:
     reasoner, parsed = Reasoner(kb), parse_chain(chain)
-    options = Options(horizon=1, top_k=MAX_TOP_K, time_limit=60.0)
+    options = Options(horizon=1, top_k=MAX_TOP_K, time_limit=60.0, scoring=scoring)
     decisions = [reasoner.decide_event(parsed, k, options) for k in range(len(parsed.events))]
     return {"current": [d.current.primitive for d in decisions],
             # distinct primitives in rank order, current first (an instance per binding would repeat one)

@@ -34,6 +34,7 @@ from evaluation.labelled import (
 from kb import KnowledgeBase, Options, Reasoner, parse_chain
 from kb.knowledge import domain_files
 from kb.learn.library import learn, write_checked
+from kb.scoring import DEFAULT_SCORING
 
 DOMAIN = "tabletop"
 #: what `kb learn` is timed on (issue 13: "on 10 demonstrations of a task ... under 60 s")
@@ -56,15 +57,15 @@ def learning_jobs(tasks: tuple[str, ...], seeds: tuple[int, ...]) -> list[tuple[
 
 
 def learn_library(docs: list[dict[str, Any]], out: Path, score: bool = False, l1: float = LEARN_L1,
-                  theta_min: float = LEARN_THETA_MIN) -> tuple[str, float]:
+                  theta_min: float = LEARN_THETA_MIN, scoring: str = DEFAULT_SCORING) -> tuple[str, float]:
     """Learn the tabletop library from labelled chains ``docs`` and write it, checked, to ``out``
     (a pool job): (the file, seconds spent learning). ``score``: also decide the training chains for
     the file's precision and recall comments, as `esec-lam kb learn` does (what the timing aim times);
-    ``l1``, ``theta_min``: the recipe's unless a variant is measured."""
+    ``l1``, ``theta_min``, ``scoring`` (kb.scoring): the recipe's unless a variant is measured."""
     base = domain_files(DOMAIN)
     began = time.perf_counter()
     result = learn([parse_chain(d) for d in docs], DOMAIN, base, command="esec-lam eval", score=score,
-                   context=LEARN_CONTEXT, l1=l1, theta_min=theta_min)
+                   context=LEARN_CONTEXT, l1=l1, theta_min=theta_min, scoring=scoring)
     seconds = time.perf_counter() - began
     write_checked(result.text, out, DOMAIN, base)
     return str(out), seconds

@@ -41,6 +41,8 @@ from kb.facts import decision_facts
 from kb.knowledge import KnowledgeBase
 from kb.memo import DEFAULT_ENTRIES, Memo, memo_key
 from kb.schema import EventChain, SymbolTable, category_constant
+from kb.scoring import DEFAULT_SCORING
+from kb.scoring import check as check_scoring
 from kb.vocabulary import IDLE, value_from_asp
 
 RolloutMode = Literal["greedy", "joint"]
@@ -77,6 +79,9 @@ class Options:
     #: interrupted, so that thread grounds on until it ends or the memory cap stops it, and the process is
     #: to be replaced after such a timeout (the service's workers are). Off, grounding has no time limit.
     bounded_grounding: bool = False
+    #: how an observed confidence is scored (kb.scoring): relative to its state's level (default) or
+    #: as observed (``paper``, the paper's sigma)
+    scoring: str = DEFAULT_SCORING
 
     def __post_init__(self) -> None:
         if isinstance(self.ablate, str):
@@ -90,6 +95,7 @@ class Options:
             raise ValueError(f"rollout must be 'greedy' or 'joint', got {self.rollout!r}")
         if not 0 <= self.top_k <= MAX_TOP_K:
             raise ValueError(f"top_k must be in 0..{MAX_TOP_K}, got {self.top_k}")
+        check_scoring(self.scoring)
         if self.time_limit <= 0:
             raise ValueError(f"time_limit must be positive, got {self.time_limit}")
 
@@ -170,7 +176,8 @@ def decided_control(kb: KnowledgeBase, facts: str, options: Options, k: int = 0,
     in greedy mode each step's state follows from the steps before it, in joint mode every
     step chooses; one solve ranks current and next.
     """
-    constants = [f"rollout={mode}", *(_SWITCHES[a] for a in sorted(options.ablate) if a in _SWITCHES)]
+    constants = [f"rollout={mode}", f"scoring={options.scoring}",
+                 *(_SWITCHES[a] for a in sorted(options.ablate) if a in _SWITCHES)]
     ctl = clingo.Control(["--warn=none", *(arg for c in constants for arg in ("-c", c))])
     kb.compiled.load_into(ctl, categories if categories is not None else kb.compiled.by_category, options.steps)
     ctl.add("base", [], facts)
@@ -305,7 +312,8 @@ class Reasoner:
         rollout = "greedy" if len(chain.objects) > options.joint_limit else options.rollout
         facts = decision_facts(chain, k, table, confidence="confidence" not in options.ablate)
         # the categories are in the facts; the explained answers are never kept
-        key = None if options.explain else memo_key(facts, options.steps, rollout, sorted(options.ablate))
+        key = None if options.explain else memo_key(facts, options.steps, rollout, sorted(options.ablate),
+                                                    options.scoring)
         answer = self.memo.get(key) if key is not None else None
         if answer is None:
             answer = solve_event(self.kb, facts, options, k, categories, rollout=rollout)

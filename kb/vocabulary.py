@@ -61,7 +61,7 @@ ASP_VALUES: frozenset[str] = frozenset(
 #: Names the rules use as #const (replaced everywhere by clingo) or as keywords: an object
 #: or category constant must never be one of them.
 RESERVED_CONSTANTS: frozenset[str] = frozenset(
-    {"not", "rollout", "tau_feas", "gamma", "alpha", "effect_conf", "sigma_unit", "roles", "reasoning"})
+    {"not", "rollout", "tau_feas", "gamma", "alpha", "effect_conf", "sigma_unit", "roles", "reasoning", "scoring"})
 
 _NOT_IDENT = re.compile(r"[^a-z0-9_]+")
 

@@ -27,6 +27,7 @@ from kb.facts import decision_facts
 from kb.knowledge import DEFAULT_ROOT, available_domains, domain_files
 from kb.priors import write_generated
 from kb.schema import SymbolTable
+from kb.scoring import DEFAULT_SCORING, SCORINGS
 from service.batch.command import add_arguments as add_batch_arguments
 from service.batch.command import run_batch
 from service.pipeline import PerceptionOptions, read_input
@@ -109,7 +110,8 @@ def cmd_infer(args: argparse.Namespace) -> int:
     if args.domain is not None:  # before any perception: a wrong name fails at once
         domain_files(args.domain, _root(args))
     source = _load(args)
-    options = Options(horizon=args.horizon, rollout=args.rollout, top_k=args.top_k, explain=args.explain)
+    options = Options(horizon=args.horizon, rollout=args.rollout, top_k=args.top_k, explain=args.explain,
+                      scoring=args.scoring)
     decision = Reasoner(_with_rules(source.chain.domain, args)).decide(source.chain, options)
     if source.perceived:
         decision = decision.model_copy(update={"chain": source.document})
@@ -277,6 +279,9 @@ def parser() -> argparse.ArgumentParser:
     infer.add_argument("--rollout", choices=["greedy", "joint"], default="greedy",
                        help="greedy: each step the best in the state before it; joint: the plan as a whole")
     infer.add_argument("--top-k", type=int, default=3, help="alternatives reported")
+    infer.add_argument("--scoring", choices=SCORINGS, default=DEFAULT_SCORING,
+                       help="relative: a confidence counts relative to its event's most confident relation; "
+                            "paper: as observed (the paper's sigma)")
     infer.add_argument("--json", action="store_true", help="print the CONTRACT section 3 response only")
     infer.add_argument("--rules", action="append", help="a rule file added on top of the domain for this call "
                                                         "(repeatable; e.g. one written by `kb learn`)")

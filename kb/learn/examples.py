@@ -19,7 +19,9 @@ from itertools import combinations, permutations
 
 import numpy as np
 
+from kb.facts import permille
 from kb.schema import EventChain
+from kb.scoring import DEFAULT_SCORING, credit
 from kb.vocabulary import RELATION_VALUES, SSR_CONVERSE, SYMMETRIC_TYPES
 
 PHASES = ("pre", "post")
@@ -40,17 +42,22 @@ def candidate_conditions(arity: int, changes: bool = True) -> list[Condition]:
     return out
 
 
-def state_of(chain: EventChain, k: int) -> State:
-    """The relations of event ``k`` completed as state.lp completes them: (type, a, b) -> (value, confidence)."""
+def state_of(chain: EventChain, k: int, scoring: str = DEFAULT_SCORING) -> State:
+    """The relations of event ``k`` completed as state.lp completes them: (type, a, b) -> (value,
+    confidence), the confidence as the rules score it (kb.scoring, ``scoring``; ``paper``: as given)."""
     state: State = {}
     given = {(r.type, r.subject, r.object) for r in chain.events[k].relations}
-    for r in chain.events[k].relations:
-        if r.value == "UNK" or r.confidence <= 0:
-            continue
-        state[(r.type, r.subject, r.object)] = (r.value, r.confidence)
+    if scoring == "paper":
+        observed = [r for r in chain.events[k].relations if r.value != "UNK" and r.confidence > 0]
+        confidences = [r.confidence for r in observed]
+    else:  # permille, as the facts give them (kb/facts.py), then state.lp's credit/3
+        observed = [r for r in chain.events[k].relations if r.value != "UNK" and permille(r.confidence) > 0]
+        confidences = [w / 1000 for w in credit([permille(r.confidence) for r in observed], scoring)]
+    for r, confidence in zip(observed, confidences):
+        state[(r.type, r.subject, r.object)] = (r.value, confidence)
         converse = r.value if r.type in SYMMETRIC_TYPES else SSR_CONVERSE.get(r.value)
         if converse is not None and (r.type, r.object, r.subject) not in given:
-            state[(r.type, r.object, r.subject)] = (converse, r.confidence)
+            state[(r.type, r.object, r.subject)] = (converse, confidence)
     return state
 
 
@@ -95,17 +102,18 @@ def context_of(chain: EventChain, supports: frozenset[str]) -> str | None:
 
 def collect(chains: list[EventChain], arity: int, manipulators: frozenset[str],
             arities: dict[str, int], changes: bool = True, widened: frozenset[str] = frozenset(),
-            supports: frozenset[str] = frozenset()) -> Examples:
+            supports: frozenset[str] = frozenset(), scoring: str = DEFAULT_SCORING) -> Examples:
     """The examples of one arity over the labelled events of ``chains``. A label without
     arguments (or with another number of them) makes no positive example of this arity. A
     primitive of ``widened`` has a context slot after its labels' two arguments: the chain's
-    support (``context_of``), so that its conditions may speak of how the target stands to it."""
+    support (``context_of``), so that its conditions may speak of how the target stands to it.
+    ``scoring``: how the features' confidences are scored (kb.scoring, as the rules will score them)."""
     conditions = candidate_conditions(arity, changes)
     index = {c: n for n, c in enumerate(conditions)}
     rows, labels, positive, which, ks, args, cats = [], [], [], [], [], [], []
     for c, chain in enumerate(chains):
         category = {o.id: o.category for o in chain.objects}
-        states = [state_of(chain, k) for k in range(len(chain.events))]
+        states = [state_of(chain, k, scoring) for k in range(len(chain.events))]
         tuples = bindings(chain, arity, manipulators)
         context = context_of(chain, supports)
         for k, event in enumerate(chain.events):

@@ -27,6 +27,7 @@ from kb.learn.examples import CHANGE, collect, context_of
 from kb.learn.following import NextModel, fit_next, following
 from kb.learn.induce import Learned, bindable, induce_all, transition_prior
 from kb.schema import EventChain, label_problems, parse_chain
+from kb.scoring import DEFAULT_SCORING
 from kb.vocabulary import IDLE, value_to_asp
 
 #: ``context``: a primitive whose labels name two arguments (manipulator, target) is learned with a
@@ -146,7 +147,7 @@ def render(domain: str, learned: list[Learned], priors: dict[tuple[str, str], in
     return text
 
 
-def _calibrate(kb: KnowledgeBase, chains: list[EventChain]) -> tuple[int, int]:
+def _calibrate(kb: KnowledgeBase, chains: list[EventChain], scoring: str = DEFAULT_SCORING) -> tuple[int, int]:
     """The common scale of kb/rules/library.lp calibrated on the training chains: the largest D at
     which every labelled event whose best learned candidate is the label keeps it against the best
     hand-written one (margin L / D >= H), at most the D of the ranges; and how many events bound it."""
@@ -154,7 +155,7 @@ def _calibrate(kb: KnowledgeBase, chains: list[EventChain]) -> tuple[int, int]:
 
     library = kb.library
     ranges = max((library.scales.get(p, 1) for p in library.learned), default=1)
-    reasoner, options = Reasoner(kb), Options(horizon=1, top_k=MAX_TOP_K, time_limit=60.0)
+    reasoner, options = Reasoner(kb), Options(horizon=1, top_k=MAX_TOP_K, time_limit=60.0, scoring=scoring)
     bound, events = float(ranges), 0
     for chain in chains:
         for k in range(1, len(chain.events)):
@@ -172,11 +173,12 @@ def _calibrate(kb: KnowledgeBase, chains: list[EventChain]) -> tuple[int, int]:
     return max(1, int(bound)), events
 
 
-def _training_scores(kb: KnowledgeBase, chains: list[EventChain]) -> dict[str, tuple[float | None, float | None]]:
+def _training_scores(kb: KnowledgeBase, chains: list[EventChain],
+                     scoring: str = DEFAULT_SCORING) -> dict[str, tuple[float | None, float | None]]:
     """Per label: precision and recall of the reasoner's `current` over the labelled events k >= 1."""
     from kb.reasoner import Options, Reasoner
 
-    reasoner, options = Reasoner(kb), Options(horizon=1, time_limit=60.0)  # a loaded machine is slow
+    reasoner, options = Reasoner(kb), Options(horizon=1, time_limit=60.0, scoring=scoring)  # a loaded machine is slow
     hits: Counter[str] = Counter()
     decided: Counter[str] = Counter()
     gold: Counter[str] = Counter()
@@ -217,11 +219,14 @@ def _report(domain: str, learned: list[Learned], kept: list[str], scores: Scores
 
 
 def learn(chains: list[EventChain], domain: str, base: list[Path], command: str = "", score: bool = True,
-          context: bool = False, l1: float | None = None, theta_min: float | None = None) -> Result:
+          context: bool = False, l1: float | None = None, theta_min: float | None = None,
+          scoring: str = DEFAULT_SCORING) -> Result:
     """Induce the library of ``domain`` (its rule files ``base``) from labelled ``chains``; ``score``:
     decide the training chains with the learned file for the precision and recall of the comments;
     ``context``: the context slot (the comment above learn); ``l1``, ``theta_min``: the recognition
-    model's L1 and bias floor (None: kb.learn.model.L1, THETA_MIN)."""
+    model's L1 and bias floor (None: kb.learn.model.L1, THETA_MIN); ``scoring``: how confidences are
+    scored (kb.scoring), in the features and in the reasoner that calibrates and scores the file: a
+    file is to be used with the scoring it was learned with."""
     began = time.perf_counter()
     kb = KnowledgeBase.from_files(domain, base)
     library = kb.library
@@ -234,7 +239,7 @@ def learn(chains: list[EventChain], domain: str, base: list[Path], command: str 
     widened = frozenset(p for p in labelled if arities[p] == 2) if context and any(
         context_of(c, supports) is not None for c in chains) else frozenset()
     arities |= {p: 3 for p in widened}
-    examples = {n: collect(chains, n, manipulators, arities, CHANGES, widened, supports)
+    examples = {n: collect(chains, n, manipulators, arities, CHANGES, widened, supports, scoring)
                 for n in sorted({arities[p] for p in labelled})}
     learned = induce_all(examples, [p for p in labelled
                                     if (examples[arities[p]].positive & (examples[arities[p]].label == p)).any()],
@@ -251,7 +256,7 @@ def learn(chains: list[EventChain], domain: str, base: list[Path], command: str 
     with tempfile.TemporaryDirectory() as tmp:
         draft = Path(tmp) / "learned.lp"
         draft.write_text(text)
-        scale = _calibrate(KnowledgeBase.from_files(domain, [*base, draft]), chains)
+        scale = _calibrate(KnowledgeBase.from_files(domain, [*base, draft]), chains, scoring)
     text = render(domain, learned, priors, kept, len(chains), command, {}, scale, nxt)
     if not score:
         return Result(text, _report(domain, learned, kept, {}, len(chains), time.perf_counter() - began),
@@ -259,7 +264,7 @@ def learn(chains: list[EventChain], domain: str, base: list[Path], command: str 
     with tempfile.TemporaryDirectory() as tmp:
         draft = Path(tmp) / "learned.lp"
         draft.write_text(text)
-        scores = _training_scores(KnowledgeBase.from_files(domain, [*base, draft]), chains)
+        scores = _training_scores(KnowledgeBase.from_files(domain, [*base, draft]), chains, scoring)
     text = render(domain, learned, priors, kept, len(chains), command, scores, scale, nxt)
     seconds = time.perf_counter() - began
     return Result(text, _report(domain, learned, kept, scores, len(chains), seconds), tuple(learned), seconds)

@@ -56,6 +56,9 @@
 % reasoning   on: current is scored on its pre-conditions before and post-conditions after;
 %             off (ablation): on the post-conditions that hold at k alone (counted twice),
 %             a direct state -> action mapping.
+% scoring     relative (default): a relation's confidence is scored relative to its state's most
+%             confident observed relation, so a uniform fall of perception's confidences cancels;
+%             paper: as observed (the paper's formulation, for the replication). state.lp, credit/3.
 % sigma_unit  integer unit of one condition set: 2520 = lcm(1..10), so sigma is exact
 %             for up to 10 pre- (or post-) conditions per primitive (kb check enforces it).
 % (Names of constants are replaced everywhere, so none may be a category: not `scale`.)
@@ -67,6 +70,7 @@
 #const sigma_unit = 2520.
 #const roles = on.
 #const reasoning = on.
+#const scoring = relative.
 
 % ---- output -----------------------------------------------------------------
 %   current(P, Args)            the transition that just happened (idle: none shown)

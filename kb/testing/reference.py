@@ -21,6 +21,7 @@ import numpy as np
 from kb.facts import permille
 from kb.knowledge import Condition, Library
 from kb.schema import EventChain, SymbolTable, category_constant
+from kb.scoring import DEFAULT_SCORING, credit
 from kb.vocabulary import ASP_VALUES, IDLE, RELATION_TYPES, SSR_CONVERSE, value_to_asp
 
 _CONVERSE = {"ssr": SSR_CONVERSE}
@@ -42,14 +43,14 @@ class State:
 
     @classmethod
     def observed(cls, chain: EventChain, k: int, table: SymbolTable, codes: dict[str, int],
-                 index: dict[tuple[str, str, str], int]) -> State:
+                 index: dict[tuple[str, str, str], int], scoring: str = DEFAULT_SCORING) -> State:
+        """The observed state of event ``k``, its confidences as ``scoring`` scores them (kb.scoring)."""
         value = np.full(len(index), -1, dtype=np.int64)
         weight = np.zeros(len(index), dtype=np.int64)
         given = {(r.type, r.subject, r.object) for r in chain.events[k].relations}
-        for r in chain.events[k].relations:
-            v, w = value_to_asp(r.value), permille(r.confidence)
-            if w <= 0 or v == "unk":
-                continue
+        seen = [r for r in chain.events[k].relations if permille(r.confidence) > 0 and r.value != "UNK"]
+        for r, w in zip(seen, credit([permille(r.confidence) for r in seen], scoring)):
+            v = value_to_asp(r.value)
             a, b = table.to_asp[r.subject], table.to_asp[r.object]
             value[index[(r.type, a, b)]], weight[index[(r.type, a, b)]] = codes[v], w
             if r.type != "ssr" or (r.type, r.object, r.subject) not in given:
@@ -64,8 +65,9 @@ class State:
 class ReferenceDecision:
     """The decision of one event, by brute force over all bindings."""
 
-    def __init__(self, library: Library, chain: EventChain, roles: dict[str, set[str]]):
-        self.lib = library
+    def __init__(self, library: Library, chain: EventChain, roles: dict[str, set[str]],
+                 scoring: str = DEFAULT_SCORING):
+        self.lib, self.scoring = library, scoring
         self.table = SymbolTable.of(chain)
         self.chain = chain
         c = library.constants
@@ -172,7 +174,7 @@ class ReferenceDecision:
         return out
 
     def observed(self, k: int) -> State:
-        return State.observed(self.chain, k, self.table, self.codes, self.index)
+        return State.observed(self.chain, k, self.table, self.codes, self.index, self.scoring)
 
 
 def best(choices: list[Choice]) -> list[Choice]:

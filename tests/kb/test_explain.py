@@ -4,6 +4,7 @@ the saliency trace, its temporal consistency, verbalisation, idle explanations."
 from __future__ import annotations
 
 import shutil
+from dataclasses import replace
 from functools import cache
 from pathlib import Path
 
@@ -246,16 +247,21 @@ def _still(dsr: str, p: float) -> dict:
                 {"type": "dsr", "subject": "hand", "object": "cup", "value": dsr, "confidence": p}]} for k in range(2)]}
 
 
-@pytest.mark.parametrize(("dsr", "p", "sigma", "conditions", "said"), [
-    # both of approach's conditions hold, one too uncertainly
-    ("getting_close", 0.2, 0.55, [("dsr", "getting_close", True, 0.2), ("contact", "N", True, 0.9)],
+@pytest.mark.parametrize(("scoring", "dsr", "p", "sigma", "conditions", "said"), [
+    # both of approach's conditions hold, one too uncertainly (the paper's sigma: (0.2 + 0.9) / 2)
+    ("paper", "getting_close", 0.2, 0.55, [("dsr", "getting_close", True, 0.2), ("contact", "N", True, 0.9)],
      "dsr(hand, cup) = getting_close at event 1 (0.20) is too uncertain"),
+    # relative to the state's most confident relation (0.9 counts 1): (0.1 / 0.9 + 1) / 2
+    ("relative", "getting_close", 0.1, 0.5555, [("dsr", "getting_close", True, 0.1), ("contact", "N", True, 0.9)],
+     "dsr(hand, cup) = getting_close at event 1 (0.10) is too uncertain"),
     # the hand rests beside the cup: approach lacks its effect
-    ("stable", 0.8, 0.45, [("dsr", "getting_close", False, 0.8), ("contact", "N", True, 0.9)],
+    ("paper", "stable", 0.8, 0.45, [("dsr", "getting_close", False, 0.8), ("contact", "N", True, 0.9)],
+     "it lacks dsr(hand, cup) = getting_close at event 1 (observed stable, 0.80)"),
+    ("relative", "stable", 0.8, 0.5, [("dsr", "getting_close", False, 0.8), ("contact", "N", True, 0.9)],
      "it lacks dsr(hand, cup) = getting_close at event 1 (observed stable, 0.80)"),
 ])
-def test_idle_explains_the_closest_candidate(reasoner, dsr, p, sigma, conditions, said):
-    decision = reasoner.decide_event(parse_chain(_still(dsr, p)), 1, EXPLAIN)
+def test_idle_explains_the_closest_candidate(reasoner, scoring, dsr, p, sigma, conditions, said):
+    decision = reasoner.decide_event(parse_chain(_still(dsr, p)), 1, replace(EXPLAIN, scoring=scoring))
     assert decision.current.primitive == "idle"
     idle = decision.explanation.idle
     assert (idle["primitive"], idle["sigma"], idle["short"]) == ("approach", sigma, round(0.6 - sigma, 4))
