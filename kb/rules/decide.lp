@@ -3,9 +3,10 @@
 % -----------------------------------------------------------------------------
 % The paper's confidence-aware satisfaction, as integers (products are ordered so
 % that no intermediate term leaves clingo's 32-bit range). A satisfied condition of
-% a set of N conditions is worth W * sigma_unit / N, W its confidence in permille, so a
-% fully satisfied set with confidence 1 is worth sigma_unit*1000 (sigma = 1):
-%   sigma_u(S) = mean over Pre(u) of 1[r = r*] * p      (paper, section 3.5)
+% a set of N conditions is worth W * sigma_unit / N, W its confidence in permille as scored
+% (holds/6, state.lp: relative to the state's most confident relation by default, as observed
+% with -c scoring=paper), so a fully satisfied set with confidence 1 is worth sigma_unit*1000 (sigma = 1):
+%   sigma_u(S) = mean over Pre(u) of 1[r = r*] * p      (paper, section 3.5; p / p_max by default)
 % An absent relation is UNK with confidence 0: it still counts in N, so missing
 % evidence lowers sigma and never makes a primitive feasible.
 %   current at k: sigma = (sigma_pre(S_k-1) + sigma_post(S_k)) / 2, plus alpha * A_u
