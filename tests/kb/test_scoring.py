@@ -83,3 +83,23 @@ def test_scaled_confidences_decide_as_clean_ones_under_relative_scoring():
 def test_unknown_scoring_is_refused():
     with pytest.raises(ValueError, match="scoring must be one of"):
         Options(scoring="linear")
+
+
+def test_infer_takes_the_scoring(tmp_path, capsys):
+    """`infer --scoring paper` decides a faint scene idle where the default (relative) recognises it."""
+    import json
+
+    from service.cli import main
+
+    doc = chain(SCENES[0])
+    faint = {**doc, "events": [{**e, "relations": [{**r, "confidence": round(r["confidence"] * 0.6, 3)}
+                                                   for r in e["relations"]]} for e in doc["events"]]}
+    file = tmp_path / "faint.json"
+    file.write_text(json.dumps(faint))
+    assert main(["infer", str(file), "--json", "--no-explain", "--horizon", "1"]) == 0
+    assert json.loads(capsys.readouterr().out)["current"]["primitive"] != "idle"
+    assert main(["infer", str(file), "--json", "--no-explain", "--horizon", "1", "--scoring", "paper"]) == 0
+    assert json.loads(capsys.readouterr().out)["current"]["primitive"] == "idle"
+    with pytest.raises(SystemExit) as refused:
+        main(["infer", str(file), "--scoring", "linear"])
+    assert refused.value.code == 2 and "invalid choice: 'linear'" in capsys.readouterr().err
