@@ -71,16 +71,23 @@ def mask_measures(detections: Detections, gap: float) -> tuple[np.ndarray, np.nd
     scale = min(1.0, MASK_SIDE / max(h, w))
     size = (max(1, round(w * scale)), max(1, round(h * scale)))
     small = np.stack([cv2.resize(m.astype(np.uint8), size, interpolation=cv2.INTER_AREA) > 0 for m in masks])
-    flat = small.reshape(n, -1).astype(np.float32)
-    area = flat.sum(1)
-    inside = (flat @ flat.T) / np.maximum(area[:, None], 1)
-    grown = np.empty_like(flat)
+    bits = np.packbits(small.reshape(n, -1), axis=1)
+    shared = _overlaps(bits, bits).astype(np.float32)
+    area = shared.diagonal().copy()
+    inside = shared / np.maximum(area[:, None], 1)
+    grown = np.empty_like(bits)
     for i, m in enumerate(small):  # one dilation per mask (n of them), not per pair
         radius = max(1, round(gap * np.sqrt(area[i])))
         kernel = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (2 * radius + 1, 2 * radius + 1))
-        grown[i] = cv2.dilate(m.astype(np.uint8), kernel).reshape(-1)
-    touch = (grown @ flat.T) > 0
+        grown[i] = np.packbits(cv2.dilate(m.astype(np.uint8), kernel).reshape(-1) > 0)
+    touch = _overlaps(grown, bits) > 0
     empty = area == 0
     inside[empty, :] = np.nan
     inside[:, empty] = np.nan
     return inside, touch | touch.T
+
+
+def _overlaps(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """(n, m) how many pixels masks a and b (packed bits, np.packbits rows) share: exact integers
+    without BLAS, whose threads, on a loaded machine, made a (10, 19200) product take 20 ms."""
+    return np.bitwise_count(a[:, None] & b[None]).sum(-1, dtype=np.int64)

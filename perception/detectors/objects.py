@@ -73,20 +73,48 @@ class ObjectSegmenter:
                 mask = np.zeros((h, w), np.uint8)
                 for r in ranges:
                     mask |= cv2.inRange(hsv, np.array(r.low, np.uint8), np.array(r.high, np.uint8))
-                mask = cv2.morphologyEx(cv2.morphologyEx(mask, cv2.MORPH_OPEN, kernel), cv2.MORPH_CLOSE, kernel)
-                masks[name] = mask > 0
+                # opening and closing on the window of the set pixels, grown by twice the kernel: an
+                # opening adds nothing and a closing reaches one kernel out, so outside it stays empty
+                # and at its edge both see the empty pixels the whole image has there: the same mask
+                y0, y1, x0, x1 = _window(mask, 2 * kernel.shape[0])
+                masks[name] = np.zeros((h, w), bool)
+                if y1 > y0:
+                    part = cv2.morphologyEx(cv2.morphologyEx(mask[y0:y1, x0:x1], cv2.MORPH_OPEN, kernel),
+                                            cv2.MORPH_CLOSE, kernel)
+                    masks[name][y0:y1, x0:x1] = part > 0
         boxes, scores, names, regions = [], [], [], []
         for name, mask in masks.items():
-            count, labels, stats, _ = cv2.connectedComponentsWithStats(mask.astype(np.uint8), connectivity=8)
+            # the components of the mask's nonzero window only: the same labels (the window starts on
+            # even rows and columns, so the labelling's 2x2 blocks, and the order it numbers them
+            # in, are the image's), at the cost of the object's size rather than the frame's
+            y0, y1, x0, x1 = _window(mask, 0)
+            if y1 <= y0:
+                continue
+            count, labels, stats, _ = cv2.connectedComponentsWithStats(mask[y0:y1, x0:x1].astype(np.uint8),
+                                                                       connectivity=8)
             found = [i for i in range(1, count) if stats[i, cv2.CC_STAT_AREA] >= self.min_area * w * h]
             found.sort(key=lambda i: -stats[i, cv2.CC_STAT_AREA])
             limit = self.profile.max_per_category.get(name) if self.profile else None
             for i in found[:limit]:
                 x, y, bw, bh, area = stats[i]
+                x, y = x + x0, y + y0
                 boxes.append([x, y, x + bw, y + bh])
                 scores.append(0.5 + 0.5 * area / max(1, bw * bh))
                 names.append(name)
-                regions.append(labels == i)
+                region = np.zeros((h, w), bool)
+                region[y0:y1, x0:x1] = labels == i
+                regions.append(region)
         if not boxes:
             return Detections.empty()
         return Detections(np.array(boxes, np.float32), np.array(scores), np.array(names), mask=np.stack(regions))
+
+
+def _window(mask: np.ndarray, pad: int) -> tuple[int, int, int, int]:
+    """(y0, y1, x0, x1): the box of ``mask``'s nonzero pixels grown by ``pad`` and out to even
+    rows and columns, clipped to the image (an empty window where nothing is set)."""
+    x, y, bw, bh = cv2.boundingRect(mask.view(np.uint8) if mask.dtype == bool else mask)
+    if bw == 0 or bh == 0:
+        return 0, 0, 0, 0
+    h, w = mask.shape[:2]
+    y0, x0 = max(0, y - pad) & ~1, max(0, x - pad) & ~1
+    return y0, min(h, y + bh + pad), x0, min(w, x + bw + pad)
