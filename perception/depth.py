@@ -19,10 +19,10 @@ mean of the visible points, which moves as a hand covers part of a table), bound
 ``quality`` (valid share of its sampled pixels times how fully its point count measures it);
 per pair ``gap``: the smallest point-to-point distance, computed for pairs whose bounds come
 within ``around_gap``, each object resampled finely where it nears the other (``_near_part``),
-both cut to their facing parts and compared directly or with scipy's cKDTree (``_nearest``, which
-stops at twice around_gap); for the others the gap of the bounds, a lower bound that decides
-every threshold the same way. ``tolerance``: what the spacing of the points compared can hide of
-that gap (the image's resolution at both ranges); ``noise``: the pair's combined depth noise,
+and compared directly or with scipy's cKDTree (``_nearest``, which stops at twice around_gap);
+for the others the gap of the bounds, a lower bound that decides every threshold the same way.
+``tolerance``: what the spacing of the points compared can hide of that gap (the image's
+resolution at both ranges); ``noise``: the pair's combined depth noise,
 which biases a smallest distance low rather than hiding a contact, so it widens the confidence
 band and the stacked-faces test (perception.relations3d), not the gap's threshold. ``enclosed``:
 i within j's bounds with j's points rising on three sides of it (inside). ``top``: the height of
@@ -282,20 +282,16 @@ def _near_part(cloud: _Cloud, other: Detections, k: int, depth: float, camera: C
 
 def _nearest(a: np.ndarray, b: np.ndarray, bound: float) -> float:
     """The smallest distance between point sets a and b, inf where it is over ``bound`` (past it a
-    gap decides nothing, nor moves a confidence). Only the facing parts are compared: a point
-    farther than ``bound`` outside the other set's bounds along any axis is farther than it from
-    all of them, so each set is first cut to the other's bounds grown by ``bound``."""
-    a = a[np.all((a >= b.min(0) - bound) & (a <= b.max(0) + bound), axis=1)]
-    if len(a) == 0:
-        return np.inf
-    b = b[np.all((b >= a.min(0) - bound) & (b <= a.max(0) + bound), axis=1)]
-    if len(b) == 0:
-        return np.inf
+    gap decides nothing, nor moves a confidence). Both sets come from a lattice of at most about
+    max_points, so the whole sets are compared: cutting them to their facing parts first (each to
+    the other's bounds grown by ``bound``) cost more than it saved. The tree is built unbalanced
+    and uncompacted (sliding midpoint), which is faster to build and finds the same nearest point."""
     small, large = (a, b) if len(a) <= len(b) else (b, a)
     if len(small) * len(large) <= BRUTE_FORCE:
         d = np.sqrt(((small[:, None] - large[None]) ** 2).sum(-1).min())
         return float(d) if d <= bound else np.inf
-    return float(cKDTree(large).query(small, k=1, distance_upper_bound=bound)[0].min())
+    tree = cKDTree(large, balanced_tree=False, compact_nodes=False)
+    return float(tree.query(small, k=1, distance_upper_bound=bound)[0].min())
 
 
 def _enclosed(lo: np.ndarray, hi: np.ndarray, points: np.ndarray) -> bool:
@@ -333,20 +329,17 @@ def _hidden_ends(mask: np.ndarray, v0: int, u0: int, depth: np.ndarray) -> int:
     high = high[cols]
     low = mask.shape[0] - 1 - np.argmax(mask[::-1, cols], axis=0)
     reach = max(2, int(0.1 * (low.max() - high.min() + 1)))
-    out = 0
-    for flag, edge, step, extreme in ((HIDDEN_FOOT, low, 1, low >= low.max() - reach),
-                                      (HIDDEN_TOP, high, -1, high <= high.min() + reach)):
-        r0, c = v0 + edge[extreme], u0 + cols[extreme]
-        own = depth[r0, c]
-        near = np.zeros(len(c), bool)
-        for k in (1, 2):
-            r = r0 + step * k
-            inside = (r >= 0) & (r < height)
-            z = np.full(len(c), np.nan, np.float32)
-            z[inside] = depth[r[inside], c[inside]]
-            near |= z < own - OCCLUDER_STEP
-        out |= flag if near.mean() > 0.5 else 0
-    return out
+    # both ends at once: the lowest pixels looking down, the highest looking up, one and two rows on
+    foot, top = low >= low.max() - reach, high <= high.min() + reach
+    r0 = v0 + np.concatenate([low[foot], high[top]])
+    c = u0 + np.concatenate([cols[foot], cols[top]])
+    n_foot = np.count_nonzero(foot)
+    step = np.where(np.arange(len(r0)) < n_foot, 1, -1)
+    r = r0[:, None] + step[:, None] * np.array([1, 2])                                  # (k, 2)
+    inside = (r >= 0) & (r < height)
+    z = np.where(inside, depth[np.clip(r, 0, height - 1), c[:, None]], np.nan)
+    near = (z < (depth[r0, c] - OCCLUDER_STEP)[:, None]).any(1)
+    return (HIDDEN_FOOT if near[:n_foot].mean() > 0.5 else 0) | (HIDDEN_TOP if near[n_foot:].mean() > 0.5 else 0)
 
 
 def depth_geometry(detections: Detections, depth: np.ndarray, camera: Camera, up: np.ndarray | None = None,
