@@ -15,12 +15,14 @@ ten objects with masks) rendered once, then timed: the 3D relations alone (per-f
 geometry from depth and masks: points, trimming, KD-tree gaps; then relations3d.with_3d
 over all pairs and frames), and end to end from a TUM RGB-D folder on disk (reading colour
 and 16-bit depth PNGs, the colour-profile segmenter, tracking, 2D and 3D relations, events).
-Prints figures; nothing is asserted.
+Each with its wall time and its CPU time (this process, all threads: steadier on a shared
+machine), the least over the reps each, and the load average. Prints figures; nothing is asserted.
 """
 
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 import tempfile
 import time
@@ -52,6 +54,22 @@ def best(f, reps: int) -> tuple[float, object]:
         out = f()
         times.append(time.perf_counter() - t)
     return min(times), out
+
+
+def best_cpu(f, reps: int) -> tuple[float, float, object]:
+    """(least wall seconds, least CPU seconds of this process, all its threads, result) over reps: on a
+    shared machine the CPU time is the steadier figure (it does not count waiting for a core)."""
+    walls, cpus, out = [], [], None
+    for _ in range(reps):
+        t, c = time.perf_counter(), time.process_time()
+        out = f()
+        walls.append(time.perf_counter() - t)
+        cpus.append(time.process_time() - c)
+    return min(walls), min(cpus), out
+
+
+def load() -> str:
+    return "load average " + " ".join(f"{x:.2f}" for x in os.getloadavg()) + f" on {os.cpu_count()} cores"
 
 
 def clip() -> tuple[Path, Profile, bool]:
@@ -117,18 +135,22 @@ def depth_figures(reps: int) -> None:
     n = len(frames)
     recording = Recording(640, 480, [Frame(t, d, t / 30, depth) for t, depth, _, d in frames], 30.0,
                           camera=scene.camera)
-    print(f"\nwith depth: {n} frames at 640x480, {len(names) + 1} objects (masks), synthetic RGB-D scene")
-    t_tracks, tracks = best(lambda: build_tracks(recording), reps)
+    print(f"\nwith depth: {n} frames at 640x480, {len(names) + 1} objects (masks), synthetic RGB-D scene ({load()})")
+    print(f"{'stage':<22} {'ms/frame':>9} {'frames/s':>10} {'CPU ms/frame':>13} {'CPU frames/s':>13}")
+
+    def row(name: str, wall: float, cpu: float, note: str = "") -> None:
+        print(f"{name:<22} {wall / n * 1000:>9.3f} {n / max(wall, 1e-9):>10.0f} {cpu / n * 1000:>13.3f} "
+              f"{n / max(cpu, 1e-9):>13.0f}{note}")
+    t_tracks, c_tracks, tracks = best_cpu(lambda: build_tracks(recording), reps)
     flat = extract(tracks)
     space, tracks.space = tracks.space, None
-    t_2d, _ = best(lambda: build_tracks(recording_without_depth(recording)), reps)
+    t_2d, c_2d, _ = best_cpu(lambda: build_tracks(recording_without_depth(recording)), reps)
     tracks.space = space
-    t_rel, _ = best(lambda: with_3d(tracks, flat), reps)
-    geometry = t_tracks - t_2d
-    three_d = max(geometry, 0.0) + t_rel
-    print(f"{'3D geometry':<22} {geometry / n * 1000:>9.3f} {n / max(geometry, 1e-9):>10.0f}")
-    print(f"{'3D relations':<22} {t_rel / n * 1000:>9.3f} {n / t_rel:>10.0f}")
-    print(f"{'3D, both':<22} {three_d / n * 1000:>9.3f} {n / three_d:>10.0f}   (aim: 60 frames/s)")
+    t_rel, c_rel, _ = best_cpu(lambda: with_3d(tracks, flat), reps)
+    geometry, c_geometry = max(t_tracks - t_2d, 0.0), max(c_tracks - c_2d, 0.0)
+    row("3D geometry", geometry, c_geometry)
+    row("3D relations", t_rel, c_rel)
+    row("3D, both", geometry + t_rel, c_geometry + c_rel, "   (aim: 60 frames/s)")
 
     folder = Path(tempfile.mkdtemp()) / "rgbd"
     (folder / "rgb").mkdir(parents=True)
@@ -154,11 +176,11 @@ def depth_figures(reps: int) -> None:
     def end_to_end():
         return perceive(detect_rgbd(read_tum(folder), ObjectSegmenter(profile, min_area=0.0005)))
 
-    t_all, chain = best(end_to_end, reps)
-    print(f"{'end to end, RGB-D':<22} {t_all / n * 1000:>9.3f} {n / t_all:>10.0f}   (aim: 25 frames/s; TUM folder "
-          "read, colour segmenter, tracks, 2D+3D relations, events)")
+    t_all, c_all, chain = best_cpu(end_to_end, reps)
+    row("end to end, RGB-D", t_all, c_all, "   (aim: 25 frames/s; TUM folder read, colour segmenter, tracks, "
+        "2D+3D relations, events)")
     measured = sum(r.source == "depth" for e in chain.events for r in e.relations)
-    print(f"(events: {len(chain.events)}, objects: {len(chain.objects)}, relations from depth: {measured})")
+    print(f"(events: {len(chain.events)}, objects: {len(chain.objects)}, relations from depth: {measured}; {load()})")
 
 
 def recording_without_depth(recording: Recording) -> Recording:
