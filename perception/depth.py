@@ -36,6 +36,7 @@ its upper face, quality 1, nothing hidden.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
@@ -179,6 +180,16 @@ def support_plane(points: np.ndarray, config: Config3D = DEFAULT_3D, seed: int =
     return n if n @ chosen.mean(0) < 0 else -n                 # towards the camera at the origin
 
 
+def _median(z: np.ndarray) -> float:
+    """np.median of a 1-D array without NaN, the same number (the middle one, or the float mean of
+    the middle two in z's dtype), by one partition without np.median's checks and copies."""
+    half = len(z) // 2
+    if len(z) % 2:
+        return float(np.partition(z, half)[half])
+    part = np.partition(z, (half - 1, half))
+    return float((part[half - 1] + part[half]) / 2)
+
+
 def _hidden_depth(points: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Bounds of an object of which the camera (at the origin) sees the near side only: its
     horizontal extent away from the camera is taken to be at least its extent across the view
@@ -189,7 +200,7 @@ def _hidden_depth(points: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     away = centre[:2] / max(float(np.linalg.norm(centre[:2])), 1e-9)        # horizontal view direction
     across = np.array([-away[1], away[0]])
     along, wide = points[:, :2] @ away, points[:, :2] @ across
-    extend = max(0.0, float(np.ptp(wide) - np.ptp(along)))
+    extend = max(0.0, float((wide.max() - wide.min()) - (along.max() - along.min())))
     lo[:2] += np.minimum(away, 0) * extend
     hi[:2] += np.maximum(away, 0) * extend
     return lo, hi
@@ -208,10 +219,11 @@ def box_owners(xyxy: np.ndarray, width: int, height: int) -> np.ndarray:
 
 
 def _box_window(xyxy: np.ndarray, width: int, height: int) -> tuple[int, int, int, int]:
-    """A box's whole pixels (v0, v1, u0, u1), clipped to the image: a mask lies within its box."""
-    x1, y1 = np.floor(xyxy[:2]).astype(int).clip(0, [width, height])
-    x2, y2 = np.ceil(xyxy[2:]).astype(int).clip(0, [width, height])
-    return int(y1), int(max(y2, y1)), int(x1), int(max(x2, x1))
+    """A box's whole pixels (v0, v1, u0, u1), clipped to the image: a mask lies within its box.
+    Plain Python on the four numbers (numpy's per-call cost was most of this function's)."""
+    x1, y1 = min(max(math.floor(xyxy[0]), 0), width), min(max(math.floor(xyxy[1]), 0), height)
+    x2, y2 = min(max(math.ceil(xyxy[2]), 0), width), min(max(math.ceil(xyxy[3]), 0), height)
+    return y1, max(y2, y1), x1, max(x2, x1)
 
 
 def _object_region(detections: Detections, k: int, width: int, height: int, config: Config3D,
@@ -372,9 +384,9 @@ def depth_geometry(detections: Detections, depth: np.ndarray, camera: Camera, up
         valid = ~np.isnan(z)
         share = float(valid.mean()) if len(z) else 0.0
         index, z = index[valid], z[valid]
-        spread, median = (0.0, np.inf), float(np.median(z)) if len(z) else np.nan
+        spread, median = (0.0, np.inf), _median(z) if len(z) else np.nan
         if len(z) >= config.min_points:
-            half = max(config.trim_sigmas * 1.4826 * float(np.median(np.abs(z - median))), config.trim_floor)
+            half = max(config.trim_sigmas * 1.4826 * _median(np.abs(z - median)), config.trim_floor)
             spread = (median - half, median + half)
             keep = (z >= spread[0]) & (z <= spread[1])
             index, z = index[keep], z[keep]

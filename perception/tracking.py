@@ -64,13 +64,15 @@ def _cost(tracks: list[_Track], dets: Detections, position: int, config: Percept
     predicted = np.array([t.predict(position) for t in tracks], np.float32).reshape(-1, 4)
     overlap = iou_matrix(predicted, dets.xyxy)
     if dets.mask is not None:
-        coarse = dets.mask[:, ::MASK_STEP, ::MASK_STEP].reshape(len(dets), -1)
-        for i, t in enumerate(tracks):
-            if t.mask is not None and t.mask.shape == dets.mask.shape[1:]:
-                mine = t.mask[::MASK_STEP, ::MASK_STEP].reshape(-1)
-                inter = (coarse & mine).sum(1)
-                union = (coarse | mine).sum(1)
-                overlap[i] = np.where(union > 0, inter / np.maximum(union, 1), overlap[i])
+        # every track's mask against every detection's at once, as packed bits (exact pixel counts)
+        rows = [i for i, t in enumerate(tracks) if t.mask is not None and t.mask.shape == dets.mask.shape[1:]]
+        if rows:
+            coarse = np.packbits(dets.mask[:, ::MASK_STEP, ::MASK_STEP].reshape(len(dets), -1), axis=1)
+            own = np.stack([tracks[i].mask[::MASK_STEP, ::MASK_STEP] for i in rows])
+            mine = np.packbits(own.reshape(len(rows), -1), axis=1)
+            inter = np.bitwise_count(mine[:, None] & coarse[None]).sum(-1, dtype=np.int64)
+            union = np.bitwise_count(mine[:, None] | coarse[None]).sum(-1, dtype=np.int64)
+            overlap[rows] = np.where(union > 0, inter / np.maximum(union, 1), overlap[rows])
     centre_a = (predicted[:, :2] + predicted[:, 2:]) / 2
     centre_b = (dets.xyxy[:, :2] + dets.xyxy[:, 2:]) / 2
     size = np.sqrt(np.maximum((predicted[:, 2] - predicted[:, 0]) * (predicted[:, 3] - predicted[:, 1]), 1e-6))
