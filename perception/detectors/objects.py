@@ -63,12 +63,15 @@ class ObjectSegmenter:
     def detect(self, frame_bgr: np.ndarray, timestamp_ms: int | None = None) -> Detections:
         h, w = frame_bgr.shape[:2]
         kernel = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (max(3, w // 160) | 1,) * 2)
+        # each category's mask as its window of set pixels (y0, x0 even): (crop, y0, x0)
+        windows: dict[str, tuple[np.ndarray, int, int]] = {}
         if self.profile is None:
-            foreground = self.subtractor.apply(frame_bgr)
-            masks = {"object": (cv2.morphologyEx(foreground, cv2.MORPH_OPEN, kernel) > 0)}
+            foreground = cv2.morphologyEx(self.subtractor.apply(frame_bgr), cv2.MORPH_OPEN, kernel)
+            y0, y1, x0, x1 = _window(foreground, 0)
+            if y1 > y0:
+                windows["object"] = (foreground[y0:y1, x0:x1], y0, x0)
         else:
             hsv = cv2.cvtColor(frame_bgr, cv2.COLOR_BGR2HSV)
-            masks = {}
             for name, ranges in self.profile.ranges.items():
                 mask = np.zeros((h, w), np.uint8)
                 for r in ranges:
@@ -77,21 +80,15 @@ class ObjectSegmenter:
                 # opening adds nothing and a closing reaches one kernel out, so outside it stays empty
                 # and at its edge both see the empty pixels the whole image has there: the same mask
                 y0, y1, x0, x1 = _window(mask, 2 * kernel.shape[0])
-                masks[name] = np.zeros((h, w), bool)
                 if y1 > y0:
-                    part = cv2.morphologyEx(cv2.morphologyEx(mask[y0:y1, x0:x1], cv2.MORPH_OPEN, kernel),
-                                            cv2.MORPH_CLOSE, kernel)
-                    masks[name][y0:y1, x0:x1] = part > 0
+                    windows[name] = (cv2.morphologyEx(cv2.morphologyEx(mask[y0:y1, x0:x1], cv2.MORPH_OPEN, kernel),
+                                                      cv2.MORPH_CLOSE, kernel), y0, x0)
         boxes, scores, names, regions = [], [], [], []
-        for name, mask in masks.items():
-            # the components of the mask's nonzero window only: the same labels (the window starts on
-            # even rows and columns, so the labelling's 2x2 blocks, and the order it numbers them
-            # in, are the image's), at the cost of the object's size rather than the frame's
-            y0, y1, x0, x1 = _window(mask, 0)
-            if y1 <= y0:
-                continue
-            count, labels, stats, _ = cv2.connectedComponentsWithStats(mask[y0:y1, x0:x1].astype(np.uint8),
-                                                                       connectivity=8)
+        for name, (part, y0, x0) in windows.items():
+            # the components of the window only: the same labels as the whole frame's (the window holds
+            # every set pixel and starts on an even row and column, so the labelling's 2x2 blocks, and
+            # the order it numbers them in, are the frame's), at the cost of the object's size
+            count, labels, stats, _ = cv2.connectedComponentsWithStats(part, connectivity=8)
             found = [i for i in range(1, count) if stats[i, cv2.CC_STAT_AREA] >= self.min_area * w * h]
             found.sort(key=lambda i: -stats[i, cv2.CC_STAT_AREA])
             limit = self.profile.max_per_category.get(name) if self.profile else None
@@ -101,12 +98,13 @@ class ObjectSegmenter:
                 boxes.append([x, y, x + bw, y + bh])
                 scores.append(0.5 + 0.5 * area / max(1, bw * bh))
                 names.append(name)
-                region = np.zeros((h, w), bool)
-                region[y0:y1, x0:x1] = labels == i
-                regions.append(region)
+                regions.append((labels == i, y0, x0))
         if not boxes:
             return Detections.empty()
-        return Detections(np.array(boxes, np.float32), np.array(scores), np.array(names), mask=np.stack(regions))
+        mask = np.zeros((len(regions), h, w), bool)
+        for k, (region, y0, x0) in enumerate(regions):
+            mask[k, y0:y0 + region.shape[0], x0:x0 + region.shape[1]] = region
+        return Detections(np.array(boxes, np.float32), np.array(scores), np.array(names), mask=mask)
 
 
 def _window(mask: np.ndarray, pad: int) -> tuple[int, int, int, int]:

@@ -2,13 +2,14 @@
 
 from __future__ import annotations
 
+import cv2
 import numpy as np
 import pytest
 
 from kb.errors import PerceptionError
 from perception.detections import Detections
 from perception.detectors import Stack
-from perception.detectors.objects import ObjectSegmenter
+from perception.detectors.objects import ColourRange, ObjectSegmenter, Profile
 from perception.scenes import Scene
 from perception.tracking import iou_matrix
 
@@ -45,6 +46,70 @@ def test_motion_segmenter_finds_the_moving_hand():
     assert len(moving) >= 1 and set(moving.category) == {"object"}
     hand = scene.state(41 / scene.fps)["hand"]
     assert iou_matrix(hand[None], moving.xyxy).max() >= 0.5
+
+
+def _whole_frame(segmenter: ObjectSegmenter, frame: np.ndarray, subtractor=None) -> Detections:
+    """The segmenter as it was written before it worked on windows: every step on the whole frame."""
+    h, w = frame.shape[:2]
+    kernel = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (max(3, w // 160) | 1,) * 2)
+    if subtractor is not None:
+        masks = {"object": cv2.morphologyEx(subtractor.apply(frame), cv2.MORPH_OPEN, kernel) > 0}
+    else:
+        hsv = cv2.cvtColor(frame, cv2.COLOR_BGR2HSV)
+        masks = {}
+        for name, ranges in segmenter.profile.ranges.items():
+            mask = np.zeros((h, w), np.uint8)
+            for r in ranges:
+                mask |= cv2.inRange(hsv, np.array(r.low, np.uint8), np.array(r.high, np.uint8))
+            masks[name] = cv2.morphologyEx(cv2.morphologyEx(mask, cv2.MORPH_OPEN, kernel), cv2.MORPH_CLOSE, kernel) > 0
+    boxes, scores, names, regions = [], [], [], []
+    for name, mask in masks.items():
+        count, labels, stats, _ = cv2.connectedComponentsWithStats(mask.astype(np.uint8), connectivity=8)
+        found = sorted((i for i in range(1, count) if stats[i, cv2.CC_STAT_AREA] >= segmenter.min_area * w * h),
+                       key=lambda i: -stats[i, cv2.CC_STAT_AREA])
+        for i in found[:segmenter.profile.max_per_category.get(name) if segmenter.profile else None]:
+            x, y, bw, bh, area = stats[i]
+            boxes.append([x, y, x + bw, y + bh])
+            scores.append(0.5 + 0.5 * area / max(1, bw * bh))
+            names.append(name)
+            regions.append(labels == i)
+    if not boxes:
+        return Detections.empty()
+    return Detections(np.array(boxes, np.float32), np.array(scores), np.array(names), mask=np.stack(regions))
+
+
+def _same(a: Detections, b: Detections) -> bool:
+    return (np.array_equal(a.xyxy, b.xyxy) and np.array_equal(a.confidence, b.confidence)
+            and a.category.tolist() == b.category.tolist()
+            and (a.mask is None) == (b.mask is None) and (a.mask is None or np.array_equal(a.mask, b.mask)))
+
+
+def test_segmenter_on_windows_finds_what_the_whole_frame_gives():
+    """The segmenter labels and cleans each category's window of set pixels only (odd sizes, blobs
+    touching the frame's edges and each other, several ranges a category): the same detections,
+    masks pixel for pixel, as the same steps on the whole frame."""
+    rng = np.random.default_rng(3)
+    profile = Profile({"red": (ColourRange((0, 120, 80), (8, 255, 255)), ColourRange((172, 120, 80), (179, 255, 255))),
+                       "green": (ColourRange((50, 120, 80), (70, 255, 255)),),
+                       "blue": (ColourRange((105, 120, 80), (125, 255, 255)),)}, {"red": 2, "green": 1})
+    hues = [0, 176, 60, 115]
+    for trial in range(40):
+        h, w = int(rng.integers(60, 241)), int(rng.integers(60, 321))
+        hsv = np.zeros((h, w, 3), np.uint8)
+        hsv[..., 1:] = rng.integers(0, 60, (h, w, 2))
+        for _ in range(int(rng.integers(0, 9))):
+            y, x = int(rng.integers(-10, h)), int(rng.integers(-10, w))
+            hsv[max(y, 0):y + int(rng.integers(2, 50)), max(x, 0):x + int(rng.integers(2, 50))] = (
+                rng.choice(hues), 200, 200)
+        hsv[rng.random((h, w)) < 0.03] = (rng.choice(hues), 200, 200)      # speckle: what the opening removes
+        frame = cv2.cvtColor(hsv, cv2.COLOR_HSV2BGR)
+        segmenter = ObjectSegmenter(profile, min_area=0.001)
+        assert _same(segmenter.detect(frame), _whole_frame(segmenter, frame)), trial
+    scene, motion = Scene(320, 240), ObjectSegmenter()
+    reference = cv2.createBackgroundSubtractorMOG2(history=60, detectShadows=False)
+    for i in range(0, 60, 3):
+        frame = scene.render(i / scene.fps)
+        assert _same(motion.detect(frame), _whole_frame(motion, frame, reference)), i
 
 
 # ---- torch --------------------------------------------------------------------------------------------
