@@ -349,9 +349,10 @@ def _hidden_ends(mask: np.ndarray, v0: int, u0: int, depth: np.ndarray) -> int:
     step = np.where(np.arange(len(r0)) < n_foot, 1, -1)
     r = r0[:, None] + step[:, None] * np.array([1, 2])                                  # (k, 2)
     inside = (r >= 0) & (r < height)
-    z = np.where(inside, depth[np.clip(r, 0, height - 1), c[:, None]], np.nan)
+    z = np.where(inside, depth[np.minimum(np.maximum(r, 0), height - 1), c[:, None]], np.nan)
     near = (z < (depth[r0, c] - OCCLUDER_STEP)[:, None]).any(1)
-    return (HIDDEN_FOOT if near[:n_foot].mean() > 0.5 else 0) | (HIDDEN_TOP if near[n_foot:].mean() > 0.5 else 0)
+    feet, tops = np.count_nonzero(near[:n_foot]), np.count_nonzero(near[n_foot:])     # most of them: over half
+    return (HIDDEN_FOOT if 2 * feet > n_foot else 0) | (HIDDEN_TOP if 2 * tops > len(near) - n_foot else 0)
 
 
 def depth_geometry(detections: Detections, depth: np.ndarray, camera: Camera, up: np.ndarray | None = None,
@@ -508,8 +509,9 @@ def frame_geometry(detections: Detections, depth: np.ndarray | None, camera: Cam
     out = box_geometry(detections.box3d, box_up) if boxed.any() else Geometry.empty(n)
     if depth is not None and camera is not None and (~boxed).any():
         rest = np.flatnonzero(~boxed)
-        sub = depth_geometry(detections[rest], depth, camera, None if camera.up is None else np.asarray(camera.up),
-                             config)
+        # all of them (the common case): no subset, whose masks would be copied
+        sub = depth_geometry(detections if len(rest) == n else detections[rest], depth, camera,
+                             None if camera.up is None else np.asarray(camera.up), config)
         for name in PER_OBJECT:
             getattr(out, name)[rest] = getattr(sub, name)
         for name in PER_PAIR:
