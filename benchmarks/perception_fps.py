@@ -123,13 +123,40 @@ def rgbd_scene(frames: int = 60, objects: int = 9):
     return scene, names, colours, out
 
 
-def depth_figures(reps: int) -> None:
+def tum_folder(scene, names: list[str], colours: list[tuple[int, int, int]], frames) -> tuple[Path, Profile]:
+    """``rgbd_scene``'s frames written as a TUM RGB-D folder (each object in its own colour, depth as
+    16-bit PNGs at 5000 per metre) in a temporary directory, with the colour profile that finds them."""
+    import json
+
     import cv2
 
+    from perception.synthetic import TABLE
+    folder = Path(tempfile.mkdtemp()) / "rgbd"
+    (folder / "rgb").mkdir(parents=True)
+    (folder / "depth").mkdir()
+    rgb, dep = [], []
+    for t, depth, labels, _ in frames:
+        hsv = np.full((480, 640, 3), (0, 0, 150), np.uint8)
+        hsv[labels == TABLE] = (0, 0, 90)
+        for k, c in enumerate(colours):
+            hsv[labels == k] = c
+        stamp = 1.0 + t / 30
+        cv2.imwrite(str(folder / "rgb" / f"{stamp:.6f}.png"), cv2.cvtColor(hsv, cv2.COLOR_HSV2BGR))
+        cv2.imwrite(str(folder / "depth" / f"{stamp:.6f}.png"), np.round(np.nan_to_num(depth) * 5000).astype(np.uint16))
+        rgb.append(f"{stamp:.6f} rgb/{stamp:.6f}.png")
+        dep.append(f"{stamp:.6f} depth/{stamp:.6f}.png")
+    (folder / "rgb.txt").write_text("\n".join(rgb) + "\n")
+    (folder / "depth.txt").write_text("\n".join(dep) + "\n")
+    (folder / "camera.json").write_text(json.dumps({**scene.camera.as_json(), "depth_scale": 5000}))
+    profile = Profile({name: (ColourRange((max(0, c[0] - 3), 200, 180), (min(179, c[0] + 3), 255, 255)),)
+                       for name, c in zip(names, colours)}, {name: 1 for name in names})
+    return folder, profile
+
+
+def depth_figures(reps: int) -> None:
     from perception.formats.tum import read_tum
     from perception.perceive import detect_rgbd, perceive
     from perception.relations3d import with_3d
-    from perception.synthetic import TABLE
 
     scene, names, colours, frames = rgbd_scene()
     n = len(frames)
@@ -152,26 +179,7 @@ def depth_figures(reps: int) -> None:
     row("3D relations", t_rel, c_rel)
     row("3D, both", geometry + t_rel, c_geometry + c_rel, "   (aim: 60 frames/s)")
 
-    folder = Path(tempfile.mkdtemp()) / "rgbd"
-    (folder / "rgb").mkdir(parents=True)
-    (folder / "depth").mkdir()
-    rgb, dep = [], []
-    for t, depth, labels, _ in frames:
-        hsv = np.full((480, 640, 3), (0, 0, 150), np.uint8)
-        hsv[labels == TABLE] = (0, 0, 90)
-        for k, c in enumerate(colours):
-            hsv[labels == k] = c
-        stamp = 1.0 + t / 30
-        cv2.imwrite(str(folder / "rgb" / f"{stamp:.6f}.png"), cv2.cvtColor(hsv, cv2.COLOR_HSV2BGR))
-        cv2.imwrite(str(folder / "depth" / f"{stamp:.6f}.png"), np.round(np.nan_to_num(depth) * 5000).astype(np.uint16))
-        rgb.append(f"{stamp:.6f} rgb/{stamp:.6f}.png")
-        dep.append(f"{stamp:.6f} depth/{stamp:.6f}.png")
-    (folder / "rgb.txt").write_text("\n".join(rgb) + "\n")
-    (folder / "depth.txt").write_text("\n".join(dep) + "\n")
-    import json
-    (folder / "camera.json").write_text(json.dumps({**scene.camera.as_json(), "depth_scale": 5000}))
-    profile = Profile({name: (ColourRange((max(0, c[0] - 3), 200, 180), (min(179, c[0] + 3), 255, 255)),)
-                       for name, c in zip(names, colours)}, {name: 1 for name in names})
+    folder, profile = tum_folder(scene, names, colours, frames)
 
     def end_to_end():
         return perceive(detect_rgbd(read_tum(folder), ObjectSegmenter(profile, min_area=0.0005)))
