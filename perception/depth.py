@@ -19,10 +19,10 @@ mean of the visible points, which moves as a hand covers part of a table), bound
 ``quality`` (valid share of its sampled pixels times how fully its point count measures it);
 per pair ``gap``: the smallest point-to-point distance, computed for pairs whose bounds come
 within ``around_gap``, each object resampled finely where it nears the other (``_near_part``),
-both cut to their facing parts and compared directly or with scipy's cKDTree (``_nearest``, which
-stops at twice around_gap); for the others the gap of the bounds, a lower bound that decides
-every threshold the same way. ``tolerance``: what the spacing of the points compared can hide of
-that gap (the image's resolution at both ranges); ``noise``: the pair's combined depth noise,
+and compared directly or with scipy's cKDTree (``_nearest``, which stops at twice around_gap);
+for the others the gap of the bounds, a lower bound that decides every threshold the same way.
+``tolerance``: what the spacing of the points compared can hide of that gap (the image's
+resolution at both ranges); ``noise``: the pair's combined depth noise,
 which biases a smallest distance low rather than hiding a contact, so it widens the confidence
 band and the stacked-faces test (perception.relations3d), not the gap's threshold. ``enclosed``:
 i within j's bounds with j's points rising on three sides of it (inside). ``top``: the height of
@@ -36,6 +36,7 @@ its upper face, quality 1, nothing hidden.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
@@ -179,6 +180,16 @@ def support_plane(points: np.ndarray, config: Config3D = DEFAULT_3D, seed: int =
     return n if n @ chosen.mean(0) < 0 else -n                 # towards the camera at the origin
 
 
+def _median(z: np.ndarray) -> float:
+    """np.median of a 1-D array without NaN, the same number (the middle one, or the float mean of
+    the middle two in z's dtype), by one partition without np.median's checks and copies."""
+    half = len(z) // 2
+    if len(z) % 2:
+        return float(np.partition(z, half)[half])
+    part = np.partition(z, (half - 1, half))
+    return float((part[half - 1] + part[half]) / 2)
+
+
 def _hidden_depth(points: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Bounds of an object of which the camera (at the origin) sees the near side only: its
     horizontal extent away from the camera is taken to be at least its extent across the view
@@ -189,7 +200,7 @@ def _hidden_depth(points: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     away = centre[:2] / max(float(np.linalg.norm(centre[:2])), 1e-9)        # horizontal view direction
     across = np.array([-away[1], away[0]])
     along, wide = points[:, :2] @ away, points[:, :2] @ across
-    extend = max(0.0, float(np.ptp(wide) - np.ptp(along)))
+    extend = max(0.0, float((wide.max() - wide.min()) - (along.max() - along.min())))
     lo[:2] += np.minimum(away, 0) * extend
     hi[:2] += np.maximum(away, 0) * extend
     return lo, hi
@@ -208,10 +219,11 @@ def box_owners(xyxy: np.ndarray, width: int, height: int) -> np.ndarray:
 
 
 def _box_window(xyxy: np.ndarray, width: int, height: int) -> tuple[int, int, int, int]:
-    """A box's whole pixels (v0, v1, u0, u1), clipped to the image: a mask lies within its box."""
-    x1, y1 = np.floor(xyxy[:2]).astype(int).clip(0, [width, height])
-    x2, y2 = np.ceil(xyxy[2:]).astype(int).clip(0, [width, height])
-    return int(y1), int(max(y2, y1)), int(x1), int(max(x2, x1))
+    """A box's whole pixels (v0, v1, u0, u1), clipped to the image: a mask lies within its box.
+    Plain Python on the four numbers (numpy's per-call cost was most of this function's)."""
+    x1, y1 = min(max(math.floor(xyxy[0]), 0), width), min(max(math.floor(xyxy[1]), 0), height)
+    x2, y2 = min(max(math.ceil(xyxy[2]), 0), width), min(max(math.ceil(xyxy[3]), 0), height)
+    return y1, max(y2, y1), x1, max(x2, x1)
 
 
 def _object_region(detections: Detections, k: int, width: int, height: int, config: Config3D,
@@ -282,20 +294,16 @@ def _near_part(cloud: _Cloud, other: Detections, k: int, depth: float, camera: C
 
 def _nearest(a: np.ndarray, b: np.ndarray, bound: float) -> float:
     """The smallest distance between point sets a and b, inf where it is over ``bound`` (past it a
-    gap decides nothing, nor moves a confidence). Only the facing parts are compared: a point
-    farther than ``bound`` outside the other set's bounds along any axis is farther than it from
-    all of them, so each set is first cut to the other's bounds grown by ``bound``."""
-    a = a[np.all((a >= b.min(0) - bound) & (a <= b.max(0) + bound), axis=1)]
-    if len(a) == 0:
-        return np.inf
-    b = b[np.all((b >= a.min(0) - bound) & (b <= a.max(0) + bound), axis=1)]
-    if len(b) == 0:
-        return np.inf
+    gap decides nothing, nor moves a confidence). Both sets come from a lattice of at most about
+    max_points, so the whole sets are compared: cutting them to their facing parts first (each to
+    the other's bounds grown by ``bound``) cost more than it saved. The tree is built unbalanced
+    and uncompacted (sliding midpoint), which is faster to build and finds the same nearest point."""
     small, large = (a, b) if len(a) <= len(b) else (b, a)
     if len(small) * len(large) <= BRUTE_FORCE:
         d = np.sqrt(((small[:, None] - large[None]) ** 2).sum(-1).min())
         return float(d) if d <= bound else np.inf
-    return float(cKDTree(large).query(small, k=1, distance_upper_bound=bound)[0].min())
+    tree = cKDTree(large, balanced_tree=False, compact_nodes=False)
+    return float(tree.query(small, k=1, distance_upper_bound=bound)[0].min())
 
 
 def _enclosed(lo: np.ndarray, hi: np.ndarray, points: np.ndarray) -> bool:
@@ -333,20 +341,18 @@ def _hidden_ends(mask: np.ndarray, v0: int, u0: int, depth: np.ndarray) -> int:
     high = high[cols]
     low = mask.shape[0] - 1 - np.argmax(mask[::-1, cols], axis=0)
     reach = max(2, int(0.1 * (low.max() - high.min() + 1)))
-    out = 0
-    for flag, edge, step, extreme in ((HIDDEN_FOOT, low, 1, low >= low.max() - reach),
-                                      (HIDDEN_TOP, high, -1, high <= high.min() + reach)):
-        r0, c = v0 + edge[extreme], u0 + cols[extreme]
-        own = depth[r0, c]
-        near = np.zeros(len(c), bool)
-        for k in (1, 2):
-            r = r0 + step * k
-            inside = (r >= 0) & (r < height)
-            z = np.full(len(c), np.nan, np.float32)
-            z[inside] = depth[r[inside], c[inside]]
-            near |= z < own - OCCLUDER_STEP
-        out |= flag if near.mean() > 0.5 else 0
-    return out
+    # both ends at once: the lowest pixels looking down, the highest looking up, one and two rows on
+    foot, top = low >= low.max() - reach, high <= high.min() + reach
+    r0 = v0 + np.concatenate([low[foot], high[top]])
+    c = u0 + np.concatenate([cols[foot], cols[top]])
+    n_foot = np.count_nonzero(foot)
+    step = np.where(np.arange(len(r0)) < n_foot, 1, -1)
+    r = r0[:, None] + step[:, None] * np.array([1, 2])                                  # (k, 2)
+    inside = (r >= 0) & (r < height)
+    z = np.where(inside, depth[np.minimum(np.maximum(r, 0), height - 1), c[:, None]], np.nan)
+    near = (z < (depth[r0, c] - OCCLUDER_STEP)[:, None]).any(1)
+    feet, tops = np.count_nonzero(near[:n_foot]), np.count_nonzero(near[n_foot:])     # most of them: over half
+    return (HIDDEN_FOOT if 2 * feet > n_foot else 0) | (HIDDEN_TOP if 2 * tops > len(near) - n_foot else 0)
 
 
 def depth_geometry(detections: Detections, depth: np.ndarray, camera: Camera, up: np.ndarray | None = None,
@@ -379,9 +385,9 @@ def depth_geometry(detections: Detections, depth: np.ndarray, camera: Camera, up
         valid = ~np.isnan(z)
         share = float(valid.mean()) if len(z) else 0.0
         index, z = index[valid], z[valid]
-        spread, median = (0.0, np.inf), float(np.median(z)) if len(z) else np.nan
+        spread, median = (0.0, np.inf), _median(z) if len(z) else np.nan
         if len(z) >= config.min_points:
-            half = max(config.trim_sigmas * 1.4826 * float(np.median(np.abs(z - median))), config.trim_floor)
+            half = max(config.trim_sigmas * 1.4826 * _median(np.abs(z - median)), config.trim_floor)
             spread = (median - half, median + half)
             keep = (z >= spread[0]) & (z <= spread[1])
             index, z = index[keep], z[keep]
@@ -503,8 +509,9 @@ def frame_geometry(detections: Detections, depth: np.ndarray | None, camera: Cam
     out = box_geometry(detections.box3d, box_up) if boxed.any() else Geometry.empty(n)
     if depth is not None and camera is not None and (~boxed).any():
         rest = np.flatnonzero(~boxed)
-        sub = depth_geometry(detections[rest], depth, camera, None if camera.up is None else np.asarray(camera.up),
-                             config)
+        # all of them (the common case): no subset, whose masks would be copied
+        sub = depth_geometry(detections if len(rest) == n else detections[rest], depth, camera,
+                             None if camera.up is None else np.asarray(camera.up), config)
         for name in PER_OBJECT:
             getattr(out, name)[rest] = getattr(sub, name)
         for name in PER_PAIR:

@@ -63,30 +63,56 @@ class ObjectSegmenter:
     def detect(self, frame_bgr: np.ndarray, timestamp_ms: int | None = None) -> Detections:
         h, w = frame_bgr.shape[:2]
         kernel = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (max(3, w // 160) | 1,) * 2)
+        # each category's mask as its window of set pixels (y0, x0 even): (crop, y0, x0)
+        windows: dict[str, tuple[np.ndarray, int, int]] = {}
         if self.profile is None:
-            foreground = self.subtractor.apply(frame_bgr)
-            masks = {"object": (cv2.morphologyEx(foreground, cv2.MORPH_OPEN, kernel) > 0)}
+            foreground = cv2.morphologyEx(self.subtractor.apply(frame_bgr), cv2.MORPH_OPEN, kernel)
+            y0, y1, x0, x1 = _window(foreground, 0)
+            if y1 > y0:
+                windows["object"] = (foreground[y0:y1, x0:x1], y0, x0)
         else:
             hsv = cv2.cvtColor(frame_bgr, cv2.COLOR_BGR2HSV)
-            masks = {}
             for name, ranges in self.profile.ranges.items():
                 mask = np.zeros((h, w), np.uint8)
                 for r in ranges:
                     mask |= cv2.inRange(hsv, np.array(r.low, np.uint8), np.array(r.high, np.uint8))
-                mask = cv2.morphologyEx(cv2.morphologyEx(mask, cv2.MORPH_OPEN, kernel), cv2.MORPH_CLOSE, kernel)
-                masks[name] = mask > 0
+                # opening and closing on the window of the set pixels, grown by twice the kernel: an
+                # opening adds nothing and a closing reaches one kernel out, so outside it stays empty
+                # and at its edge both see the empty pixels the whole image has there: the same mask
+                y0, y1, x0, x1 = _window(mask, 2 * kernel.shape[0])
+                if y1 > y0:
+                    windows[name] = (cv2.morphologyEx(cv2.morphologyEx(mask[y0:y1, x0:x1], cv2.MORPH_OPEN, kernel),
+                                                      cv2.MORPH_CLOSE, kernel), y0, x0)
         boxes, scores, names, regions = [], [], [], []
-        for name, mask in masks.items():
-            count, labels, stats, _ = cv2.connectedComponentsWithStats(mask.astype(np.uint8), connectivity=8)
+        for name, (part, y0, x0) in windows.items():
+            # the components of the window only: the same labels as the whole frame's (the window holds
+            # every set pixel and starts on an even row and column, so the labelling's 2x2 blocks, and
+            # the order it numbers them in, are the frame's), at the cost of the object's size
+            count, labels, stats, _ = cv2.connectedComponentsWithStats(part, connectivity=8)
             found = [i for i in range(1, count) if stats[i, cv2.CC_STAT_AREA] >= self.min_area * w * h]
             found.sort(key=lambda i: -stats[i, cv2.CC_STAT_AREA])
             limit = self.profile.max_per_category.get(name) if self.profile else None
             for i in found[:limit]:
                 x, y, bw, bh, area = stats[i]
+                x, y = x + x0, y + y0
                 boxes.append([x, y, x + bw, y + bh])
                 scores.append(0.5 + 0.5 * area / max(1, bw * bh))
                 names.append(name)
-                regions.append(labels == i)
+                regions.append((labels == i, y0, x0))
         if not boxes:
             return Detections.empty()
-        return Detections(np.array(boxes, np.float32), np.array(scores), np.array(names), mask=np.stack(regions))
+        mask = np.zeros((len(regions), h, w), bool)
+        for k, (region, y0, x0) in enumerate(regions):
+            mask[k, y0:y0 + region.shape[0], x0:x0 + region.shape[1]] = region
+        return Detections(np.array(boxes, np.float32), np.array(scores), np.array(names), mask=mask)
+
+
+def _window(mask: np.ndarray, pad: int) -> tuple[int, int, int, int]:
+    """(y0, y1, x0, x1): the box of ``mask``'s nonzero pixels grown by ``pad`` and out to even
+    rows and columns, clipped to the image (an empty window where nothing is set)."""
+    x, y, bw, bh = cv2.boundingRect(mask.view(np.uint8) if mask.dtype == bool else mask)
+    if bw == 0 or bh == 0:
+        return 0, 0, 0, 0
+    h, w = mask.shape[:2]
+    y0, x0 = max(0, y - pad) & ~1, max(0, x - pad) & ~1
+    return y0, min(h, y + bh + pad), x0, min(w, x + bw + pad)
