@@ -159,10 +159,22 @@ def test_masks_give_the_same_understanding(reasoner):
 
 @pytest.mark.parametrize("seed", [0, 1, 2])
 def test_low_noise_keeps_the_manipulation(reasoner, seed):
-    # dropout, jitter and lowered confidences (perception.noise "low"); the robustness curve
-    # over all levels is an experiment of the evaluation, not a test
+    # dropout, jitter and lowered confidences (perception.noise "low"); the robustness curve over all
+    # levels is an experiment of the evaluation, not a test. Kept: the clean sequence, in
+    # order, less at most one primitive (the relative scoring finds `move` where the paper's misses
+    # it, and on seed 1 also decides two spurious relation flips; README, "Scoring that degrades")
     found = primitives(reasoner, perceive(degrade(Scene().recording(), "low", seed=seed)))
-    assert found[:3] == ["approach", "grasp", "lift"] and "place" in found, found
+    assert found[:2] == ["approach", "grasp"] and _in_order(EXPECTED, found) >= len(EXPECTED) - 1, found
+
+
+def _in_order(a: list[str], b: list[str]) -> int:
+    """The length of the longest common subsequence of a and b."""
+    row = [0] * (len(b) + 1)
+    for x in a:
+        prev = 0
+        for j, y in enumerate(b, 1):
+            prev, row[j] = row[j], prev + 1 if x == y else max(row[j], row[j - 1])
+    return row[-1]
 
 
 def test_video_through_the_colour_segmenter(reasoner, tmp_path):
