@@ -7,9 +7,10 @@ What `esec-lam eval learned` measures, on the episodes already in the Meta-World
 episodes recorded before depth was (cache v1) serve as they are and nothing is simulated again.
 Learned on train seeds 0-1, truth and masks chains pooled with the masks chains' noisy copies
 (evaluation.labelled.LEARN_NOISE; as `esec-lam kb learn --metaworld`);
-rows per path: hand-written, learned, classical eSEC (templates of the same path's train chains),
-the bigram (next). ``--loso``: leave-one-seed-out on the train seeds instead (0 <-> 1), the
-protocol the learner's choices were made with; the test seeds are then not read. Prints figures.
+rows per path: hand-written, learned (recognition and next, Top-1 and Top-5), classical eSEC
+(templates of the same path's train chains), the bigram and trigram (next, given the true history).
+``--loso``: leave-one-seed-out on the train seeds instead (0 <-> 1), the protocol the learner's
+choices were made with; the test seeds are then not read. Prints figures.
 """
 
 from __future__ import annotations
@@ -24,8 +25,9 @@ import numpy as np
 from evaluation.classical import ClassicalESEC
 from evaluation.datasets import metaworld as mw
 from evaluation.labelled import LEARN_L1, LEARN_NOISE, LEARN_THETA_MIN, NOISY_PATH, labelled_chain
-from evaluation.learned import _baselines, _scores, decide
+from evaluation.learned import _scores, decide
 from evaluation.libraries import learn_library
+from evaluation.scoring import _next_baselines
 from evaluation.simulated import classical_next, classical_top1
 from kb import KnowledgeBase
 from kb.knowledge import domain_files
@@ -74,7 +76,8 @@ def learned(train: list[dict], l1: float = LEARN_L1, theta_min: float = LEARN_TH
 def row(name: str, results: list[dict]) -> str:
     s = _scores(results)
     return (f"  {name:12s} Top-1 {100 * s['top1']:5.1f}  Top-5 {100 * s['top5']:5.1f}  next {100 * s['next_top1']:5.1f}"
-            f"  idle {100 * s['idle_share']:5.1f}  events {s['n']}")
+            f"  next Top-5 {100 * s['next_top5']:5.1f}  idle {100 * s['idle_share']:5.1f}  events {s['n']}"
+            f"  next targets {s['next_n']}")
 
 
 def main() -> None:
@@ -97,10 +100,14 @@ def main() -> None:
             got[(path, noise)]["learned"] += [{**t, **decide(kb, t["chain"])} for t in test]
             train = chains(path, train_seeds)
             classical = ClassicalESEC().fit((t["chain"], t["labels"]) for t in train)
-            bigram = _baselines(train, test, primitives)["bigram"]["next_top1"]
-            extra[(path, noise)].append(f"  classical    Top-1 {100 * classical_top1(classical, test)['top1']:5.1f}"
-                                        f"  next {100 * classical_next(classical, test)['top1']:5.1f}"
-                                        f"  (bigram next {100 * bigram:5.1f}; train seeds {sorted(train_seeds)})")
+            counts = _next_baselines(train, test, primitives)
+            nxt = classical_next(classical, test)
+            extra[(path, noise)].append(
+                f"  classical    Top-1 {100 * classical_top1(classical, test)['top1']:5.1f}"
+                f"  next {100 * nxt['top1']:5.1f} (Top-5 {100 * nxt['top5']:5.1f})"
+                + "".join(f"  {m} next {100 * counts[m]['top1']:5.1f} ({100 * counts[m]['top5']:5.1f})"
+                          for m in ("bigram", "trigram"))
+                + f"  (train seeds {sorted(train_seeds)})")
     for (path, noise), rows in got.items():
         print(f"{path}, {noise}:")
         for name, results in rows.items():

@@ -14,9 +14,8 @@ import tempfile
 from pathlib import Path
 from typing import Any
 
-from evaluation.baselines import Bigram, Majority
 from evaluation.libraries import learn_library
-from evaluation.scoring import _next_targets, _runs, top1
+from evaluation.scoring import top1
 from kb import KnowledgeBase, Options, Reasoner, parse_chain
 from kb.knowledge import DEFAULT_ROOT, domain_files
 from kb.reasoner import MAX_TOP_K
@@ -49,7 +48,10 @@ def decide(kb: KnowledgeBase, chain: dict[str, Any]) -> dict[str, Any]:
             # distinct primitives in rank order, current first (an instance per binding would repeat one)
             "ranked": [list(dict.fromkeys([d.current.primitive, *(a.primitive for a in d.alternatives)]))
                        for d in decisions],
-            "next": [d.next.primitive for d in decisions]}
+            "next": [d.next.primitive for d in decisions],
+            # next's candidates in the look-ahead's order, next first (distinct primitives, as for current)
+            "next_ranked": [list(dict.fromkeys([d.next.primitive, *(a.primitive for a in d.next_alternatives or ())]))
+                            for d in decisions]}
 
 
 def _scores(results: list[dict[str, Any]]) -> dict[str, Any]:
@@ -57,17 +59,5 @@ def _scores(results: list[dict[str, Any]]) -> dict[str, Any]:
     hits5 = sum(label in r["ranked"][k][:5] for r in results for k, label in enumerate(r["labels"]) if k > 0)
     idle = sum(c == "idle" for r in results for c in r["current"][1:])
     return {"top1": cur["top1"], "top5": hits5 / cur["n"] if cur["n"] else 0.0, "n": cur["n"],
-            "next_top1": nxt["top1"], "next_n": nxt["n"], "idle_share": idle / cur["n"] if cur["n"] else 0.0}
-
-
-def _baselines(train: list[dict[str, Any]], test: list[dict[str, Any]], primitives: list[str]) -> dict[str, Any]:
-    out = {}
-    for method in (Majority(primitives), Bigram(primitives)):
-        method.fit([_runs(r["labels"]) for r in train])
-        hits = n = 0
-        for r in test:
-            for k, gold in _next_targets(r["labels"]):
-                hits += method.rank(_runs(r["labels"][:k + 1]))[0] == gold
-                n += 1
-        out[method.name] = {"next_top1": hits / n if n else 0.0}
-    return out
+            "next_top1": nxt["top1"], "next_top5": nxt.get("top5"), "next_n": nxt["n"],
+            "idle_share": idle / cur["n"] if cur["n"] else 0.0}

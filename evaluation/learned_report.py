@@ -28,8 +28,8 @@ def _table(head: list[str], rows: list[list[str]]) -> str:
 
 
 def _row(name: str, s: dict[str, Any]) -> list[str]:
-    return [name, _pct(s["top1"]), _pct(s.get("top5")), _pct(s.get("next_top1")), _pct(s.get("idle_share")),
-            str(s["n"])]
+    return [name, _pct(s["top1"]), _pct(s.get("top5")), _pct(s.get("next_top1")), _pct(s.get("next_top5")),
+            _pct(s.get("idle_share")), str(s["n"])]
 
 
 def generalisation_section(m: dict[str, Any]) -> list[str]:
@@ -37,7 +37,7 @@ def generalisation_section(m: dict[str, Any]) -> list[str]:
     if not g or not learning:
         return []
     p = m["protocol"]
-    head = ["Rows", "recognition Top-1", "Top-5", "next Top-1", "idle", "events"]
+    head = ["Rows", "recognition Top-1", "Top-5", "next Top-1", "next Top-5", "idle", "events"]
     lines = ["## Generalisation of the learned library", "",
              f"Test seeds {p['test_seeds']}; every library learned by this run with kb.learn from the train "
              f"seeds' labelled chains ({', '.join(learning['paths'])} pooled, as `esec-lam kb learn --metaworld`).",
@@ -99,7 +99,8 @@ def aims(m: dict[str, Any]) -> list[str]:
     if LEARNED in nt:
         value = nt[LEARNED]["top1"]
         best, name = max((nt[b]["top1"], b) for b in BASELINES if b in nt)
-        out.append(f"- Next primitive, truth path >= {_pct(AIMS['next truth'])} %: {_pct(value)} %, "
+        top5 = f" (Top-5 {_pct(nt[LEARNED]['top5'])} %)" if "top5" in nt[LEARNED] else ""
+        out.append(f"- Next primitive, truth path >= {_pct(AIMS['next truth'])} %: {_pct(value)} %{top5}, "
                    f"{_verdict(value, AIMS['next truth'])}; above every baseline (best: {name} {_pct(best)} %): "
                    f"{100 * (value - best):+.1f} points, {'met' if value > best else 'missed'}.")
     else:

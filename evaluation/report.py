@@ -315,7 +315,8 @@ def _next_section(seq: dict[str, Any] | None, m: dict[str, Any] | None) -> list[
         for ours in (k for k in (HAND, LEARNED) if k in methods):
             lines.append(_margin_aim(f"Meta-World ({path}), {NAMES[ours]}", methods[ours]["top1"], *best))
     if m and "next" in m:
-        lines.append("esec-lam's `next` is one answer (the first step of the rollout), not a ranked list: no Top-5.")
+        lines.append("esec-lam's next Top-5: `next`, then `next_alternatives` (the look-ahead's ranking of step 1, "
+                     "distinct primitives).")
     lines.append("")
     return lines
 

@@ -28,8 +28,8 @@ def _runs(labels: list[str]) -> list[str]:
 
 def top1(results: Iterable[dict[str, Any]], key: str = "current") -> dict[str, Any]:
     """Event-level Top-1 over events k >= 1: of `current` against event k's label, or of `next`
-    against the next different label after it (what the expert does next); and Top-5 of `current`
-    where the results carry the ranked primitives."""
+    against the next different label after it (what the expert does next); and Top-5 where every
+    result carries the ranked primitives (``ranked`` for current, ``next_ranked`` for next)."""
     hits = hits5 = total = 0
     ranked = True
     confusion: Counter[tuple[str, str]] = Counter()
@@ -41,11 +41,13 @@ def top1(results: Iterable[dict[str, Any]], key: str = "current") -> dict[str, A
             total += 1
             confusion[(g, p)] += 1
         if key == "current" and "ranked" in r:
-            hits5 += sum(g in top for g, top in zip(r["labels"][1:], r["ranked"][1:]))
+            hits5 += sum(g in top[:5] for g, top in zip(r["labels"][1:], r["ranked"][1:]))
+        elif key == "next" and "next_ranked" in r:
+            hits5 += sum(gold in r["next_ranked"][k][:5] for k, gold in _next_targets(r["labels"]))
         else:
             ranked = False
     out = {"top1": hits / total if total else 0.0, "n": total, "confusion": _matrix(confusion)}
-    if ranked and key == "current":
+    if ranked:
         out["top5"] = hits5 / total if total else 0.0
     return out
 
@@ -104,7 +106,7 @@ def _abstention(results: list[dict[str, Any]]) -> dict[str, float]:
 
 
 def _no_confusion(scores: dict[str, Any]) -> dict[str, Any]:
-    return {k: v for k, v in scores.items() if k not in ("confusion", "top5")}
+    return {k: v for k, v in scores.items() if k != "confusion"}
 
 
 def generalisation(tasks: tuple[str, ...], held_out: tuple[str, ...], train_seeds: tuple[int, ...], tests: set[int],
@@ -113,9 +115,9 @@ def generalisation(tasks: tuple[str, ...], held_out: tuple[str, ...], train_seed
     """Leave-one-task-out, the learning curve and the other camera, on the test seeds (recognition
     Top-1 / Top-5 and next Top-1 of each library; the classical eSEC beside the camera rows)."""
     def scores(results: list[dict[str, Any]]) -> dict[str, Any]:
-        cur = top1(results)
-        return {"top1": cur["top1"], "top5": cur.get("top5"), "n": cur["n"], "next_top1": top1(results, "next")["top1"],
-                **_abstention(results)}
+        cur, nxt = top1(results), top1(results, "next")
+        return {"top1": cur["top1"], "top5": cur.get("top5"), "n": cur["n"], "next_top1": nxt["top1"],
+                "next_top5": nxt.get("top5"), **_abstention(results)}
 
     out: dict[str, Any] = {"leave-one-task-out": {}, "learning curve": {}, "camera": {"camera": camera}}
     for p in both:

@@ -16,8 +16,9 @@ first frame; event 0 is left out):
   recognition  Top-1 of `current`, and its confusion matrix (experiments 1, 3, 4); Top-5 from the
                decision's ranked candidates (`current` first, then `alternatives`, distinct primitives);
   next         Top-1 of `next` against the next different expert phase after event k's own
-               (experiment 2; the reasoner returns one `next`, so no Top-5 for it; the count
-               baselines are given the true phase history, esec-lam the perceived chain only);
+               (experiment 2), Top-5 from `next` then `next_alternatives` (the look-ahead's ranking
+               of step 1, distinct primitives); the count baselines are given the true phase
+               history, esec-lam the perceived chain only;
   explanation  grounding: the share of correctly recognised events whose trace for `current`
                holds a relation that changed at that event with a type and value among the
                primitive's post-conditions (the transition that defines it); stability: the
@@ -137,7 +138,11 @@ def decide(job: dict[str, Any]) -> dict[str, Any]:
            # the primitives in the order decide.lp ranks their instances, current first (Top-5)
            "ranked": [list(dict.fromkeys([d.current.primitive, *(a.primitive for a in d.alternatives)]))[:5]
                       for d in decisions],
-           "next": [d.next.primitive for d in decisions]}
+           "next": [d.next.primitive for d in decisions],
+           # next's candidates in the look-ahead's order, next first (distinct primitives; greedy rollout)
+           "next_ranked": [list(dict.fromkeys([d.next.primitive,
+                                               *(a.primitive for a in d.next_alternatives or ())]))[:5]
+                           for d in decisions]}
     if job["explain"]:
         out["stability"] = consistency(chain, decisions)
         out["grounded"] = _grounded(chain, decisions, labels, reasoner.kb.library)

@@ -162,6 +162,9 @@ class EventDecision(_Model):
     rollout: list[Step]
     rollout_mode: RolloutMode
     roles: dict[str, list[str]]
+    next_alternatives: list[Instance] | None = Field(
+        default=None, description="the runners-up of `next`, best first, as the look-ahead ranks step 1 (greedy rollout "
+                          "only; joint ranks whole plans, and leaves it out)")
     explanation: Explanation | None = None
 
     def summary(self) -> EventSummary:

@@ -285,9 +285,15 @@ def decode(answer: Answer, kb: KnowledgeBase, table: SymbolTable, k: int, option
     roles: dict[str, list[str]] = {}
     for r in read(atoms.Role, answer.atoms):
         roles.setdefault(table.to_id[str(r.object)], []).append(r.role)
-    return EventDecision(current=current, next=rollout[0].instance(), alternatives=alternatives,
-                         rollout=rollout[: options.horizon], rollout_mode=answer.rollout,
-                         roles={o: sorted(r) for o, r in sorted(roles.items())})
+    decision = EventDecision(current=current, next=rollout[0].instance(), alternatives=alternatives,
+                             rollout=rollout[: options.horizon], rollout_mode=answer.rollout,
+                             roles={o: sorted(r) for o, r in sorted(roles.items())})
+    if answer.rollout == "greedy":  # joint mode chooses plans: step 1 alone has no ranking there (left unset)
+        first = (steps[1].primitive, steps[1].args) if 1 in steps else None
+        runners = sorted((r for r in read(atoms.NextRanked, answer.atoms) if r.step == 1), key=lambda r: r.order)
+        decision.next_alternatives = [Instance(primitive=r.primitive.name, args=d.args(r.args), score=d.score(r.units))
+                                      for r in runners if r.instance != first][: options.top_k]
+    return decision
 
 
 class Reasoner:

@@ -169,6 +169,34 @@ class Gain(Atom):
         return cls(t.number, part.name, x.number)
 
 
+@_atom("next_ranked", 5)
+@dataclass(frozen=True)
+class NextRanked(Atom):
+    """next_ranked(T, P, Args, X, N): a candidate of `next` (step T = 1, greedy look-ahead) scoring X
+    units, with N conditions (lookahead.lp ranks by X, then N, then the instance's term order)."""
+
+    step: int
+    primitive: Symbol
+    args: Symbol
+    units: int
+    conditions: int
+
+    @classmethod
+    def of(cls, s: Symbol) -> NextRanked:
+        t, p, args, x, n = s.arguments
+        return cls(t.number, p, args, x.number, n.number)
+
+    @property
+    def instance(self) -> tuple[Symbol, Symbol]:
+        return self.primitive, self.args
+
+    @property
+    def order(self) -> tuple[int, int, Symbol]:
+        """The sort key of the look-ahead's ranking (best first): score, specificity, term order.
+        (The term of a tuple compares as clingo compares it, so #min's choice among exact ties sorts first.)"""
+        return -self.units, -self.conditions, clingo.Function("", [self.primitive, self.args])
+
+
 @_atom("effect", 5)
 @dataclass(frozen=True)
 class Effect(Atom):

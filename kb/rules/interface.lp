@@ -75,6 +75,8 @@
 %   rank(P, Args, M)            what `current` ranks each candidate by (decide.lp's score of
 %                               step 0: the margin over its threshold, on the shared scale)
 %   choose(T, P, Args)          the primitive of step T (T = 1 is `next`)
+%   next_ranked(T, P, Args, X, N)  every candidate of `next` (T = 1, greedy mode) with its score X
+%                               in units and its conditions N (the tie-break): next's ranked list
 %   gain(T, Part, X)            what step T scored: Part in {sigma(Ty, A, B), prior, affordance}
 %   effect(T, Ty, A, B, V)      the relations step T sets (its post-conditions)
 %   evidence(T, Ph, Ty, A, B, V, W)  the satisfied conditions behind current (T = 0) and
@@ -85,6 +87,7 @@
 #show rank(P, Args, M) : score(0, P, Args, M).
 #show choose/3.
 #show gain/3.
+#show next_ranked/5.
 #show effect/5.
 #show evidence/7.
 #show role/2.

@@ -79,6 +79,13 @@ score(i, P, Args, X) :- feasible(i, P, Args), mode(greedy), not next_model,
               W * gamma / 1000 * sigma_unit, prior : previous(i, P0), psi(P0, P, W);
               Y, affordance : affordance_term(P, Args, Y) }.
 
+% the ranked candidates of next (step 1, greedy): next_ranked(i, P, Args, X, N), X what the
+% instance scores in units (as gain/3 adds it up: a learned next model's permille times
+% sigma_unit), N its conditions, the tie-break of the weak constraints; the reasoner reports them
+% in that order as `next_alternatives` (joint mode ranks plans, not step 1 alone: none there)
+next_ranked(i, P, Args, X * sigma_unit, N) :- score(i, P, Args, X), next_model, conditions(P, N), i = 1.
+next_ranked(i, P, Args, X, N) :- score(i, P, Args, X), not next_model, conditions(P, N), i = 1.
+
 % the argmax of step i, ranked as the weak constraints rank (the same two rules as for
 % current in decide.lp: base rules are not grounded again for a part's new atoms)
 top(i, R) :- score(i, _, _, _), R = #max{ (X, N) : score(i, P, Args, X), conditions(P, N) }.

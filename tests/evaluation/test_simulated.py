@@ -52,6 +52,15 @@ def test_top5_counts_the_label_among_the_ranked_primitives():
     assert "top5" not in top1(RESULTS)  # results without a ranking have no Top-5
 
 
+def test_next_top5_counts_the_next_phase_among_the_ranked_next_primitives():
+    ranked = [{"labels": ["approach", "approach", "grasp", "lift"], "current": ["idle"] * 4,
+               "next": ["x", "lift", "move", "x"],
+               "next_ranked": [["x"], ["lift", "grasp"], ["move", "place"], ["x"]]}]
+    r = top1(ranked, "next")  # targets: k=1 grasp (2nd of its list), k=2 lift (not in it)
+    assert (r["top1"], r["top5"], r["n"]) == (0.0, 0.5, 2)
+    assert "top5" not in top1(RESULTS, "next")
+
+
 def test_the_quick_protocol_learns_and_tests_another_camera_on_few_episodes():
     quick, full = Protocol.quick(), Protocol.full()
     assert quick.learned and quick.camera and quick.camera != "front" and len(quick.camera_tasks) == 1

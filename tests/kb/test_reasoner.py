@@ -105,6 +105,19 @@ def test_alternatives_are_ranked_and_exclude_the_choice(reasoner):
         (a.primitive, a.args) for a in decision.alternatives]
 
 
+def test_next_alternatives_are_the_look_ahead_ranking_of_step_one(reasoner):
+    """next first, then its runners-up best first (score, then specificity), never next itself; the
+    joint rollout ranks plans and leaves the field out."""
+    doc = parse_chain(pick_and_place(4))
+    decision = reasoner.decide_event(doc, 1, Options(top_k=5))
+    runners = decision.next_alternatives
+    assert runners and len(runners) <= 5
+    scores = [a.score for a in runners]
+    assert scores == sorted(scores, reverse=True) and scores[0] <= decision.next.score
+    assert (decision.next.primitive, decision.next.args) not in [(a.primitive, a.args) for a in runners]
+    assert "next_alternatives" not in reasoner.decide_event(doc, 1, Options(rollout="joint")).data()
+
+
 def test_joint_falls_back_to_greedy_when_too_large(reasoner):
     doc = parse_chain(pick_and_place(12))
     assert reasoner.decide_event(doc, 2, Options(rollout="joint")).rollout_mode == "greedy"

@@ -36,7 +36,8 @@ def test_the_table_matches_the_answers_of_the_rules(kitchen):
     answer = solve_event(kitchen, decision_facts(chain, 1), options, 1, categories)
     shown = {(s.name, len(s.arguments)) for group in answer.atoms.values() for s in group}
     shown |= {(s.name, len(s.arguments)) for s in answer.supports.model}
-    read_here = {"candidate", "current", "choose", "evidence", "gain", "effect", "role", atoms.NextScore.NAME}
+    read_here = {"candidate", "current", "choose", "evidence", "gain", "effect", "role", "next_ranked",
+                 atoms.NextScore.NAME}
     for name in read_here:
         arity, _ = TABLE[name]
         assert (name, arity) in shown, f"{name}/{arity} is not in the answer: {[n for n in shown if n[0] == name]}"
