@@ -163,8 +163,8 @@ class EventDecision(_Model):
     rollout_mode: RolloutMode
     roles: dict[str, list[str]]
     next_alternatives: list[Instance] | None = Field(
-        default=None, description="the runners-up of `next`, best first, as the look-ahead ranks step 1 (greedy rollout "
-                          "only; joint ranks whole plans, and leaves it out)")
+        default=None, description="the runners-up of `next`, best first, as the look-ahead ranks step 1 "
+                                  "(greedy rollout only; joint ranks whole plans, and leaves it out)")
     explanation: Explanation | None = None
 
     def summary(self) -> EventSummary:

@@ -5,15 +5,22 @@ the current step has reached, by a primitive other than the current one. It is f
 conditional logit (kb/learn/model.py), over every binding u(b) of every learned primitive u other
 than the event's own label, at every labelled event that has a following phase:
 
-    s(u, b | S_k, P0) = sum_c w_u,c f_c(S_k, b) + a(P0, u) - beta_u
+    s(u, b | S_k-1, S_k, P0) = sum_c w_u,c f_c(S_k-1, S_k, b) + a(P0, u) - beta_u
 
-f_c the confidence with which relation c (type, pair of u's slots, value) holds in S_k on b,
-a(P0, u) the weight of u following P0 (the primitive decided at k: a bigram fitted jointly with
-the state, so that the state only has to tell apart what the label sequence leaves open) and
-beta_u u's bias. The answer is the label of the next phase with its own arguments. Written as
-next_pre/6, next_after/3 and next_bias/2 (permille), read by kb/rules/lookahead.lp: with them,
-the look-ahead's step ranks the learned primitives by this score and nothing else (the current
-model's weights describe the transition *into* a phase, not which one comes next).
+f_c the confidence with which condition c holds on b (NEXT_PHASES: relation c, a type, pair of
+u's slots and value, in S_k, the state reached; in S_k-1, the state before; and its transition
+S_k-1 -> S_k, the product of the two confidences, as kb/learn/examples.py collects them), a(P0, u)
+the weight of u following P0 (the primitive decided at k: a bigram fitted jointly with the state,
+so that the state only has to tell apart what the label sequence leaves open) and beta_u u's
+bias. The answer is the label of the next phase with its own arguments. The transition says what
+just happened on u's own objects, so it survives a wrongly decided current, which brings the
+wrong a(P0, u); for the same reason every training event is also shown with P0 blanked
+(NEXT_BLANKED), so that the state weights rank the next phase on their own too. Written as
+next_pre/6 (S_k), next_before/6 (S_k-1), next_change/7, next_after/3, next_bias/2 (permille) and
+next_trust/1 (NEXT_TRUST, where set), read by kb/rules/lookahead.lp: with them, the look-ahead's
+step ranks the learned primitives by this score and nothing else (the current model's weights
+describe the transition *into* a phase, not which one comes next). Choices: leave-one-seed-out on
+the train seeds through the real reasoner (README, "Learning the library from demonstrations").
 """
 
 from __future__ import annotations
@@ -28,7 +35,19 @@ from kb.schema import EventChain
 from kb.vocabulary import IDLE
 
 #: the price of a state condition or transition weight in the next model (chosen by leave-one-seed-out)
-L1_NEXT = 0.002
+L1_NEXT = 0.001
+#: the condition phases the next model reads (kb/learn/examples.py): "post" the state S_k reached,
+#: "pre" the state S_k-1 before it, "change" the transition S_k-1 -> S_k on the binding
+NEXT_PHASES: tuple[str, ...] = ("post", "pre", "change")
+#: whether the next model has a weight per preceding primitive (the decided current at inference)
+NEXT_AFTER = True
+#: whether every training event is also shown with its preceding primitive blanked (all its
+#: indicators 0), so that the state weights alone must rank the next phase too: at inference the
+#: preceding primitive is the decided current, wrong where recognition is
+NEXT_BLANKED = True
+#: the trust margin (permille of a decision score): where another primitive ranks within it of the
+#: decided current, `next` ranks without the weight after the current (kb/rules/lookahead.lp); 0: always with it
+NEXT_TRUST = 0
 
 
 @dataclass(frozen=True)
@@ -41,6 +60,7 @@ class NextModel:
     state: tuple[np.ndarray, ...]
     after: dict[tuple[str, str], int]
     bias: tuple[int, ...]
+    trust: int = 0  # next_trust/1 (NEXT_TRUST)
 
 
 def following(chains: list[EventChain], widened: frozenset[str], context: dict[int, str | None]
@@ -65,17 +85,21 @@ def following(chains: list[EventChain], widened: frozenset[str], context: dict[i
 
 def fit_next(examples: dict[int, Examples], primitives: list[str], arities: dict[str, int],
              fitting: dict[str, np.ndarray], targets: dict[tuple[int, int], tuple[str, tuple[str, ...]]],
-             l1: float = L1_NEXT) -> NextModel:
+             l1: float | None = None, phases: tuple[str, ...] | None = None, after: bool | None = None) -> NextModel:
     """The model of the module doc: instances are the example rows (bindings at labelled events)
-    of each primitive's arity at events with a following phase, the event's own label left out."""
-    before = [IDLE, *primitives]
+    of each primitive's arity at events with a following phase, the event's own label left out;
+    ``l1``, ``phases``, ``after``: None for L1_NEXT, NEXT_PHASES, NEXT_AFTER."""
+    l1 = L1_NEXT if l1 is None else l1
+    phases = NEXT_PHASES if phases is None else phases
+    after = NEXT_AFTER if after is None else after
+    before = [IDLE, *primitives] if after else []
     keys = {key: n for n, key in enumerate(sorted(targets))}
     cols: dict[str, list[np.ndarray]] = {"primitive": [], "event": [], "row": [], "gold": []}
-    state_cols = {a: np.array([c[0] == "post" for c in ex.conditions]) for a, ex in examples.items()}
+    state_cols = {a: np.array([c[0] in phases for c in ex.conditions], bool) for a, ex in examples.items()}
     features = {}
     for a, ex in examples.items():
         onehot = (ex.label[:, None] == np.array(before, dtype=object)[None, :]).astype(np.float32)
-        features[a] = np.hstack([ex.features[:, state_cols[a]], onehot])
+        features[a] = np.hstack([ex.features[:, state_cols[a]], onehot.reshape(len(ex.label), len(before))])
     for p, name in enumerate(primitives):
         ex = examples[arities[name]]
         event = np.array([keys.get((c, k), -1) for c, k in zip(ex.chain, ex.k)], int)
@@ -86,18 +110,28 @@ def fit_next(examples: dict[int, Examples], primitives: list[str], arities: dict
         cols["row"].append(rows)
         cols["gold"].append(gold)
     cat = {k: np.concatenate(v) for k, v in cols.items()}
+    events = len(keys)
+    if NEXT_BLANKED and before:  # a copy of every event, its rows' indicators 0, as events of their own
+        rows_of = {a: len(ex.label) for a, ex in examples.items()}
+        features = {a: np.vstack([f, np.hstack([f[:, :-len(before)], np.zeros((len(f), len(before)), f.dtype)])])
+                    for a, f in features.items()}
+        arity = np.array([arities[primitives[p]] for p in cat["primitive"]], int)
+        cat = {"primitive": np.tile(cat["primitive"], 2), "gold": np.tile(cat["gold"], 2),
+               "event": np.concatenate([cat["event"], cat["event"] + events]),
+               "row": np.concatenate([cat["row"], cat["row"] + np.array([rows_of[a] for a in arity], int)])}
+        events *= 2
     inst = Instances(tuple(primitives), tuple(arities[p] for p in primitives), cat["primitive"].astype(int),
                      cat["event"].astype(int), cat["row"].astype(int), cat["gold"].astype(bool),
-                     np.zeros(len(keys), bool))
+                     np.zeros(events, bool))
     model = fit(inst, features, l1=l1)
     state: list[np.ndarray] = []
-    after: dict[tuple[str, str], int] = {}
+    follow: dict[tuple[str, str], int] = {}
     bias: list[int] = []
     for p, name in enumerate(primitives):
         n = int(state_cols[arities[name]].sum())
         w = np.round(1000 * model.weights[p]).astype(int)
         state.append(w[:n])
-        after |= {(p0, name): int(x) for p0, x in zip(before, w[n:]) if x}
+        follow |= {(p0, name): int(x) for p0, x in zip(before, w[n:]) if x}
         bias.append(round(1000 * model.theta[p]))
     conditions = {a: [c for c, s in zip(ex.conditions, state_cols[a]) if s] for a, ex in examples.items()}
-    return NextModel(tuple(primitives), conditions, tuple(state), after, tuple(bias))
+    return NextModel(tuple(primitives), conditions, tuple(state), follow, tuple(bias), NEXT_TRUST if before else 0)

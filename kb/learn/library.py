@@ -36,6 +36,8 @@ from kb.vocabulary import IDLE, value_to_asp
 #: two (a library learned from the KB scenario table decides 58 of its 64 cases with it, 64 without)
 #: change conditions (kb/learn/examples.py): Ty(i, j) went from v0 to v1
 CHANGES = True
+#: the fact of a next-model state condition per phase (the state S_k reached; the one before it)
+NEXT_FACT = {"post": "next_pre", "pre": "next_before"}
 
 HEADER = """% =============================================================================
 % esec-lam knowledge base :: {domain} :: primitive library LEARNED from {n} labelled chains
@@ -118,14 +120,22 @@ def _block(item: Learned, precision: float | None, recall: float | None) -> str:
 
 def _next_block(model: NextModel, arities: dict[str, int]) -> str:
     lines = ["% ---- next (kb/learn/following.py): the following phase scored from the state S_k reached, per",
-             "% learned primitive other than the current one: next_pre weights, next_after(P0, P, W) the weight",
-             "% of P after P0, next_bias; read by kb/rules/lookahead.lp in place of the pre-conditions"]
+             "% learned primitive other than the current one: next_pre weights (S_k), next_before (S_k-1),",
+             "% next_change (S_k-1 -> S_k), next_after(P0, P, W) the weight of P after P0, next_bias; read by",
+             "% kb/rules/lookahead.lp in place of the pre-conditions"]
     for p, name in enumerate(model.primitives):
-        for (_, ty, i, j, v), w in zip(model.conditions[arities[name]], model.state[p]):
-            if w:
-                lines.append(f"next_pre({name}, {ty}, {i}, {j}, {value_to_asp(str(v))}, {int(w)}).")
+        for (phase, ty, i, j, v), w in zip(model.conditions[arities[name]], model.state[p]):
+            if not w:
+                continue
+            if phase == CHANGE and isinstance(v, tuple):  # the transition S_k-1 -> S_k on the binding
+                v0, v1 = v
+                lines.append(f"next_change({name}, {ty}, {i}, {j}, {value_to_asp(v0)}, {value_to_asp(v1)}, {int(w)}).")
+            else:  # pre: the state S_k-1 before; post: the state S_k reached
+                lines.append(f"{NEXT_FACT[phase]}({name}, {ty}, {i}, {j}, {value_to_asp(str(v))}, {int(w)}).")
         lines.append(f"next_bias({name}, {model.bias[p]}).")
     lines += [f"next_after({a}, {b}, {w})." for (a, b), w in sorted(model.after.items())]
+    if model.trust > 0:
+        lines.append(f"next_trust({model.trust}).")
     return "\n".join(lines) + "\n"
 
 

@@ -470,150 +470,388 @@ change(retreat, dsr, 2, 3, halting_together, halting_together, 867).% held on 11
 threshold(retreat, 250).
 
 % ---- next (kb/learn/following.py): the following phase scored from the state S_k reached, per
-% learned primitive other than the current one: next_pre weights, next_after(P0, P, W) the weight
-% of P after P0, next_bias; read by kb/rules/lookahead.lp in place of the pre-conditions
-next_bias(approach, 7391).
-next_pre(close, ssr, 1, 2, on, 2885).
-next_pre(close, ssr, 1, 2, above, -490).
-next_pre(close, ssr, 1, 2, none, 498).
-next_pre(close, dsr, 1, 2, moving_apart, 953).
-next_pre(close, contact, 1, 3, n, 755).
-next_pre(close, dsr, 1, 3, getting_close, 603).
-next_pre(close, contact, 2, 3, t, -1087).
-next_pre(close, contact, 2, 3, n, 1365).
-next_pre(close, ssr, 2, 3, on, -1031).
-next_pre(close, ssr, 2, 3, above, 1341).
-next_pre(close, dsr, 2, 3, stable, 1145).
-next_bias(close, 2516).
-next_pre(grasp, ssr, 1, 2, above, 2439).
-next_pre(grasp, ssr, 1, 2, none, -576).
-next_pre(grasp, dsr, 1, 2, getting_close, 10).
-next_pre(grasp, dsr, 1, 2, stable, 106).
-next_pre(grasp, contact, 1, 3, n, 3688).
-next_pre(grasp, dsr, 1, 3, getting_close, 242).
-next_pre(grasp, dsr, 1, 3, moving_apart, -636).
-next_pre(grasp, dsr, 1, 3, stable, 1917).
-next_pre(grasp, contact, 2, 3, t, -87).
-next_pre(grasp, contact, 2, 3, n, 224).
-next_pre(grasp, ssr, 2, 3, above, 215).
-next_pre(grasp, dsr, 2, 3, stable, 646).
-next_bias(grasp, 3752).
-next_pre(insert, contact, 1, 2, t, 647).
-next_pre(insert, contact, 1, 2, n, -346).
-next_pre(insert, ssr, 1, 2, above, 586).
-next_pre(insert, dsr, 1, 2, getting_close, -409).
-next_pre(insert, dsr, 1, 2, moving_together, 1106).
-next_pre(insert, ssr, 1, 3, none, 1202).
-next_pre(insert, contact, 2, 3, n, 646).
-next_pre(insert, ssr, 2, 3, around, 361).
-next_pre(insert, dsr, 2, 3, getting_close, 1188).
-next_pre(insert, dsr, 2, 3, stable, -564).
+% learned primitive other than the current one: next_pre weights (S_k), next_before (S_k-1),
+% next_change (S_k-1 -> S_k), next_after(P0, P, W) the weight of P after P0, next_bias; read by
+% kb/rules/lookahead.lp in place of the pre-conditions
+next_bias(approach, 6762).
+next_before(close, contact, 1, 2, t, 932).
+next_before(close, contact, 1, 2, n, -698).
+next_before(close, ssr, 1, 2, on, 2290).
+next_before(close, ssr, 1, 2, above, -18).
+next_before(close, ssr, 1, 2, below, -5).
+next_before(close, dsr, 1, 2, moving_apart, 347).
+next_before(close, contact, 1, 3, n, 106).
+next_before(close, contact, 2, 3, t, -582).
+next_before(close, contact, 2, 3, n, 673).
+next_before(close, ssr, 2, 3, on, -570).
+next_before(close, ssr, 2, 3, above, 673).
+next_before(close, dsr, 2, 3, stable, 565).
+next_pre(close, ssr, 1, 2, on, 789).
+next_pre(close, ssr, 1, 2, above, -92).
+next_pre(close, ssr, 1, 2, below, -129).
+next_pre(close, ssr, 1, 2, around, -143).
+next_pre(close, ssr, 1, 2, none, 913).
+next_pre(close, dsr, 1, 2, getting_close, 711).
+next_pre(close, contact, 1, 3, n, 106).
+next_pre(close, dsr, 1, 3, getting_close, 800).
+next_pre(close, dsr, 1, 3, moving_apart, -78).
+next_pre(close, contact, 2, 3, t, -293).
+next_pre(close, contact, 2, 3, n, 401).
+next_pre(close, ssr, 2, 3, on, -273).
+next_pre(close, ssr, 2, 3, above, 394).
+next_pre(close, dsr, 2, 3, stable, 380).
+next_change(close, contact, 1, 2, t, n, 102).
+next_change(close, ssr, 1, 2, on, on, 814).
+next_change(close, ssr, 1, 2, on, none, 580).
+next_change(close, ssr, 1, 2, none, none, 180).
+next_change(close, dsr, 1, 2, getting_close, getting_close, 404).
+next_change(close, dsr, 1, 2, moving_apart, getting_close, 1477).
+next_change(close, dsr, 1, 2, moving_apart, moving_apart, -133).
+next_change(close, dsr, 1, 2, stable, getting_close, -943).
+next_change(close, dsr, 1, 2, stable, moving_apart, 602).
+next_change(close, contact, 1, 3, n, n, 106).
+next_change(close, dsr, 1, 3, moving_apart, getting_close, 414).
+next_change(close, contact, 2, 3, t, t, -224).
+next_change(close, contact, 2, 3, n, n, 769).
+next_change(close, ssr, 2, 3, on, on, -211).
+next_change(close, ssr, 2, 3, above, above, 769).
+next_change(close, dsr, 2, 3, stable, stable, 850).
+next_bias(close, 2718).
+next_before(grasp, contact, 1, 2, t, -443).
+next_before(grasp, contact, 1, 2, n, 851).
+next_before(grasp, ssr, 1, 2, above, 1224).
+next_before(grasp, dsr, 1, 2, getting_close, -441).
+next_before(grasp, dsr, 1, 2, moving_apart, 141).
+next_before(grasp, dsr, 1, 2, stable, 229).
+next_before(grasp, contact, 1, 3, n, 1086).
+next_before(grasp, dsr, 1, 3, getting_close, -220).
+next_before(grasp, dsr, 1, 3, stable, 1460).
+next_before(grasp, contact, 2, 3, t, -417).
+next_before(grasp, contact, 2, 3, n, 475).
+next_before(grasp, ssr, 2, 3, on, -285).
+next_before(grasp, ssr, 2, 3, above, 475).
+next_before(grasp, dsr, 2, 3, stable, 187).
+next_pre(grasp, ssr, 1, 2, above, 1470).
+next_pre(grasp, ssr, 1, 2, none, -629).
+next_pre(grasp, dsr, 1, 2, getting_close, 130).
+next_pre(grasp, contact, 1, 3, n, 1086).
+next_pre(grasp, dsr, 1, 3, getting_close, 468).
+next_pre(grasp, dsr, 1, 3, moving_apart, -604).
+next_pre(grasp, dsr, 1, 3, stable, 812).
+next_pre(grasp, ssr, 2, 3, on, 22).
+next_pre(grasp, dsr, 2, 3, stable, 869).
+next_change(grasp, contact, 1, 2, n, t, 110).
+next_change(grasp, contact, 1, 2, n, n, 128).
+next_change(grasp, ssr, 1, 2, above, above, 684).
+next_change(grasp, ssr, 1, 2, none, above, 327).
+next_change(grasp, ssr, 1, 2, none, none, -510).
+next_change(grasp, dsr, 1, 2, moving_apart, getting_close, 331).
+next_change(grasp, dsr, 1, 2, stable, moving_apart, 397).
+next_change(grasp, contact, 1, 3, n, n, 1086).
+next_change(grasp, ssr, 1, 3, above, above, 49).
+next_change(grasp, dsr, 1, 3, stable, stable, 1013).
+next_change(grasp, contact, 2, 3, n, t, 481).
+next_change(grasp, ssr, 2, 3, above, on, 481).
+next_change(grasp, dsr, 2, 3, stable, stable, 223).
+next_bias(grasp, 3477).
+next_before(insert, ssr, 1, 2, above, 615).
+next_before(insert, ssr, 1, 2, none, -101).
+next_before(insert, dsr, 1, 2, getting_close, 250).
+next_before(insert, ssr, 1, 3, none, 605).
+next_before(insert, dsr, 1, 3, getting_close, -386).
+next_before(insert, dsr, 1, 3, moving_apart, 666).
+next_before(insert, contact, 2, 3, t, -35).
+next_before(insert, contact, 2, 3, n, 414).
+next_pre(insert, contact, 1, 2, t, 368).
+next_pre(insert, contact, 1, 2, n, -254).
+next_pre(insert, ssr, 1, 2, below, 112).
+next_pre(insert, dsr, 1, 2, getting_close, -469).
+next_pre(insert, dsr, 1, 2, moving_together, 922).
+next_pre(insert, ssr, 1, 3, none, 656).
+next_pre(insert, contact, 2, 3, t, -280).
+next_pre(insert, contact, 2, 3, n, 648).
+next_pre(insert, ssr, 2, 3, none, -239).
+next_pre(insert, dsr, 2, 3, getting_close, 1090).
+next_pre(insert, dsr, 2, 3, stable, -586).
+next_change(insert, contact, 1, 2, n, t, 18).
+next_change(insert, contact, 1, 2, n, n, -156).
+next_change(insert, ssr, 1, 2, above, above, 18).
+next_change(insert, ssr, 1, 3, none, none, 685).
+next_change(insert, contact, 2, 3, n, n, 479).
+next_change(insert, ssr, 2, 3, none, none, -787).
 next_bias(insert, 500).
-next_pre(lift, contact, 1, 2, t, 1173).
-next_pre(lift, ssr, 1, 2, above, 772).
-next_pre(lift, ssr, 1, 2, below, 1477).
-next_pre(lift, ssr, 1, 2, around, -181).
-next_pre(lift, dsr, 1, 2, stable, 1653).
-next_pre(lift, contact, 1, 3, n, 605).
-next_pre(lift, contact, 2, 3, t, 225).
-next_pre(lift, contact, 2, 3, n, -32).
-next_pre(lift, ssr, 2, 3, on, 367).
-next_pre(lift, ssr, 2, 3, above, -55).
-next_pre(lift, dsr, 2, 3, stable, 584).
-next_bias(lift, 2176).
-next_pre(move, contact, 1, 2, n, 127).
-next_pre(move, ssr, 1, 2, above, 535).
-next_pre(move, ssr, 1, 2, below, 431).
-next_pre(move, ssr, 1, 2, around, 596).
-next_pre(move, ssr, 1, 2, none, -896).
-next_pre(move, dsr, 1, 2, moving_apart, -640).
-next_pre(move, dsr, 1, 2, halting_together, -226).
-next_pre(move, ssr, 1, 3, above, 313).
-next_pre(move, dsr, 1, 3, moving_apart, 1133).
-next_pre(move, contact, 2, 3, n, 910).
-next_pre(move, ssr, 2, 3, above, 745).
-next_pre(move, dsr, 2, 3, moving_apart, 1414).
-next_pre(move, dsr, 2, 3, stable, -908).
-next_bias(move, 500).
-next_pre(open, contact, 1, 2, t, -772).
-next_pre(open, ssr, 1, 2, on, -61).
-next_pre(open, ssr, 1, 2, above, -809).
-next_pre(open, ssr, 1, 2, around, 1445).
-next_pre(open, ssr, 1, 2, none, -148).
-next_pre(open, dsr, 1, 2, getting_close, -909).
-next_pre(open, dsr, 1, 2, moving_apart, -58).
-next_pre(open, dsr, 1, 3, getting_close, 224).
-next_pre(open, dsr, 1, 3, moving_apart, -143).
-next_pre(open, dsr, 1, 3, stable, -666).
-next_pre(open, contact, 2, 3, t, -1203).
-next_pre(open, contact, 2, 3, n, 725).
-next_pre(open, ssr, 2, 3, on, -1357).
-next_pre(open, ssr, 2, 3, above, 1862).
-next_pre(open, dsr, 2, 3, moving_apart, -1102).
-next_pre(open, dsr, 2, 3, stable, 593).
+next_before(lift, contact, 1, 2, t, -134).
+next_before(lift, contact, 1, 2, n, 537).
+next_before(lift, ssr, 1, 2, above, 435).
+next_before(lift, dsr, 1, 2, moving_apart, -306).
+next_before(lift, dsr, 1, 2, stable, 1414).
+next_before(lift, contact, 1, 3, n, 182).
+next_pre(lift, contact, 1, 2, t, 612).
+next_pre(lift, ssr, 1, 2, above, 679).
+next_pre(lift, ssr, 1, 2, below, 613).
+next_pre(lift, ssr, 1, 2, none, -182).
+next_pre(lift, dsr, 1, 2, stable, 855).
+next_pre(lift, contact, 1, 3, n, 182).
+next_pre(lift, dsr, 1, 3, getting_close, 84).
+next_pre(lift, contact, 2, 3, t, 162).
+next_pre(lift, contact, 2, 3, n, -64).
+next_pre(lift, ssr, 2, 3, on, 241).
+next_pre(lift, ssr, 2, 3, above, -75).
+next_pre(lift, dsr, 2, 3, stable, 53).
+next_change(lift, contact, 1, 2, n, t, 1340).
+next_change(lift, ssr, 1, 2, above, above, 62).
+next_change(lift, ssr, 1, 2, above, below, 690).
+next_change(lift, ssr, 1, 2, none, above, 152).
+next_change(lift, ssr, 1, 2, none, none, -130).
+next_change(lift, dsr, 1, 2, moving_apart, getting_close, -233).
+next_change(lift, dsr, 1, 2, stable, stable, 875).
+next_change(lift, contact, 1, 3, n, n, 182).
+next_change(lift, ssr, 1, 3, above, above, 8).
+next_change(lift, dsr, 1, 3, stable, moving_apart, 262).
+next_change(lift, contact, 2, 3, t, t, 237).
+next_change(lift, ssr, 2, 3, on, on, 305).
+next_change(lift, dsr, 2, 3, stable, stable, 58).
+next_bias(lift, 2766).
+next_before(move, contact, 1, 2, n, 129).
+next_before(move, ssr, 1, 2, above, 715).
+next_before(move, ssr, 1, 2, around, 180).
+next_before(move, ssr, 1, 2, none, -613).
+next_before(move, dsr, 1, 2, getting_close, 346).
+next_before(move, contact, 1, 3, n, 358).
+next_before(move, dsr, 1, 3, getting_close, 632).
+next_before(move, contact, 2, 3, t, 171).
+next_before(move, ssr, 2, 3, on, 295).
+next_before(move, dsr, 2, 3, getting_close, 305).
+next_before(move, dsr, 2, 3, stable, -176).
+next_pre(move, contact, 1, 2, n, 356).
+next_pre(move, ssr, 1, 2, below, 461).
+next_pre(move, ssr, 1, 2, around, 167).
+next_pre(move, ssr, 1, 2, none, -453).
+next_pre(move, dsr, 1, 2, getting_close, -504).
+next_pre(move, dsr, 1, 2, moving_apart, -104).
+next_pre(move, dsr, 1, 2, halting_together, -141).
+next_pre(move, contact, 1, 3, n, 358).
+next_pre(move, dsr, 1, 3, moving_apart, 1048).
+next_pre(move, contact, 2, 3, n, 292).
+next_pre(move, ssr, 2, 3, above, 236).
+next_pre(move, dsr, 2, 3, moving_apart, 680).
+next_pre(move, dsr, 2, 3, stable, -1037).
+next_change(move, contact, 1, 2, n, n, 657).
+next_change(move, ssr, 1, 2, above, above, 364).
+next_change(move, ssr, 1, 2, above, below, -86).
+next_change(move, ssr, 1, 2, above, around, 937).
+next_change(move, ssr, 1, 2, around, below, 855).
+next_change(move, ssr, 1, 2, none, none, -149).
+next_change(move, dsr, 1, 2, getting_close, getting_close, 882).
+next_change(move, contact, 1, 3, n, n, 358).
+next_change(move, ssr, 1, 3, above, above, 61).
+next_change(move, dsr, 1, 3, getting_close, getting_close, 74).
+next_change(move, dsr, 1, 3, getting_close, moving_apart, 728).
+next_change(move, contact, 2, 3, t, n, 1021).
+next_change(move, ssr, 2, 3, on, above, 1021).
+next_change(move, dsr, 2, 3, getting_close, moving_apart, 461).
+next_bias(move, 1667).
+next_before(open, contact, 1, 2, t, -1654).
+next_before(open, contact, 1, 2, n, 679).
+next_before(open, ssr, 1, 2, above, 584).
+next_before(open, ssr, 1, 2, below, -64).
+next_before(open, dsr, 1, 2, moving_apart, -457).
+next_before(open, contact, 1, 3, n, -195).
+next_before(open, ssr, 1, 3, above, 3732).
+next_before(open, dsr, 1, 3, getting_close, -812).
+next_before(open, dsr, 1, 3, stable, -228).
+next_before(open, contact, 2, 3, t, -1755).
+next_before(open, ssr, 2, 3, on, -916).
+next_before(open, dsr, 2, 3, moving_apart, -463).
+next_pre(open, contact, 1, 2, t, -164).
+next_pre(open, contact, 1, 2, n, -296).
+next_pre(open, ssr, 1, 2, above, -480).
+next_pre(open, ssr, 1, 2, below, -272).
+next_pre(open, ssr, 1, 2, around, 477).
+next_pre(open, ssr, 1, 2, none, -131).
+next_pre(open, dsr, 1, 2, getting_close, -1414).
+next_pre(open, contact, 1, 3, n, -195).
+next_pre(open, ssr, 1, 3, above, 591).
+next_pre(open, dsr, 1, 3, getting_close, 130).
+next_pre(open, dsr, 1, 3, moving_apart, -402).
+next_pre(open, dsr, 1, 3, stable, -475).
+next_pre(open, contact, 2, 3, t, -152).
+next_pre(open, contact, 2, 3, n, 718).
+next_pre(open, ssr, 2, 3, on, -5).
+next_pre(open, ssr, 2, 3, above, 1408).
+next_pre(open, dsr, 2, 3, getting_close, 160).
+next_pre(open, dsr, 2, 3, moving_apart, -754).
+next_pre(open, dsr, 2, 3, stable, 1021).
+next_change(open, contact, 1, 2, t, t, -253).
+next_change(open, contact, 1, 2, n, t, -560).
+next_change(open, ssr, 1, 2, around, none, 138).
+next_change(open, ssr, 1, 2, none, above, -360).
+next_change(open, ssr, 1, 2, none, around, 1658).
+next_change(open, ssr, 1, 2, none, none, -483).
+next_change(open, dsr, 1, 2, getting_close, getting_close, -823).
+next_change(open, dsr, 1, 2, getting_close, moving_apart, 10).
+next_change(open, dsr, 1, 2, getting_close, stable, 373).
+next_change(open, dsr, 1, 2, moving_apart, getting_close, -264).
+next_change(open, dsr, 1, 2, stable, getting_close, 1057).
+next_change(open, dsr, 1, 2, stable, stable, -132).
+next_change(open, contact, 1, 3, n, n, -195).
+next_change(open, ssr, 1, 3, above, above, 30).
+next_change(open, dsr, 1, 3, stable, stable, -168).
+next_change(open, contact, 2, 3, t, t, -385).
+next_change(open, contact, 2, 3, t, n, -152).
+next_change(open, contact, 2, 3, n, n, 473).
+next_change(open, ssr, 2, 3, on, above, -152).
+next_change(open, ssr, 2, 3, above, above, 473).
 next_bias(open, 500).
-next_pre(place, contact, 1, 2, t, 711).
-next_pre(place, contact, 1, 2, n, -343).
-next_pre(place, ssr, 1, 2, above, 595).
-next_pre(place, dsr, 1, 2, getting_close, -523).
-next_pre(place, dsr, 1, 3, getting_close, -82).
-next_pre(place, contact, 2, 3, t, -413).
-next_pre(place, contact, 2, 3, n, 1085).
-next_pre(place, ssr, 2, 3, on, -358).
-next_pre(place, ssr, 2, 3, above, 1059).
-next_pre(place, dsr, 2, 3, moving_apart, 865).
-next_bias(place, 1619).
-next_pre(release, contact, 1, 2, t, 218).
-next_pre(release, ssr, 1, 2, above, 1102).
-next_pre(release, ssr, 1, 2, below, 1194).
-next_pre(release, dsr, 1, 2, getting_close, 557).
-next_pre(release, dsr, 1, 2, moving_apart, -636).
-next_pre(release, dsr, 1, 2, halting_together, 606).
-next_pre(release, dsr, 1, 2, moving_together, 1318).
-next_pre(release, contact, 1, 3, n, -41).
-next_pre(release, ssr, 1, 3, above, 436).
-next_pre(release, dsr, 1, 3, getting_close, -205).
-next_pre(release, dsr, 1, 3, moving_apart, -195).
-next_pre(release, dsr, 1, 3, halting_together, -69).
-next_pre(release, contact, 2, 3, n, 1654).
-next_pre(release, ssr, 2, 3, above, 1442).
-next_pre(release, dsr, 2, 3, getting_close, 232).
-next_pre(release, dsr, 2, 3, stable, -1920).
+next_before(place, contact, 1, 2, t, 381).
+next_before(place, contact, 1, 2, n, -317).
+next_before(place, ssr, 1, 2, above, 374).
+next_before(place, dsr, 1, 2, getting_close, -258).
+next_before(place, dsr, 1, 2, moving_together, -547).
+next_before(place, contact, 1, 3, n, -121).
+next_before(place, dsr, 1, 3, moving_apart, 61).
+next_before(place, contact, 2, 3, t, -437).
+next_before(place, contact, 2, 3, n, 534).
+next_before(place, ssr, 2, 3, on, -403).
+next_before(place, ssr, 2, 3, above, 534).
+next_before(place, dsr, 2, 3, moving_apart, 1158).
+next_pre(place, contact, 1, 2, t, 436).
+next_pre(place, contact, 1, 2, n, -273).
+next_pre(place, ssr, 1, 2, above, 464).
+next_pre(place, dsr, 1, 2, getting_close, -164).
+next_pre(place, contact, 1, 3, n, -121).
+next_pre(place, contact, 2, 3, t, -225).
+next_pre(place, contact, 2, 3, n, 534).
+next_pre(place, ssr, 2, 3, on, -177).
+next_pre(place, ssr, 2, 3, above, 521).
+next_pre(place, dsr, 2, 3, moving_apart, 868).
+next_change(place, contact, 1, 2, t, t, 650).
+next_change(place, ssr, 1, 2, above, above, 581).
+next_change(place, dsr, 1, 2, moving_together, moving_together, -486).
+next_change(place, contact, 1, 3, n, n, -121).
+next_change(place, contact, 2, 3, n, n, 966).
+next_change(place, ssr, 2, 3, above, above, 966).
+next_change(place, dsr, 2, 3, moving_apart, moving_apart, 1346).
+next_bias(place, 2448).
+next_before(release, contact, 1, 2, n, 58).
+next_before(release, ssr, 1, 2, above, 569).
+next_before(release, ssr, 1, 2, below, 912).
+next_before(release, ssr, 1, 2, around, -738).
+next_before(release, ssr, 1, 2, none, 657).
+next_before(release, dsr, 1, 2, getting_close, 641).
+next_before(release, dsr, 1, 2, moving_apart, -72).
+next_before(release, dsr, 1, 2, moving_together, 595).
+next_before(release, ssr, 2, 3, on, 41).
+next_before(release, dsr, 2, 3, getting_close, -793).
+next_before(release, dsr, 2, 3, moving_apart, 1527).
+next_before(release, dsr, 2, 3, stable, -736).
+next_pre(release, contact, 1, 2, n, 401).
+next_pre(release, ssr, 1, 2, above, 113).
+next_pre(release, ssr, 1, 2, below, 1136).
+next_pre(release, dsr, 1, 2, getting_close, 1193).
+next_pre(release, dsr, 1, 2, moving_apart, -29).
+next_pre(release, dsr, 1, 2, halting_together, 954).
+next_pre(release, ssr, 1, 3, above, 29).
+next_pre(release, dsr, 1, 3, getting_close, -344).
+next_pre(release, dsr, 1, 3, moving_apart, -803).
+next_pre(release, contact, 2, 3, t, -54).
+next_pre(release, contact, 2, 3, n, 1143).
+next_pre(release, ssr, 2, 3, above, 1083).
+next_pre(release, dsr, 2, 3, getting_close, 903).
+next_pre(release, dsr, 2, 3, stable, -1621).
+next_change(release, contact, 1, 2, t, t, 186).
+next_change(release, contact, 1, 2, n, n, 442).
+next_change(release, ssr, 1, 2, above, above, 282).
+next_change(release, ssr, 1, 2, above, below, 203).
+next_change(release, ssr, 1, 2, below, below, 1139).
+next_change(release, ssr, 1, 2, around, below, -172).
+next_change(release, ssr, 1, 2, none, none, 97).
+next_change(release, dsr, 1, 2, getting_close, moving_together, 361).
+next_change(release, dsr, 1, 2, moving_apart, getting_close, -29).
+next_change(release, dsr, 1, 2, moving_together, moving_together, 688).
+next_change(release, dsr, 1, 3, getting_close, getting_close, -374).
+next_change(release, dsr, 1, 3, getting_close, moving_apart, -380).
+next_change(release, dsr, 1, 3, moving_apart, moving_apart, 56).
+next_change(release, dsr, 1, 3, moving_apart, stable, 164).
+next_change(release, contact, 2, 3, t, n, 778).
+next_change(release, ssr, 2, 3, on, above, 778).
+next_change(release, dsr, 2, 3, getting_close, moving_apart, -293).
+next_change(release, dsr, 2, 3, moving_apart, stable, 169).
+next_change(release, dsr, 2, 3, stable, stable, -758).
 next_bias(release, 500).
-next_pre(retreat, contact, 1, 2, n, 283).
-next_pre(retreat, ssr, 1, 2, on, 813).
-next_pre(retreat, ssr, 1, 2, none, -533).
-next_pre(retreat, dsr, 1, 2, getting_close, 506).
-next_pre(retreat, dsr, 1, 2, moving_apart, 1091).
-next_pre(retreat, dsr, 1, 2, stable, 354).
-next_pre(retreat, dsr, 1, 2, moving_together, -414).
-next_pre(retreat, contact, 1, 3, n, -187).
-next_pre(retreat, ssr, 1, 3, above, 3243).
-next_pre(retreat, dsr, 1, 3, getting_close, 249).
-next_pre(retreat, dsr, 1, 3, moving_apart, 231).
-next_pre(retreat, contact, 2, 3, t, -1302).
-next_pre(retreat, contact, 2, 3, n, 760).
-next_pre(retreat, ssr, 2, 3, on, -378).
-next_pre(retreat, ssr, 2, 3, above, 800).
-next_pre(retreat, dsr, 2, 3, moving_apart, 51).
-next_pre(retreat, dsr, 2, 3, stable, -827).
-next_pre(retreat, dsr, 2, 3, halting_together, 298).
+next_before(retreat, contact, 1, 2, t, 161).
+next_before(retreat, ssr, 1, 2, above, -676).
+next_before(retreat, ssr, 1, 2, around, -1350).
+next_before(retreat, ssr, 1, 2, none, 270).
+next_before(retreat, dsr, 1, 2, moving_apart, 947).
+next_before(retreat, dsr, 1, 2, moving_together, 956).
+next_before(retreat, contact, 1, 3, n, -828).
+next_before(retreat, ssr, 1, 3, above, 1298).
+next_before(retreat, dsr, 1, 3, getting_close, 284).
+next_before(retreat, dsr, 1, 3, stable, 41).
+next_before(retreat, contact, 2, 3, n, 1460).
+next_before(retreat, ssr, 2, 3, on, 233).
+next_before(retreat, ssr, 2, 3, above, 1460).
+next_before(retreat, dsr, 2, 3, getting_close, 569).
+next_before(retreat, dsr, 2, 3, moving_apart, -77).
+next_before(retreat, dsr, 2, 3, stable, 1354).
+next_pre(retreat, ssr, 1, 2, on, 641).
+next_pre(retreat, ssr, 1, 2, above, 501).
+next_pre(retreat, ssr, 1, 2, below, -296).
+next_pre(retreat, ssr, 1, 2, around, -632).
+next_pre(retreat, dsr, 1, 2, moving_apart, 765).
+next_pre(retreat, dsr, 1, 2, halting_together, -31).
+next_pre(retreat, dsr, 1, 2, moving_together, -593).
+next_pre(retreat, contact, 1, 3, n, -828).
+next_pre(retreat, ssr, 1, 3, above, 1794).
+next_pre(retreat, dsr, 1, 3, getting_close, 65).
+next_pre(retreat, dsr, 1, 3, moving_apart, 354).
+next_pre(retreat, contact, 2, 3, t, -136).
+next_pre(retreat, contact, 2, 3, n, 392).
+next_pre(retreat, ssr, 2, 3, above, 478).
+next_pre(retreat, dsr, 2, 3, moving_apart, 215).
+next_pre(retreat, dsr, 2, 3, stable, -732).
+next_pre(retreat, dsr, 2, 3, halting_together, 275).
+next_change(retreat, contact, 1, 2, t, t, -351).
+next_change(retreat, contact, 1, 2, t, n, 1398).
+next_change(retreat, contact, 1, 2, n, t, 414).
+next_change(retreat, contact, 1, 2, n, n, -629).
+next_change(retreat, ssr, 1, 2, on, none, -491).
+next_change(retreat, ssr, 1, 2, above, above, -1246).
+next_change(retreat, ssr, 1, 2, below, below, -142).
+next_change(retreat, ssr, 1, 2, none, above, 894).
+next_change(retreat, ssr, 1, 2, none, around, -283).
+next_change(retreat, dsr, 1, 2, getting_close, getting_close, 218).
+next_change(retreat, dsr, 1, 2, getting_close, moving_together, -711).
+next_change(retreat, dsr, 1, 2, moving_apart, getting_close, 393).
+next_change(retreat, dsr, 1, 2, stable, moving_apart, -761).
+next_change(retreat, dsr, 1, 2, moving_together, moving_together, 53).
+next_change(retreat, contact, 1, 3, n, n, -828).
+next_change(retreat, ssr, 1, 3, above, above, 872).
+next_change(retreat, dsr, 1, 3, getting_close, getting_close, 142).
+next_change(retreat, dsr, 1, 3, stable, stable, 107).
+next_change(retreat, contact, 2, 3, t, t, -645).
+next_change(retreat, contact, 2, 3, n, n, 524).
+next_change(retreat, ssr, 2, 3, on, on, -9).
+next_change(retreat, ssr, 2, 3, above, above, 524).
+next_change(retreat, dsr, 2, 3, getting_close, getting_close, 67).
+next_change(retreat, dsr, 2, 3, moving_apart, moving_apart, -32).
+next_change(retreat, dsr, 2, 3, stable, getting_close, 949).
+next_change(retreat, dsr, 2, 3, stable, moving_apart, 394).
+next_change(retreat, dsr, 2, 3, stable, stable, -1361).
 next_bias(retreat, 500).
-next_after(approach, close, 1056).
-next_after(approach, grasp, 1566).
-next_after(approach, lift, 247).
-next_after(approach, open, 3458).
-next_after(approach, place, -709).
-next_after(approach, retreat, 331).
-next_after(close, retreat, 1225).
-next_after(grasp, insert, 1415).
-next_after(grasp, move, 2100).
-next_after(grasp, retreat, -1747).
-next_after(insert, release, 515).
-next_after(lift, move, 1117).
-next_after(move, place, 2380).
-next_after(open, retreat, 3140).
-next_after(release, retreat, 2896).
+next_after(approach, close, 285).
+next_after(approach, grasp, 136).
+next_after(approach, open, 413).
+next_after(approach, retreat, 218).
+next_after(close, retreat, 499).
+next_after(grasp, insert, 380).
+next_after(grasp, move, 22).
+next_after(grasp, retreat, -540).
+next_after(lift, insert, -26).
+next_after(move, place, 75).
+next_after(move, retreat, -109).
+next_after(open, retreat, 782).
 
 % ---- a learned margin is worth 1/D of a hand-written one: calibrated on the training chains (31 events
 % decided right where a hand-written primitive was feasible too)

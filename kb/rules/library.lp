@@ -24,9 +24,16 @@
 %                               a learned model of `next` (kb/learn/following.py): P after P0 from the
 %                               state reached; where given, lookahead.lp ranks the learned primitives
 %                               by it (next_model, next_weight/6 and next_follow/3 below)
+%   next_before(P, Ty, I, J, V, W), next_change(P, Ty, I, J, V0, V1, W)
+%                               the same model's weights on the state before (S_k-1) and on the
+%                               transition S_k-1 -> S_k (the product of the two confidences); read
+%                               by `next` (step 1) only: later steps have no observed transition
+%   next_trust(T)               next's weight after the current counts only where the current leads
+%                               every other primitive by T permille of a decision score (next_gate/1)
 % The other rules read only what this file derives: primitive/1, arity/2, slot/3,
 % cond/6, weight/7, against/7, change_weight/7, tau/2, scale/2, psi/3 and next_model/0,
-% next_weight/6, next_follow/3, next_offset/2.
+% next_weight/6, next_before_weight/6, next_change_weight/7, next_history/0, next_follow/3, next_offset/2,
+% next_gate/1.
 % =============================================================================
 #defined learned/1.
 #defined bind/3.
@@ -39,6 +46,9 @@
 #defined next_pre/6.
 #defined next_after/3.
 #defined next_bias/2.
+#defined next_before/6.
+#defined next_change/7.
+#defined next_trust/1.
 
 primitive(P) :- signature(P, _, _).
 primitive(P) :- signature(P, _, _, _).
@@ -105,5 +115,10 @@ scale(P, 1) :- learned(P), not margin_scale(_), learned_reach(R), headroom(H), R
 % ---- the learned model of next ----------------------------------------------------------
 next_model :- next_bias(P, _), learned(P).
 next_weight(P, Ty, I, J, V, W) :- next_pre(P, Ty, I, J, V, W), learned(P), W != 0.
-next_follow(P0, P, W) :- next_after(P0, P, W), learned(P).
+next_before_weight(P, Ty, I, J, V, W) :- next_before(P, Ty, I, J, V, W), learned(P), W != 0.
+next_change_weight(P, Ty, I, J, V0, V1, W) :- next_change(P, Ty, I, J, V0, V1, W), learned(P), W != 0.
+% (where it reads neither, the look-ahead grounds no state before S_k for it)
+next_gate(T) :- next_trust(T), next_model, T > 0.
+next_history :- next_before_weight(_, _, _, _, _, _).
+next_history :- next_change_weight(_, _, _, _, _, _, _).next_follow(P0, P, W) :- next_after(P0, P, W), learned(P).
 next_offset(P, B) :- next_bias(P, B), learned(P).

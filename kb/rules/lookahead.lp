@@ -26,6 +26,14 @@
 
 mode(rollout).
 
+% the decided current is unsure where an instance of another primitive ranks within the next
+% model's trust margin of it (next_gate(T), T permille of a decision score; decide.lp's rank is
+% twice the score in units): step 1 then ranks by the state alone, without the weight after the
+% current (a wrong current would bring the wrong one); a model trained with the current's
+% indicators blanked too ranks both ways (kb/learn/following.py)
+next_unsure :- next_gate(T), current(P, Args), score(0, P, Args, M), score(0, Q, _, M1), Q != P,
+               M - M1 < 2 * T * sigma_unit.
+
 #program step(i, h).
 
 % ---- the state before step i ---------------------------------------------------------------
@@ -59,11 +67,22 @@ previous(i, idle) :- not acted(h).
 % sigma describes the transition into a phase, not which phase follows.
 standing(i, Ty, A, B, V, W) :- changed(i, Ty, A, B, V, W).
 standing(i, Ty, A, B, V, W) :- holds(0, Ty, A, B, V, W), not touched(i, Ty, A, B).
+% step 1 also reads how S_k was reached: the state S_k-1 before it (S_k itself at k = 0, as
+% state.lp's before/1) and each relation's transition, worth the product of its two confidences
+% (as decide.lp's turned/8); a later step has no observed transition and reads neither
+earlier(i, Ty, A, B, V, W) :- i = 1, next_history, before(S), holds(S, Ty, A, B, V, W).
+went(i, Ty, A, B, V0, V1, W0 * W1 / 1000) :- earlier(i, Ty, A, B, V0, W0), holds(0, Ty, A, B, V1, W1).
 feasible(i, P, Args) :- next_model, instance(P, Args), next_offset(P, _), not previous(i, P).
 follows(i, P, Args, X - B) :- feasible(i, P, Args), next_model, next_offset(P, B),
     X = #sum{ W * C / 1000, Ty, A, B2, V : next_weight(P, Ty, I, J, V, W), pos(Args, I, A), pos(Args, J, B2),
                                           standing(i, Ty, A, B2, V, C);
-              W, after : previous(i, P0), next_follow(P0, P, W) }.
+              W * C / 1000, before, Ty, A, B2, V : next_before_weight(P, Ty, I, J, V, W), pos(Args, I, A),
+                                                   pos(Args, J, B2), earlier(i, Ty, A, B2, V, C);
+              W * C / 1000, change, Ty, A, B2, V0, V1 : next_change_weight(P, Ty, I, J, V0, V1, W), pos(Args, I, A),
+                                                        pos(Args, J, B2), went(i, Ty, A, B2, V0, V1, C);
+              W, after : previous(i, P0), next_follow(P0, P, W), trusted(i) }.
+trusted(i) :- i > 1.
+trusted(i) :- i = 1, not next_unsure.
 chosen(i) :- choose(i, _, _).
 :- next_model, weighs(i), feasible(i, _, _), not chosen(i).
 

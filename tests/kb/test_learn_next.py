@@ -6,9 +6,12 @@ from __future__ import annotations
 import json
 import re
 
+import pytest
+
 from kb import KnowledgeBase, Options, Reasoner, parse_chain
 from kb.knowledge import domain_files
 from kb.learn.following import following
+from kb.vocabulary import value_to_asp
 from tests.kb.test_learn import planted  # noqa: F401  (the fixture)
 
 
@@ -41,3 +44,55 @@ def test_the_learned_next_is_read_by_the_look_ahead(planted):  # noqa: F811
         d = reasoner.decide_event(chain, k, Options(horizon=1))
         assert d.next.primitive != d.current.primitive
         assert d.next.primitive in learned  # the model ranks its own primitives
+
+
+def _lift_next_score(kb: KnowledgeBase, chain, k: int) -> float:
+    """lift(hand, cup, table)'s score as `next` ranks it at event k (next or among its runners-up)."""
+    d = Reasoner(kb).decide_event(chain, k, Options(horizon=1, top_k=50))
+    (score,) = [i.score for i in [d.next, *(d.next_alternatives or [])]
+                if i.primitive == "lift" and i.args == ["hand", "cup", "table"]]
+    return score
+
+
+def test_next_reads_the_state_before_and_the_transition_as_the_model_weighs_them(planted, tmp_path):  # noqa: F811
+    """A next_before weight counts W times the relation's confidence in S_k-1, a next_change weight
+    W times the product of the two confidences (permille, integer division): the score of `next`
+    moves by exactly that, at step 1."""
+    out, _ = planted
+    doc = json.loads(sorted(out.parent.glob("chain*.json"))[0].read_text())
+    chain = parse_chain(doc)
+    base = KnowledgeBase.from_files("kitchen", [*domain_files("kitchen"), out])
+    reasoner = Reasoner(base)
+    k = next(k for k in range(1, len(chain.events))
+             if reasoner.decide_event(chain, k, Options(horizon=1)).current.primitive != "lift")
+
+    def rel(at: int, a: str, b: str, ty: str) -> tuple[str, int]:
+        (r,) = [r for r in doc["events"][at]["relations"] if (r["type"], r["subject"], r["object"]) == (ty, a, b)]
+        return r["value"], round(1000 * r["confidence"])
+
+    (v0, c0), (v1, c1) = rel(k - 1, "cup", "table", "ssr"), rel(k, "cup", "table", "ssr")
+    was, conf = rel(k - 1, "hand", "cup", "contact")
+    extra = tmp_path / "more.lp"
+    extra.write_text(f"next_before(lift, contact, 1, 2, {value_to_asp(was)}, 517).\n"
+                     f"next_change(lift, ssr, 2, 3, {value_to_asp(v0)}, {value_to_asp(v1)}, 713).\n")
+    more = KnowledgeBase.from_files("kitchen", [*domain_files("kitchen"), out, extra])
+    expected = (517 * conf // 1000 + 713 * (c0 * c1 // 1000) // 1000) / 1000
+    assert _lift_next_score(more, chain, k) - _lift_next_score(base, chain, k) == pytest.approx(expected, abs=1e-9)
+
+
+def test_an_unsure_current_leaves_its_weight_out_of_next(planted, tmp_path):  # noqa: F811
+    """With a trust margin no current reaches (next_trust/1), step 1 ranks without next_after's weight
+    after the decided current: lift's score falls by exactly that weight."""
+    out, _ = planted
+    text = out.read_text()
+    chain = parse_chain(json.loads(sorted(out.parent.glob("chain*.json"))[0].read_text()))
+    base = KnowledgeBase.from_files("kitchen", [*domain_files("kitchen"), out])
+    after = {m[0]: int(m[1]) for m in re.findall(r"^next_after\((\w+), lift, (-?\d+)\)\.$", text, re.M)}
+    k, current = next((k, c) for k in range(1, len(chain.events))
+                      if (c := Reasoner(base).decide_event(chain, k, Options(horizon=1)).current.primitive) != "lift"
+                      and after.get(c))
+    unsure = tmp_path / "unsure.lp"
+    unsure.write_text("next_trust(1000000).\n")
+    gated = KnowledgeBase.from_files("kitchen", [*domain_files("kitchen"), out, unsure])
+    drop = _lift_next_score(base, chain, k) - _lift_next_score(gated, chain, k)
+    assert drop == pytest.approx(after[current] / 1000, abs=1e-9)
