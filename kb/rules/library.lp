@@ -117,8 +117,9 @@ next_model :- next_bias(P, _), learned(P).
 next_weight(P, Ty, I, J, V, W) :- next_pre(P, Ty, I, J, V, W), learned(P), W != 0.
 next_before_weight(P, Ty, I, J, V, W) :- next_before(P, Ty, I, J, V, W), learned(P), W != 0.
 next_change_weight(P, Ty, I, J, V0, V1, W) :- next_change(P, Ty, I, J, V0, V1, W), learned(P), W != 0.
-% (where it reads neither, the look-ahead grounds no state before S_k for it)
-next_gate(T) :- next_trust(T), next_model, T > 0.
+% (where the model reads neither, the look-ahead grounds no state before S_k for it)
 next_history :- next_before_weight(_, _, _, _, _, _).
-next_history :- next_change_weight(_, _, _, _, _, _, _).next_follow(P0, P, W) :- next_after(P0, P, W), learned(P).
+next_history :- next_change_weight(_, _, _, _, _, _, _).
+next_gate(T) :- next_trust(T), next_model, T > 0.
+next_follow(P0, P, W) :- next_after(P0, P, W), learned(P).
 next_offset(P, B) :- next_bias(P, B), learned(P).
