@@ -31,6 +31,7 @@ from evaluation.scoring import _next_baselines
 from evaluation.simulated import classical_next, classical_top1
 from kb import KnowledgeBase
 from kb.knowledge import domain_files
+from kb.learn import following
 from perception.detections import Frame, Recording
 
 
@@ -84,7 +85,16 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--test-seeds", type=int, nargs="+", default=[2, 3])
     parser.add_argument("--loso", action="store_true")
+    # the next model's variants (kb.learn.following; README, "The next model, chosen by leave-one-seed-out")
+    parser.add_argument("--next-phases", default=",".join(following.NEXT_PHASES), help="of post, pre, change")
+    parser.add_argument("--next-after", type=int, choices=(0, 1), default=int(following.NEXT_AFTER))
+    parser.add_argument("--next-l1", type=float, default=following.L1_NEXT)
+    parser.add_argument("--next-blanked", type=int, choices=(0, 1), default=int(following.NEXT_BLANKED))
+    parser.add_argument("--next-trust", type=int, default=following.NEXT_TRUST)
     args = parser.parse_args()
+    following.NEXT_PHASES = tuple(args.next_phases.split(","))
+    following.NEXT_AFTER, following.NEXT_BLANKED = bool(args.next_after), bool(args.next_blanked)
+    following.L1_NEXT, following.NEXT_TRUST = args.next_l1, args.next_trust
     hand = KnowledgeBase.from_files("tabletop", domain_files("tabletop"))
     primitives = sorted(set(hand.library.signatures) | {"idle"})
     splits = [({0}, {1}), ({1}, {0})] if args.loso else [({0, 1}, set(args.test_seeds))]
