@@ -11,6 +11,7 @@ import pytest
 from kb import KnowledgeBase, Options, Reasoner, parse_chain
 from kb.knowledge import domain_files
 from kb.learn.following import following
+from kb.scoring import credit
 from kb.vocabulary import value_to_asp
 from tests.kb.test_learn import planted  # noqa: F401  (the fixture)
 
@@ -67,8 +68,11 @@ def test_next_reads_the_state_before_and_the_transition_as_the_model_weighs_them
              if reasoner.decide_event(chain, k, Options(horizon=1)).current.primitive != "lift")
 
     def rel(at: int, a: str, b: str, ty: str) -> tuple[str, int]:
-        (r,) = [r for r in doc["events"][at]["relations"] if (r["type"], r["subject"], r["object"]) == (ty, a, b)]
-        return r["value"], round(1000 * r["confidence"])
+        """The relation's value and its confidence as scored (kb.scoring, the default scoring)."""
+        relations = [r for r in doc["events"][at]["relations"] if r["value"] != "unk" and r["confidence"] > 0]
+        scored = credit([round(1000 * r["confidence"]) for r in relations])
+        (i,) = [i for i, r in enumerate(relations) if (r["type"], r["subject"], r["object"]) == (ty, a, b)]
+        return relations[i]["value"], scored[i]
 
     (v0, c0), (v1, c1) = rel(k - 1, "cup", "table", "ssr"), rel(k, "cup", "table", "ssr")
     was, conf = rel(k - 1, "hand", "cup", "contact")
