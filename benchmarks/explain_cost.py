@@ -4,7 +4,7 @@
 
 Scenes: the synthetic families of kb.testing.scenes.scene(family, N) (friendly by default), H=3,
 every event, as benchmarks/kb_latency.py. Each
-row is a p50 over events x reps, in ms; each step runs in a decided Control of its own, as
+row is a p50 over events x reps, in CPU ms of this process; each step runs in a decided Control of its own, as
 kb.reasoner.decided leaves it (fresh Control, ground, solved):
 
   decision   the plain decision, end to end (Reasoner.decide_event, explain off)
@@ -48,7 +48,9 @@ ROWS = ("decision", "step", "prepare", "derive", "solve", "read", "trees", "adde
 
 
 def ms(since: float) -> float:
-    return (time.perf_counter() - since) * 1000
+    """CPU ms of this process since ``since`` (a time.process_time()): the machine is shared, and
+    CPU time is what a step costs, wall time adds the load."""
+    return (time.process_time() - since) * 1000
 
 
 def expanded(node: dict[str, Any]) -> int:
@@ -65,7 +67,7 @@ def main() -> None:
     args = p.parse_args()
 
     kb = KnowledgeBase.load("kitchen")
-    reasoner = Reasoner(kb)
+    reasoner = Reasoner(kb, memo_entries=0)  # every decision solved (the memo would answer the plain one)
     plain, explained = Options(horizon=3), Options(horizon=3, explain=True)
     program = kb.proofs.program(3)
     print(f"{'family':>9} {'N':>3} " + " ".join(f"{r:>9}" for r in ROWS) + f" {'ratio':>6} {'derived':>8} {'shown':>6}")
@@ -80,38 +82,38 @@ def main() -> None:
                 facts = decision_facts(chain, k, table)
                 decided = partial(decided_control, kb, facts, explained, k, categories, "greedy", program)
 
-                t = time.perf_counter()
+                t = time.process_time()
                 reasoner.decide_event(chain, k, plain, table)
                 decision = ms(t)
-                t = time.perf_counter()
+                t = time.process_time()
                 reasoner.decide_event(chain, k, explained, table)
                 added = ms(t) - decision
 
                 ctl, _, _ = decided()
-                t = time.perf_counter()
+                t = time.process_time()
                 ctl.add("one_fact", [], "__one_fact.")
                 ctl.ground([("one_fact", [])])
                 step = ms(t)
 
                 ctl, _, _ = decided()
-                t = time.perf_counter()
+                t = time.process_time()
                 program.add_to(ctl, [clingo.Function("nothing_to_explain")], KEEP)
                 prepare = ms(t)
 
                 ctl, symbols, chosen = decided()
                 atoms = by_name(symbols)
                 goals = proof_goals(atoms)
-                t = time.perf_counter()
+                t = time.process_time()
                 program.add_to(ctl, goals.values(), KEEP)
                 derive = ms(t) - prepare
-                t = time.perf_counter()
+                t = time.process_time()
                 found = reproduce(program, ctl, chosen)
                 solve = ms(t)
-                t = time.perf_counter()
+                t = time.process_time()
                 supports = Supports.read(found, program.sources, set(KEEP))
                 read = ms(t)
                 decided = decode(Answer(atoms, 0.0, "greedy", supports), kb, table, k, explained)
-                t = time.perf_counter()
+                t = time.process_time()
                 ex = explain(kb.proofs, supports, decided, goals, chain, table, k, kb.library)
                 trees = ms(t)
                 if rep:

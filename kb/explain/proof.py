@@ -8,7 +8,7 @@ its pools unfolded first:
 * a rule ``H :- B.`` of source location L becomes
   ``__fired(L, H, Vars, List, Positive, Negative) :- __need(H), B.``: Positive is the tuple of
   its positive body atoms (what the proof reads), List the same atoms as a list ``(A, (B, ()))``
-  that four generic rules (``_GENERIC``) walk to spread ``__need`` to them, Negative its negative literals
+  that generic rules (``_generic``) read to spread ``__need`` to them, Negative its negative literals
   (shown as "not ..."), Vars its variables where the body has an aggregate (to tell instances
   apart);
 * each element of a body aggregate adds ``__counted(L, H, Vars, List) :- __fired(L, H, Vars, ...),
@@ -56,14 +56,18 @@ from kb.asp.syntax import (
 )
 
 FIRED, COUNTED, NEED, WEAK = "__fired", "__counted", "__need", "__weak"
-#: what a rule instance's body needs, and what its aggregates counted, is explained in turn:
-#: walk the lists of __fired and __counted
-_GENERIC = f"""
-__list(L) :- {FIRED}(_, _, _, L, _, _).
-__list(L) :- {COUNTED}(_, _, _, L).
-__list(T) :- __list((_, T)).
-{NEED}(A) :- __list((A, _)).
-"""
+
+
+def _generic(longest: int) -> str:
+    """What a rule instance's body needs, and what its aggregates counted, is explained in turn:
+    the i-th atom of each list of __fired and __counted is needed, for i up to the ``longest``
+    list. One rule per position rather than a walk down the list one pair at a time: gringo
+    grounds the recursive component in rounds, and a walk would take a round per element on
+    every level of a proof."""
+    rules = [f"__list(L) :- {FIRED}(_, _, _, L, _, _).", f"__list(L) :- {COUNTED}(_, _, _, L)."]
+    for i in range(longest):
+        rules.append(f"{NEED}(A) :- __list({'(_, ' * i}(A, _){')' * i}).")
+    return "\n".join(rules)
 
 
 @dataclass(frozen=True)
@@ -170,6 +174,8 @@ class ProofProgram:
     choices: set[Signature] = field(default_factory=set)  # heads of choice rules
     shown: set[Signature] = field(default_factory=set)    # #show signatures
     show_cache: dict[tuple[Signature, ...], list[ast.AST]] = field(default_factory=dict, repr=False)
+    #: per statement, the predicates of the decided program it cannot fire without (``_needs``)
+    needs: list[frozenset[Signature]] = field(default_factory=list, repr=False)
 
     @classmethod
     def of(cls, statements: Iterable[ast.AST], roots: Iterable[Signature] | None = None) -> ProofProgram:
@@ -182,7 +188,6 @@ class ProofProgram:
         defined = Counter(sig for stm in statements if stm.ast_type == ast.ASTType.Rule for sig in heads(stm))
         sole = {sig for sig, n in defined.items() if n == 1}
         out = cls()
-        out.statements.extend(parse(_GENERIC))
         text = _SourceText()
         for stm in statements:
             kind = stm.ast_type
@@ -196,6 +201,9 @@ class ProofProgram:
                 rid = len(out.sources)
                 out.sources.append(text.of(stm.location))
                 out.statements.extend(_rewrite(stm, rid, sole))
+        longest = max((_length(lists) for stm in out.statements if (lists := _list_of(stm)) is not None), default=0)
+        out.statements[:0] = parse(_generic(longest))
+        out.needs = [_needs(stm) for stm in out.statements]
         return out
 
     def add_to(self, ctl: clingo.Control, goals: Iterable[clingo.Symbol], keep: Iterable[Signature] = ()) -> None:
@@ -204,8 +212,18 @@ class ProofProgram:
         facts = [ast.Rule(_LOC, ast.Literal(_LOC, ast.Sign.NoSign, ast.SymbolicAtom(
             ast.SymbolicTerm(_LOC, clingo.Function(NEED, [g])))), []) for g in goals]
         # (a backend here would cost more than these few facts)
-        add(ctl, itertools.chain([ast.Program(_LOC, "explain", [])], self.statements, self._shows(tuple(keep)), facts))
+        add(ctl, itertools.chain([ast.Program(_LOC, "explain", [])], self.live(ctl), self._shows(tuple(keep)), facts))
         ctl.ground([("explain", [])])
+
+    def live(self, ctl: clingo.Control) -> list[ast.AST]:
+        """The statements that can fire in the decided program of ``ctl``: those whose every needed
+        predicate has atoms there. The others derive nothing, but gringo would prepare each of them
+        (most of what grounding the rewriting costs is that preparation, per statement): a rule of
+        the learned primitives, an ablation, or an input this request does not give, for instance."""
+        atoms = ctl.symbolic_atoms
+        wanted = set().union(*self.needs)
+        present = {sig for sig in wanted if next(iter(atoms.by_signature(*sig)), None) is not None}
+        return [stm for stm, needs in zip(self.statements, self.needs) if needs <= present]
 
     def _shows(self, keep: tuple[Signature, ...]) -> list[ast.AST]:
         if keep not in self.show_cache:
@@ -239,8 +257,49 @@ def _reachable(statements: list[ast.AST], roots: set[Signature]) -> set[Signatur
     return seen
 
 
+_OWN = frozenset({FIRED, COUNTED, NEED, WEAK, "__list"})
+
+
+def _needs(stm: ast.AST) -> frozenset[Signature]:
+    """The predicates of the decided program a rewritten statement reads in a positive body literal,
+    and that of the atom a ``__need`` asks for: no instance fires where one of them has no atom (a
+    needed atom is a true atom of the answer, and the part adds no atom of the decided program)."""
+    if stm.ast_type != ast.ASTType.Rule:
+        return frozenset()
+    out = set()
+    for lit in stm.body:
+        if not positive(lit) or (sig := signature(lit.atom.symbol)) is None:
+            continue
+        if sig == (NEED, 1):
+            term = lit.atom.symbol
+            inner = term.arguments[0] if term.ast_type == ast.ASTType.Function else None
+            sig = signature(inner) if inner is not None else None
+            if sig is None:
+                continue
+        if sig[0] not in _OWN:
+            out.add(sig)
+    return frozenset(out)
+
+
+def _list_of(stm: ast.AST) -> ast.AST | None:
+    """The list of atoms a rewritten rule's head carries (__fired, __counted), None for others."""
+    atom = literal_atom(stm.head) if stm.ast_type == ast.ASTType.Rule else None
+    if atom is None or atom.ast_type != ast.ASTType.Function or atom.name not in (FIRED, COUNTED):
+        return None
+    lists: ast.AST = atom.arguments[3]
+    return lists
+
+
+def _length(cells: ast.AST) -> int:
+    """The length of a list made by ``_cons``."""
+    n = 0
+    while cells.ast_type == ast.ASTType.Function and cells.arguments:
+        n, cells = n + 1, cells.arguments[1]
+    return n
+
+
 def _cons(items: list[ast.AST]) -> ast.AST:
-    """A list as nested pairs, (A, (B, ())), so that the generic rules (``_GENERIC``) can walk it."""
+    """A list as nested pairs, (A, (B, ())), so that the generic rules (``_generic``) can read it."""
     out = _tuple([])
     for item in reversed(items):
         out = _tuple([item, out])
