@@ -114,7 +114,7 @@ class ServiceState:
             domains, version = await asyncio.to_thread(self.validate_kb)
             s = self.settings
             pool = Pool.start(self.root, s.workers, s.max_tasks_per_worker, self.generation + 1, version,
-                              s.memo_entries, s.worker_memory_mb)
+                              s.memo_entries, s.worker_memory_mb, s.worker_growth_mb)
             try:  # every worker loads the default domain before the pool takes requests
                 await asyncio.gather(*(pool.run(warm, s.default_domain if s.default_domain in domains
                                                 else domains[0]) for _ in range(s.workers)))
@@ -140,7 +140,10 @@ class ServiceState:
         self.metrics.queue.set(self.inflight)
         start = time.perf_counter()
         try:
-            return await asyncio.wait_for(pool.run(fn, *args), self.settings.task_timeout), pool
+            answer = await asyncio.wait_for(pool.run(fn, *args), self.settings.task_timeout)
+            if pool.has_grown():  # a worker grew past ESEC_LAM_WORKER_GROWTH_MB: a new pool takes over
+                self._replace(pool)
+            return answer, pool
         except (GroundTimeout, WorkerOutOfMemory):
             # answered as they are; that worker has a grounding thread running on or a heap at its cap: a new
             # pool takes over, the old one finishes what it has

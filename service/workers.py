@@ -9,6 +9,11 @@ answer comes wholly from the old or wholly from the new rules.
 The functions below run inside the workers; they take plain data (JSON-like dicts) and return
 the typed decisions of kb.decision, which is what crosses the process boundary.
 
+A worker also watches its own resident set: past ``ESEC_LAM_WORKER_GROWTH_MB`` of growth since its
+first task it sets the pool's ``grown`` event, and the server replaces the pool (ServiceState.submit):
+a task may decide one event or a chain of ten thousand, so a count of tasks does not bound the
+symbols clingo interns.
+
 A worker's memory is capped (RLIMIT_AS, ``ESEC_LAM_WORKER_MEMORY_MB``) and its grounding bounded in
 time (kb.reasoner.Options.bounded_grounding): a task past either raises WorkerOutOfMemory or
 GroundTimeout, answered at once, and the server replaces the pool (ServiceState.submit), since such
@@ -55,11 +60,16 @@ _ROOT: Path | None = None
 _MEMO_ENTRIES = 0
 _REASONERS: dict[str, Reasoner] = {}
 _MEMORY_MB: float = 0.0
+_GROWN: Any = None          # the pool's multiprocessing Event, set when this worker has grown too much
+_GROWTH_MB: float = 0.0     # how much (0: not watched)
+_BASELINE_MB: float | None = None  # this worker's resident set after its first task
 
 
-def _init(root: str, memo_entries: int = 0, memory_mb: float | None = None) -> None:
-    global _ROOT, _MEMO_ENTRIES, _MEMORY_MB
+def _init(root: str, memo_entries: int = 0, memory_mb: float | None = None, grown: Any = None,
+          growth_mb: float = 0.0) -> None:
+    global _ROOT, _MEMO_ENTRIES, _MEMORY_MB, _GROWN, _GROWTH_MB, _BASELINE_MB
     _ROOT, _MEMO_ENTRIES = Path(root), memo_entries
+    _GROWN, _GROWTH_MB, _BASELINE_MB = grown, growth_mb, None
     _REASONERS.clear()
     if memory_mb:
         _MEMORY_MB = memory_mb
@@ -75,9 +85,32 @@ def _leave_at_once() -> None:
     os._exit(0)
 
 
+def resident_mb() -> float:
+    """This process's resident set (VmRSS), MB."""
+    with open("/proc/self/status") as status:
+        for line in status:
+            if line.startswith("VmRSS:"):
+                return int(line.split()[1]) / 1024
+    return 0.0  # not Linux: nothing watched
+
+
+def _watch_growth() -> None:
+    """After a task: set the pool's ``grown`` event once this worker's resident set has grown past
+    ``_GROWTH_MB`` since its first task (which loads the knowledge base and warms clingo up)."""
+    global _BASELINE_MB
+    if _GROWN is None or not _GROWTH_MB:
+        return
+    now = resident_mb()
+    if _BASELINE_MB is None:
+        _BASELINE_MB = now
+    elif now - _BASELINE_MB > _GROWTH_MB:
+        _GROWN.set()
+
+
 def task(fn):
     """A function run in a worker: its MemoryError (the cap hit) becomes WorkerOutOfMemory; after a
-    GroundTimeout the worker will leave without the interpreter's teardown."""
+    GroundTimeout the worker will leave without the interpreter's teardown; after any task the worker
+    checks its growth (``_watch_growth``)."""
     @functools.wraps(fn)
     def run(*args: Any, **kwargs: Any) -> Any:
         try:
@@ -87,6 +120,8 @@ def task(fn):
         except GroundTimeout:
             atexit.register(_leave_at_once)
             raise
+        finally:
+            _watch_growth()
     return run
 
 
@@ -170,16 +205,24 @@ class Pool:
     executor: ProcessPoolExecutor
     generation: int
     version: str
+    #: set by a worker that grew past ``growth_mb`` (``_watch_growth``): the pool is to be replaced
+    grown: Any = None
 
     @classmethod
     def start(cls, root: Path, workers: int, max_tasks: int, generation: int, version: str,
-              memo_entries: int = 0, memory_mb: float | None = None) -> Pool:
+              memo_entries: int = 0, memory_mb: float | None = None, growth_mb: float = 0.0) -> Pool:
         # spawn: workers must not inherit the server's event loop and threads (and the pool's
         # max_tasks_per_child needs a start method other than fork)
-        executor = ProcessPoolExecutor(workers, mp_context=multiprocessing.get_context("spawn"),
-                                       initializer=_init, initargs=(str(root), memo_entries, memory_mb),
+        context = multiprocessing.get_context("spawn")
+        grown = context.Event()
+        executor = ProcessPoolExecutor(workers, mp_context=context, initializer=_init,
+                                       initargs=(str(root), memo_entries, memory_mb, grown, growth_mb),
                                        max_tasks_per_child=max_tasks)
-        return cls(executor, generation, version)
+        return cls(executor, generation, version, grown)
+
+    def has_grown(self) -> bool:
+        """Whether a worker of this pool grew past the bound (then the pool is replaced)."""
+        return self.grown is not None and self.grown.is_set()
 
     async def run(self, fn, *args: Any) -> Any:
         return await asyncio.get_running_loop().run_in_executor(self.executor, fn, *args)

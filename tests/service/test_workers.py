@@ -1,0 +1,58 @@
+"""Worker replacement by growth: a worker that grew past ESEC_LAM_WORKER_GROWTH_MB since its first task
+asks for a new pool, and the server starts one while the old pool finishes what it has."""
+
+from __future__ import annotations
+
+import multiprocessing
+import time
+
+from fastapi.testclient import TestClient
+
+from kb.testing.scenes import pick_and_place
+from service import workers
+from service.app import create_app
+from service.settings import Settings
+from tests.conftest import copy_kb
+
+
+def test_a_worker_that_grew_past_the_bound_sets_the_pool_event(tmp_path):
+    grown = multiprocessing.get_context("spawn").Event()
+    try:
+        workers._init(str(tmp_path), 0, None, grown, growth_mb=1.0)
+        workers._watch_growth()  # the first task sets the baseline
+        held = bytearray(512 * 1024)  # half a MB: within the bound
+        workers._watch_growth()
+        assert not grown.is_set()
+        held += bytearray(4 * 2**20)  # (the pages written, so resident)
+        workers._watch_growth()
+        assert grown.is_set() and len(held) > 0
+    finally:
+        workers._init(str(tmp_path))  # this process is no worker: nothing watched
+
+
+def test_without_a_bound_nothing_is_watched(tmp_path):
+    grown = multiprocessing.get_context("spawn").Event()
+    try:
+        workers._init(str(tmp_path), 0, None, grown, growth_mb=0.0)
+        workers._watch_growth()
+        held = bytearray(8 * 2**20)
+        workers._watch_growth()
+        assert not grown.is_set() and len(held) > 0
+    finally:
+        workers._init(str(tmp_path))
+
+
+def test_the_server_replaces_a_pool_whose_worker_grew(tmp_path):
+    settings = Settings(workers=1, kb_dir=copy_kb(tmp_path), cache_entries=0, worker_growth_mb=1e-6)
+    with TestClient(create_app(settings)) as client:
+        state = client.app.state.service
+        first = state.generation
+        # the first task warmed the worker (its baseline); any decision after it grows it past 1 byte
+        for n in (3, 4):
+            assert client.post("/v1/infer", params={"horizon": 1}, json=pick_and_place(n)).status_code == 200
+        deadline = time.monotonic() + 120
+        while state.generation == first and time.monotonic() < deadline:
+            time.sleep(0.2)
+        assert state.generation > first
+        answer = client.post("/v1/infer", params={"horizon": 1}, json=pick_and_place(5))
+        assert answer.status_code == 200, answer.text
