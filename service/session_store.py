@@ -44,15 +44,22 @@ class Session:
     created: float = field(default_factory=time.monotonic)
     used: float = field(default_factory=time.monotonic)
 
-    def document(self, from_k: int = 0) -> dict[str, Any]:
-        """The session's input; for deciding events ``from_k`` on, the events before k-1 are sent as
-        empty placeholders (a decision reads events k-1 and k only, and they were checked when
-        appended), so an append costs the same at event 10 and at event 1000."""
+    def document(self) -> dict[str, Any]:
+        """The session's input as a whole."""
         if self.frames:
             return {"format": "detections/1", "domain": self.domain, **self.size, "frames": self.frames}
+        return {"format": "esec/1", "domain": self.domain, "objects": self.objects, "events": self.events}
+
+    def tail(self, from_k: int) -> tuple[dict[str, Any], int]:
+        """What a worker needs to decide events ``from_k`` on: the session's input from event k-1 on
+        (a decision reads events k-1 and k only, and the earlier ones were checked when appended), and
+        the number of events left out before it (the worker stands empty placeholders in for them,
+        service.workers.decide_tail), so an append ships the same at event 10 and at event 10,000.
+        Frames go whole: events are found over the whole stream."""
+        if self.frames:
+            return self.document(), 0
         kept = max(0, from_k - 1)
-        events = [{"k": i, "relations": []} for i in range(kept)] + self.events[kept:]
-        return {"format": "esec/1", "domain": self.domain, "objects": self.objects, "events": events}
+        return {"format": "esec/1", "domain": self.domain, "objects": self.objects, "events": self.events[kept:]}, kept
 
     def append(self, body: dict[str, Any], max_events: int) -> Appended:
         """Add events (esec/1 style, with any new objects) or frames of detections.

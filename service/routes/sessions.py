@@ -91,8 +91,8 @@ async def _append(session, sid: str, body: dict[str, Any], state) -> SessionDeci
         return await _answer_again(session, sid, appended.last, state)
     from_k = 0 if session.frames else sizes[1]
     try:
-        (decision, per_event, chain), _ = await state.submit(decide_tail, session.document(from_k), session.options,
-                                                          from_k)
+        document, first_k = session.tail(from_k)
+        (decision, per_event, chain), _ = await state.submit(decide_tail, document, session.options, from_k, first_k)
     except ChainError as exc:
         session.rollback(*sizes)  # a rejected append leaves the session as it was
         key = "frames" if session.frames or "frames" in body else "events"
@@ -110,9 +110,9 @@ async def _append(session, sid: str, body: dict[str, Any], state) -> SessionDeci
 
 async def _answer_again(session, sid: str, k: int, state) -> SessionDecision:
     """The answer an append ending at event k had: the decision for k over the chain up to it."""
-    document = session.document(k)
-    document = {**document, "events": document["events"][:k + 1]} if "events" in document else document
-    (decision, _, _), _ = await state.submit(decide_tail, document, session.options, k)
+    document, first_k = session.tail(k)
+    document = {**document, "events": document["events"][:k + 1 - first_k]} if "events" in document else document
+    (decision, _, _), _ = await state.submit(decide_tail, document, session.options, k, first_k)
     return SessionDecision(**decision.fields(), domain=session.domain, session=sid, events=k + 1,
                            segments=segments(session.per_event[:k + 1]))
 
