@@ -41,6 +41,8 @@ What it does, on 127.0.0.1 only:
   solvers. Growth is reported per process; a worker that was replaced (``max_tasks_per_worker``)
   shows as a process that went and one that came.
 
+The headline, printed last, is solved decisions: the sessions row (one solved event per append) and
+the distinct rows at the highest concurrency; the repeated rows measure the response cache.
 Figures only; nothing is asserted. The targets of the service's issue are printed beside them:
 >= 200 req/s and p99 <= 100 ms at concurrency 16, RSS growth <= 50 MB over 20,000 requests, no
 errors. The load generator runs on the same machine as the server and its workers, so on a
@@ -312,9 +314,9 @@ async def _sessions(port: int, args: argparse.Namespace, result: Result, events:
     return order
 
 
-def sessions(server: Server, args: argparse.Namespace) -> int:
-    """The sessions table row and the growth check; the errors of both."""
-    errors = 0
+def sessions(server: Server, args: argparse.Namespace) -> tuple[int, Result | None]:
+    """The sessions table row and the growth check; the errors of both, and the sessions row."""
+    errors, result = 0, None
     if args.sessions:
         result = Result("sessions", server.workers, args.session_concurrency, memo=_memo(server))
         asyncio.run(_sessions(server.port, args, result, -(-args.sessions // args.session_concurrency) + 1))
@@ -335,7 +337,20 @@ def sessions(server: Server, args: argparse.Namespace) -> int:
                   f"p50 of appends 0..9 {early:.1f} ms, of appends {len(order) - 10}..{len(order) - 1} "
                   f"{late:.1f} ms ({late / early:.2f}x)", flush=True)
         errors += alone.errors
-    return errors
+    return errors, result
+
+
+def headline(solved: list[Result]) -> None:
+    """The figure the service is judged by: solved decisions per second (sessions: one event solved per
+    append; distinct /v1/infer: no response cache hit, the chain's last event solved, the others looked
+    up in the workers' memo where it is on), not the cached requests of the repeated rows."""
+    print()
+    for r in solved:
+        unit = "decisions/s (one solved event per append)" if r.mode == "sessions" else \
+            "req/s (solved: no cache hit)"
+        print(f"headline, solved: {r.mode} at concurrency {r.concurrency}, {r.workers} workers, memo {r.memo}: "
+              f"{r.rps:.1f} {unit}, p50 {r.percentile_ms(0.5):.1f} ms, p99 {r.percentile_ms(0.99):.1f} ms, "
+              f"{r.errors} errors", flush=True)
 
 
 HEADER = (f"| {'mode':<8} | {'memo':>5} | {'workers':>7} | {'concurrency':>11} | {'requests':>8} | {'req/s':>7} | "
@@ -422,6 +437,7 @@ def main() -> None:
     print(HEADER)
     print("|" + "|".join("-" * (len(c)) for c in HEADER.split("|")[1:-1]) + "|")
     all_errors = 0
+    solved: list[Result] = []  # the headline: sessions, and distinct requests at the highest concurrency
     last: Server | None = None
     try:
         for memo, w in ((m, w) for m in args.memo_entries for w in args.workers):
@@ -432,8 +448,12 @@ def main() -> None:
                         r = run_cell(server, bodies, mode, c, n, args)
                         all_errors += r.errors
                         print(row(r), flush=True)
+                        if mode == "distinct" and c == max(args.concurrency):
+                            solved.append(r)
                 if args.sessions or args.growth:
-                    all_errors += sessions(server, args)
+                    errors, result = sessions(server, args)
+                    all_errors += errors
+                    solved += [result] if result is not None else []
             except BaseException:
                 server.stop()
                 raise
@@ -451,6 +471,7 @@ def main() -> None:
     finally:
         if last is not None:
             last.stop()
+    headline(solved)
     print()
     print(f"table errors: {all_errors}; wall time {time.perf_counter() - began:.0f} s")
 
