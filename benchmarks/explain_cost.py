@@ -10,7 +10,8 @@ kb.reasoner.decided leaves it (fresh Control, ground, solved):
   decision   the plain decision, end to end (Reasoner.decide_event, explain off)
   step       a ground call of one fact in the decided Control: what any second step costs
   prepare    the rewriting (kb.explain.proof) added and ground with no goal: nothing is derived, so
-             this is its fixed cost, gringo preparing ~120 statements against the decided atoms
+             this is its fixed cost, gringo preparing the statements that can fire in this decided
+             program (ProofProgram.live: 116 of 150 in the kitchen domain at H=3, N=10)
   derive     the same with the goals (current and next), minus `prepare`: the rule instances
   solve      the re-solve with the decided choices assumed (kb.explain.supports.reproduce)
   read       Supports.read of the shown atoms

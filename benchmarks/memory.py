@@ -2,6 +2,7 @@
 
     python benchmarks/memory.py [--decisions 100000] [--every 5000] [--objects 10] [--horizon 3]
                                 [--chain 100] [--memo-entries 0] [--ablate confidence] [--facts-only]
+                                [--same-chain]
 
 One Reasoner (the kitchen domain, loaded once) decides ``--decisions`` events in this process, the
 way a service worker does between two replacements (``max_tasks_per_worker``): the events of busy
@@ -14,6 +15,8 @@ clingo process; the service bounds that by replacing its workers). Prints the re
 growth over the run against the target (<= 50 MB over 100,000 decisions). ``--facts-only`` runs clingo
 on each event's facts alone (no rules) and ``--ablate confidence`` makes every weight 1000: together
 they separate clingo's warm-up, the rules' derived atoms and the interning of new confidence terms.
+``--same-chain`` decides the first chain again and again (no new term after its first pass): the
+control for a leak per decision, which would grow it as much as new chains do.
 Figures only.
 """
 
@@ -59,6 +62,8 @@ def main() -> None:
     p.add_argument("--facts-only", action="store_true", help="each event's facts alone (`esec-lam kb facts`: "
                    "read, ground, solved in a fresh Control with no rules): what clingo keeps of the symbols it "
                    "has seen, without the rules' derived atoms")
+    p.add_argument("--same-chain", action="store_true", help="decide the first chain again and again (memo off "
+                   "to solve each time): growth per decision with no new term")
     args = p.parse_args()
 
     reasoner = Reasoner(KnowledgeBase.load(args.domain), memo_entries=args.memo_entries)
@@ -66,14 +71,16 @@ def main() -> None:
     first = parse_chain(scene("busy", args.objects, args.chain, seed=0))
     reasoner.decide_event(first, 0, options)  # the look-ahead's steps are unrolled on first use
     start_mb = rss_mb()
-    alone = ", facts alone" if args.facts_only else ""
+    alone = (", facts alone" if args.facts_only else "") + (", the same chain again and again" if args.same_chain
+                                                                else "")
     print(f"memory: {args.decisions} decisions, busy scenes of {args.objects} objects, H={args.horizon}, "
           f"{args.chain} events a chain{alone}, ablated: {sorted(args.ablate) or 'none'}, memo {args.memo_entries}; "
           f"RSS at start {start_mb:.1f} MB", flush=True)
     done, seed, cpu = 0, 0, time.process_time()
     window = cpu
     while done < args.decisions:
-        chain = first if seed == 0 else parse_chain(scene("busy", args.objects, args.chain, seed=seed))
+        chain = first if seed == 0 or args.same_chain else parse_chain(scene("busy", args.objects, args.chain,
+                                                                                 seed=seed))
         table = SymbolTable.of(chain)
         for k in range(min(args.chain, args.decisions - done)):
             if args.facts_only:
