@@ -85,13 +85,17 @@ def _leave_at_once() -> None:
     os._exit(0)
 
 
+_PAGE_MB = os.sysconf("SC_PAGE_SIZE") / 2**20
+
+
 def resident_mb() -> float:
-    """This process's resident set (VmRSS), MB."""
-    with open("/proc/self/status") as status:
-        for line in status:
-            if line.startswith("VmRSS:"):
-                return int(line.split()[1]) / 1024
-    return 0.0  # not Linux: nothing watched
+    """This process's resident set, MB (``/proc/self/statm``, its second field in pages; 0 where there
+    is no /proc: nothing watched)."""
+    try:
+        with open("/proc/self/statm") as statm:
+            return int(statm.read().split()[1]) * _PAGE_MB
+    except OSError:
+        return 0.0
 
 
 def _watch_growth() -> None:
