@@ -220,10 +220,12 @@ class ProofProgram:
         predicate has atoms there. The others derive nothing, but gringo would prepare each of them
         (most of what grounding the rewriting costs is that preparation, per statement): a rule of
         the learned primitives, an ablation, or an input this request does not give, for instance."""
+        if len(self.needs) != len(self.statements):  # statements added after ``of``
+            self.needs = [_needs(stm) for stm in self.statements]
         atoms = ctl.symbolic_atoms
         wanted = set().union(*self.needs)
         present = {sig for sig in wanted if next(iter(atoms.by_signature(*sig)), None) is not None}
-        return [stm for stm, needs in zip(self.statements, self.needs) if needs <= present]
+        return [stm for stm, needs in zip(self.statements, self.needs, strict=True) if needs <= present]
 
     def _shows(self, keep: tuple[Signature, ...]) -> list[ast.AST]:
         if keep not in self.show_cache:

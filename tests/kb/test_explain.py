@@ -320,3 +320,40 @@ def test_symbol_keys_are_equal_exactly_for_equal_symbols():
     key = supports.key
     assert made == parsed and key(made) == key(parsed) and isinstance(key(made), int)
     assert made != other and key(made) != key(other)
+
+
+@pytest.mark.parametrize("ablate", [frozenset(), frozenset({"primitives"})])
+def test_grounding_only_the_live_statements_explains_the_same(monkeypatch, ablate):
+    """ProofProgram.live leaves out the statements that cannot fire in the decided program; the
+    explanations are those of the whole rewriting, and some statements are left out."""
+    from kb.explain.proof import ProofProgram
+    from kb.testing.scenes import scene
+
+    kb = KnowledgeBase.load("kitchen")
+    doc = parse_chain(scene("busy", 6))
+    options = Options(horizon=3, explain=True, ablate=ablate)
+    reasoner = Reasoner(kb, memo_entries=0)
+    live = [reasoner.decide_event(doc, k, options) for k in range(len(doc.events))]
+    kept: list[tuple[int, int]] = []
+    original = ProofProgram.live
+
+    def everything(self, ctl):
+        kept.append((len(original(self, ctl)), len(self.statements)))
+        return self.statements
+
+    monkeypatch.setattr(ProofProgram, "live", everything)
+    whole = [reasoner.decide_event(doc, k, options) for k in range(len(doc.events))]
+    assert live == whole
+    assert all(explained.explanation is not None for explained in live)
+    assert any(n < total for n, total in kept)
+
+
+def test_needs_of_a_rewritten_rule_name_its_head_and_positive_body():
+    from kb.asp.syntax import parse
+    from kb.explain.proof import ProofProgram
+
+    program = ProofProgram.of(parse("p(X) :- q(X, Y), not r(Y). t :- p(_)."))
+    needs = dict(zip(map(str, program.statements), program.needs, strict=True))
+    fired = [n for text, n in needs.items() if text.startswith("__fired(0,")]
+    assert fired == [frozenset({("p", 1), ("q", 2)})]
+    assert all(n == frozenset() for text, n in needs.items() if text.startswith("__need") or text.startswith("__list"))
