@@ -22,9 +22,10 @@ class Settings(BaseSettings):
     #: tasks, because clingo never frees the symbols it interns and a long-lived process grows
     workers: int = Field(2, ge=1, le=64)
     max_tasks_per_worker: int = Field(2000, ge=1)
-    #: a worker whose resident set grew by more than this many MB since its first task asks to be
-    #: replaced, and the pool is (the old one finishes what it has): a task may decide one event or ten
-    #: thousand, so a count of tasks alone does not bound what clingo interns (benchmarks/memory.py); 0: off
+    #: a worker whose resident set grew by more than this many MB since its first task (or its last task
+    #: that perceived: perception's libraries load once) asks to be replaced, and the pool is (the old one
+    #: finishes what it has): a task may decide one event or ten thousand, so a count of tasks alone does
+    #: not bound what clingo interns (benchmarks/memory.py); 0: off
     worker_growth_mb: float = Field(50.0, ge=0)
     #: decisions each worker remembers on their exact facts, per domain (kb.memo; 0: none): a chain
     #: re-sent with one more event, or a retried append, is then looked up instead of solved again

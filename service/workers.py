@@ -10,7 +10,8 @@ The functions below run inside the workers; they take plain data (JSON-like dict
 the typed decisions of kb.decision, which is what crosses the process boundary.
 
 A worker also watches its own resident set: past ``ESEC_LAM_WORKER_GROWTH_MB`` of growth since its
-first task it sets the pool's ``grown`` event, and the server replaces the pool (ServiceState.submit):
+first task (or its last task that perceived, since perception's libraries and models load once and
+stay) it sets the pool's ``grown`` event, and the server replaces the pool (ServiceState.submit):
 a task may decide one event or a chain of ten thousand, so a count of tasks does not bound the
 symbols clingo interns.
 
@@ -63,6 +64,7 @@ _MEMORY_MB: float = 0.0
 _GROWN: Any = None          # the pool's multiprocessing Event, set when this worker has grown too much
 _GROWTH_MB: float = 0.0     # how much (0: not watched)
 _BASELINE_MB: float | None = None  # this worker's resident set after its first task
+_PERCEIVED = False          # the running task perceived (video, frames, detections): its growth is no symbols
 
 
 def _init(root: str, memo_entries: int = 0, memory_mb: float | None = None, grown: Any = None,
@@ -100,15 +102,25 @@ def resident_mb() -> float:
 
 def _watch_growth() -> None:
     """After a task: set the pool's ``grown`` event once this worker's resident set has grown past
-    ``_GROWTH_MB`` since its first task (which loads the knowledge base and warms clingo up)."""
-    global _BASELINE_MB
+    ``_GROWTH_MB`` since its first task (which loads the knowledge base and warms clingo up), or since
+    the last task that perceived."""
+    global _BASELINE_MB, _PERCEIVED
+    perceived, _PERCEIVED = _PERCEIVED, False
     if _GROWN is None or not _GROWTH_MB:
         return
     now = resident_mb()
-    if _BASELINE_MB is None:
+    if _BASELINE_MB is None or perceived:
+        # perception's libraries, models and buffers are loaded once and kept: a new baseline, or
+        # every video would replace the pool
         _BASELINE_MB = now
     elif now - _BASELINE_MB > _GROWTH_MB:
         _GROWN.set()
+
+
+def _perceiving() -> None:
+    """The running task perceives: its growth is not counted (``_watch_growth``)."""
+    global _PERCEIVED
+    _PERCEIVED = True
 
 
 def task(fn):
@@ -160,6 +172,8 @@ def decide_tail(document: dict[str, Any], options: dict[str, Any], from_k: int, 
     if first_k:
         document = {**document, "events": [{"k": i, "relations": []} for i in range(first_k)] + document["events"]}
     source = read_document(document, "session")
+    if source.perceived:
+        _perceiving()
     decision, per_event = _reasoner(source.chain.domain).decide_tail(source.chain, from_k, options_of(options))
     return decision, per_event, source.document if source.perceived else None
 
@@ -170,6 +184,7 @@ def decide_video(path: str, options: dict[str, Any], perception: dict[str, Any],
     """A video's or an archive's decision; the frames perceived are reported to the file ``progress``
     where given (service.progress)."""
     from service.pipeline import PerceptionOptions, read_input
+    _perceiving()
     perception = {**perception, "profile": Path(perception["profile"]) if perception.get("profile") else None}
     reporter = ProgressFile(progress) if progress else None
     source = read_input(path, PerceptionOptions(**perception), domain, progress=reporter)
@@ -179,6 +194,8 @@ def decide_video(path: str, options: dict[str, Any], perception: dict[str, Any],
 
 
 def _decide(source, options: dict[str, Any], detections: bool = False) -> Decision:
+    if source.perceived:
+        _perceiving()
     decision = _reasoner(source.chain.domain).decide(source.chain, options_of(options))
     if not source.perceived:
         return decision

@@ -30,6 +30,22 @@ def test_a_worker_that_grew_past_the_bound_sets_the_pool_event(tmp_path):
         workers._init(str(tmp_path))  # this process is no worker: nothing watched
 
 
+def test_a_task_that_perceived_sets_a_new_baseline(tmp_path):
+    grown = multiprocessing.get_context("spawn").Event()
+    try:
+        workers._init(str(tmp_path), 0, None, grown, growth_mb=1.0)
+        workers._watch_growth()
+        held = bytearray(4 * 2**20)  # perception's libraries and models: loaded once, kept
+        workers._perceiving()
+        workers._watch_growth()
+        assert not grown.is_set()
+        held += bytearray(4 * 2**20)  # decisions after it: counted from the new baseline
+        workers._watch_growth()
+        assert grown.is_set() and len(held) > 0
+    finally:
+        workers._init(str(tmp_path))
+
+
 def test_without_a_bound_nothing_is_watched(tmp_path):
     grown = multiprocessing.get_context("spawn").Event()
     try:
