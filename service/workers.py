@@ -205,8 +205,12 @@ def _decide(source, options: dict[str, Any], detections: bool = False) -> Decisi
 
 @task
 def warm(domain: str) -> str:
-    """Load a domain in this worker (readiness); returns the worker's process name."""
-    _reasoner(domain)
+    """Load a domain in this worker (readiness); returns the worker's process name. It also does
+    what the first requests would do once: import the pipeline (perception's stack, about 60 MB
+    resident) and prepare the domain's explanations (about 20 MB), so that the growth baseline
+    taken after this first task (``_watch_growth``) holds them and only decisions count."""
+    from service import pipeline  # noqa: F401
+    _reasoner(domain).kb.proofs  # noqa: B018 -- prepared once per knowledge base
     return multiprocessing.current_process().name
 
 

@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import multiprocessing
 import time
+from pathlib import Path
 
 from fastapi.testclient import TestClient
 
@@ -44,6 +45,24 @@ def test_a_task_that_perceived_sets_a_new_baseline(tmp_path):
         assert grown.is_set() and len(held) > 0
     finally:
         workers._init(str(tmp_path))
+
+
+def test_a_warm_worker_does_not_count_its_first_requests_as_growth():
+    """warm (a pool's first task, the baseline) imports the pipeline and prepares the explanations, which
+    a first request would otherwise add once (about 80 MB): with the default bound, the first decisions,
+    explained or not, do not ask for a new pool."""
+    import kb
+
+    grown = multiprocessing.get_context("spawn").Event()
+    root = str(Path(kb.__file__).parent)
+    try:
+        workers._init(root, 0, None, grown, growth_mb=Settings().worker_growth_mb)
+        workers.warm("kitchen")
+        for explain in (False, True):
+            workers.decide_document(pick_and_place(3), {"horizon": 3, "explain": explain})
+        assert not grown.is_set()
+    finally:
+        workers._init(root)
 
 
 def test_without_a_bound_nothing_is_watched(tmp_path):
