@@ -10,7 +10,7 @@ The functions below run inside the workers; they take plain data (JSON-like dict
 the typed decisions of kb.decision, which is what crosses the process boundary.
 
 A worker also watches its own resident set: past ``ESEC_LAM_WORKER_GROWTH_MB`` of growth since its
-first task (or its last task that perceived, since perception's libraries and models load once and
+first request (or its last task that perceived, since perception's libraries and models load once and
 stay) it sets the pool's ``grown`` event, and the server replaces the pool (ServiceState.submit):
 a task may decide one event or a chain of ten thousand, so a count of tasks does not bound the
 symbols clingo interns.
@@ -65,6 +65,7 @@ _GROWN: Any = None          # the pool's multiprocessing Event, set when this wo
 _GROWTH_MB: float = 0.0     # how much (0: not watched)
 _BASELINE_MB: float | None = None  # this worker's resident set after its first task
 _PERCEIVED = False          # the running task perceived (video, frames, detections): its growth is no symbols
+_UNCOUNTED = False          # the running task sets no baseline (warm): the next one does
 
 
 def _init(root: str, memo_entries: int = 0, memory_mb: float | None = None, grown: Any = None,
@@ -102,11 +103,14 @@ def resident_mb() -> float:
 
 def _watch_growth() -> None:
     """After a task: set the pool's ``grown`` event once this worker's resident set has grown past
-    ``_GROWTH_MB`` since its first task (which loads the knowledge base and warms clingo up), or since
-    the last task that perceived."""
-    global _BASELINE_MB, _PERCEIVED
-    perceived, _PERCEIVED = _PERCEIVED, False
+    ``_GROWTH_MB`` since its first task after ``warm`` (which imports the pipeline and warms clingo
+    up), or since the last task that perceived."""
+    global _BASELINE_MB, _PERCEIVED, _UNCOUNTED
+    perceived, uncounted, _PERCEIVED, _UNCOUNTED = _PERCEIVED, _UNCOUNTED, False, False
     if _GROWN is None or not _GROWTH_MB:
+        return
+    if uncounted:
+        _BASELINE_MB = None
         return
     now = resident_mb()
     if _BASELINE_MB is None or perceived:
@@ -205,12 +209,14 @@ def _decide(source, options: dict[str, Any], detections: bool = False) -> Decisi
 
 @task
 def warm(domain: str) -> str:
-    """Load a domain in this worker (readiness); returns the worker's process name. It also does
-    what the first requests would do once: import the pipeline (perception's stack, about 60 MB
-    resident) and prepare the domain's explanations (about 20 MB), so that the growth baseline
-    taken after this first task (``_watch_growth``) holds them and only decisions count."""
-    from service import pipeline  # noqa: F401
-    _reasoner(domain).kb.proofs  # noqa: B018 -- prepared once per knowledge base
+    """Load a domain in this worker (readiness); returns the worker's process name. The growth
+    baseline is the resident set after the first task that follows (``_watch_growth``): that one
+    imports the pipeline (perception's stack, about 60 MB resident), which a baseline taken here
+    would count as growth, and importing it here would raise every warm worker's address space
+    against ``ESEC_LAM_WORKER_MEMORY_MB``."""
+    global _UNCOUNTED
+    _reasoner(domain)
+    _UNCOUNTED = True
     return multiprocessing.current_process().name
 
 

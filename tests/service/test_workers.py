@@ -16,17 +16,23 @@ from service.settings import Settings
 from tests.conftest import copy_kb
 
 
+def _resident(mb: int) -> bytes:
+    """``mb`` MB made resident: above glibc's largest mmap threshold (32 MB) an allocation is fresh pages,
+    and filling it writes them (freed memory of earlier tests would otherwise serve a smaller one)."""
+    return b"\x01" * (mb * 2**20)
+
+
 def test_a_worker_that_grew_past_the_bound_sets_the_pool_event(tmp_path):
     grown = multiprocessing.get_context("spawn").Event()
     try:
-        workers._init(str(tmp_path), 0, None, grown, growth_mb=1.0)
+        workers._init(str(tmp_path), 0, None, grown, growth_mb=16.0)
         workers._watch_growth()  # the first task sets the baseline
-        held = bytearray(512 * 1024)  # half a MB: within the bound
+        held = [_resident(1)]  # within the bound
         workers._watch_growth()
         assert not grown.is_set()
-        held += bytearray(4 * 2**20)  # (the pages written, so resident)
+        held.append(_resident(48))
         workers._watch_growth()
-        assert grown.is_set() and len(held) > 0
+        assert grown.is_set() and len(held) == 2
     finally:
         workers._init(str(tmp_path))  # this process is no worker: nothing watched
 
@@ -34,23 +40,23 @@ def test_a_worker_that_grew_past_the_bound_sets_the_pool_event(tmp_path):
 def test_a_task_that_perceived_sets_a_new_baseline(tmp_path):
     grown = multiprocessing.get_context("spawn").Event()
     try:
-        workers._init(str(tmp_path), 0, None, grown, growth_mb=1.0)
+        workers._init(str(tmp_path), 0, None, grown, growth_mb=16.0)
         workers._watch_growth()
-        held = bytearray(4 * 2**20)  # perception's libraries and models: loaded once, kept
+        held = [_resident(48)]  # perception's libraries and models: loaded once, kept
         workers._perceiving()
         workers._watch_growth()
         assert not grown.is_set()
-        held += bytearray(4 * 2**20)  # decisions after it: counted from the new baseline
+        held.append(_resident(48))  # decisions after it: counted from the new baseline
         workers._watch_growth()
-        assert grown.is_set() and len(held) > 0
+        assert grown.is_set() and len(held) == 2
     finally:
         workers._init(str(tmp_path))
 
 
 def test_a_warm_worker_does_not_count_its_first_requests_as_growth():
-    """warm (a pool's first task, the baseline) imports the pipeline and prepares the explanations, which
-    a first request would otherwise add once (about 80 MB): with the default bound, the first decisions,
-    explained or not, do not ask for a new pool."""
+    """The baseline is taken after the first request, not after warm: that request imports the pipeline
+    (about 60 MB, once); with the default bound, the first decisions, explained or not, do not ask for a
+    new pool."""
     import kb
 
     grown = multiprocessing.get_context("spawn").Event()
@@ -70,7 +76,7 @@ def test_without_a_bound_nothing_is_watched(tmp_path):
     try:
         workers._init(str(tmp_path), 0, None, grown, growth_mb=0.0)
         workers._watch_growth()
-        held = bytearray(8 * 2**20)
+        held = _resident(48)
         workers._watch_growth()
         assert not grown.is_set() and len(held) > 0
     finally:
