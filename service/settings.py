@@ -22,7 +22,7 @@ class Settings(BaseSettings):
     #: tasks, because clingo never frees the symbols it interns and a long-lived process grows
     workers: int = Field(2, ge=1, le=64)
     max_tasks_per_worker: int = Field(2000, ge=1)
-    #: a worker whose resident set grew by more than this many MB since its first task (or its last task
+    #: a worker whose resident set grew by more than this many MB since its first request (or its last task
     #: that perceived: perception's libraries load once) asks to be replaced, and the pool is (the old one
     #: finishes what it has): a task may decide one event or ten thousand, so a count of tasks alone does
     #: not bound what clingo interns (benchmarks/memory.py); 0: off

@@ -103,7 +103,7 @@ def resident_mb() -> float:
 
 def _watch_growth() -> None:
     """After a task: set the pool's ``grown`` event once this worker's resident set has grown past
-    ``_GROWTH_MB`` since its first task after ``warm`` (which imports the pipeline and warms clingo
+    ``_GROWTH_MB`` since its first task after ``warm`` (the one that imports the pipeline and warms clingo
     up), or since the last task that perceived."""
     global _BASELINE_MB, _PERCEIVED, _UNCOUNTED
     perceived, uncounted, _PERCEIVED, _UNCOUNTED = _PERCEIVED, _UNCOUNTED, False, False
