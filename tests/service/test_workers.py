@@ -1,0 +1,98 @@
+"""Worker replacement by growth: a worker that grew past ESEC_LAM_WORKER_GROWTH_MB since its first task
+asks for a new pool, and the server starts one while the old pool finishes what it has."""
+
+from __future__ import annotations
+
+import multiprocessing
+import time
+from pathlib import Path
+
+from fastapi.testclient import TestClient
+
+from kb.testing.scenes import pick_and_place
+from service import workers
+from service.app import create_app
+from service.settings import Settings
+from tests.conftest import copy_kb
+
+
+def _resident(mb: int) -> bytes:
+    """``mb`` MB made resident: above glibc's largest mmap threshold (32 MB) an allocation is fresh pages,
+    and filling it writes them (freed memory of earlier tests would otherwise serve a smaller one)."""
+    return b"\x01" * (mb * 2**20)
+
+
+def test_a_worker_that_grew_past_the_bound_sets_the_pool_event(tmp_path):
+    grown = multiprocessing.get_context("spawn").Event()
+    try:
+        workers._init(str(tmp_path), 0, None, grown, growth_mb=16.0)
+        workers._watch_growth()  # the first task sets the baseline
+        held = [_resident(1)]  # within the bound
+        workers._watch_growth()
+        assert not grown.is_set()
+        held.append(_resident(48))
+        workers._watch_growth()
+        assert grown.is_set() and len(held) == 2
+    finally:
+        workers._init(str(tmp_path))  # this process is no worker: nothing watched
+
+
+def test_a_task_that_perceived_sets_a_new_baseline(tmp_path):
+    grown = multiprocessing.get_context("spawn").Event()
+    try:
+        workers._init(str(tmp_path), 0, None, grown, growth_mb=16.0)
+        workers._watch_growth()
+        held = [_resident(48)]  # perception's libraries and models: loaded once, kept
+        workers._perceiving()
+        workers._watch_growth()
+        assert not grown.is_set()
+        held.append(_resident(48))  # decisions after it: counted from the new baseline
+        workers._watch_growth()
+        assert grown.is_set() and len(held) == 2
+    finally:
+        workers._init(str(tmp_path))
+
+
+def test_a_warm_worker_does_not_count_its_first_requests_as_growth():
+    """The baseline is taken after the first request, not after warm: that request imports the pipeline
+    (about 60 MB, once); with the default bound, the first decisions, explained or not, do not ask for a
+    new pool."""
+    import kb
+
+    grown = multiprocessing.get_context("spawn").Event()
+    root = str(Path(kb.__file__).parent)
+    try:
+        workers._init(root, 0, None, grown, growth_mb=Settings().worker_growth_mb)
+        workers.warm("kitchen")
+        for explain in (False, True):
+            workers.decide_document(pick_and_place(3), {"horizon": 3, "explain": explain})
+        assert not grown.is_set()
+    finally:
+        workers._init(root)
+
+
+def test_without_a_bound_nothing_is_watched(tmp_path):
+    grown = multiprocessing.get_context("spawn").Event()
+    try:
+        workers._init(str(tmp_path), 0, None, grown, growth_mb=0.0)
+        workers._watch_growth()
+        held = _resident(48)
+        workers._watch_growth()
+        assert not grown.is_set() and len(held) > 0
+    finally:
+        workers._init(str(tmp_path))
+
+
+def test_the_server_replaces_a_pool_whose_worker_grew(tmp_path):
+    settings = Settings(workers=1, kb_dir=copy_kb(tmp_path), cache_entries=0, worker_growth_mb=1e-6)
+    with TestClient(create_app(settings)) as client:
+        state = client.app.state.service
+        first = state.generation
+        # the first task warmed the worker (its baseline); any decision after it grows it past 1 byte
+        for n in (3, 4):
+            assert client.post("/v1/infer", params={"horizon": 1}, json=pick_and_place(n)).status_code == 200
+        deadline = time.monotonic() + 120
+        while client.get("/readyz").json().get("generation", first) == first and time.monotonic() < deadline:
+            time.sleep(0.2)
+        ready = client.get("/readyz")  # the new pool serves (its workers only warmed: nothing more to replace)
+        assert ready.status_code == 200 and ready.json()["generation"] > first
