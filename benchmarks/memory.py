@@ -12,7 +12,10 @@ almost no two decisions see the same facts. The object ids are the same in every
 interns every symbol it sees for the life of the process: a stream of ever new ids grows any
 clingo process; the service bounds that by replacing its workers). Prints the resident set
 (VmRSS) at the start and every ``--every`` decisions, the decisions per second of CPU time, and the
-growth over the run against the target (<= 50 MB over 100,000 decisions). ``--facts-only`` runs clingo
+growth over the run against the target (<= 50 MB over 100,000 decisions). Each reading gives the
+resident set as it is and what is kept after glibc's ``malloc_trim`` hands the allocator's free pages
+back (what a service worker compares with its bound, service.workers); the start and the verdict use
+the second. ``--facts-only`` runs clingo
 on each event's facts alone (no rules) and ``--ablate confidence`` makes every weight 1000: together
 they separate clingo's warm-up, the rules' derived atoms and the interning of new confidence terms.
 ``--same-chain`` decides the first chain again and again (no new term after its first pass): the
@@ -36,6 +39,7 @@ from kb import KnowledgeBase, Options, Reasoner, parse_chain
 from kb.facts import decision_facts
 from kb.schema import SymbolTable
 from kb.testing.scenes import scene
+from service.workers import trimmed_resident_mb
 
 TARGET_MB = 50.0
 
@@ -70,7 +74,7 @@ def main() -> None:
     options = Options(horizon=args.horizon, ablate=frozenset(args.ablate))
     first = parse_chain(scene("busy", args.objects, args.chain, seed=0))
     reasoner.decide_event(first, 0, options)  # the look-ahead's steps are unrolled on first use
-    start_mb = rss_mb()
+    start_mb = trimmed_resident_mb()
     alone = (", facts alone" if args.facts_only else "") + (", the same chain again and again" if args.same_chain
                                                                 else "")
     print(f"memory: {args.decisions} decisions, busy scenes of {args.objects} objects, H={args.horizon}, "
@@ -90,11 +94,13 @@ def main() -> None:
             done += 1
             if done % args.every == 0:
                 now = time.process_time()
-                print(f"{done:>7} decisions: RSS {rss_mb():.1f} MB ({rss_mb() - start_mb:+.1f}), "
-                      f"{args.every / (now - window):.1f} decisions per CPU second", flush=True)
-                window = now
+                rss = rss_mb()
+                print(f"{done:>7} decisions: RSS {rss:.1f} MB ({rss - start_mb:+.1f}), kept after malloc_trim "
+                      f"{trimmed_resident_mb() - start_mb:+.1f}, {args.every / (now - window):.1f} decisions per "
+                      f"CPU second", flush=True)
+                window = time.process_time()
         seed += 1
-    growth = rss_mb() - start_mb
+    growth = trimmed_resident_mb() - start_mb
     scaled = growth * 100_000 / args.decisions
     verdict = ("meets" if growth <= TARGET_MB else "MISSES") if done >= 100_000 else (
         f"not shown by {done}; {scaled:+.1f} MB if it went on linearly")

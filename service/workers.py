@@ -25,6 +25,8 @@ from __future__ import annotations
 
 import asyncio
 import atexit
+import ctypes
+import ctypes.util
 import functools
 import hashlib
 import multiprocessing
@@ -101,6 +103,29 @@ def resident_mb() -> float:
         return 0.0
 
 
+def _load_malloc_trim() -> Any:
+    """glibc's ``malloc_trim`` (None elsewhere: musl, macOS). A freed Control's pages stay in the
+    allocator's free lists, not returned to the system, so the resident set counts them as growth."""
+    try:
+        libc = ctypes.CDLL(ctypes.util.find_library("c") or "libc.so.6")
+        return libc.malloc_trim
+    except (OSError, AttributeError):
+        return None
+
+
+_MALLOC_TRIM = _load_malloc_trim()
+
+
+def trimmed_resident_mb() -> float:
+    """The resident set after handing the allocator's free pages back to the system (``malloc_trim(0)``
+    where glibc has it): what a worker really keeps, the interned symbols of clingo among it. It
+    costs about a millisecond (up to ~8 under load), so it is called only where the untrimmed figure
+    says the worker may have grown too much."""
+    if _MALLOC_TRIM is not None:
+        _MALLOC_TRIM(0)
+    return resident_mb()
+
+
 def _watch_growth() -> None:
     """After a task: set the pool's ``grown`` event once this worker's resident set has grown past
     ``_GROWTH_MB`` since its first task after ``warm`` (the one that imports the pipeline and warms clingo
@@ -112,12 +137,12 @@ def _watch_growth() -> None:
     if uncounted:
         _BASELINE_MB = None
         return
-    now = resident_mb()
     if _BASELINE_MB is None or perceived:
         # perception's libraries, models and buffers are loaded once and kept: a new baseline, or
         # every video would replace the pool
-        _BASELINE_MB = now
-    elif now - _BASELINE_MB > _GROWTH_MB:
+        _BASELINE_MB = trimmed_resident_mb()
+    elif resident_mb() - _BASELINE_MB > _GROWTH_MB and trimmed_resident_mb() - _BASELINE_MB > _GROWTH_MB:
+        # past the bound even with the free pages returned: what is left is kept for good
         _GROWN.set()
 
 

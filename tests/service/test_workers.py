@@ -3,10 +3,14 @@ asks for a new pool, and the server starts one while the old pool finishes what 
 
 from __future__ import annotations
 
+import ctypes
+import ctypes.util
 import multiprocessing
 import time
+from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 
+import pytest
 from fastapi.testclient import TestClient
 
 from kb.testing.scenes import pick_and_place
@@ -69,6 +73,41 @@ def test_a_warm_worker_does_not_count_its_first_requests_as_growth():
         assert not grown.is_set()
     finally:
         workers._init(root)
+
+
+def _freed_but_kept(root: str, bound_mb: float) -> tuple[float, bool, float]:
+    """In a fresh worker process: 48 MB freed by the C library's own allocator, as clingo's Controls
+    free theirs (blocks under the mmap threshold, each followed by a small block that is kept, so that
+    the heap's top cannot shrink over the holes); returns the untrimmed growth before the watch,
+    whether the watch asked for a new pool, and the growth after it."""
+    grown = multiprocessing.get_context("spawn").Event()
+    libc = ctypes.CDLL(ctypes.util.find_library("c") or "libc.so.6")
+    libc.malloc.restype, libc.free.argtypes = ctypes.c_void_p, [ctypes.c_void_p]
+    workers._init(root, 0, None, grown, growth_mb=bound_mb)
+    workers._watch_growth()
+    before = workers.resident_mb()
+    freed, kept = [], []
+    for _ in range(480):
+        freed.append(libc.malloc(100_000))
+        ctypes.memset(freed[-1], 1, 100_000)
+        kept.append(libc.malloc(5_000))
+        ctypes.memset(kept[-1], 2, 5_000)
+    for block in freed:
+        libc.free(block)
+    untrimmed = workers.resident_mb() - before
+    workers._watch_growth()
+    return untrimmed, grown.is_set(), workers.resident_mb() - before
+
+
+@pytest.mark.skipif(workers._MALLOC_TRIM is None, reason="no glibc malloc_trim here")
+def test_memory_freed_but_kept_by_the_allocator_is_no_growth(tmp_path):
+    """A freed Control's pages stay in glibc's free lists (the resident set keeps them) until
+    malloc_trim hands them back: that is no growth, and replacing the pool for it would be waste.
+    A fresh process, so that no earlier test's free pages serve the allocations."""
+    with ProcessPoolExecutor(1, mp_context=multiprocessing.get_context("spawn")) as pool:
+        untrimmed, grown, after = pool.submit(_freed_but_kept, str(tmp_path), 16.0).result(timeout=120)
+    assert untrimmed > 16.0, "the allocator returned the pages by itself"
+    assert not grown and after < 16.0  # handed back by the watch itself
 
 
 def test_without_a_bound_nothing_is_watched(tmp_path):
