@@ -10,8 +10,9 @@ a state cancels, while an absent relation still counts 0 (idle still means nothi
 noise pulls the confidences under it). ``mean``: relative to the mean of the state's observed
 confidences, at most 1000 (measured, not chosen).
 
-kb/rules/state.lp (credit/3) is the rules' copy of this arithmetic, kb/learn/examples.py (state_of)
-the learner's: the learned model is reproduced exactly by the rules (tests/kb/test_learn.py).
+kb/rules/state.lp (holds/6 through credit_scale/3) is the rules' copy of this arithmetic,
+kb/learn/examples.py (state_of) the learner's: the learned model is reproduced exactly by the rules
+(tests/kb/test_learn.py).
 """
 
 from __future__ import annotations

@@ -50,7 +50,7 @@ def state_of(chain: EventChain, k: int, scoring: str = DEFAULT_SCORING) -> State
     if scoring == "paper":
         observed = [r for r in chain.events[k].relations if r.value != "UNK" and r.confidence > 0]
         confidences = [r.confidence for r in observed]
-    else:  # permille, as the facts give them (kb/facts.py), then state.lp's credit/3
+    else:  # permille, as the facts give them (kb/facts.py), then state.lp's holds/6 (credit_scale/3)
         observed = [r for r in chain.events[k].relations if r.value != "UNK" and permille(r.confidence) > 0]
         confidences = [w / 1000 for w in credit([permille(r.confidence) for r in observed], scoring)]
     for r, confidence in zip(observed, confidences):

@@ -58,7 +58,7 @@
 %             a direct state -> action mapping.
 % scoring     relative (default): a relation's confidence is scored relative to its state's most
 %             confident observed relation, so a uniform fall of perception's confidences cancels;
-%             paper: as observed (the paper's formulation, for the replication). state.lp, credit/3.
+%             paper: as observed (the paper's formulation, for the replication). state.lp, holds/6 and credit_scale/3.
 % sigma_unit  integer unit of one condition set: 2520 = lcm(1..10), so sigma is exact
 %             for up to 10 pre- (or post-) conditions per primitive (kb check enforces it).
 % (Names of constants are replaced everywhere, so none may be a category: not `scale`.)

@@ -18,26 +18,33 @@ converse(ssr, around, inside).
 converse(ssr, none, none).
 
 % ---- the two observed states -------------------------------------------------
-% holds(S, Ty, A, B, V, W): V is observed with some confidence (UNK never holds); W is the
-% confidence the rules score with, credit/3 of the observed one.
-holds(S, Ty, A, B, V, C)  :- rel(S, Ty, A, B, V, W), W > 0, V != unk, credit(S, W, C).
-holds(S, Ty, B, A, V2, C) :- rel(S, Ty, A, B, V, W), W > 0, converse(Ty, V, V2),
-                             not given(S, Ty, B, A), credit(S, W, C).
-% credit(S, W, C): the confidence W observed at state S as scored (`scoring`, interface.lp).
-%   paper:    as observed (the paper's sigma: perception's noise scales every confidence, and
-%             with tau_feas fixed every event goes idle once confidences fall under it);
-%   relative: relative to the state's level, its most confident observed relation (W * 1000 / L):
+% holds(S, Ty, A, B, V, C): V is observed with some confidence (UNK never holds); C is the
+% confidence W observed as the rules score it (`scoring`, interface.lp): W * N / D, at most 1000,
+% with credit_scale(S, N, D) of the state:
+%   paper:    N = D = 1, as observed (the paper's sigma: perception's noise scales every confidence,
+%             and with tau_feas fixed every event goes idle once confidences fall under it);
+%   relative: relative to the state's level L, its most confident observed relation (1000 / L):
 %             a scale common to a state's confidences cancels, a relation as confident as the
 %             state's best counts fully, and an absent relation still counts 0 (idle: nothing fits).
-% kb/learn/examples.py (state_of) computes the learner's features with the same arithmetic.
-level(S, L) :- rel(S, _, _, _, _, _), L = #max{ W : rel(S, _, _, _, V, W), W > 0, V != unk }, L > 0.
-credit(S, W, W) :- rel(S, _, _, _, _, W), W > 0, scoring = paper.
-credit(S, W, W * 1000 / L) :- rel(S, _, _, _, _, W), W > 0, level(S, L), scoring = relative.
+% kb/scoring.py (credit) and kb/learn/examples.py (state_of) compute the same arithmetic.
+holds(S, Ty, A, B, V, W * N / D) :- rel(S, Ty, A, B, V, W), W > 0, V != unk, credit_scale(S, N, D),
+                                    W * N <= 1000 * D.
+holds(S, Ty, A, B, V, 1000)      :- rel(S, Ty, A, B, V, W), W > 0, V != unk, credit_scale(S, N, D),
+                                    W * N > 1000 * D.
+holds(S, Ty, B, A, V2, W * N / D) :- rel(S, Ty, A, B, V, W), W > 0, converse(Ty, V, V2), not given(S, Ty, B, A),
+                                     credit_scale(S, N, D), W * N <= 1000 * D.
+holds(S, Ty, B, A, V2, 1000)      :- rel(S, Ty, A, B, V, W), W > 0, converse(Ty, V, V2), not given(S, Ty, B, A),
+                                     credit_scale(S, N, D), W * N > 1000 * D.
+% (the scale is a fact of the state, one instance per state, `event(S, _)`: a body that read
+% `rel(S, ...)` would make one instance per relation, each counting every relation of the state,
+% and an explanation that needs the scale would derive every one of them)
+credit_scale(S, 1, 1) :- event(S, _), scoring = paper.
+level(S, L) :- event(S, _), L = #max{ W : rel(S, _, _, _, V, W), W > 0, V != unk }, L > 0.
+credit_scale(S, 1000, L) :- level(S, L), scoring = relative.
 % mean: relative to the mean of the state's observed confidences, at most 1000 (measured, not chosen)
-mean_level(S, M / N) :- rel(S, _, _, _, _, _), M = #sum{ W, Ty, A, B : rel(S, Ty, A, B, V, W), W > 0, V != unk },
+mean_level(S, M / N) :- event(S, _), M = #sum{ W, Ty, A, B : rel(S, Ty, A, B, V, W), W > 0, V != unk },
     N = #count{ Ty, A, B : rel(S, Ty, A, B, V, W), W > 0, V != unk }, N > 0, scoring = mean.
-credit(S, W, W * 1000 / L) :- rel(S, _, _, _, _, W), W > 0, mean_level(S, L), W < L, scoring = mean.
-credit(S, W, 1000) :- rel(S, _, _, _, _, W), W > 0, mean_level(S, L), W >= L, scoring = mean.
+credit_scale(S, 1000, L) :- mean_level(S, L), scoring = mean.
 given(S, ssr, A, B) :- rel(S, ssr, A, B, _, _).
 % shows(Ty, A, B, V): V held in either state. The rules that do not ask which state or with what
 % confidence read this one projection (gringo makes one of its own for every body that leaves those

@@ -1,4 +1,4 @@
-"""The scoring of confidences (kb.scoring): the rules' holds/6 (state.lp, credit/3) weigh every observed
+"""The scoring of confidences (kb.scoring): the rules' holds/6 (state.lp, credit_scale/3) weigh every observed
 relation as the learner's features (kb/learn/examples.py, state_of) do, for every scoring; relative
 scoring cancels a scale common to a state; an absent relation still counts nothing."""
 
