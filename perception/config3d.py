@@ -59,8 +59,11 @@ class Config3D:
     move_speed: float = 0.04
     #: the pair's centre distance changes at least this fast, m/s
     approach_speed: float = 0.05
-    #: two moving objects move together below this relative speed, m/s
+    #: two moving objects move together below this relative speed, m/s, plus together_share of the
+    #: faster one's speed: what is seen of a moving object changes as it moves (a hand's fingers
+    #: close over a held puck, its near face turns), so its centre's velocity errs by a share of it
     together_speed: float = 0.04
+    together_share: float = 0.1
 
     # ---- the support plane (without a given up) ------------------------------------------------------
     ransac_points: int = 2000

@@ -15,7 +15,9 @@ the table.
 
 Geometry per object: bounds in the gravity frame (of the visible points, deepened away from the
 camera to the object's width: ``_hidden_depth``), centre (of the bounds: steadier than the
-mean of the visible points, which moves as a hand covers part of a table), bounds,
+mean of the visible points, which moves as a hand covers part of a table), ``motion``: the same
+centre on a lattice whose step is a power of two (``_steady_step``: the lattice of the other
+measures follows the pixel count, and a table's extremes jump as it changes), bounds,
 ``quality`` (valid share of its sampled pixels times how fully its point count measures it);
 per pair ``gap``: the smallest point-to-point distance, computed for pairs whose bounds come
 within ``around_gap``, each object resampled finely where it nears the other (``_near_part``),
@@ -52,7 +54,7 @@ from perception.detections import Detections
 NONE, DEPTH, BOX3D = 0, 1, 2  # Geometry.kind: where an object's 3D reading came from
 #: point pairs up to which a smallest distance is computed directly (numpy), a KD-tree past it
 BRUTE_FORCE = 4096
-PER_OBJECT = ("centre", "lo", "hi", "quality", "kind", "hidden")
+PER_OBJECT = ("centre", "motion", "lo", "hi", "quality", "kind", "hidden")
 PER_PAIR = ("gap", "tolerance", "noise", "enclosed", "top")
 #: Geometry.hidden bits: the object's lower / upper silhouette in the image is an occlusion edge
 HIDDEN_FOOT, HIDDEN_TOP = 1, 2
@@ -100,6 +102,7 @@ class Geometry:
     """3D measures of one frame's n objects in the gravity frame (metres; NaN where none)."""
 
     centre: np.ndarray   # (n, 3)
+    motion: np.ndarray   # (n, 3) the centre whose motion is the object's (``_steady_step``)
     lo: np.ndarray       # (n, 3) bounds
     hi: np.ndarray       # (n, 3)
     gap: np.ndarray      # (n, n) smallest surface distance, 0 on the diagonal
@@ -116,8 +119,8 @@ class Geometry:
         nan3 = np.full((n, 3), np.nan, np.float32)
         def pairs():
             return np.full((n, n), np.nan, np.float32)
-        return cls(nan3, nan3.copy(), nan3.copy(), pairs(), pairs(), pairs(), np.zeros((n, n), bool), pairs(),
-                   np.zeros(n, np.float32), np.zeros(n, np.int8), np.zeros(n, np.int8))
+        return cls(nan3, nan3.copy(), nan3.copy(), nan3.copy(), pairs(), pairs(), pairs(), np.zeros((n, n), bool),
+                   pairs(), np.zeros(n, np.float32), np.zeros(n, np.int8), np.zeros(n, np.int8))
 
 
 @dataclass
@@ -125,6 +128,7 @@ class Space:
     """The Geometry of every track at every frame: (T, M) and (T, M, M) arrays, NaN where none."""
 
     centre: np.ndarray   # (T, M, 3)
+    motion: np.ndarray   # (T, M, 3)
     lo: np.ndarray       # (T, M, 3)
     hi: np.ndarray       # (T, M, 3)
     gap: np.ndarray      # (T, M, M)
@@ -259,15 +263,47 @@ class _Cloud:
     step: int
 
 
-def _lattice(mask: np.ndarray, v0: int, u0: int, width: int, config: Config3D) -> tuple[np.ndarray, int]:
+def _lattice(mask: np.ndarray, v0: int, u0: int, width: int, config: Config3D,
+             step: int = 0) -> tuple[np.ndarray, int]:
     """Flat indices (in the whole image) of the pixels of ``mask`` (a crop at row v0, column u0) on
     the image's lattice of every step-th row and column, step chosen for about max_points: a
     fixed lattice, so an object's points stay the same from frame to frame (its bounds do not
-    jitter) where its pixel count varies."""
-    step = max(1, int(np.ceil(np.sqrt(np.count_nonzero(mask) / config.max_points))))
+    jitter) where its pixel count varies (``step`` given: that one)."""
+    step = step or max(1, int(np.ceil(np.sqrt(np.count_nonzero(mask) / config.max_points))))
     dv, du = (-v0) % step, (-u0) % step
     rows, cols = np.nonzero(mask[dv::step, du::step])
     return (v0 + dv + rows * step) * width + u0 + du + cols * step, step
+
+
+def _steady_step(mask: np.ndarray, config: Config3D) -> int:
+    """The lattice step of ``mask``'s motion centre: the least power of two giving at most
+    max_points. ``_lattice``'s step follows the pixel count closely, so an object whose count
+    hovers about a step's bound (a table as a hand passes over it) is sampled on one lattice and
+    then another, and its bounds, extremes of the points, jump by up to a step (centimetres on a
+    table at a metre): a motion that is not there. Powers of two change only where the count
+    changes fourfold, and their lattices nest."""
+    ideal = np.sqrt(np.count_nonzero(mask) / config.max_points)
+    return 1 if ideal <= 1 else 2 ** math.ceil(math.log2(ideal))
+
+
+def _motion_centre(mask: np.ndarray, v0: int, u0: int, step: int, spread: tuple[float, float], flat: np.ndarray,
+                   camera: Camera, rotation: np.ndarray, width: int, config: Config3D,
+                   centre: np.ndarray) -> np.ndarray:
+    """The centre of the bounds (``_hidden_depth``) of ``mask``'s points on the lattice of
+    ``_steady_step`` (a crop at row v0, column u0; ``step`` the lattice of the object's other
+    measures, whose ``centre`` stands where the two are the same), trimmed to the same depth
+    ``spread``: the centre whose motion DSR reads."""
+    steady = _steady_step(mask, config)
+    if steady == step:
+        return centre
+    index, _ = _lattice(mask, v0, u0, width, config, steady)
+    z = flat[index]
+    keep = (z >= spread[0]) & (z <= spread[1])          # NaN (no reading) compares False
+    if np.count_nonzero(keep) < config.min_points:
+        return centre
+    index, z = index[keep], z[keep]
+    lo, hi = _hidden_depth(camera.backproject(index % width, index // width, z) @ rotation.T)
+    return (lo + hi) / 2
 
 
 def _near_part(cloud: _Cloud, other: Detections, k: int, depth: float, camera: Camera, flat: np.ndarray,
@@ -398,6 +434,7 @@ def depth_geometry(detections: Detections, depth: np.ndarray, camera: Camera, up
         clouds.append(_Cloud(mask, v0, u0, points, median, spread, step))
         out.lo[k], out.hi[k] = _hidden_depth(points)
         out.centre[k] = (out.lo[k] + out.hi[k]) / 2
+        out.motion[k] = _motion_centre(mask, v0, u0, step, spread, flat, camera, rotation, width, config, out.centre[k])
         out.quality[k] = share * min(1.0, len(z) / config.full_points)
         out.kind[k] = DEPTH
         out.hidden[k] = _hidden_ends(mask, v0, u0, depth)
@@ -486,6 +523,7 @@ def box_geometry(box3d: np.ndarray, up: np.ndarray) -> Geometry:
     corners = np.where(pick[None], hi[:, None], lo[:, None]) @ rotation.T            # (n, 8, 3)
     out.lo[have], out.hi[have] = corners.min(1)[have], corners.max(1)[have]
     out.centre[have] = ((out.lo + out.hi) / 2)[have]
+    out.motion[have] = out.centre[have]
     gap = _bounds_gap(lo, hi)                                   # exact, in the boxes' own frame
     out.gap = np.where(have[:, None] & have[None], gap, np.nan).astype(np.float32)
     both = have[:, None] & have[None]

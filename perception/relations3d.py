@@ -19,9 +19,12 @@ came from (perception.depth: NONE = the image, DEPTH, BOX3D).
            above    one's centre within the other's footprint, apart, i's bottom over j's top where
                     i is (less above_slack);
            around   centres within around_dist;
-  DSR      from the centres' distance and velocities over the 2D rules' window, in m/s: moving
-           (with hysteresis) above move_speed; moving_together when both move with a relative
-           speed under together_speed (fixed_moving_together in contact with no hand);
+  DSR      from the distance and velocities of the motion centres (perception.depth: sampled the
+           same way at every frame) over the 2D rules' window, in m/s: moving (with hysteresis)
+           above move_speed; moving_together when both move with a relative speed under
+           together_speed plus together_share of the faster one's speed (what is seen of a moving
+           object changes as it moves: a held puck's centre drifts against the hand's);
+           fixed_moving_together in contact with no hand;
            getting_close / moving_apart past approach_speed while one of them moves;
            halting_together as in 2D.
 
@@ -107,7 +110,7 @@ def _rests(clearance: np.ndarray, over: np.ndarray, hand: np.ndarray, space, kin
     reading of where it ends. An object that moves may hang on a hinge or in a hand (a door over
     the table), and one with its foot in view keeps its measured clearance."""
     lag = config.frames(config.window, fps)
-    centre = np.where((kind != NONE)[..., None], space.centre, np.nan)
+    centre = np.where((kind != NONE)[..., None], space.motion, np.nan)
     moves = _moving(np.linalg.norm(_trend(centre, lag, fps), axis=-1), cfg.move_speed, config.rest_share)
     still = ~(moves & (kind != NONE)).any(0)[None]                  # never moving while seen: a fixture
     standing = still & ~hand & ((space.hidden & HIDDEN_FOOT) > 0) & (kind != NONE)             # (T, M)
@@ -203,7 +206,7 @@ def with_3d(tracks: Tracks, flat: Relations, config: PerceptionConfig = DEFAULT_
     fps = tracks.fps
     lag = config.frames(config.window, fps)
     have = (kind != NONE)[..., None]
-    centre = np.where(have, space.centre, np.nan)
+    centre = np.where(have, space.motion, np.nan)
     velocity = _trend(centre, lag, fps)                                              # (T, M, 3) m/s
     speed = np.linalg.norm(velocity, axis=-1)
     moving = _moving(speed, cfg.move_speed, config.rest_share)
@@ -214,7 +217,9 @@ def with_3d(tracks: Tracks, flat: Relations, config: PerceptionConfig = DEFAULT_
     a_hand, b_hand = _pair(hand)
     merged_contact = np.where(both, contact, flat.contact)
     touching = merged_contact == CONTACT["T"]
-    together = amove & bmove & (rel < cfg.together_speed)
+    faster = np.maximum(*_pair(np.nan_to_num(speed)))
+    together_below = cfg.together_speed + cfg.together_share * faster
+    together = amove & bmove & (rel < together_below)
     fixed = together & touching & ~a_hand & ~b_hand
     a = cfg.approach_speed
     # a distance changes only when something moves: a still pair whose centres shift as a hand
@@ -227,7 +232,7 @@ def with_3d(tracks: Tracks, flat: Relations, config: PerceptionConfig = DEFAULT_
                     [DSR["fixed_moving_together"], DSR["moving_together"], DSR["getting_close"],
                      DSR["moving_apart"], DSR["halting_together"]], DSR["stable"])
     calm = support_of(a - np.abs(np.nan_to_num(rate)), a)
-    dsr_g = np.select([fixed | together, closing, apart], [support_of(cfg.together_speed - rel, cfg.together_speed),
+    dsr_g = np.select([fixed | together, closing, apart], [support_of(together_below - rel, together_below),
                                                            support_of(-rate - a, a), support_of(rate - a, a)], calm)
     moved = both & ~np.isnan(rate)
 
