@@ -27,7 +27,8 @@ for the others the gap of the bounds, a lower bound that decides every threshold
 resolution at both ranges); ``noise``: the pair's combined depth noise,
 which biases a smallest distance low rather than hiding a contact, so it widens the confidence
 band and the stacked-faces test (perception.relations3d), not the gap's threshold. ``enclosed``:
-i within j's bounds with j's points rising on three sides of it (inside). ``top``: the height of
+i within j's bounds with j's points rising on three sides of it (inside; over i's foot where
+that is seen: the surface i stands on is level with it). ``top``: the height of
 j's points over i's footprint (what i rests on or hangs over; a table's bounds reach up to its
 walls): its highest well-filled 1 cm level (``_tops``). ``hidden``: whether the object's silhouette
 ends at its foot or top against something nearer (``_hidden_ends``; perception.relations3d
@@ -342,14 +343,17 @@ def _nearest(a: np.ndarray, b: np.ndarray, bound: float) -> float:
     return float(tree.query(small, k=1, distance_upper_bound=bound)[0].min())
 
 
-def _enclosed(lo: np.ndarray, hi: np.ndarray, points: np.ndarray) -> bool:
+def _enclosed(lo: np.ndarray, hi: np.ndarray, points: np.ndarray, foot_seen: bool) -> bool:
     """Whether ``points`` (a container's) rise beside the box lo..hi on at least three of its four
     horizontal sides, within its own width of it and across its own extent: walls around it, not
     just a large box around it (a table's bounds hold everything on it, its surface does not
-    surround it, nor does one wall of it)."""
+    surround it, nor does one wall of it). A wall rises at least LEVEL over the box's foot."""
     margin = max(float(np.max(hi[:2] - lo[:2])), 0.01)
     x, y, z = points.T
-    rising = z >= lo[2]
+    # a wall rises over the box's foot: the surface it stands on, level with its foot (a table
+    # round a mug, its points within a reading's noise of the mug's bottom), surrounds it on
+    # every side and is its support, not a container
+    rising = z >= lo[2] + (LEVEL if foot_seen else 0.0)
     # a side's wall faces the box: it lies across the box's own extent (a wall along one side,
     # which reaches past the box's front and back, is not also its front and back wall)
     along_x = rising & (y >= lo[1]) & (y <= hi[1])
@@ -458,8 +462,8 @@ def depth_geometry(detections: Detections, depth: np.ndarray, camera: Camera, up
         contained = [(i, j)] if np.all(out.lo[i] >= out.lo[j]) and np.all(out.hi[i] <= out.hi[j]) else []
         contained += [(j, i)] if np.all(out.lo[j] >= out.lo[i]) and np.all(out.hi[j] <= out.hi[i]) else []
         for inner, outer in contained:
-            out.enclosed[inner, outer] = _enclosed(out.lo[inner], out.hi[inner],
-                                                   pb if outer == j else pa)
+            out.enclosed[inner, outer] = _enclosed(out.lo[inner], out.hi[inner], pb if outer == j else pa,
+                                                   not out.hidden[inner] & HIDDEN_FOOT)  # its foot seen
     both = have[:, None] & have[None]
     out.gap = np.where(both, gap, np.nan).astype(np.float32)
     out.tolerance = np.where(both, tolerance, np.nan).astype(np.float32)
