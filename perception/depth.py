@@ -56,7 +56,7 @@ NONE, DEPTH, BOX3D = 0, 1, 2  # Geometry.kind: where an object's 3D reading came
 #: point pairs up to which a smallest distance is computed directly (numpy), a KD-tree past it
 BRUTE_FORCE = 4096
 PER_OBJECT = ("centre", "motion", "lo", "hi", "quality", "kind", "hidden")
-PER_PAIR = ("gap", "tolerance", "noise", "enclosed", "top")
+PER_PAIR = ("gap", "tolerance", "noise", "enclosed", "top", "top_face")
 #: Geometry.hidden bits: the object's lower / upper silhouette in the image is an occlusion edge
 HIDDEN_FOOT, HIDDEN_TOP = 1, 2
 #: a reading this much nearer than an object's edge, just past its silhouette, hides its continuation
@@ -111,6 +111,7 @@ class Geometry:
     noise: np.ndarray      # (n, n) the pair's combined depth noise (noise_sigmas standard deviations)
     enclosed: np.ndarray   # (n, n) bool: i lies within j's bounds with j's walls around it
     top: np.ndarray      # (n, n) height of j's top where i is (over i's footprint), NaN: j not there
+    top_face: np.ndarray  # (n, n) bool: that top is a face of j in view (``_tops``)
     quality: np.ndarray  # (n,) in [0, 1]
     kind: np.ndarray     # (n,) int8: NONE, DEPTH, BOX3D
     hidden: np.ndarray   # (n,) int8: HIDDEN_FOOT | HIDDEN_TOP, where something nearer cuts it off
@@ -121,7 +122,8 @@ class Geometry:
         def pairs():
             return np.full((n, n), np.nan, np.float32)
         return cls(nan3, nan3.copy(), nan3.copy(), nan3.copy(), pairs(), pairs(), pairs(), np.zeros((n, n), bool),
-                   pairs(), np.zeros(n, np.float32), np.zeros(n, np.int8), np.zeros(n, np.int8))
+                   pairs(), np.zeros((n, n), bool), np.zeros(n, np.float32), np.zeros(n, np.int8),
+                   np.zeros(n, np.int8))
 
 
 @dataclass
@@ -137,6 +139,7 @@ class Space:
     noise: np.ndarray      # (T, M, M)
     enclosed: np.ndarray   # (T, M, M) bool
     top: np.ndarray      # (T, M, M)
+    top_face: np.ndarray  # (T, M, M) bool
     quality: np.ndarray  # (T, M)
     kind: np.ndarray     # (T, M) int8
     hidden: np.ndarray   # (T, M) int8: HIDDEN_FOOT | HIDDEN_TOP
@@ -469,14 +472,15 @@ def depth_geometry(detections: Detections, depth: np.ndarray, camera: Camera, up
     out.tolerance = np.where(both, tolerance, np.nan).astype(np.float32)
     out.noise = np.where(both, pair_noise, np.nan).astype(np.float32)
     np.fill_diagonal(out.gap, np.where(have, 0.0, np.nan))
-    out.top = _tops(out.lo, out.hi, clouds)
+    out.top, out.top_face = _tops(out.lo, out.hi, clouds)
     return out
 
 
 LEVEL = 0.01  # m: the height bins in which a support's surface is found (``_tops``)
+FACE_SHARE = 0.5  # of j's points over i's footprint at its top level: that top is a face in view
 
 
-def _tops(lo: np.ndarray, hi: np.ndarray, clouds: list[_Cloud | None]) -> np.ndarray:
+def _tops(lo: np.ndarray, hi: np.ndarray, clouds: list[_Cloud | None]) -> tuple[np.ndarray, np.ndarray]:
     """(n, n) the height of j's surface over i's footprint (grown by half i's width, at least 1 cm),
     NaN where none of j's points is there: the height i would rest on or hang over, which j's
     bounds do not give (a table's rise to its walls). The surface is the highest LEVEL-bin of
@@ -484,12 +488,15 @@ def _tops(lo: np.ndarray, hi: np.ndarray, clouds: list[_Cloud | None]) -> np.nda
     points at one height, a wall or a front face spreads them over many, so a rim beside i does
     not become the level under it; the height is that of the highest point in that bin or the next
     (a face's top bin is part-filled), and an object seen only from the side (no bin stands out)
-    gives its highest point. Vectorised over all points."""
+    gives its highest point. Also (n, n) whether that top is a face in view (FACE_SHARE of the
+    points at it): a level read off a face, not off an edge the lattice may miss by its spacing.
+    Vectorised over all points."""
     n = len(lo)
     top = np.full((n, n), np.nan, np.float32)
+    face = np.zeros((n, n), bool)
     owners = [k for k, c in enumerate(clouds) if c is not None]
     if not owners:
-        return top
+        return top, face
     points = np.concatenate([clouds[k].points for k in owners])
     owner = np.repeat(np.arange(len(owners)), [len(clouds[k].points) for k in owners])
     margin = np.maximum(0.5 * np.max(hi[:, :2] - lo[:, :2], axis=1), 0.01)[:, None]       # (n, 1)
@@ -510,8 +517,15 @@ def _tops(lo: np.ndarray, hi: np.ndarray, clouds: list[_Cloud | None]) -> np.nda
     heights = np.where(in_bin, points[None, :, 2], -np.inf)
     starts = np.cumsum([0] + [len(clouds[k].points) for k in owners[:-1]])
     surface = np.maximum.reduceat(heights, starts, axis=1)                                  # (n, owners)
-    top[:, owners] = np.where(counts.sum(-1) > 0, surface, np.nan)
-    return top
+    total = counts.sum(-1)
+    top[:, owners] = np.where(total > 0, surface, np.nan)
+    # a face: FACE_SHARE of those points at that level (its bin and the next), a horizontal face in
+    # view; a side face or an edge (the top hidden under i) spreads them over many levels
+    at = np.take_along_axis(counts, highest[..., None], -1)[..., 0]
+    next_up = np.take_along_axis(counts, np.minimum(highest + 1, bins - 1)[..., None], -1)[..., 0]
+    at = at + np.where(highest + 1 < bins, next_up, 0)
+    face[:, owners] = (total > 0) & (at >= FACE_SHARE * total)
+    return top, face
 
 
 def box_geometry(box3d: np.ndarray, up: np.ndarray) -> Geometry:
@@ -536,6 +550,7 @@ def box_geometry(box3d: np.ndarray, up: np.ndarray) -> Geometry:
     out.enclosed = both & np.all(lo[:, None] >= lo[None], -1) & np.all(hi[:, None] <= hi[None], -1)
     np.fill_diagonal(out.enclosed, False)
     out.top = np.where(both, out.hi[None, :, 2], np.nan).astype(np.float32)
+    out.top_face = both.copy()
     out.quality[have], out.kind[have] = 1.0, BOX3D
     return out
 

@@ -163,9 +163,12 @@ def with_3d(tracks: Tracks, flat: Relations, config: PerceptionConfig = DEFAULT_
     # bottom level with j's top over a shared footprint is contact too, in either order. A bottom
     # and a top are read off different faces, each at its noise and often at an edge the other
     # hides, so the pair's noise widens that test (the gap between seen surfaces, where noise only
-    # lowers a smallest distance, keeps the plain threshold)
+    # lowers a smallest distance, keeps the plain threshold). What the lattice's spacing can hide
+    # widens it only where j's top is read off an edge (the cup's rim under the hand): a face in view
+    # (perception.depth.Geometry.top_face, the table round a window hanging 1 cm over it) gives its
+    # level exactly
     lift = np.abs(clearance) - noise
-    level = overlap & (lift <= threshold)
+    level = overlap & (lift <= np.where(space.top_face, cfg.contact_gap, threshold))
     stacked = level | np.swapaxes(level, 1, 2)
     distance = np.where(stacked, np.minimum(gap, np.minimum(lift, np.swapaxes(lift, 1, 2))), gap)
     touch = distance <= threshold
