@@ -30,7 +30,9 @@ band and the stacked-faces test (perception.relations3d), not the gap's threshol
 i within j's bounds with j's points rising on three sides of it (inside; over i's foot where
 that is seen: the surface i stands on is level with it). ``top``: the height of
 j's points over i's footprint (what i rests on or hangs over; a table's bounds reach up to its
-walls): its highest well-filled 1 cm level (``_tops``). ``hidden``: whether the object's silhouette
+walls): its highest well-filled 1 cm level (``_tops``; where none of j's points is there, those
+within around_gap of it: hidden under i), and ``top_face``, whether that level is a face in
+view (the stacked-faces test then takes no spacing tolerance). ``hidden``: whether the object's silhouette
 ends at its foot or top against something nearer (``_hidden_ends``; perception.relations3d
 completes such a rigid object to its own height). A 3D box's geometry is exact: bounds from its
 corners, gaps between boxes, tolerance and noise 0, enclosed where one box holds the other, top
@@ -473,6 +475,13 @@ def depth_geometry(detections: Detections, depth: np.ndarray, camera: Camera, up
     out.noise = np.where(both, pair_noise, np.nan).astype(np.float32)
     np.fill_diagonal(out.gap, np.where(have, 0.0, np.nan))
     out.top, out.top_face = _tops(out.lo, out.hi, clouds)
+    # where none of j's points lies over i's footprint (hidden under i: a window slid behind its
+    # frame over the table), the level of j's points near it, within around_gap, stands for it
+    missing = np.isnan(out.top) & both & ~np.eye(n, dtype=bool)
+    if missing.any():
+        near_top, near_face = _tops(out.lo, out.hi, clouds, config.around_gap)
+        out.top = np.where(missing, near_top, out.top)
+        out.top_face = np.where(missing, near_face, out.top_face)
     return out
 
 
@@ -480,8 +489,10 @@ LEVEL = 0.01  # m: the height bins in which a support's surface is found (``_top
 FACE_SHARE = 0.5  # of j's points over i's footprint at its top level: that top is a face in view
 
 
-def _tops(lo: np.ndarray, hi: np.ndarray, clouds: list[_Cloud | None]) -> tuple[np.ndarray, np.ndarray]:
-    """(n, n) the height of j's surface over i's footprint (grown by half i's width, at least 1 cm),
+def _tops(lo: np.ndarray, hi: np.ndarray, clouds: list[_Cloud | None],
+          least: float = 0.01) -> tuple[np.ndarray, np.ndarray]:
+    """(n, n) the height of j's surface over i's footprint (grown by half i's width, at least
+    ``least`` metres),
     NaN where none of j's points is there: the height i would rest on or hang over, which j's
     bounds do not give (a table's rise to its walls). The surface is the highest LEVEL-bin of
     those points holding at least half as many as the fullest one: a horizontal face gathers its
@@ -499,7 +510,7 @@ def _tops(lo: np.ndarray, hi: np.ndarray, clouds: list[_Cloud | None]) -> tuple[
         return top, face
     points = np.concatenate([clouds[k].points for k in owners])
     owner = np.repeat(np.arange(len(owners)), [len(clouds[k].points) for k in owners])
-    margin = np.maximum(0.5 * np.max(hi[:, :2] - lo[:, :2], axis=1), 0.01)[:, None]       # (n, 1)
+    margin = np.maximum(0.5 * np.max(hi[:, :2] - lo[:, :2], axis=1), least)[:, None]      # (n, 1)
     over = ((points[None, :, 0] >= lo[:, None, 0] - margin) & (points[None, :, 0] <= hi[:, None, 0] + margin)
             & (points[None, :, 1] >= lo[:, None, 1] - margin) & (points[None, :, 1] <= hi[:, None, 1] + margin))
     level = np.floor(points[:, 2] / LEVEL).astype(np.int64)

@@ -12,7 +12,7 @@ from perception.depth import depth_geometry
 from perception.detections import Frame, Recording
 from perception.relations import extract
 from perception.relations3d import with_3d
-from perception.synthetic import RgbdScene
+from perception.synthetic import TABLE, RgbdScene
 from perception.tracking import build_tracks
 
 CUP = ([-0.04, -0.04, 0.0], [0.04, 0.04, 0.1])
@@ -57,3 +57,21 @@ def test_a_level_off_a_face_takes_no_spacing_tolerance(scene):
     assert contact() == {"N"}
     space.top_face[:, i, j] = False
     assert contact() == {"T"}
+
+
+def test_the_level_under_a_hidden_footprint_is_read_near_it(scene):
+    # a hand 3 cm over the table behind a 10 cm rail: the table under it and in front of it is
+    # hidden; the table's bounds reach 20 cm up (its back), the level beside the rail is its top
+    boxes = {"hand": ([-0.015, 0.0, 0.03], [0.015, 0.02, 0.12]), "rail": ([-0.03, -0.03, 0.0], [0.03, -0.02, 0.1]),
+             "back": ([-0.5, 0.3, 0.0], [0.5, 0.32, 0.2])}
+    frames = []
+    for t in range(5):
+        depth, labels = scene.render(boxes)
+        labels[labels == list(boxes).index("back")] = TABLE
+        frames.append(Frame(t, scene.detections(labels, ["hand", "rail"], ["hand", "rail"]), t / 30, depth))
+    tracks = build_tracks(Recording(scene.width, scene.height, frames, 30.0, "kitchen", scene.camera))
+    rel = with_3d(tracks, extract(tracks))
+    i, j = tracks.ids.index("hand"), tracks.ids.index("table")
+    assert tracks.space.hi[2, j, 2] - tracks.space.top[2, i, j] > 0.15      # the level, not the bounds
+    assert RELATION_VALUES["ssr"][rel.ssr[2, i, j]] == "above"
+    assert RELATION_VALUES["contact"][rel.contact[2, i, j]] == "N"
