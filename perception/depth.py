@@ -15,7 +15,9 @@ the table.
 
 Geometry per object: bounds in the gravity frame (of the visible points, deepened away from the
 camera to the object's width: ``_hidden_depth``), centre (of the bounds: steadier than the
-mean of the visible points, which moves as a hand covers part of a table), bounds,
+mean of the visible points, which moves as a hand covers part of a table), ``motion``: the same
+centre on a lattice whose step is a power of two (``_steady_step``: the lattice of the other
+measures follows the pixel count, and a table's extremes jump as it changes), bounds,
 ``quality`` (valid share of its sampled pixels times how fully its point count measures it);
 per pair ``gap``: the smallest point-to-point distance, computed for pairs whose bounds come
 within ``around_gap``, each object resampled finely where it nears the other (``_near_part``),
@@ -25,9 +27,12 @@ for the others the gap of the bounds, a lower bound that decides every threshold
 resolution at both ranges); ``noise``: the pair's combined depth noise,
 which biases a smallest distance low rather than hiding a contact, so it widens the confidence
 band and the stacked-faces test (perception.relations3d), not the gap's threshold. ``enclosed``:
-i within j's bounds with j's points rising on three sides of it (inside). ``top``: the height of
+i within j's bounds with j's points rising on three sides of it (inside; over i's foot where
+that is seen: the surface i stands on is level with it). ``top``: the height of
 j's points over i's footprint (what i rests on or hangs over; a table's bounds reach up to its
-walls): its highest well-filled 1 cm level (``_tops``). ``hidden``: whether the object's silhouette
+walls): its highest well-filled 1 cm level (``_tops``; where none of j's points is there, those
+within around_gap of it: hidden under i), and ``top_face``, whether that level is a face in
+view (the stacked-faces test then takes no spacing tolerance). ``hidden``: whether the object's silhouette
 ends at its foot or top against something nearer (``_hidden_ends``; perception.relations3d
 completes such a rigid object to its own height). A 3D box's geometry is exact: bounds from its
 corners, gaps between boxes, tolerance and noise 0, enclosed where one box holds the other, top
@@ -52,8 +57,8 @@ from perception.detections import Detections
 NONE, DEPTH, BOX3D = 0, 1, 2  # Geometry.kind: where an object's 3D reading came from
 #: point pairs up to which a smallest distance is computed directly (numpy), a KD-tree past it
 BRUTE_FORCE = 4096
-PER_OBJECT = ("centre", "lo", "hi", "quality", "kind", "hidden")
-PER_PAIR = ("gap", "tolerance", "noise", "enclosed", "top")
+PER_OBJECT = ("centre", "motion", "lo", "hi", "quality", "kind", "hidden")
+PER_PAIR = ("gap", "tolerance", "noise", "enclosed", "top", "top_face")
 #: Geometry.hidden bits: the object's lower / upper silhouette in the image is an occlusion edge
 HIDDEN_FOOT, HIDDEN_TOP = 1, 2
 #: a reading this much nearer than an object's edge, just past its silhouette, hides its continuation
@@ -100,6 +105,7 @@ class Geometry:
     """3D measures of one frame's n objects in the gravity frame (metres; NaN where none)."""
 
     centre: np.ndarray   # (n, 3)
+    motion: np.ndarray   # (n, 3) the centre whose motion is the object's (``_steady_step``)
     lo: np.ndarray       # (n, 3) bounds
     hi: np.ndarray       # (n, 3)
     gap: np.ndarray      # (n, n) smallest surface distance, 0 on the diagonal
@@ -107,6 +113,7 @@ class Geometry:
     noise: np.ndarray      # (n, n) the pair's combined depth noise (noise_sigmas standard deviations)
     enclosed: np.ndarray   # (n, n) bool: i lies within j's bounds with j's walls around it
     top: np.ndarray      # (n, n) height of j's top where i is (over i's footprint), NaN: j not there
+    top_face: np.ndarray  # (n, n) bool: that top is a face of j in view (``_tops``)
     quality: np.ndarray  # (n,) in [0, 1]
     kind: np.ndarray     # (n,) int8: NONE, DEPTH, BOX3D
     hidden: np.ndarray   # (n,) int8: HIDDEN_FOOT | HIDDEN_TOP, where something nearer cuts it off
@@ -116,8 +123,9 @@ class Geometry:
         nan3 = np.full((n, 3), np.nan, np.float32)
         def pairs():
             return np.full((n, n), np.nan, np.float32)
-        return cls(nan3, nan3.copy(), nan3.copy(), pairs(), pairs(), pairs(), np.zeros((n, n), bool), pairs(),
-                   np.zeros(n, np.float32), np.zeros(n, np.int8), np.zeros(n, np.int8))
+        return cls(nan3, nan3.copy(), nan3.copy(), nan3.copy(), pairs(), pairs(), pairs(), np.zeros((n, n), bool),
+                   pairs(), np.zeros((n, n), bool), np.zeros(n, np.float32), np.zeros(n, np.int8),
+                   np.zeros(n, np.int8))
 
 
 @dataclass
@@ -125,6 +133,7 @@ class Space:
     """The Geometry of every track at every frame: (T, M) and (T, M, M) arrays, NaN where none."""
 
     centre: np.ndarray   # (T, M, 3)
+    motion: np.ndarray   # (T, M, 3)
     lo: np.ndarray       # (T, M, 3)
     hi: np.ndarray       # (T, M, 3)
     gap: np.ndarray      # (T, M, M)
@@ -132,6 +141,7 @@ class Space:
     noise: np.ndarray      # (T, M, M)
     enclosed: np.ndarray   # (T, M, M) bool
     top: np.ndarray      # (T, M, M)
+    top_face: np.ndarray  # (T, M, M) bool
     quality: np.ndarray  # (T, M)
     kind: np.ndarray     # (T, M) int8
     hidden: np.ndarray   # (T, M) int8: HIDDEN_FOOT | HIDDEN_TOP
@@ -259,15 +269,47 @@ class _Cloud:
     step: int
 
 
-def _lattice(mask: np.ndarray, v0: int, u0: int, width: int, config: Config3D) -> tuple[np.ndarray, int]:
+def _lattice(mask: np.ndarray, v0: int, u0: int, width: int, config: Config3D,
+             step: int = 0) -> tuple[np.ndarray, int]:
     """Flat indices (in the whole image) of the pixels of ``mask`` (a crop at row v0, column u0) on
     the image's lattice of every step-th row and column, step chosen for about max_points: a
     fixed lattice, so an object's points stay the same from frame to frame (its bounds do not
-    jitter) where its pixel count varies."""
-    step = max(1, int(np.ceil(np.sqrt(np.count_nonzero(mask) / config.max_points))))
+    jitter) where its pixel count varies (``step`` given: that one)."""
+    step = step or max(1, int(np.ceil(np.sqrt(np.count_nonzero(mask) / config.max_points))))
     dv, du = (-v0) % step, (-u0) % step
     rows, cols = np.nonzero(mask[dv::step, du::step])
     return (v0 + dv + rows * step) * width + u0 + du + cols * step, step
+
+
+def _steady_step(mask: np.ndarray, config: Config3D) -> int:
+    """The lattice step of ``mask``'s motion centre: the least power of two giving at most
+    max_points. ``_lattice``'s step follows the pixel count closely, so an object whose count
+    hovers about a step's bound (a table as a hand passes over it) is sampled on one lattice and
+    then another, and its bounds, extremes of the points, jump by up to a step (centimetres on a
+    table at a metre): a motion that is not there. Powers of two change only where the count
+    changes fourfold, and their lattices nest."""
+    ideal = np.sqrt(np.count_nonzero(mask) / config.max_points)
+    return 1 if ideal <= 1 else 2 ** math.ceil(math.log2(ideal))
+
+
+def _motion_centre(mask: np.ndarray, v0: int, u0: int, step: int, spread: tuple[float, float], flat: np.ndarray,
+                   camera: Camera, rotation: np.ndarray, width: int, config: Config3D,
+                   centre: np.ndarray) -> np.ndarray:
+    """The centre of the bounds (``_hidden_depth``) of ``mask``'s points on the lattice of
+    ``_steady_step`` (a crop at row v0, column u0; ``step`` the lattice of the object's other
+    measures, whose ``centre`` stands where the two are the same), trimmed to the same depth
+    ``spread``: the centre whose motion DSR reads."""
+    steady = _steady_step(mask, config)
+    if steady == step:
+        return centre
+    index, _ = _lattice(mask, v0, u0, width, config, steady)
+    z = flat[index]
+    keep = (z >= spread[0]) & (z <= spread[1])          # NaN (no reading) compares False
+    if np.count_nonzero(keep) < config.min_points:
+        return centre
+    index, z = index[keep], z[keep]
+    lo, hi = _hidden_depth(camera.backproject(index % width, index // width, z) @ rotation.T)
+    return (lo + hi) / 2
 
 
 def _near_part(cloud: _Cloud, other: Detections, k: int, depth: float, camera: Camera, flat: np.ndarray,
@@ -306,14 +348,17 @@ def _nearest(a: np.ndarray, b: np.ndarray, bound: float) -> float:
     return float(tree.query(small, k=1, distance_upper_bound=bound)[0].min())
 
 
-def _enclosed(lo: np.ndarray, hi: np.ndarray, points: np.ndarray) -> bool:
+def _enclosed(lo: np.ndarray, hi: np.ndarray, points: np.ndarray, foot_seen: bool) -> bool:
     """Whether ``points`` (a container's) rise beside the box lo..hi on at least three of its four
     horizontal sides, within its own width of it and across its own extent: walls around it, not
     just a large box around it (a table's bounds hold everything on it, its surface does not
-    surround it, nor does one wall of it)."""
+    surround it, nor does one wall of it). A wall rises at least LEVEL over the box's foot."""
     margin = max(float(np.max(hi[:2] - lo[:2])), 0.01)
     x, y, z = points.T
-    rising = z >= lo[2]
+    # a wall rises over the box's foot: the surface it stands on, level with its foot (a table
+    # round a mug, its points within a reading's noise of the mug's bottom), surrounds it on
+    # every side and is its support, not a container
+    rising = z >= lo[2] + (LEVEL if foot_seen else 0.0)
     # a side's wall faces the box: it lies across the box's own extent (a wall along one side,
     # which reaches past the box's front and back, is not also its front and back wall)
     along_x = rising & (y >= lo[1]) & (y <= hi[1])
@@ -398,6 +443,7 @@ def depth_geometry(detections: Detections, depth: np.ndarray, camera: Camera, up
         clouds.append(_Cloud(mask, v0, u0, points, median, spread, step))
         out.lo[k], out.hi[k] = _hidden_depth(points)
         out.centre[k] = (out.lo[k] + out.hi[k]) / 2
+        out.motion[k] = _motion_centre(mask, v0, u0, step, spread, flat, camera, rotation, width, config, out.centre[k])
         out.quality[k] = share * min(1.0, len(z) / config.full_points)
         out.kind[k] = DEPTH
         out.hidden[k] = _hidden_ends(mask, v0, u0, depth)
@@ -421,37 +467,50 @@ def depth_geometry(detections: Detections, depth: np.ndarray, camera: Camera, up
         contained = [(i, j)] if np.all(out.lo[i] >= out.lo[j]) and np.all(out.hi[i] <= out.hi[j]) else []
         contained += [(j, i)] if np.all(out.lo[j] >= out.lo[i]) and np.all(out.hi[j] <= out.hi[i]) else []
         for inner, outer in contained:
-            out.enclosed[inner, outer] = _enclosed(out.lo[inner], out.hi[inner],
-                                                   pb if outer == j else pa)
+            out.enclosed[inner, outer] = _enclosed(out.lo[inner], out.hi[inner], pb if outer == j else pa,
+                                                   not out.hidden[inner] & HIDDEN_FOOT)  # its foot seen
     both = have[:, None] & have[None]
     out.gap = np.where(both, gap, np.nan).astype(np.float32)
     out.tolerance = np.where(both, tolerance, np.nan).astype(np.float32)
     out.noise = np.where(both, pair_noise, np.nan).astype(np.float32)
     np.fill_diagonal(out.gap, np.where(have, 0.0, np.nan))
-    out.top = _tops(out.lo, out.hi, clouds)
+    out.top, out.top_face = _tops(out.lo, out.hi, clouds)
+    # where none of j's points lies over i's footprint (hidden under i: a window slid behind its
+    # frame over the table), the level of j's points near it, within around_gap, stands for it
+    missing = np.isnan(out.top) & both & ~np.eye(n, dtype=bool)
+    if missing.any():
+        near_top, near_face = _tops(out.lo, out.hi, clouds, config.around_gap)
+        out.top = np.where(missing, near_top, out.top)
+        out.top_face = np.where(missing, near_face, out.top_face)
     return out
 
 
 LEVEL = 0.01  # m: the height bins in which a support's surface is found (``_tops``)
+FACE_SHARE = 0.5  # of j's points over i's footprint at its top level: that top is a face in view
 
 
-def _tops(lo: np.ndarray, hi: np.ndarray, clouds: list[_Cloud | None]) -> np.ndarray:
-    """(n, n) the height of j's surface over i's footprint (grown by half i's width, at least 1 cm),
+def _tops(lo: np.ndarray, hi: np.ndarray, clouds: list[_Cloud | None],
+          least: float = 0.01) -> tuple[np.ndarray, np.ndarray]:
+    """(n, n) the height of j's surface over i's footprint (grown by half i's width, at least
+    ``least`` metres),
     NaN where none of j's points is there: the height i would rest on or hang over, which j's
     bounds do not give (a table's rise to its walls). The surface is the highest LEVEL-bin of
     those points holding at least half as many as the fullest one: a horizontal face gathers its
     points at one height, a wall or a front face spreads them over many, so a rim beside i does
     not become the level under it; the height is that of the highest point in that bin or the next
     (a face's top bin is part-filled), and an object seen only from the side (no bin stands out)
-    gives its highest point. Vectorised over all points."""
+    gives its highest point. Also (n, n) whether that top is a face in view (FACE_SHARE of the
+    points at it): a level read off a face, not off an edge the lattice may miss by its spacing.
+    Vectorised over all points."""
     n = len(lo)
     top = np.full((n, n), np.nan, np.float32)
+    face = np.zeros((n, n), bool)
     owners = [k for k, c in enumerate(clouds) if c is not None]
     if not owners:
-        return top
+        return top, face
     points = np.concatenate([clouds[k].points for k in owners])
     owner = np.repeat(np.arange(len(owners)), [len(clouds[k].points) for k in owners])
-    margin = np.maximum(0.5 * np.max(hi[:, :2] - lo[:, :2], axis=1), 0.01)[:, None]       # (n, 1)
+    margin = np.maximum(0.5 * np.max(hi[:, :2] - lo[:, :2], axis=1), least)[:, None]      # (n, 1)
     over = ((points[None, :, 0] >= lo[:, None, 0] - margin) & (points[None, :, 0] <= hi[:, None, 0] + margin)
             & (points[None, :, 1] >= lo[:, None, 1] - margin) & (points[None, :, 1] <= hi[:, None, 1] + margin))
     level = np.floor(points[:, 2] / LEVEL).astype(np.int64)
@@ -469,8 +528,15 @@ def _tops(lo: np.ndarray, hi: np.ndarray, clouds: list[_Cloud | None]) -> np.nda
     heights = np.where(in_bin, points[None, :, 2], -np.inf)
     starts = np.cumsum([0] + [len(clouds[k].points) for k in owners[:-1]])
     surface = np.maximum.reduceat(heights, starts, axis=1)                                  # (n, owners)
-    top[:, owners] = np.where(counts.sum(-1) > 0, surface, np.nan)
-    return top
+    total = counts.sum(-1)
+    top[:, owners] = np.where(total > 0, surface, np.nan)
+    # a face: FACE_SHARE of those points at that level (its bin and the next), a horizontal face in
+    # view; a side face or an edge (the top hidden under i) spreads them over many levels
+    at = np.take_along_axis(counts, highest[..., None], -1)[..., 0]
+    next_up = np.take_along_axis(counts, np.minimum(highest + 1, bins - 1)[..., None], -1)[..., 0]
+    at = at + np.where(highest + 1 < bins, next_up, 0)
+    face[:, owners] = (total > 0) & (at >= FACE_SHARE * total)
+    return top, face
 
 
 def box_geometry(box3d: np.ndarray, up: np.ndarray) -> Geometry:
@@ -486,6 +552,7 @@ def box_geometry(box3d: np.ndarray, up: np.ndarray) -> Geometry:
     corners = np.where(pick[None], hi[:, None], lo[:, None]) @ rotation.T            # (n, 8, 3)
     out.lo[have], out.hi[have] = corners.min(1)[have], corners.max(1)[have]
     out.centre[have] = ((out.lo + out.hi) / 2)[have]
+    out.motion[have] = out.centre[have]
     gap = _bounds_gap(lo, hi)                                   # exact, in the boxes' own frame
     out.gap = np.where(have[:, None] & have[None], gap, np.nan).astype(np.float32)
     both = have[:, None] & have[None]
@@ -494,6 +561,7 @@ def box_geometry(box3d: np.ndarray, up: np.ndarray) -> Geometry:
     out.enclosed = both & np.all(lo[:, None] >= lo[None], -1) & np.all(hi[:, None] <= hi[None], -1)
     np.fill_diagonal(out.enclosed, False)
     out.top = np.where(both, out.hi[None, :, 2], np.nan).astype(np.float32)
+    out.top_face = both.copy()
     out.quality[have], out.kind[have] = 1.0, BOX3D
     return out
 
