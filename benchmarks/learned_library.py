@@ -34,6 +34,7 @@ from evaluation.simulated import classical_next, classical_top1
 from kb import KnowledgeBase
 from kb.knowledge import domain_files
 from kb.learn import following
+from kb.learn import model as recognition
 from kb.scoring import DEFAULT_SCORING, SCORINGS
 from perception.detections import Frame, Recording
 
@@ -104,7 +105,12 @@ def main() -> None:
     parser.add_argument("--next-l1", type=float, default=following.L1_NEXT)
     parser.add_argument("--next-blanked", type=int, choices=(0, 1), default=int(following.NEXT_BLANKED))
     parser.add_argument("--next-trust", type=int, default=following.NEXT_TRUST)
+    parser.add_argument("--balance", type=float, default=recognition.BALANCE,
+                        help="the recognition model's class balance (kb.learn.model.BALANCE)")
+    parser.add_argument("--next-balance", type=float, default=following.NEXT_BALANCE,
+                        help="the next model's class balance (kb.learn.following.NEXT_BALANCE)")
     args = parser.parse_args()
+    recognition.BALANCE, following.NEXT_BALANCE = args.balance, args.next_balance
     scorings = args.scoring or [DEFAULT_SCORING]
     following.NEXT_PHASES = tuple(args.next_phases.split(","))
     following.NEXT_AFTER, following.NEXT_BLANKED = bool(args.next_after), bool(args.next_blanked)

@@ -79,6 +79,7 @@ def learn_tabletop(out: str | Path | None = None, report: str | Path | None = No
 
     from kb.knowledge import DEFAULT_ROOT
     from kb.learn import learn_files
+    from kb.learn.model import BALANCE
 
     out = Path(out) if out else DEFAULT_ROOT / "learn" / "tabletop.lp"
     tasks = list(tasks or mw.TASKS)
@@ -87,6 +88,6 @@ def learn_tabletop(out: str | Path | None = None, report: str | Path | None = No
         files += [f for level in noise for f in write_chains(tasks, list(seeds), NOISY_PATH, Path(tmp), level)]
         command = (f"esec-lam kb learn --metaworld: {len(tasks)} tasks, seeds {list(seeds)}, paths {list(paths)}, "
                    f"{NOISY_PATH} noise {list(noise) or 'none'}, context slot, L1 {LEARN_L1}, "
-                   f"theta_min {LEARN_THETA_MIN}")
+                   f"theta_min {LEARN_THETA_MIN}, class balance {BALANCE}")
         return learn_files(files, "tabletop", out, Path(report) if report else None, command=command,
                            context=LEARN_CONTEXT, l1=LEARN_L1, theta_min=LEARN_THETA_MIN)

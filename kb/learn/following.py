@@ -48,6 +48,8 @@ NEXT_BLANKED = True
 #: the trust margin (permille of a decision score): where another primitive ranks within it of the
 #: decided current, `next` ranks without the weight after the current (kb/rules/lookahead.lp); 0: always with it
 NEXT_TRUST = 0
+#: the next model's class balance (kb.learn.model.event_weights' exponent; 0: every event alike)
+NEXT_BALANCE = 0.0
 
 
 @dataclass(frozen=True)
@@ -123,7 +125,7 @@ def fit_next(examples: dict[int, Examples], primitives: list[str], arities: dict
     inst = Instances(tuple(primitives), tuple(arities[p] for p in primitives), cat["primitive"].astype(int),
                      cat["event"].astype(int), cat["row"].astype(int), cat["gold"].astype(bool),
                      np.zeros(events, bool))
-    model = fit(inst, features, l1=l1)
+    model = fit(inst, features, l1=l1, balance=NEXT_BALANCE)
     state: list[np.ndarray] = []
     follow: dict[tuple[str, str], int] = {}
     bias: list[int] = []

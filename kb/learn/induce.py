@@ -14,7 +14,9 @@ The method (a discriminative linear model; README, "Learning the library"):
   (the confidence with which it held); the weights of all primitives are fitted jointly, as the
   multinomial logistic regression over each event's instances and idle (kb/learn/model.py, L1:
   a condition that tells a primitive from none of its confusers weighs 0 and is dropped; one that
-  argues against it weighs less than 0). Weights are written in permille.
+  argues against it weighs less than 0). Each event weighs (events with its label)^-BALANCE in the
+  loss (class balance: a rare primitive is not outweighed by approach and retreat). Weights are
+  written in permille.
 * **threshold**: the model's bias theta, fitted with it against the events labelled idle and at
   least THETA_MIN (an instance with nothing in its favour is not feasible: idle means nothing
   fits); threshold(P, T) with T = 500 theta, as decide.lp compares 2T with the weighted sum.
@@ -31,6 +33,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from kb.learn import model as recognition
 from kb.learn.examples import CHANGE, Condition, Examples
 from kb.learn.model import fit, instances
 from kb.vocabulary import IDLE
@@ -102,13 +105,15 @@ def bindable(examples: dict[int, Examples], primitives: list[str], arities: dict
 
 def induce_all(examples: dict[int, Examples], primitives: list[str], arities: dict[str, int],
                roles: dict[str, frozenset[str]], receiving: frozenset[str], l1: float | None = None,
-               theta_min: float | None = None) -> list[Learned]:
+               theta_min: float | None = None, balance: float | None = None) -> list[Learned]:
     """The definitions of ``primitives`` (each with examples), fitted jointly (module doc); ``l1``,
-    ``theta_min``: the model's L1 and bias floor (None: kb.learn.model.L1, THETA_MIN)."""
+    ``theta_min``, ``balance``: the model's L1, bias floor and class balance (None: kb.learn.model.L1,
+    THETA_MIN, BALANCE)."""
     kinds, fitting, own = bindable(examples, primitives, arities, roles, receiving)
     features = {a: ex.features for a, ex in examples.items()}
     inst = instances(examples, primitives, arities, fitting)
-    model = fit(inst, features, l1, theta_min=theta_min)
+    model = fit(inst, features, l1, theta_min=theta_min,
+                balance=recognition.BALANCE if balance is None else balance)
     out = []
     for n, p in enumerate(primitives):
         ex = examples[arities[p]]

@@ -9,7 +9,8 @@ which each candidate condition held, kb/learn/examples.py) as
 and is fitted as a conditional logit over the event's instances and idle (multinomial logistic
 regression, L1- and lightly L2-regularised, proximal gradient): a weight is positive where the
 relation tells P from the instances it competes with, negative where it argues against P, and 0
-(the condition is dropped) where it tells nothing. theta_P, the bias, is fitted with it against
+(the condition is dropped) where it tells nothing; each event's loss weighs by the rarity of its label
+(``event_weights``, class balance). theta_P, the bias, is fitted with it against
 the events labelled idle, and kept at or above THETA_MIN so that an instance of which nothing
 holds is never feasible: idle still means that nothing fits. kb/rules/decide.lp reproduces the
 score exactly in integers: weights permille, threshold(P, T) with 2T = 1000 theta.
@@ -29,6 +30,12 @@ L2 = 0.001
 THETA_MIN = 0.5      # an instance with nothing in its favour scores at most -THETA_MIN
 STEPS = 1500
 RATE = 0.5
+#: the recognition model's class balance: an event labelled P weighs (events labelled P)^-BALANCE,
+#: normalised to a mean of 1, so that a rare primitive's few examples (lift, place, insert, close) are
+#: not outweighed by approach and retreat (0: every event alike). Chosen by leave-one-seed-out on the
+#: Meta-World train seeds, truth path: 0 / 0.25 / 0.5 / 0.75 / 1: 124 / 125 / 126 / 125 / 123 of 146
+#: events, masks 42 / 42 / 42 / 40 / 39 of 62 (README, "Learning the library from demonstrations")
+BALANCE = 0.5
 
 
 @dataclass(frozen=True)
@@ -76,10 +83,26 @@ def _softmax_by_event(scores: np.ndarray, event: np.ndarray, events: int) -> np.
     return share
 
 
+def event_weights(inst: Instances, balance: float) -> np.ndarray:
+    """Per event its weight in the loss: (events with the same label)^-balance, mean 1 over the counted events."""
+    label = np.full(len(inst.idle), -1)
+    label[inst.event[inst.gold]] = inst.primitive[inst.gold]
+    counted = inst.idle | (label >= 0)
+    label[inst.idle] = len(inst.primitives)  # idle is a class of its own
+    weight = np.zeros(len(inst.idle))
+    classes, counts = np.unique(label[counted], return_counts=True)
+    weight[counted] = (counts[np.searchsorted(classes, label[counted])] ** -balance).astype(float)
+    if counted.any():
+        weight[counted] /= weight[counted].mean()
+    return weight
+
+
 def fit(inst: Instances, features: dict[int, np.ndarray], l1: float | None = None, steps: int = STEPS,
-        theta_min: float | None = None) -> Model:
+        theta_min: float | None = None, balance: float = 0.0) -> Model:
     """The L1-regularised conditional logit of the module doc, by proximal gradient descent with
-    momentum (FISTA) on the mean log-loss over the events; ``l1``, ``theta_min``: None for L1, THETA_MIN."""
+    momentum (FISTA) on the mean log-loss over the events (each weighed by ``event_weights``); ``l1``,
+    ``theta_min``: None for L1, THETA_MIN; ``balance``: event_weights' exponent (the recognition model's
+    is BALANCE, kb/learn/induce.py)."""
     l1 = L1 if l1 is None else l1
     floor = THETA_MIN if theta_min is None else theta_min
     if floor <= 0:
@@ -90,10 +113,12 @@ def fit(inst: Instances, features: dict[int, np.ndarray], l1: float | None = Non
     counted |= inst.idle
     n = max(1, int(counted.sum()))
     keep = counted[inst.event]
+    per_event = event_weights(inst, balance)
     x = {p: features[inst.arity[p]][inst.row[keep & (inst.primitive == p)]] for p in range(len(inst.primitives))}
     y = {p: inst.gold[keep & (inst.primitive == p)].astype(float) for p in range(len(inst.primitives))}
     ev = inst.event[keep]
     prim = inst.primitive[keep]
+    weigh = per_event[ev]
     order = {p: np.flatnonzero(prim == p) for p in range(len(inst.primitives))}
     w = [np.zeros(x[p].shape[1]) for p in range(len(inst.primitives))]
     theta = np.full(len(inst.primitives), floor)
@@ -109,7 +134,7 @@ def fit(inst: Instances, features: dict[int, np.ndarray], l1: float | None = Non
         w_prev, theta_prev = w, theta
         w, theta = [], vt.copy()
         for p, at in order.items():
-            g = prob[at] - y[p]
+            g = (prob[at] - y[p]) * weigh[at]
             grad = x[p].T @ g / n + L2 * v[p]
             step_w = v[p] - RATE * grad
             w.append(np.sign(step_w) * np.maximum(np.abs(step_w) - RATE * l1, 0.0))

@@ -328,3 +328,20 @@ def test_the_bias_floor_and_l1_are_the_callers(tmp_path):
     assert sum(len(i.conditions) for i in sparse.learned) < sum(len(i.conditions) for i in low.learned)
     with pytest.raises(ValueError, match="theta_min must be positive"):
         learn(chains, "kitchen", base, score=False, theta_min=0.0)
+
+
+def test_class_balance_weighs_rare_labels_up():
+    """kb.learn.model.event_weights: balance 0 weighs every counted event 1; balance 1 gives every label
+    (idle a label of its own) the same total weight; the weights have mean 1 and an event without a gold
+    instance or idle label (not counted) weighs 0."""
+    from kb.learn.model import Instances, event_weights
+    # events 0-2 labelled A (primitive 0), event 3 labelled B (1), event 4 idle, event 5 not counted
+    inst = Instances(("A", "B"), (2, 2), primitive=np.array([0, 0, 0, 1, 0, 1, 1]),
+                     event=np.array([0, 1, 2, 3, 4, 5, 0]), row=np.arange(7),
+                     gold=np.array([True, True, True, True, False, False, False]),
+                     idle=np.array([False, False, False, False, True, False]))
+    assert event_weights(inst, 0.0).tolist() == [1, 1, 1, 1, 1, 0]
+    w = event_weights(inst, 1.0)
+    assert w[5] == 0 and w[:5].mean() == pytest.approx(1.0)
+    assert w[:3].sum() == pytest.approx(w[3]) == pytest.approx(w[4])
+    assert w[3] > w[0]
