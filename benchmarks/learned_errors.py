@@ -27,11 +27,12 @@ import numpy as np
 from benchmarks.learned_library import chains
 from evaluation.classical import ClassicalESEC
 from evaluation.labelled import LEARN_CONTEXT, LEARN_L1, LEARN_THETA_MIN
-from evaluation.simulated import classical_top1
+from evaluation.scoring import classical_top1
 from kb import KnowledgeBase, Options, Reasoner, parse_chain
 from kb.knowledge import domain_files
 from kb.learn import model
 from kb.learn.examples import collect
+from kb.learn.induce import Learned
 from kb.learn.library import CHANGES, _arities, learn
 from kb.reasoner import MAX_TOP_K
 from kb.schema import EventChain
@@ -40,7 +41,8 @@ from kb.vocabulary import IDLE
 DOMAIN = "tabletop"
 
 
-def model_scores(kb: KnowledgeBase, learned: tuple, chain: EventChain) -> dict[tuple[int, str, tuple[str, ...]], float]:
+def model_scores(kb: KnowledgeBase, learned: tuple[Learned, ...],
+                 chain: EventChain) -> dict[tuple[int, str, tuple[str, ...]], float]:
     """The model's own score w . f - theta of every instance of every learned primitive at every event."""
     library = kb.library
     roles = library.category_roles
@@ -63,6 +65,11 @@ def model_scores(kb: KnowledgeBase, learned: tuple, chain: EventChain) -> dict[t
             for n, (k, args) in enumerate(zip(ex.k, ex.args)):
                 out[(int(k), item.primitive, args)] = float(scores[n])
     return out
+
+
+def label_of(chain: EventChain, k: int) -> str | None:
+    label = chain.events[k].label if 0 <= k < len(chain.events) else None
+    return label.primitive if label is not None else None
 
 
 def relations(chain: EventChain, k: int, objects: set[str]) -> list[str]:
@@ -100,6 +107,8 @@ def main() -> None:
             own = model_scores(kb, result.learned, chain)
             for k in range(1, len(chain.events)):
                 label = chain.events[k].label
+                if label is None:
+                    continue
                 d = reasoner.decide_event(chain, k, options)
                 ranked = [(c.primitive, tuple(c.args), c.score) for c in [d.current, *d.alternatives]]
                 gold_args = tuple(label.args or ())
@@ -114,9 +123,7 @@ def main() -> None:
                              "gold_score": ranked[gold_rank][2] if gold_rank is not None else None,
                              "gold_model": gold_model,
                              "current_model": own.get((k, d.current.primitive, tuple(d.current.args))),
-                             "prev_label": chain.events[k - 1].label.primitive if chain.events[k - 1].label else None,
-                             "next_label": (chain.events[k + 1].label.primitive
-                                            if k + 1 < len(chain.events) and chain.events[k + 1].label else None),
+                             "prev_label": label_of(chain, k - 1), "next_label": label_of(chain, k + 1),
                              "before": relations(chain, k - 1, objects), "after": relations(chain, k, objects),
                              "alternatives": [f"{p}({','.join(a)}) {s:.3f}" for p, a, s in ranked[:6]]})
     if args.json:
