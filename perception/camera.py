@@ -3,7 +3,7 @@
 Camera coordinates are OpenCV's: x right, y down, z forward, metres. A pixel (u, v) (column,
 row, integer indices of pixel centres) with depth z lies at ((u - cx) z / fx, (v - cy) z / fy, z).
 ``up`` is the world's up direction in these coordinates; without it the support plane of the
-scene decides (perception.depth.support_plane).
+scene decides (perception.support_plane).
 """
 
 from __future__ import annotations

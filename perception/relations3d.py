@@ -12,14 +12,14 @@ came from (perception.depth: NONE = the image, DEPTH, BOX3D).
            its tolerance (depth noise at both ranges, the spacing of the points compared), or,
            over a shared footprint, one's bottom level with the other's top within the same;
   SSR      in priority inside > on > above/below > around > none:
-           inside   enclosed (j's points around i, perception.depth), share of i's bounds within
+           inside   enclosed (j's points around i, perception.depth_pairs), share of i's bounds within
                     j's >= inside_share, j's volume inside_larger times i's;
            on       touching, footprints (the bounds seen from above) overlapping, i's centre higher;
                     below is its mirror;
            above    one's centre within the other's footprint, apart, i's bottom over j's top where
                     i is (less above_slack);
            around   centres within around_dist;
-  DSR      from the distance and velocities of the motion centres (perception.depth: sampled the
+  DSR      from the distance and velocities of the motion centres (perception.depth_objects: sampled the
            same way at every frame) over the 2D rules' window, in m/s: moving (with hysteresis)
            above move_speed; moving_together when both move with a relative speed under
            together_speed plus together_share of the faster one's speed (what is seen of a moving
@@ -28,7 +28,7 @@ came from (perception.depth: NONE = the image, DEPTH, BOX3D).
            getting_close / moving_apart past approach_speed while one of them moves;
            halting_together as in 2D.
 
-Occlusion: a rigid object (no hand) whose foot or top is hidden (perception.depth: its silhouette
+Occlusion: a rigid object (no hand) whose foot or top is hidden (perception.depth_objects: its silhouette
 ends there against something nearer) has its bounds completed to its own height over the
 recording (``_completed``), and a fixture, never moving, with a hidden foot stands on the highest
 object under it (``_rests``).
@@ -45,7 +45,8 @@ import numpy as np
 
 from perception.config import DEFAULT_CONFIG, PerceptionConfig
 from perception.config3d import DEFAULT_3D, Config3D
-from perception.depth import HIDDEN_FOOT, HIDDEN_TOP, NONE
+from perception.depth import NONE
+from perception.depth_objects import HIDDEN_FOOT, HIDDEN_TOP
 from perception.relations import CONTACT, DSR, SSR, Relations, _moving, _support, halting, recent
 from perception.tracks import Tracks
 
@@ -84,7 +85,7 @@ def _trend(a: np.ndarray, lag: int, fps: float) -> np.ndarray:
 
 def _completed(lo: np.ndarray, hi: np.ndarray, hidden: np.ndarray, hand: np.ndarray,
                share: float = 0.9) -> tuple[np.ndarray, np.ndarray]:
-    """The bounds with a hidden foot or top (perception.depth: something nearer cuts the object's
+    """The bounds with a hidden foot or top (perception.depth_objects: something nearer cuts the object's
     silhouette off there) moved out to the object's own height, a rigid object's, which does not
     change: the ``share`` quantile of its visible heights over the recording (occlusion only
     shortens it). A hand changes shape, and is left as seen."""
@@ -103,7 +104,7 @@ def _completed(lo: np.ndarray, hi: np.ndarray, hidden: np.ndarray, hand: np.ndar
 def _rests(clearance: np.ndarray, over: np.ndarray, hand: np.ndarray, space, kind: np.ndarray, fps: float,
            config: PerceptionConfig, cfg: Config3D) -> np.ndarray:
     """``clearance`` (i's bottom over j's top) set to 0 where i stands on j unseen: i is no hand,
-    its foot is hidden (perception.depth.HIDDEN_FOOT: something in front cuts it off), it never
+    its foot is hidden (perception.depth_objects.HIDDEN_FOOT: something in front cuts it off), it never
     moves in the recording (its centre slower than move_speed over every window, as in DSR), and
     j is the highest of the objects under it. Gravity: a fixture stands on what is beneath it,
     and where its foot cannot be seen (a basket's pole behind the table's rim) that is the best

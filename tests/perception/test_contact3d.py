@@ -1,5 +1,5 @@
 """Contact of stacked objects in 3D: one's bottom level with the other's top (perception.relations3d),
-the top read off a face in view or off an edge (perception.depth._tops, Geometry.top_face)."""
+the top read off a face in view or off an edge (perception.depth_pairs.tops, Geometry.top_face)."""
 
 from __future__ import annotations
 

@@ -11,12 +11,13 @@ import pytest
 from kb.errors import ChainError
 from kb.vocabulary import RELATION_VALUES
 from perception.camera import Camera, gravity_basis
-from perception.depth import BOX3D, DEPTH, NONE, support_plane
+from perception.depth import BOX3D, DEPTH, NONE
 from perception.detections import Frame, Recording
 from perception.formats import read_detections
 from perception.perceive import perceive
 from perception.relations import extract
 from perception.relations3d import Relations3D, with_3d
+from perception.support_plane import support_plane
 from perception.synthetic import RgbdScene
 from perception.tracking import build_tracks
 from tests.conftest import edited

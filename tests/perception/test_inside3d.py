@@ -1,4 +1,4 @@
-"""``inside`` in 3D: enclosed by walls that rise over the object's foot (perception.depth._enclosed),
+"""``inside`` in 3D: enclosed by walls that rise over the object's foot (perception.depth_pairs.is_enclosed),
 not by the surface it stands on."""
 
 from __future__ import annotations
@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from kb.vocabulary import RELATION_VALUES
-from perception.depth import _enclosed
+from perception.depth_pairs import is_enclosed
 from perception.detections import Frame, Recording
 from perception.relations import extract
 from perception.relations3d import with_3d
@@ -59,7 +59,7 @@ def _ring(z: float, half: float = 0.08, step: float = 0.005) -> np.ndarray:
 ])
 def test_walls_rise_over_a_seen_foot(z, foot_seen, enclosed):
     lo, hi = np.array([-0.03, -0.03, 0.0]), np.array([0.03, 0.03, 0.1])
-    assert _enclosed(lo, hi, _ring(z), foot_seen) == enclosed
+    assert is_enclosed(lo, hi, _ring(z), foot_seen) == enclosed
 
 
 def test_a_cup_in_a_bin_is_inside_it(scene):

@@ -1,5 +1,5 @@
 """Motion in 3D (DSR): what moves is the object, not the sampling of its points or the part of it
-in view (perception.depth._steady_step, perception.relations3d's together test)."""
+in view (perception.depth_objects.steady_step, perception.relations3d's together test)."""
 
 from __future__ import annotations
 
@@ -10,7 +10,7 @@ import pytest
 
 from kb.vocabulary import RELATION_VALUES
 from perception.config3d import DEFAULT_3D
-from perception.depth import _lattice
+from perception.depth_points import lattice
 from perception.detections import Frame, Recording
 from perception.formats import read_detections
 from perception.relations import extract
@@ -42,7 +42,7 @@ def test_a_still_table_does_not_move_as_a_hand_passes_over_it(scene):
         counts.append(np.count_nonzero(labels == TABLE))
         frames.append(Frame(t, scene.detections(labels, ["cup", "hand"], ["cup", "hand"]), t / 30, depth))
     config = replace(DEFAULT_3D, max_points=int(np.median(counts) / 14 ** 2))
-    steps = {_lattice(np.ones(c, bool)[None], 0, 0, c, config)[1] for c in counts}
+    steps = {lattice(np.ones(c, bool)[None], 0, 0, c, config)[1] for c in counts}
     assert steps == {14, 15}                                    # the sampling changes within the recording
     tracks = build_tracks(Recording(scene.width, scene.height, frames, 30.0, "kitchen", scene.camera),
                           config3d=config)

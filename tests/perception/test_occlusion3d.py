@@ -1,5 +1,6 @@
 """3D relations where the camera does not see everything: a foot hidden behind a rim, a support
-whose rim rises beside the object over it (perception.depth._hidden_ends, _tops;
+whose rim rises beside the object over it (perception.depth_objects.hidden_ends,
+perception.depth_pairs.tops;
 perception.relations3d._completed, _rests)."""
 
 from __future__ import annotations
@@ -8,7 +9,9 @@ import numpy as np
 import pytest
 
 from kb.vocabulary import RELATION_VALUES
-from perception.depth import HIDDEN_FOOT, LEVEL, depth_geometry
+from perception.depth import depth_geometry
+from perception.depth_objects import HIDDEN_FOOT
+from perception.depth_pairs import LEVEL
 from perception.detections import Frame, Recording
 from perception.relations import extract
 from perception.relations3d import with_3d
