@@ -16,9 +16,12 @@ scenarios.py, 16 primitives x 4 variants) decided with and without a learned fil
 
 from __future__ import annotations
 
+import importlib.util
 import os
+import sys
 import time
 from pathlib import Path
+from types import ModuleType
 from typing import Any
 
 from evaluation.datasets import metaworld as mw
@@ -118,14 +121,36 @@ def learn_timing(docs: list[dict[str, Any]], folder: Path) -> dict[str, Any]:
             "tasks": sorted({d["task"] for d in picked})}
 
 
+#: the scenario table beside this package in a checkout (it imports nothing but kb)
+SCENARIOS_FILE = Path(__file__).resolve().parents[1] / "tests" / "kb" / "scenarios.py"
+
+
+def _scenarios() -> ModuleType:
+    """tests/kb/scenarios.py: importable where the checkout's root is on the path (pytest, python -m),
+    else read from the file beside this package (the `esec-lam` command of an editable install, whose
+    path holds the declared packages only)."""
+    try:
+        from tests.kb import scenarios
+        return scenarios
+    except ImportError:
+        spec = importlib.util.spec_from_file_location("tests.kb.scenarios", SCENARIOS_FILE)
+        if spec is None or spec.loader is None or not SCENARIOS_FILE.is_file():
+            raise
+        module = importlib.util.module_from_spec(spec)
+        sys.modules[spec.name] = module  # its dataclasses resolve their annotations through it
+        spec.loader.exec_module(module)
+        return module
+
+
 def scenario_table(rules: str, variants: tuple[str, ...] | None = None) -> dict[str, Any]:
     """The KB scenario table decided with the hand-written library and with ``rules`` added, per domain
     where both apply: hits of `current` at event 1, in ``variants`` (None: all four). Needs the
     repository's tests/ (not installed)."""
     try:
-        from tests.kb.scenarios import SCENES, VARIANTS, chain, instance
-    except ImportError as exc:  # an installed package without the repository's tests
-        return {"skipped": f"tests/kb/scenarios.py is not importable here ({exc})"}
+        scenarios = _scenarios()
+    except (ImportError, OSError) as exc:  # an installed package without the repository's tests
+        return {"skipped": f"tests/kb/scenarios.py cannot be read here ({exc})"}
+    SCENES, VARIANTS, chain, instance = scenarios.SCENES, scenarios.VARIANTS, scenarios.chain, scenarios.instance
     out: dict[str, Any] = {}
     options = Options(horizon=1)
     for domain in SCENARIO_DOMAINS:
