@@ -155,8 +155,12 @@ def run(jobs: Iterable[Job], settings: Settings, results: Results, runtime: Runt
                     on_result(line, counts)
                 submit()
     finally:
-        for ref in pending:  # interrupted: nothing keeps running on a cluster for a run that is over
-            ray.cancel(ref, force=True)
+        if pending:  # interrupted: nothing keeps running on a cluster for a run that is over
+            # only what is still running: force-cancelling a task whose reply is arriving races in
+            # Ray's core worker (2.61 aborts the driver: "An unexpected system state has occurred")
+            _, running = ray.wait(list(pending), num_returns=len(pending), timeout=0)
+            for ref in running:
+                ray.cancel(ref, force=True)
     return counts
 
 
