@@ -17,12 +17,15 @@ from __future__ import annotations
 
 import argparse
 import json
+import sys
 import tempfile
 from collections import Counter
 from pathlib import Path
 from typing import Any
 
 import numpy as np
+
+sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 
 from benchmarks.learned_library import chains
 from evaluation.classical import ClassicalESEC
@@ -33,7 +36,7 @@ from kb.knowledge import domain_files
 from kb.learn import model
 from kb.learn.examples import collect
 from kb.learn.induce import Learned
-from kb.learn.library import CHANGES, _arities, learn
+from kb.learn.library import CHANGES, label_arities, learn
 from kb.reasoner import MAX_TOP_K
 from kb.schema import EventChain
 from kb.vocabulary import IDLE
@@ -52,7 +55,7 @@ def model_scores(kb: KnowledgeBase, learned: tuple[Learned, ...],
     widened = frozenset(p for p in arities if arities[p] == 3 and LEARN_CONTEXT)
     out = {}
     for arity in sorted(set(arities.values())):
-        ex = collect([chain], arity, manipulators, {**_arities([chain], library), **arities}, CHANGES, widened,
+        ex = collect([chain], arity, manipulators, {**label_arities([chain], library), **arities}, CHANGES, widened,
                      supports)
         index = {c: n for n, c in enumerate(ex.conditions)}
         for item in learned:

@@ -91,7 +91,7 @@ def read_chains(paths: list[Path], domain: str, primitives: set[str]) -> list[Ev
     return chains
 
 
-def _arities(chains: list[EventChain], library: Library) -> dict[str, int]:
+def label_arities(chains: list[EventChain], library: Library) -> dict[str, int]:
     """Per primitive, the number of its labels' arguments (the most common), else its signature's."""
     seen: dict[str, Counter[int]] = {}
     for chain in chains:
@@ -243,7 +243,7 @@ def learn(chains: list[EventChain], domain: str, base: list[Path], command: str 
     roles = library.category_roles
     manipulators = frozenset(c for c, r in roles.items() if "manipulator" in r)
     receiving = frozenset(c for c, f in library.category_affordances.items() if f.get("receiving", 0) >= 500)
-    arities = _arities(chains, library)
+    arities = label_arities(chains, library)
     labelled = sorted({e.label.primitive for c in chains for e in c.events if e.label is not None} - {IDLE})
     supports = frozenset(c for c, r in roles.items() if "support" in r)
     widened = frozenset(p for p in labelled if arities[p] == 2) if context and any(
