@@ -20,7 +20,11 @@ from __future__ import annotations
 import argparse
 import functools
 import os
+import sys
 import time
+from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 
 from benchmarks.learned_library import cached_episode, learned, row
 from evaluation.datasets import metaworld as mw

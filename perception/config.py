@@ -18,6 +18,11 @@ class PerceptionConfig:
     # ---- detections --------------------------------------------------------------------
     #: below this detection score an object is not observed at that frame (relations UNK)
     min_score: float = 0.3
+    #: the score thresholds (min_score, tau_event) are read relative to the recording's score level:
+    #: this quantile of its detections' scores, at most 1 (`Tracks.level`). A scale common to every
+    #: score (a detector less sure of everything in poor light; perception.noise's factor) then
+    #: cancels, as the KB's relative scoring cancels it in the decision; 0: read them as given
+    level_quantile: float = 0.9
 
     # ---- support: the paper's g, how far a measurement lies past the threshold of its value -----
     #: g ranges over [least_support, 1]: least_support exactly at a threshold (and where the measure
@@ -92,9 +97,9 @@ class PerceptionConfig:
     default_fps: float = 30.0
 
     def __post_init__(self) -> None:
-        check_ranges(self, ("min_score", "least_support", "mask_support", "inside_share", "on_overlap",
-                            "surface_area", "off_surface_support", "hand_over_support", "rest_share", "match_iou",
-                            "gap_score", "tau_event"))
+        check_ranges(self, ("min_score", "level_quantile", "least_support", "mask_support", "inside_share",
+                            "on_overlap", "surface_area", "off_surface_support", "hand_over_support", "rest_share",
+                            "match_iou", "gap_score", "tau_event"))
         for name in ("mask_support", "off_surface_support", "hand_over_support"):
             if getattr(self, name) < self.least_support:
                 raise ValueError(f"PerceptionConfig.{name} is a support in [least_support, 1], got "

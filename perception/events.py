@@ -2,7 +2,8 @@
 
 Raw relations on jittery boxes change on nearly every frame, so each stream (a pair's
 relation of one type) is debounced first: a new value replaces the stream's current one
-when it has persisted for `min_duration` with a mean confidence of at least `tau_event`
+when it has persisted for `min_duration` with a mean confidence of at least `tau_event` (times
+the recording's score level, `Tracks.level`)
 (UNK, which carries no confidence, when the pair has been unobserved for `max_gap`).
 An event is a frame where some debounced stream changes (the frame its new value began),
 the first frame being event 0; changes less than `merge_window` apart are one event.
@@ -103,7 +104,7 @@ def event_chain(tracks: Tracks, relations: Relations, config: PerceptionConfig =
         values, conf = relations.of(kind)
         raw, c = values[:, iu, ju], conf[:, iu, ju]
         unknown = len(RELATION_VALUES[kind]) - 1
-        clean, starts = debounce(raw, c, unknown, min_frames, unk_frames, config.tau_event)
+        clean, starts = debounce(raw, c, unknown, min_frames, unk_frames, config.tau_event * tracks.level)
         streams[kind] = (raw, c, clean)
         boundaries |= starts.any(axis=1)
     starts, reads = _merge(np.flatnonzero(boundaries), config.frames(config.merge_window, fps))

@@ -148,11 +148,21 @@ def build_tracks(recording: Recording, config: PerceptionConfig = DEFAULT_CONFIG
         if space is not None:
             space.put(row, cols, frame_geometry(frame.detections, frame.depth, recording.camera, box_up, config3d))
     fps = recording.fps or config.default_fps
+    level = score_level(score[~np.isnan(xyxy[..., 0])], config.level_quantile)
     _interpolate_gaps(xyxy, score, config.frames(config.max_gap, fps), config.gap_score)
     frames = np.array([f.index for f in recording.frames], dtype=int)
     times = np.array([f.time if f.time is not None else f.index / fps for f in recording.frames], dtype=float)
     return Tracks(list(order), np.array([category[i] for i in order], dtype=str), frames, times, xyxy, score,
-                  recording.width, recording.height, inside, touch, space)
+                  recording.width, recording.height, inside, touch, space, level)
+
+
+def score_level(scores: np.ndarray, quantile: float) -> float:
+    """The level the score thresholds are read against: the ``quantile`` of the detections' scores,
+    at most 1 (1 with ``quantile`` 0 or no positive score)."""
+    scores = scores[scores > 0]
+    if quantile <= 0 or not len(scores):
+        return 1.0
+    return float(min(1.0, np.quantile(scores, quantile)))
 
 
 def _interpolate_gaps(xyxy: np.ndarray, score: np.ndarray, max_gap: int, share: float) -> None:

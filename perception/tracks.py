@@ -35,12 +35,17 @@ class Tracks:
     mask_touch: np.ndarray | None = None
     #: the tracks' 3D geometry (from depth images or 3D boxes) where the recording has any
     space: Space | None = None
+    #: the recording's score level, in (0, 1]: score thresholds are read relative to it
+    #: (PerceptionConfig.level_quantile; 1 reads them as given)
+    level: float = 1.0
 
     def __post_init__(self) -> None:
         t, m = len(self.frames), len(self.ids)
         if self.xyxy.shape != (t, m, 4) or self.score.shape != (t, m) or self.category.shape != (m,):
             raise ValueError(f"Tracks arrays disagree: {t} frames, {m} tracks, xyxy {self.xyxy.shape}, "
                              f"score {self.score.shape}, category {self.category.shape}")
+        if not 0 < self.level <= 1:
+            raise ValueError(f"Tracks.level is a score level in (0, 1], got {self.level!r}")
 
     @property
     def observed(self) -> np.ndarray:

@@ -6,12 +6,13 @@ import numpy as np
 import pytest
 
 from kb import KnowledgeBase, MediaError, Options, Reasoner
+from perception.config import PerceptionConfig
 from perception.detections import Detections, Frame, Recording
 from perception.events import debounce
 from perception.noise import LEVELS, degrade
 from perception.perceive import detect_video, perceive
 from perception.scenes import Scene
-from perception.tracking import assign_ids, build_tracks
+from perception.tracking import assign_ids, build_tracks, score_level
 from perception.video import Video, write_video
 
 EXPECTED = ["approach", "grasp", "lift", "move", "place", "release", "retreat"]
@@ -88,6 +89,37 @@ def test_jittered_tracks_do_not_make_an_event_per_frame(reasoner, level):
     frames = Scene().frame_count
     assert len(noisy.events) < frames / 4, len(noisy.events)
     assert len(clean.events) <= 15
+
+
+def _scaled(recording: Recording, factor: float) -> Recording:
+    frames = [Frame(f.index, Detections(f.detections.xyxy, f.detections.confidence * factor, f.detections.category,
+                                        f.detections.track, f.detections.mask), f.time) for f in recording.frames]
+    return Recording(recording.width, recording.height, frames, recording.fps)
+
+
+def _states(chain) -> list[tuple[int, set[tuple[str, str, str, str]]]]:
+    return [(e.frame, {(r.type, r.subject, r.object, r.value) for r in e.relations}) for e in chain.events]
+
+
+@pytest.mark.parametrize("scores, quantile, level", [
+    ([0.9, 0.95, 1.0, 1.0], 0.9, 1.0), ([0.6, 0.6, 0.6], 0.9, 0.6), ([0.5, 0.7], 0.0, 1.0),
+    ([0.0, 0.0], 0.9, 1.0), ([0.2, 0.4, 0.6, 0.8], 0.5, 0.5)])
+def test_score_level_is_a_quantile_of_the_scores_at_most_one(scores, quantile, level):
+    assert score_level(np.array(scores, np.float32), quantile) == pytest.approx(level)
+
+
+def test_a_scale_common_to_every_score_changes_no_event_value_or_decision(reasoner):
+    # a detector less sure of everything (poor light; perception.noise's factor): the thresholds are
+    # read against the recording's score level and the KB scores relative to the state's, so the
+    # scale cancels end to end
+    clean = Scene().recording()
+    scaled = _scaled(clean, 0.55)
+    assert _states(perceive(scaled)) == _states(perceive(clean))
+    assert primitives(reasoner, perceive(scaled)) == EXPECTED
+    # read as given (level_quantile 0, the paper's tau_event), 5 of the scene's 12 events fall under it
+    absolute = PerceptionConfig(level_quantile=0)
+    assert len(perceive(scaled, absolute).events) < len(perceive(clean, absolute).events)
+    assert primitives(reasoner, perceive(scaled, absolute)) == []
 
 
 # ---- noise ---------------------------------------------------------------------------------------
