@@ -16,7 +16,9 @@ confidence 1, for the tracks of the episode's ground-truth detections:
             ``above`` / ``below`` where one is over the other (horizontal distance under
             OVER_RADIUS and height difference over ABOVE_HEIGHT), ``around`` within
             AROUND_DIST, else ``none``. The table is an extended surface: everything is over it;
-* DSR       from the 3D centre distance over perception's trend window: ``getting_close`` /
+* DSR       from the 3D centre distance (with the table, a surface, the height difference alone:
+            a hand moving sideways over it neither approaches it nor moves away, and the table
+            body's centre lies far below and beyond its top) over perception's trend window: ``getting_close`` /
             ``moving_apart`` where it changes faster than APPROACH_SPEED, ``moving_together``
             where both move (faster than MOVE_SPEED) with a relative speed under
             TOGETHER_SPEED (``fixed_moving_together`` where they also touch and neither is the
@@ -92,6 +94,14 @@ def fixed_contacts(task: str, seed: int) -> tuple[frozenset[tuple[str, str]], di
         env.close()
 
 
+def _trend_distance(pos: np.ndarray, surface: np.ndarray) -> np.ndarray:
+    """(T, M, M) the distance DSR follows: between the centres, and for a pair with a surface
+    the height difference alone (vertical, axis 2)."""
+    with_surface = surface[None, :, None] | surface[None, None, :]
+    height = np.abs(pos[:, :, None, 2] - pos[:, None, :, 2])
+    return np.where(with_surface, height, np.linalg.norm(pos[:, :, None] - pos[:, None, :], axis=-1))
+
+
 def ground_truth(episode: Episode, tracks: Tracks, config: PerceptionConfig = DEFAULT_CONFIG) -> Relations:
     """The simulator's relations for ``tracks`` (whose ids are the episode's entity names)."""
     frames = tracks.frames
@@ -130,8 +140,9 @@ def ground_truth(episode: Episode, tracks: Tracks, config: PerceptionConfig = DE
     past = np.concatenate([np.repeat(pos[:1], lag, 0), pos[:-lag]])[:t]
     velocity = (pos - past) / dt                                                   # (T, M, 3)
     moving = np.linalg.norm(velocity, axis=-1) > MOVE_SPEED
-    past_distance = np.linalg.norm(past[:, :, None] - past[:, None, :], axis=-1)
-    rate = (distance - past_distance) / dt
+    # DSR against an extended surface is the height over it: a hand moving sideways over the table
+    # neither approaches it nor moves away (its body's centre is far below and beyond the top)
+    rate = (_trend_distance(pos, surface) - _trend_distance(past, surface)) / dt
     relative = np.linalg.norm(velocity[:, :, None] - velocity[:, None, :], axis=-1)
     together = moving[:, :, None] & moving[:, None, :] & (relative < TOGETHER_SPEED)
     hand = np.asarray(tracks.is_hand)

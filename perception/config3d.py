@@ -64,6 +64,10 @@ class Config3D:
     #: close over a held puck, its near face turns), so its centre's velocity errs by a share of it
     together_speed: float = 0.04
     together_share: float = 0.1
+    #: a surface (a table, a counter) is wider than anything handled on it: the smaller side of its
+    #: footprint at least this many metres (the median over the recording); DSR against it follows
+    #: the height over it alone
+    surface_width: float = 0.6
 
     # ---- the support plane (without a given up) ------------------------------------------------------
     ransac_points: int = 2000

@@ -20,7 +20,8 @@ came from (perception.depth: NONE = the image, DEPTH, BOX3D).
                     i is (less above_slack);
            around   centres within around_dist;
   DSR      from the distance and velocities of the motion centres (perception.depth_objects: sampled the
-           same way at every frame) over the 2D rules' window, in m/s: moving (with hysteresis)
+           same way at every frame; with a surface, a footprint at least surface_width wide, the
+           height difference alone) over the 2D rules' window, in m/s: moving (with hysteresis)
            above move_speed; moving_together when both move with a relative speed under
            together_speed plus together_share of the faster one's speed (what is seen of a moving
            object changes as it moves: a held puck's centre drifts against the hand's);
@@ -39,6 +40,7 @@ q = min(q_i, q_j) the objects' measurement quality (valid depth share times poin
 
 from __future__ import annotations
 
+import warnings
 from dataclasses import dataclass
 
 import numpy as np
@@ -99,6 +101,16 @@ def _completed(lo: np.ndarray, hi: np.ndarray, hidden: np.ndarray, hand: np.ndar
     lo[..., 2] = np.where(foot & ~top & ~np.isnan(height), np.fmin(lo[..., 2], hi[..., 2] - height), lo[..., 2])
     hi[..., 2] = np.where(top & ~foot & ~np.isnan(height), np.fmax(hi[..., 2], lo[..., 2] + height), hi[..., 2])
     return lo, hi
+
+
+def _surfaces(space, kind: np.ndarray, cfg: Config3D) -> np.ndarray:
+    """(M,) the tracks that are surfaces: the smaller side of the footprint at least surface_width,
+    in the median over the frames with 3D geometry."""
+    extent = np.where((kind != NONE)[..., None], space.hi - space.lo, np.nan)               # (T, M, 3)
+    with warnings.catch_warnings():  # a track never measured in 3D: NaN, no surface
+        warnings.simplefilter("ignore", RuntimeWarning)
+        width = np.nanmedian(np.minimum(extent[..., 0], extent[..., 1]), axis=0)
+    return np.nan_to_num(width) >= cfg.surface_width
 
 
 def _rests(clearance: np.ndarray, over: np.ndarray, hand: np.ndarray, space, kind: np.ndarray, fps: float,
@@ -215,7 +227,11 @@ def with_3d(tracks: Tracks, flat: Relations, config: PerceptionConfig = DEFAULT_
     speed = np.linalg.norm(velocity, axis=-1)
     moving = _moving(speed, cfg.move_speed, config.rest_share)
     amove, bmove = _pair(moving)
-    dist = np.linalg.norm(centre[:, :, None] - centre[:, None, :], axis=-1)
+    # against a surface the distance is the height over it: a hand moving sideways over the table
+    # keeps its distance (the table's centre is far below and beyond what moves over it)
+    with_surface = np.logical_or(*_pair(_surfaces(space, kind, cfg)[None]))
+    dist = np.where(with_surface, np.abs(centre[:, :, None, 2] - centre[:, None, :, 2]),
+                    np.linalg.norm(centre[:, :, None] - centre[:, None, :], axis=-1))
     rate = _trend(dist, lag, fps)
     rel = np.linalg.norm(velocity[:, :, None] - velocity[:, None, :], axis=-1)
     a_hand, b_hand = _pair(hand)

@@ -75,3 +75,28 @@ def test_a_held_object_moves_together_within_a_share_of_its_speed(ratio, togethe
     rel = with_3d(tracks, extract(tracks))
     values = _dsr(tracks, rel, "hand", "puck")[5:15]
     assert (set(values) == {"moving_together"}) == together, values
+
+
+def _over(width: float, dx: float, dz: float) -> dict:
+    # a hand 20 cm over the middle of a box `width` metres wide, moving dx sideways and dz up per frame
+    frames = []
+    for t in range(20):
+        x, z = dx * t, 0.25 + dz * t
+        frames.append({"frame": t, "detections": [
+            {"track": "hand", "category": "hand", "score": 0.9,
+             "box3d": [x - 0.04, -0.04, z, x + 0.04, 0.04, z + 0.08]},
+            {"track": "table", "category": "table", "score": 0.9,
+             "box3d": [-width / 2, -width / 2, 0.0, width / 2, width / 2, 0.05]}]})
+    return {"format": "detections/1", "domain": "kitchen", "fps": 10, "up": [0, 0, 1], "frames": frames}
+
+
+@pytest.mark.parametrize(("width", "dx", "dz", "expected"), [
+    (1.2, 0.05, 0.0, "stable"),            # sideways over a surface: its height over it stays
+    (1.2, 0.0, -0.01, "getting_close"),    # coming down onto it
+    (1.2, 0.0, 0.01, "moving_apart"),      # rising from it
+    (0.3, 0.05, 0.0, "moving_apart"),      # sideways away from an object narrower than surface_width
+])
+def test_dsr_with_a_surface_is_the_height_over_it(width, dx, dz, expected):
+    tracks = build_tracks(read_detections(_over(width, dx, dz)))
+    rel = with_3d(tracks, extract(tracks))
+    assert set(_dsr(tracks, rel, "hand", "table")[5:15]) == {expected}
