@@ -46,14 +46,14 @@ transition(P, Args, pre, Ty, A, B, V, W)  :- pre_of(P, Args, Ty, A, B, V), befor
                                              holds(S, Ty, A, B, V, W).
 transition(P, Args, post, Ty, A, B, V, W) :- post_of(P, Args, Ty, A, B, V), holds(0, Ty, A, B, V, W).
 % contrary(P, Args, Ph, Ty, A, B, V, W): a relation that argues against P holds (conf. W)
-contrary(P, Args, pre, Ty, A, B, V, W) :- instance(P, Args), against(P, pre, Ty, I, J, V, _), pos(Args, I, A),
-                                          pos(Args, J, B), before(S), holds(S, Ty, A, B, V, W).
-contrary(P, Args, post, Ty, A, B, V, W) :- instance(P, Args), against(P, post, Ty, I, J, V, _), pos(Args, I, A),
-                                           pos(Args, J, B), holds(0, Ty, A, B, V, W).
+contrary(P, Args, pre, Ty, A, B, V, W) :- instance(P, Args), against(P, pre, Ty, I, J, V, _),
+                                          pair_of(Args, I, J, A, B), before(S), holds(S, Ty, A, B, V, W).
+contrary(P, Args, post, Ty, A, B, V, W) :- instance(P, Args), against(P, post, Ty, I, J, V, _),
+                                           pair_of(Args, I, J, A, B), holds(0, Ty, A, B, V, W).
 % turned(P, Args, Ty, A, B, V0, V1, W): a learned change of P happened, Ty(A, B) went from V0
 % (before) to V1 (at k); W the product of the two confidences, permille
 turned(P, Args, Ty, A, B, V0, V1, W0 * W1 / 1000) :- instance(P, Args), change_weight(P, Ty, I, J, V0, V1, _),
-    pos(Args, I, A), pos(Args, J, B), before(S), holds(S, Ty, A, B, V0, W0), holds(0, Ty, A, B, V1, W1).
+    pair_of(Args, I, J, A, B), before(S), holds(S, Ty, A, B, V0, W0), holds(0, Ty, A, B, V1, W1).
 % candidate(P, Args, X, Y): X = sigma_pre + sigma_post (twice the mean), Y = alpha * A_u
 % (phase(Ph, F): phase Ph counts F times; with reasoning=off only the post-conditions count)
 phase(pre, 1) :- reasoning != off.
@@ -61,12 +61,12 @@ phase(post, 1) :- reasoning != off.
 phase(post, 2) :- reasoning = off.
 phase(change, 1) :- reasoning != off.
 candidate(P, Args, X, Y) :- instance(P, Args), affordance_term(P, Args, Y),
-    X = #sum{ W * U * F, Ph, Ty, A, B, V : transition(P, Args, Ph, Ty, A, B, V, W), pos(Args, I, A),
-                                           pos(Args, J, B), unit(P, Ph, Ty, I, J, V, U), phase(Ph, F);
-              W * U * F, Ph, Ty, A, B, V, against : contrary(P, Args, Ph, Ty, A, B, V, W), pos(Args, I, A),
-                                           pos(Args, J, B), unit(P, Ph, Ty, I, J, V, U), phase(Ph, F), U < 0;
-              W * U * F, change, Ty, A, B, V0, V1 : turned(P, Args, Ty, A, B, V0, V1, W), pos(Args, I, A),
-                                           pos(Args, J, B), change_unit(P, Ty, I, J, V0, V1, U), phase(change, F) },
+    X = #sum{ W * U * F, Ph, Ty, A, B, V : transition(P, Args, Ph, Ty, A, B, V, W), pair_of(Args, I, J, A, B),
+                                           unit(P, Ph, Ty, I, J, V, U), phase(Ph, F);
+              W * U * F, Ph, Ty, A, B, V, against : contrary(P, Args, Ph, Ty, A, B, V, W), pair_of(Args, I, J, A, B),
+                                           unit(P, Ph, Ty, I, J, V, U), phase(Ph, F), U < 0;
+              W * U * F, change, Ty, A, B, V0, V1 : turned(P, Args, Ty, A, B, V0, V1, W), pair_of(Args, I, J, A, B),
+                                           change_unit(P, Ty, I, J, V0, V1, U), phase(change, F) },
     tau(P, T), X >= 2 * T * sigma_unit.
 
 % ---- the choice ------------------------------------------------------------------------

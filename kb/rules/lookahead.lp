@@ -53,7 +53,7 @@ already(i, Ty, A, B, V) :- post_of(_, _, Ty, A, B, V), holds(0, Ty, A, B, V, _),
                            not touched(i, Ty, A, B).
 effective(i, P, Args) :- post_of(P, Args, Ty, A, B, V), not already(i, Ty, A, B, V).
 feasible(i, P, Args) :- effective(i, P, Args), tau(P, T), not next_model,
-    #sum{ W * U, Ty, A, B, V : sat(i, P, Args, Ty, A, B, V, W), pos(Args, I, A), pos(Args, J, B),
+    #sum{ W * U, Ty, A, B, V : sat(i, P, Args, Ty, A, B, V, W), pair_of(Args, I, J, A, B),
                                unit(P, pre, Ty, I, J, V, U) } >= T * sigma_unit.
 
 % previous(i, P): the primitive before step i (idle where there was none)
@@ -74,12 +74,12 @@ earlier(i, Ty, A, B, V, W) :- i = 1, next_history, before(S), holds(S, Ty, A, B,
 went(i, Ty, A, B, V0, V1, W0 * W1 / 1000) :- earlier(i, Ty, A, B, V0, W0), holds(0, Ty, A, B, V1, W1).
 feasible(i, P, Args) :- next_model, instance(P, Args), next_offset(P, _), not previous(i, P).
 follows(i, P, Args, X - B) :- feasible(i, P, Args), next_model, next_offset(P, B),
-    X = #sum{ W * C / 1000, Ty, A, B2, V : next_weight(P, Ty, I, J, V, W), pos(Args, I, A), pos(Args, J, B2),
+    X = #sum{ W * C / 1000, Ty, A, B2, V : next_weight(P, Ty, I, J, V, W), pair_of(Args, I, J, A, B2),
                                           standing(i, Ty, A, B2, V, C);
-              W * C / 1000, before, Ty, A, B2, V : next_before_weight(P, Ty, I, J, V, W), pos(Args, I, A),
-                                                   pos(Args, J, B2), earlier(i, Ty, A, B2, V, C);
-              W * C / 1000, change, Ty, A, B2, V0, V1 : next_change_weight(P, Ty, I, J, V0, V1, W), pos(Args, I, A),
-                                                        pos(Args, J, B2), went(i, Ty, A, B2, V0, V1, C);
+              W * C / 1000, before, Ty, A, B2, V : next_before_weight(P, Ty, I, J, V, W), pair_of(Args, I, J, A, B2),
+                                                   earlier(i, Ty, A, B2, V, C);
+              W * C / 1000, change, Ty, A, B2, V0, V1 : next_change_weight(P, Ty, I, J, V0, V1, W),
+                                                        pair_of(Args, I, J, A, B2), went(i, Ty, A, B2, V0, V1, C);
               W, after : previous(i, P0), next_follow(P0, P, W), trusted(i) }.
 trusted(i) :- i > 1.
 trusted(i) :- i = 1, not next_unsure.
@@ -93,7 +93,7 @@ weighs(i) :- mode(joint).
 choose(i, P, Args) :- best(i, P, Args), i > 1, mode(greedy).
 score(i, P, Args, X) :- follows(i, P, Args, X), mode(greedy).
 score(i, P, Args, X) :- feasible(i, P, Args), mode(greedy), not next_model,
-    X = #sum{ W * U, sigma, Ty, A, B, V : sat(i, P, Args, Ty, A, B, V, W), pos(Args, I, A), pos(Args, J, B),
+    X = #sum{ W * U, sigma, Ty, A, B, V : sat(i, P, Args, Ty, A, B, V, W), pair_of(Args, I, J, A, B),
                                           unit(P, pre, Ty, I, J, V, U);
               W * gamma / 1000 * sigma_unit, prior : previous(i, P0), psi(P0, P, W);
               Y, affordance : affordance_term(P, Args, Y) }.
@@ -118,8 +118,8 @@ did(i, P, Args) :- choose(i, P, Args), mode(joint).
 % ---- what a step scores; the weak constraints (below current's, 12..10) -------------------------
 % (in units, as every gain: the learned score is permille)
 gain(i, next, X * sigma_unit) :- choose(i, P, Args), follows(i, P, Args, X).
-gain(i, sigma(Ty, A, B), W * U) :- choose(i, P, Args), not next_model, sat(i, P, Args, Ty, A, B, V, W), pos(Args, I, A),
-                                   pos(Args, J, B), unit(P, pre, Ty, I, J, V, U).
+gain(i, sigma(Ty, A, B), W * U) :- choose(i, P, Args), not next_model, sat(i, P, Args, Ty, A, B, V, W),
+                                   pair_of(Args, I, J, A, B), unit(P, pre, Ty, I, J, V, U).
 gain(i, prior, W * gamma / 1000 * sigma_unit) :- choose(i, P, _), previous(i, P0), psi(P0, P, W), not next_model.
 gain(i, affordance, Y) :- choose(i, P, Args), affordance_term(P, Args, Y), Y > 0, not next_model.
 :~ gain(i, Part, X), weighs(i). [-X@6, i, Part]
