@@ -56,7 +56,7 @@ def model_scores(kb: KnowledgeBase, learned: tuple[Learned, ...],
     out = {}
     for arity in sorted(set(arities.values())):
         ex = collect([chain], arity, manipulators, {**label_arities([chain], library), **arities}, CHANGES, widened,
-                     supports)
+                     supports, fixtures=library.fixtures)
         index = {c: n for n, c in enumerate(ex.conditions)}
         for item in learned:
             if len(item.slots) != arity:

@@ -20,7 +20,7 @@ from itertools import combinations, permutations
 import numpy as np
 
 from kb.facts import permille
-from kb.schema import EventChain
+from kb.schema import EventChain, SymbolTable, category_constant
 from kb.scoring import DEFAULT_SCORING, credit
 from kb.vocabulary import RELATION_VALUES, SSR_CONVERSE, SYMMETRIC_TYPES
 
@@ -66,7 +66,9 @@ class Examples:
     """Every (labelled event, binding) of one arity, struct of arrays.
 
     ``features[n, c]`` is the confidence with which condition ``conditions[c]`` held on example n;
-    ``label[n]`` the event's label, ``positive[n]`` whether the binding is the label's own arguments.
+    ``label[n]`` the event's label, ``positive[n]`` whether the binding is the label's own arguments,
+    ``in_context[n]`` whether its last object is its chain's context (``context_of``): a widened
+    primitive is bound only so, in training as by the rules (kb/rules/roles.lp, ``fills(O, context)``).
     """
 
     arity: int
@@ -76,6 +78,7 @@ class Examples:
     positive: np.ndarray          # (N,) bool
     chain: np.ndarray             # (N,) int: which chain
     k: np.ndarray                 # (N,) int: which event
+    in_context: np.ndarray        # (N,) bool: the binding's last object is the chain's context
     args: list[tuple[str, ...]] = field(default_factory=list)
     categories: list[tuple[str, ...]] = field(default_factory=list)
 
@@ -83,7 +86,7 @@ class Examples:
         n = len(self.label)
         if self.features.shape != (n, len(self.conditions)):
             raise ValueError(f"features {self.features.shape} for {n} examples and {len(self.conditions)} conditions")
-        if not (len(self.positive) == len(self.chain) == len(self.k) == len(self.args) == n):
+        if not (len(self.positive) == len(self.chain) == len(self.k) == len(self.in_context) == len(self.args) == n):
             raise ValueError("examples' arrays differ in length")
 
 
@@ -94,28 +97,36 @@ def bindings(chain: EventChain, arity: int, manipulators: frozenset[str]) -> lis
     return [b for b in permutations(ids, arity) if b[0] in first]
 
 
-def context_of(chain: EventChain, supports: frozenset[str]) -> str | None:
-    """The object a widened primitive's context slot is bound to in ``chain``'s labels: the first
-    (by id) of a support category, None where the chain has none."""
-    return min((o.id for o in chain.objects if o.category in supports), default=None)
+def context_of(chain: EventChain, supports: frozenset[str], fixtures: frozenset[str] = frozenset()) -> str | None:
+    """The object a widened primitive's context slot is bound to in ``chain``: of its objects of a
+    support category (``supports``, category constants), the first of a fixture category
+    (``fixtures``: the table, not a plate on it), else the first, in the order of the solver's
+    constants; None where the chain has none. kb/rules/roles.lp's context/1 is the same object, so the
+    rules bind the slot as the examples did."""
+    table = SymbolTable.of(chain)
+    of_support = [o for o in chain.objects if category_constant(o.category) in supports]
+    fixed = [o.id for o in of_support if category_constant(o.category) in fixtures]
+    return min(fixed or [o.id for o in of_support], key=table.to_asp.__getitem__, default=None)
 
 
 def collect(chains: list[EventChain], arity: int, manipulators: frozenset[str],
             arities: dict[str, int], changes: bool = True, widened: frozenset[str] = frozenset(),
-            supports: frozenset[str] = frozenset(), scoring: str = DEFAULT_SCORING) -> Examples:
+            supports: frozenset[str] = frozenset(), scoring: str = DEFAULT_SCORING,
+            fixtures: frozenset[str] = frozenset()) -> Examples:
     """The examples of one arity over the labelled events of ``chains``. A label without
     arguments (or with another number of them) makes no positive example of this arity. A
     primitive of ``widened`` has a context slot after its labels' two arguments: the chain's
-    support (``context_of``), so that its conditions may speak of how the target stands to it.
+    support (``context_of``, of ``supports`` and ``fixtures``), so that its conditions may speak of how
+    the target stands to it.
     ``scoring``: how the features' confidences are scored (kb.scoring, as the rules will score them)."""
     conditions = candidate_conditions(arity, changes)
     index = {c: n for n, c in enumerate(conditions)}
-    rows, labels, positive, which, ks, args, cats = [], [], [], [], [], [], []
+    rows, labels, positive, which, ks, in_context, args, cats = [], [], [], [], [], [], [], []
     for c, chain in enumerate(chains):
         category = {o.id: o.category for o in chain.objects}
         states = [state_of(chain, k, scoring) for k in range(len(chain.events))]
         tuples = bindings(chain, arity, manipulators)
-        context = context_of(chain, supports)
+        context = context_of(chain, supports, fixtures)
         for k, event in enumerate(chain.events):
             if event.label is None:
                 continue
@@ -140,8 +151,9 @@ def collect(chains: list[EventChain], arity: int, manipulators: frozenset[str],
                 positive.append(b == own and arities.get(event.label.primitive) == arity)
                 which.append(c)
                 ks.append(k)
+                in_context.append(context is not None and b[-1] == context)
                 args.append(b)
                 cats.append(tuple(category[o] for o in b))
     features = np.stack(rows) if rows else np.zeros((0, len(conditions)), np.float32)
     return Examples(arity, conditions, features, np.array(labels, dtype=object), np.array(positive, bool),
-                    np.array(which, int), np.array(ks, int), args, cats)
+                    np.array(which, int), np.array(ks, int), np.array(in_context, bool), args, cats)

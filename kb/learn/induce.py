@@ -7,7 +7,9 @@ The method (a discriminative linear model; README, "Learning the library"):
   category (support; for the third slot recipient, for the second of three tool), else ``target``
   where none of them is a surface, else ``patient`` (kb/rules/roles.lp). As in the hand-written
   library, only the third argument is a recipient and only a middle one a tool: a cup that is
-  approached is a target, whatever its category could receive.
+  approached is a target, whatever its category could receive. A widened primitive's third slot
+  (its labels name two arguments; kb/learn/library.py, ``context``) is of kind ``context``: bound to
+  the chain's context alone (kb/learn/examples.py ``context_of``), as the rules bind it.
 * **instances**: at every labelled event, every binding of every learned primitive whose objects
   fit its slots; the labelled one (the label's primitive with its own arguments) is the answer.
 * **conditions and weights**: every candidate (phase, type, pair of slots, value) is a feature
@@ -83,7 +85,7 @@ def fits(categories: tuple[str, ...], kinds: tuple[str, ...], roles: dict[str, f
     """Whether objects of these categories can fill these slots (by category; behaviour is the rules')."""
     for c, kind in zip(categories[1:], kinds[1:]):
         own = roles.get(c, frozenset())
-        if "manipulator" in own or (kind == "support" and "support" not in own) \
+        if "manipulator" in own or (kind in ("support", "context") and "support" not in own) \
                 or (kind == "recipient" and c not in receiving) or (kind == "tool" and "tool" not in own) \
                 or (kind == "target" and "support" in own):
             return False
@@ -91,25 +93,31 @@ def fits(categories: tuple[str, ...], kinds: tuple[str, ...], roles: dict[str, f
 
 
 def bindable(examples: dict[int, Examples], primitives: list[str], arities: dict[str, int],
-             roles: dict[str, frozenset[str]], receiving: frozenset[str]
+             roles: dict[str, frozenset[str]], receiving: frozenset[str], widened: frozenset[str] = frozenset()
              ) -> tuple[dict[str, tuple[str, ...]], dict[str, np.ndarray], dict[str, np.ndarray]]:
-    """Per primitive its slot kinds, which example rows' objects fit them, and its own examples."""
+    """Per primitive its slot kinds, which example rows' objects fit them, and its own examples
+    (a primitive of ``widened``: its last slot the context, module doc)."""
     kinds, fitting, own = {}, {}, {}
     for p in primitives:
         ex = examples[arities[p]]
         own[p] = ex.positive & (ex.label == p)
         kinds[p] = slot_kinds([ex.categories[n] for n in np.flatnonzero(own[p])], ex.arity, roles, receiving)
-        fitting[p] = np.array([fits(c, kinds[p], roles, receiving) for c in ex.categories], bool) | own[p]
+        fitting[p] = np.array([fits(c, kinds[p], roles, receiving) for c in ex.categories], bool)
+        if p in widened:
+            kinds[p] = (*kinds[p][:-1], "context")
+            fitting[p] &= ex.in_context
+        fitting[p] |= own[p]
     return kinds, fitting, own
 
 
 def induce_all(examples: dict[int, Examples], primitives: list[str], arities: dict[str, int],
                roles: dict[str, frozenset[str]], receiving: frozenset[str], l1: float | None = None,
-               theta_min: float | None = None, balance: float | None = None) -> list[Learned]:
+               theta_min: float | None = None, balance: float | None = None,
+               widened: frozenset[str] = frozenset()) -> list[Learned]:
     """The definitions of ``primitives`` (each with examples), fitted jointly (module doc); ``l1``,
     ``theta_min``, ``balance``: the model's L1, bias floor and class balance (None: kb.learn.model.L1,
-    THETA_MIN, BALANCE)."""
-    kinds, fitting, own = bindable(examples, primitives, arities, roles, receiving)
+    THETA_MIN, BALANCE); ``widened``: the primitives with a context slot."""
+    kinds, fitting, own = bindable(examples, primitives, arities, roles, receiving, widened)
     features = {a: ex.features for a, ex in examples.items()}
     inst = instances(examples, primitives, arities, fitting)
     model = fit(inst, features, l1, theta_min=theta_min,

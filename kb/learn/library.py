@@ -246,17 +246,18 @@ def learn(chains: list[EventChain], domain: str, base: list[Path], command: str 
     arities = label_arities(chains, library)
     labelled = sorted({e.label.primitive for c in chains for e in c.events if e.label is not None} - {IDLE})
     supports = frozenset(c for c, r in roles.items() if "support" in r)
+    fixtures = library.fixtures
     widened = frozenset(p for p in labelled if arities[p] == 2) if context and any(
-        context_of(c, supports) is not None for c in chains) else frozenset()
+        context_of(c, supports, fixtures) is not None for c in chains) else frozenset()
     arities |= {p: 3 for p in widened}
-    examples = {n: collect(chains, n, manipulators, arities, CHANGES, widened, supports, scoring)
+    examples = {n: collect(chains, n, manipulators, arities, CHANGES, widened, supports, scoring, fixtures)
                 for n in sorted({arities[p] for p in labelled})}
     learned = induce_all(examples, [p for p in labelled
                                     if (examples[arities[p]].positive & (examples[arities[p]].label == p)).any()],
-                         arities, roles, receiving, l1, theta_min)
+                         arities, roles, receiving, l1, theta_min, widened=widened)
     names = {i.primitive for i in learned}
-    _, fitting, _ = bindable(examples, [i.primitive for i in learned], arities, roles, receiving)
-    contexts = {c: context_of(chain, supports) for c, chain in enumerate(chains)}
+    _, fitting, _ = bindable(examples, [i.primitive for i in learned], arities, roles, receiving, widened)
+    contexts = {c: context_of(chain, supports, fixtures) for c, chain in enumerate(chains)}
     nxt = _next_block(fit_next(examples, [i.primitive for i in learned], arities, fitting,
                                following(chains, widened, contexts)), arities)
     kept = sorted(set(library.signatures) - names)

@@ -10,11 +10,11 @@
 % Primitives without examples keep their hand-written definitions: cut, pour, press, push, remove, stir, tilt.
 % =============================================================================
 
-% ---- approach(M, O, X): 132 examples in 48 chains, 298 other bindings; training chains: precision 0.99, recall 0.95
+% ---- approach(M, O, X): 132 examples in 48 chains, 298 other bindings; training chains: precision 0.99, recall 0.96
 learned(approach).
 bind(approach, 1, manipulator).
 bind(approach, 2, target).
-bind(approach, 3, support).
+bind(approach, 3, context).
 pre(approach, contact, 1, 2, t, -253).          % held on 6% of the examples, 25% of the others
 pre(approach, contact, 1, 2, n, 904).           % held on 84% of the examples, 67% of the others
 pre(approach, ssr, 1, 2, on, 924).              % held on 5% of the examples, 1% of the others
@@ -82,7 +82,7 @@ threshold(approach, 250).
 learned(close).
 bind(close, 1, manipulator).
 bind(close, 2, target).
-bind(close, 3, support).
+bind(close, 3, context).
 pre(close, contact, 1, 2, t, -275).             % held on 0% of the examples, 19% of the others
 pre(close, contact, 1, 2, n, 482).              % held on 100% of the examples, 72% of the others
 pre(close, ssr, 1, 2, above, -7).               % held on 0% of the examples, 30% of the others
@@ -131,7 +131,7 @@ threshold(close, 1841).
 learned(grasp).
 bind(grasp, 1, manipulator).
 bind(grasp, 2, target).
-bind(grasp, 3, support).
+bind(grasp, 3, context).
 pre(grasp, ssr, 1, 2, above, 572).              % held on 69% of the examples, 28% of the others
 pre(grasp, ssr, 1, 2, none, -378).              % held on 0% of the examples, 49% of the others
 pre(grasp, dsr, 1, 2, getting_close, 1141).     % held on 100% of the examples, 29% of the others
@@ -243,7 +243,7 @@ threshold(lift, 1584).
 learned(move).
 bind(move, 1, manipulator).
 bind(move, 2, target).
-bind(move, 3, support).
+bind(move, 3, context).
 pre(move, contact, 1, 2, t, 1240).              % held on 97% of the examples, 16% of the others
 pre(move, contact, 1, 2, n, -610).              % held on 0% of the examples, 75% of the others
 pre(move, ssr, 1, 2, below, 551).               % held on 69% of the examples, 6% of the others
@@ -292,7 +292,7 @@ threshold(move, 374).
 learned(open).
 bind(open, 1, manipulator).
 bind(open, 2, target).
-bind(open, 3, support).
+bind(open, 3, context).
 pre(open, contact, 1, 2, n, -119).              % held on 53% of the examples, 73% of the others
 pre(open, ssr, 1, 2, above, -1087).             % held on 5% of the examples, 31% of the others
 pre(open, ssr, 1, 2, around, 54).               % held on 21% of the examples, 5% of the others
@@ -399,7 +399,7 @@ threshold(place, 1396).
 learned(release).
 bind(release, 1, manipulator).
 bind(release, 2, target).
-bind(release, 3, support).
+bind(release, 3, context).
 pre(release, contact, 1, 2, t, 615).            % held on 96% of the examples, 16% of the others
 pre(release, contact, 1, 2, n, -225).           % held on 0% of the examples, 75% of the others
 pre(release, ssr, 1, 2, below, 569).            % held on 62% of the examples, 7% of the others
@@ -446,7 +446,7 @@ threshold(release, 843).
 learned(retreat).
 bind(retreat, 1, manipulator).
 bind(retreat, 2, target).
-bind(retreat, 3, support).
+bind(retreat, 3, context).
 pre(retreat, ssr, 1, 2, above, 59).             % held on 40% of the examples, 28% of the others
 pre(retreat, ssr, 1, 2, around, 209).           % held on 14% of the examples, 5% of the others
 pre(retreat, dsr, 1, 2, moving_apart, 1595).    % held on 61% of the examples, 13% of the others
@@ -883,9 +883,9 @@ next_after(move, place, 75).
 next_after(move, retreat, -109).
 next_after(open, retreat, 782).
 
-% ---- a learned margin is worth 1/D of a hand-written one: calibrated on the training chains (28 events
+% ---- a learned margin is worth 1/D of a hand-written one: calibrated on the training chains (29 events
 % decided right where a hand-written primitive was feasible too)
-margin_scale(9).
+margin_scale(7).
 
 % ---- psi: transitions between consecutive runs of labels, add-one smoothed, as 1000 ln psi
 learned_prior(approach, approach, -4111).

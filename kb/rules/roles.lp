@@ -60,5 +60,18 @@ fills(O, R) :- role(O, R).
 fills(O, patient) :- object(O), not role(O, manipulator), not fixture(O).
 fills(O, target) :- fills(O, patient), not surface(O).
 surface(O) :- category(O, C), role_category(C, support).
+% `context`: the one object of a scene that a learned primitive's context slot names (`kb learn`
+% writes bind(P, 3, context) for a primitive it widened: its labels name two arguments). It is
+% bound as kb learn bound it in every training example (kb/learn/examples.py, context_of): of the
+% objects of a support category, the first fixture (the surface a manipulation happens on: a table,
+% not a plate among the distractors), else the first of them, first in the order of the solver's
+% constants. Not any object something rests on: a dense scene whose distractors rest on each other
+% then adds no binding the model was never fitted on.
+support_object(O) :- category(O, C), role_category(C, support).
+support_fixture(O) :- support_object(O), fixture(O).
+fixed_support :- support_fixture(_).
+context(O) :- support_fixture(O), O = #min{ X : support_fixture(X) }.
+context(O) :- support_object(O), not fixed_support, O = #min{ X : support_object(X) }.
+fills(O, context) :- context(O).
 % ablation (roles=off, interface.lp): roles no longer decide who fills a slot
 fills(O, R) :- object(O), slot(_, _, R), roles = off.

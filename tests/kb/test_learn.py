@@ -17,10 +17,10 @@ from kb import KnowledgeBase, Options, Reasoner, parse_chain
 from kb.facts import decision_facts
 from kb.knowledge import check_files, domain_files
 from kb.learn import learn_files
-from kb.learn.examples import state_of
+from kb.learn.examples import context_of, state_of
 from kb.learn.induce import fits
-from kb.reasoner import MAX_TOP_K
-from kb.schema import SymbolTable
+from kb.reasoner import MAX_TOP_K, solve_event
+from kb.schema import SymbolTable, category_constant
 from kb.vocabulary import RELATION_VALUES, value_from_asp
 from service.cli import main
 from tests.kb.scenarios import SCENES, VARIANTS, chain, instance
@@ -345,3 +345,27 @@ def test_class_balance_weighs_rare_labels_up():
     assert w[5] == 0 and w[:5].mean() == pytest.approx(1.0)
     assert w[:3].sum() == pytest.approx(w[3]) == pytest.approx(w[4])
     assert w[3] > w[0]
+
+
+@pytest.mark.parametrize("objects, expected", [
+    ((("hand", "hand"), ("cup", "cup"), ("plate_1", "plate"), ("table", "table")), "table"),  # a fixture first
+    ((("hand", "hand"), ("cup", "cup"), ("Plate 2", "plate"), ("plate_1", "plate")), "plate_1"),  # solver's order
+    ((("hand", "hand"), ("cup", "cup")), None)])
+def test_the_rules_bind_the_context_slot_as_the_examples_do(objects, expected):
+    """context/1 (kb/rules/roles.lp) is kb learn's context_of: one object, though the cup rests on every
+    other object (each of them fills `support` by behaviour)."""
+    ids = [i for i, _ in objects]
+    rests = [{"type": ty, "subject": "cup", "object": o, "value": v, "confidence": 0.9}
+             for o in ids[2:] for ty, v in (("contact", "T"), ("ssr", "on"))]
+    doc = {"format": "esec/1", "domain": "tabletop", "objects": [{"id": i, "category": c} for i, c in objects],
+           "events": [{"k": 0, "relations": rests}]}
+    chain_ = parse_chain(doc)
+    kb = KnowledgeBase.load("tabletop")
+    supports = frozenset(c for c, r in kb.library.category_roles.items() if "support" in r)
+    assert context_of(chain_, supports, kb.library.fixtures) == expected
+    table = SymbolTable.of(chain_)
+    answer = solve_event(kb, decision_facts(chain_, 0, table), Options(horizon=1), 0,
+                         {category_constant(c) for _, c in objects}, show="#show context/1. #show fills/2.")
+    assert [str(a.arguments[0]) for a in answer.of("context")] == ([table.to_asp[expected]] if expected else [])
+    fills = {str(a.arguments[0]) for a in answer.of("fills") if str(a.arguments[1]) == "support"}
+    assert fills == {table.to_asp[i] for i in ids[2:]}
