@@ -3,6 +3,7 @@
     python benchmarks/kb_latency.py [--families friendly resting busy hands clip metaworld]
                                     [--sizes 10 20 40 80] [--horizons 3] [--reps 3] [--big-reps 1]
                                     [--explain-sizes 10 40] [--history 1000] [--growing 10 40]
+                                    [--domain kitchen] [--rules FILE.lp ...]
 
 Families (kb.testing.scenes; every pair of objects carries all three relations, the dense case):
   friendly   a hand picks a cup off a table among resting distractors, touching nothing else
@@ -20,8 +21,11 @@ the load adds; both are printed), next to the numpy reference (kb.testing.refere
 decision on bindings prepared beforehand; skipped above N=40, where its brute force of every
 binding takes seconds) and to clingo on the facts alone (what `esec-lam kb facts` writes, read,
 ground and solved with no rules: the floor of any ASP design), and the rule instances the
-relevance filter lets through (instance/2). Then events early and late in a long chain, the
-explanation's cost per family, and a chain re-sent with one more event each time (what a client of
+relevance filter lets through (instance/2) and the atoms one decision grounds at each H.
+``--domain`` and ``--rules`` (files added on top, as ``esec-lam infer --rules``: e.g.
+kb/learn/tabletop.lp) choose the knowledge base (the numpy reference decides hand-written libraries
+only: skipped with a learned one). Then events early and late in a long chain, the explanation's cost
+per family, and a chain re-sent with one more event each time (what a client of
 ``/v1/infer`` does with a growing chain: every request decides every event) with the decision memo
 (kb.memo) off and on, in the same run. Every other figure is measured with the memo off, so that
 each decision is solved. Prints figures; nothing is asserted.
@@ -45,7 +49,8 @@ sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 from kb import KnowledgeBase, Options, Reasoner, parse_chain
 from kb.explain.supports import tree_size
 from kb.facts import decision_facts
-from kb.reasoner import solve_event
+from kb.knowledge import domain_files
+from kb.reasoner import decided_control, solve_event
 from kb.schema import EventChain, SymbolTable, category_constant
 from kb.testing.reference import ReferenceDecision, greedy
 from kb.testing.scenes import FAMILIES, padded, scene
@@ -118,16 +123,26 @@ def instances(kb: KnowledgeBase, chain: EventChain, table: SymbolTable) -> int:
     return round(statistics.median(counts))
 
 
+def atoms(kb: KnowledgeBase, chain: EventChain, table: SymbolTable, options: Options) -> int:
+    """The atoms one decision grounds (base program and look-ahead), median over the events."""
+    categories = {category_constant(o.category) for o in chain.objects}
+    counts = []
+    for k in range(len(chain.events)):
+        ctl = decided_control(kb, decision_facts(chain, k, table), options, k, categories)[0]
+        counts.append(len(ctl.symbolic_atoms))  # (the Control held while its atoms are counted)
+    return round(statistics.median(counts))
+
+
 def latency(reasoner: Reasoner, args: argparse.Namespace, perceived: dict[str, dict[str, Any]]) -> None:
     kb = reasoner.kb
-    print(f"{'family':>9} {'N':>3} {'H':>2} {'inst':>5} {'cpu p50':>9} {'p99':>8} {'wall p50':>9} "
+    print(f"{'family':>9} {'N':>3} {'H':>2} {'inst':>5} {'atoms':>7} {'cpu p50':>9} {'p99':>8} {'wall p50':>9} "
           f"{'facts':>7} {'x':>5} {'numpy':>7} {'x':>5}")
     for family, n, chain in chains(args.families, args.sizes, perceived, args.events):
         table = SymbolTable.of(chain)
         events = range(len(chain.events))
         count = instances(kb, chain, table)
         reference = None
-        if n <= NUMPY_LIMIT:
+        if n <= NUMPY_LIMIT and not kb.library.learned:
             roles = reasoner.decide_event(chain, 0, Options(horizon=1)).roles
             reference = ReferenceDecision(kb.library, chain, {table.to_asp[o]: set(r) for o, r in roles.items()})
         reps = args.reps if n <= NUMPY_LIMIT else args.big_reps
@@ -147,7 +162,8 @@ def latency(reasoner: Reasoner, args: argparse.Namespace, perceived: dict[str, d
             c50, f50 = statistics.median(cpu), statistics.median(floor)
             ref = (f"{statistics.median(numpy):>5.2f}ms {c50 / statistics.median(numpy):>5.1f}" if numpy
                    else f"{'-':>7} {'-':>5}")
-            print(f"{family:>9} {n:>3} {h:>2} {count:>5} {c50:>7.2f}ms {percentile(cpu, 0.99):>6.1f}ms "
+            grounded = atoms(kb, chain, table, options)
+            print(f"{family:>9} {n:>3} {h:>2} {count:>5} {grounded:>7} {c50:>7.2f}ms {percentile(cpu, 0.99):>6.1f}ms "
                   f"{statistics.median(wall):>7.2f}ms {f50:>5.2f}ms {c50 / f50:>5.1f} {ref}")
             sys.stdout.flush()
 
@@ -219,9 +235,13 @@ def main() -> None:
     p.add_argument("--history", type=int, default=1000, help="length of the long chain (0: skip)")
     p.add_argument("--growing", type=int, nargs="*", default=[10, 40], help="sizes of the growing chain")
     p.add_argument("--clip", help="an esec/1 chain of the bundled clip, perceived before (default: perceive it)")
+    p.add_argument("--domain", default="kitchen", help="the knowledge base's domain")
+    p.add_argument("--rules", type=Path, action="append", default=[],
+                   help="a rule file added on top of the domain (repeatable), e.g. kb/learn/tabletop.lp")
     args = p.parse_args()
 
-    reasoner = Reasoner(KnowledgeBase.load("kitchen"), memo_entries=0)  # every decision solved
+    kb = KnowledgeBase.from_files(args.domain, [*domain_files(args.domain), *args.rules])
+    reasoner = Reasoner(kb, memo_entries=0)  # every decision solved
     perceived = perceived_chains(args.families, args.clip)
     latency(reasoner, args, perceived)
     if args.history:
