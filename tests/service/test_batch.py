@@ -173,12 +173,17 @@ def test_a_bad_batch_command_fails_before_any_work(tmp_path, monkeypatch, capsys
 
 
 def test_rules_are_loaded_after_the_domains(tmp_path):
-    """A rule file that forbids the chain's last primitive: the answer moves to the next best."""
+    """A rule file that forbids the chain's last primitive: the answer moves to the next best (release
+    and open tie there, 0.75 each: which of the two the solver's optimum is the rules do not say)."""
     rules = tmp_path / "no_retreat.lp"
     rules.write_text(":- current(retreat, _).\n")
     job = discover([str(CHAIN)]).jobs[0]
-    assert answer(job, Settings())["response"]["current"]["primitive"] == "retreat"
-    assert answer(job, Settings(rules=(rules,)))["response"]["current"]["primitive"] == "release"
+    plain = answer(job, Settings())["response"]
+    assert plain["current"]["primitive"] == "retreat"
+    runner_up = max(a["score"] for a in plain["alternatives"])
+    next_best = {a["primitive"] for a in plain["alternatives"] if a["score"] == runner_up}
+    assert next_best == {"release", "open"}
+    assert answer(job, Settings(rules=(rules,)))["response"]["current"]["primitive"] in next_best
 
 
 def test_a_rule_error_fails_the_batch_before_any_work(tmp_path, monkeypatch, capsys):
