@@ -7,904 +7,965 @@
 % the primitives (multinomial logistic regression over each event's instances and idle,
 % L1), weights in permille, a negative one a relation that argues against P where it
 % holds; P is feasible where the weighted sum of what holds reaches 2T, threshold(P, T).
-% Primitives without examples keep their hand-written definitions: cut, pour, press, push, remove, stir, tilt.
+% Primitives without examples keep their hand-written definitions: cut, pour, push, remove, stir, tilt.
 % =============================================================================
 
-% ---- approach(M, O, X): 132 examples in 48 chains, 298 other bindings; training chains: precision 0.99, recall 0.96
+% ---- approach(M, O, X): 133 examples in 48 chains, 299 other bindings; training chains: precision 0.99, recall 0.94
 learned(approach).
 bind(approach, 1, manipulator).
 bind(approach, 2, target).
 bind(approach, 3, context).
-pre(approach, contact, 1, 2, t, -253).          % held on 6% of the examples, 25% of the others
-pre(approach, contact, 1, 2, n, 904).           % held on 84% of the examples, 67% of the others
-pre(approach, ssr, 1, 2, on, 924).              % held on 5% of the examples, 1% of the others
-pre(approach, ssr, 1, 2, above, 398).           % held on 39% of the examples, 25% of the others
-pre(approach, ssr, 1, 2, below, -517).          % held on 0% of the examples, 12% of the others
-pre(approach, ssr, 1, 2, around, -840).         % held on 2% of the examples, 7% of the others
-pre(approach, ssr, 1, 2, none, 99).             % held on 46% of the examples, 47% of the others
-pre(approach, dsr, 1, 2, getting_close, -253).  % held on 18% of the examples, 38% of the others
-pre(approach, dsr, 1, 2, moving_apart, -427).   % held on 5% of the examples, 23% of the others
-pre(approach, dsr, 1, 2, stable, 1114).         % held on 40% of the examples, 12% of the others
-pre(approach, dsr, 1, 2, moving_together, -225).% held on 0% of the examples, 6% of the others
-pre(approach, contact, 1, 3, n, -239).          % held on 60% of the examples, 69% of the others
-pre(approach, ssr, 1, 3, above, 2850).          % held on 92% of the examples, 92% of the others
-pre(approach, dsr, 1, 3, getting_close, -1420). % held on 7% of the examples, 35% of the others
-pre(approach, dsr, 1, 3, moving_apart, -267).   % held on 17% of the examples, 36% of the others
-pre(approach, dsr, 1, 3, stable, 658).          % held on 39% of the examples, 13% of the others
-pre(approach, contact, 2, 3, t, -192).          % held on 55% of the examples, 70% of the others
-pre(approach, ssr, 2, 3, inside, -89).          % held on 0% of the examples, 2% of the others
-pre(approach, dsr, 2, 3, getting_close, -370).  % held on 0% of the examples, 7% of the others
-pre(approach, dsr, 2, 3, moving_apart, -1569).  % held on 0% of the examples, 16% of the others
-post(approach, ssr, 1, 2, on, 75).              % held on 3% of the examples, 0% of the others
-post(approach, ssr, 1, 2, above, 455).          % held on 46% of the examples, 24% of the others
-post(approach, ssr, 1, 2, below, -239).         % held on 3% of the examples, 12% of the others
-post(approach, dsr, 1, 2, getting_close, -16).  % held on 39% of the examples, 29% of the others
-post(approach, dsr, 1, 2, moving_apart, -89).   % held on 11% of the examples, 43% of the others
-post(approach, dsr, 1, 2, stable, 525).         % held on 22% of the examples, 8% of the others
-post(approach, dsr, 1, 2, halting_together, -66).% held on 1% of the examples, 2% of the others
-post(approach, contact, 1, 3, n, -239).         % held on 60% of the examples, 69% of the others
-post(approach, ssr, 1, 3, above, 1154).         % held on 91% of the examples, 93% of the others
-post(approach, dsr, 1, 3, getting_close, 496).  % held on 31% of the examples, 25% of the others
-post(approach, dsr, 1, 3, moving_apart, -353).  % held on 27% of the examples, 57% of the others
-post(approach, contact, 2, 3, t, -660).         % held on 49% of the examples, 73% of the others
-post(approach, contact, 2, 3, n, 1100).         % held on 45% of the examples, 24% of the others
-post(approach, ssr, 2, 3, inside, -89).         % held on 0% of the examples, 2% of the others
-post(approach, ssr, 2, 3, above, 648).          % held on 46% of the examples, 25% of the others
-post(approach, dsr, 2, 3, getting_close, -136). % held on 5% of the examples, 8% of the others
-post(approach, dsr, 2, 3, moving_apart, -732).  % held on 8% of the examples, 13% of the others
-change(approach, contact, 1, 2, t, t, -280).    % held on 3% of the examples, 11% of the others
-change(approach, contact, 1, 2, t, n, 72).      % held on 3% of the examples, 12% of the others
-change(approach, contact, 1, 2, n, n, -88).     % held on 67% of the examples, 60% of the others
-change(approach, ssr, 1, 2, on, above, 227).    % held on 1% of the examples, 0% of the others
-change(approach, ssr, 1, 2, above, below, 90).  % held on 3% of the examples, 2% of the others
-change(approach, ssr, 1, 2, above, around, -269).% held on 0% of the examples, 2% of the others
-change(approach, ssr, 1, 2, around, above, -62).% held on 0% of the examples, 3% of the others
-change(approach, ssr, 1, 2, around, none, 545). % held on 2% of the examples, 1% of the others
-change(approach, ssr, 1, 2, none, above, 887).  % held on 11% of the examples, 1% of the others
-change(approach, ssr, 1, 2, none, around, 523). % held on 5% of the examples, 0% of the others
-change(approach, ssr, 1, 2, none, none, -652).  % held on 30% of the examples, 44% of the others
-change(approach, dsr, 1, 2, getting_close, getting_close, -228).% held on 11% of the examples, 18% of the others
-change(approach, dsr, 1, 2, getting_close, stable, 219).% held on 2% of the examples, 1% of the others
-change(approach, dsr, 1, 2, moving_apart, getting_close, 338).% held on 5% of the examples, 3% of the others
-change(approach, dsr, 1, 2, moving_apart, moving_apart, -1348).% held on 0% of the examples, 18% of the others
-change(approach, contact, 1, 3, n, n, -239).    % held on 60% of the examples, 69% of the others
-change(approach, ssr, 1, 3, above, above, 977). % held on 85% of the examples, 87% of the others
-change(approach, dsr, 1, 3, moving_apart, getting_close, 182).% held on 13% of the examples, 7% of the others
-change(approach, dsr, 1, 3, moving_apart, moving_apart, -136).% held on 5% of the examples, 28% of the others
-change(approach, contact, 2, 3, t, t, -1044).   % held on 44% of the examples, 65% of the others
-change(approach, ssr, 2, 3, inside, inside, -89).% held on 0% of the examples, 2% of the others
-change(approach, dsr, 2, 3, moving_apart, moving_apart, -121).% held on 0% of the examples, 7% of the others
-change(approach, dsr, 2, 3, stable, moving_apart, -151).% held on 1% of the examples, 6% of the others
-change(approach, dsr, 2, 3, stable, stable, 172).% held on 58% of the examples, 55% of the others
+pre(approach, contact, 1, 2, t, -323).          % held on 6% of the examples, 26% of the others
+pre(approach, contact, 1, 2, n, 926).           % held on 84% of the examples, 67% of the others
+pre(approach, ssr, 1, 2, on, 1157).             % held on 5% of the examples, 1% of the others
+pre(approach, ssr, 1, 2, above, 254).           % held on 38% of the examples, 26% of the others
+pre(approach, ssr, 1, 2, below, -965).          % held on 0% of the examples, 13% of the others
+pre(approach, ssr, 1, 2, around, -859).         % held on 3% of the examples, 7% of the others
+pre(approach, ssr, 1, 2, none, 258).            % held on 46% of the examples, 47% of the others
+pre(approach, dsr, 1, 2, moving_apart, -395).   % held on 5% of the examples, 24% of the others
+pre(approach, dsr, 1, 2, stable, 978).          % held on 40% of the examples, 12% of the others
+pre(approach, contact, 1, 3, n, -288).          % held on 60% of the examples, 70% of the others
+pre(approach, ssr, 1, 3, above, 2949).          % held on 92% of the examples, 92% of the others
+pre(approach, dsr, 1, 3, getting_close, -1638). % held on 7% of the examples, 34% of the others
+pre(approach, dsr, 1, 3, stable, 628).          % held on 38% of the examples, 15% of the others
+pre(approach, contact, 2, 3, t, -388).          % held on 55% of the examples, 70% of the others
+pre(approach, ssr, 2, 3, inside, -60).          % held on 0% of the examples, 2% of the others
+pre(approach, dsr, 2, 3, moving_apart, -1284).  % held on 0% of the examples, 12% of the others
+pre(approach, dsr, 2, 3, stable, -148).         % held on 63% of the examples, 68% of the others
+post(approach, ssr, 1, 2, on, 58).              % held on 3% of the examples, 0% of the others
+post(approach, ssr, 1, 2, above, 523).          % held on 46% of the examples, 24% of the others
+post(approach, ssr, 1, 2, below, -470).         % held on 3% of the examples, 12% of the others
+post(approach, ssr, 1, 2, around, -159).        % held on 5% of the examples, 5% of the others
+post(approach, dsr, 1, 2, moving_apart, -407).  % held on 11% of the examples, 43% of the others
+post(approach, dsr, 1, 2, stable, 679).         % held on 22% of the examples, 8% of the others
+post(approach, dsr, 1, 2, halting_together, -51).% held on 1% of the examples, 1% of the others
+post(approach, contact, 1, 3, n, -288).         % held on 60% of the examples, 70% of the others
+post(approach, ssr, 1, 3, above, 1171).         % held on 91% of the examples, 93% of the others
+post(approach, dsr, 1, 3, getting_close, 329).  % held on 31% of the examples, 23% of the others
+post(approach, dsr, 1, 3, moving_apart, -263).  % held on 26% of the examples, 57% of the others
+post(approach, contact, 2, 3, t, -468).         % held on 50% of the examples, 73% of the others
+post(approach, contact, 2, 3, n, 1162).         % held on 45% of the examples, 24% of the others
+post(approach, ssr, 2, 3, inside, -60).         % held on 0% of the examples, 2% of the others
+post(approach, ssr, 2, 3, above, 677).          % held on 46% of the examples, 25% of the others
+post(approach, dsr, 2, 3, getting_close, -292). % held on 4% of the examples, 7% of the others
+post(approach, dsr, 2, 3, moving_apart, -420).  % held on 8% of the examples, 10% of the others
+change(approach, contact, 1, 2, t, t, -441).    % held on 3% of the examples, 12% of the others
+change(approach, contact, 1, 2, t, n, 105).     % held on 3% of the examples, 12% of the others
+change(approach, contact, 1, 2, n, n, -59).     % held on 67% of the examples, 59% of the others
+change(approach, ssr, 1, 2, on, above, 133).    % held on 1% of the examples, 0% of the others
+change(approach, ssr, 1, 2, above, around, -25).% held on 0% of the examples, 2% of the others
+change(approach, ssr, 1, 2, below, below, -114).% held on 0% of the examples, 8% of the others
+change(approach, ssr, 1, 2, around, above, -319).% held on 0% of the examples, 3% of the others
+change(approach, ssr, 1, 2, around, around, -459).% held on 0% of the examples, 1% of the others
+change(approach, ssr, 1, 2, around, none, 535). % held on 2% of the examples, 1% of the others
+change(approach, ssr, 1, 2, none, above, 1047). % held on 11% of the examples, 1% of the others
+change(approach, ssr, 1, 2, none, around, 441). % held on 5% of the examples, 0% of the others
+change(approach, ssr, 1, 2, none, none, -789).  % held on 31% of the examples, 44% of the others
+change(approach, dsr, 1, 2, getting_close, getting_close, -151).% held on 11% of the examples, 17% of the others
+change(approach, dsr, 1, 2, getting_close, stable, 70).% held on 2% of the examples, 1% of the others
+change(approach, dsr, 1, 2, moving_apart, getting_close, 362).% held on 5% of the examples, 3% of the others
+change(approach, dsr, 1, 2, moving_apart, moving_apart, -1080).% held on 0% of the examples, 19% of the others
+change(approach, dsr, 1, 2, stable, getting_close, 125).% held on 16% of the examples, 5% of the others
+change(approach, contact, 1, 3, n, n, -288).    % held on 60% of the examples, 70% of the others
+change(approach, ssr, 1, 3, above, above, 954). % held on 85% of the examples, 87% of the others
+change(approach, dsr, 1, 3, getting_close, getting_close, -336).% held on 5% of the examples, 13% of the others
+change(approach, dsr, 1, 3, moving_apart, getting_close, 901).% held on 14% of the examples, 6% of the others
+change(approach, dsr, 1, 3, moving_apart, moving_apart, -250).% held on 5% of the examples, 25% of the others
+change(approach, dsr, 1, 3, stable, stable, 178).% held on 22% of the examples, 6% of the others
+change(approach, contact, 2, 3, t, t, -1050).   % held on 44% of the examples, 65% of the others
+change(approach, ssr, 2, 3, inside, inside, -60).% held on 0% of the examples, 2% of the others
+change(approach, dsr, 2, 3, moving_apart, moving_apart, -298).% held on 0% of the examples, 5% of the others
 threshold(approach, 250).
 
-% ---- close(M, O, X): 5 examples in 2 chains, 425 other bindings; training chains: precision 0.83, recall 1.00
+% ---- close(M, O, X): 4 examples in 2 chains, 428 other bindings; training chains: precision 0.80, recall 1.00; THIN DATA
 learned(close).
 bind(close, 1, manipulator).
 bind(close, 2, target).
 bind(close, 3, context).
-pre(close, contact, 1, 2, t, -275).             % held on 0% of the examples, 19% of the others
-pre(close, contact, 1, 2, n, 482).              % held on 100% of the examples, 72% of the others
-pre(close, ssr, 1, 2, above, -7).               % held on 0% of the examples, 30% of the others
-pre(close, ssr, 1, 2, around, -301).            % held on 0% of the examples, 6% of the others
-pre(close, ssr, 1, 2, none, 266).               % held on 80% of the examples, 46% of the others
-pre(close, dsr, 1, 2, getting_close, 1255).     % held on 100% of the examples, 31% of the others
-pre(close, dsr, 1, 2, moving_apart, -116).      % held on 0% of the examples, 18% of the others
-pre(close, contact, 1, 3, n, 10).               % held on 100% of the examples, 66% of the others
-pre(close, dsr, 1, 3, getting_close, 1185).     % held on 100% of the examples, 26% of the others
-pre(close, dsr, 1, 3, moving_apart, -459).      % held on 0% of the examples, 31% of the others
-pre(close, contact, 2, 3, t, -527).             % held on 0% of the examples, 66% of the others
-pre(close, contact, 2, 3, n, 564).              % held on 100% of the examples, 31% of the others
-pre(close, ssr, 2, 3, on, -516).                % held on 0% of the examples, 64% of the others
-pre(close, ssr, 2, 3, above, 560).              % held on 100% of the examples, 31% of the others
-post(close, contact, 1, 2, t, -226).            % held on 0% of the examples, 20% of the others
-post(close, contact, 1, 2, n, 451).             % held on 100% of the examples, 72% of the others
-post(close, ssr, 1, 2, around, -192).           % held on 0% of the examples, 5% of the others
-post(close, ssr, 1, 2, none, 1052).             % held on 80% of the examples, 47% of the others
-post(close, dsr, 1, 2, getting_close, 384).     % held on 60% of the examples, 32% of the others
-post(close, dsr, 1, 2, moving_apart, -116).     % held on 20% of the examples, 33% of the others
-post(close, contact, 1, 3, n, 10).              % held on 100% of the examples, 66% of the others
-post(close, contact, 2, 3, t, -205).            % held on 0% of the examples, 66% of the others
-post(close, contact, 2, 3, n, 387).             % held on 100% of the examples, 30% of the others
-post(close, ssr, 2, 3, on, -188).               % held on 0% of the examples, 64% of the others
-post(close, ssr, 2, 3, above, 376).             % held on 100% of the examples, 31% of the others
-post(close, dsr, 2, 3, moving_apart, 1446).     % held on 60% of the examples, 11% of the others
-post(close, dsr, 2, 3, stable, -474).           % held on 40% of the examples, 67% of the others
-change(close, contact, 1, 2, n, n, 808).        % held on 100% of the examples, 61% of the others
-change(close, ssr, 1, 2, around, none, -94).    % held on 0% of the examples, 1% of the others
-change(close, ssr, 1, 2, none, around, -32).    % held on 0% of the examples, 2% of the others
-change(close, ssr, 1, 2, none, none, 300).      % held on 60% of the examples, 40% of the others
-change(close, dsr, 1, 2, getting_close, getting_close, 716).% held on 60% of the examples, 15% of the others
-change(close, contact, 1, 3, n, n, 10).         % held on 100% of the examples, 66% of the others
-change(close, dsr, 1, 3, getting_close, getting_close, 57).% held on 60% of the examples, 11% of the others
-change(close, dsr, 1, 3, getting_close, moving_apart, 268).% held on 40% of the examples, 13% of the others
-change(close, dsr, 1, 3, moving_apart, moving_apart, -120).% held on 0% of the examples, 21% of the others
-change(close, contact, 2, 3, t, t, -54).        % held on 0% of the examples, 59% of the others
-change(close, contact, 2, 3, n, n, 823).        % held on 100% of the examples, 23% of the others
-change(close, ssr, 2, 3, on, on, -45).          % held on 0% of the examples, 57% of the others
-change(close, ssr, 2, 3, above, above, 820).    % held on 100% of the examples, 23% of the others
-change(close, dsr, 2, 3, stable, moving_apart, 572).% held on 40% of the examples, 4% of the others
-change(close, dsr, 2, 3, stable, stable, -287). % held on 40% of the examples, 56% of the others
-threshold(close, 1841).
+pre(close, ssr, 1, 2, around, -112).            % held on 0% of the examples, 6% of the others
+pre(close, ssr, 1, 2, none, 1176).              % held on 100% of the examples, 46% of the others
+pre(close, dsr, 1, 2, getting_close, 1208).     % held on 100% of the examples, 31% of the others
+pre(close, dsr, 1, 2, moving_apart, -428).      % held on 0% of the examples, 18% of the others
+pre(close, dsr, 1, 3, getting_close, 962).      % held on 100% of the examples, 25% of the others
+pre(close, dsr, 1, 3, moving_apart, -244).      % held on 0% of the examples, 31% of the others
+pre(close, contact, 2, 3, t, -354).             % held on 0% of the examples, 66% of the others
+pre(close, contact, 2, 3, n, 396).              % held on 100% of the examples, 31% of the others
+pre(close, ssr, 2, 3, on, -337).                % held on 0% of the examples, 64% of the others
+pre(close, ssr, 2, 3, above, 392).              % held on 100% of the examples, 31% of the others
+post(close, ssr, 1, 2, none, 776).              % held on 100% of the examples, 47% of the others
+post(close, contact, 2, 3, t, -379).            % held on 0% of the examples, 66% of the others
+post(close, contact, 2, 3, n, 531).             % held on 100% of the examples, 30% of the others
+post(close, ssr, 2, 3, on, -351).               % held on 0% of the examples, 63% of the others
+post(close, ssr, 2, 3, above, 517).             % held on 100% of the examples, 31% of the others
+change(close, contact, 1, 2, n, n, 87).         % held on 100% of the examples, 61% of the others
+change(close, ssr, 1, 2, none, none, 1799).     % held on 100% of the examples, 39% of the others
+change(close, dsr, 1, 2, getting_close, getting_close, 410).% held on 50% of the examples, 15% of the others
+change(close, dsr, 1, 2, getting_close, moving_apart, 572).% held on 50% of the examples, 11% of the others
+change(close, dsr, 1, 2, moving_apart, moving_apart, -293).% held on 0% of the examples, 13% of the others
+change(close, dsr, 1, 3, getting_close, moving_apart, 854).% held on 50% of the examples, 14% of the others
+change(close, dsr, 1, 3, moving_apart, moving_apart, -4).% held on 0% of the examples, 19% of the others
+change(close, contact, 2, 3, t, t, -232).       % held on 0% of the examples, 59% of the others
+change(close, contact, 2, 3, n, n, 644).        % held on 100% of the examples, 23% of the others
+change(close, ssr, 2, 3, on, on, -216).         % held on 0% of the examples, 57% of the others
+change(close, ssr, 2, 3, above, above, 641).    % held on 100% of the examples, 24% of the others
+threshold(close, 1866).
 
-% ---- grasp(M, O, X): 16 examples in 12 chains, 414 other bindings; training chains: precision 0.93, recall 0.88
+% ---- grasp(M, O, X): 16 examples in 12 chains, 416 other bindings; training chains: precision 0.93, recall 0.88
 learned(grasp).
 bind(grasp, 1, manipulator).
 bind(grasp, 2, target).
 bind(grasp, 3, context).
-pre(grasp, ssr, 1, 2, above, 572).              % held on 69% of the examples, 28% of the others
-pre(grasp, ssr, 1, 2, none, -378).              % held on 0% of the examples, 49% of the others
-pre(grasp, dsr, 1, 2, getting_close, 1141).     % held on 100% of the examples, 29% of the others
-pre(grasp, contact, 1, 3, n, 663).              % held on 94% of the examples, 65% of the others
-pre(grasp, dsr, 1, 3, getting_close, 1525).     % held on 100% of the examples, 24% of the others
-pre(grasp, dsr, 1, 3, moving_apart, -146).      % held on 0% of the examples, 32% of the others
-pre(grasp, contact, 2, 3, t, 205).              % held on 100% of the examples, 64% of the others
-pre(grasp, contact, 2, 3, n, -140).             % held on 0% of the examples, 33% of the others
-pre(grasp, ssr, 2, 3, on, 232).                 % held on 100% of the examples, 62% of the others
-pre(grasp, ssr, 2, 3, above, -145).             % held on 0% of the examples, 33% of the others
-pre(grasp, dsr, 2, 3, stable, 33).              % held on 88% of the examples, 62% of the others
-post(grasp, contact, 1, 2, t, 742).             % held on 81% of the examples, 17% of the others
-post(grasp, contact, 1, 2, n, -59).             % held on 19% of the examples, 75% of the others
-post(grasp, ssr, 1, 2, above, -298).            % held on 6% of the examples, 32% of the others
-post(grasp, ssr, 1, 2, below, 971).             % held on 75% of the examples, 7% of the others
-post(grasp, ssr, 1, 2, around, 432).            % held on 19% of the examples, 5% of the others
-post(grasp, ssr, 1, 2, none, -345).             % held on 0% of the examples, 49% of the others
-post(grasp, dsr, 1, 2, moving_apart, -151).     % held on 0% of the examples, 34% of the others
-post(grasp, dsr, 1, 2, halting_together, 377).  % held on 4% of the examples, 2% of the others
-post(grasp, contact, 1, 3, n, 663).             % held on 94% of the examples, 65% of the others
-post(grasp, dsr, 1, 3, moving_apart, -599).     % held on 25% of the examples, 49% of the others
-post(grasp, contact, 2, 3, n, 137).             % held on 69% of the examples, 29% of the others
-post(grasp, ssr, 2, 3, above, 112).             % held on 69% of the examples, 30% of the others
-post(grasp, dsr, 2, 3, moving_apart, 173).      % held on 68% of the examples, 9% of the others
-change(grasp, contact, 1, 2, n, t, 294).        % held on 62% of the examples, 6% of the others
-change(grasp, ssr, 1, 2, above, below, 293).    % held on 44% of the examples, 1% of the others
-change(grasp, ssr, 1, 2, above, around, 661).   % held on 19% of the examples, 0% of the others
-change(grasp, ssr, 1, 2, around, below, 89).    % held on 19% of the examples, 0% of the others
-change(grasp, ssr, 1, 2, none, none, -82).      % held on 0% of the examples, 41% of the others
-change(grasp, dsr, 1, 2, getting_close, halting_together, 422).% held on 4% of the examples, 0% of the others
-change(grasp, contact, 1, 3, n, n, 663).        % held on 94% of the examples, 65% of the others
-change(grasp, dsr, 1, 3, getting_close, getting_close, 458).% held on 69% of the examples, 9% of the others
-change(grasp, dsr, 1, 3, getting_close, moving_apart, -90).% held on 25% of the examples, 13% of the others
-change(grasp, contact, 2, 3, t, n, 1110).       % held on 69% of the examples, 4% of the others
-change(grasp, ssr, 2, 3, on, above, 1110).      % held on 69% of the examples, 4% of the others
-change(grasp, dsr, 2, 3, stable, moving_apart, 188).% held on 55% of the examples, 2% of the others
-threshold(grasp, 1525).
+pre(grasp, ssr, 1, 2, above, 463).              % held on 69% of the examples, 28% of the others
+pre(grasp, ssr, 1, 2, none, -327).              % held on 0% of the examples, 49% of the others
+pre(grasp, dsr, 1, 2, getting_close, 1048).     % held on 100% of the examples, 29% of the others
+pre(grasp, contact, 1, 3, n, 611).              % held on 94% of the examples, 66% of the others
+pre(grasp, dsr, 1, 3, getting_close, 1336).     % held on 100% of the examples, 23% of the others
+pre(grasp, contact, 2, 3, t, 364).              % held on 100% of the examples, 64% of the others
+pre(grasp, contact, 2, 3, n, -305).             % held on 0% of the examples, 33% of the others
+pre(grasp, ssr, 2, 3, on, 385).                 % held on 100% of the examples, 62% of the others
+pre(grasp, ssr, 2, 3, above, -310).             % held on 0% of the examples, 33% of the others
+post(grasp, contact, 1, 2, t, 810).             % held on 81% of the examples, 17% of the others
+post(grasp, contact, 1, 2, n, -127).            % held on 19% of the examples, 74% of the others
+post(grasp, ssr, 1, 2, above, -276).            % held on 6% of the examples, 32% of the others
+post(grasp, ssr, 1, 2, below, 998).             % held on 75% of the examples, 7% of the others
+post(grasp, ssr, 1, 2, around, 366).            % held on 19% of the examples, 5% of the others
+post(grasp, ssr, 1, 2, none, -332).             % held on 0% of the examples, 49% of the others
+post(grasp, dsr, 1, 2, moving_apart, -164).     % held on 0% of the examples, 35% of the others
+post(grasp, dsr, 1, 2, halting_together, 411).  % held on 4% of the examples, 1% of the others
+post(grasp, contact, 1, 3, n, 611).             % held on 94% of the examples, 66% of the others
+post(grasp, dsr, 1, 3, moving_apart, -453).     % held on 19% of the examples, 48% of the others
+post(grasp, contact, 2, 3, n, 105).             % held on 69% of the examples, 29% of the others
+post(grasp, ssr, 2, 3, above, 83).              % held on 69% of the examples, 30% of the others
+post(grasp, dsr, 2, 3, moving_apart, 165).      % held on 55% of the examples, 7% of the others
+change(grasp, contact, 1, 2, n, t, 210).        % held on 62% of the examples, 6% of the others
+change(grasp, ssr, 1, 2, above, below, 128).    % held on 44% of the examples, 1% of the others
+change(grasp, ssr, 1, 2, above, around, 681).   % held on 19% of the examples, 0% of the others
+change(grasp, ssr, 1, 2, around, below, 103).   % held on 19% of the examples, 0% of the others
+change(grasp, ssr, 1, 2, none, none, -112).     % held on 0% of the examples, 42% of the others
+change(grasp, dsr, 1, 2, getting_close, halting_together, 447).% held on 4% of the examples, 0% of the others
+change(grasp, contact, 1, 3, n, n, 611).        % held on 94% of the examples, 66% of the others
+change(grasp, dsr, 1, 3, getting_close, getting_close, 356).% held on 75% of the examples, 8% of the others
+change(grasp, dsr, 1, 3, getting_close, moving_apart, -64).% held on 19% of the examples, 14% of the others
+change(grasp, contact, 2, 3, t, n, 1193).       % held on 69% of the examples, 4% of the others
+change(grasp, contact, 2, 3, n, n, -90).        % held on 0% of the examples, 25% of the others
+change(grasp, ssr, 2, 3, on, above, 1193).      % held on 69% of the examples, 4% of the others
+change(grasp, ssr, 2, 3, above, above, -94).    % held on 0% of the examples, 25% of the others
+change(grasp, dsr, 2, 3, stable, moving_apart, 105).% held on 43% of the examples, 2% of the others
+threshold(grasp, 1568).
 
-% ---- insert(M, O, X): 2 examples in 2 chains, 109 other bindings; training chains: precision 1.00, recall 1.00; THIN DATA
+% ---- insert(M, O, X): 1 examples in 1 chains, 108 other bindings; training chains: precision 1.00, recall 1.00; THIN DATA
 learned(insert).
 bind(insert, 1, manipulator).
 bind(insert, 2, target).
 bind(insert, 3, recipient).
-pre(insert, contact, 1, 2, t, 555).             % held on 95% of the examples, 18% of the others
-pre(insert, contact, 1, 2, n, -477).            % held on 0% of the examples, 78% of the others
-pre(insert, dsr, 1, 2, getting_close, -510).    % held on 0% of the examples, 36% of the others
-pre(insert, dsr, 1, 2, moving_together, 1430).  % held on 84% of the examples, 6% of the others
-pre(insert, ssr, 1, 3, none, 631).              % held on 96% of the examples, 57% of the others
-pre(insert, dsr, 1, 3, getting_close, 556).     % held on 100% of the examples, 33% of the others
-pre(insert, contact, 2, 3, t, -261).            % held on 0% of the examples, 16% of the others
-pre(insert, contact, 2, 3, n, 503).             % held on 95% of the examples, 74% of the others
-pre(insert, ssr, 2, 3, around, 776).            % held on 45% of the examples, 18% of the others
-pre(insert, dsr, 2, 3, getting_close, 1376).    % held on 100% of the examples, 19% of the others
-pre(insert, dsr, 2, 3, stable, -140).           % held on 0% of the examples, 50% of the others
-post(insert, ssr, 1, 2, below, 227).            % held on 50% of the examples, 10% of the others
-post(insert, ssr, 1, 2, none, -177).            % held on 0% of the examples, 52% of the others
-post(insert, dsr, 1, 2, moving_together, 371).  % held on 50% of the examples, 7% of the others
-post(insert, ssr, 1, 3, above, 279).            % held on 50% of the examples, 21% of the others
-post(insert, ssr, 2, 3, above, 429).            % held on 38% of the examples, 1% of the others
-post(insert, ssr, 2, 3, below, -55).            % held on 0% of the examples, 15% of the others
-post(insert, dsr, 2, 3, stable, -47).           % held on 0% of the examples, 43% of the others
-post(insert, dsr, 2, 3, halting_together, 155). % held on 31% of the examples, 4% of the others
-change(insert, contact, 1, 2, n, n, -161).      % held on 0% of the examples, 66% of the others
-change(insert, ssr, 1, 2, above, above, 205).   % held on 50% of the examples, 22% of the others
-change(insert, ssr, 1, 2, below, below, 382).   % held on 50% of the examples, 6% of the others
-change(insert, dsr, 1, 2, moving_together, moving_together, 527).% held on 50% of the examples, 3% of the others
-change(insert, ssr, 1, 3, none, above, 1439).   % held on 46% of the examples, 3% of the others
-change(insert, dsr, 1, 3, getting_close, getting_close, 81).% held on 50% of the examples, 14% of the others
-change(insert, dsr, 1, 3, getting_close, moving_apart, 77).% held on 50% of the examples, 14% of the others
-change(insert, contact, 2, 3, t, t, -22).       % held on 0% of the examples, 13% of the others
-change(insert, contact, 2, 3, n, t, 231).       % held on 41% of the examples, 3% of the others
-change(insert, ssr, 2, 3, around, above, 881).  % held on 34% of the examples, 0% of the others
-change(insert, dsr, 2, 3, getting_close, getting_close, 203).% held on 50% of the examples, 9% of the others
-change(insert, dsr, 2, 3, getting_close, halting_together, 270).% held on 31% of the examples, 3% of the others
-threshold(insert, 250).
+pre(insert, contact, 1, 2, t, 161).             % held on 90% of the examples, 19% of the others
+pre(insert, contact, 1, 2, n, -231).            % held on 0% of the examples, 78% of the others
+pre(insert, ssr, 1, 2, above, 217).             % held on 100% of the examples, 29% of the others
+pre(insert, dsr, 1, 2, getting_close, -185).    % held on 0% of the examples, 35% of the others
+pre(insert, dsr, 1, 2, moving_together, 691).   % held on 68% of the examples, 6% of the others
+pre(insert, ssr, 1, 3, none, 393).              % held on 92% of the examples, 59% of the others
+pre(insert, dsr, 1, 3, getting_close, 84).      % held on 100% of the examples, 34% of the others
+pre(insert, contact, 2, 3, t, -105).            % held on 0% of the examples, 16% of the others
+pre(insert, contact, 2, 3, n, 240).             % held on 90% of the examples, 74% of the others
+pre(insert, ssr, 2, 3, around, 907).            % held on 91% of the examples, 19% of the others
+pre(insert, ssr, 2, 3, none, -36).              % held on 0% of the examples, 57% of the others
+pre(insert, dsr, 2, 3, getting_close, 759).     % held on 100% of the examples, 19% of the others
+post(insert, ssr, 1, 2, above, 128).            % held on 100% of the examples, 29% of the others
+post(insert, dsr, 1, 2, moving_apart, 360).     % held on 100% of the examples, 30% of the others
+post(insert, ssr, 1, 3, above, 366).            % held on 100% of the examples, 21% of the others
+post(insert, dsr, 1, 3, moving_apart, 252).     % held on 100% of the examples, 34% of the others
+post(insert, contact, 2, 3, t, 41).             % held on 90% of the examples, 20% of the others
+post(insert, ssr, 2, 3, above, 556).            % held on 75% of the examples, 2% of the others
+post(insert, dsr, 2, 3, halting_together, 158). % held on 63% of the examples, 5% of the others
+change(insert, contact, 1, 2, t, n, 410).       % held on 81% of the examples, 8% of the others
+change(insert, contact, 1, 2, n, n, -15).       % held on 0% of the examples, 65% of the others
+change(insert, ssr, 1, 2, above, above, 400).   % held on 100% of the examples, 23% of the others
+change(insert, dsr, 1, 2, moving_together, moving_apart, 692).% held on 68% of the examples, 4% of the others
+change(insert, ssr, 1, 3, none, above, 1398).   % held on 92% of the examples, 3% of the others
+change(insert, dsr, 1, 3, getting_close, moving_apart, 675).% held on 100% of the examples, 15% of the others
+change(insert, contact, 2, 3, n, t, 982).       % held on 81% of the examples, 3% of the others
+change(insert, ssr, 2, 3, around, above, 891).  % held on 68% of the examples, 0% of the others
+change(insert, dsr, 2, 3, getting_close, halting_together, 312).% held on 63% of the examples, 3% of the others
+threshold(insert, 683).
 
-% ---- lift(M, O, X): 3 examples in 3 chains, 427 other bindings; training chains: precision 0.60, recall 1.00; THIN DATA
+% ---- lift(M, O, X): 3 examples in 3 chains, 429 other bindings; training chains: precision 0.60, recall 1.00; THIN DATA
 learned(lift).
 bind(lift, 1, manipulator).
 bind(lift, 2, target).
 bind(lift, 3, support).
-pre(lift, contact, 1, 2, t, 657).               % held on 97% of the examples, 19% of the others
-pre(lift, contact, 1, 2, n, -232).              % held on 0% of the examples, 73% of the others
-pre(lift, ssr, 1, 2, below, 135).               % held on 67% of the examples, 8% of the others
-pre(lift, dsr, 1, 2, getting_close, 153).       % held on 100% of the examples, 32% of the others
-pre(lift, dsr, 1, 3, getting_close, 148).       % held on 100% of the examples, 26% of the others
-pre(lift, dsr, 2, 3, stable, 103).              % held on 97% of the examples, 63% of the others
-post(lift, contact, 1, 2, t, 179).              % held on 97% of the examples, 19% of the others
-post(lift, dsr, 1, 2, getting_close, 88).       % held on 25% of the examples, 32% of the others
-post(lift, dsr, 1, 2, moving_together, 358).    % held on 67% of the examples, 4% of the others
-post(lift, dsr, 1, 3, moving_apart, 802).       % held on 100% of the examples, 47% of the others
-post(lift, contact, 2, 3, t, -180).             % held on 0% of the examples, 66% of the others
-post(lift, contact, 2, 3, n, 424).              % held on 100% of the examples, 30% of the others
-post(lift, ssr, 2, 3, on, -113).                % held on 0% of the examples, 63% of the others
-post(lift, ssr, 2, 3, above, 375).              % held on 100% of the examples, 31% of the others
-post(lift, dsr, 2, 3, moving_apart, 547).       % held on 100% of the examples, 11% of the others
-change(lift, contact, 1, 2, t, t, 992).         % held on 94% of the examples, 8% of the others
-change(lift, ssr, 1, 2, below, below, 193).     % held on 67% of the examples, 4% of the others
-change(lift, dsr, 1, 2, getting_close, getting_close, 187).% held on 25% of the examples, 16% of the others
-change(lift, dsr, 1, 2, getting_close, moving_together, 440).% held on 67% of the examples, 1% of the others
-change(lift, dsr, 1, 3, getting_close, moving_apart, 1274).% held on 100% of the examples, 13% of the others
-change(lift, contact, 2, 3, t, t, -31).         % held on 0% of the examples, 59% of the others
-change(lift, contact, 2, 3, t, n, 1048).        % held on 100% of the examples, 6% of the others
-change(lift, ssr, 2, 3, on, above, 1048).       % held on 100% of the examples, 6% of the others
-change(lift, dsr, 2, 3, stable, moving_apart, 997).% held on 97% of the examples, 3% of the others
-threshold(lift, 1584).
+pre(lift, contact, 1, 2, t, 653).               % held on 97% of the examples, 19% of the others
+pre(lift, contact, 1, 2, n, -238).              % held on 0% of the examples, 73% of the others
+pre(lift, ssr, 1, 2, below, 188).               % held on 67% of the examples, 9% of the others
+pre(lift, dsr, 1, 2, getting_close, 182).       % held on 100% of the examples, 31% of the others
+pre(lift, dsr, 1, 3, getting_close, 71).        % held on 100% of the examples, 25% of the others
+pre(lift, ssr, 2, 3, on, 11).                   % held on 100% of the examples, 63% of the others
+post(lift, contact, 1, 2, t, 181).              % held on 97% of the examples, 19% of the others
+post(lift, dsr, 1, 2, getting_close, 90).       % held on 25% of the examples, 32% of the others
+post(lift, dsr, 1, 2, moving_together, 319).    % held on 67% of the examples, 4% of the others
+post(lift, dsr, 1, 3, moving_apart, 876).       % held on 100% of the examples, 47% of the others
+post(lift, contact, 2, 3, t, -185).             % held on 0% of the examples, 66% of the others
+post(lift, contact, 2, 3, n, 416).              % held on 100% of the examples, 30% of the others
+post(lift, ssr, 2, 3, on, -119).                % held on 0% of the examples, 63% of the others
+post(lift, ssr, 2, 3, above, 366).              % held on 100% of the examples, 31% of the others
+post(lift, dsr, 2, 3, moving_apart, 621).       % held on 100% of the examples, 8% of the others
+change(lift, contact, 1, 2, t, t, 982).         % held on 94% of the examples, 9% of the others
+change(lift, ssr, 1, 2, below, below, 236).     % held on 67% of the examples, 5% of the others
+change(lift, dsr, 1, 2, getting_close, getting_close, 209).% held on 25% of the examples, 15% of the others
+change(lift, dsr, 1, 2, getting_close, moving_together, 369).% held on 67% of the examples, 1% of the others
+change(lift, dsr, 1, 3, getting_close, moving_apart, 1275).% held on 100% of the examples, 14% of the others
+change(lift, contact, 2, 3, t, t, -39).         % held on 0% of the examples, 59% of the others
+change(lift, contact, 2, 3, t, n, 1092).        % held on 100% of the examples, 6% of the others
+change(lift, ssr, 2, 3, on, on, -7).            % held on 0% of the examples, 57% of the others
+change(lift, ssr, 2, 3, on, above, 1092).       % held on 100% of the examples, 6% of the others
+change(lift, dsr, 2, 3, stable, moving_apart, 843).% held on 97% of the examples, 3% of the others
+threshold(lift, 1519).
 
-% ---- move(M, O, X): 16 examples in 12 chains, 414 other bindings; training chains: precision 1.00, recall 1.00
+% ---- move(M, O, X): 23 examples in 12 chains, 409 other bindings; training chains: precision 1.00, recall 1.00
 learned(move).
 bind(move, 1, manipulator).
 bind(move, 2, target).
 bind(move, 3, context).
-pre(move, contact, 1, 2, t, 1240).              % held on 97% of the examples, 16% of the others
-pre(move, contact, 1, 2, n, -610).              % held on 0% of the examples, 75% of the others
-pre(move, ssr, 1, 2, below, 551).               % held on 69% of the examples, 6% of the others
-pre(move, ssr, 1, 2, none, -114).               % held on 0% of the examples, 49% of the others
-pre(move, dsr, 1, 2, halting_together, -423).   % held on 0% of the examples, 1% of the others
-pre(move, dsr, 1, 3, getting_close, 27).        % held on 25% of the examples, 27% of the others
-pre(move, dsr, 1, 3, moving_apart, 654).        % held on 75% of the examples, 29% of the others
-pre(move, contact, 2, 3, t, -112).              % held on 0% of the examples, 68% of the others
-pre(move, contact, 2, 3, n, 560).               % held on 100% of the examples, 29% of the others
-pre(move, ssr, 2, 3, on, -30).                  % held on 0% of the examples, 66% of the others
-pre(move, ssr, 2, 3, above, 490).               % held on 100% of the examples, 29% of the others
-pre(move, dsr, 2, 3, moving_apart, 1759).       % held on 100% of the examples, 8% of the others
-pre(move, dsr, 2, 3, stable, -615).             % held on 0% of the examples, 66% of the others
-post(move, ssr, 1, 2, above, -723).             % held on 22% of the examples, 31% of the others
-post(move, ssr, 1, 2, none, -160).              % held on 6% of the examples, 49% of the others
-post(move, dsr, 1, 2, moving_apart, -433).      % held on 22% of the examples, 33% of the others
-post(move, dsr, 1, 3, moving_apart, 1033).      % held on 88% of the examples, 46% of the others
-post(move, contact, 2, 3, t, -970).             % held on 6% of the examples, 68% of the others
-post(move, ssr, 2, 3, on, -850).                % held on 6% of the examples, 65% of the others
-post(move, dsr, 2, 3, getting_close, 144).      % held on 12% of the examples, 7% of the others
-post(move, dsr, 2, 3, moving_apart, 664).       % held on 84% of the examples, 9% of the others
-post(move, dsr, 2, 3, stable, -945).            % held on 0% of the examples, 69% of the others
-change(move, contact, 1, 2, t, n, 526).         % held on 20% of the examples, 8% of the others
-change(move, contact, 1, 2, n, n, -501).        % held on 0% of the examples, 64% of the others
-change(move, ssr, 1, 2, above, none, 610).      % held on 6% of the examples, 3% of the others
-change(move, ssr, 1, 2, below, none, -352).     % held on 0% of the examples, 1% of the others
-change(move, ssr, 1, 2, none, none, -94).       % held on 0% of the examples, 41% of the others
-change(move, dsr, 1, 2, getting_close, moving_apart, -952).% held on 0% of the examples, 12% of the others
-change(move, dsr, 1, 2, getting_close, stable, 622).% held on 6% of the examples, 1% of the others
-change(move, dsr, 1, 2, halting_together, moving_apart, -221).% held on 0% of the examples, 1% of the others
-change(move, dsr, 1, 2, moving_together, moving_apart, 123).% held on 6% of the examples, 2% of the others
-change(move, dsr, 1, 2, moving_together, stable, -16).% held on 0% of the examples, 0% of the others
-change(move, dsr, 1, 2, moving_together, moving_together, -67).% held on 19% of the examples, 1% of the others
-change(move, dsr, 1, 3, getting_close, moving_apart, 135).% held on 25% of the examples, 13% of the others
-change(move, dsr, 1, 3, moving_apart, moving_apart, 388).% held on 62% of the examples, 19% of the others
-change(move, contact, 2, 3, n, t, -316).        % held on 6% of the examples, 6% of the others
-change(move, contact, 2, 3, n, n, 229).         % held on 81% of the examples, 21% of the others
-change(move, ssr, 2, 3, above, on, -281).       % held on 6% of the examples, 6% of the others
-change(move, ssr, 2, 3, above, above, 146).     % held on 81% of the examples, 22% of the others
-change(move, dsr, 2, 3, moving_apart, getting_close, 325).% held on 12% of the examples, 2% of the others
-change(move, dsr, 2, 3, moving_apart, moving_apart, 1574).% held on 84% of the examples, 2% of the others
-change(move, dsr, 2, 3, moving_apart, stable, -440).% held on 0% of the examples, 3% of the others
-threshold(move, 374).
+pre(move, contact, 1, 2, t, 1110).              % held on 98% of the examples, 15% of the others
+pre(move, contact, 1, 2, n, -306).              % held on 0% of the examples, 76% of the others
+pre(move, ssr, 1, 2, below, 864).               % held on 78% of the examples, 5% of the others
+pre(move, dsr, 1, 2, getting_close, -79).       % held on 29% of the examples, 32% of the others
+pre(move, dsr, 1, 2, moving_apart, -99).        % held on 0% of the examples, 19% of the others
+pre(move, dsr, 1, 2, halting_together, -339).   % held on 0% of the examples, 1% of the others
+pre(move, dsr, 1, 3, moving_apart, 823).        % held on 65% of the examples, 28% of the others
+pre(move, dsr, 1, 3, stable, 72).               % held on 13% of the examples, 22% of the others
+pre(move, dsr, 1, 3, halting_together, -151).   % held on 0% of the examples, 0% of the others
+pre(move, contact, 2, 3, t, -691).              % held on 0% of the examples, 69% of the others
+pre(move, contact, 2, 3, n, 1164).              % held on 100% of the examples, 28% of the others
+pre(move, ssr, 2, 3, on, -582).                 % held on 0% of the examples, 67% of the others
+pre(move, ssr, 2, 3, above, 1069).              % held on 100% of the examples, 28% of the others
+pre(move, dsr, 2, 3, moving_apart, 1297).       % held on 78% of the examples, 5% of the others
+pre(move, dsr, 2, 3, stable, -77).              % held on 17% of the examples, 69% of the others
+post(move, contact, 1, 2, t, 238).              % held on 81% of the examples, 16% of the others
+post(move, ssr, 1, 2, above, -630).             % held on 15% of the examples, 32% of the others
+post(move, ssr, 1, 2, below, 1).                % held on 70% of the examples, 6% of the others
+post(move, dsr, 1, 2, moving_apart, -667).      % held on 15% of the examples, 34% of the others
+post(move, dsr, 1, 2, stable, 319).             % held on 4% of the examples, 13% of the others
+post(move, dsr, 1, 2, moving_together, 1318).   % held on 65% of the examples, 1% of the others
+post(move, dsr, 1, 3, moving_apart, -35).       % held on 52% of the examples, 47% of the others
+post(move, dsr, 1, 3, halting_together, -139).  % held on 3% of the examples, 0% of the others
+post(move, contact, 2, 3, t, -604).             % held on 4% of the examples, 69% of the others
+post(move, ssr, 2, 3, on, -403).                % held on 4% of the examples, 66% of the others
+post(move, dsr, 2, 3, getting_close, 208).      % held on 17% of the examples, 5% of the others
+post(move, dsr, 2, 3, moving_apart, 771).       % held on 54% of the examples, 6% of the others
+post(move, dsr, 2, 3, stable, -410).            % held on 22% of the examples, 72% of the others
+change(move, contact, 1, 2, t, t, 554).         % held on 80% of the examples, 5% of the others
+change(move, ssr, 1, 2, above, above, -42).     % held on 15% of the examples, 21% of the others
+change(move, ssr, 1, 2, above, none, 745).      % held on 4% of the examples, 3% of the others
+change(move, ssr, 1, 2, below, below, 276).     % held on 70% of the examples, 2% of the others
+change(move, ssr, 1, 2, below, none, -227).     % held on 0% of the examples, 1% of the others
+change(move, dsr, 1, 2, getting_close, moving_apart, -612).% held on 0% of the examples, 12% of the others
+change(move, dsr, 1, 2, getting_close, stable, 644).% held on 4% of the examples, 1% of the others
+change(move, dsr, 1, 2, getting_close, halting_together, -36).% held on 2% of the examples, 0% of the others
+change(move, dsr, 1, 2, halting_together, moving_apart, -339).% held on 0% of the examples, 1% of the others
+change(move, dsr, 1, 2, moving_together, moving_together, 331).% held on 43% of the examples, 0% of the others
+change(move, dsr, 1, 3, getting_close, getting_close, -97).% held on 0% of the examples, 11% of the others
+change(move, dsr, 1, 3, getting_close, stable, 781).% held on 4% of the examples, 0% of the others
+change(move, dsr, 1, 3, moving_apart, getting_close, 99).% held on 4% of the examples, 9% of the others
+change(move, dsr, 1, 3, moving_apart, stable, -333).% held on 17% of the examples, 1% of the others
+change(move, contact, 2, 3, n, n, 317).         % held on 87% of the examples, 20% of the others
+change(move, ssr, 2, 3, above, above, 169).     % held on 87% of the examples, 21% of the others
+change(move, dsr, 2, 3, moving_apart, getting_close, 568).% held on 9% of the examples, 1% of the others
+change(move, dsr, 2, 3, moving_apart, moving_apart, 369).% held on 50% of the examples, 0% of the others
+change(move, dsr, 2, 3, stable, stable, -226).  % held on 4% of the examples, 64% of the others
+threshold(move, 250).
 
-% ---- open(M, O, X): 19 examples in 11 chains, 411 other bindings; training chains: precision 0.90, recall 1.00
+% ---- open(M, O, X): 17 examples in 11 chains, 415 other bindings; training chains: precision 0.81, recall 1.00
 learned(open).
 bind(open, 1, manipulator).
 bind(open, 2, target).
 bind(open, 3, context).
-pre(open, contact, 1, 2, n, -119).              % held on 53% of the examples, 73% of the others
-pre(open, ssr, 1, 2, above, -1087).             % held on 5% of the examples, 31% of the others
-pre(open, ssr, 1, 2, around, 54).               % held on 21% of the examples, 5% of the others
-pre(open, ssr, 1, 2, none, -158).               % held on 32% of the examples, 47% of the others
-pre(open, dsr, 1, 2, getting_close, -1243).     % held on 26% of the examples, 32% of the others
-pre(open, dsr, 1, 2, moving_apart, 898).        % held on 47% of the examples, 16% of the others
-pre(open, dsr, 1, 2, moving_together, -227).    % held on 0% of the examples, 4% of the others
-pre(open, ssr, 1, 3, above, -77).               % held on 86% of the examples, 92% of the others
-pre(open, dsr, 1, 3, getting_close, 1324).      % held on 79% of the examples, 24% of the others
-pre(open, dsr, 1, 3, moving_apart, -1024).      % held on 5% of the examples, 32% of the others
-pre(open, contact, 2, 3, n, 84).                % held on 79% of the examples, 29% of the others
-pre(open, ssr, 2, 3, on, -83).                  % held on 11% of the examples, 66% of the others
-pre(open, ssr, 2, 3, above, 1176).              % held on 84% of the examples, 29% of the others
-pre(open, dsr, 2, 3, moving_apart, -1175).      % held on 0% of the examples, 12% of the others
-pre(open, dsr, 2, 3, stable, 1065).             % held on 63% of the examples, 63% of the others
-post(open, contact, 1, 2, t, 511).              % held on 41% of the examples, 18% of the others
-post(open, ssr, 1, 2, below, 840).              % held on 32% of the examples, 8% of the others
-post(open, ssr, 1, 2, none, -283).              % held on 37% of the examples, 48% of the others
-post(open, dsr, 1, 2, moving_apart, 1596).      % held on 67% of the examples, 31% of the others
-post(open, dsr, 1, 2, moving_together, -379).   % held on 0% of the examples, 4% of the others
-post(open, contact, 2, 3, t, 43).               % held on 15% of the examples, 68% of the others
-post(open, ssr, 2, 3, on, -220).                % held on 7% of the examples, 65% of the others
-post(open, ssr, 2, 3, above, 921).              % held on 87% of the examples, 29% of the others
-post(open, dsr, 2, 3, getting_close, 500).      % held on 37% of the examples, 6% of the others
-post(open, dsr, 2, 3, moving_apart, 24).        % held on 16% of the examples, 11% of the others
-post(open, dsr, 2, 3, stable, -431).            % held on 37% of the examples, 68% of the others
-post(open, dsr, 2, 3, halting_together, 312).   % held on 9% of the examples, 3% of the others
-change(open, contact, 1, 2, t, n, -65).         % held on 10% of the examples, 9% of the others
-change(open, contact, 1, 2, n, n, -541).        % held on 37% of the examples, 63% of the others
-change(open, ssr, 1, 2, above, above, -332).    % held on 3% of the examples, 21% of the others
-change(open, ssr, 1, 2, below, below, 67).      % held on 16% of the examples, 4% of the others
-change(open, ssr, 1, 2, none, below, -45).      % held on 5% of the examples, 0% of the others
-change(open, dsr, 1, 2, getting_close, getting_close, -609).% held on 0% of the examples, 16% of the others
-change(open, dsr, 1, 2, getting_close, halting_together, 54).% held on 5% of the examples, 0% of the others
-change(open, dsr, 1, 2, moving_apart, getting_close, 80).% held on 11% of the examples, 3% of the others
-change(open, dsr, 1, 2, moving_apart, moving_apart, 541).% held on 32% of the examples, 12% of the others
-change(open, dsr, 1, 3, getting_close, moving_apart, 75).% held on 36% of the examples, 13% of the others
-change(open, dsr, 1, 3, moving_apart, moving_apart, -932).% held on 0% of the examples, 22% of the others
-change(open, contact, 2, 3, t, n, -347).        % held on 0% of the examples, 7% of the others
-change(open, contact, 2, 3, n, n, 859).         % held on 79% of the examples, 21% of the others
-change(open, ssr, 2, 3, on, above, -347).       % held on 0% of the examples, 7% of the others
-change(open, ssr, 2, 3, above, above, 1386).    % held on 82% of the examples, 22% of the others
-change(open, dsr, 2, 3, getting_close, stable, 164).% held on 11% of the examples, 1% of the others
-change(open, dsr, 2, 3, moving_apart, moving_apart, -199).% held on 0% of the examples, 5% of the others
-change(open, dsr, 2, 3, stable, getting_close, 984).% held on 21% of the examples, 1% of the others
-change(open, dsr, 2, 3, stable, moving_apart, 1266).% held on 16% of the examples, 4% of the others
-change(open, dsr, 2, 3, stable, stable, -969).  % held on 26% of the examples, 58% of the others
+pre(open, contact, 1, 2, n, -345).              % held on 47% of the examples, 73% of the others
+pre(open, ssr, 1, 2, above, -1049).             % held on 5% of the examples, 30% of the others
+pre(open, ssr, 1, 2, around, 260).              % held on 18% of the examples, 5% of the others
+pre(open, ssr, 1, 2, none, -729).               % held on 29% of the examples, 47% of the others
+pre(open, dsr, 1, 2, getting_close, -1636).     % held on 24% of the examples, 32% of the others
+pre(open, dsr, 1, 2, moving_apart, 881).        % held on 47% of the examples, 17% of the others
+pre(open, dsr, 1, 2, moving_together, -205).    % held on 0% of the examples, 5% of the others
+pre(open, contact, 1, 3, n, -131).              % held on 71% of the examples, 67% of the others
+pre(open, ssr, 1, 3, above, -29).               % held on 85% of the examples, 93% of the others
+pre(open, dsr, 1, 3, getting_close, 1661).      % held on 76% of the examples, 24% of the others
+pre(open, dsr, 1, 3, stable, -445).             % held on 0% of the examples, 23% of the others
+pre(open, contact, 2, 3, n, 67).                % held on 76% of the examples, 30% of the others
+pre(open, ssr, 2, 3, on, -34).                  % held on 12% of the examples, 66% of the others
+pre(open, ssr, 2, 3, above, 1031).              % held on 82% of the examples, 30% of the others
+pre(open, dsr, 2, 3, moving_apart, -665).       % held on 0% of the examples, 9% of the others
+pre(open, dsr, 2, 3, stable, 951).              % held on 82% of the examples, 66% of the others
+post(open, ssr, 1, 2, above, 56).               % held on 21% of the examples, 31% of the others
+post(open, ssr, 1, 2, below, 28).               % held on 29% of the examples, 9% of the others
+post(open, ssr, 1, 2, none, -656).              % held on 35% of the examples, 48% of the others
+post(open, dsr, 1, 2, moving_apart, 902).       % held on 63% of the examples, 32% of the others
+post(open, dsr, 1, 2, halting_together, 52).    % held on 12% of the examples, 1% of the others
+post(open, dsr, 1, 2, moving_together, -877).   % held on 0% of the examples, 5% of the others
+post(open, contact, 1, 3, n, -131).             % held on 71% of the examples, 67% of the others
+post(open, dsr, 1, 3, moving_apart, -269).      % held on 46% of the examples, 47% of the others
+post(open, dsr, 1, 3, stable, 705).             % held on 12% of the examples, 13% of the others
+post(open, ssr, 2, 3, on, -621).                % held on 8% of the examples, 65% of the others
+post(open, ssr, 2, 3, above, 1148).             % held on 85% of the examples, 29% of the others
+post(open, dsr, 2, 3, moving_apart, 445).       % held on 12% of the examples, 9% of the others
+post(open, dsr, 2, 3, halting_together, 437).   % held on 10% of the examples, 4% of the others
+change(open, contact, 1, 2, t, n, -6).          % held on 11% of the examples, 9% of the others
+change(open, ssr, 1, 2, above, above, -479).    % held on 3% of the examples, 21% of the others
+change(open, ssr, 1, 2, below, below, 226).     % held on 18% of the examples, 5% of the others
+change(open, dsr, 1, 2, getting_close, getting_close, -605).% held on 0% of the examples, 16% of the others
+change(open, dsr, 1, 2, getting_close, halting_together, 710).% held on 6% of the examples, 0% of the others
+change(open, dsr, 1, 2, getting_close, moving_together, -285).% held on 0% of the examples, 2% of the others
+change(open, dsr, 1, 2, moving_apart, getting_close, 292).% held on 12% of the examples, 3% of the others
+change(open, dsr, 1, 2, moving_apart, moving_apart, 464).% held on 29% of the examples, 13% of the others
+change(open, contact, 1, 3, n, n, -131).        % held on 71% of the examples, 67% of the others
+change(open, dsr, 1, 3, getting_close, getting_close, 16).% held on 29% of the examples, 10% of the others
+change(open, dsr, 1, 3, getting_close, moving_apart, 799).% held on 46% of the examples, 13% of the others
+change(open, dsr, 1, 3, moving_apart, moving_apart, -1055).% held on 0% of the examples, 19% of the others
+change(open, dsr, 1, 3, moving_apart, stable, 1391).% held on 12% of the examples, 1% of the others
+change(open, contact, 2, 3, t, n, -108).        % held on 0% of the examples, 6% of the others
+change(open, contact, 2, 3, n, n, 895).         % held on 76% of the examples, 22% of the others
+change(open, ssr, 2, 3, on, on, -50).           % held on 8% of the examples, 59% of the others
+change(open, ssr, 2, 3, on, above, -108).       % held on 0% of the examples, 6% of the others
+change(open, ssr, 2, 3, above, above, 1315).    % held on 80% of the examples, 22% of the others
+change(open, dsr, 2, 3, getting_close, getting_close, 233).% held on 6% of the examples, 1% of the others
+change(open, dsr, 2, 3, stable, moving_apart, 1284).% held on 12% of the examples, 3% of the others
 threshold(open, 250).
 
-% ---- place(M, O, X): 4 examples in 4 chains, 426 other bindings; training chains: precision 1.00, recall 1.00; THIN DATA
+% ---- place(M, O, X): 2 examples in 2 chains, 430 other bindings; training chains: precision 1.00, recall 1.00; THIN DATA
 learned(place).
 bind(place, 1, manipulator).
 bind(place, 2, target).
 bind(place, 3, support).
-pre(place, contact, 1, 2, t, 812).              % held on 95% of the examples, 18% of the others
-pre(place, contact, 1, 2, n, -159).             % held on 0% of the examples, 73% of the others
-pre(place, ssr, 1, 2, above, 4).                % held on 50% of the examples, 29% of the others
-pre(place, dsr, 1, 2, getting_close, -531).     % held on 0% of the examples, 32% of the others
-pre(place, dsr, 1, 2, moving_apart, 666).       % held on 24% of the examples, 17% of the others
-pre(place, dsr, 1, 2, halting_together, 414).   % held on 17% of the examples, 1% of the others
-pre(place, dsr, 1, 3, getting_close, -264).     % held on 0% of the examples, 27% of the others
-pre(place, dsr, 1, 3, moving_apart, 283).       % held on 75% of the examples, 30% of the others
-pre(place, contact, 2, 3, t, -250).             % held on 0% of the examples, 66% of the others
-pre(place, contact, 2, 3, n, 831).              % held on 100% of the examples, 31% of the others
-pre(place, ssr, 2, 3, on, -152).                % held on 0% of the examples, 64% of the others
-pre(place, ssr, 2, 3, above, 743).              % held on 100% of the examples, 31% of the others
-pre(place, dsr, 2, 3, moving_apart, 1024).      % held on 100% of the examples, 10% of the others
-post(place, contact, 1, 2, t, 601).             % held on 73% of the examples, 19% of the others
-post(place, contact, 1, 2, n, -305).            % held on 22% of the examples, 73% of the others
-post(place, ssr, 1, 2, above, 8).               % held on 50% of the examples, 31% of the others
-post(place, ssr, 1, 2, none, -98).              % held on 0% of the examples, 48% of the others
-post(place, dsr, 1, 2, moving_apart, 667).      % held on 50% of the examples, 33% of the others
-post(place, dsr, 1, 2, moving_together, 266).   % held on 50% of the examples, 4% of the others
-post(place, dsr, 1, 3, getting_close, 391).     % held on 50% of the examples, 26% of the others
-post(place, dsr, 1, 3, moving_apart, -447).     % held on 25% of the examples, 48% of the others
-post(place, dsr, 1, 3, halting_together, 980).  % held on 22% of the examples, 0% of the others
-post(place, contact, 2, 3, n, 338).             % held on 75% of the examples, 30% of the others
-post(place, ssr, 2, 3, above, 80).              % held on 75% of the examples, 31% of the others
-post(place, dsr, 2, 3, getting_close, 1009).    % held on 69% of the examples, 6% of the others
-post(place, dsr, 2, 3, stable, -646).           % held on 0% of the examples, 67% of the others
-post(place, dsr, 2, 3, halting_together, -65).  % held on 0% of the examples, 3% of the others
-change(place, contact, 1, 2, t, t, 758).        % held on 70% of the examples, 8% of the others
-change(place, ssr, 1, 2, above, above, 810).    % held on 50% of the examples, 20% of the others
-change(place, ssr, 1, 2, below, below, 125).    % held on 50% of the examples, 4% of the others
-change(place, dsr, 1, 2, moving_apart, moving_apart, 924).% held on 24% of the examples, 12% of the others
-change(place, dsr, 1, 2, halting_together, moving_apart, 477).% held on 17% of the examples, 1% of the others
-change(place, dsr, 1, 2, moving_together, moving_together, 402).% held on 50% of the examples, 1% of the others
-change(place, dsr, 1, 3, getting_close, moving_apart, -11).% held on 0% of the examples, 14% of the others
-change(place, dsr, 1, 3, moving_apart, getting_close, 663).% held on 50% of the examples, 8% of the others
-change(place, dsr, 1, 3, moving_apart, moving_apart, 336).% held on 25% of the examples, 21% of the others
-change(place, dsr, 1, 3, halting_together, moving_apart, -317).% held on 0% of the examples, 0% of the others
-change(place, dsr, 1, 3, halting_together, halting_together, 589).% held on 14% of the examples, 0% of the others
-change(place, contact, 2, 3, t, t, -112).       % held on 0% of the examples, 59% of the others
-change(place, contact, 2, 3, n, t, 403).        % held on 22% of the examples, 6% of the others
-change(place, contact, 2, 3, n, n, 401).        % held on 75% of the examples, 23% of the others
-change(place, ssr, 2, 3, on, on, -20).          % held on 0% of the examples, 57% of the others
-change(place, ssr, 2, 3, above, on, 543).       % held on 22% of the examples, 6% of the others
-change(place, ssr, 2, 3, above, above, 179).    % held on 75% of the examples, 24% of the others
-change(place, dsr, 2, 3, moving_apart, getting_close, 1621).% held on 69% of the examples, 1% of the others
-change(place, dsr, 2, 3, moving_apart, stable, -15).% held on 0% of the examples, 3% of the others
-threshold(place, 1396).
+pre(place, contact, 1, 2, t, 661).              % held on 90% of the examples, 19% of the others
+pre(place, contact, 1, 2, n, -361).             % held on 0% of the examples, 72% of the others
+pre(place, ssr, 1, 2, above, 416).              % held on 100% of the examples, 29% of the others
+pre(place, dsr, 1, 2, getting_close, -474).     % held on 0% of the examples, 32% of the others
+pre(place, dsr, 1, 2, moving_apart, 1117).      % held on 47% of the examples, 18% of the others
+pre(place, dsr, 1, 2, halting_together, 493).   % held on 35% of the examples, 1% of the others
+pre(place, dsr, 1, 3, getting_close, -207).     % held on 0% of the examples, 26% of the others
+pre(place, contact, 2, 3, t, -260).             % held on 0% of the examples, 66% of the others
+pre(place, contact, 2, 3, n, 754).              % held on 100% of the examples, 31% of the others
+pre(place, ssr, 2, 3, on, -186).                % held on 0% of the examples, 64% of the others
+pre(place, ssr, 2, 3, above, 701).              % held on 100% of the examples, 32% of the others
+pre(place, dsr, 2, 3, moving_apart, 1073).      % held on 100% of the examples, 8% of the others
+post(place, contact, 1, 2, t, 192).             % held on 45% of the examples, 20% of the others
+post(place, contact, 1, 2, n, -60).             % held on 45% of the examples, 72% of the others
+post(place, ssr, 1, 2, above, 343).             % held on 100% of the examples, 30% of the others
+post(place, dsr, 1, 2, moving_apart, 764).      % held on 100% of the examples, 33% of the others
+post(place, dsr, 1, 3, moving_apart, -356).     % held on 50% of the examples, 47% of the others
+post(place, dsr, 1, 3, halting_together, 1526). % held on 44% of the examples, 0% of the others
+post(place, contact, 2, 3, n, 230).             % held on 50% of the examples, 30% of the others
+post(place, dsr, 2, 3, getting_close, 265).     % held on 38% of the examples, 6% of the others
+post(place, dsr, 2, 3, moving_apart, 21).       % held on 50% of the examples, 9% of the others
+post(place, dsr, 2, 3, stable, -350).           % held on 0% of the examples, 69% of the others
+post(place, dsr, 2, 3, halting_together, -335). % held on 0% of the examples, 4% of the others
+change(place, contact, 1, 2, t, t, 163).        % held on 41% of the examples, 9% of the others
+change(place, contact, 1, 2, n, n, -224).       % held on 0% of the examples, 62% of the others
+change(place, ssr, 1, 2, above, above, 865).    % held on 100% of the examples, 20% of the others
+change(place, dsr, 1, 2, getting_close, moving_apart, -91).% held on 0% of the examples, 11% of the others
+change(place, dsr, 1, 2, moving_apart, moving_apart, 1235).% held on 47% of the examples, 13% of the others
+change(place, dsr, 1, 2, halting_together, moving_apart, 493).% held on 35% of the examples, 1% of the others
+change(place, dsr, 1, 3, getting_close, moving_apart, -19).% held on 0% of the examples, 14% of the others
+change(place, dsr, 1, 3, moving_apart, moving_apart, 620).% held on 50% of the examples, 18% of the others
+change(place, dsr, 1, 3, halting_together, moving_apart, -189).% held on 0% of the examples, 0% of the others
+change(place, dsr, 1, 3, halting_together, halting_together, 727).% held on 28% of the examples, 0% of the others
+change(place, contact, 2, 3, t, t, -143).       % held on 0% of the examples, 59% of the others
+change(place, contact, 2, 3, n, t, 184).        % held on 43% of the examples, 6% of the others
+change(place, contact, 2, 3, n, n, 275).        % held on 50% of the examples, 24% of the others
+change(place, ssr, 2, 3, on, on, -73).          % held on 0% of the examples, 57% of the others
+change(place, ssr, 2, 3, above, on, 388).       % held on 43% of the examples, 6% of the others
+change(place, ssr, 2, 3, above, above, 19).     % held on 50% of the examples, 24% of the others
+change(place, dsr, 2, 3, moving_apart, getting_close, 577).% held on 38% of the examples, 1% of the others
+change(place, dsr, 2, 3, moving_apart, moving_apart, 256).% held on 50% of the examples, 3% of the others
+change(place, dsr, 2, 3, moving_apart, halting_together, -93).% held on 0% of the examples, 1% of the others
+threshold(place, 1361).
 
-% ---- release(M, O, X): 16 examples in 16 chains, 414 other bindings; training chains: precision 0.84, recall 1.00
+% ---- press(M, O, X): 1 examples in 1 chains, 431 other bindings; training chains: precision 1.00, recall 1.00; THIN DATA
+learned(press).
+bind(press, 1, manipulator).
+bind(press, 2, target).
+bind(press, 3, context).
+pre(press, ssr, 1, 2, above, 254).              % held on 100% of the examples, 29% of the others
+pre(press, dsr, 1, 2, getting_close, 73).       % held on 100% of the examples, 31% of the others
+pre(press, dsr, 1, 3, getting_close, 406).      % held on 100% of the examples, 26% of the others
+pre(press, contact, 2, 3, t, -257).             % held on 0% of the examples, 66% of the others
+pre(press, contact, 2, 3, n, 366).              % held on 100% of the examples, 31% of the others
+pre(press, ssr, 2, 3, on, -236).                % held on 0% of the examples, 64% of the others
+pre(press, ssr, 2, 3, above, 356).              % held on 100% of the examples, 32% of the others
+post(press, contact, 1, 2, t, 312).             % held on 100% of the examples, 20% of the others
+post(press, contact, 1, 2, n, -72).             % held on 0% of the examples, 72% of the others
+post(press, ssr, 1, 2, below, 610).             % held on 100% of the examples, 9% of the others
+post(press, dsr, 1, 2, getting_close, 302).     % held on 100% of the examples, 32% of the others
+post(press, dsr, 1, 3, getting_close, 73).      % held on 100% of the examples, 26% of the others
+post(press, contact, 2, 3, t, -111).            % held on 0% of the examples, 66% of the others
+post(press, contact, 2, 3, n, 250).             % held on 100% of the examples, 30% of the others
+post(press, ssr, 2, 3, on, -70).                % held on 0% of the examples, 63% of the others
+post(press, ssr, 2, 3, above, 220).             % held on 100% of the examples, 31% of the others
+post(press, dsr, 2, 3, getting_close, 1016).    % held on 100% of the examples, 6% of the others
+post(press, dsr, 2, 3, stable, -336).           % held on 0% of the examples, 69% of the others
+change(press, contact, 1, 2, n, t, 769).        % held on 100% of the examples, 8% of the others
+change(press, ssr, 1, 2, above, below, 925).    % held on 100% of the examples, 2% of the others
+change(press, dsr, 1, 2, getting_close, getting_close, 434).% held on 100% of the examples, 15% of the others
+change(press, dsr, 1, 3, getting_close, getting_close, 782).% held on 100% of the examples, 10% of the others
+change(press, contact, 2, 3, n, n, 526).        % held on 100% of the examples, 24% of the others
+change(press, ssr, 2, 3, above, above, 515).    % held on 100% of the examples, 24% of the others
+change(press, dsr, 2, 3, stable, getting_close, 1214).% held on 100% of the examples, 2% of the others
+change(press, dsr, 2, 3, stable, stable, -214). % held on 0% of the examples, 61% of the others
+threshold(press, 1258).
+
+% ---- release(M, O, X): 16 examples in 16 chains, 416 other bindings; training chains: precision 0.89, recall 1.00
 learned(release).
 bind(release, 1, manipulator).
 bind(release, 2, target).
 bind(release, 3, context).
-pre(release, contact, 1, 2, t, 615).            % held on 96% of the examples, 16% of the others
-pre(release, contact, 1, 2, n, -225).           % held on 0% of the examples, 75% of the others
-pre(release, ssr, 1, 2, below, 569).            % held on 62% of the examples, 7% of the others
-pre(release, dsr, 1, 2, moving_apart, -400).    % held on 0% of the examples, 18% of the others
-pre(release, dsr, 1, 2, halting_together, 427). % held on 9% of the examples, 1% of the others
-pre(release, dsr, 1, 2, moving_together, 1553). % held on 50% of the examples, 2% of the others
-pre(release, dsr, 1, 3, getting_close, -434).   % held on 42% of the examples, 26% of the others
-pre(release, contact, 2, 3, t, -518).           % held on 0% of the examples, 68% of the others
-pre(release, contact, 2, 3, n, 683).            % held on 100% of the examples, 29% of the others
-pre(release, ssr, 2, 3, on, -420).              % held on 0% of the examples, 66% of the others
-pre(release, ssr, 2, 3, above, 604).            % held on 100% of the examples, 29% of the others
-pre(release, dsr, 2, 3, getting_close, 693).    % held on 24% of the examples, 4% of the others
-post(release, contact, 1, 2, t, -102).          % held on 0% of the examples, 20% of the others
-post(release, contact, 1, 2, n, 535).           % held on 96% of the examples, 72% of the others
-post(release, ssr, 1, 2, above, 49).            % held on 62% of the examples, 30% of the others
-post(release, ssr, 1, 2, around, 311).          % held on 25% of the examples, 5% of the others
-post(release, dsr, 1, 2, moving_apart, 820).    % held on 81% of the examples, 31% of the others
-post(release, dsr, 1, 3, moving_apart, 513).    % held on 88% of the examples, 46% of the others
-post(release, dsr, 2, 3, moving_apart, 203).    % held on 25% of the examples, 11% of the others
-post(release, dsr, 2, 3, halting_together, 55). % held on 22% of the examples, 2% of the others
-change(release, contact, 1, 2, t, n, 1746).     % held on 93% of the examples, 6% of the others
-change(release, contact, 1, 2, n, n, -135).     % held on 0% of the examples, 64% of the others
-change(release, ssr, 1, 2, below, above, 64).   % held on 25% of the examples, 0% of the others
-change(release, ssr, 1, 2, below, around, 381). % held on 25% of the examples, 0% of the others
-change(release, ssr, 1, 2, below, none, 827).   % held on 12% of the examples, 1% of the others
-change(release, dsr, 1, 2, getting_close, moving_apart, 990).% held on 36% of the examples, 10% of the others
-change(release, dsr, 1, 2, getting_close, stable, -433).% held on 0% of the examples, 1% of the others
-change(release, dsr, 1, 2, moving_apart, moving_apart, -379).% held on 0% of the examples, 13% of the others
-change(release, dsr, 1, 2, halting_together, moving_apart, 491).% held on 9% of the examples, 0% of the others
-change(release, dsr, 1, 2, moving_together, moving_apart, 729).% held on 31% of the examples, 1% of the others
-change(release, dsr, 1, 2, moving_together, stable, 56).% held on 6% of the examples, 0% of the others
-change(release, dsr, 1, 3, getting_close, moving_apart, -464).% held on 29% of the examples, 13% of the others
-change(release, contact, 2, 3, t, t, -424).     % held on 0% of the examples, 61% of the others
-change(release, contact, 2, 3, n, t, 596).      % held on 71% of the examples, 4% of the others
-change(release, ssr, 2, 3, on, on, -357).       % held on 0% of the examples, 59% of the others
-change(release, ssr, 2, 3, above, on, 686).     % held on 71% of the examples, 3% of the others
-change(release, dsr, 2, 3, getting_close, getting_close, 140).% held on 11% of the examples, 1% of the others
-change(release, dsr, 2, 3, getting_close, stable, -280).% held on 0% of the examples, 1% of the others
-change(release, dsr, 2, 3, getting_close, halting_together, 216).% held on 11% of the examples, 0% of the others
-change(release, dsr, 2, 3, moving_apart, moving_apart, 473).% held on 25% of the examples, 4% of the others
-threshold(release, 843).
+pre(release, contact, 1, 2, t, 565).            % held on 96% of the examples, 17% of the others
+pre(release, contact, 1, 2, n, -130).           % held on 0% of the examples, 75% of the others
+pre(release, ssr, 1, 2, below, 887).            % held on 62% of the examples, 7% of the others
+pre(release, dsr, 1, 2, moving_apart, -471).    % held on 0% of the examples, 19% of the others
+pre(release, dsr, 1, 2, halting_together, 821). % held on 9% of the examples, 0% of the others
+pre(release, dsr, 1, 2, moving_together, 1143). % held on 50% of the examples, 3% of the others
+pre(release, contact, 1, 3, n, 70).             % held on 62% of the examples, 67% of the others
+pre(release, dsr, 1, 3, getting_close, -199).   % held on 42% of the examples, 25% of the others
+pre(release, contact, 2, 3, t, -392).           % held on 0% of the examples, 68% of the others
+pre(release, contact, 2, 3, n, 641).            % held on 100% of the examples, 29% of the others
+pre(release, ssr, 2, 3, on, -277).              % held on 0% of the examples, 66% of the others
+pre(release, ssr, 2, 3, above, 540).            % held on 100% of the examples, 29% of the others
+pre(release, dsr, 2, 3, getting_close, 738).    % held on 24% of the examples, 3% of the others
+pre(release, dsr, 2, 3, stable, -633).          % held on 12% of the examples, 69% of the others
+post(release, contact, 1, 2, n, 344).           % held on 96% of the examples, 71% of the others
+post(release, ssr, 1, 2, around, 278).          % held on 25% of the examples, 5% of the others
+post(release, dsr, 1, 2, moving_apart, 314).    % held on 88% of the examples, 31% of the others
+post(release, contact, 1, 3, n, 70).            % held on 62% of the examples, 67% of the others
+post(release, dsr, 1, 3, moving_apart, 1321).   % held on 94% of the examples, 45% of the others
+post(release, dsr, 1, 3, stable, -26).          % held on 0% of the examples, 13% of the others
+post(release, dsr, 2, 3, getting_close, 414).   % held on 30% of the examples, 5% of the others
+post(release, dsr, 2, 3, moving_apart, 85).     % held on 6% of the examples, 9% of the others
+post(release, dsr, 2, 3, stable, -250).         % held on 37% of the examples, 70% of the others
+post(release, dsr, 2, 3, halting_together, 158).% held on 22% of the examples, 3% of the others
+change(release, contact, 1, 2, t, n, 1521).     % held on 93% of the examples, 6% of the others
+change(release, contact, 1, 2, n, n, -40).      % held on 0% of the examples, 64% of the others
+change(release, ssr, 1, 2, below, around, 330). % held on 25% of the examples, 0% of the others
+change(release, ssr, 1, 2, below, none, 189).   % held on 6% of the examples, 1% of the others
+change(release, dsr, 1, 2, getting_close, moving_apart, 815).% held on 36% of the examples, 10% of the others
+change(release, dsr, 1, 2, moving_apart, moving_apart, -455).% held on 0% of the examples, 14% of the others
+change(release, dsr, 1, 2, halting_together, moving_apart, 821).% held on 9% of the examples, 0% of the others
+change(release, dsr, 1, 2, moving_together, moving_apart, 468).% held on 38% of the examples, 1% of the others
+change(release, contact, 1, 3, n, n, 70).       % held on 62% of the examples, 67% of the others
+change(release, dsr, 1, 3, moving_apart, moving_apart, 560).% held on 38% of the examples, 18% of the others
+change(release, contact, 2, 3, t, t, -264).     % held on 0% of the examples, 61% of the others
+change(release, contact, 2, 3, n, t, 413).      % held on 71% of the examples, 4% of the others
+change(release, ssr, 2, 3, on, on, -190).       % held on 0% of the examples, 59% of the others
+change(release, ssr, 2, 3, above, on, 499).     % held on 71% of the examples, 3% of the others
+change(release, dsr, 2, 3, getting_close, getting_close, 144).% held on 11% of the examples, 1% of the others
+change(release, dsr, 2, 3, getting_close, stable, -207).% held on 0% of the examples, 0% of the others
+change(release, dsr, 2, 3, getting_close, halting_together, 202).% held on 11% of the examples, 1% of the others
+change(release, dsr, 2, 3, moving_apart, moving_apart, 318).% held on 6% of the examples, 3% of the others
+change(release, dsr, 2, 3, moving_apart, stable, 914).% held on 36% of the examples, 1% of the others
+change(release, dsr, 2, 3, stable, stable, -919).% held on 0% of the examples, 63% of the others
+threshold(release, 905).
 
-% ---- retreat(M, O, X): 43 examples in 34 chains, 387 other bindings; training chains: precision 1.00, recall 0.88
+% ---- retreat(M, O, X): 45 examples in 35 chains, 387 other bindings; training chains: precision 1.00, recall 0.91
 learned(retreat).
 bind(retreat, 1, manipulator).
 bind(retreat, 2, target).
 bind(retreat, 3, context).
-pre(retreat, ssr, 1, 2, above, 59).             % held on 40% of the examples, 28% of the others
-pre(retreat, ssr, 1, 2, around, 209).           % held on 14% of the examples, 5% of the others
-pre(retreat, dsr, 1, 2, moving_apart, 1595).    % held on 61% of the examples, 13% of the others
-pre(retreat, dsr, 1, 2, moving_together, -602). % held on 5% of the examples, 4% of the others
-pre(retreat, contact, 1, 3, n, 254).            % held on 72% of the examples, 66% of the others
-pre(retreat, dsr, 1, 3, getting_close, -249).   % held on 19% of the examples, 28% of the others
-pre(retreat, dsr, 1, 3, moving_apart, 438).     % held on 72% of the examples, 26% of the others
-pre(retreat, dsr, 1, 3, halting_together, 453). % held on 2% of the examples, 0% of the others
-pre(retreat, contact, 2, 3, t, -484).           % held on 32% of the examples, 69% of the others
-pre(retreat, contact, 2, 3, n, 8).              % held on 60% of the examples, 28% of the others
-pre(retreat, ssr, 2, 3, on, -464).              % held on 30% of the examples, 67% of the others
-pre(retreat, ssr, 2, 3, above, 247).            % held on 62% of the examples, 28% of the others
-pre(retreat, dsr, 2, 3, getting_close, 943).    % held on 21% of the examples, 3% of the others
-pre(retreat, dsr, 2, 3, moving_apart, 674).     % held on 34% of the examples, 9% of the others
-pre(retreat, dsr, 2, 3, stable, -43).           % held on 30% of the examples, 67% of the others
-pre(retreat, dsr, 2, 3, halting_together, 892). % held on 11% of the examples, 0% of the others
-post(retreat, contact, 1, 2, t, -778).          % held on 11% of the examples, 20% of the others
-post(retreat, contact, 1, 2, n, 240).           % held on 82% of the examples, 72% of the others
-post(retreat, ssr, 1, 2, above, 109).           % held on 30% of the examples, 31% of the others
-post(retreat, ssr, 1, 2, below, -75).           % held on 7% of the examples, 9% of the others
-post(retreat, dsr, 1, 2, getting_close, -710).  % held on 0% of the examples, 36% of the others
-post(retreat, dsr, 1, 2, halting_together, 443).% held on 7% of the examples, 1% of the others
-post(retreat, contact, 1, 3, n, 254).           % held on 72% of the examples, 66% of the others
-post(retreat, ssr, 1, 3, above, 1542).          % held on 94% of the examples, 92% of the others
-post(retreat, dsr, 1, 3, getting_close, -352).  % held on 0% of the examples, 30% of the others
-post(retreat, dsr, 1, 3, moving_apart, 2156).   % held on 95% of the examples, 42% of the others
-post(retreat, contact, 2, 3, t, -326).          % held on 49% of the examples, 67% of the others
-post(retreat, ssr, 2, 3, on, -454).             % held on 44% of the examples, 65% of the others
-post(retreat, dsr, 2, 3, moving_apart, -754).   % held on 4% of the examples, 12% of the others
-post(retreat, dsr, 2, 3, stable, -175).         % held on 49% of the examples, 68% of the others
-post(retreat, dsr, 2, 3, halting_together, 1006).% held on 19% of the examples, 2% of the others
-change(retreat, contact, 1, 2, t, n, -203).     % held on 19% of the examples, 8% of the others
-change(retreat, ssr, 1, 2, below, below, -180). % held on 5% of the examples, 5% of the others
-change(retreat, ssr, 1, 2, below, none, 815).   % held on 7% of the examples, 1% of the others
-change(retreat, ssr, 1, 2, none, below, 589).   % held on 2% of the examples, 0% of the others
-change(retreat, ssr, 1, 2, none, none, -124).   % held on 21% of the examples, 42% of the others
-change(retreat, dsr, 1, 2, moving_apart, moving_apart, 661).% held on 56% of the examples, 8% of the others
-change(retreat, dsr, 1, 2, moving_together, moving_apart, -143).% held on 5% of the examples, 2% of the others
-change(retreat, contact, 1, 3, n, n, 254).      % held on 72% of the examples, 66% of the others
-change(retreat, dsr, 1, 3, moving_apart, moving_apart, 205).% held on 69% of the examples, 15% of the others
-change(retreat, dsr, 1, 3, halting_together, moving_apart, 502).% held on 2% of the examples, 0% of the others
-change(retreat, contact, 2, 3, n, t, -144).     % held on 15% of the examples, 5% of the others
-change(retreat, ssr, 2, 3, on, on, -234).       % held on 30% of the examples, 60% of the others
-change(retreat, ssr, 2, 3, above, on, -564).    % held on 12% of the examples, 5% of the others
-change(retreat, ssr, 2, 3, above, above, 697).  % held on 45% of the examples, 22% of the others
-change(retreat, dsr, 2, 3, getting_close, stable, 889).% held on 9% of the examples, 1% of the others
-change(retreat, dsr, 2, 3, moving_apart, moving_apart, -137).% held on 2% of the examples, 5% of the others
-change(retreat, dsr, 2, 3, moving_apart, halting_together, 681).% held on 5% of the examples, 0% of the others
-change(retreat, dsr, 2, 3, stable, stable, -1397).% held on 23% of the examples, 60% of the others
-change(retreat, dsr, 2, 3, halting_together, halting_together, 840).% held on 11% of the examples, 0% of the others
+pre(retreat, ssr, 1, 2, around, 529).           % held on 13% of the examples, 5% of the others
+pre(retreat, ssr, 1, 2, none, -44).             % held on 31% of the examples, 49% of the others
+pre(retreat, dsr, 1, 2, moving_apart, 1818).    % held on 72% of the examples, 12% of the others
+pre(retreat, dsr, 1, 2, moving_together, -452). % held on 2% of the examples, 5% of the others
+pre(retreat, contact, 1, 3, n, 341).            % held on 73% of the examples, 66% of the others
+pre(retreat, dsr, 1, 3, getting_close, -513).   % held on 18% of the examples, 27% of the others
+pre(retreat, dsr, 1, 3, halting_together, 279). % held on 2% of the examples, 0% of the others
+pre(retreat, contact, 2, 3, t, -476).           % held on 38% of the examples, 69% of the others
+pre(retreat, contact, 2, 3, n, 44).             % held on 55% of the examples, 29% of the others
+pre(retreat, ssr, 2, 3, on, -565).              % held on 36% of the examples, 67% of the others
+pre(retreat, ssr, 2, 3, above, 469).            % held on 57% of the examples, 29% of the others
+pre(retreat, dsr, 2, 3, getting_close, 796).    % held on 22% of the examples, 2% of the others
+pre(retreat, dsr, 2, 3, moving_apart, 417).     % held on 14% of the examples, 8% of the others
+pre(retreat, dsr, 2, 3, halting_together, 676). % held on 8% of the examples, 0% of the others
+post(retreat, contact, 1, 2, t, -497).          % held on 6% of the examples, 21% of the others
+post(retreat, contact, 1, 2, n, 135).           % held on 87% of the examples, 70% of the others
+post(retreat, dsr, 1, 2, getting_close, -1175). % held on 0% of the examples, 36% of the others
+post(retreat, dsr, 1, 2, halting_together, 52). % held on 2% of the examples, 1% of the others
+post(retreat, contact, 1, 3, n, 341).           % held on 73% of the examples, 66% of the others
+post(retreat, ssr, 1, 3, above, 1626).          % held on 95% of the examples, 92% of the others
+post(retreat, dsr, 1, 3, getting_close, -611).  % held on 0% of the examples, 29% of the others
+post(retreat, dsr, 1, 3, moving_apart, 2227).   % held on 95% of the examples, 42% of the others
+post(retreat, contact, 2, 3, t, -122).          % held on 54% of the examples, 67% of the others
+post(retreat, ssr, 2, 3, on, -413).             % held on 48% of the examples, 64% of the others
+post(retreat, dsr, 2, 3, moving_apart, -548).   % held on 2% of the examples, 10% of the others
+post(retreat, dsr, 2, 3, stable, -357).         % held on 47% of the examples, 72% of the others
+post(retreat, dsr, 2, 3, halting_together, 982).% held on 24% of the examples, 2% of the others
+change(retreat, contact, 1, 2, t, n, -26).      % held on 18% of the examples, 8% of the others
+change(retreat, ssr, 1, 2, below, none, 672).   % held on 7% of the examples, 0% of the others
+change(retreat, ssr, 1, 2, none, below, 505).   % held on 2% of the examples, 0% of the others
+change(retreat, ssr, 1, 2, none, none, -799).   % held on 29% of the examples, 41% of the others
+change(retreat, dsr, 1, 2, moving_apart, moving_apart, 636).% held on 67% of the examples, 7% of the others
+change(retreat, dsr, 1, 2, moving_apart, halting_together, 157).% held on 2% of the examples, 0% of the others
+change(retreat, dsr, 1, 2, stable, moving_apart, 249).% held on 4% of the examples, 3% of the others
+change(retreat, dsr, 1, 2, moving_together, moving_apart, -234).% held on 2% of the examples, 2% of the others
+change(retreat, contact, 1, 3, n, n, 341).      % held on 73% of the examples, 66% of the others
+change(retreat, dsr, 1, 3, getting_close, getting_close, -135).% held on 0% of the examples, 12% of the others
+change(retreat, dsr, 1, 3, stable, moving_apart, 298).% held on 11% of the examples, 10% of the others
+change(retreat, dsr, 1, 3, halting_together, moving_apart, 333).% held on 2% of the examples, 0% of the others
+change(retreat, contact, 2, 3, n, t, -103).     % held on 14% of the examples, 5% of the others
+change(retreat, ssr, 2, 3, on, on, -237).       % held on 35% of the examples, 59% of the others
+change(retreat, ssr, 2, 3, above, on, -654).    % held on 11% of the examples, 5% of the others
+change(retreat, ssr, 2, 3, above, above, 546).  % held on 40% of the examples, 23% of the others
+change(retreat, dsr, 2, 3, getting_close, stable, 1127).% held on 4% of the examples, 0% of the others
+change(retreat, dsr, 2, 3, moving_apart, moving_apart, -191).% held on 0% of the examples, 3% of the others
+change(retreat, dsr, 2, 3, moving_apart, stable, -69).% held on 0% of the examples, 2% of the others
+change(retreat, dsr, 2, 3, moving_apart, halting_together, 947).% held on 5% of the examples, 0% of the others
+change(retreat, dsr, 2, 3, stable, stable, -313).% held on 42% of the examples, 62% of the others
+change(retreat, dsr, 2, 3, halting_together, halting_together, 615).% held on 8% of the examples, 0% of the others
 threshold(retreat, 250).
 
 % ---- next (kb/learn/following.py): the following phase scored from the state S_k reached, per
 % learned primitive other than the current one: next_pre weights (S_k), next_before (S_k-1),
 % next_change (S_k-1 -> S_k), next_after(P0, P, W) the weight of P after P0, next_bias; read by
 % kb/rules/lookahead.lp in place of the pre-conditions
-next_bias(approach, 6762).
-next_before(close, contact, 1, 2, t, 932).
-next_before(close, contact, 1, 2, n, -698).
-next_before(close, ssr, 1, 2, on, 2290).
-next_before(close, ssr, 1, 2, above, -18).
-next_before(close, ssr, 1, 2, below, -5).
-next_before(close, dsr, 1, 2, moving_apart, 347).
-next_before(close, contact, 1, 3, n, 106).
-next_before(close, contact, 2, 3, t, -582).
-next_before(close, contact, 2, 3, n, 673).
-next_before(close, ssr, 2, 3, on, -570).
-next_before(close, ssr, 2, 3, above, 673).
-next_before(close, dsr, 2, 3, stable, 565).
-next_pre(close, ssr, 1, 2, on, 789).
-next_pre(close, ssr, 1, 2, above, -92).
-next_pre(close, ssr, 1, 2, below, -129).
-next_pre(close, ssr, 1, 2, around, -143).
-next_pre(close, ssr, 1, 2, none, 913).
-next_pre(close, dsr, 1, 2, getting_close, 711).
-next_pre(close, contact, 1, 3, n, 106).
-next_pre(close, dsr, 1, 3, getting_close, 800).
-next_pre(close, dsr, 1, 3, moving_apart, -78).
-next_pre(close, contact, 2, 3, t, -293).
-next_pre(close, contact, 2, 3, n, 401).
-next_pre(close, ssr, 2, 3, on, -273).
-next_pre(close, ssr, 2, 3, above, 394).
-next_pre(close, dsr, 2, 3, stable, 380).
-next_change(close, contact, 1, 2, t, n, 102).
-next_change(close, ssr, 1, 2, on, on, 814).
-next_change(close, ssr, 1, 2, on, none, 580).
-next_change(close, ssr, 1, 2, none, none, 180).
-next_change(close, dsr, 1, 2, getting_close, getting_close, 404).
-next_change(close, dsr, 1, 2, moving_apart, getting_close, 1477).
-next_change(close, dsr, 1, 2, moving_apart, moving_apart, -133).
-next_change(close, dsr, 1, 2, stable, getting_close, -943).
-next_change(close, dsr, 1, 2, stable, moving_apart, 602).
-next_change(close, contact, 1, 3, n, n, 106).
-next_change(close, dsr, 1, 3, moving_apart, getting_close, 414).
-next_change(close, contact, 2, 3, t, t, -224).
-next_change(close, contact, 2, 3, n, n, 769).
-next_change(close, ssr, 2, 3, on, on, -211).
-next_change(close, ssr, 2, 3, above, above, 769).
-next_change(close, dsr, 2, 3, stable, stable, 850).
-next_bias(close, 2718).
-next_before(grasp, contact, 1, 2, t, -443).
-next_before(grasp, contact, 1, 2, n, 851).
-next_before(grasp, ssr, 1, 2, above, 1224).
-next_before(grasp, dsr, 1, 2, getting_close, -441).
-next_before(grasp, dsr, 1, 2, moving_apart, 141).
-next_before(grasp, dsr, 1, 2, stable, 229).
-next_before(grasp, contact, 1, 3, n, 1086).
-next_before(grasp, dsr, 1, 3, getting_close, -220).
-next_before(grasp, dsr, 1, 3, stable, 1460).
-next_before(grasp, contact, 2, 3, t, -417).
-next_before(grasp, contact, 2, 3, n, 475).
-next_before(grasp, ssr, 2, 3, on, -285).
-next_before(grasp, ssr, 2, 3, above, 475).
-next_before(grasp, dsr, 2, 3, stable, 187).
-next_pre(grasp, ssr, 1, 2, above, 1470).
-next_pre(grasp, ssr, 1, 2, none, -629).
-next_pre(grasp, dsr, 1, 2, getting_close, 130).
-next_pre(grasp, contact, 1, 3, n, 1086).
-next_pre(grasp, dsr, 1, 3, getting_close, 468).
-next_pre(grasp, dsr, 1, 3, moving_apart, -604).
-next_pre(grasp, dsr, 1, 3, stable, 812).
-next_pre(grasp, ssr, 2, 3, on, 22).
-next_pre(grasp, dsr, 2, 3, stable, 869).
-next_change(grasp, contact, 1, 2, n, t, 110).
-next_change(grasp, contact, 1, 2, n, n, 128).
-next_change(grasp, ssr, 1, 2, above, above, 684).
-next_change(grasp, ssr, 1, 2, none, above, 327).
-next_change(grasp, ssr, 1, 2, none, none, -510).
-next_change(grasp, dsr, 1, 2, moving_apart, getting_close, 331).
-next_change(grasp, dsr, 1, 2, stable, moving_apart, 397).
-next_change(grasp, contact, 1, 3, n, n, 1086).
-next_change(grasp, ssr, 1, 3, above, above, 49).
-next_change(grasp, dsr, 1, 3, stable, stable, 1013).
-next_change(grasp, contact, 2, 3, n, t, 481).
-next_change(grasp, ssr, 2, 3, above, on, 481).
-next_change(grasp, dsr, 2, 3, stable, stable, 223).
-next_bias(grasp, 3477).
-next_before(insert, ssr, 1, 2, above, 615).
-next_before(insert, ssr, 1, 2, none, -101).
-next_before(insert, dsr, 1, 2, getting_close, 250).
-next_before(insert, ssr, 1, 3, none, 605).
-next_before(insert, dsr, 1, 3, getting_close, -386).
-next_before(insert, dsr, 1, 3, moving_apart, 666).
-next_before(insert, contact, 2, 3, t, -35).
-next_before(insert, contact, 2, 3, n, 414).
-next_pre(insert, contact, 1, 2, t, 368).
-next_pre(insert, contact, 1, 2, n, -254).
-next_pre(insert, ssr, 1, 2, below, 112).
-next_pre(insert, dsr, 1, 2, getting_close, -469).
-next_pre(insert, dsr, 1, 2, moving_together, 922).
-next_pre(insert, ssr, 1, 3, none, 656).
-next_pre(insert, contact, 2, 3, t, -280).
-next_pre(insert, contact, 2, 3, n, 648).
-next_pre(insert, ssr, 2, 3, none, -239).
-next_pre(insert, dsr, 2, 3, getting_close, 1090).
-next_pre(insert, dsr, 2, 3, stable, -586).
-next_change(insert, contact, 1, 2, n, t, 18).
-next_change(insert, contact, 1, 2, n, n, -156).
-next_change(insert, ssr, 1, 2, above, above, 18).
-next_change(insert, ssr, 1, 3, none, none, 685).
-next_change(insert, contact, 2, 3, n, n, 479).
-next_change(insert, ssr, 2, 3, none, none, -787).
-next_bias(insert, 500).
-next_before(lift, contact, 1, 2, t, -134).
-next_before(lift, contact, 1, 2, n, 537).
-next_before(lift, ssr, 1, 2, above, 435).
-next_before(lift, dsr, 1, 2, moving_apart, -306).
-next_before(lift, dsr, 1, 2, stable, 1414).
-next_before(lift, contact, 1, 3, n, 182).
-next_pre(lift, contact, 1, 2, t, 612).
-next_pre(lift, ssr, 1, 2, above, 679).
-next_pre(lift, ssr, 1, 2, below, 613).
-next_pre(lift, ssr, 1, 2, none, -182).
-next_pre(lift, dsr, 1, 2, stable, 855).
-next_pre(lift, contact, 1, 3, n, 182).
-next_pre(lift, dsr, 1, 3, getting_close, 84).
-next_pre(lift, contact, 2, 3, t, 162).
-next_pre(lift, contact, 2, 3, n, -64).
-next_pre(lift, ssr, 2, 3, on, 241).
-next_pre(lift, ssr, 2, 3, above, -75).
-next_pre(lift, dsr, 2, 3, stable, 53).
-next_change(lift, contact, 1, 2, n, t, 1340).
-next_change(lift, ssr, 1, 2, above, above, 62).
-next_change(lift, ssr, 1, 2, above, below, 690).
-next_change(lift, ssr, 1, 2, none, above, 152).
-next_change(lift, ssr, 1, 2, none, none, -130).
-next_change(lift, dsr, 1, 2, moving_apart, getting_close, -233).
-next_change(lift, dsr, 1, 2, stable, stable, 875).
-next_change(lift, contact, 1, 3, n, n, 182).
-next_change(lift, ssr, 1, 3, above, above, 8).
-next_change(lift, dsr, 1, 3, stable, moving_apart, 262).
-next_change(lift, contact, 2, 3, t, t, 237).
-next_change(lift, ssr, 2, 3, on, on, 305).
-next_change(lift, dsr, 2, 3, stable, stable, 58).
-next_bias(lift, 2766).
-next_before(move, contact, 1, 2, n, 129).
-next_before(move, ssr, 1, 2, above, 715).
-next_before(move, ssr, 1, 2, around, 180).
-next_before(move, ssr, 1, 2, none, -613).
-next_before(move, dsr, 1, 2, getting_close, 346).
-next_before(move, contact, 1, 3, n, 358).
-next_before(move, dsr, 1, 3, getting_close, 632).
-next_before(move, contact, 2, 3, t, 171).
-next_before(move, ssr, 2, 3, on, 295).
-next_before(move, dsr, 2, 3, getting_close, 305).
-next_before(move, dsr, 2, 3, stable, -176).
-next_pre(move, contact, 1, 2, n, 356).
-next_pre(move, ssr, 1, 2, below, 461).
-next_pre(move, ssr, 1, 2, around, 167).
-next_pre(move, ssr, 1, 2, none, -453).
-next_pre(move, dsr, 1, 2, getting_close, -504).
-next_pre(move, dsr, 1, 2, moving_apart, -104).
-next_pre(move, dsr, 1, 2, halting_together, -141).
-next_pre(move, contact, 1, 3, n, 358).
-next_pre(move, dsr, 1, 3, moving_apart, 1048).
-next_pre(move, contact, 2, 3, n, 292).
-next_pre(move, ssr, 2, 3, above, 236).
-next_pre(move, dsr, 2, 3, moving_apart, 680).
-next_pre(move, dsr, 2, 3, stable, -1037).
-next_change(move, contact, 1, 2, n, n, 657).
-next_change(move, ssr, 1, 2, above, above, 364).
-next_change(move, ssr, 1, 2, above, below, -86).
-next_change(move, ssr, 1, 2, above, around, 937).
-next_change(move, ssr, 1, 2, around, below, 855).
-next_change(move, ssr, 1, 2, none, none, -149).
-next_change(move, dsr, 1, 2, getting_close, getting_close, 882).
-next_change(move, contact, 1, 3, n, n, 358).
-next_change(move, ssr, 1, 3, above, above, 61).
-next_change(move, dsr, 1, 3, getting_close, getting_close, 74).
-next_change(move, dsr, 1, 3, getting_close, moving_apart, 728).
-next_change(move, contact, 2, 3, t, n, 1021).
-next_change(move, ssr, 2, 3, on, above, 1021).
-next_change(move, dsr, 2, 3, getting_close, moving_apart, 461).
-next_bias(move, 1667).
-next_before(open, contact, 1, 2, t, -1654).
-next_before(open, contact, 1, 2, n, 679).
-next_before(open, ssr, 1, 2, above, 584).
-next_before(open, ssr, 1, 2, below, -64).
-next_before(open, dsr, 1, 2, moving_apart, -457).
-next_before(open, contact, 1, 3, n, -195).
-next_before(open, ssr, 1, 3, above, 3732).
-next_before(open, dsr, 1, 3, getting_close, -812).
-next_before(open, dsr, 1, 3, stable, -228).
-next_before(open, contact, 2, 3, t, -1755).
-next_before(open, ssr, 2, 3, on, -916).
-next_before(open, dsr, 2, 3, moving_apart, -463).
-next_pre(open, contact, 1, 2, t, -164).
-next_pre(open, contact, 1, 2, n, -296).
-next_pre(open, ssr, 1, 2, above, -480).
-next_pre(open, ssr, 1, 2, below, -272).
-next_pre(open, ssr, 1, 2, around, 477).
-next_pre(open, ssr, 1, 2, none, -131).
-next_pre(open, dsr, 1, 2, getting_close, -1414).
-next_pre(open, contact, 1, 3, n, -195).
-next_pre(open, ssr, 1, 3, above, 591).
-next_pre(open, dsr, 1, 3, getting_close, 130).
-next_pre(open, dsr, 1, 3, moving_apart, -402).
-next_pre(open, dsr, 1, 3, stable, -475).
-next_pre(open, contact, 2, 3, t, -152).
-next_pre(open, contact, 2, 3, n, 718).
-next_pre(open, ssr, 2, 3, on, -5).
-next_pre(open, ssr, 2, 3, above, 1408).
-next_pre(open, dsr, 2, 3, getting_close, 160).
-next_pre(open, dsr, 2, 3, moving_apart, -754).
-next_pre(open, dsr, 2, 3, stable, 1021).
-next_change(open, contact, 1, 2, t, t, -253).
-next_change(open, contact, 1, 2, n, t, -560).
-next_change(open, ssr, 1, 2, around, none, 138).
-next_change(open, ssr, 1, 2, none, above, -360).
-next_change(open, ssr, 1, 2, none, around, 1658).
-next_change(open, ssr, 1, 2, none, none, -483).
-next_change(open, dsr, 1, 2, getting_close, getting_close, -823).
-next_change(open, dsr, 1, 2, getting_close, moving_apart, 10).
-next_change(open, dsr, 1, 2, getting_close, stable, 373).
-next_change(open, dsr, 1, 2, moving_apart, getting_close, -264).
-next_change(open, dsr, 1, 2, stable, getting_close, 1057).
-next_change(open, dsr, 1, 2, stable, stable, -132).
-next_change(open, contact, 1, 3, n, n, -195).
-next_change(open, ssr, 1, 3, above, above, 30).
-next_change(open, dsr, 1, 3, stable, stable, -168).
-next_change(open, contact, 2, 3, t, t, -385).
-next_change(open, contact, 2, 3, t, n, -152).
-next_change(open, contact, 2, 3, n, n, 473).
-next_change(open, ssr, 2, 3, on, above, -152).
-next_change(open, ssr, 2, 3, above, above, 473).
+next_bias(approach, 6410).
+next_before(close, contact, 1, 2, t, 894).
+next_before(close, contact, 1, 2, n, -635).
+next_before(close, ssr, 1, 2, on, 2333).
+next_before(close, ssr, 1, 2, below, -32).
+next_before(close, dsr, 1, 2, moving_apart, 329).
+next_before(close, contact, 1, 3, n, 194).
+next_before(close, contact, 2, 3, t, -475).
+next_before(close, contact, 2, 3, n, 591).
+next_before(close, ssr, 2, 3, on, -462).
+next_before(close, ssr, 2, 3, above, 591).
+next_before(close, dsr, 2, 3, stable, 319).
+next_pre(close, ssr, 1, 2, on, 845).
+next_pre(close, ssr, 1, 2, above, -248).
+next_pre(close, ssr, 1, 2, below, -197).
+next_pre(close, ssr, 1, 2, none, 862).
+next_pre(close, dsr, 1, 2, getting_close, 701).
+next_pre(close, contact, 1, 3, n, 194).
+next_pre(close, dsr, 1, 3, getting_close, 908).
+next_pre(close, dsr, 1, 3, moving_apart, -172).
+next_pre(close, contact, 2, 3, t, -334).
+next_pre(close, contact, 2, 3, n, 484).
+next_pre(close, ssr, 2, 3, on, -311).
+next_pre(close, ssr, 2, 3, above, 474).
+next_pre(close, dsr, 2, 3, stable, 52).
+next_change(close, contact, 1, 2, t, n, 188).
+next_change(close, contact, 1, 2, n, n, -18).
+next_change(close, ssr, 1, 2, on, on, 881).
+next_change(close, ssr, 1, 2, on, none, 573).
+next_change(close, ssr, 1, 2, none, none, 252).
+next_change(close, dsr, 1, 2, getting_close, getting_close, 457).
+next_change(close, dsr, 1, 2, moving_apart, getting_close, 1365).
+next_change(close, dsr, 1, 2, moving_apart, moving_apart, -41).
+next_change(close, dsr, 1, 2, stable, getting_close, -859).
+next_change(close, dsr, 1, 2, stable, moving_apart, 593).
+next_change(close, contact, 1, 3, n, n, 194).
+next_change(close, dsr, 1, 3, moving_apart, getting_close, 308).
+next_change(close, contact, 2, 3, t, t, -233).
+next_change(close, contact, 2, 3, n, n, 736).
+next_change(close, ssr, 2, 3, on, on, -220).
+next_change(close, ssr, 2, 3, above, above, 736).
+next_change(close, dsr, 2, 3, stable, stable, 502).
+next_bias(close, 2377).
+next_before(grasp, contact, 1, 2, t, -546).
+next_before(grasp, contact, 1, 2, n, 922).
+next_before(grasp, ssr, 1, 2, above, 1242).
+next_before(grasp, dsr, 1, 2, getting_close, -365).
+next_before(grasp, dsr, 1, 2, moving_apart, 47).
+next_before(grasp, dsr, 1, 2, stable, 563).
+next_before(grasp, contact, 1, 3, n, 1077).
+next_before(grasp, dsr, 1, 3, getting_close, -476).
+next_before(grasp, dsr, 1, 3, stable, 546).
+next_before(grasp, contact, 2, 3, t, -537).
+next_before(grasp, contact, 2, 3, n, 585).
+next_before(grasp, ssr, 2, 3, on, -429).
+next_before(grasp, ssr, 2, 3, above, 585).
+next_before(grasp, dsr, 2, 3, stable, 321).
+next_pre(grasp, ssr, 1, 2, above, 1486).
+next_pre(grasp, ssr, 1, 2, below, 36).
+next_pre(grasp, ssr, 1, 2, around, -13).
+next_pre(grasp, ssr, 1, 2, none, -737).
+next_pre(grasp, dsr, 1, 2, getting_close, 361).
+next_pre(grasp, dsr, 1, 2, stable, 24).
+next_pre(grasp, contact, 1, 3, n, 1077).
+next_pre(grasp, dsr, 1, 3, getting_close, 123).
+next_pre(grasp, contact, 2, 3, t, 42).
+next_pre(grasp, ssr, 2, 3, on, 157).
+next_pre(grasp, dsr, 2, 3, stable, 859).
+next_change(grasp, contact, 1, 2, n, t, 229).
+next_change(grasp, contact, 1, 2, n, n, 36).
+next_change(grasp, ssr, 1, 2, above, above, 834).
+next_change(grasp, ssr, 1, 2, above, below, 275).
+next_change(grasp, ssr, 1, 2, none, above, 110).
+next_change(grasp, ssr, 1, 2, none, none, -79).
+next_change(grasp, dsr, 1, 2, getting_close, moving_apart, -45).
+next_change(grasp, dsr, 1, 2, moving_apart, getting_close, 291).
+next_change(grasp, dsr, 1, 2, stable, getting_close, -635).
+next_change(grasp, dsr, 1, 2, stable, moving_apart, 70).
+next_change(grasp, dsr, 1, 2, stable, stable, 1128).
+next_change(grasp, contact, 1, 3, n, n, 1077).
+next_change(grasp, dsr, 1, 3, moving_apart, moving_apart, 258).
+next_change(grasp, dsr, 1, 3, stable, getting_close, 411).
+next_change(grasp, dsr, 1, 3, stable, stable, 20).
+next_change(grasp, contact, 2, 3, n, t, 695).
+next_change(grasp, ssr, 2, 3, above, on, 695).
+next_change(grasp, dsr, 2, 3, stable, stable, 410).
+next_bias(grasp, 3482).
+next_before(insert, ssr, 1, 2, above, 497).
+next_before(insert, ssr, 1, 3, none, 578).
+next_before(insert, contact, 2, 3, t, -124).
+next_before(insert, contact, 2, 3, n, 355).
+next_before(insert, dsr, 2, 3, stable, -12).
+next_pre(insert, contact, 1, 2, t, 2).
+next_pre(insert, contact, 1, 2, n, -92).
+next_pre(insert, ssr, 1, 2, above, 528).
+next_pre(insert, dsr, 1, 2, getting_close, -499).
+next_pre(insert, dsr, 1, 2, moving_together, 634).
+next_pre(insert, ssr, 1, 3, none, 565).
+next_pre(insert, dsr, 1, 3, getting_close, 109).
+next_pre(insert, contact, 2, 3, t, -299).
+next_pre(insert, contact, 2, 3, n, 521).
+next_pre(insert, ssr, 2, 3, around, 338).
+next_pre(insert, ssr, 2, 3, none, -492).
+next_pre(insert, dsr, 2, 3, getting_close, 1014).
+next_pre(insert, dsr, 2, 3, stable, -509).
+next_change(insert, contact, 1, 2, n, t, 39).
+next_change(insert, ssr, 1, 2, above, above, 660).
+next_change(insert, ssr, 1, 3, none, none, 580).
+next_change(insert, contact, 2, 3, n, n, 271).
+next_change(insert, ssr, 2, 3, none, around, 18).
+next_change(insert, ssr, 2, 3, none, none, -1017).
+next_bias(insert, 938).
+next_before(lift, contact, 1, 2, t, -105).
+next_before(lift, contact, 1, 2, n, 486).
+next_before(lift, ssr, 1, 2, above, 614).
+next_before(lift, dsr, 1, 2, moving_apart, -272).
+next_before(lift, dsr, 1, 2, stable, 1169).
+next_before(lift, contact, 1, 3, n, 167).
+next_pre(lift, contact, 1, 2, t, 626).
+next_pre(lift, ssr, 1, 2, above, 576).
+next_pre(lift, ssr, 1, 2, below, 802).
+next_pre(lift, ssr, 1, 2, none, -529).
+next_pre(lift, dsr, 1, 2, stable, 1053).
+next_pre(lift, contact, 1, 3, n, 167).
+next_pre(lift, dsr, 1, 3, getting_close, 230).
+next_pre(lift, dsr, 1, 3, moving_apart, 18).
+next_pre(lift, dsr, 1, 3, stable, -61).
+next_pre(lift, contact, 2, 3, t, 128).
+next_pre(lift, contact, 2, 3, n, -34).
+next_pre(lift, ssr, 2, 3, on, 208).
+next_pre(lift, ssr, 2, 3, above, -42).
+next_change(lift, contact, 1, 2, n, t, 1345).
+next_change(lift, ssr, 1, 2, above, below, 854).
+next_change(lift, ssr, 1, 2, none, above, 187).
+next_change(lift, ssr, 1, 2, none, none, -464).
+next_change(lift, dsr, 1, 2, moving_apart, getting_close, -248).
+next_change(lift, dsr, 1, 2, stable, stable, 1143).
+next_change(lift, contact, 1, 3, n, n, 167).
+next_change(lift, dsr, 1, 3, stable, moving_apart, 790).
+next_change(lift, dsr, 1, 3, stable, stable, -53).
+next_change(lift, contact, 2, 3, t, t, 203).
+next_change(lift, ssr, 2, 3, on, on, 276).
+next_bias(lift, 2556).
+next_before(move, ssr, 1, 2, above, 521).
+next_before(move, ssr, 1, 2, below, 52).
+next_before(move, ssr, 1, 2, none, -1027).
+next_before(move, dsr, 1, 2, getting_close, 508).
+next_before(move, contact, 1, 3, n, 479).
+next_before(move, dsr, 1, 3, getting_close, 1039).
+next_before(move, dsr, 1, 3, moving_apart, -245).
+next_before(move, contact, 2, 3, t, 277).
+next_before(move, ssr, 2, 3, on, 388).
+next_before(move, dsr, 2, 3, getting_close, 435).
+next_before(move, dsr, 2, 3, stable, -497).
+next_pre(move, contact, 1, 2, n, 491).
+next_pre(move, ssr, 1, 2, below, 1138).
+next_pre(move, ssr, 1, 2, around, 37).
+next_pre(move, ssr, 1, 2, none, -629).
+next_pre(move, dsr, 1, 2, getting_close, -794).
+next_pre(move, dsr, 1, 2, moving_apart, -160).
+next_pre(move, dsr, 1, 2, halting_together, -349).
+next_pre(move, contact, 1, 3, n, 479).
+next_pre(move, dsr, 1, 3, moving_apart, 725).
+next_pre(move, contact, 2, 3, t, -194).
+next_pre(move, contact, 2, 3, n, 509).
+next_pre(move, ssr, 2, 3, on, -31).
+next_pre(move, ssr, 2, 3, above, 457).
+next_pre(move, dsr, 2, 3, stable, -744).
+next_change(move, contact, 1, 2, n, n, 705).
+next_change(move, ssr, 1, 2, above, above, 217).
+next_change(move, ssr, 1, 2, above, around, 842).
+next_change(move, ssr, 1, 2, below, below, 285).
+next_change(move, ssr, 1, 2, around, below, 720).
+next_change(move, ssr, 1, 2, none, none, -347).
+next_change(move, dsr, 1, 2, getting_close, getting_close, 743).
+next_change(move, dsr, 1, 2, getting_close, moving_together, 357).
+next_change(move, contact, 1, 3, n, n, 479).
+next_change(move, ssr, 1, 3, above, above, 49).
+next_change(move, dsr, 1, 3, getting_close, getting_close, 246).
+next_change(move, dsr, 1, 3, getting_close, moving_apart, 1148).
+next_change(move, contact, 2, 3, t, n, 1339).
+next_change(move, ssr, 2, 3, on, above, 1339).
+next_change(move, dsr, 2, 3, getting_close, moving_apart, 627).
+next_bias(move, 1350).
+next_before(open, contact, 1, 2, t, -1767).
+next_before(open, contact, 1, 2, n, 792).
+next_before(open, ssr, 1, 2, on, -8).
+next_before(open, ssr, 1, 2, above, 532).
+next_before(open, ssr, 1, 2, below, -86).
+next_before(open, dsr, 1, 2, moving_apart, -445).
+next_before(open, dsr, 1, 2, stable, 11).
+next_before(open, contact, 1, 3, n, -234).
+next_before(open, ssr, 1, 3, above, 3803).
+next_before(open, dsr, 1, 3, getting_close, -733).
+next_before(open, dsr, 1, 3, stable, -237).
+next_before(open, contact, 2, 3, t, -1618).
+next_before(open, ssr, 2, 3, on, -841).
+next_before(open, dsr, 2, 3, moving_apart, -477).
+next_pre(open, contact, 1, 2, t, -126).
+next_pre(open, contact, 1, 2, n, -423).
+next_pre(open, ssr, 1, 2, above, -625).
+next_pre(open, ssr, 1, 2, around, 416).
+next_pre(open, ssr, 1, 2, none, -113).
+next_pre(open, dsr, 1, 2, getting_close, -1442).
+next_pre(open, contact, 1, 3, n, -234).
+next_pre(open, ssr, 1, 3, above, 586).
+next_pre(open, dsr, 1, 3, getting_close, 224).
+next_pre(open, dsr, 1, 3, moving_apart, -488).
+next_pre(open, dsr, 1, 3, stable, -520).
+next_pre(open, contact, 2, 3, t, -199).
+next_pre(open, contact, 2, 3, n, 804).
+next_pre(open, ssr, 2, 3, on, -82).
+next_pre(open, ssr, 2, 3, above, 1464).
+next_pre(open, dsr, 2, 3, moving_apart, -667).
+next_pre(open, dsr, 2, 3, stable, 794).
+next_change(open, contact, 1, 2, t, t, -427).
+next_change(open, contact, 1, 2, n, t, -399).
+next_change(open, ssr, 1, 2, above, above, -67).
+next_change(open, ssr, 1, 2, around, none, 309).
+next_change(open, ssr, 1, 2, none, above, -492).
+next_change(open, ssr, 1, 2, none, around, 1670).
+next_change(open, ssr, 1, 2, none, none, -804).
+next_change(open, dsr, 1, 2, getting_close, getting_close, -769).
+next_change(open, dsr, 1, 2, getting_close, stable, 231).
+next_change(open, dsr, 1, 2, moving_apart, getting_close, -345).
+next_change(open, dsr, 1, 2, stable, getting_close, 1096).
+next_change(open, contact, 1, 3, n, n, -234).
+next_change(open, ssr, 1, 3, above, above, 18).
+next_change(open, dsr, 1, 3, getting_close, moving_apart, -471).
+next_change(open, dsr, 1, 3, stable, stable, -206).
+next_change(open, contact, 2, 3, t, t, -247).
+next_change(open, contact, 2, 3, t, n, -255).
+next_change(open, contact, 2, 3, n, n, 568).
+next_change(open, ssr, 2, 3, on, above, -255).
+next_change(open, ssr, 2, 3, above, above, 568).
 next_bias(open, 500).
-next_before(place, contact, 1, 2, t, 381).
-next_before(place, contact, 1, 2, n, -317).
-next_before(place, ssr, 1, 2, above, 374).
-next_before(place, dsr, 1, 2, getting_close, -258).
-next_before(place, dsr, 1, 2, moving_together, -547).
-next_before(place, contact, 1, 3, n, -121).
-next_before(place, dsr, 1, 3, moving_apart, 61).
-next_before(place, contact, 2, 3, t, -437).
-next_before(place, contact, 2, 3, n, 534).
-next_before(place, ssr, 2, 3, on, -403).
-next_before(place, ssr, 2, 3, above, 534).
-next_before(place, dsr, 2, 3, moving_apart, 1158).
-next_pre(place, contact, 1, 2, t, 436).
-next_pre(place, contact, 1, 2, n, -273).
-next_pre(place, ssr, 1, 2, above, 464).
-next_pre(place, dsr, 1, 2, getting_close, -164).
-next_pre(place, contact, 1, 3, n, -121).
-next_pre(place, contact, 2, 3, t, -225).
-next_pre(place, contact, 2, 3, n, 534).
-next_pre(place, ssr, 2, 3, on, -177).
-next_pre(place, ssr, 2, 3, above, 521).
-next_pre(place, dsr, 2, 3, moving_apart, 868).
-next_change(place, contact, 1, 2, t, t, 650).
-next_change(place, ssr, 1, 2, above, above, 581).
-next_change(place, dsr, 1, 2, moving_together, moving_together, -486).
-next_change(place, contact, 1, 3, n, n, -121).
-next_change(place, contact, 2, 3, n, n, 966).
-next_change(place, ssr, 2, 3, above, above, 966).
-next_change(place, dsr, 2, 3, moving_apart, moving_apart, 1346).
-next_bias(place, 2448).
-next_before(release, contact, 1, 2, n, 58).
-next_before(release, ssr, 1, 2, above, 569).
-next_before(release, ssr, 1, 2, below, 912).
-next_before(release, ssr, 1, 2, around, -738).
-next_before(release, ssr, 1, 2, none, 657).
-next_before(release, dsr, 1, 2, getting_close, 641).
-next_before(release, dsr, 1, 2, moving_apart, -72).
-next_before(release, dsr, 1, 2, moving_together, 595).
-next_before(release, ssr, 2, 3, on, 41).
-next_before(release, dsr, 2, 3, getting_close, -793).
-next_before(release, dsr, 2, 3, moving_apart, 1527).
-next_before(release, dsr, 2, 3, stable, -736).
-next_pre(release, contact, 1, 2, n, 401).
-next_pre(release, ssr, 1, 2, above, 113).
-next_pre(release, ssr, 1, 2, below, 1136).
-next_pre(release, dsr, 1, 2, getting_close, 1193).
-next_pre(release, dsr, 1, 2, moving_apart, -29).
-next_pre(release, dsr, 1, 2, halting_together, 954).
-next_pre(release, ssr, 1, 3, above, 29).
-next_pre(release, dsr, 1, 3, getting_close, -344).
-next_pre(release, dsr, 1, 3, moving_apart, -803).
-next_pre(release, contact, 2, 3, t, -54).
-next_pre(release, contact, 2, 3, n, 1143).
-next_pre(release, ssr, 2, 3, above, 1083).
-next_pre(release, dsr, 2, 3, getting_close, 903).
-next_pre(release, dsr, 2, 3, stable, -1621).
-next_change(release, contact, 1, 2, t, t, 186).
-next_change(release, contact, 1, 2, n, n, 442).
-next_change(release, ssr, 1, 2, above, above, 282).
-next_change(release, ssr, 1, 2, above, below, 203).
-next_change(release, ssr, 1, 2, below, below, 1139).
-next_change(release, ssr, 1, 2, around, below, -172).
-next_change(release, ssr, 1, 2, none, none, 97).
-next_change(release, dsr, 1, 2, getting_close, moving_together, 361).
-next_change(release, dsr, 1, 2, moving_apart, getting_close, -29).
-next_change(release, dsr, 1, 2, moving_together, moving_together, 688).
-next_change(release, dsr, 1, 3, getting_close, getting_close, -374).
-next_change(release, dsr, 1, 3, getting_close, moving_apart, -380).
-next_change(release, dsr, 1, 3, moving_apart, moving_apart, 56).
-next_change(release, dsr, 1, 3, moving_apart, stable, 164).
-next_change(release, contact, 2, 3, t, n, 778).
-next_change(release, ssr, 2, 3, on, above, 778).
-next_change(release, dsr, 2, 3, getting_close, moving_apart, -293).
-next_change(release, dsr, 2, 3, moving_apart, stable, 169).
-next_change(release, dsr, 2, 3, stable, stable, -758).
+next_before(place, contact, 1, 2, t, 183).
+next_before(place, contact, 1, 2, n, -186).
+next_before(place, ssr, 1, 2, above, 455).
+next_before(place, contact, 1, 3, n, -249).
+next_before(place, dsr, 1, 3, moving_apart, 676).
+next_before(place, contact, 2, 3, t, -379).
+next_before(place, contact, 2, 3, n, 434).
+next_before(place, ssr, 2, 3, on, -345).
+next_before(place, ssr, 2, 3, above, 434).
+next_before(place, dsr, 2, 3, moving_apart, 811).
+next_pre(place, contact, 1, 2, t, 219).
+next_pre(place, contact, 1, 2, n, -106).
+next_pre(place, ssr, 1, 2, above, 536).
+next_pre(place, dsr, 1, 2, moving_apart, 357).
+next_pre(place, contact, 1, 3, n, -249).
+next_pre(place, contact, 2, 3, t, -161).
+next_pre(place, contact, 2, 3, n, 469).
+next_pre(place, ssr, 2, 3, on, -120).
+next_pre(place, ssr, 2, 3, above, 463).
+next_pre(place, dsr, 2, 3, moving_apart, 699).
+next_change(place, contact, 1, 2, t, t, 352).
+next_change(place, ssr, 1, 2, above, above, 649).
+next_change(place, contact, 1, 3, n, n, -249).
+next_change(place, contact, 2, 3, t, t, -49).
+next_change(place, contact, 2, 3, n, n, 794).
+next_change(place, ssr, 2, 3, on, on, -14).
+next_change(place, ssr, 2, 3, above, above, 794).
+next_change(place, dsr, 2, 3, moving_apart, moving_apart, 992).
+next_bias(place, 2599).
+next_before(press, ssr, 1, 2, none, 595).
+next_before(press, dsr, 1, 2, stable, 207).
+next_before(press, contact, 1, 3, n, 36).
+next_before(press, dsr, 1, 3, getting_close, -379).
+next_before(press, dsr, 1, 3, stable, 709).
+next_before(press, contact, 2, 3, t, -430).
+next_before(press, contact, 2, 3, n, 549).
+next_before(press, ssr, 2, 3, on, -411).
+next_before(press, ssr, 2, 3, above, 549).
+next_before(press, dsr, 2, 3, stable, 106).
+next_pre(press, contact, 1, 2, n, 97).
+next_pre(press, ssr, 1, 2, above, 399).
+next_pre(press, dsr, 1, 2, getting_close, 38).
+next_pre(press, contact, 1, 3, n, 36).
+next_pre(press, contact, 2, 3, t, -402).
+next_pre(press, contact, 2, 3, n, 540).
+next_pre(press, ssr, 2, 3, on, -376).
+next_pre(press, ssr, 2, 3, above, 533).
+next_change(press, contact, 1, 2, n, n, 258).
+next_change(press, ssr, 1, 2, none, above, 1119).
+next_change(press, dsr, 1, 2, getting_close, getting_close, 252).
+next_change(press, contact, 1, 3, n, n, 36).
+next_change(press, dsr, 1, 3, getting_close, getting_close, -74).
+next_change(press, dsr, 1, 3, moving_apart, getting_close, 866).
+next_change(press, dsr, 1, 3, moving_apart, moving_apart, -220).
+next_change(press, contact, 2, 3, t, t, -258).
+next_change(press, contact, 2, 3, n, n, 720).
+next_change(press, ssr, 2, 3, on, on, -239).
+next_change(press, ssr, 2, 3, above, above, 720).
+next_change(press, dsr, 2, 3, stable, stable, 194).
+next_bias(press, 1889).
+next_before(release, contact, 1, 2, n, 363).
+next_before(release, ssr, 1, 2, above, 624).
+next_before(release, ssr, 1, 2, below, 1445).
+next_before(release, ssr, 1, 2, around, -749).
+next_before(release, ssr, 1, 2, none, 514).
+next_before(release, dsr, 1, 2, stable, -69).
+next_before(release, dsr, 1, 2, moving_together, 198).
+next_before(release, contact, 1, 3, n, 18).
+next_before(release, dsr, 1, 3, getting_close, 448).
+next_before(release, dsr, 1, 3, moving_apart, -842).
+next_before(release, ssr, 2, 3, on, 63).
+next_before(release, dsr, 2, 3, getting_close, -544).
+next_before(release, dsr, 2, 3, moving_apart, 421).
+next_before(release, dsr, 2, 3, stable, -174).
+next_pre(release, contact, 1, 2, t, 207).
+next_pre(release, contact, 1, 2, n, 92).
+next_pre(release, ssr, 1, 2, above, 54).
+next_pre(release, ssr, 1, 2, below, 1982).
+next_pre(release, dsr, 1, 2, getting_close, 883).
+next_pre(release, dsr, 1, 2, halting_together, 914).
+next_pre(release, dsr, 1, 2, moving_together, 1074).
+next_pre(release, contact, 1, 3, n, 18).
+next_pre(release, ssr, 1, 3, above, 341).
+next_pre(release, dsr, 1, 3, getting_close, -73).
+next_pre(release, dsr, 1, 3, moving_apart, -719).
+next_pre(release, dsr, 1, 3, stable, 294).
+next_pre(release, contact, 2, 3, n, 925).
+next_pre(release, ssr, 2, 3, above, 828).
+next_pre(release, dsr, 2, 3, getting_close, 774).
+next_pre(release, dsr, 2, 3, stable, -1421).
+next_change(release, contact, 1, 2, t, t, 225).
+next_change(release, ssr, 1, 2, above, above, 189).
+next_change(release, ssr, 1, 2, above, below, 669).
+next_change(release, ssr, 1, 2, below, below, 1514).
+next_change(release, ssr, 1, 2, around, below, -162).
+next_change(release, dsr, 1, 2, getting_close, getting_close, -39).
+next_change(release, dsr, 1, 2, moving_together, moving_together, 263).
+next_change(release, contact, 1, 3, n, n, 18).
+next_change(release, ssr, 1, 3, above, above, 277).
+next_change(release, dsr, 1, 3, getting_close, getting_close, -34).
+next_change(release, dsr, 1, 3, moving_apart, getting_close, -258).
+next_change(release, dsr, 1, 3, moving_apart, moving_apart, -212).
+next_change(release, contact, 2, 3, t, n, 563).
+next_change(release, ssr, 2, 3, on, above, 563).
+next_change(release, dsr, 2, 3, getting_close, moving_apart, -503).
+next_change(release, dsr, 2, 3, moving_apart, stable, 443).
+next_change(release, dsr, 2, 3, stable, moving_apart, 301).
+next_change(release, dsr, 2, 3, stable, stable, -912).
 next_bias(release, 500).
-next_before(retreat, contact, 1, 2, t, 161).
-next_before(retreat, ssr, 1, 2, above, -676).
-next_before(retreat, ssr, 1, 2, around, -1350).
-next_before(retreat, ssr, 1, 2, none, 270).
-next_before(retreat, dsr, 1, 2, moving_apart, 947).
-next_before(retreat, dsr, 1, 2, moving_together, 956).
-next_before(retreat, contact, 1, 3, n, -828).
-next_before(retreat, ssr, 1, 3, above, 1298).
-next_before(retreat, dsr, 1, 3, getting_close, 284).
-next_before(retreat, dsr, 1, 3, stable, 41).
-next_before(retreat, contact, 2, 3, n, 1460).
-next_before(retreat, ssr, 2, 3, on, 233).
-next_before(retreat, ssr, 2, 3, above, 1460).
-next_before(retreat, dsr, 2, 3, getting_close, 569).
-next_before(retreat, dsr, 2, 3, moving_apart, -77).
-next_before(retreat, dsr, 2, 3, stable, 1354).
-next_pre(retreat, ssr, 1, 2, on, 641).
-next_pre(retreat, ssr, 1, 2, above, 501).
-next_pre(retreat, ssr, 1, 2, below, -296).
-next_pre(retreat, ssr, 1, 2, around, -632).
-next_pre(retreat, dsr, 1, 2, moving_apart, 765).
-next_pre(retreat, dsr, 1, 2, halting_together, -31).
-next_pre(retreat, dsr, 1, 2, moving_together, -593).
-next_pre(retreat, contact, 1, 3, n, -828).
-next_pre(retreat, ssr, 1, 3, above, 1794).
-next_pre(retreat, dsr, 1, 3, getting_close, 65).
-next_pre(retreat, dsr, 1, 3, moving_apart, 354).
-next_pre(retreat, contact, 2, 3, t, -136).
-next_pre(retreat, contact, 2, 3, n, 392).
-next_pre(retreat, ssr, 2, 3, above, 478).
-next_pre(retreat, dsr, 2, 3, moving_apart, 215).
-next_pre(retreat, dsr, 2, 3, stable, -732).
-next_pre(retreat, dsr, 2, 3, halting_together, 275).
-next_change(retreat, contact, 1, 2, t, t, -351).
-next_change(retreat, contact, 1, 2, t, n, 1398).
-next_change(retreat, contact, 1, 2, n, t, 414).
-next_change(retreat, contact, 1, 2, n, n, -629).
-next_change(retreat, ssr, 1, 2, on, none, -491).
-next_change(retreat, ssr, 1, 2, above, above, -1246).
-next_change(retreat, ssr, 1, 2, below, below, -142).
-next_change(retreat, ssr, 1, 2, none, above, 894).
-next_change(retreat, ssr, 1, 2, none, around, -283).
-next_change(retreat, dsr, 1, 2, getting_close, getting_close, 218).
-next_change(retreat, dsr, 1, 2, getting_close, moving_together, -711).
-next_change(retreat, dsr, 1, 2, moving_apart, getting_close, 393).
-next_change(retreat, dsr, 1, 2, stable, moving_apart, -761).
-next_change(retreat, dsr, 1, 2, moving_together, moving_together, 53).
-next_change(retreat, contact, 1, 3, n, n, -828).
-next_change(retreat, ssr, 1, 3, above, above, 872).
-next_change(retreat, dsr, 1, 3, getting_close, getting_close, 142).
-next_change(retreat, dsr, 1, 3, stable, stable, 107).
-next_change(retreat, contact, 2, 3, t, t, -645).
-next_change(retreat, contact, 2, 3, n, n, 524).
-next_change(retreat, ssr, 2, 3, on, on, -9).
-next_change(retreat, ssr, 2, 3, above, above, 524).
-next_change(retreat, dsr, 2, 3, getting_close, getting_close, 67).
-next_change(retreat, dsr, 2, 3, moving_apart, moving_apart, -32).
-next_change(retreat, dsr, 2, 3, stable, getting_close, 949).
-next_change(retreat, dsr, 2, 3, stable, moving_apart, 394).
-next_change(retreat, dsr, 2, 3, stable, stable, -1361).
+next_before(retreat, contact, 1, 2, t, 217).
+next_before(retreat, ssr, 1, 2, above, -393).
+next_before(retreat, ssr, 1, 2, below, 378).
+next_before(retreat, ssr, 1, 2, around, -1158).
+next_before(retreat, ssr, 1, 2, none, 48).
+next_before(retreat, dsr, 1, 2, moving_apart, 333).
+next_before(retreat, dsr, 1, 2, stable, -462).
+next_before(retreat, dsr, 1, 2, moving_together, 617).
+next_before(retreat, contact, 1, 3, n, -576).
+next_before(retreat, ssr, 1, 3, above, 1312).
+next_before(retreat, dsr, 1, 3, getting_close, 854).
+next_before(retreat, contact, 2, 3, n, 981).
+next_before(retreat, ssr, 2, 3, on, 291).
+next_before(retreat, ssr, 2, 3, above, 981).
+next_before(retreat, dsr, 2, 3, stable, 1391).
+next_pre(retreat, ssr, 1, 2, on, 304).
+next_pre(retreat, ssr, 1, 2, above, 277).
+next_pre(retreat, ssr, 1, 2, around, -598).
+next_pre(retreat, dsr, 1, 2, getting_close, 201).
+next_pre(retreat, dsr, 1, 2, moving_apart, 1274).
+next_pre(retreat, dsr, 1, 2, stable, -109).
+next_pre(retreat, dsr, 1, 2, moving_together, -966).
+next_pre(retreat, contact, 1, 3, n, -576).
+next_pre(retreat, ssr, 1, 3, above, 1856).
+next_pre(retreat, dsr, 1, 3, moving_apart, 167).
+next_pre(retreat, dsr, 1, 3, stable, 1343).
+next_pre(retreat, contact, 2, 3, t, -142).
+next_pre(retreat, contact, 2, 3, n, 352).
+next_pre(retreat, ssr, 2, 3, above, 481).
+next_pre(retreat, dsr, 2, 3, moving_apart, 471).
+next_pre(retreat, dsr, 2, 3, stable, -917).
+next_pre(retreat, dsr, 2, 3, halting_together, 172).
+next_change(retreat, contact, 1, 2, t, t, -197).
+next_change(retreat, contact, 1, 2, t, n, 1317).
+next_change(retreat, contact, 1, 2, n, t, 420).
+next_change(retreat, contact, 1, 2, n, n, -667).
+next_change(retreat, ssr, 1, 2, on, none, -403).
+next_change(retreat, ssr, 1, 2, above, above, -1494).
+next_change(retreat, ssr, 1, 2, below, around, 355).
+next_change(retreat, ssr, 1, 2, none, above, 824).
+next_change(retreat, dsr, 1, 2, getting_close, moving_apart, 273).
+next_change(retreat, dsr, 1, 2, getting_close, moving_together, -568).
+next_change(retreat, dsr, 1, 2, moving_apart, getting_close, 785).
+next_change(retreat, dsr, 1, 2, stable, getting_close, 619).
+next_change(retreat, dsr, 1, 2, stable, moving_apart, -18).
+next_change(retreat, dsr, 1, 2, stable, stable, -1062).
+next_change(retreat, contact, 1, 3, n, n, -576).
+next_change(retreat, ssr, 1, 3, above, above, 972).
+next_change(retreat, dsr, 1, 3, getting_close, getting_close, 253).
+next_change(retreat, dsr, 1, 3, getting_close, moving_apart, 185).
+next_change(retreat, dsr, 1, 3, moving_apart, moving_apart, 281).
+next_change(retreat, dsr, 1, 3, stable, getting_close, -365).
+next_change(retreat, dsr, 1, 3, stable, moving_apart, -508).
+next_change(retreat, dsr, 1, 3, stable, stable, 1312).
+next_change(retreat, contact, 2, 3, t, t, -546).
+next_change(retreat, contact, 2, 3, n, n, 72).
+next_change(retreat, ssr, 2, 3, above, above, 72).
+next_change(retreat, dsr, 2, 3, stable, getting_close, 1172).
+next_change(retreat, dsr, 2, 3, stable, moving_apart, 21).
+next_change(retreat, dsr, 2, 3, stable, stable, -810).
 next_bias(retreat, 500).
-next_after(approach, close, 285).
-next_after(approach, grasp, 136).
-next_after(approach, open, 413).
-next_after(approach, retreat, 218).
-next_after(close, retreat, 499).
-next_after(grasp, insert, 380).
-next_after(grasp, move, 22).
-next_after(grasp, retreat, -540).
-next_after(lift, insert, -26).
-next_after(move, place, 75).
-next_after(move, retreat, -109).
-next_after(open, retreat, 782).
+next_after(approach, close, 317).
+next_after(approach, grasp, 152).
+next_after(approach, open, 421).
+next_after(approach, press, 160).
+next_after(approach, retreat, 142).
+next_after(close, open, -70).
+next_after(close, retreat, 697).
+next_after(grasp, move, 64).
+next_after(grasp, release, 218).
+next_after(grasp, retreat, -823).
+next_after(lift, move, 6).
+next_after(move, release, 283).
+next_after(move, retreat, -248).
+next_after(open, retreat, 1023).
 
-% ---- a learned margin is worth 1/D of a hand-written one: calibrated on the training chains (29 events
+% ---- a learned margin is worth 1/D of a hand-written one: calibrated on the training chains (15 events
 % decided right where a hand-written primitive was feasible too)
-margin_scale(7).
+margin_scale(6).
 
 % ---- psi: transitions between consecutive runs of labels, add-one smoothed, as 1000 ln psi
-learned_prior(approach, approach, -4111).
-learned_prior(approach, close, -3012).
-learned_prior(approach, cut, -4111).
-learned_prior(approach, grasp, -1546).
-learned_prior(approach, insert, -3418).
-learned_prior(approach, lift, -3012).
-learned_prior(approach, move, -2725).
-learned_prior(approach, open, -1626).
-learned_prior(approach, place, -4111).
-learned_prior(approach, pour, -4111).
-learned_prior(approach, press, -4111).
-learned_prior(approach, push, -4111).
-learned_prior(approach, release, -2319).
-learned_prior(approach, remove, -4111).
-learned_prior(approach, retreat, -1914).
-learned_prior(approach, stir, -4111).
-learned_prior(approach, tilt, -4111).
+learned_prior(approach, approach, -4143).
+learned_prior(approach, close, -3045).
+learned_prior(approach, cut, -4143).
+learned_prior(approach, grasp, -1578).
+learned_prior(approach, insert, -3450).
+learned_prior(approach, lift, -3045).
+learned_prior(approach, move, -2757).
+learned_prior(approach, open, -1658).
+learned_prior(approach, place, -4143).
+learned_prior(approach, pour, -4143).
+learned_prior(approach, press, -3450).
+learned_prior(approach, push, -4143).
+learned_prior(approach, release, -2351).
+learned_prior(approach, remove, -4143).
+learned_prior(approach, retreat, -1841).
+learned_prior(approach, stir, -4143).
+learned_prior(approach, tilt, -4143).
 learned_prior(close, approach, -2944).
 learned_prior(close, close, -2944).
 learned_prior(close, cut, -2944).
@@ -943,7 +1004,7 @@ learned_prior(grasp, approach, -3367).
 learned_prior(grasp, close, -3367).
 learned_prior(grasp, cut, -3367).
 learned_prior(grasp, grasp, -3367).
-learned_prior(grasp, insert, -2674).
+learned_prior(grasp, insert, -3367).
 learned_prior(grasp, lift, -2674).
 learned_prior(grasp, move, -1288).
 learned_prior(grasp, open, -3367).
@@ -951,7 +1012,7 @@ learned_prior(grasp, place, -3367).
 learned_prior(grasp, pour, -3367).
 learned_prior(grasp, press, -3367).
 learned_prior(grasp, push, -3367).
-learned_prior(grasp, release, -1981).
+learned_prior(grasp, release, -1758).
 learned_prior(grasp, remove, -3367).
 learned_prior(grasp, retreat, -3367).
 learned_prior(grasp, stir, -3367).
@@ -973,23 +1034,23 @@ learned_prior(idle, remove, -4174).
 learned_prior(idle, retreat, -4174).
 learned_prior(idle, stir, -4174).
 learned_prior(idle, tilt, -4174).
-learned_prior(insert, approach, -2890).
-learned_prior(insert, close, -2890).
-learned_prior(insert, cut, -2890).
-learned_prior(insert, grasp, -2890).
-learned_prior(insert, insert, -2890).
-learned_prior(insert, lift, -2890).
-learned_prior(insert, move, -2890).
-learned_prior(insert, open, -2890).
-learned_prior(insert, place, -2890).
-learned_prior(insert, pour, -2890).
-learned_prior(insert, press, -2890).
-learned_prior(insert, push, -2890).
-learned_prior(insert, release, -2197).
-learned_prior(insert, remove, -2890).
-learned_prior(insert, retreat, -2890).
-learned_prior(insert, stir, -2890).
-learned_prior(insert, tilt, -2890).
+learned_prior(insert, approach, -2833).
+learned_prior(insert, close, -2833).
+learned_prior(insert, cut, -2833).
+learned_prior(insert, grasp, -2833).
+learned_prior(insert, insert, -2833).
+learned_prior(insert, lift, -2833).
+learned_prior(insert, move, -2833).
+learned_prior(insert, open, -2833).
+learned_prior(insert, place, -2833).
+learned_prior(insert, pour, -2833).
+learned_prior(insert, press, -2833).
+learned_prior(insert, push, -2833).
+learned_prior(insert, release, -2833).
+learned_prior(insert, remove, -2833).
+learned_prior(insert, retreat, -2833).
+learned_prior(insert, stir, -2833).
+learned_prior(insert, tilt, -2833).
 learned_prior(lift, approach, -2996).
 learned_prior(lift, close, -2996).
 learned_prior(lift, cut, -2996).
@@ -1015,49 +1076,49 @@ learned_prior(move, insert, -3332).
 learned_prior(move, lift, -3332).
 learned_prior(move, move, -3332).
 learned_prior(move, open, -3332).
-learned_prior(move, place, -1723).
+learned_prior(move, place, -2234).
 learned_prior(move, pour, -3332).
 learned_prior(move, press, -3332).
 learned_prior(move, push, -3332).
-learned_prior(move, release, -1723).
+learned_prior(move, release, -1386).
 learned_prior(move, remove, -3332).
 learned_prior(move, retreat, -1946).
 learned_prior(move, stir, -3332).
 learned_prior(move, tilt, -3332).
-learned_prior(open, approach, -3258).
-learned_prior(open, close, -3258).
-learned_prior(open, cut, -3258).
-learned_prior(open, grasp, -3258).
-learned_prior(open, insert, -3258).
-learned_prior(open, lift, -3258).
-learned_prior(open, move, -3258).
-learned_prior(open, open, -3258).
-learned_prior(open, place, -3258).
-learned_prior(open, pour, -3258).
-learned_prior(open, press, -3258).
-learned_prior(open, push, -3258).
-learned_prior(open, release, -3258).
-learned_prior(open, remove, -3258).
-learned_prior(open, retreat, -956).
-learned_prior(open, stir, -3258).
-learned_prior(open, tilt, -3258).
-learned_prior(place, approach, -2996).
-learned_prior(place, close, -2996).
-learned_prior(place, cut, -2996).
-learned_prior(place, grasp, -2996).
-learned_prior(place, insert, -2996).
-learned_prior(place, lift, -2996).
-learned_prior(place, move, -2996).
-learned_prior(place, open, -2996).
-learned_prior(place, place, -2996).
-learned_prior(place, pour, -2996).
-learned_prior(place, press, -2996).
-learned_prior(place, push, -2996).
-learned_prior(place, release, -1897).
-learned_prior(place, remove, -2996).
-learned_prior(place, retreat, -2303).
-learned_prior(place, stir, -2996).
-learned_prior(place, tilt, -2996).
+learned_prior(open, approach, -3219).
+learned_prior(open, close, -3219).
+learned_prior(open, cut, -3219).
+learned_prior(open, grasp, -3219).
+learned_prior(open, insert, -3219).
+learned_prior(open, lift, -3219).
+learned_prior(open, move, -3219).
+learned_prior(open, open, -3219).
+learned_prior(open, place, -3219).
+learned_prior(open, pour, -3219).
+learned_prior(open, press, -3219).
+learned_prior(open, push, -3219).
+learned_prior(open, release, -3219).
+learned_prior(open, remove, -3219).
+learned_prior(open, retreat, -1022).
+learned_prior(open, stir, -3219).
+learned_prior(open, tilt, -3219).
+learned_prior(place, approach, -2890).
+learned_prior(place, close, -2890).
+learned_prior(place, cut, -2890).
+learned_prior(place, grasp, -2890).
+learned_prior(place, insert, -2890).
+learned_prior(place, lift, -2890).
+learned_prior(place, move, -2890).
+learned_prior(place, open, -2890).
+learned_prior(place, place, -2890).
+learned_prior(place, pour, -2890).
+learned_prior(place, press, -2890).
+learned_prior(place, push, -2890).
+learned_prior(place, release, -2890).
+learned_prior(place, remove, -2890).
+learned_prior(place, retreat, -2197).
+learned_prior(place, stir, -2890).
+learned_prior(place, tilt, -2890).
 learned_prior(pour, approach, -2833).
 learned_prior(pour, close, -2833).
 learned_prior(pour, cut, -2833).
@@ -1075,23 +1136,23 @@ learned_prior(pour, remove, -2833).
 learned_prior(pour, retreat, -2833).
 learned_prior(pour, stir, -2833).
 learned_prior(pour, tilt, -2833).
-learned_prior(press, approach, -2833).
-learned_prior(press, close, -2833).
-learned_prior(press, cut, -2833).
-learned_prior(press, grasp, -2833).
-learned_prior(press, insert, -2833).
-learned_prior(press, lift, -2833).
-learned_prior(press, move, -2833).
-learned_prior(press, open, -2833).
-learned_prior(press, place, -2833).
-learned_prior(press, pour, -2833).
-learned_prior(press, press, -2833).
-learned_prior(press, push, -2833).
-learned_prior(press, release, -2833).
-learned_prior(press, remove, -2833).
-learned_prior(press, retreat, -2833).
-learned_prior(press, stir, -2833).
-learned_prior(press, tilt, -2833).
+learned_prior(press, approach, -2890).
+learned_prior(press, close, -2890).
+learned_prior(press, cut, -2890).
+learned_prior(press, grasp, -2890).
+learned_prior(press, insert, -2890).
+learned_prior(press, lift, -2890).
+learned_prior(press, move, -2890).
+learned_prior(press, open, -2890).
+learned_prior(press, place, -2890).
+learned_prior(press, pour, -2890).
+learned_prior(press, press, -2890).
+learned_prior(press, push, -2890).
+learned_prior(press, release, -2890).
+learned_prior(press, remove, -2890).
+learned_prior(press, retreat, -2197).
+learned_prior(press, stir, -2890).
+learned_prior(press, tilt, -2890).
 learned_prior(push, approach, -2833).
 learned_prior(push, close, -2833).
 learned_prior(push, cut, -2833).
