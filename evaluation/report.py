@@ -253,11 +253,16 @@ def _why(m: dict[str, Any]) -> list[str]:
     rob = m.get("robustness", {})
     if rob and "idle_share" in next(iter(rob.values())):
         top = list(rob)[-1]
+        learned = rob[top].get("learned_idle_share")
         lines.append(f"- Noise: at {top} noise the relations' mean confidence is {rob[top]['mean_confidence']:.2f} "
-                     f"(clean {rob['clean']['mean_confidence']:.2f}) and `current` is idle at "
-                     f"{_pct(rob[top]['idle_share'])} % of the events: sigma weighs each condition by its "
-                     "confidence against a fixed tau_feas, so esec-lam abstains where the classical eSEC, which "
-                     "ignores confidences, still guesses.")
+                     f"(clean {rob['clean']['mean_confidence']:.2f}) and the hand-written `current` is idle at "
+                     f"{_pct(rob[top]['idle_share'])} % of the events"
+                     + (f" (learned: {_pct(learned)} %)" if learned is not None else "") +
+                     ". A lower confidence alone no longer makes esec-lam abstain (perception's thresholds are read "
+                     "against the recording's score level, the KB's scores against each state's most confident "
+                     "relation); the hand-written definitions ask for every condition's value, and under jitter and "
+                     "dropout perception observes some with another value, where the classical eSEC takes the "
+                     "nearest template whatever differs.")
     if "video" in rec:
         video = rec["video"]["esec-lam"]
         lines.append("- Video path: colour alone segments the scene. The profile fitted on the train masks finds the "
