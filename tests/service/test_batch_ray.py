@@ -59,13 +59,19 @@ def recordings(tmp_path_factory) -> Path:
     return root
 
 
+def _interruptible() -> None:
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
+
+
 def batch(cluster: LocalCluster | None, cwd: Path, *argv: str, wait: bool = True):
     env = dict(cluster.env) if cluster else {**os.environ, "PYTHONPATH": str(REPO)}
     command = [sys.executable, "-m", "service.cli", "batch", *argv, "--no-hands"]
     if cluster is not None:
         command += ["--address", cluster.address]
+    # Ctrl-C as a terminal gives it: a test run started in the background (`cmd &` in a shell without
+    # job control) hands its children SIGINT ignored, and the command then cannot be interrupted
     proc = subprocess.Popen(command, cwd=cwd, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
-                            text=True)
+                            text=True, preexec_fn=_interruptible)
     if not wait:
         return proc
     _, err = proc.communicate(timeout=300)
