@@ -151,7 +151,7 @@ def geometry(tracks: Tracks, cfg: PerceptionConfig) -> Geometry:
     x1, y1, x2, y2 = (tracks.xyxy[..., i] for i in range(4))
     w, h = x2 - x1, y2 - y1
     area = w * h
-    seen = tracks.observed & (tracks.score >= cfg.min_score * tracks.level)
+    seen = tracks.seen(cfg.min_score)
     both = seen[:, :, None] & seen[:, None, :]
     m = len(tracks.ids)
     score = np.minimum(np.minimum(tracks.score[:, :, None], tracks.score[:, None, :]), 1.0)

@@ -144,7 +144,7 @@ def with_3d(tracks: Tracks, flat: Relations, config: PerceptionConfig = DEFAULT_
         return _support(margin, band, config.least_support)
     cfg = config3d
     t, m = tracks.score.shape
-    seen = tracks.observed & (tracks.score >= config.min_score * tracks.level)
+    seen = tracks.seen(config.min_score)
     kind = np.where(seen, space.kind, NONE)
     ak, bk = _pair(kind)
     off = ~np.eye(m, dtype=bool)[None]

@@ -52,6 +52,10 @@ class Tracks:
         """(T, M) whether the track has a box at the frame."""
         return ~np.isnan(self.xyxy[..., 0])
 
+    def seen(self, min_score: float) -> np.ndarray:
+        """(T, M) observed with at least ``min_score`` times the recording's score level."""
+        return self.observed & (self.score >= min_score * self.level)
+
     @property
     def is_hand(self) -> np.ndarray:
         return self.category == HAND

@@ -67,11 +67,10 @@ surface(O) :- category(O, C), role_category(C, support).
 % not a plate among the distractors), else the first of them, first in the order of the solver's
 % constants. Not any object something rests on: a dense scene whose distractors rest on each other
 % then adds no binding the model was never fitted on.
-support_object(O) :- category(O, C), role_category(C, support).
-support_fixture(O) :- support_object(O), fixture(O).
+support_fixture(O) :- surface(O), fixture(O).
 fixed_support :- support_fixture(_).
 context(O) :- support_fixture(O), O = #min{ X : support_fixture(X) }.
-context(O) :- support_object(O), not fixed_support, O = #min{ X : support_object(X) }.
+context(O) :- surface(O), not fixed_support, O = #min{ X : surface(X) }.
 fills(O, context) :- context(O).
 % ablation (roles=off, interface.lp): roles no longer decide who fills a slot
 fills(O, R) :- object(O), slot(_, _, R), roles = off.
