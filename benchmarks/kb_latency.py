@@ -23,7 +23,7 @@ binding takes seconds) and to clingo on the facts alone (what `esec-lam kb facts
 ground and solved with no rules: the floor of any ASP design), and the rule instances the
 relevance filter lets through (instance/2) and the atoms one decision grounds at each H.
 ``--domain`` and ``--rules`` (files added on top, as ``esec-lam infer --rules``: e.g.
-kb/learn/tabletop.lp) choose the knowledge base (the numpy reference decides hand-written libraries
+kb/domains/tabletop/learned/metaworld.lp) choose the knowledge base (the numpy reference decides hand-written libraries
 only: skipped with a learned one). Then events early and late in a long chain, the explanation's cost
 per family, and a chain re-sent with one more event each time (what a client of
 ``/v1/infer`` does with a growing chain: every request decides every event) with the decision memo
@@ -237,7 +237,8 @@ def main() -> None:
     p.add_argument("--clip", help="an esec/1 chain of the bundled clip, perceived before (default: perceive it)")
     p.add_argument("--domain", default="kitchen", help="the knowledge base's domain")
     p.add_argument("--rules", type=Path, action="append", default=[],
-                   help="a rule file added on top of the domain (repeatable), e.g. kb/learn/tabletop.lp")
+                   help="a rule file added on top of the domain (repeatable), e.g. "
+                        "kb/domains/tabletop/learned/metaworld.lp")
     args = p.parse_args()
 
     kb = KnowledgeBase.from_files(args.domain, [*domain_files(args.domain), *args.rules])

@@ -33,7 +33,7 @@ from typing import Any
 
 import numpy as np
 
-from kb.vocabulary import RELATION_TYPES, RELATION_VALUES, SSR_CONVERSE
+from kb.vocabulary import MANIPULATOR_CATEGORIES, RELATION_TYPES, RELATION_VALUES, SSR_CONVERSE
 
 SUPPORTS = ("table", "counter", "worktop", "board", "shelf", "tray")
 ROWS = (("hand", "main"), ("hand", "support"), ("main", "support"), ("hand", "other"), ("main", "other"),
@@ -45,7 +45,7 @@ def roles_of(chain: dict[str, Any]) -> dict[str, str]:
     """role -> object id (module doc); roles with no object are absent."""
     objects = chain["objects"]
     roles: dict[str, str] = {}
-    hands = [o["id"] for o in objects if o["category"] == "hand"]
+    hands = [o["id"] for o in objects if o["category"] in MANIPULATOR_CATEGORIES]
     if hands:
         roles["hand"] = hands[0]
     supports = [o["id"] for o in objects if o["category"] in SUPPORTS]

@@ -19,6 +19,7 @@ from typing import Any
 
 from evaluation.datasets import metaworld as mw
 from evaluation.episodes import event_chain_of, event_labels
+from kb.knowledge import DEFAULT_ROOT
 
 HAND, SUPPORT = "hand", "table"
 #: phases with a third argument, and its kind
@@ -69,6 +70,9 @@ NOISY_PATH = "masks"
 LEARN_L1 = 0.001
 LEARN_THETA_MIN = 0.5
 TRAIN_SEEDS = (0, 1)
+#: the tabletop domain's shipped learned library (`esec-lam kb learn --metaworld` writes it): the
+#: domain decides the chains of its manipulators (learned_for(gripper)) by it, kb/knowledge.py
+SHIPPED_LIBRARY = DEFAULT_ROOT / "domains" / "tabletop" / "learned" / "metaworld.lp"
 
 
 def learn_tabletop(out: str | Path | None = None, report: str | Path | None = None, *,
@@ -77,11 +81,10 @@ def learn_tabletop(out: str | Path | None = None, report: str | Path | None = No
     """`esec-lam kb learn --metaworld`: the tabletop library from the train seeds' labelled chains."""
     import tempfile
 
-    from kb.knowledge import DEFAULT_ROOT
     from kb.learn import learn_files
     from kb.learn.model import BALANCE
 
-    out = Path(out) if out else DEFAULT_ROOT / "learn" / "tabletop.lp"
+    out = Path(out) if out else SHIPPED_LIBRARY
     tasks = list(tasks or mw.TASKS)
     with tempfile.TemporaryDirectory() as tmp:
         files = [f for path in paths for f in write_chains(tasks, list(seeds), path, Path(tmp))]

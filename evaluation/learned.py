@@ -14,17 +14,15 @@ import tempfile
 from pathlib import Path
 from typing import Any
 
+from evaluation.labelled import SHIPPED_LIBRARY
 from evaluation.libraries import learn_library
 from evaluation.scoring import top1
 from kb import KnowledgeBase, Options, Reasoner, parse_chain
-from kb.knowledge import DEFAULT_ROOT, domain_files
+from kb.knowledge import domain_files
 from kb.reasoner import MAX_TOP_K
 from kb.scoring import DEFAULT_SCORING
 
 DOMAIN = "tabletop"
-#: the shipped learned library (`esec-lam kb learn --metaworld`), added on top of the domain; not yet
-#: loaded by default (it would change every tabletop answer; README has its measured rows)
-SHIPPED_PATH = DEFAULT_ROOT / "learn" / "tabletop.lp"
 
 
 def hand_written() -> KnowledgeBase:
@@ -32,7 +30,7 @@ def hand_written() -> KnowledgeBase:
 
 
 def shipped() -> KnowledgeBase:
-    return KnowledgeBase.from_files(DOMAIN, [*domain_files(DOMAIN), SHIPPED_PATH])
+    return KnowledgeBase.from_files(DOMAIN, [*domain_files(DOMAIN), SHIPPED_LIBRARY])
 
 
 def learned_on(chains: list[dict[str, Any]]) -> KnowledgeBase:

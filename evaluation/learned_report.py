@@ -123,10 +123,20 @@ def aims(m: dict[str, Any]) -> list[str]:
     for domain, t in ((d, t) for d, t in table.items() if d != "skipped"):
         short = t["hand-written"] - t["learned"]
         variants = ", ".join(t.get("variants", ["all"]))
+        grip = t.get("gripper")
+        if grip is None:  # a run before the domain shipped the learned file for its grippers
+            out.append(f"- KB scenario table ({domain}, tests/kb/scenarios.py, variants {variants}), the learned "
+                       f"library no worse than the hand-written one: learned {t['learned']} / {t['cases']}, "
+                       f"hand-written {t['hand-written']} / {t['cases']}: "
+                       + ("met." if short <= 0 else f"missed by {short} cases."))
+            continue
+        grip_short = grip["hand-written"] - grip["learned"]
         out.append(f"- KB scenario table ({domain}, tests/kb/scenarios.py, variants {variants}), the learned library "
-                   "no worse than the "
-                   f"hand-written one: learned {t['learned']} / {t['cases']}, hand-written {t['hand-written']} / "
-                   f"{t['cases']}: " + ("met." if short <= 0 else f"missed by {short} cases."))
+                   f"no worse than the hand-written one where both apply. As shipped the learned file decides the "
+                   f"chains of a gripper (learned_for), the hand's scenes of the table keep the hand-written library "
+                   f"({t['hand-written']} / {t['cases']}; the learned file on them: {t['learned']}); the same scenes "
+                   f"with a gripper: learned {grip['learned']} / {t['cases']}, hand-written {grip['hand-written']} / "
+                   f"{t['cases']}: " + ("met." if grip_short <= 0 else f"missed by {grip_short} cases."))
     timing = learning.get("timing")
     if not timing:
         out.append(f"- `kb learn` on 10 demonstrations under {AIMS['learn seconds']:.0f} s: not timed in this "

@@ -7,7 +7,7 @@ Every learned row of the report is a library learned here, from the protocol's t
 kb.learn's public path (``learn`` then ``write_checked``: checked with the domain before it is
 written), on the paths `esec-lam kb learn --metaworld` pools (evaluation.labelled.LEARN_PATHS). So a
 run measures the learner as it is when the run starts, never a copy of it or a stale file; the
-shipped kb/learn/tabletop.lp is the same recipe on train seeds 0-1 of all twelve tasks.
+shipped kb/domains/tabletop/learned/metaworld.lp is the same recipe on train seeds 0-1 of all twelve tasks.
 
 Also the two aims of issue 13 that are not Meta-World scores: the KB scenario table (tests/kb/
 scenarios.py, 16 primitives x 4 variants) decided with and without a learned file, and the time
@@ -143,9 +143,11 @@ def _scenarios() -> ModuleType:
 
 
 def scenario_table(rules: str, variants: tuple[str, ...] | None = None) -> dict[str, Any]:
-    """The KB scenario table decided with the hand-written library and with ``rules`` added, per domain
-    where both apply: hits of `current` at event 1, in ``variants`` (None: all four). Needs the
-    repository's tests/ (not installed)."""
+    """The KB scenario table decided with the hand-written library and with the learned file ``rules``,
+    per domain where both apply: hits of `current` at event 1, in ``variants`` (None: all four). As
+    written, its scenes are a hand's; ``gripper``: the same scenes with the hand a robot gripper, which
+    a domain shipping ``rules`` in its learned/ folder decides by it (its learned_for/1; the hand's
+    scenes keep the hand-written library there). Needs the repository's tests/ (not installed)."""
     try:
         scenarios = _scenarios()
     except (ImportError, OSError) as exc:  # an installed package without the repository's tests
@@ -153,15 +155,24 @@ def scenario_table(rules: str, variants: tuple[str, ...] | None = None) -> dict[
     SCENES, VARIANTS, chain, instance = scenarios.SCENES, scenarios.VARIANTS, scenarios.chain, scenarios.instance
     out: dict[str, Any] = {}
     options = Options(horizon=1)
+    picked = variants or VARIANTS
+
+    def gripper(doc: dict[str, Any]) -> dict[str, Any]:
+        return {**doc, "objects": [{**o, "category": "gripper"} if o["category"] == "hand" else o
+                                   for o in doc["objects"]]}
+
     for domain in SCENARIO_DOMAINS:
         base = domain_files(domain)
         hand = Reasoner(KnowledgeBase.from_files(domain, base))
         learned = Reasoner(KnowledgeBase.from_files(domain, [*base, Path(rules)]))
         hits = {"hand-written": 0, "learned": 0}
+        on_gripper = {"hand-written": 0, "learned": 0}
         for scene in SCENES:
-            for variant in variants or VARIANTS:
-                doc = parse_chain({**chain(scene, variant), "domain": domain})
+            for variant in picked:
+                doc = {**chain(scene, variant), "domain": domain}
                 for name, reasoner in (("hand-written", hand), ("learned", learned)):
-                    hits[name] += instance(reasoner.decide_event(doc, 1, options).current) == scene.current
-        out[domain] = {**hits, "cases": len(SCENES) * len(variants or VARIANTS), "variants": list(variants or VARIANTS)}
+                    hits[name] += instance(reasoner.decide_event(parse_chain(doc), 1, options).current) == scene.current
+                    on_gripper[name] += instance(reasoner.decide_event(parse_chain(gripper(doc)), 1, options).current
+                                                 ) == scene.current
+        out[domain] = {**hits, "cases": len(SCENES) * len(picked), "variants": list(picked), "gripper": on_gripper}
     return out

@@ -182,6 +182,9 @@ class Decision(EventDecision):
     segments: list[Segment]
     per_event: list[EventSummary]
     domain: str
+    library: str | None = Field(None, description="the learned library of the domain that decided it (a file of "
+                                                  "domains/<domain>/learned/, KB root relative), absent where the "
+                                                  "domain's own rules did")
     chain: dict[str, Any] | None = Field(None, description="the extracted esec/1 chain (video or detections in)")
     detections: dict[str, Any] | None = Field(
         None, description="what perception saw, where asked for (video or detections in): a detections/1 document "

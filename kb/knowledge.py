@@ -3,6 +3,14 @@
 A knowledge base is ``<root>/rules/*.lp`` followed by ``<root>/domains/<domain>/*.lp``,
 each folder in name order. They are checked once, when loaded (kb.lint), then read back
 (``Library``) and partially evaluated (kb.compile).
+
+A domain may also ship learned libraries, ``<root>/domains/<domain>/learned/*.lp`` (written by
+`esec-lam kb learn`), each saying with ``learned_for/1`` the manipulator categories of the
+demonstrations it was learned from. A chain with such a manipulator is decided by the domain's
+files plus that file (``KnowledgeBase.for_chain``); every other chain by the domain's files: a
+library learned from a robot gripper's demonstrations is no account of a human hand. Plain clingo
+gives the same answer with the same files: ``python -m clingo kb/rules/*.lp kb/domains/D/*.lp
+kb/domains/D/learned/F.lp facts.lp`` for a chain of F's manipulators.
 """
 
 from __future__ import annotations
@@ -21,6 +29,7 @@ from kb.compile import Compiled, compile_program
 from kb.errors import Diagnostic, RuleError, UnknownDomain
 from kb.explain.explainer import Proofs
 from kb.lint import check_files, library_problems, located
+from kb.schema import EventChain, category_constant
 
 DEFAULT_ROOT = Path(__file__).resolve().parent
 
@@ -38,6 +47,12 @@ def domain_files(domain: str, root: Path = DEFAULT_ROOT) -> list[Path]:
     if domain not in available:
         raise UnknownDomain(domain, available)
     return sorted((root / "rules").glob("*.lp")) + sorted((root / "domains" / domain).glob("*.lp"))
+
+
+def learned_files(domain: str, root: Path = DEFAULT_ROOT) -> list[Path]:
+    """The learned libraries ``domain`` ships (module doc), in name order; raises :class:`UnknownDomain`."""
+    domain_files(domain, root)
+    return sorted((root / "domains" / domain / "learned").glob("*.lp"))
 
 
 # ---- the library a domain defines ------------------------------------------------------
@@ -65,6 +80,8 @@ class Library:
     learned: frozenset[str] = frozenset()                     # primitives a learned file defines
     scales: dict[str, int] = field(default_factory=dict)      # primitive -> its margin's divisor (library.lp)
     log_priors: bool = False                                  # a learned file's priors: 1000 ln psi
+    #: the manipulator categories a learned file was learned for (learned_for/1)
+    learned_for: frozenset[str] = frozenset()
 
     def threshold(self, primitive: str) -> int:
         return self.thresholds.get(primitive, int(self.constants.get("tau_feas", 600)))
@@ -79,7 +96,7 @@ _SHAPES = {("signature", 3): (str, str, str), ("signature", 4): (str, str, str, 
            # the library in effect (kb/rules/library.lp), read in place of the hand-written facts
            ("slot", 3): (str, int, str), ("cond", 6): (str, str, str, int, int, str), ("psi", 3): (str, str, int),
            ("weight", 7): (str, str, str, int, int, str, int), ("threshold", 2): (str, int), ("scale", 2): (str, int),
-           ("learned", 1): (str,), ("fixture_category", 1): (str,)}
+           ("learned", 1): (str,), ("fixture_category", 1): (str,), ("learned_for", 1): (str,)}
 
 
 def read_library(paths: list[Path]) -> Library:
@@ -145,6 +162,7 @@ def read_library(paths: list[Path]) -> Library:
         thresholds={p: t for p, t in atoms("threshold", 2)},
         learned=frozenset(p for (p,) in atoms("learned", 1)),
         scales={p: d for p, d in atoms("scale", 2)},
+        learned_for=frozenset(c for (c,) in atoms("learned_for", 1)),
     )
     if wrong:
         raise RuleError([Diagnostic(str(paths[-1]), 0, 0, w) for w in wrong[:20]])
@@ -169,22 +187,43 @@ class KnowledgeBase:
     domain: str
     files: tuple[Path, ...]
     warnings: tuple[Diagnostic, ...]
+    #: the knowledge bases of the domain's learned libraries: ``files`` plus one learned file each
+    learned: tuple[KnowledgeBase, ...] = ()
 
     @classmethod
     def load(cls, domain: str, root: Path = DEFAULT_ROOT) -> KnowledgeBase:
-        return cls.from_files(domain, domain_files(domain, root))
+        """The domain as installed: its files, and the learned libraries it ships (module doc)."""
+        return cls.from_files(domain, domain_files(domain, root), learned_files(domain, root))
 
     @classmethod
-    def from_files(cls, domain: str, files: list[Path]) -> KnowledgeBase:
-        """Check ``files`` (core rules first, the domain's last) and load them; raises RuleError."""
+    def from_files(cls, domain: str, files: list[Path], learned: list[Path] | tuple[Path, ...] = ()) -> KnowledgeBase:
+        """Check ``files`` (core rules first, the domain's last) and load them, with each of ``learned``
+        on top of them as a learned library for the chains of its manipulators (module doc); raises
+        RuleError."""
         findings = check_files(files)
         if any(d.severity == "error" for d in findings):
             raise RuleError(findings)
-        kb = cls(domain, tuple(files), tuple(findings))
+        variants = tuple(cls.from_files(domain, [*files, path]) for path in learned)
+        for path, variant in zip(learned, variants):
+            if not variant.library.learned_for:
+                raise RuleError([Diagnostic(str(path), 0, 0, "a learned library a domain ships must say which "
+                                            "manipulator categories it was learned for (learned_for/1)")])
+        kb = cls(domain, tuple(files), tuple(findings), variants)
         problems = library_problems(kb.library)
         if problems:
             raise RuleError([Diagnostic(str(files[-1].parent), 0, 0, p) for p in problems] + findings)
         return kb
+
+    def for_chain(self, chain: EventChain) -> KnowledgeBase:
+        """The knowledge base that decides ``chain``: the first learned library learned for a category
+        of its objects, else this one."""
+        categories = {category_constant(o.category) for o in chain.objects}
+        return next((kb for kb in self.learned if kb.library.learned_for & categories), self)
+
+    @property
+    def all_files(self) -> tuple[Path, ...]:
+        """Every file this knowledge base reads: its own, then its learned libraries'."""
+        return self.files + tuple(kb.files[-1] for kb in self.learned)
 
     @cached_property
     def library(self) -> Library:

@@ -304,8 +304,9 @@ def decode(answer: Answer, kb: KnowledgeBase, table: SymbolTable, k: int, option
 
 
 class Reasoner:
-    """Decides event chains against one loaded knowledge base; the answers of the last
-    ``memo_entries`` distinct decisions are remembered on their exact facts (kb.memo)."""
+    """Decides event chains against one loaded knowledge base (or the learned library it ships for
+    a chain's manipulator, KnowledgeBase.for_chain); the answers of the last ``memo_entries``
+    distinct decisions are remembered on their exact facts (kb.memo)."""
 
     def __init__(self, kb: KnowledgeBase, memo_entries: int = DEFAULT_ENTRIES):
         self.kb = kb
@@ -314,6 +315,7 @@ class Reasoner:
     def decide_event(self, chain: EventChain, k: int, options: Options = Options(),
                      table: SymbolTable | None = None) -> EventDecision:
         table = table or SymbolTable.of(chain)
+        kb = self.kb.for_chain(chain)  # its facts name the categories that chose it: the memo keys hold
         categories = {category_constant(o.category) for o in chain.objects}
         rollout = "greedy" if len(chain.objects) > options.joint_limit else options.rollout
         facts = decision_facts(chain, k, table, confidence="confidence" not in options.ablate)
@@ -322,13 +324,13 @@ class Reasoner:
                                                     options.scoring)
         answer = self.memo.get(key) if key is not None else None
         if answer is None:
-            answer = solve_event(self.kb, facts, options, k, categories, rollout=rollout)
+            answer = solve_event(kb, facts, options, k, categories, rollout=rollout)
             if key is not None:
                 self.memo.put(key, answer)
-        decision = decode(answer, self.kb, table, k, options)
+        decision = decode(answer, kb, table, k, options)
         if answer.supports is not None:
-            explanation = explain(self.kb.proofs, answer.supports, decision, proof_goals(answer.atoms),
-                                  chain, table, k, self.kb.library)
+            explanation = explain(kb.proofs, answer.supports, decision, proof_goals(answer.atoms),
+                                  chain, table, k, kb.library)
             decision = decision.model_copy(update={"explanation": explanation})
         return decision
 
@@ -346,4 +348,8 @@ class Reasoner:
     def decide(self, chain: EventChain, options: Options = Options()) -> Decision:
         """The response of CONTRACT section 3 for the last event (`explanation` where asked for)."""
         decision, per_event = self.decide_tail(chain, 0 if options.per_event else len(chain.events) - 1, options)
-        return Decision(**decision.fields(), segments=segments(per_event), per_event=per_event, domain=chain.domain)
+        out = Decision(**decision.fields(), segments=segments(per_event), per_event=per_event, domain=chain.domain)
+        chosen = self.kb.for_chain(chain)
+        if chosen is not self.kb:  # a learned library the domain ships, KB-root relative
+            out = out.model_copy(update={"library": "/".join(chosen.files[-1].parts[-4:])})
+        return out

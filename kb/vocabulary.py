@@ -30,6 +30,9 @@ SSR_CONVERSE: dict[str, str] = {"on": "below", "above": "below", "below": "above
                                 "around": "inside", "none": "none"}
 
 ROLES: tuple[str, ...] = ("manipulator", "tool", "recipient", "support")
+#: The categories that are manipulators by prior (kb/rules/roles.lp's role_category/2 says the same):
+#: perception's hand rules serve all of them; a learned library says for which it was learned.
+MANIPULATOR_CATEGORIES: frozenset[str] = frozenset({"hand", "gripper", "robot_hand", "end_effector", "effector"})
 AFFORDANCES: tuple[str, ...] = ("graspable", "pourable", "receiving", "cuttable", "openable")
 
 #: What `current` and `next` are when no primitive is feasible. The primitives themselves are

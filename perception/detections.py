@@ -25,7 +25,7 @@ from itertools import pairwise
 
 import numpy as np
 
-from kb.vocabulary import DEFAULT_DOMAIN
+from kb.vocabulary import DEFAULT_DOMAIN, MANIPULATOR_CATEGORIES
 from perception.camera import Camera
 
 HAND = "hand"
@@ -90,7 +90,8 @@ class Detections:
 
     @property
     def is_hand(self) -> np.ndarray:
-        return self.category == HAND
+        """Rows of a manipulator: a hand, or a gripper (MANIPULATOR_CATEGORIES)."""
+        return np.isin(self.category, list(MANIPULATOR_CATEGORIES))
 
     @property
     def area(self) -> np.ndarray:

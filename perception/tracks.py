@@ -13,8 +13,9 @@ from dataclasses import dataclass
 import cv2
 import numpy as np
 
+from kb.vocabulary import MANIPULATOR_CATEGORIES
 from perception.depth import Space
-from perception.detections import HAND, Detections
+from perception.detections import Detections
 
 MASK_SIDE = 160
 
@@ -58,7 +59,8 @@ class Tracks:
 
     @property
     def is_hand(self) -> np.ndarray:
-        return self.category == HAND
+        """(M,) tracks of a manipulator: a hand, or a gripper (MANIPULATOR_CATEGORIES)."""
+        return np.isin(self.category, list(MANIPULATOR_CATEGORIES))
 
     @property
     def fps(self) -> float:

@@ -24,7 +24,7 @@ from kb.decision import Decision, Effect, Evidence, Instance, Segment, Step, to_
 from kb.errors import Problem, RuleError, Unsatisfiable
 from kb.explain.supports import tree_size as proof_size
 from kb.facts import decision_facts
-from kb.knowledge import DEFAULT_ROOT, available_domains, domain_files
+from kb.knowledge import DEFAULT_ROOT, available_domains, domain_files, learned_files
 from kb.priors import write_generated
 from kb.schema import SymbolTable
 from kb.scoring import DEFAULT_SCORING, SCORINGS
@@ -84,7 +84,8 @@ def _relation(e: Effect | Evidence) -> str:
 
 def render(decision: Decision, source: str) -> str:
     cur, nxt = decision.current, decision.next
-    lines = [f"{source}: domain {decision.domain}, {len(decision.per_event)} events",
+    library = f" (its learned library {decision.library})" if decision.library else ""
+    lines = [f"{source}: domain {decision.domain}{library}, {len(decision.per_event)} events",
              f"current  (k={cur.k}): {_instance(cur)}  score {cur.score:.2f}"]
     lines += [f"           because {'before' if e.phase == 'pre' else 'now'}: {_relation(e)}"
               for e in cur.evidence or []]
@@ -129,7 +130,8 @@ def _with_rules(domain: str, args: argparse.Namespace) -> KnowledgeBase:
     if not extra:
         return KnowledgeBase.load(domain, _root(args))
     try:
-        return KnowledgeBase.from_files(domain, [*domain_files(domain, _root(args)), *extra])
+        return KnowledgeBase.from_files(domain, [*domain_files(domain, _root(args)), *extra],
+                                        learned_files(domain, _root(args)))
     except RuleError as exc:
         raise ChainError([Problem("--rules", str(d)) for d in exc.diagnostics if d.severity == "error"]) from exc
 
@@ -208,8 +210,10 @@ def cmd_batch(args: argparse.Namespace) -> int:
 def cmd_kb_check(args: argparse.Namespace) -> int:
     root = Path(args.dir) if args.dir else DEFAULT_ROOT
     core = sorted((DEFAULT_ROOT / "rules").glob("*.lp"))
+    learned: dict[str, list[Path]] = {}  # a root's domains: their learned libraries, each checked on top
     if (root / "rules").is_dir():
         targets = {d: domain_files(d, root) for d in available_domains(root)}
+        learned = {d: learned_files(d, root) for d in targets}
     elif root.is_file() and root.suffix == ".lp":  # one rule file: an overlay on the core rules
         targets = {root.stem: [*core, root]}
     elif root.is_dir() and list(root.glob("*.lp")):  # a folder of .lp files: a domain overlay on the core rules
@@ -222,7 +226,8 @@ def cmd_kb_check(args: argparse.Namespace) -> int:
     seen: set[str] = set()
     for domain, files in targets.items():
         try:
-            findings = list(KnowledgeBase.from_files(domain, files).warnings)
+            kb = KnowledgeBase.from_files(domain, files, learned.get(domain, ()))
+            findings = [*kb.warnings, *(d for variant in kb.learned for d in variant.warnings)]
         except RuleError as exc:
             findings = exc.diagnostics
         for d in findings:
@@ -231,7 +236,8 @@ def cmd_kb_check(args: argparse.Namespace) -> int:
                 print(d, file=sys.stderr)
         errors = sum(d.severity == "error" for d in findings)
         status = 2 if errors else status  # the files checked are the input: rejected like any input
-        print(f"{domain}: {len(files)} files, {errors} errors, {len(findings) - errors} warnings")
+        extra = f" and {len(learned[domain])} learned" if learned.get(domain) else ""
+        print(f"{domain}: {len(files)} files{extra}, {errors} errors, {len(findings) - errors} warnings")
     return status
 
 
@@ -338,7 +344,8 @@ def parser() -> argparse.ArgumentParser:
                             "(on with --metaworld; README, 'Learning the library')")
     learn.add_argument("--metaworld", action="store_true",
                        help="learn the tabletop library from the Meta-World train seeds (the `sim` extra); "
-                            "-o defaults to kb/learn/tabletop.lp")
+                            "-o defaults to kb/domains/tabletop/learned/metaworld.lp, the library the tabletop domain "
+                            "decides gripper chains with")
     learn.add_argument("--paths", nargs="+", choices=("truth", "masks", "rgbd"),
                        help="with --metaworld: the paths whose chains are pooled (default truth masks; for an "
                             "RGB-D camera's library: truth rgbd)")

@@ -20,7 +20,7 @@ from typing import Any
 from kb import KnowledgeBase, Reasoner
 from kb.decision import to_json
 from kb.errors import Diagnostic, RuleError, SolveError, SolveTimeout
-from kb.knowledge import domain_files
+from kb.knowledge import domain_files, learned_files
 from kb.lint import check_files
 from service.workers import options_of, task
 
@@ -66,7 +66,7 @@ def check_draft(root: Path, domain: str, files: dict[str, str]) -> list[Diagnost
         findings = check_files(order)
         if not any(d.severity == "error" for d in findings):
             try:
-                KnowledgeBase.from_files(domain, order).compiled  # noqa: B018
+                KnowledgeBase.from_files(domain, order, learned_files(domain, root)).compiled  # noqa: B018
             except RuleError as exc:
                 findings = exc.diagnostics
             except RuntimeError as exc:  # clingo refused the program as a whole (e.g. a constant defined twice)
@@ -109,7 +109,7 @@ def _draft(root: Path, domain: str, files: dict[str, str]) -> _Draft:
     folder = Path(tempfile.mkdtemp(prefix="esec-lam-draft-"))
     order, names = draft_files(root, domain, files, folder)
     try:
-        kb = KnowledgeBase.from_files(domain, order)
+        kb = KnowledgeBase.from_files(domain, order, learned_files(domain, root))
         kb.compiled  # noqa: B018 -- checks and compiles now, so a broken draft fails here
     except RuleError as exc:
         shutil.rmtree(folder, ignore_errors=True)

@@ -41,7 +41,7 @@ from typing import Any
 from kb import KnowledgeBase, Options, Reasoner
 from kb.decision import Decision, EventDecision, EventSummary
 from kb.errors import GroundTimeout
-from kb.knowledge import domain_files
+from kb.knowledge import domain_files, learned_files
 from service.progress import ProgressFile
 
 
@@ -252,7 +252,7 @@ def kb_digest(root: Path, domains: list[str]) -> str:
     """A short content hash of every rule file of the installed domains: the KB's version."""
     h = hashlib.sha256()
     for domain in sorted(domains):
-        for path in domain_files(domain, root):
+        for path in [*domain_files(domain, root), *learned_files(domain, root)]:
             h.update(str(path.relative_to(root)).encode())
             h.update(path.read_bytes())
     return h.hexdigest()[:12]

@@ -25,7 +25,7 @@ Per frame (every FRAME_STRIDE-th control step of 12.5 ms: 40 frames per simulate
              belongs to the entity of its nearest listed ancestor), one row per entity with at
              least MIN_PIXELS pixels: box [x1, y1, x2, y2) in pixels, mask, category, track = the
              entity's name, confidence 1. Entities: "hand" (the gripper: hand, claws and pads;
-             category hand, the knowledge base's manipulator), the task's objects (TASKS), "table"
+             category gripper, the knowledge base's manipulator), the task's objects (TASKS), "table"
              (table top and rim). The arm and the background are not entities.
   contacts   the entity pairs (sorted names) with a contact in ``data.contact`` (dist <= 1 mm)
   positions  entity centres, metres, world frame: the hand is Meta-World's tcp_center (between
@@ -54,6 +54,7 @@ FRAME_STRIDE = 2
 MAX_STEPS = 250
 RELEASE_STEPS, RETREAT_STEPS = 10, 30
 MIN_PIXELS = 4
+GRIPPER = "gripper"  # the category of the entity "hand"
 V_REST = 0.03        # m/s: an object slower than this rests
 V_PART = 0.1         # m/s: a part on a joint faster than this is being operated (slower: settling)
 LIFT_OFF = 0.003     # m above its resting height: a held object has left its support
@@ -231,8 +232,7 @@ def _simulate(spec: TaskSpec, seed: int, size: tuple[int, int], steps: int, came
     if spec.place_on_table:
         env.reset()
         policy = _PlaceOnTable(policy, env._target_pos.copy())
-    names = ["hand", *spec.objects, "table"]
-    categories = ["hand", *(c for c, _ in spec.objects.values()), "table"]
+    names, categories = ["hand", *spec.objects, "table"], _categories(spec)
     bodies = [HAND_BODIES, *(b for _, b in spec.objects.values()), TABLE_BODIES]
     model, data = env.model, env.data
     body_entity = _body_entities(model, bodies)
@@ -406,6 +406,13 @@ def _phases(spec: TaskSpec, names: list[str], trace: dict, dt: float) -> list[st
     return _runs_merged(out, MIN_RUN)
 
 
+def _categories(spec: TaskSpec) -> list[str]:
+    """The entities' categories, in the order of their names: the gripper is a ``gripper`` (the
+    knowledge base's manipulator by prior; a library learned from these episodes is the gripper's).
+    A labelling, not a simulation output: a cached episode is read with the categories given here."""
+    return [GRIPPER, *(c for c, _ in spec.objects.values()), "table"]
+
+
 def _episode(task: str, seed: int, camera: str, names, categories, rgb, labels, depth, meta) -> Episode:
     fps = meta["fps"]
     frames = [Frame(i, boxes_from_labels(lab, names, categories), i / fps) for i, lab in enumerate(labels)]
@@ -429,7 +436,7 @@ def record_episode(task: str, seed: int, *, size: tuple[int, int] = (320, 240), 
     if directory is not None and (directory / f"{key}.json").is_file() and (directory / f"{key}.npz").is_file():
         meta = json.loads((directory / f"{key}.json").read_text())
         with np.load(directory / f"{key}.npz") as arrays:
-            return _episode(task, seed, camera, meta["names"], meta["categories"], list(arrays["rgb"]),
+            return _episode(task, seed, camera, meta["names"], _categories(spec), list(arrays["rgb"]),
                             list(arrays["labels"]), list(arrays["depth"]), meta)
     names, categories, rgb, labels, depth, trace, success, dt = _simulate(spec, seed, size, steps, camera)
     phases = _phases(spec, names, trace, dt)[::FRAME_STRIDE]

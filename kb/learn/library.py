@@ -26,7 +26,7 @@ from kb.knowledge import DEFAULT_ROOT, KnowledgeBase, Library, domain_files
 from kb.learn.examples import CHANGE, collect, context_of
 from kb.learn.following import NextModel, fit_next, following
 from kb.learn.induce import Learned, bindable, induce_all, transition_prior
-from kb.schema import EventChain, label_problems, parse_chain
+from kb.schema import EventChain, category_constant, label_problems, parse_chain
 from kb.scoring import DEFAULT_SCORING
 from kb.vocabulary import IDLE, value_to_asp
 
@@ -142,8 +142,14 @@ def _next_block(model: NextModel, arities: dict[str, int]) -> str:
 
 def render(domain: str, learned: list[Learned], priors: dict[tuple[str, str], int], kept: list[str],
            n_chains: int, command: str, scores: dict[str, tuple[float | None, float | None]],
-           scale: tuple[int, int] | None = None, following_block: str = "") -> str:
+           scale: tuple[int, int] | None = None, following_block: str = "",
+           embodiments: tuple[str, ...] = ()) -> str:
     text = HEADER.format(domain=domain, n=n_chains, command=command, kept=", ".join(kept) or "none")
+    if embodiments:
+        text += (f"\n% ---- the manipulators of the demonstrations: shipped in domains/{domain}/learned/, this file\n"
+                 "% decides the chains with one of them; every other chain keeps the hand-written library\n"
+                 "% (kb/knowledge.py)\n"
+                 + "".join(f"learned_for({c}).\n" for c in embodiments))
     for item in learned:
         text += "\n" + _block(item, *scores.get(item.primitive, (None, None)))
     if following_block:
@@ -263,12 +269,14 @@ def learn(chains: list[EventChain], domain: str, base: list[Path], command: str 
     kept = sorted(set(library.signatures) - names)
     primitives = sorted(set(library.signatures) | names)
     priors = transition_prior([[e.label.primitive if e.label else "" for e in c.events] for c in chains], primitives)
-    text = render(domain, learned, priors, kept, len(chains), command, {}, None, nxt)
+    embodiments = tuple(sorted({c for chain in chains for o in chain.objects
+                                if (c := category_constant(o.category)) in manipulators}))
+    text = render(domain, learned, priors, kept, len(chains), command, {}, None, nxt, embodiments)
     with tempfile.TemporaryDirectory() as tmp:
         draft = Path(tmp) / "learned.lp"
         draft.write_text(text)
         scale = _calibrate(KnowledgeBase.from_files(domain, [*base, draft]), chains, scoring)
-    text = render(domain, learned, priors, kept, len(chains), command, {}, scale, nxt)
+    text = render(domain, learned, priors, kept, len(chains), command, {}, scale, nxt, embodiments)
     if not score:
         return Result(text, _report(domain, learned, kept, {}, len(chains), time.perf_counter() - began),
                       tuple(learned), time.perf_counter() - began)
@@ -276,7 +284,7 @@ def learn(chains: list[EventChain], domain: str, base: list[Path], command: str 
         draft = Path(tmp) / "learned.lp"
         draft.write_text(text)
         scores = _training_scores(KnowledgeBase.from_files(domain, [*base, draft]), chains, scoring)
-    text = render(domain, learned, priors, kept, len(chains), command, scores, scale, nxt)
+    text = render(domain, learned, priors, kept, len(chains), command, scores, scale, nxt, embodiments)
     seconds = time.perf_counter() - began
     return Result(text, _report(domain, learned, kept, scores, len(chains), seconds), tuple(learned), seconds)
 

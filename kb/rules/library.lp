@@ -13,6 +13,9 @@
 %                               before and is V1 after (V0 = V1: it stayed), worth W times the
 %                               product of the two confidences (change_weight/7)
 %   threshold(P, T)             P is feasible from sigma >= T (permille); any P may have one
+%   learned_for(C)              the manipulator categories of the demonstrations: a learned file a
+%                               domain ships (domains/D/learned/) decides the chains with an object of
+%                               category C, the hand-written library every other (kb/knowledge.py)
 % A learned primitive's score is linear, as the model it was fitted as (kb/learn/induce.py):
 % its weights are not shared out over its conditions (decide.lp, unit/7), and its
 % threshold is its bias: it is feasible where the weighted sum of what holds reaches 2T.
@@ -49,6 +52,7 @@
 #defined next_before/6.
 #defined next_change/7.
 #defined next_trust/1.
+#defined learned_for/1.
 
 primitive(P) :- signature(P, _, _).
 primitive(P) :- signature(P, _, _, _).

@@ -27,7 +27,7 @@ from typing import Any
 
 from kb import KnowledgeBase, Options, Reasoner
 from kb.errors import ChainError, EsecError, KnowledgeBaseError, PerceptionError, SolveError
-from kb.knowledge import DEFAULT_ROOT, domain_files
+from kb.knowledge import DEFAULT_ROOT, domain_files, learned_files
 from service.batch.inputs import Job
 from service.batch.results import Line
 from service.pipeline import PerceptionOptions, read_input
@@ -46,11 +46,12 @@ class Settings:
 
 
 def load_kb(domain: str, root: Path = DEFAULT_ROOT, rules: tuple[Path, ...] = ()) -> KnowledgeBase:
-    """The knowledge base of ``domain`` with ``rules`` added after its own files; raises
+    """The knowledge base of ``domain`` with ``rules`` added after its own files (and under its learned
+    libraries, as KnowledgeBase.load); raises
     UnknownDomain or RuleError."""
     if not rules:
         return KnowledgeBase.load(domain, root)
-    return KnowledgeBase.from_files(domain, [*domain_files(domain, root), *rules])
+    return KnowledgeBase.from_files(domain, [*domain_files(domain, root), *rules], learned_files(domain, root))
 
 
 @cache

@@ -67,7 +67,10 @@ def _describe(root: Path) -> dict[str, Any]:
         domains[name] = {"files": [str(p.relative_to(root)) for p in kb.files],
                          "primitives": {p: {"slots": list(slots), "pre": [list(c) for c in lib.pre.get(p, ())],
                                             "post": [list(c) for c in lib.post.get(p, ())]}
-                                        for p, slots in sorted(lib.signatures.items())}}
+                                        for p, slots in sorted(lib.signatures.items())},
+                         # the learned libraries it ships: each decides the chains of its manipulators
+                         "learned": [{"file": str(v.files[-1].relative_to(root)), "for": sorted(v.library.learned_for),
+                                      "primitives": sorted(v.library.learned)} for v in kb.learned]}
     return domains
 
 

@@ -24,7 +24,8 @@ def test_the_scenario_table_is_read_without_the_checkout_on_the_path(tmp_path):
     table still decides (its report said "not measured: No module named 'tests'" before)."""
     root = libraries.SCENARIOS_FILE.parents[2]
     env = {k: v for k, v in os.environ.items() if k != "PYTHONPATH"}
-    script = _SCRIPT.format(root=str(root), rules=str(root / "kb" / "learn" / "tabletop.lp"))
+    rules = root / "kb" / "domains" / "tabletop" / "learned" / "metaworld.lp"
+    script = _SCRIPT.format(root=str(root), rules=str(rules))
     out = subprocess.run([sys.executable, "-c", script], cwd=tmp_path, env=env, capture_output=True, text=True,
                          timeout=300)
     assert out.returncode == 0, out.stderr

@@ -74,7 +74,7 @@ def test_gripper_object_and_table_are_found(pick_place):
     assert sum("puck" in s for s in seen) >= 0.9 * len(seen)
     assert all("table" in s for s in seen)
     categories = {t: c for f in pick_place.recording for t, c in zip(f.detections.track, f.detections.category)}
-    assert categories == {"hand": "hand", "puck": "puck", "table": "table"}
+    assert categories == {"hand": "gripper", "puck": "puck", "table": "table"}  # a cached episode too
 
 
 def test_pick_place_phases_and_contacts(pick_place):
@@ -182,9 +182,9 @@ def test_every_path_gives_a_labelled_event_chain(pick_place):
 
 def test_the_video_path_finds_the_gripper_by_its_fitted_colours(pick_place, drawer_open):
     profile = fit_profile([drawer_open])  # fitted on another episode
-    assert {"hand", "table"} <= set(profile.ranges)
+    assert {"gripper", "table"} <= set(profile.ranges)
     found = detect_frames(pick_place, profile)
-    assert sum("hand" in f.detections.category for f in found) >= 0.8 * len(found)
+    assert sum("gripper" in f.detections.category for f in found) >= 0.8 * len(found)
 
 
 def test_predicate_confusions_count_every_ordered_pair_and_frame(pick_place):

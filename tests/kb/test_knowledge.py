@@ -10,7 +10,7 @@ from pathlib import Path
 import pytest
 
 from kb import KnowledgeBase, Options, Reasoner, RuleError, UnknownDomain, parse_chain
-from kb.knowledge import DEFAULT_ROOT
+from kb.knowledge import DEFAULT_ROOT, domain_files
 from kb.primitives import CORE_PRIMITIVES, DOMAIN_PRIMITIVES
 from kb.schema import category_constant
 from kb.vocabulary import DOMAINS
@@ -132,6 +132,9 @@ def test_tabletop_gripper_presses_a_button():
                                              rel("dsr", "gripper", "button", "getting_close")]},
                       {"k": 1, "relations": [rel("contact", "gripper", "button", "T"),
                                              rel("dsr", "gripper", "button", "fixed_moving_together")]}]}
-    decision = Reasoner(KnowledgeBase.load("tabletop")).decide(parse_chain(doc), Options(horizon=1))
+    # the hand-written press (the installed domain decides a gripper's chain with its learned library:
+    # tests/kb/test_learned_libraries.py)
+    written = KnowledgeBase.from_files("tabletop", domain_files("tabletop"))
+    decision = Reasoner(written).decide(parse_chain(doc), Options(horizon=1))
     assert instance(decision.current) == "press(gripper, button)"
     assert decision.roles["gripper"] == ["manipulator"]

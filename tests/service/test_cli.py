@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import re
 import subprocess
 import sys
 
@@ -10,7 +11,7 @@ import pytest
 
 from kb.knowledge import DEFAULT_ROOT
 from service.cli import main
-from tests.conftest import REPO
+from tests.conftest import REPO, copy_kb
 from tests.kb.scenarios import SCENES, chain
 
 
@@ -78,6 +79,28 @@ def test_kb_check_passes_on_the_shipped_rules(capsys):
     code, out, _ = run(capsys, "kb", "check")
     assert code == 0
     assert "kitchen:" in out and "0 errors" in out
+
+
+def test_kb_check_checks_the_learned_libraries_a_domain_ships(capsys, tmp_path):
+    code, out, _ = run(capsys, "kb", "check")
+    assert code == 0 and re.search(r"^tabletop: \d+ files and 1 learned, 0 errors", out, re.M)
+    root = copy_kb(tmp_path)
+    learned = root / "domains" / "tabletop" / "learned" / "metaworld.lp"
+    learned.write_text(learned.read_text() + "\nthreshold(grasp, X).\n")
+    code, _, err = run(capsys, "kb", "check", str(root))
+    assert code == 2 and "metaworld.lp:" in err and "unsafe" in err
+
+
+def test_infer_names_the_learned_library_that_decided_a_grippers_chain(capsys, tmp_path):
+    doc = json.loads((REPO / "kb" / "examples" / "pick_and_place.json").read_text())
+    doc["domain"] = "tabletop"
+    for o in doc["objects"]:
+        o["category"] = "gripper" if o["category"] == "hand" else o["category"]
+    (tmp_path / "gripper.json").write_text(json.dumps(doc))
+    code, out, _ = run(capsys, "infer", str(tmp_path / "gripper.json"))
+    assert code == 0 and "domain tabletop (its learned library domains/tabletop/learned/metaworld.lp)" in out
+    code, out, _ = run(capsys, "infer", str(REPO / "kb" / "examples" / "pick_and_place.json"), "--domain", "tabletop")
+    assert code == 0 and "learned library" not in out
 
 
 def test_kb_check_reports_file_line_column(capsys, tmp_path):

@@ -51,7 +51,8 @@ def test_a_domains_library(client):
 def test_a_learned_librarys_priors_read_in_permille(tmp_path):
     """A learned file states psi as 1000 ln psi; the library route shows every domain's in permille."""
     root = copy_kb(tmp_path)
-    shutil.copy(DEFAULT_ROOT / "learn" / "tabletop.lp", root / "domains" / "tabletop" / "learned.lp")
+    learned = DEFAULT_ROOT / "domains" / "tabletop" / "learned" / "metaworld.lp"
+    shutil.copy(learned, root / "domains" / "tabletop" / "learned.lp")
     with TestClient(create_app(Settings(workers=1, kb_dir=root))) as c:
         learned = c.get("/v1/kb/domains/tabletop/library").json()["priors"]
         hand = c.get("/v1/kb/domains/kitchen/library").json()["priors"]

@@ -10,6 +10,11 @@
 % Primitives without examples keep their hand-written definitions: cut, pour, push, remove, stir, tilt.
 % =============================================================================
 
+% ---- the manipulators of the demonstrations: shipped in domains/tabletop/learned/, this file
+% decides the chains with one of them; every other chain keeps the hand-written library
+% (kb/knowledge.py)
+learned_for(gripper).
+
 % ---- approach(M, O, X): 133 examples in 48 chains, 299 other bindings; training chains: precision 0.99, recall 0.94
 learned(approach).
 bind(approach, 1, manipulator).
