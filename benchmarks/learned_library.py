@@ -10,7 +10,9 @@ Learned on train seeds 0-1, truth and masks chains pooled with the masks chains'
 rows per path: hand-written, learned (recognition and next, Top-1 and Top-5), classical eSEC
 (templates of the same path's train chains), the bigram and trigram (next, given the true history).
 ``--loso``: leave-one-seed-out on the train seeds instead (0 <-> 1), the protocol the learner's
-choices were made with; the test seeds are then not read. Prints figures.
+choices were made with; ``--loto``: leave-one-task-out on the train seeds (learned on the other 11
+tasks' seeds 0-1, decided on the held-out task's, every task in turn; no classical rows); the test
+seeds are then not read. Prints figures.
 """
 
 from __future__ import annotations
@@ -95,6 +97,7 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--test-seeds", type=int, nargs="+", default=[2, 3])
     parser.add_argument("--loso", action="store_true")
+    parser.add_argument("--loto", action="store_true")
     parser.add_argument("--scoring", action="append", choices=SCORINGS, default=[],
                         help=f"how confidences are scored (kb.scoring; repeat to compare; default {DEFAULT_SCORING})")
     parser.add_argument("--levels", nargs="*", default=["high"], choices=["low", "medium", "high"],
@@ -105,6 +108,7 @@ def main() -> None:
     parser.add_argument("--next-l1", type=float, default=following.L1_NEXT)
     parser.add_argument("--next-blanked", type=int, choices=(0, 1), default=int(following.NEXT_BLANKED))
     parser.add_argument("--next-trust", type=int, default=following.NEXT_TRUST)
+    parser.add_argument("--next-target", type=int, choices=(0, 1), default=int(following.NEXT_TARGET))
     parser.add_argument("--balance", type=float, default=recognition.BALANCE,
                         help="the recognition model's class balance (kb.learn.model.BALANCE)")
     parser.add_argument("--next-balance", type=float, default=following.NEXT_BALANCE,
@@ -115,9 +119,13 @@ def main() -> None:
     following.NEXT_PHASES = tuple(args.next_phases.split(","))
     following.NEXT_AFTER, following.NEXT_BLANKED = bool(args.next_after), bool(args.next_blanked)
     following.L1_NEXT, following.NEXT_TRUST = args.next_l1, args.next_trust
+    following.NEXT_TARGET = bool(args.next_target)
     hand = KnowledgeBase.from_files("tabletop", domain_files("tabletop"))
     primitives = sorted(set(hand.library.signatures) | {"idle"})
     splits = [({0}, {1}), ({1}, {0})] if args.loso else [({0, 1}, set(args.test_seeds))]
+    if args.loto:
+        loto(args.levels, scorings[0])
+        return
     cases = (("truth", "clean"), ("masks", "clean"), *(("masks", level) for level in args.levels))
     names = [f"{lib} {s}" if len(scorings) > 1 else lib for s in scorings for lib in ("hand-written", "learned")]
     got: dict[tuple[str, str], dict[str, list]] = {c: {n: [] for n in names} for c in cases}
@@ -148,6 +156,25 @@ def main() -> None:
         for name, results in rows.items():
             print(row(name, results))
         print("\n".join(extra[(path, noise)]))
+    print(f"(load {os.getloadavg()[0]:.1f})")
+
+
+def loto(levels: list[str], scoring: str) -> None:
+    """``--loto`` (module doc): the learned rows per path, pooled over the twelve held-out tasks."""
+    seeds = {0, 1}
+    cases = (("truth", "clean"), ("masks", "clean"), *(("masks", level) for level in levels))
+    got: dict[tuple[str, str], list] = {c: [] for c in cases}
+    for task in mw.TASKS:
+        def others(path: str, noise: str = "clean", task: str = task) -> list[dict]:
+            return [t for t in chains(path, seeds, noise) if t["task"] != task]
+        kb = learned(others("truth") + others("masks") + [c for level in LEARN_NOISE
+                                                          for c in others(NOISY_PATH, level)], scoring=scoring)
+        for path, noise in cases:
+            got[(path, noise)] += [{**t, **decide(kb, t["chain"], scoring)} for t in chains(path, seeds, noise)
+                                   if t["task"] == task]
+    for (path, noise), results in got.items():
+        print(f"{path}, {noise}, leave-one-task-out (train seeds 0-1):")
+        print(row("learned", results))
     print(f"(load {os.getloadavg()[0]:.1f})")
 
 

@@ -36,6 +36,7 @@ from evaluation.labelled import (
     labelled_chain,
 )
 from kb import KnowledgeBase, Options, Reasoner, parse_chain
+from kb.decision import Instance
 from kb.knowledge import domain_files
 from kb.learn.library import learn, write_checked
 from kb.scoring import DEFAULT_SCORING
@@ -147,13 +148,21 @@ def scenario_table(rules: str, variants: tuple[str, ...] | None = None) -> dict[
     per domain where both apply: hits of `current` at event 1, in ``variants`` (None: all four). As
     written, its scenes are a hand's; ``gripper``: the same scenes with the hand a robot gripper, which
     a domain shipping ``rules`` in its learned/ folder decides by it (its learned_for/1; the hand's
-    scenes keep the hand-written library there). Needs the repository's tests/ (not installed)."""
+    scenes keep the hand-written library there). A case is right where `current` is the scene's
+    primitive on the scene's arguments; a learned context slot after them (kb learn --context: the
+    scene's support) is no error, as the Meta-World rows score the primitive. Needs the repository's
+    tests/ (not installed)."""
     try:
         scenarios = _scenarios()
     except (ImportError, OSError) as exc:  # an installed package without the repository's tests
         return {"skipped": f"tests/kb/scenarios.py cannot be read here ({exc})"}
-    SCENES, VARIANTS, chain, instance = scenarios.SCENES, scenarios.VARIANTS, scenarios.chain, scenarios.instance
+    SCENES, VARIANTS, chain = scenarios.SCENES, scenarios.VARIANTS, scenarios.chain
     out: dict[str, Any] = {}
+
+    def right(decided: Instance, expected: str) -> bool:
+        primitive, _, rest = expected.partition("(")
+        args = [a.strip() for a in rest.rstrip(")").split(",")] if rest else []
+        return decided.primitive == primitive and decided.args[:len(args)] == args
     options = Options(horizon=1)
     picked = variants or VARIANTS
 
@@ -171,8 +180,8 @@ def scenario_table(rules: str, variants: tuple[str, ...] | None = None) -> dict[
             for variant in picked:
                 doc = {**chain(scene, variant), "domain": domain}
                 for name, reasoner in (("hand-written", hand), ("learned", learned)):
-                    hits[name] += instance(reasoner.decide_event(parse_chain(doc), 1, options).current) == scene.current
-                    on_gripper[name] += instance(reasoner.decide_event(parse_chain(gripper(doc)), 1, options).current
-                                                 ) == scene.current
+                    hits[name] += right(reasoner.decide_event(parse_chain(doc), 1, options).current, scene.current)
+                    on_gripper[name] += right(reasoner.decide_event(parse_chain(gripper(doc)), 1, options).current,
+                                              scene.current)
         out[domain] = {**hits, "cases": len(SCENES) * len(picked), "variants": list(picked), "gripper": on_gripper}
     return out

@@ -25,13 +25,13 @@ the train seeds through the real reasoner (README, "Learning the library from de
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
 from kb.learn.examples import Condition, Examples
 from kb.learn.model import Instances, fit
-from kb.schema import EventChain
+from kb.schema import EventChain, category_constant
 from kb.vocabulary import IDLE
 
 #: the price of a state condition or transition weight in the next model (chosen by leave-one-seed-out)
@@ -50,6 +50,11 @@ NEXT_BLANKED = True
 NEXT_TRUST = 0
 #: the next model's class balance (kb.learn.model.event_weights' exponent; 0: every event alike)
 NEXT_BALANCE = 0.0
+#: whether the next model has a weight per primitive and category of the object in its slot 2 (what
+#: it is done to: after approaching a drawer's handle comes open, after approaching a puck grasp);
+#: a category no training chain has gets none. Measured, not adopted (README, "The next model"):
+#: leave-one-seed-out next +4.3 points, leave-one-task-out -4.3: the category stands in for the task
+NEXT_TARGET = False
 
 
 @dataclass(frozen=True)
@@ -63,6 +68,8 @@ class NextModel:
     after: dict[tuple[str, str], int]
     bias: tuple[int, ...]
     trust: int = 0  # next_trust/1 (NEXT_TRUST)
+    #: (primitive, category constant of its slot-2 object) -> weight (next_target/3, NEXT_TARGET)
+    target: dict[tuple[str, str], int] = field(default_factory=dict)
 
 
 def following(chains: list[EventChain], widened: frozenset[str], context: dict[int, str | None]
@@ -87,21 +94,27 @@ def following(chains: list[EventChain], widened: frozenset[str], context: dict[i
 
 def fit_next(examples: dict[int, Examples], primitives: list[str], arities: dict[str, int],
              fitting: dict[str, np.ndarray], targets: dict[tuple[int, int], tuple[str, tuple[str, ...]]],
-             l1: float | None = None, phases: tuple[str, ...] | None = None, after: bool | None = None) -> NextModel:
+             l1: float | None = None, phases: tuple[str, ...] | None = None, after: bool | None = None,
+             target: bool | None = None) -> NextModel:
     """The model of the module doc: instances are the example rows (bindings at labelled events)
     of each primitive's arity at events with a following phase, the event's own label left out;
-    ``l1``, ``phases``, ``after``: None for L1_NEXT, NEXT_PHASES, NEXT_AFTER."""
+    ``l1``, ``phases``, ``after``, ``target``: None for L1_NEXT, NEXT_PHASES, NEXT_AFTER, NEXT_TARGET."""
     l1 = L1_NEXT if l1 is None else l1
     phases = NEXT_PHASES if phases is None else phases
     after = NEXT_AFTER if after is None else after
+    target = NEXT_TARGET if target is None else target
     before = [IDLE, *primitives] if after else []
     keys = {key: n for n, key in enumerate(sorted(targets))}
     cols: dict[str, list[np.ndarray]] = {"primitive": [], "event": [], "row": [], "gold": []}
     state_cols = {a: np.array([c[0] in phases for c in ex.conditions], bool) for a, ex in examples.items()}
+    slot2 = {a: np.array([category_constant(c[1]) for c in ex.categories], dtype=object) for a, ex in examples.items()}
+    kinds = sorted({c for a in examples for c in slot2[a]}) if target else []
     features = {}
-    for a, ex in examples.items():
+    for a, ex in examples.items():  # columns: the state's conditions, slot 2's category, the primitive before
         onehot = (ex.label[:, None] == np.array(before, dtype=object)[None, :]).astype(np.float32)
-        features[a] = np.hstack([ex.features[:, state_cols[a]], onehot.reshape(len(ex.label), len(before))])
+        of_kind = (slot2[a][:, None] == np.array(kinds, dtype=object)[None, :]).astype(np.float32)
+        features[a] = np.hstack([ex.features[:, state_cols[a]], of_kind.reshape(len(ex.label), len(kinds)),
+                                 onehot.reshape(len(ex.label), len(before))])
     for p, name in enumerate(primitives):
         ex = examples[arities[name]]
         event = np.array([keys.get((c, k), -1) for c, k in zip(ex.chain, ex.k)], int)
@@ -128,12 +141,15 @@ def fit_next(examples: dict[int, Examples], primitives: list[str], arities: dict
     model = fit(inst, features, l1=l1, balance=NEXT_BALANCE)
     state: list[np.ndarray] = []
     follow: dict[tuple[str, str], int] = {}
+    on_kind: dict[tuple[str, str], int] = {}
     bias: list[int] = []
     for p, name in enumerate(primitives):
         n = int(state_cols[arities[name]].sum())
         w = np.round(1000 * model.weights[p]).astype(int)
         state.append(w[:n])
-        follow |= {(p0, name): int(x) for p0, x in zip(before, w[n:]) if x}
+        on_kind |= {(name, kind): int(x) for kind, x in zip(kinds, w[n:n + len(kinds)]) if x}
+        follow |= {(p0, name): int(x) for p0, x in zip(before, w[n + len(kinds):]) if x}
         bias.append(round(1000 * model.theta[p]))
     conditions = {a: [c for c, s in zip(ex.conditions, state_cols[a]) if s] for a, ex in examples.items()}
-    return NextModel(tuple(primitives), conditions, tuple(state), follow, tuple(bias), NEXT_TRUST if before else 0)
+    return NextModel(tuple(primitives), conditions, tuple(state), follow, tuple(bias), NEXT_TRUST if before else 0,
+                     on_kind)

@@ -122,7 +122,8 @@ def _block(item: Learned, precision: float | None, recall: float | None) -> str:
 def _next_block(model: NextModel, arities: dict[str, int]) -> str:
     lines = ["% ---- next (kb/learn/following.py): the following phase scored from the state S_k reached, per",
              "% learned primitive other than the current one: next_pre weights (S_k), next_before (S_k-1),",
-             "% next_change (S_k-1 -> S_k), next_after(P0, P, W) the weight of P after P0, next_bias; read by",
+             "% next_change (S_k-1 -> S_k), next_after(P0, P, W) the weight of P after P0, next_target(P, C, W)",
+             "% the weight of P done to an object of category C (its slot 2), next_bias; read by",
              "% kb/rules/lookahead.lp in place of the pre-conditions"]
     for p, name in enumerate(model.primitives):
         for (phase, ty, i, j, v), w in zip(model.conditions[arities[name]], model.state[p]):
@@ -135,6 +136,7 @@ def _next_block(model: NextModel, arities: dict[str, int]) -> str:
                 lines.append(f"{NEXT_FACT[phase]}({name}, {ty}, {i}, {j}, {value_to_asp(str(v))}, {int(w)}).")
         lines.append(f"next_bias({name}, {model.bias[p]}).")
     lines += [f"next_after({a}, {b}, {w})." for (a, b), w in sorted(model.after.items())]
+    lines += [f"next_target({p}, {c}, {w})." for (p, c), w in sorted(model.target.items())]
     if model.trust > 0:
         lines.append(f"next_trust({model.trust}).")
     return "\n".join(lines) + "\n"

@@ -31,12 +31,13 @@
 %                               the same model's weights on the state before (S_k-1) and on the
 %                               transition S_k-1 -> S_k (the product of the two confidences); read
 %                               by `next` (step 1) only: later steps have no observed transition
+%   next_target(P, C, W)        the same model's weight of P done to an object of category C (slot 2)
 %   next_trust(T)               next's weight after the current counts only where the current leads
 %                               every other primitive by T permille of a decision score (next_gate/1)
 % The other rules read only what this file derives: primitive/1, arity/2, slot/3,
 % cond/6, weight/7, against/7, change_weight/7, tau/2, scale/2, psi/3 and next_model/0,
-% next_weight/6, next_before_weight/6, next_change_weight/7, next_history/0, next_follow/3, next_offset/2,
-% next_gate/1.
+% next_weight/6, next_before_weight/6, next_change_weight/7, next_history/0, next_follow/3, next_object/3,
+% next_offset/2, next_gate/1.
 % =============================================================================
 #defined learned/1.
 #defined bind/3.
@@ -52,6 +53,7 @@
 #defined next_before/6.
 #defined next_change/7.
 #defined next_trust/1.
+#defined next_target/3.
 #defined learned_for/1.
 
 primitive(P) :- signature(P, _, _).
@@ -126,4 +128,5 @@ next_history :- next_before_weight(_, _, _, _, _, _).
 next_history :- next_change_weight(_, _, _, _, _, _, _).
 next_gate(T) :- next_trust(T), next_model, T > 0.
 next_follow(P0, P, W) :- next_after(P0, P, W), learned(P).
+next_object(P, C, W) :- next_target(P, C, W), learned(P), W != 0.
 next_offset(P, B) :- next_bias(P, B), learned(P).

@@ -63,7 +63,8 @@ previous(i, idle) :- not acted(h).
 % ---- a learned model of next (library.lp: next_model) --------------------------------------------
 % Where the library has one, a step is one of its learned primitives other than the one before,
 % ranked by that model alone: its state weights over the state before the step, its weight after
-% the previous primitive, less its bias (permille; kb/learn/following.py). The pre-conditions'
+% the previous primitive and its weight for the category of the object it is done to (its slot 2),
+% less its bias (permille; kb/learn/following.py). The pre-conditions'
 % sigma describes the transition into a phase, not which phase follows.
 standing(i, Ty, A, B, V, W) :- changed(i, Ty, A, B, V, W).
 standing(i, Ty, A, B, V, W) :- holds(0, Ty, A, B, V, W), not touched(i, Ty, A, B).
@@ -80,7 +81,8 @@ follows(i, P, Args, X - B) :- feasible(i, P, Args), next_model, next_offset(P, B
                                                    earlier(i, Ty, A, B2, V, C);
               W * C / 1000, change, Ty, A, B2, V0, V1 : next_change_weight(P, Ty, I, J, V0, V1, W),
                                                         pair_of(Args, I, J, A, B2), went(i, Ty, A, B2, V0, V1, C);
-              W, after : previous(i, P0), next_follow(P0, P, W), trusted(i) }.
+              W, after : previous(i, P0), next_follow(P0, P, W), trusted(i);
+              W, object : next_object(P, C, W), pos(Args, 2, O), category(O, C) }.
 trusted(i) :- i > 1.
 trusted(i) :- i = 1, not next_unsure.
 chosen(i) :- choose(i, _, _).

@@ -6,6 +6,7 @@ from __future__ import annotations
 import json
 import re
 
+import numpy as np
 import pytest
 
 from kb import KnowledgeBase, Options, Reasoner, parse_chain
@@ -100,3 +101,47 @@ def test_an_unsure_current_leaves_its_weight_out_of_next(planted, tmp_path):  # 
     gated = KnowledgeBase.from_files("kitchen", [*domain_files("kitchen"), out, unsure])
     drop = _lift_next_score(base, chain, k) - _lift_next_score(gated, chain, k)
     assert drop == pytest.approx(after[current] / 1000, abs=1e-9)
+
+
+def test_a_next_target_weight_counts_where_slot_2_is_of_its_category(planted, tmp_path):  # noqa: F811
+    """next_target(P, C, W): P's next score moves by exactly W (permille) where the object in its slot 2
+    is of category C, and not at all for another category."""
+    out, _ = planted
+    chain = parse_chain(json.loads(sorted(out.parent.glob("chain*.json"))[0].read_text()))
+    base = KnowledgeBase.from_files("kitchen", [*domain_files("kitchen"), out])
+    k = next(k for k in range(1, len(chain.events))
+             if Reasoner(base).decide_event(chain, k, Options(horizon=1)).current.primitive != "lift")
+    extra = tmp_path / "target.lp"
+    extra.write_text("next_target(lift, cup, 431).\nnext_target(lift, plate, 977).\n")
+    more = KnowledgeBase.from_files("kitchen", [*domain_files("kitchen"), out, extra])
+    assert _lift_next_score(more, chain, k) - _lift_next_score(base, chain, k) == pytest.approx(0.431, abs=1e-9)
+
+
+def test_the_next_model_learns_what_follows_from_the_objects_category():
+    """Two kinds of demonstration with the same relations: after approaching a drawer comes open, after
+    approaching a cup grasp. Only the target's category tells them apart, and the model weighs it."""
+    from kb.learn.examples import collect
+    from kb.learn.following import fit_next
+
+    def demo(target: str, then: str) -> dict:
+        doc = _chain([{"primitive": "approach", "args": ["hand", target]},
+                      {"primitive": "approach", "args": ["hand", target]},
+                      {"primitive": then, "args": ["hand", target]}])
+        doc["objects"][1] = {"id": target, "category": target}
+        for e in doc["events"]:
+            e["relations"] = [{"type": "contact", "subject": "hand", "object": target, "value": "N", "confidence": 0.9},
+                              {"type": "dsr", "subject": "hand", "object": target, "value": "getting_close",
+                               "confidence": 0.9}]
+        return doc
+
+    chains = [parse_chain(demo(*d)) for d in [("drawer", "open"), ("cup", "grasp")] * 3]
+    arities = {"approach": 2, "open": 2, "grasp": 2}
+    examples = {2: collect(chains, 2, frozenset({"hand"}), arities, True, frozenset(), frozenset(), "relative",
+                           frozenset())}
+    every = {p: np.ones(len(examples[2].label), bool) for p in arities}
+    targets = following(chains, frozenset(), {})
+    on = fit_next(examples, sorted(arities), arities, every, targets, target=True)
+    off = fit_next(examples, sorted(arities), arities, every, targets, target=False)
+    assert on.target[("open", "drawer")] > on.target.get(("open", "cup"), 0)
+    assert on.target[("grasp", "cup")] > on.target.get(("grasp", "drawer"), 0)
+    assert not off.target
