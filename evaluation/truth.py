@@ -14,8 +14,12 @@ confidence 1, for the tracks of the episode's ground-truth detections:
             apart (the cabinet stands 2 cm into the table top: distance -0.02 m at seed 0);
 * SSR       in contact: ``on`` for the higher of the two, ``below`` for the lower; apart:
             ``above`` / ``below`` where one is over the other (horizontal distance under
-            OVER_RADIUS and height difference over ABOVE_HEIGHT), ``around`` within
-            AROUND_DIST, else ``none``. The table is an extended surface: everything is over it;
+            OVER_RADIUS, or the centre of one over the other's footprint, and height difference
+            over ABOVE_HEIGHT), ``around`` within AROUND_DIST, else ``none``. The footprint is the
+            horizontal extent of an entity's collision geoms at that frame (``replayed_footprints``:
+            the cache holds no poses, so the episode is replayed without rendering): a hand 16 cm
+            from the centre of a 35 cm deep button box, over its top, is over it, which the radius
+            alone, right for a puck, denies. The table is an extended surface: everything is over it;
 * DSR       from the 3D centre distance (with the table, a surface, the height difference alone:
             a hand moving sideways over it neither approaches it nor moves away, and the table
             body's centre lies far below and beyond its top) over perception's trend window: ``getting_close`` /
@@ -52,6 +56,7 @@ MOVE_SPEED = 0.03    # m/s: an entity moves above this speed
 APPROACH_SPEED = 0.05  # m/s: the distance of a pair changes at least this fast
 TOGETHER_SPEED = 0.03  # m/s: two moving entities move together below this relative speed
 SURFACES = frozenset({"table"})
+REPLAY_TOLERANCE = 1e-4  # m: a replayed episode's entity positions agree with the recorded ones within this
 CONTACT_DIST = 1e-3  # m: MuJoCo's contacts are read at dist <= 1 mm (evaluation.datasets.metaworld)
 
 
@@ -94,6 +99,30 @@ def fixed_contacts(task: str, seed: int) -> tuple[frozenset[tuple[str, str]], di
         env.close()
 
 
+@lru_cache(maxsize=8)
+def _replay(task: str, seed: int) -> tuple[np.ndarray, np.ndarray]:
+    """Per recorded frame, (F, E, 4) the entities' footprints and (F, E, 3) their positions, in the
+    order hand, the task's objects, table, from the episode run again without rendering."""
+    spec = mw.TASKS[task]
+    _, _, _, _, _, trace, _, _ = mw._simulate(spec, seed, (320, 240), mw.MAX_STEPS, "front", render=False)
+    picked = slice(None, None, mw.FRAME_STRIDE)
+    return np.array(trace["footprints"])[picked], np.array(trace["positions"])[picked]
+
+
+def replayed_footprints(episode: Episode) -> dict[str, np.ndarray]:
+    """Per entity, (F, 4) the horizontal extent [x0, y0, x1, y1] of its collision geoms at every
+    frame of ``episode`` (metaworld.footprints), from the episode replayed: MuJoCo is
+    deterministic, and the replay is checked against the recorded positions (a recording made
+    otherwise, with other steps or another version, is refused rather than misread)."""
+    feet, positions = _replay(episode.task, episode.seed)
+    names = ["hand", *mw.TASKS[episode.task].objects, "table"]
+    recorded = np.stack([episode.positions[n] for n in names], 1)
+    if positions.shape != recorded.shape or np.abs(positions - recorded).max() > REPLAY_TOLERANCE:
+        raise ValueError(f"{episode.task} seed {episode.seed}: the replayed episode does not follow the "
+                         "recorded one (other steps, or another Meta-World or MuJoCo version)")
+    return {n: feet[:, k] for k, n in enumerate(names)}
+
+
 def _trend_distance(pos: np.ndarray, surface: np.ndarray) -> np.ndarray:
     """(T, M, M) the distance DSR follows: between the centres, and for a pair with a surface
     the height difference alone (vertical, axis 2)."""
@@ -129,7 +158,10 @@ def ground_truth(episode: Episode, tracks: Tracks, config: PerceptionConfig = DE
     horizontal = np.linalg.norm(pos[:, :, None, :2] - pos[:, None, :, :2], axis=-1)
     horizontal = np.where(surface[None, :, None] | surface[None, None, :], 0.0, horizontal)
     distance = np.linalg.norm(pos[:, :, None] - pos[:, None, :], axis=-1)
-    over = horizontal <= OVER_RADIUS
+    feet = replayed_footprints(episode)
+    foot = np.stack([feet[n][frames] for n in names], axis=1)                      # (T, M, 4)
+    within = np.all((pos[:, :, None, :2] >= foot[:, None, :, :2]) & (pos[:, :, None, :2] <= foot[:, None, :, 2:]), -1)
+    over = (horizontal <= OVER_RADIUS) | within | np.swapaxes(within, 1, 2)
     ssr = np.select([touching & (dz > 0), touching & (dz <= 0),
                      over & (dz >= ABOVE_HEIGHT), over & (dz <= -ABOVE_HEIGHT),
                      distance <= AROUND_DIST],

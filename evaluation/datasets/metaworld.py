@@ -220,7 +220,24 @@ class _PlaceOnTable:
         return np.clip(np.append(10.0 * (target - hand), self.policy._grab_effort(o)), -1, 1)
 
 
-def _simulate(spec: TaskSpec, seed: int, size: tuple[int, int], steps: int, camera: str):
+def footprints(model, data, geom_entity: np.ndarray, entities: int) -> np.ndarray:
+    """(entities, 4) the horizontal extent [x0, y0, x1, y1] (world frame, metres) of each entity's
+    collision geoms (NaN: none): the boxes MuJoCo bounds each geom by (``geom_aabb``, in the geom's
+    frame) turned into the world frame."""
+    collides = (model.geom_contype > 0) | (model.geom_conaffinity > 0)
+    out = np.full((entities, 4), np.nan)
+    centre = data.geom_xpos + np.einsum("gij,gj->gi", data.geom_xmat.reshape(-1, 3, 3), model.geom_aabb[:, :3])
+    half = np.einsum("gij,gj->gi", np.abs(data.geom_xmat.reshape(-1, 3, 3)), model.geom_aabb[:, 3:])
+    for k in range(entities):
+        g = collides & (geom_entity == k)
+        if g.any():
+            out[k] = [*(centre[g, :2] - half[g, :2]).min(0), *(centre[g, :2] + half[g, :2]).max(0)]
+    return out
+
+
+def _simulate(spec: TaskSpec, seed: int, size: tuple[int, int], steps: int, camera: str, render: bool = True):
+    """Run the episode (module doc); ``render=False`` replays it without rendering (the same
+    physics: rendering reads the state, it does not change it), for the state the cache lacks."""
     mujoco, policies, envs = _import()
     env = envs[f"{spec.env}-goal-observable"](seed=seed)
     if spec.place_on_table:
@@ -243,7 +260,7 @@ def _simulate(spec: TaskSpec, seed: int, size: tuple[int, int], steps: int, came
     if _RENDER_FAILED:  # a second GL context after a failed one aborts the process: fail as the first did
         raise PerceptionError(_RENDER_FAILED[0])
     try:
-        renderer = mujoco.Renderer(model, h, w)
+        renderer = mujoco.Renderer(model, h, w) if render else None
     except Exception as exc:
         _RENDER_FAILED.append(f"MuJoCo cannot render here (MUJOCO_GL={os.environ.get('MUJOCO_GL')}): {exc}; "
                               "try MUJOCO_GL=egl or MUJOCO_GL=osmesa (apt-get install libosmesa6)")
@@ -257,7 +274,7 @@ def _simulate(spec: TaskSpec, seed: int, size: tuple[int, int], steps: int, came
         cam.lookat[:], cam.azimuth, cam.elevation, cam.distance = (FRONT["lookat"], FRONT["azimuth"],
                                                                    FRONT["elevation"], FRONT["distance"])
     rgb, labels, depths, trace = [], [], [], {"contacts": [], "positions": [], "effort": [], "tail": [], "insert": [],
-                                               "camera": None}
+                                               "camera": None, "footprints": []}
     far = 0.99 * model.vis.map.zfar * model.stat.extent
     fovy = model.vis.global_.fovy if camera == "front" else model.cam_fovy[model.camera(camera).id]
 
@@ -271,7 +288,8 @@ def _simulate(spec: TaskSpec, seed: int, size: tuple[int, int], steps: int, came
         trace["effort"].append(effort)
         trace["tail"].append(tail)
         trace["insert"].append(inserting)
-        if step % FRAME_STRIDE:
+        trace["footprints"].append(footprints(model, data, geom_entity, len(names)))
+        if step % FRAME_STRIDE or renderer is None:
             return
         renderer.update_scene(data, camera=cam, scene_option=option)
         image = renderer.render().copy()
@@ -315,7 +333,8 @@ def _simulate(spec: TaskSpec, seed: int, size: tuple[int, int], steps: int, came
                 step += 1
                 observe(step, -1.0, name)
     finally:
-        renderer.close()
+        if renderer is not None:
+            renderer.close()
         env.close()
     return names, categories, rgb, labels, depths, trace, success, float(env.dt)
 

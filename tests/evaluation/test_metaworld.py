@@ -15,7 +15,7 @@ import pytest
 from evaluation.datasets import metaworld as mw
 from evaluation.episodes import detect_frames, event_chain_of, event_labels, fit_profile
 from evaluation.predicates import confusions, summarise
-from evaluation.truth import fixed_contacts, ground_truth
+from evaluation.truth import ABOVE_HEIGHT, OVER_RADIUS, fixed_contacts, ground_truth, replayed_footprints
 from kb.errors import PerceptionError
 from perception.relations import CONTACT, DSR, SSR
 from perception.tracking import build_tracks
@@ -166,6 +166,28 @@ def test_fixtures_standing_on_the_table_touch_it_in_the_truth(drawer_open, pick_
     shifted = replace(drawer_open, seed=3)  # another seed's reset puts the cabinet elsewhere
     with pytest.raises(ValueError, match="not the recorded scene"):
         ground_truth(shifted, tracks)
+
+
+def test_a_hand_over_a_large_part_is_above_it_in_the_truth(cache, drawer_open):
+    # drawer-close starts with the drawer out and the hand over its front: farther than OVER_RADIUS
+    # from the drawer's centre of mass, but over its footprint (the extent of its collision geoms)
+    episode = _record("drawer-close", cache=cache)
+    feet = replayed_footprints(episode)["drawer"]
+    hand_at, drawer_at = episode.positions["hand"], episode.positions["drawer"]
+    assert (feet[:, 2:] - feet[:, :2] > 2 * OVER_RADIUS).any(1).all()      # wider than the radius's disc
+    over = np.all((hand_at[:, :2] >= feet[:, :2]) & (hand_at[:, :2] <= feet[:, 2:]), -1)
+    far = np.linalg.norm(hand_at[:, :2] - drawer_at[:, :2], axis=1) > OVER_RADIUS
+    higher = hand_at[:, 2] - drawer_at[:, 2] >= ABOVE_HEIGHT
+    apart = np.array([("drawer", "hand") not in c for c in episode.contacts])
+    tracks = build_tracks(episode.recording)
+    frames = np.flatnonzero((over & far & higher & apart)[tracks.frames])
+    assert len(frames) >= 5
+    gt = ground_truth(episode, tracks)
+    hand, drawer = tracks.ids.index("hand"), tracks.ids.index("drawer")
+    assert (gt.ssr[frames, hand, drawer] == SSR["above"]).all() and (gt.ssr[frames, drawer, hand] == SSR["below"]).all()
+    # the footprints come from a replay, checked against the recording: another episode's is refused
+    with pytest.raises(ValueError, match="does not follow"):
+        replayed_footprints(replace(drawer_open, task="drawer-close"))
 
 
 def test_every_path_gives_a_labelled_event_chain(pick_place):
