@@ -21,8 +21,8 @@ came from (perception.depth: NONE = the image, DEPTH, BOX3D).
            around   centres within around_dist;
   DSR      from the distance and velocities of the motion centres (perception.depth_objects: sampled the
            same way at every frame; with a surface, a footprint at least surface_width wide, the
-           height difference alone), their mean rates over the 2D rules' window (``_trend``), in
-           m/s: moving (with hysteresis) above move_speed; moving_together when both move with a relative speed under
+           height difference alone) over the 2D rules' window, in m/s: moving (with hysteresis)
+           above move_speed; moving_together when both move with a relative speed under
            together_speed plus together_share of the faster one's speed (what is seen of a moving
            object changes as it moves: a held puck's centre drifts against the hand's);
            fixed_moving_together in contact with no hand;
@@ -72,19 +72,17 @@ def _pair(a: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 
 
 def _trend(a: np.ndarray, lag: int, fps: float) -> np.ndarray:
-    """(T, ...) the rate of change of ``a`` per second at every frame: its change over the lag
-    frames up to it divided by their time, the mean rate over the window, which is what DSR's
-    thresholds speak of ("the distance changes at least approach_speed over the window", as the
-    simulator's truth reads it). A least-squares slope over the window, used before, weights the
-    window's middle (its weights are those of a parabola): it answers late to a motion that starts
-    or stops within the window (a hand that sets off is "stable" for frames while its distance has
-    already closed by more than approach_speed over the window) and cost 1.4-2.0 points of DSR on the
-    Meta-World train seeds; its robustness to one frame's jitter is not needed at these thresholds (a
-    held puck's centre moving 3 mm under a covering hand reads 0.012 m/s over 0.25 s, a quarter of
-    approach_speed). Before the lag-th frame the first frame stands for the ones before it (the
-    scene at rest until the recording starts); NaN where either end is unmeasured."""
+    """(T, ...) the rate of change of ``a`` per second at every frame: the least-squares slope over
+    the lag + 1 frames up to it (the mean rate over the window, as the end-point difference, but
+    robust to one frame's jitter: a hand covering part of a held puck moves its centre a few
+    millimetres). Before the lag-th frame the first frame stands for the ones before it (the
+    scene at rest until the recording starts); where the window has gaps, the end-point difference."""
     padded = np.concatenate([np.repeat(a[:1], lag, 0), a])
-    return (padded[lag:] - padded[:-lag]) * fps / lag
+    steps = np.arange(lag + 1) - lag / 2
+    weights = steps / (steps ** 2).sum()
+    windows = np.lib.stride_tricks.sliding_window_view(padded, lag + 1, axis=0)       # (T, ..., lag + 1)
+    slope = (windows @ weights) * fps
+    return np.where(np.isnan(slope), (padded[lag:] - padded[:-lag]) * fps / lag, slope)
 
 
 def _completed(lo: np.ndarray, hi: np.ndarray, hidden: np.ndarray, hand: np.ndarray,

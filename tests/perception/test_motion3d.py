@@ -100,29 +100,3 @@ def test_dsr_with_a_surface_is_the_height_over_it(width, dx, dz, expected):
     tracks = build_tracks(read_detections(_over(width, dx, dz)))
     rel = with_3d(tracks, extract(tracks))
     assert set(_dsr(tracks, rel, "hand", "table")[5:15]) == {expected}
-
-
-def _sets_off(start: int, speed: float, fps: float = 40.0) -> dict:
-    # a hand at rest 40 cm from a cup, then heading straight for it at `speed` m/s from frame `start`
-    frames = []
-    for t in range(start + 20):
-        x = 0.4 - speed * max(0, t - start) / fps
-        frames.append({"frame": t, "detections": [
-            {"track": "hand", "category": "hand", "score": 0.9, "box3d": [x, -0.04, 0.0, x + 0.08, 0.04, 0.08]},
-            {"track": "cup", "category": "cup", "score": 0.9, "box3d": [-0.04, -0.04, 0.0, 0.04, 0.04, 0.1]}]})
-    return {"format": "detections/1", "domain": "kitchen", "fps": fps, "up": [0, 0, 1], "frames": frames}
-
-
-def test_dsr_reads_the_mean_rate_over_the_window():
-    # at 0.2 m/s, three frames (of the window's ten at 40 frames/s) into the approach the distance has
-    # closed by 15 mm over the 0.25 s window: 0.06 m/s, past approach_speed (0.05), so the hand is
-    # getting close from that frame on. A least-squares slope over the window, which weights its
-    # middle, reads 0.047 m/s there and answers a frame late.
-    start = 15
-    tracks = build_tracks(read_detections(_sets_off(start, 0.2)))
-    rel = with_3d(tracks, extract(tracks))
-    values = _dsr(tracks, rel, "hand", "cup")
-    assert set(values[:start + 2]) == {"stable"}, values
-    assert values[start + 3:start + 15] == ["getting_close"] * 12, values
-    rate = _trend(np.arange(20.0), 10, 40.0)
-    assert np.allclose(rate[10:], 40.0) and np.allclose(rate[:10], 4.0 * np.arange(10))
