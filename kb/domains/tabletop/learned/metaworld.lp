@@ -15,941 +15,946 @@
 % (kb/knowledge.py)
 learned_for(gripper).
 
-% ---- approach(M, O, X): 133 examples in 48 chains, 299 other bindings; training chains: precision 0.99, recall 0.94
+% ---- approach(M, O, X): 134 examples in 48 chains, 300 other bindings; training chains: precision 0.99, recall 0.92
 learned(approach).
 bind(approach, 1, manipulator).
 bind(approach, 2, target).
 bind(approach, 3, context).
-pre(approach, contact, 1, 2, t, -323).          % held on 6% of the examples, 26% of the others
-pre(approach, contact, 1, 2, n, 926).           % held on 84% of the examples, 67% of the others
-pre(approach, ssr, 1, 2, on, 1157).             % held on 5% of the examples, 1% of the others
-pre(approach, ssr, 1, 2, above, 254).           % held on 38% of the examples, 26% of the others
-pre(approach, ssr, 1, 2, below, -965).          % held on 0% of the examples, 13% of the others
-pre(approach, ssr, 1, 2, around, -859).         % held on 3% of the examples, 7% of the others
-pre(approach, ssr, 1, 2, none, 258).            % held on 46% of the examples, 47% of the others
-pre(approach, dsr, 1, 2, moving_apart, -395).   % held on 5% of the examples, 24% of the others
-pre(approach, dsr, 1, 2, stable, 978).          % held on 40% of the examples, 12% of the others
-pre(approach, contact, 1, 3, n, -288).          % held on 60% of the examples, 70% of the others
-pre(approach, ssr, 1, 3, above, 2949).          % held on 92% of the examples, 92% of the others
-pre(approach, dsr, 1, 3, getting_close, -1638). % held on 7% of the examples, 34% of the others
-pre(approach, dsr, 1, 3, stable, 628).          % held on 38% of the examples, 15% of the others
-pre(approach, contact, 2, 3, t, -388).          % held on 55% of the examples, 70% of the others
-pre(approach, ssr, 2, 3, inside, -60).          % held on 0% of the examples, 2% of the others
-pre(approach, dsr, 2, 3, moving_apart, -1284).  % held on 0% of the examples, 12% of the others
-pre(approach, dsr, 2, 3, stable, -148).         % held on 63% of the examples, 68% of the others
-post(approach, ssr, 1, 2, on, 58).              % held on 3% of the examples, 0% of the others
-post(approach, ssr, 1, 2, above, 523).          % held on 46% of the examples, 24% of the others
-post(approach, ssr, 1, 2, below, -470).         % held on 3% of the examples, 12% of the others
-post(approach, ssr, 1, 2, around, -159).        % held on 5% of the examples, 5% of the others
-post(approach, dsr, 1, 2, moving_apart, -407).  % held on 11% of the examples, 43% of the others
-post(approach, dsr, 1, 2, stable, 679).         % held on 22% of the examples, 8% of the others
-post(approach, dsr, 1, 2, halting_together, -51).% held on 1% of the examples, 1% of the others
-post(approach, contact, 1, 3, n, -288).         % held on 60% of the examples, 70% of the others
-post(approach, ssr, 1, 3, above, 1171).         % held on 91% of the examples, 93% of the others
-post(approach, dsr, 1, 3, getting_close, 329).  % held on 31% of the examples, 23% of the others
-post(approach, dsr, 1, 3, moving_apart, -263).  % held on 26% of the examples, 57% of the others
-post(approach, contact, 2, 3, t, -468).         % held on 50% of the examples, 73% of the others
-post(approach, contact, 2, 3, n, 1162).         % held on 45% of the examples, 24% of the others
-post(approach, ssr, 2, 3, inside, -60).         % held on 0% of the examples, 2% of the others
-post(approach, ssr, 2, 3, above, 677).          % held on 46% of the examples, 25% of the others
-post(approach, dsr, 2, 3, getting_close, -292). % held on 4% of the examples, 7% of the others
-post(approach, dsr, 2, 3, moving_apart, -420).  % held on 8% of the examples, 10% of the others
-change(approach, contact, 1, 2, t, t, -441).    % held on 3% of the examples, 12% of the others
-change(approach, contact, 1, 2, t, n, 105).     % held on 3% of the examples, 12% of the others
-change(approach, contact, 1, 2, n, n, -59).     % held on 67% of the examples, 59% of the others
-change(approach, ssr, 1, 2, on, above, 133).    % held on 1% of the examples, 0% of the others
-change(approach, ssr, 1, 2, above, around, -25).% held on 0% of the examples, 2% of the others
-change(approach, ssr, 1, 2, below, below, -114).% held on 0% of the examples, 8% of the others
-change(approach, ssr, 1, 2, around, above, -319).% held on 0% of the examples, 3% of the others
-change(approach, ssr, 1, 2, around, around, -459).% held on 0% of the examples, 1% of the others
-change(approach, ssr, 1, 2, around, none, 535). % held on 2% of the examples, 1% of the others
-change(approach, ssr, 1, 2, none, above, 1047). % held on 11% of the examples, 1% of the others
-change(approach, ssr, 1, 2, none, around, 441). % held on 5% of the examples, 0% of the others
-change(approach, ssr, 1, 2, none, none, -789).  % held on 31% of the examples, 44% of the others
-change(approach, dsr, 1, 2, getting_close, getting_close, -151).% held on 11% of the examples, 17% of the others
-change(approach, dsr, 1, 2, getting_close, stable, 70).% held on 2% of the examples, 1% of the others
-change(approach, dsr, 1, 2, moving_apart, getting_close, 362).% held on 5% of the examples, 3% of the others
-change(approach, dsr, 1, 2, moving_apart, moving_apart, -1080).% held on 0% of the examples, 19% of the others
-change(approach, dsr, 1, 2, stable, getting_close, 125).% held on 16% of the examples, 5% of the others
-change(approach, contact, 1, 3, n, n, -288).    % held on 60% of the examples, 70% of the others
-change(approach, ssr, 1, 3, above, above, 954). % held on 85% of the examples, 87% of the others
-change(approach, dsr, 1, 3, getting_close, getting_close, -336).% held on 5% of the examples, 13% of the others
-change(approach, dsr, 1, 3, moving_apart, getting_close, 901).% held on 14% of the examples, 6% of the others
-change(approach, dsr, 1, 3, moving_apart, moving_apart, -250).% held on 5% of the examples, 25% of the others
-change(approach, dsr, 1, 3, stable, stable, 178).% held on 22% of the examples, 6% of the others
-change(approach, contact, 2, 3, t, t, -1050).   % held on 44% of the examples, 65% of the others
-change(approach, ssr, 2, 3, inside, inside, -60).% held on 0% of the examples, 2% of the others
-change(approach, dsr, 2, 3, moving_apart, moving_apart, -298).% held on 0% of the examples, 5% of the others
+pre(approach, contact, 1, 2, t, -382).          % held on 6% of the examples, 26% of the others
+pre(approach, contact, 1, 2, n, 891).           % held on 84% of the examples, 67% of the others
+pre(approach, ssr, 1, 2, on, 982).              % held on 5% of the examples, 1% of the others
+pre(approach, ssr, 1, 2, above, 428).           % held on 40% of the examples, 27% of the others
+pre(approach, ssr, 1, 2, below, -882).          % held on 0% of the examples, 13% of the others
+pre(approach, ssr, 1, 2, around, -1057).        % held on 1% of the examples, 7% of the others
+pre(approach, ssr, 1, 2, none, 214).            % held on 45% of the examples, 45% of the others
+pre(approach, dsr, 1, 2, getting_close, -124).  % held on 18% of the examples, 37% of the others
+pre(approach, dsr, 1, 2, moving_apart, -248).   % held on 6% of the examples, 25% of the others
+pre(approach, dsr, 1, 2, stable, 903).          % held on 40% of the examples, 12% of the others
+pre(approach, contact, 1, 3, n, -295).          % held on 60% of the examples, 70% of the others
+pre(approach, ssr, 1, 3, above, 2867).          % held on 92% of the examples, 92% of the others
+pre(approach, dsr, 1, 3, getting_close, -1540). % held on 7% of the examples, 34% of the others
+pre(approach, dsr, 1, 3, moving_apart, -59).    % held on 19% of the examples, 36% of the others
+pre(approach, dsr, 1, 3, stable, 602).          % held on 38% of the examples, 15% of the others
+pre(approach, contact, 2, 3, t, -445).          % held on 54% of the examples, 70% of the others
+pre(approach, ssr, 2, 3, inside, -65).          % held on 0% of the examples, 2% of the others
+pre(approach, dsr, 2, 3, moving_apart, -1247).  % held on 0% of the examples, 12% of the others
+pre(approach, dsr, 2, 3, stable, -48).          % held on 63% of the examples, 68% of the others
+post(approach, ssr, 1, 2, on, 92).              % held on 3% of the examples, 0% of the others
+post(approach, ssr, 1, 2, above, 325).          % held on 48% of the examples, 26% of the others
+post(approach, ssr, 1, 2, below, -609).         % held on 3% of the examples, 13% of the others
+post(approach, ssr, 1, 2, around, -254).        % held on 4% of the examples, 5% of the others
+post(approach, dsr, 1, 2, moving_apart, -474).  % held on 13% of the examples, 44% of the others
+post(approach, dsr, 1, 2, stable, 706).         % held on 22% of the examples, 8% of the others
+post(approach, dsr, 1, 2, halting_together, -102).% held on 1% of the examples, 1% of the others
+post(approach, contact, 1, 3, n, -295).         % held on 60% of the examples, 70% of the others
+post(approach, ssr, 1, 3, above, 1215).         % held on 91% of the examples, 93% of the others
+post(approach, dsr, 1, 3, getting_close, 346).  % held on 31% of the examples, 23% of the others
+post(approach, dsr, 1, 3, moving_apart, -245).  % held on 27% of the examples, 57% of the others
+post(approach, contact, 2, 3, t, -406).         % held on 49% of the examples, 73% of the others
+post(approach, contact, 2, 3, n, 1220).         % held on 45% of the examples, 24% of the others
+post(approach, ssr, 2, 3, inside, -65).         % held on 0% of the examples, 2% of the others
+post(approach, ssr, 2, 3, above, 728).          % held on 46% of the examples, 25% of the others
+post(approach, dsr, 2, 3, getting_close, -426). % held on 4% of the examples, 7% of the others
+post(approach, dsr, 2, 3, moving_apart, -421).  % held on 7% of the examples, 10% of the others
+change(approach, contact, 1, 2, t, t, -384).    % held on 3% of the examples, 12% of the others
+change(approach, contact, 1, 2, t, n, 5).       % held on 3% of the examples, 11% of the others
+change(approach, ssr, 1, 2, on, above, 675).    % held on 3% of the examples, 0% of the others
+change(approach, ssr, 1, 2, above, around, -81).% held on 0% of the examples, 2% of the others
+change(approach, ssr, 1, 2, above, none, 937).  % held on 3% of the examples, 4% of the others
+change(approach, ssr, 1, 2, below, below, -87). % held on 0% of the examples, 8% of the others
+change(approach, ssr, 1, 2, around, above, -152).% held on 0% of the examples, 3% of the others
+change(approach, ssr, 1, 2, around, around, -333).% held on 0% of the examples, 1% of the others
+change(approach, ssr, 1, 2, around, none, 598). % held on 1% of the examples, 1% of the others
+change(approach, ssr, 1, 2, none, above, 993).  % held on 12% of the examples, 1% of the others
+change(approach, ssr, 1, 2, none, around, 256). % held on 3% of the examples, 0% of the others
+change(approach, ssr, 1, 2, none, none, -876).  % held on 30% of the examples, 42% of the others
+change(approach, dsr, 1, 2, getting_close, getting_close, -169).% held on 10% of the examples, 17% of the others
+change(approach, dsr, 1, 2, getting_close, stable, 12).% held on 2% of the examples, 1% of the others
+change(approach, dsr, 1, 2, moving_apart, getting_close, 370).% held on 4% of the examples, 3% of the others
+change(approach, dsr, 1, 2, moving_apart, moving_apart, -828).% held on 1% of the examples, 20% of the others
+change(approach, dsr, 1, 2, stable, stable, 52).% held on 19% of the examples, 6% of the others
+change(approach, contact, 1, 3, n, n, -295).    % held on 60% of the examples, 70% of the others
+change(approach, ssr, 1, 3, above, above, 944). % held on 85% of the examples, 87% of the others
+change(approach, dsr, 1, 3, getting_close, getting_close, -314).% held on 4% of the examples, 13% of the others
+change(approach, dsr, 1, 3, moving_apart, getting_close, 789).% held on 14% of the examples, 6% of the others
+change(approach, dsr, 1, 3, stable, stable, 134).% held on 22% of the examples, 6% of the others
+change(approach, contact, 2, 3, t, t, -1033).   % held on 44% of the examples, 65% of the others
+change(approach, ssr, 2, 3, inside, inside, -65).% held on 0% of the examples, 2% of the others
+change(approach, dsr, 2, 3, moving_apart, moving_apart, -282).% held on 0% of the examples, 5% of the others
 threshold(approach, 250).
 
-% ---- close(M, O, X): 4 examples in 2 chains, 428 other bindings; training chains: precision 0.80, recall 1.00; THIN DATA
+% ---- close(M, O, X): 4 examples in 2 chains, 430 other bindings; training chains: precision 0.80, recall 1.00; THIN DATA
 learned(close).
 bind(close, 1, manipulator).
 bind(close, 2, target).
 bind(close, 3, context).
-pre(close, ssr, 1, 2, around, -112).            % held on 0% of the examples, 6% of the others
-pre(close, ssr, 1, 2, none, 1176).              % held on 100% of the examples, 46% of the others
-pre(close, dsr, 1, 2, getting_close, 1208).     % held on 100% of the examples, 31% of the others
-pre(close, dsr, 1, 2, moving_apart, -428).      % held on 0% of the examples, 18% of the others
-pre(close, dsr, 1, 3, getting_close, 962).      % held on 100% of the examples, 25% of the others
-pre(close, dsr, 1, 3, moving_apart, -244).      % held on 0% of the examples, 31% of the others
+pre(close, ssr, 1, 2, around, -87).             % held on 0% of the examples, 5% of the others
+pre(close, ssr, 1, 2, none, 1169).              % held on 100% of the examples, 45% of the others
+pre(close, dsr, 1, 2, getting_close, 1202).     % held on 100% of the examples, 30% of the others
+pre(close, dsr, 1, 2, moving_apart, -386).      % held on 0% of the examples, 19% of the others
+pre(close, dsr, 1, 3, getting_close, 971).      % held on 100% of the examples, 25% of the others
+pre(close, dsr, 1, 3, moving_apart, -220).      % held on 0% of the examples, 31% of the others
 pre(close, contact, 2, 3, t, -354).             % held on 0% of the examples, 66% of the others
 pre(close, contact, 2, 3, n, 396).              % held on 100% of the examples, 31% of the others
 pre(close, ssr, 2, 3, on, -337).                % held on 0% of the examples, 64% of the others
 pre(close, ssr, 2, 3, above, 392).              % held on 100% of the examples, 31% of the others
-post(close, ssr, 1, 2, none, 776).              % held on 100% of the examples, 47% of the others
-post(close, contact, 2, 3, t, -379).            % held on 0% of the examples, 66% of the others
-post(close, contact, 2, 3, n, 531).             % held on 100% of the examples, 30% of the others
-post(close, ssr, 2, 3, on, -351).               % held on 0% of the examples, 63% of the others
-post(close, ssr, 2, 3, above, 517).             % held on 100% of the examples, 31% of the others
-change(close, contact, 1, 2, n, n, 87).         % held on 100% of the examples, 61% of the others
-change(close, ssr, 1, 2, none, none, 1799).     % held on 100% of the examples, 39% of the others
-change(close, dsr, 1, 2, getting_close, getting_close, 410).% held on 50% of the examples, 15% of the others
-change(close, dsr, 1, 2, getting_close, moving_apart, 572).% held on 50% of the examples, 11% of the others
-change(close, dsr, 1, 2, moving_apart, moving_apart, -293).% held on 0% of the examples, 13% of the others
-change(close, dsr, 1, 3, getting_close, moving_apart, 854).% held on 50% of the examples, 14% of the others
-change(close, dsr, 1, 3, moving_apart, moving_apart, -4).% held on 0% of the examples, 19% of the others
-change(close, contact, 2, 3, t, t, -232).       % held on 0% of the examples, 59% of the others
-change(close, contact, 2, 3, n, n, 644).        % held on 100% of the examples, 23% of the others
-change(close, ssr, 2, 3, on, on, -216).         % held on 0% of the examples, 57% of the others
+post(close, ssr, 1, 2, none, 778).              % held on 100% of the examples, 44% of the others
+post(close, contact, 2, 3, t, -382).            % held on 0% of the examples, 66% of the others
+post(close, contact, 2, 3, n, 533).             % held on 100% of the examples, 30% of the others
+post(close, ssr, 2, 3, on, -356).               % held on 0% of the examples, 63% of the others
+post(close, ssr, 2, 3, above, 519).             % held on 100% of the examples, 31% of the others
+change(close, contact, 1, 2, n, n, 64).         % held on 100% of the examples, 61% of the others
+change(close, ssr, 1, 2, none, none, 1810).     % held on 100% of the examples, 38% of the others
+change(close, dsr, 1, 2, getting_close, getting_close, 403).% held on 50% of the examples, 15% of the others
+change(close, dsr, 1, 2, getting_close, moving_apart, 564).% held on 50% of the examples, 11% of the others
+change(close, dsr, 1, 2, moving_apart, moving_apart, -267).% held on 0% of the examples, 14% of the others
+change(close, dsr, 1, 3, getting_close, moving_apart, 768).% held on 50% of the examples, 14% of the others
+change(close, contact, 2, 3, t, t, -235).       % held on 0% of the examples, 59% of the others
+change(close, contact, 2, 3, n, n, 643).        % held on 100% of the examples, 23% of the others
+change(close, ssr, 2, 3, on, on, -219).         % held on 0% of the examples, 57% of the others
 change(close, ssr, 2, 3, above, above, 641).    % held on 100% of the examples, 24% of the others
-threshold(close, 1866).
+threshold(close, 1853).
 
-% ---- grasp(M, O, X): 16 examples in 12 chains, 416 other bindings; training chains: precision 0.93, recall 0.88
+% ---- grasp(M, O, X): 16 examples in 12 chains, 418 other bindings; training chains: precision 0.93, recall 0.88
 learned(grasp).
 bind(grasp, 1, manipulator).
 bind(grasp, 2, target).
 bind(grasp, 3, context).
-pre(grasp, ssr, 1, 2, above, 463).              % held on 69% of the examples, 28% of the others
-pre(grasp, ssr, 1, 2, none, -327).              % held on 0% of the examples, 49% of the others
-pre(grasp, dsr, 1, 2, getting_close, 1048).     % held on 100% of the examples, 29% of the others
-pre(grasp, contact, 1, 3, n, 611).              % held on 94% of the examples, 66% of the others
-pre(grasp, dsr, 1, 3, getting_close, 1336).     % held on 100% of the examples, 23% of the others
-pre(grasp, contact, 2, 3, t, 364).              % held on 100% of the examples, 64% of the others
-pre(grasp, contact, 2, 3, n, -305).             % held on 0% of the examples, 33% of the others
-pre(grasp, ssr, 2, 3, on, 385).                 % held on 100% of the examples, 62% of the others
-pre(grasp, ssr, 2, 3, above, -310).             % held on 0% of the examples, 33% of the others
-post(grasp, contact, 1, 2, t, 810).             % held on 81% of the examples, 17% of the others
-post(grasp, contact, 1, 2, n, -127).            % held on 19% of the examples, 74% of the others
-post(grasp, ssr, 1, 2, above, -276).            % held on 6% of the examples, 32% of the others
-post(grasp, ssr, 1, 2, below, 998).             % held on 75% of the examples, 7% of the others
-post(grasp, ssr, 1, 2, around, 366).            % held on 19% of the examples, 5% of the others
-post(grasp, ssr, 1, 2, none, -332).             % held on 0% of the examples, 49% of the others
-post(grasp, dsr, 1, 2, moving_apart, -164).     % held on 0% of the examples, 35% of the others
-post(grasp, dsr, 1, 2, halting_together, 411).  % held on 4% of the examples, 1% of the others
-post(grasp, contact, 1, 3, n, 611).             % held on 94% of the examples, 66% of the others
-post(grasp, dsr, 1, 3, moving_apart, -453).     % held on 19% of the examples, 48% of the others
-post(grasp, contact, 2, 3, n, 105).             % held on 69% of the examples, 29% of the others
-post(grasp, ssr, 2, 3, above, 83).              % held on 69% of the examples, 30% of the others
-post(grasp, dsr, 2, 3, moving_apart, 165).      % held on 55% of the examples, 7% of the others
-change(grasp, contact, 1, 2, n, t, 210).        % held on 62% of the examples, 6% of the others
-change(grasp, ssr, 1, 2, above, below, 128).    % held on 44% of the examples, 1% of the others
-change(grasp, ssr, 1, 2, above, around, 681).   % held on 19% of the examples, 0% of the others
-change(grasp, ssr, 1, 2, around, below, 103).   % held on 19% of the examples, 0% of the others
-change(grasp, ssr, 1, 2, none, none, -112).     % held on 0% of the examples, 42% of the others
-change(grasp, dsr, 1, 2, getting_close, halting_together, 447).% held on 4% of the examples, 0% of the others
-change(grasp, contact, 1, 3, n, n, 611).        % held on 94% of the examples, 66% of the others
-change(grasp, dsr, 1, 3, getting_close, getting_close, 356).% held on 75% of the examples, 8% of the others
-change(grasp, dsr, 1, 3, getting_close, moving_apart, -64).% held on 19% of the examples, 14% of the others
-change(grasp, contact, 2, 3, t, n, 1193).       % held on 69% of the examples, 4% of the others
-change(grasp, contact, 2, 3, n, n, -90).        % held on 0% of the examples, 25% of the others
-change(grasp, ssr, 2, 3, on, above, 1193).      % held on 69% of the examples, 4% of the others
-change(grasp, ssr, 2, 3, above, above, -94).    % held on 0% of the examples, 25% of the others
-change(grasp, dsr, 2, 3, stable, moving_apart, 105).% held on 43% of the examples, 2% of the others
-threshold(grasp, 1568).
+pre(grasp, ssr, 1, 2, above, 481).              % held on 69% of the examples, 29% of the others
+pre(grasp, ssr, 1, 2, none, -348).              % held on 0% of the examples, 47% of the others
+pre(grasp, dsr, 1, 2, getting_close, 1068).     % held on 100% of the examples, 28% of the others
+pre(grasp, contact, 1, 3, n, 601).              % held on 94% of the examples, 66% of the others
+pre(grasp, dsr, 1, 3, getting_close, 1340).     % held on 100% of the examples, 23% of the others
+pre(grasp, contact, 2, 3, t, 368).              % held on 100% of the examples, 64% of the others
+pre(grasp, contact, 2, 3, n, -311).             % held on 0% of the examples, 33% of the others
+pre(grasp, ssr, 2, 3, on, 390).                 % held on 100% of the examples, 62% of the others
+pre(grasp, ssr, 2, 3, above, -315).             % held on 0% of the examples, 33% of the others
+post(grasp, contact, 1, 2, t, 800).             % held on 81% of the examples, 17% of the others
+post(grasp, contact, 1, 2, n, -132).            % held on 19% of the examples, 74% of the others
+post(grasp, ssr, 1, 2, above, -308).            % held on 6% of the examples, 34% of the others
+post(grasp, ssr, 1, 2, below, 982).             % held on 75% of the examples, 7% of the others
+post(grasp, ssr, 1, 2, around, 365).            % held on 19% of the examples, 4% of the others
+post(grasp, ssr, 1, 2, none, -298).             % held on 0% of the examples, 46% of the others
+post(grasp, dsr, 1, 2, moving_apart, -134).     % held on 0% of the examples, 35% of the others
+post(grasp, dsr, 1, 2, halting_together, 404).  % held on 4% of the examples, 1% of the others
+post(grasp, contact, 1, 3, n, 601).             % held on 94% of the examples, 66% of the others
+post(grasp, dsr, 1, 3, moving_apart, -462).     % held on 19% of the examples, 49% of the others
+post(grasp, contact, 2, 3, n, 106).             % held on 69% of the examples, 29% of the others
+post(grasp, ssr, 2, 3, above, 85).              % held on 69% of the examples, 30% of the others
+post(grasp, dsr, 2, 3, moving_apart, 173).      % held on 55% of the examples, 7% of the others
+change(grasp, contact, 1, 2, n, t, 193).        % held on 62% of the examples, 6% of the others
+change(grasp, ssr, 1, 2, above, below, 114).    % held on 44% of the examples, 1% of the others
+change(grasp, ssr, 1, 2, above, around, 700).   % held on 19% of the examples, 0% of the others
+change(grasp, ssr, 1, 2, around, below, 90).    % held on 19% of the examples, 0% of the others
+change(grasp, ssr, 1, 2, none, none, -135).     % held on 0% of the examples, 40% of the others
+change(grasp, dsr, 1, 2, getting_close, halting_together, 443).% held on 4% of the examples, 0% of the others
+change(grasp, contact, 1, 3, n, n, 601).        % held on 94% of the examples, 66% of the others
+change(grasp, dsr, 1, 3, getting_close, getting_close, 377).% held on 75% of the examples, 8% of the others
+change(grasp, dsr, 1, 3, getting_close, moving_apart, -63).% held on 19% of the examples, 14% of the others
+change(grasp, contact, 2, 3, t, n, 1191).       % held on 69% of the examples, 4% of the others
+change(grasp, contact, 2, 3, n, n, -87).        % held on 0% of the examples, 25% of the others
+change(grasp, ssr, 2, 3, on, above, 1191).      % held on 69% of the examples, 4% of the others
+change(grasp, ssr, 2, 3, above, above, -90).    % held on 0% of the examples, 26% of the others
+change(grasp, dsr, 2, 3, stable, moving_apart, 112).% held on 43% of the examples, 2% of the others
+threshold(grasp, 1570).
 
-% ---- insert(M, O, X): 1 examples in 1 chains, 108 other bindings; training chains: precision 1.00, recall 1.00; THIN DATA
+% ---- insert(M, O, X): 1 examples in 1 chains, 110 other bindings; training chains: precision 1.00, recall 1.00; THIN DATA
 learned(insert).
 bind(insert, 1, manipulator).
 bind(insert, 2, target).
 bind(insert, 3, recipient).
-pre(insert, contact, 1, 2, t, 161).             % held on 90% of the examples, 19% of the others
-pre(insert, contact, 1, 2, n, -231).            % held on 0% of the examples, 78% of the others
-pre(insert, ssr, 1, 2, above, 217).             % held on 100% of the examples, 29% of the others
-pre(insert, dsr, 1, 2, getting_close, -185).    % held on 0% of the examples, 35% of the others
-pre(insert, dsr, 1, 2, moving_together, 691).   % held on 68% of the examples, 6% of the others
-pre(insert, ssr, 1, 3, none, 393).              % held on 92% of the examples, 59% of the others
-pre(insert, dsr, 1, 3, getting_close, 84).      % held on 100% of the examples, 34% of the others
-pre(insert, contact, 2, 3, t, -105).            % held on 0% of the examples, 16% of the others
+pre(insert, contact, 1, 2, t, 151).             % held on 90% of the examples, 18% of the others
+pre(insert, contact, 1, 2, n, -222).            % held on 0% of the examples, 78% of the others
+pre(insert, ssr, 1, 2, above, 249).             % held on 100% of the examples, 29% of the others
+pre(insert, dsr, 1, 2, getting_close, -166).    % held on 0% of the examples, 35% of the others
+pre(insert, dsr, 1, 2, moving_together, 678).   % held on 68% of the examples, 6% of the others
+pre(insert, ssr, 1, 3, none, 393).              % held on 92% of the examples, 57% of the others
+pre(insert, dsr, 1, 3, getting_close, 133).     % held on 100% of the examples, 34% of the others
+pre(insert, contact, 2, 3, t, -114).            % held on 0% of the examples, 16% of the others
 pre(insert, contact, 2, 3, n, 240).             % held on 90% of the examples, 74% of the others
-pre(insert, ssr, 2, 3, around, 907).            % held on 91% of the examples, 19% of the others
-pre(insert, ssr, 2, 3, none, -36).              % held on 0% of the examples, 57% of the others
-pre(insert, dsr, 2, 3, getting_close, 759).     % held on 100% of the examples, 19% of the others
-post(insert, ssr, 1, 2, above, 128).            % held on 100% of the examples, 29% of the others
-post(insert, dsr, 1, 2, moving_apart, 360).     % held on 100% of the examples, 30% of the others
-post(insert, ssr, 1, 3, above, 366).            % held on 100% of the examples, 21% of the others
-post(insert, dsr, 1, 3, moving_apart, 252).     % held on 100% of the examples, 34% of the others
-post(insert, contact, 2, 3, t, 41).             % held on 90% of the examples, 20% of the others
-post(insert, ssr, 2, 3, above, 556).            % held on 75% of the examples, 2% of the others
-post(insert, dsr, 2, 3, halting_together, 158). % held on 63% of the examples, 5% of the others
-change(insert, contact, 1, 2, t, n, 410).       % held on 81% of the examples, 8% of the others
-change(insert, contact, 1, 2, n, n, -15).       % held on 0% of the examples, 65% of the others
-change(insert, ssr, 1, 2, above, above, 400).   % held on 100% of the examples, 23% of the others
-change(insert, dsr, 1, 2, moving_together, moving_apart, 692).% held on 68% of the examples, 4% of the others
-change(insert, ssr, 1, 3, none, above, 1398).   % held on 92% of the examples, 3% of the others
-change(insert, dsr, 1, 3, getting_close, moving_apart, 675).% held on 100% of the examples, 15% of the others
-change(insert, contact, 2, 3, n, t, 982).       % held on 81% of the examples, 3% of the others
-change(insert, ssr, 2, 3, around, above, 891).  % held on 68% of the examples, 0% of the others
-change(insert, dsr, 2, 3, getting_close, halting_together, 312).% held on 63% of the examples, 3% of the others
-threshold(insert, 683).
+pre(insert, ssr, 2, 3, around, 911).            % held on 91% of the examples, 19% of the others
+pre(insert, ssr, 2, 3, none, -41).              % held on 0% of the examples, 58% of the others
+pre(insert, dsr, 2, 3, getting_close, 796).     % held on 100% of the examples, 19% of the others
+post(insert, ssr, 1, 2, above, 152).            % held on 100% of the examples, 29% of the others
+post(insert, dsr, 1, 2, moving_apart, 325).     % held on 100% of the examples, 31% of the others
+post(insert, ssr, 1, 3, above, 299).            % held on 100% of the examples, 23% of the others
+post(insert, dsr, 1, 3, moving_apart, 302).     % held on 100% of the examples, 34% of the others
+post(insert, contact, 2, 3, t, 72).             % held on 90% of the examples, 20% of the others
+post(insert, contact, 2, 3, n, -19).            % held on 0% of the examples, 71% of the others
+post(insert, ssr, 2, 3, above, 432).            % held on 75% of the examples, 3% of the others
+post(insert, dsr, 2, 3, halting_together, 166). % held on 63% of the examples, 4% of the others
+change(insert, contact, 1, 2, t, n, 401).       % held on 81% of the examples, 8% of the others
+change(insert, contact, 1, 2, n, n, -4).        % held on 0% of the examples, 66% of the others
+change(insert, ssr, 1, 2, above, above, 437).   % held on 100% of the examples, 22% of the others
+change(insert, dsr, 1, 2, moving_together, moving_apart, 679).% held on 68% of the examples, 4% of the others
+change(insert, ssr, 1, 3, none, above, 1325).   % held on 92% of the examples, 4% of the others
+change(insert, dsr, 1, 3, getting_close, moving_apart, 710).% held on 100% of the examples, 14% of the others
+change(insert, contact, 2, 3, n, t, 1020).      % held on 81% of the examples, 3% of the others
+change(insert, ssr, 2, 3, around, above, 903).  % held on 68% of the examples, 0% of the others
+change(insert, dsr, 2, 3, getting_close, halting_together, 314).% held on 63% of the examples, 3% of the others
+threshold(insert, 749).
 
-% ---- lift(M, O, X): 3 examples in 3 chains, 429 other bindings; training chains: precision 0.60, recall 1.00; THIN DATA
+% ---- lift(M, O, X): 3 examples in 3 chains, 431 other bindings; training chains: precision 0.60, recall 1.00; THIN DATA
 learned(lift).
 bind(lift, 1, manipulator).
 bind(lift, 2, target).
 bind(lift, 3, support).
-pre(lift, contact, 1, 2, t, 653).               % held on 97% of the examples, 19% of the others
-pre(lift, contact, 1, 2, n, -238).              % held on 0% of the examples, 73% of the others
-pre(lift, ssr, 1, 2, below, 188).               % held on 67% of the examples, 9% of the others
-pre(lift, dsr, 1, 2, getting_close, 182).       % held on 100% of the examples, 31% of the others
-pre(lift, dsr, 1, 3, getting_close, 71).        % held on 100% of the examples, 25% of the others
-pre(lift, ssr, 2, 3, on, 11).                   % held on 100% of the examples, 63% of the others
-post(lift, contact, 1, 2, t, 181).              % held on 97% of the examples, 19% of the others
-post(lift, dsr, 1, 2, getting_close, 90).       % held on 25% of the examples, 32% of the others
-post(lift, dsr, 1, 2, moving_together, 319).    % held on 67% of the examples, 4% of the others
-post(lift, dsr, 1, 3, moving_apart, 876).       % held on 100% of the examples, 47% of the others
-post(lift, contact, 2, 3, t, -185).             % held on 0% of the examples, 66% of the others
-post(lift, contact, 2, 3, n, 416).              % held on 100% of the examples, 30% of the others
-post(lift, ssr, 2, 3, on, -119).                % held on 0% of the examples, 63% of the others
-post(lift, ssr, 2, 3, above, 366).              % held on 100% of the examples, 31% of the others
-post(lift, dsr, 2, 3, moving_apart, 621).       % held on 100% of the examples, 8% of the others
-change(lift, contact, 1, 2, t, t, 982).         % held on 94% of the examples, 9% of the others
-change(lift, ssr, 1, 2, below, below, 236).     % held on 67% of the examples, 5% of the others
-change(lift, dsr, 1, 2, getting_close, getting_close, 209).% held on 25% of the examples, 15% of the others
-change(lift, dsr, 1, 2, getting_close, moving_together, 369).% held on 67% of the examples, 1% of the others
-change(lift, dsr, 1, 3, getting_close, moving_apart, 1275).% held on 100% of the examples, 14% of the others
-change(lift, contact, 2, 3, t, t, -39).         % held on 0% of the examples, 59% of the others
+pre(lift, contact, 1, 2, t, 657).               % held on 97% of the examples, 19% of the others
+pre(lift, contact, 1, 2, n, -246).              % held on 0% of the examples, 73% of the others
+pre(lift, ssr, 1, 2, below, 182).               % held on 67% of the examples, 9% of the others
+pre(lift, dsr, 1, 2, getting_close, 183).       % held on 100% of the examples, 31% of the others
+pre(lift, dsr, 1, 3, getting_close, 67).        % held on 100% of the examples, 25% of the others
+pre(lift, ssr, 2, 3, on, 13).                   % held on 100% of the examples, 63% of the others
+post(lift, contact, 1, 2, t, 174).              % held on 97% of the examples, 19% of the others
+post(lift, dsr, 1, 2, getting_close, 91).       % held on 25% of the examples, 31% of the others
+post(lift, dsr, 1, 2, moving_together, 318).    % held on 67% of the examples, 4% of the others
+post(lift, dsr, 1, 3, moving_apart, 873).       % held on 100% of the examples, 47% of the others
+post(lift, contact, 2, 3, t, -183).             % held on 0% of the examples, 66% of the others
+post(lift, contact, 2, 3, n, 417).              % held on 100% of the examples, 30% of the others
+post(lift, ssr, 2, 3, on, -118).                % held on 0% of the examples, 63% of the others
+post(lift, ssr, 2, 3, above, 368).              % held on 100% of the examples, 31% of the others
+post(lift, dsr, 2, 3, moving_apart, 627).       % held on 100% of the examples, 8% of the others
+change(lift, contact, 1, 2, t, t, 986).         % held on 94% of the examples, 9% of the others
+change(lift, ssr, 1, 2, below, below, 226).     % held on 67% of the examples, 5% of the others
+change(lift, dsr, 1, 2, getting_close, getting_close, 222).% held on 25% of the examples, 15% of the others
+change(lift, dsr, 1, 2, getting_close, moving_together, 367).% held on 67% of the examples, 1% of the others
+change(lift, dsr, 1, 3, getting_close, moving_apart, 1269).% held on 100% of the examples, 13% of the others
+change(lift, contact, 2, 3, t, t, -37).         % held on 0% of the examples, 59% of the others
 change(lift, contact, 2, 3, t, n, 1092).        % held on 100% of the examples, 6% of the others
-change(lift, ssr, 2, 3, on, on, -7).            % held on 0% of the examples, 57% of the others
+change(lift, ssr, 2, 3, on, on, -6).            % held on 0% of the examples, 57% of the others
 change(lift, ssr, 2, 3, on, above, 1092).       % held on 100% of the examples, 6% of the others
-change(lift, dsr, 2, 3, stable, moving_apart, 843).% held on 97% of the examples, 3% of the others
-threshold(lift, 1519).
+change(lift, dsr, 2, 3, stable, moving_apart, 844).% held on 97% of the examples, 3% of the others
+threshold(lift, 1520).
 
-% ---- move(M, O, X): 23 examples in 12 chains, 409 other bindings; training chains: precision 1.00, recall 1.00
+% ---- move(M, O, X): 23 examples in 12 chains, 411 other bindings; training chains: precision 1.00, recall 1.00
 learned(move).
 bind(move, 1, manipulator).
 bind(move, 2, target).
 bind(move, 3, context).
-pre(move, contact, 1, 2, t, 1110).              % held on 98% of the examples, 15% of the others
-pre(move, contact, 1, 2, n, -306).              % held on 0% of the examples, 76% of the others
-pre(move, ssr, 1, 2, below, 864).               % held on 78% of the examples, 5% of the others
-pre(move, dsr, 1, 2, getting_close, -79).       % held on 29% of the examples, 32% of the others
-pre(move, dsr, 1, 2, moving_apart, -99).        % held on 0% of the examples, 19% of the others
+pre(move, contact, 1, 2, t, 1133).              % held on 98% of the examples, 15% of the others
+pre(move, contact, 1, 2, n, -317).              % held on 0% of the examples, 76% of the others
+pre(move, ssr, 1, 2, below, 905).               % held on 78% of the examples, 5% of the others
+pre(move, dsr, 1, 2, getting_close, -53).       % held on 29% of the examples, 31% of the others
+pre(move, dsr, 1, 2, moving_apart, -130).       % held on 0% of the examples, 20% of the others
 pre(move, dsr, 1, 2, halting_together, -339).   % held on 0% of the examples, 1% of the others
-pre(move, dsr, 1, 3, moving_apart, 823).        % held on 65% of the examples, 28% of the others
-pre(move, dsr, 1, 3, stable, 72).               % held on 13% of the examples, 22% of the others
-pre(move, dsr, 1, 3, halting_together, -151).   % held on 0% of the examples, 0% of the others
-pre(move, contact, 2, 3, t, -691).              % held on 0% of the examples, 69% of the others
-pre(move, contact, 2, 3, n, 1164).              % held on 100% of the examples, 28% of the others
-pre(move, ssr, 2, 3, on, -582).                 % held on 0% of the examples, 67% of the others
-pre(move, ssr, 2, 3, above, 1069).              % held on 100% of the examples, 28% of the others
-pre(move, dsr, 2, 3, moving_apart, 1297).       % held on 78% of the examples, 5% of the others
-pre(move, dsr, 2, 3, stable, -77).              % held on 17% of the examples, 69% of the others
-post(move, contact, 1, 2, t, 238).              % held on 81% of the examples, 16% of the others
-post(move, ssr, 1, 2, above, -630).             % held on 15% of the examples, 32% of the others
-post(move, ssr, 1, 2, below, 1).                % held on 70% of the examples, 6% of the others
-post(move, dsr, 1, 2, moving_apart, -667).      % held on 15% of the examples, 34% of the others
-post(move, dsr, 1, 2, stable, 319).             % held on 4% of the examples, 13% of the others
-post(move, dsr, 1, 2, moving_together, 1318).   % held on 65% of the examples, 1% of the others
-post(move, dsr, 1, 3, moving_apart, -35).       % held on 52% of the examples, 47% of the others
-post(move, dsr, 1, 3, halting_together, -139).  % held on 3% of the examples, 0% of the others
-post(move, contact, 2, 3, t, -604).             % held on 4% of the examples, 69% of the others
-post(move, ssr, 2, 3, on, -403).                % held on 4% of the examples, 66% of the others
-post(move, dsr, 2, 3, getting_close, 208).      % held on 17% of the examples, 5% of the others
-post(move, dsr, 2, 3, moving_apart, 771).       % held on 54% of the examples, 6% of the others
-post(move, dsr, 2, 3, stable, -410).            % held on 22% of the examples, 72% of the others
-change(move, contact, 1, 2, t, t, 554).         % held on 80% of the examples, 5% of the others
-change(move, ssr, 1, 2, above, above, -42).     % held on 15% of the examples, 21% of the others
-change(move, ssr, 1, 2, above, none, 745).      % held on 4% of the examples, 3% of the others
-change(move, ssr, 1, 2, below, below, 276).     % held on 70% of the examples, 2% of the others
-change(move, ssr, 1, 2, below, none, -227).     % held on 0% of the examples, 1% of the others
-change(move, dsr, 1, 2, getting_close, moving_apart, -612).% held on 0% of the examples, 12% of the others
-change(move, dsr, 1, 2, getting_close, stable, 644).% held on 4% of the examples, 1% of the others
+pre(move, dsr, 1, 3, moving_apart, 855).        % held on 65% of the examples, 29% of the others
+pre(move, dsr, 1, 3, stable, 90).               % held on 13% of the examples, 22% of the others
+pre(move, dsr, 1, 3, halting_together, -164).   % held on 0% of the examples, 0% of the others
+pre(move, contact, 2, 3, t, -669).              % held on 0% of the examples, 69% of the others
+pre(move, contact, 2, 3, n, 1140).              % held on 100% of the examples, 28% of the others
+pre(move, ssr, 2, 3, on, -564).                 % held on 0% of the examples, 67% of the others
+pre(move, ssr, 2, 3, above, 1049).              % held on 100% of the examples, 28% of the others
+pre(move, dsr, 2, 3, moving_apart, 1313).       % held on 78% of the examples, 5% of the others
+pre(move, dsr, 2, 3, stable, -69).              % held on 17% of the examples, 70% of the others
+post(move, contact, 1, 2, t, 206).              % held on 81% of the examples, 16% of the others
+post(move, ssr, 1, 2, above, -641).             % held on 15% of the examples, 34% of the others
+post(move, dsr, 1, 2, moving_apart, -624).      % held on 15% of the examples, 35% of the others
+post(move, dsr, 1, 2, stable, 295).             % held on 4% of the examples, 13% of the others
+post(move, dsr, 1, 2, moving_together, 1305).   % held on 65% of the examples, 1% of the others
+post(move, dsr, 1, 3, moving_apart, -137).      % held on 52% of the examples, 47% of the others
+post(move, dsr, 1, 3, halting_together, -195).  % held on 3% of the examples, 0% of the others
+post(move, contact, 2, 3, t, -597).             % held on 4% of the examples, 69% of the others
+post(move, ssr, 2, 3, on, -402).                % held on 4% of the examples, 66% of the others
+post(move, dsr, 2, 3, getting_close, 212).      % held on 17% of the examples, 5% of the others
+post(move, dsr, 2, 3, moving_apart, 784).       % held on 54% of the examples, 6% of the others
+post(move, dsr, 2, 3, stable, -432).            % held on 22% of the examples, 72% of the others
+change(move, contact, 1, 2, t, t, 544).         % held on 80% of the examples, 5% of the others
+change(move, ssr, 1, 2, above, above, -57).     % held on 15% of the examples, 22% of the others
+change(move, ssr, 1, 2, above, none, 674).      % held on 4% of the examples, 4% of the others
+change(move, ssr, 1, 2, below, below, 230).     % held on 70% of the examples, 2% of the others
+change(move, dsr, 1, 2, getting_close, moving_apart, -622).% held on 0% of the examples, 12% of the others
+change(move, dsr, 1, 2, getting_close, stable, 620).% held on 4% of the examples, 1% of the others
 change(move, dsr, 1, 2, getting_close, halting_together, -36).% held on 2% of the examples, 0% of the others
 change(move, dsr, 1, 2, halting_together, moving_apart, -339).% held on 0% of the examples, 1% of the others
-change(move, dsr, 1, 2, moving_together, moving_together, 331).% held on 43% of the examples, 0% of the others
-change(move, dsr, 1, 3, getting_close, getting_close, -97).% held on 0% of the examples, 11% of the others
-change(move, dsr, 1, 3, getting_close, stable, 781).% held on 4% of the examples, 0% of the others
-change(move, dsr, 1, 3, moving_apart, getting_close, 99).% held on 4% of the examples, 9% of the others
-change(move, dsr, 1, 3, moving_apart, stable, -333).% held on 17% of the examples, 1% of the others
-change(move, contact, 2, 3, n, n, 317).         % held on 87% of the examples, 20% of the others
-change(move, ssr, 2, 3, above, above, 169).     % held on 87% of the examples, 21% of the others
-change(move, dsr, 2, 3, moving_apart, getting_close, 568).% held on 9% of the examples, 1% of the others
-change(move, dsr, 2, 3, moving_apart, moving_apart, 369).% held on 50% of the examples, 0% of the others
-change(move, dsr, 2, 3, stable, stable, -226).  % held on 4% of the examples, 64% of the others
+change(move, dsr, 1, 2, moving_together, moving_together, 307).% held on 43% of the examples, 0% of the others
+change(move, dsr, 1, 3, getting_close, getting_close, -119).% held on 0% of the examples, 11% of the others
+change(move, dsr, 1, 3, getting_close, stable, 742).% held on 4% of the examples, 0% of the others
+change(move, dsr, 1, 3, moving_apart, getting_close, 14).% held on 4% of the examples, 9% of the others
+change(move, dsr, 1, 3, moving_apart, stable, -336).% held on 17% of the examples, 1% of the others
+change(move, contact, 2, 3, n, n, 375).         % held on 87% of the examples, 20% of the others
+change(move, ssr, 2, 3, above, above, 231).     % held on 87% of the examples, 21% of the others
+change(move, dsr, 2, 3, moving_apart, getting_close, 593).% held on 9% of the examples, 1% of the others
+change(move, dsr, 2, 3, moving_apart, moving_apart, 374).% held on 50% of the examples, 0% of the others
+change(move, dsr, 2, 3, stable, stable, -248).  % held on 4% of the examples, 64% of the others
 threshold(move, 250).
 
-% ---- open(M, O, X): 17 examples in 11 chains, 415 other bindings; training chains: precision 0.81, recall 1.00
+% ---- open(M, O, X): 17 examples in 11 chains, 417 other bindings; training chains: precision 0.85, recall 1.00
 learned(open).
 bind(open, 1, manipulator).
 bind(open, 2, target).
 bind(open, 3, context).
-pre(open, contact, 1, 2, n, -345).              % held on 47% of the examples, 73% of the others
-pre(open, ssr, 1, 2, above, -1049).             % held on 5% of the examples, 30% of the others
-pre(open, ssr, 1, 2, around, 260).              % held on 18% of the examples, 5% of the others
-pre(open, ssr, 1, 2, none, -729).               % held on 29% of the examples, 47% of the others
-pre(open, dsr, 1, 2, getting_close, -1636).     % held on 24% of the examples, 32% of the others
-pre(open, dsr, 1, 2, moving_apart, 881).        % held on 47% of the examples, 17% of the others
-pre(open, dsr, 1, 2, moving_together, -205).    % held on 0% of the examples, 5% of the others
-pre(open, contact, 1, 3, n, -131).              % held on 71% of the examples, 67% of the others
-pre(open, ssr, 1, 3, above, -29).               % held on 85% of the examples, 93% of the others
-pre(open, dsr, 1, 3, getting_close, 1661).      % held on 76% of the examples, 24% of the others
-pre(open, dsr, 1, 3, stable, -445).             % held on 0% of the examples, 23% of the others
-pre(open, contact, 2, 3, n, 67).                % held on 76% of the examples, 30% of the others
-pre(open, ssr, 2, 3, on, -34).                  % held on 12% of the examples, 66% of the others
-pre(open, ssr, 2, 3, above, 1031).              % held on 82% of the examples, 30% of the others
-pre(open, dsr, 2, 3, moving_apart, -665).       % held on 0% of the examples, 9% of the others
-pre(open, dsr, 2, 3, stable, 951).              % held on 82% of the examples, 66% of the others
-post(open, ssr, 1, 2, above, 56).               % held on 21% of the examples, 31% of the others
-post(open, ssr, 1, 2, below, 28).               % held on 29% of the examples, 9% of the others
-post(open, ssr, 1, 2, none, -656).              % held on 35% of the examples, 48% of the others
-post(open, dsr, 1, 2, moving_apart, 902).       % held on 63% of the examples, 32% of the others
-post(open, dsr, 1, 2, halting_together, 52).    % held on 12% of the examples, 1% of the others
-post(open, dsr, 1, 2, moving_together, -877).   % held on 0% of the examples, 5% of the others
-post(open, contact, 1, 3, n, -131).             % held on 71% of the examples, 67% of the others
-post(open, dsr, 1, 3, moving_apart, -269).      % held on 46% of the examples, 47% of the others
-post(open, dsr, 1, 3, stable, 705).             % held on 12% of the examples, 13% of the others
-post(open, ssr, 2, 3, on, -621).                % held on 8% of the examples, 65% of the others
-post(open, ssr, 2, 3, above, 1148).             % held on 85% of the examples, 29% of the others
-post(open, dsr, 2, 3, moving_apart, 445).       % held on 12% of the examples, 9% of the others
-post(open, dsr, 2, 3, halting_together, 437).   % held on 10% of the examples, 4% of the others
-change(open, contact, 1, 2, t, n, -6).          % held on 11% of the examples, 9% of the others
-change(open, ssr, 1, 2, above, above, -479).    % held on 3% of the examples, 21% of the others
-change(open, ssr, 1, 2, below, below, 226).     % held on 18% of the examples, 5% of the others
-change(open, dsr, 1, 2, getting_close, getting_close, -605).% held on 0% of the examples, 16% of the others
-change(open, dsr, 1, 2, getting_close, halting_together, 710).% held on 6% of the examples, 0% of the others
-change(open, dsr, 1, 2, getting_close, moving_together, -285).% held on 0% of the examples, 2% of the others
-change(open, dsr, 1, 2, moving_apart, getting_close, 292).% held on 12% of the examples, 3% of the others
-change(open, dsr, 1, 2, moving_apart, moving_apart, 464).% held on 29% of the examples, 13% of the others
-change(open, contact, 1, 3, n, n, -131).        % held on 71% of the examples, 67% of the others
-change(open, dsr, 1, 3, getting_close, getting_close, 16).% held on 29% of the examples, 10% of the others
-change(open, dsr, 1, 3, getting_close, moving_apart, 799).% held on 46% of the examples, 13% of the others
-change(open, dsr, 1, 3, moving_apart, moving_apart, -1055).% held on 0% of the examples, 19% of the others
-change(open, dsr, 1, 3, moving_apart, stable, 1391).% held on 12% of the examples, 1% of the others
-change(open, contact, 2, 3, t, n, -108).        % held on 0% of the examples, 6% of the others
-change(open, contact, 2, 3, n, n, 895).         % held on 76% of the examples, 22% of the others
-change(open, ssr, 2, 3, on, on, -50).           % held on 8% of the examples, 59% of the others
-change(open, ssr, 2, 3, on, above, -108).       % held on 0% of the examples, 6% of the others
-change(open, ssr, 2, 3, above, above, 1315).    % held on 80% of the examples, 22% of the others
-change(open, dsr, 2, 3, getting_close, getting_close, 233).% held on 6% of the examples, 1% of the others
-change(open, dsr, 2, 3, stable, moving_apart, 1284).% held on 12% of the examples, 3% of the others
+pre(open, contact, 1, 2, n, -295).              % held on 47% of the examples, 73% of the others
+pre(open, ssr, 1, 2, above, -1115).             % held on 5% of the examples, 32% of the others
+pre(open, ssr, 1, 2, around, 269).              % held on 18% of the examples, 5% of the others
+pre(open, ssr, 1, 2, none, -935).               % held on 18% of the examples, 46% of the others
+pre(open, dsr, 1, 2, getting_close, -1570).     % held on 24% of the examples, 31% of the others
+pre(open, dsr, 1, 2, moving_apart, 779).        % held on 47% of the examples, 18% of the others
+pre(open, dsr, 1, 2, moving_together, -134).    % held on 0% of the examples, 5% of the others
+pre(open, contact, 1, 3, n, -155).              % held on 71% of the examples, 67% of the others
+pre(open, ssr, 1, 3, above, -17).               % held on 85% of the examples, 93% of the others
+pre(open, dsr, 1, 3, getting_close, 1518).      % held on 76% of the examples, 24% of the others
+pre(open, dsr, 1, 3, stable, -523).             % held on 0% of the examples, 23% of the others
+pre(open, contact, 2, 3, n, 51).                % held on 76% of the examples, 30% of the others
+pre(open, ssr, 2, 3, above, 1073).              % held on 82% of the examples, 30% of the others
+pre(open, dsr, 2, 3, moving_apart, -651).       % held on 0% of the examples, 9% of the others
+pre(open, dsr, 2, 3, stable, 874).              % held on 82% of the examples, 66% of the others
+post(open, ssr, 1, 2, none, -462).              % held on 24% of the examples, 46% of the others
+post(open, dsr, 1, 2, moving_apart, 1005).      % held on 63% of the examples, 33% of the others
+post(open, dsr, 1, 2, halting_together, 325).   % held on 12% of the examples, 1% of the others
+post(open, dsr, 1, 2, moving_together, -928).   % held on 0% of the examples, 5% of the others
+post(open, contact, 1, 3, n, -155).             % held on 71% of the examples, 67% of the others
+post(open, dsr, 1, 3, moving_apart, -309).      % held on 46% of the examples, 48% of the others
+post(open, dsr, 1, 3, stable, 626).             % held on 12% of the examples, 13% of the others
+post(open, ssr, 2, 3, on, -560).                % held on 8% of the examples, 65% of the others
+post(open, ssr, 2, 3, above, 1162).             % held on 85% of the examples, 30% of the others
+post(open, dsr, 2, 3, moving_apart, 449).       % held on 12% of the examples, 9% of the others
+post(open, dsr, 2, 3, halting_together, 520).   % held on 10% of the examples, 4% of the others
+change(open, contact, 1, 2, t, n, -22).         % held on 11% of the examples, 9% of the others
+change(open, ssr, 1, 2, above, above, -472).    % held on 3% of the examples, 22% of the others
+change(open, ssr, 1, 2, below, below, 544).     % held on 24% of the examples, 5% of the others
+change(open, ssr, 1, 2, none, below, -362).     % held on 0% of the examples, 0% of the others
+change(open, dsr, 1, 2, getting_close, getting_close, -483).% held on 0% of the examples, 16% of the others
+change(open, dsr, 1, 2, getting_close, halting_together, 591).% held on 6% of the examples, 0% of the others
+change(open, dsr, 1, 2, getting_close, moving_together, -331).% held on 0% of the examples, 2% of the others
+change(open, dsr, 1, 2, moving_apart, moving_apart, 468).% held on 29% of the examples, 13% of the others
+change(open, contact, 1, 3, n, n, -155).        % held on 71% of the examples, 67% of the others
+change(open, dsr, 1, 3, getting_close, moving_apart, 858).% held on 46% of the examples, 13% of the others
+change(open, dsr, 1, 3, moving_apart, moving_apart, -1021).% held on 0% of the examples, 20% of the others
+change(open, dsr, 1, 3, moving_apart, stable, 1237).% held on 12% of the examples, 1% of the others
+change(open, contact, 2, 3, t, n, -97).         % held on 0% of the examples, 6% of the others
+change(open, contact, 2, 3, n, n, 844).         % held on 76% of the examples, 22% of the others
+change(open, ssr, 2, 3, on, on, -14).           % held on 8% of the examples, 59% of the others
+change(open, ssr, 2, 3, on, above, -97).        % held on 0% of the examples, 6% of the others
+change(open, ssr, 2, 3, above, above, 1306).    % held on 80% of the examples, 22% of the others
+change(open, dsr, 2, 3, getting_close, getting_close, 288).% held on 6% of the examples, 1% of the others
+change(open, dsr, 2, 3, stable, moving_apart, 1291).% held on 12% of the examples, 3% of the others
 threshold(open, 250).
 
-% ---- place(M, O, X): 2 examples in 2 chains, 430 other bindings; training chains: precision 1.00, recall 1.00; THIN DATA
+% ---- place(M, O, X): 2 examples in 2 chains, 432 other bindings; training chains: precision 1.00, recall 1.00; THIN DATA
 learned(place).
 bind(place, 1, manipulator).
 bind(place, 2, target).
 bind(place, 3, support).
-pre(place, contact, 1, 2, t, 661).              % held on 90% of the examples, 19% of the others
-pre(place, contact, 1, 2, n, -361).             % held on 0% of the examples, 72% of the others
-pre(place, ssr, 1, 2, above, 416).              % held on 100% of the examples, 29% of the others
-pre(place, dsr, 1, 2, getting_close, -474).     % held on 0% of the examples, 32% of the others
-pre(place, dsr, 1, 2, moving_apart, 1117).      % held on 47% of the examples, 18% of the others
-pre(place, dsr, 1, 2, halting_together, 493).   % held on 35% of the examples, 1% of the others
-pre(place, dsr, 1, 3, getting_close, -207).     % held on 0% of the examples, 26% of the others
-pre(place, contact, 2, 3, t, -260).             % held on 0% of the examples, 66% of the others
-pre(place, contact, 2, 3, n, 754).              % held on 100% of the examples, 31% of the others
-pre(place, ssr, 2, 3, on, -186).                % held on 0% of the examples, 64% of the others
-pre(place, ssr, 2, 3, above, 701).              % held on 100% of the examples, 32% of the others
-pre(place, dsr, 2, 3, moving_apart, 1073).      % held on 100% of the examples, 8% of the others
-post(place, contact, 1, 2, t, 192).             % held on 45% of the examples, 20% of the others
-post(place, contact, 1, 2, n, -60).             % held on 45% of the examples, 72% of the others
-post(place, ssr, 1, 2, above, 343).             % held on 100% of the examples, 30% of the others
-post(place, dsr, 1, 2, moving_apart, 764).      % held on 100% of the examples, 33% of the others
-post(place, dsr, 1, 3, moving_apart, -356).     % held on 50% of the examples, 47% of the others
-post(place, dsr, 1, 3, halting_together, 1526). % held on 44% of the examples, 0% of the others
-post(place, contact, 2, 3, n, 230).             % held on 50% of the examples, 30% of the others
-post(place, dsr, 2, 3, getting_close, 265).     % held on 38% of the examples, 6% of the others
-post(place, dsr, 2, 3, moving_apart, 21).       % held on 50% of the examples, 9% of the others
-post(place, dsr, 2, 3, stable, -350).           % held on 0% of the examples, 69% of the others
-post(place, dsr, 2, 3, halting_together, -335). % held on 0% of the examples, 4% of the others
-change(place, contact, 1, 2, t, t, 163).        % held on 41% of the examples, 9% of the others
-change(place, contact, 1, 2, n, n, -224).       % held on 0% of the examples, 62% of the others
-change(place, ssr, 1, 2, above, above, 865).    % held on 100% of the examples, 20% of the others
-change(place, dsr, 1, 2, getting_close, moving_apart, -91).% held on 0% of the examples, 11% of the others
-change(place, dsr, 1, 2, moving_apart, moving_apart, 1235).% held on 47% of the examples, 13% of the others
-change(place, dsr, 1, 2, halting_together, moving_apart, 493).% held on 35% of the examples, 1% of the others
-change(place, dsr, 1, 3, getting_close, moving_apart, -19).% held on 0% of the examples, 14% of the others
-change(place, dsr, 1, 3, moving_apart, moving_apart, 620).% held on 50% of the examples, 18% of the others
-change(place, dsr, 1, 3, halting_together, moving_apart, -189).% held on 0% of the examples, 0% of the others
-change(place, dsr, 1, 3, halting_together, halting_together, 727).% held on 28% of the examples, 0% of the others
-change(place, contact, 2, 3, t, t, -143).       % held on 0% of the examples, 59% of the others
-change(place, contact, 2, 3, n, t, 184).        % held on 43% of the examples, 6% of the others
-change(place, contact, 2, 3, n, n, 275).        % held on 50% of the examples, 24% of the others
-change(place, ssr, 2, 3, on, on, -73).          % held on 0% of the examples, 57% of the others
-change(place, ssr, 2, 3, above, on, 388).       % held on 43% of the examples, 6% of the others
-change(place, ssr, 2, 3, above, above, 19).     % held on 50% of the examples, 24% of the others
-change(place, dsr, 2, 3, moving_apart, getting_close, 577).% held on 38% of the examples, 1% of the others
-change(place, dsr, 2, 3, moving_apart, moving_apart, 256).% held on 50% of the examples, 3% of the others
+pre(place, contact, 1, 2, t, 672).              % held on 90% of the examples, 19% of the others
+pre(place, contact, 1, 2, n, -354).             % held on 0% of the examples, 72% of the others
+pre(place, ssr, 1, 2, above, 363).              % held on 100% of the examples, 30% of the others
+pre(place, dsr, 1, 2, getting_close, -463).     % held on 0% of the examples, 31% of the others
+pre(place, dsr, 1, 2, moving_apart, 1106).      % held on 47% of the examples, 19% of the others
+pre(place, dsr, 1, 2, halting_together, 491).   % held on 35% of the examples, 1% of the others
+pre(place, dsr, 1, 3, getting_close, -198).     % held on 0% of the examples, 26% of the others
+pre(place, contact, 2, 3, t, -251).             % held on 0% of the examples, 66% of the others
+pre(place, contact, 2, 3, n, 719).              % held on 100% of the examples, 31% of the others
+pre(place, ssr, 2, 3, on, -178).                % held on 0% of the examples, 64% of the others
+pre(place, ssr, 2, 3, above, 668).              % held on 100% of the examples, 32% of the others
+pre(place, dsr, 2, 3, moving_apart, 1125).      % held on 100% of the examples, 8% of the others
+post(place, contact, 1, 2, t, 211).             % held on 45% of the examples, 20% of the others
+post(place, contact, 1, 2, n, -78).             % held on 45% of the examples, 72% of the others
+post(place, ssr, 1, 2, above, 310).             % held on 100% of the examples, 33% of the others
+post(place, dsr, 1, 2, moving_apart, 782).      % held on 100% of the examples, 34% of the others
+post(place, dsr, 1, 3, moving_apart, -363).     % held on 50% of the examples, 47% of the others
+post(place, dsr, 1, 3, halting_together, 1528). % held on 44% of the examples, 0% of the others
+post(place, contact, 2, 3, n, 227).             % held on 50% of the examples, 31% of the others
+post(place, dsr, 2, 3, getting_close, 298).     % held on 38% of the examples, 6% of the others
+post(place, dsr, 2, 3, moving_apart, 34).       % held on 50% of the examples, 9% of the others
+post(place, dsr, 2, 3, stable, -378).           % held on 0% of the examples, 70% of the others
+post(place, dsr, 2, 3, halting_together, -327). % held on 0% of the examples, 4% of the others
+change(place, contact, 1, 2, t, t, 181).        % held on 41% of the examples, 9% of the others
+change(place, contact, 1, 2, n, n, -225).       % held on 0% of the examples, 62% of the others
+change(place, ssr, 1, 2, above, above, 862).    % held on 100% of the examples, 21% of the others
+change(place, dsr, 1, 2, getting_close, moving_apart, -88).% held on 0% of the examples, 11% of the others
+change(place, dsr, 1, 2, moving_apart, moving_apart, 1219).% held on 47% of the examples, 14% of the others
+change(place, dsr, 1, 2, halting_together, moving_apart, 491).% held on 35% of the examples, 1% of the others
+change(place, dsr, 1, 3, getting_close, moving_apart, -26).% held on 0% of the examples, 14% of the others
+change(place, dsr, 1, 3, moving_apart, moving_apart, 605).% held on 50% of the examples, 19% of the others
+change(place, dsr, 1, 3, halting_together, moving_apart, -184).% held on 0% of the examples, 0% of the others
+change(place, dsr, 1, 3, halting_together, halting_together, 723).% held on 28% of the examples, 0% of the others
+change(place, contact, 2, 3, t, t, -136).       % held on 0% of the examples, 59% of the others
+change(place, contact, 2, 3, n, t, 181).        % held on 43% of the examples, 6% of the others
+change(place, contact, 2, 3, n, n, 274).        % held on 50% of the examples, 24% of the others
+change(place, ssr, 2, 3, on, on, -68).          % held on 0% of the examples, 57% of the others
+change(place, ssr, 2, 3, above, on, 381).       % held on 43% of the examples, 6% of the others
+change(place, ssr, 2, 3, above, above, 26).     % held on 50% of the examples, 24% of the others
+change(place, dsr, 2, 3, moving_apart, getting_close, 610).% held on 38% of the examples, 1% of the others
+change(place, dsr, 2, 3, moving_apart, moving_apart, 275).% held on 50% of the examples, 3% of the others
 change(place, dsr, 2, 3, moving_apart, halting_together, -93).% held on 0% of the examples, 1% of the others
-threshold(place, 1361).
+threshold(place, 1336).
 
-% ---- press(M, O, X): 1 examples in 1 chains, 431 other bindings; training chains: precision 1.00, recall 1.00; THIN DATA
+% ---- press(M, O, X): 1 examples in 1 chains, 433 other bindings; training chains: precision 1.00, recall 1.00; THIN DATA
 learned(press).
 bind(press, 1, manipulator).
 bind(press, 2, target).
 bind(press, 3, context).
-pre(press, ssr, 1, 2, above, 254).              % held on 100% of the examples, 29% of the others
-pre(press, dsr, 1, 2, getting_close, 73).       % held on 100% of the examples, 31% of the others
-pre(press, dsr, 1, 3, getting_close, 406).      % held on 100% of the examples, 26% of the others
-pre(press, contact, 2, 3, t, -257).             % held on 0% of the examples, 66% of the others
-pre(press, contact, 2, 3, n, 366).              % held on 100% of the examples, 31% of the others
-pre(press, ssr, 2, 3, on, -236).                % held on 0% of the examples, 64% of the others
-pre(press, ssr, 2, 3, above, 356).              % held on 100% of the examples, 32% of the others
-post(press, contact, 1, 2, t, 312).             % held on 100% of the examples, 20% of the others
-post(press, contact, 1, 2, n, -72).             % held on 0% of the examples, 72% of the others
-post(press, ssr, 1, 2, below, 610).             % held on 100% of the examples, 9% of the others
-post(press, dsr, 1, 2, getting_close, 302).     % held on 100% of the examples, 32% of the others
-post(press, dsr, 1, 3, getting_close, 73).      % held on 100% of the examples, 26% of the others
-post(press, contact, 2, 3, t, -111).            % held on 0% of the examples, 66% of the others
+pre(press, ssr, 1, 2, above, 231).              % held on 100% of the examples, 31% of the others
+pre(press, dsr, 1, 2, getting_close, 61).       % held on 100% of the examples, 31% of the others
+pre(press, dsr, 1, 3, getting_close, 441).      % held on 100% of the examples, 26% of the others
+pre(press, contact, 2, 3, t, -252).             % held on 0% of the examples, 66% of the others
+pre(press, contact, 2, 3, n, 362).              % held on 100% of the examples, 31% of the others
+pre(press, ssr, 2, 3, on, -231).                % held on 0% of the examples, 63% of the others
+pre(press, ssr, 2, 3, above, 353).              % held on 100% of the examples, 32% of the others
+post(press, contact, 1, 2, t, 315).             % held on 100% of the examples, 19% of the others
+post(press, contact, 1, 2, n, -78).             % held on 0% of the examples, 73% of the others
+post(press, ssr, 1, 2, below, 603).             % held on 100% of the examples, 9% of the others
+post(press, dsr, 1, 2, getting_close, 292).     % held on 100% of the examples, 31% of the others
+post(press, dsr, 1, 3, getting_close, 57).      % held on 100% of the examples, 26% of the others
+post(press, contact, 2, 3, t, -107).            % held on 0% of the examples, 66% of the others
 post(press, contact, 2, 3, n, 250).             % held on 100% of the examples, 30% of the others
-post(press, ssr, 2, 3, on, -70).                % held on 0% of the examples, 63% of the others
-post(press, ssr, 2, 3, above, 220).             % held on 100% of the examples, 31% of the others
-post(press, dsr, 2, 3, getting_close, 1016).    % held on 100% of the examples, 6% of the others
-post(press, dsr, 2, 3, stable, -336).           % held on 0% of the examples, 69% of the others
-change(press, contact, 1, 2, n, t, 769).        % held on 100% of the examples, 8% of the others
-change(press, ssr, 1, 2, above, below, 925).    % held on 100% of the examples, 2% of the others
-change(press, dsr, 1, 2, getting_close, getting_close, 434).% held on 100% of the examples, 15% of the others
-change(press, dsr, 1, 3, getting_close, getting_close, 782).% held on 100% of the examples, 10% of the others
+post(press, ssr, 2, 3, on, -67).                % held on 0% of the examples, 63% of the others
+post(press, ssr, 2, 3, above, 220).             % held on 100% of the examples, 32% of the others
+post(press, dsr, 2, 3, getting_close, 1017).    % held on 100% of the examples, 6% of the others
+post(press, dsr, 2, 3, stable, -337).           % held on 0% of the examples, 69% of the others
+change(press, contact, 1, 2, n, t, 761).        % held on 100% of the examples, 8% of the others
+change(press, ssr, 1, 2, above, below, 900).    % held on 100% of the examples, 3% of the others
+change(press, dsr, 1, 2, getting_close, getting_close, 426).% held on 100% of the examples, 15% of the others
+change(press, dsr, 1, 3, getting_close, getting_close, 825).% held on 100% of the examples, 10% of the others
 change(press, contact, 2, 3, n, n, 526).        % held on 100% of the examples, 24% of the others
-change(press, ssr, 2, 3, above, above, 515).    % held on 100% of the examples, 24% of the others
-change(press, dsr, 2, 3, stable, getting_close, 1214).% held on 100% of the examples, 2% of the others
-change(press, dsr, 2, 3, stable, stable, -214). % held on 0% of the examples, 61% of the others
+change(press, ssr, 2, 3, above, above, 516).    % held on 100% of the examples, 24% of the others
+change(press, dsr, 2, 3, stable, getting_close, 1216).% held on 100% of the examples, 2% of the others
+change(press, dsr, 2, 3, stable, stable, -222). % held on 0% of the examples, 61% of the others
 threshold(press, 1258).
 
-% ---- release(M, O, X): 16 examples in 16 chains, 416 other bindings; training chains: precision 0.89, recall 1.00
+% ---- release(M, O, X): 16 examples in 16 chains, 418 other bindings; training chains: precision 0.89, recall 1.00
 learned(release).
 bind(release, 1, manipulator).
 bind(release, 2, target).
 bind(release, 3, context).
-pre(release, contact, 1, 2, t, 565).            % held on 96% of the examples, 17% of the others
-pre(release, contact, 1, 2, n, -130).           % held on 0% of the examples, 75% of the others
-pre(release, ssr, 1, 2, below, 887).            % held on 62% of the examples, 7% of the others
-pre(release, dsr, 1, 2, moving_apart, -471).    % held on 0% of the examples, 19% of the others
-pre(release, dsr, 1, 2, halting_together, 821). % held on 9% of the examples, 0% of the others
-pre(release, dsr, 1, 2, moving_together, 1143). % held on 50% of the examples, 3% of the others
-pre(release, contact, 1, 3, n, 70).             % held on 62% of the examples, 67% of the others
-pre(release, dsr, 1, 3, getting_close, -199).   % held on 42% of the examples, 25% of the others
-pre(release, contact, 2, 3, t, -392).           % held on 0% of the examples, 68% of the others
-pre(release, contact, 2, 3, n, 641).            % held on 100% of the examples, 29% of the others
-pre(release, ssr, 2, 3, on, -277).              % held on 0% of the examples, 66% of the others
-pre(release, ssr, 2, 3, above, 540).            % held on 100% of the examples, 29% of the others
-pre(release, dsr, 2, 3, getting_close, 738).    % held on 24% of the examples, 3% of the others
-pre(release, dsr, 2, 3, stable, -633).          % held on 12% of the examples, 69% of the others
-post(release, contact, 1, 2, n, 344).           % held on 96% of the examples, 71% of the others
-post(release, ssr, 1, 2, around, 278).          % held on 25% of the examples, 5% of the others
-post(release, dsr, 1, 2, moving_apart, 314).    % held on 88% of the examples, 31% of the others
-post(release, contact, 1, 3, n, 70).            % held on 62% of the examples, 67% of the others
-post(release, dsr, 1, 3, moving_apart, 1321).   % held on 94% of the examples, 45% of the others
-post(release, dsr, 1, 3, stable, -26).          % held on 0% of the examples, 13% of the others
-post(release, dsr, 2, 3, getting_close, 414).   % held on 30% of the examples, 5% of the others
-post(release, dsr, 2, 3, moving_apart, 85).     % held on 6% of the examples, 9% of the others
-post(release, dsr, 2, 3, stable, -250).         % held on 37% of the examples, 70% of the others
-post(release, dsr, 2, 3, halting_together, 158).% held on 22% of the examples, 3% of the others
-change(release, contact, 1, 2, t, n, 1521).     % held on 93% of the examples, 6% of the others
-change(release, contact, 1, 2, n, n, -40).      % held on 0% of the examples, 64% of the others
-change(release, ssr, 1, 2, below, around, 330). % held on 25% of the examples, 0% of the others
-change(release, ssr, 1, 2, below, none, 189).   % held on 6% of the examples, 1% of the others
-change(release, dsr, 1, 2, getting_close, moving_apart, 815).% held on 36% of the examples, 10% of the others
-change(release, dsr, 1, 2, moving_apart, moving_apart, -455).% held on 0% of the examples, 14% of the others
-change(release, dsr, 1, 2, halting_together, moving_apart, 821).% held on 9% of the examples, 0% of the others
-change(release, dsr, 1, 2, moving_together, moving_apart, 468).% held on 38% of the examples, 1% of the others
-change(release, contact, 1, 3, n, n, 70).       % held on 62% of the examples, 67% of the others
-change(release, dsr, 1, 3, moving_apart, moving_apart, 560).% held on 38% of the examples, 18% of the others
-change(release, contact, 2, 3, t, t, -264).     % held on 0% of the examples, 61% of the others
-change(release, contact, 2, 3, n, t, 413).      % held on 71% of the examples, 4% of the others
+pre(release, contact, 1, 2, t, 525).            % held on 96% of the examples, 17% of the others
+pre(release, contact, 1, 2, n, -91).            % held on 0% of the examples, 75% of the others
+pre(release, ssr, 1, 2, below, 943).            % held on 62% of the examples, 7% of the others
+pre(release, dsr, 1, 2, moving_apart, -483).    % held on 0% of the examples, 20% of the others
+pre(release, dsr, 1, 2, halting_together, 810). % held on 9% of the examples, 0% of the others
+pre(release, dsr, 1, 2, moving_together, 1107). % held on 50% of the examples, 3% of the others
+pre(release, contact, 1, 3, n, 145).            % held on 62% of the examples, 67% of the others
+pre(release, dsr, 1, 3, getting_close, -216).   % held on 42% of the examples, 25% of the others
+pre(release, contact, 2, 3, t, -396).           % held on 0% of the examples, 68% of the others
+pre(release, contact, 2, 3, n, 637).            % held on 100% of the examples, 29% of the others
+pre(release, ssr, 2, 3, on, -282).              % held on 0% of the examples, 66% of the others
+pre(release, ssr, 2, 3, above, 536).            % held on 100% of the examples, 29% of the others
+pre(release, dsr, 2, 3, getting_close, 708).    % held on 24% of the examples, 3% of the others
+pre(release, dsr, 2, 3, stable, -610).          % held on 12% of the examples, 69% of the others
+post(release, contact, 1, 2, n, 384).           % held on 96% of the examples, 71% of the others
+post(release, ssr, 1, 2, around, 207).          % held on 25% of the examples, 4% of the others
+post(release, ssr, 1, 2, none, -494).           % held on 0% of the examples, 46% of the others
+post(release, dsr, 1, 2, moving_apart, 396).    % held on 88% of the examples, 32% of the others
+post(release, contact, 1, 3, n, 145).           % held on 62% of the examples, 67% of the others
+post(release, dsr, 1, 3, moving_apart, 1345).   % held on 94% of the examples, 46% of the others
+post(release, dsr, 1, 3, stable, -67).          % held on 0% of the examples, 13% of the others
+post(release, dsr, 2, 3, getting_close, 481).   % held on 30% of the examples, 5% of the others
+post(release, dsr, 2, 3, moving_apart, 71).     % held on 6% of the examples, 9% of the others
+post(release, dsr, 2, 3, stable, -251).         % held on 37% of the examples, 70% of the others
+post(release, dsr, 2, 3, halting_together, 153).% held on 22% of the examples, 3% of the others
+change(release, contact, 1, 2, t, n, 1525).     % held on 93% of the examples, 6% of the others
+change(release, ssr, 1, 2, below, around, 263). % held on 25% of the examples, 0% of the others
+change(release, dsr, 1, 2, getting_close, moving_apart, 793).% held on 36% of the examples, 10% of the others
+change(release, dsr, 1, 2, moving_apart, moving_apart, -466).% held on 0% of the examples, 15% of the others
+change(release, dsr, 1, 2, halting_together, moving_apart, 810).% held on 9% of the examples, 0% of the others
+change(release, dsr, 1, 2, moving_together, moving_apart, 478).% held on 38% of the examples, 1% of the others
+change(release, contact, 1, 3, n, n, 145).      % held on 62% of the examples, 67% of the others
+change(release, dsr, 1, 3, moving_apart, moving_apart, 537).% held on 38% of the examples, 18% of the others
+change(release, contact, 2, 3, t, t, -263).     % held on 0% of the examples, 61% of the others
+change(release, contact, 2, 3, n, t, 367).      % held on 71% of the examples, 4% of the others
 change(release, ssr, 2, 3, on, on, -190).       % held on 0% of the examples, 59% of the others
-change(release, ssr, 2, 3, above, on, 499).     % held on 71% of the examples, 3% of the others
-change(release, dsr, 2, 3, getting_close, getting_close, 144).% held on 11% of the examples, 1% of the others
-change(release, dsr, 2, 3, getting_close, stable, -207).% held on 0% of the examples, 0% of the others
-change(release, dsr, 2, 3, getting_close, halting_together, 202).% held on 11% of the examples, 1% of the others
-change(release, dsr, 2, 3, moving_apart, moving_apart, 318).% held on 6% of the examples, 3% of the others
-change(release, dsr, 2, 3, moving_apart, stable, 914).% held on 36% of the examples, 1% of the others
-change(release, dsr, 2, 3, stable, stable, -919).% held on 0% of the examples, 63% of the others
-threshold(release, 905).
+change(release, ssr, 2, 3, above, on, 457).     % held on 71% of the examples, 3% of the others
+change(release, dsr, 2, 3, getting_close, getting_close, 121).% held on 11% of the examples, 1% of the others
+change(release, dsr, 2, 3, getting_close, stable, -167).% held on 0% of the examples, 0% of the others
+change(release, dsr, 2, 3, getting_close, halting_together, 199).% held on 11% of the examples, 1% of the others
+change(release, dsr, 2, 3, moving_apart, moving_apart, 320).% held on 6% of the examples, 3% of the others
+change(release, dsr, 2, 3, moving_apart, stable, 881).% held on 36% of the examples, 1% of the others
+change(release, dsr, 2, 3, stable, stable, -940).% held on 0% of the examples, 63% of the others
+threshold(release, 925).
 
-% ---- retreat(M, O, X): 45 examples in 35 chains, 387 other bindings; training chains: precision 1.00, recall 0.91
+% ---- retreat(M, O, X): 45 examples in 35 chains, 389 other bindings; training chains: precision 0.95, recall 0.93
 learned(retreat).
 bind(retreat, 1, manipulator).
 bind(retreat, 2, target).
 bind(retreat, 3, context).
-pre(retreat, ssr, 1, 2, around, 529).           % held on 13% of the examples, 5% of the others
-pre(retreat, ssr, 1, 2, none, -44).             % held on 31% of the examples, 49% of the others
-pre(retreat, dsr, 1, 2, moving_apart, 1818).    % held on 72% of the examples, 12% of the others
-pre(retreat, dsr, 1, 2, moving_together, -452). % held on 2% of the examples, 5% of the others
-pre(retreat, contact, 1, 3, n, 341).            % held on 73% of the examples, 66% of the others
-pre(retreat, dsr, 1, 3, getting_close, -513).   % held on 18% of the examples, 27% of the others
-pre(retreat, dsr, 1, 3, halting_together, 279). % held on 2% of the examples, 0% of the others
-pre(retreat, contact, 2, 3, t, -476).           % held on 38% of the examples, 69% of the others
-pre(retreat, contact, 2, 3, n, 44).             % held on 55% of the examples, 29% of the others
-pre(retreat, ssr, 2, 3, on, -565).              % held on 36% of the examples, 67% of the others
-pre(retreat, ssr, 2, 3, above, 469).            % held on 57% of the examples, 29% of the others
-pre(retreat, dsr, 2, 3, getting_close, 796).    % held on 22% of the examples, 2% of the others
-pre(retreat, dsr, 2, 3, moving_apart, 417).     % held on 14% of the examples, 8% of the others
-pre(retreat, dsr, 2, 3, halting_together, 676). % held on 8% of the examples, 0% of the others
-post(retreat, contact, 1, 2, t, -497).          % held on 6% of the examples, 21% of the others
-post(retreat, contact, 1, 2, n, 135).           % held on 87% of the examples, 70% of the others
-post(retreat, dsr, 1, 2, getting_close, -1175). % held on 0% of the examples, 36% of the others
-post(retreat, dsr, 1, 2, halting_together, 52). % held on 2% of the examples, 1% of the others
-post(retreat, contact, 1, 3, n, 341).           % held on 73% of the examples, 66% of the others
-post(retreat, ssr, 1, 3, above, 1626).          % held on 95% of the examples, 92% of the others
-post(retreat, dsr, 1, 3, getting_close, -611).  % held on 0% of the examples, 29% of the others
-post(retreat, dsr, 1, 3, moving_apart, 2227).   % held on 95% of the examples, 42% of the others
-post(retreat, contact, 2, 3, t, -122).          % held on 54% of the examples, 67% of the others
-post(retreat, ssr, 2, 3, on, -413).             % held on 48% of the examples, 64% of the others
-post(retreat, dsr, 2, 3, moving_apart, -548).   % held on 2% of the examples, 10% of the others
-post(retreat, dsr, 2, 3, stable, -357).         % held on 47% of the examples, 72% of the others
-post(retreat, dsr, 2, 3, halting_together, 982).% held on 24% of the examples, 2% of the others
-change(retreat, contact, 1, 2, t, n, -26).      % held on 18% of the examples, 8% of the others
-change(retreat, ssr, 1, 2, below, none, 672).   % held on 7% of the examples, 0% of the others
-change(retreat, ssr, 1, 2, none, below, 505).   % held on 2% of the examples, 0% of the others
-change(retreat, ssr, 1, 2, none, none, -799).   % held on 29% of the examples, 41% of the others
-change(retreat, dsr, 1, 2, moving_apart, moving_apart, 636).% held on 67% of the examples, 7% of the others
-change(retreat, dsr, 1, 2, moving_apart, halting_together, 157).% held on 2% of the examples, 0% of the others
-change(retreat, dsr, 1, 2, stable, moving_apart, 249).% held on 4% of the examples, 3% of the others
-change(retreat, dsr, 1, 2, moving_together, moving_apart, -234).% held on 2% of the examples, 2% of the others
-change(retreat, contact, 1, 3, n, n, 341).      % held on 73% of the examples, 66% of the others
-change(retreat, dsr, 1, 3, getting_close, getting_close, -135).% held on 0% of the examples, 12% of the others
-change(retreat, dsr, 1, 3, stable, moving_apart, 298).% held on 11% of the examples, 10% of the others
-change(retreat, dsr, 1, 3, halting_together, moving_apart, 333).% held on 2% of the examples, 0% of the others
-change(retreat, contact, 2, 3, n, t, -103).     % held on 14% of the examples, 5% of the others
-change(retreat, ssr, 2, 3, on, on, -237).       % held on 35% of the examples, 59% of the others
-change(retreat, ssr, 2, 3, above, on, -654).    % held on 11% of the examples, 5% of the others
-change(retreat, ssr, 2, 3, above, above, 546).  % held on 40% of the examples, 23% of the others
-change(retreat, dsr, 2, 3, getting_close, stable, 1127).% held on 4% of the examples, 0% of the others
-change(retreat, dsr, 2, 3, moving_apart, moving_apart, -191).% held on 0% of the examples, 3% of the others
-change(retreat, dsr, 2, 3, moving_apart, stable, -69).% held on 0% of the examples, 2% of the others
-change(retreat, dsr, 2, 3, moving_apart, halting_together, 947).% held on 5% of the examples, 0% of the others
-change(retreat, dsr, 2, 3, stable, stable, -313).% held on 42% of the examples, 62% of the others
-change(retreat, dsr, 2, 3, halting_together, halting_together, 615).% held on 8% of the examples, 0% of the others
+pre(retreat, ssr, 1, 2, around, 510).           % held on 13% of the examples, 4% of the others
+pre(retreat, ssr, 1, 2, none, -2).              % held on 24% of the examples, 48% of the others
+pre(retreat, dsr, 1, 2, moving_apart, 1862).    % held on 72% of the examples, 13% of the others
+pre(retreat, dsr, 1, 2, moving_together, -386). % held on 2% of the examples, 5% of the others
+pre(retreat, contact, 1, 3, n, 389).            % held on 73% of the examples, 66% of the others
+pre(retreat, dsr, 1, 3, getting_close, -527).   % held on 18% of the examples, 27% of the others
+pre(retreat, dsr, 1, 3, stable, 40).            % held on 11% of the examples, 23% of the others
+pre(retreat, dsr, 1, 3, halting_together, 270). % held on 2% of the examples, 0% of the others
+pre(retreat, contact, 2, 3, t, -440).           % held on 38% of the examples, 69% of the others
+pre(retreat, contact, 2, 3, n, 73).             % held on 55% of the examples, 29% of the others
+pre(retreat, ssr, 2, 3, on, -489).              % held on 36% of the examples, 67% of the others
+pre(retreat, ssr, 2, 3, above, 412).            % held on 57% of the examples, 29% of the others
+pre(retreat, dsr, 2, 3, getting_close, 707).    % held on 22% of the examples, 2% of the others
+pre(retreat, dsr, 2, 3, moving_apart, 552).     % held on 14% of the examples, 8% of the others
+pre(retreat, dsr, 2, 3, halting_together, 688). % held on 8% of the examples, 0% of the others
+post(retreat, contact, 1, 2, t, -539).          % held on 6% of the examples, 21% of the others
+post(retreat, contact, 1, 2, n, 86).            % held on 87% of the examples, 71% of the others
+post(retreat, ssr, 1, 2, above, 264).           % held on 36% of the examples, 33% of the others
+post(retreat, dsr, 1, 2, getting_close, -1000). % held on 0% of the examples, 35% of the others
+post(retreat, contact, 1, 3, n, 389).           % held on 73% of the examples, 66% of the others
+post(retreat, ssr, 1, 3, above, 1561).          % held on 95% of the examples, 92% of the others
+post(retreat, dsr, 1, 3, getting_close, -543).  % held on 0% of the examples, 29% of the others
+post(retreat, dsr, 1, 3, moving_apart, 2271).   % held on 95% of the examples, 42% of the others
+post(retreat, contact, 2, 3, t, -251).          % held on 54% of the examples, 67% of the others
+post(retreat, ssr, 2, 3, on, -493).             % held on 48% of the examples, 64% of the others
+post(retreat, dsr, 2, 3, moving_apart, -655).   % held on 2% of the examples, 10% of the others
+post(retreat, dsr, 2, 3, stable, -425).         % held on 47% of the examples, 72% of the others
+post(retreat, dsr, 2, 3, halting_together, 950).% held on 24% of the examples, 2% of the others
+change(retreat, ssr, 1, 2, above, none, -198).  % held on 19% of the examples, 2% of the others
+change(retreat, ssr, 1, 2, below, above, 633).  % held on 7% of the examples, 1% of the others
+change(retreat, ssr, 1, 2, below, below, -133). % held on 0% of the examples, 6% of the others
+change(retreat, ssr, 1, 2, below, none, 159).   % held on 2% of the examples, 0% of the others
+change(retreat, ssr, 1, 2, none, below, 721).   % held on 2% of the examples, 0% of the others
+change(retreat, ssr, 1, 2, none, none, -835).   % held on 22% of the examples, 40% of the others
+change(retreat, dsr, 1, 2, moving_apart, moving_apart, 537).% held on 67% of the examples, 8% of the others
+change(retreat, dsr, 1, 2, stable, moving_apart, 206).% held on 4% of the examples, 3% of the others
+change(retreat, dsr, 1, 2, moving_together, moving_apart, -186).% held on 2% of the examples, 2% of the others
+change(retreat, contact, 1, 3, n, n, 389).      % held on 73% of the examples, 66% of the others
+change(retreat, dsr, 1, 3, getting_close, getting_close, -60).% held on 0% of the examples, 12% of the others
+change(retreat, dsr, 1, 3, stable, moving_apart, 325).% held on 11% of the examples, 10% of the others
+change(retreat, dsr, 1, 3, halting_together, moving_apart, 329).% held on 2% of the examples, 0% of the others
+change(retreat, contact, 2, 3, n, t, -202).     % held on 14% of the examples, 5% of the others
+change(retreat, ssr, 2, 3, on, on, -100).       % held on 35% of the examples, 59% of the others
+change(retreat, ssr, 2, 3, above, on, -769).    % held on 11% of the examples, 5% of the others
+change(retreat, ssr, 2, 3, above, above, 564).  % held on 40% of the examples, 23% of the others
+change(retreat, dsr, 2, 3, getting_close, stable, 1038).% held on 4% of the examples, 0% of the others
+change(retreat, dsr, 2, 3, moving_apart, moving_apart, -260).% held on 0% of the examples, 3% of the others
+change(retreat, dsr, 2, 3, moving_apart, stable, -170).% held on 0% of the examples, 2% of the others
+change(retreat, dsr, 2, 3, moving_apart, halting_together, 957).% held on 5% of the examples, 0% of the others
+change(retreat, dsr, 2, 3, stable, stable, -452).% held on 42% of the examples, 63% of the others
+change(retreat, dsr, 2, 3, halting_together, halting_together, 628).% held on 8% of the examples, 0% of the others
 threshold(retreat, 250).
 
 % ---- next (kb/learn/following.py): the following phase scored from the state S_k reached, per
 % learned primitive other than the current one: next_pre weights (S_k), next_before (S_k-1),
-% next_change (S_k-1 -> S_k), next_after(P0, P, W) the weight of P after P0, next_bias; read by
+% next_change (S_k-1 -> S_k), next_after(P0, P, W) the weight of P after P0, next_target(P, C, W)
+% the weight of P done to an object of category C (its slot 2), next_bias; read by
 % kb/rules/lookahead.lp in place of the pre-conditions
-next_bias(approach, 6410).
-next_before(close, contact, 1, 2, t, 894).
-next_before(close, contact, 1, 2, n, -635).
-next_before(close, ssr, 1, 2, on, 2333).
-next_before(close, ssr, 1, 2, below, -32).
-next_before(close, dsr, 1, 2, moving_apart, 329).
-next_before(close, contact, 1, 3, n, 194).
-next_before(close, contact, 2, 3, t, -475).
-next_before(close, contact, 2, 3, n, 591).
-next_before(close, ssr, 2, 3, on, -462).
-next_before(close, ssr, 2, 3, above, 591).
-next_before(close, dsr, 2, 3, stable, 319).
-next_pre(close, ssr, 1, 2, on, 845).
-next_pre(close, ssr, 1, 2, above, -248).
-next_pre(close, ssr, 1, 2, below, -197).
-next_pre(close, ssr, 1, 2, none, 862).
-next_pre(close, dsr, 1, 2, getting_close, 701).
-next_pre(close, contact, 1, 3, n, 194).
-next_pre(close, dsr, 1, 3, getting_close, 908).
-next_pre(close, dsr, 1, 3, moving_apart, -172).
-next_pre(close, contact, 2, 3, t, -334).
-next_pre(close, contact, 2, 3, n, 484).
-next_pre(close, ssr, 2, 3, on, -311).
-next_pre(close, ssr, 2, 3, above, 474).
-next_pre(close, dsr, 2, 3, stable, 52).
-next_change(close, contact, 1, 2, t, n, 188).
-next_change(close, contact, 1, 2, n, n, -18).
-next_change(close, ssr, 1, 2, on, on, 881).
-next_change(close, ssr, 1, 2, on, none, 573).
-next_change(close, ssr, 1, 2, none, none, 252).
-next_change(close, dsr, 1, 2, getting_close, getting_close, 457).
-next_change(close, dsr, 1, 2, moving_apart, getting_close, 1365).
-next_change(close, dsr, 1, 2, moving_apart, moving_apart, -41).
-next_change(close, dsr, 1, 2, stable, getting_close, -859).
-next_change(close, dsr, 1, 2, stable, moving_apart, 593).
-next_change(close, contact, 1, 3, n, n, 194).
-next_change(close, dsr, 1, 3, moving_apart, getting_close, 308).
-next_change(close, contact, 2, 3, t, t, -233).
-next_change(close, contact, 2, 3, n, n, 736).
-next_change(close, ssr, 2, 3, on, on, -220).
-next_change(close, ssr, 2, 3, above, above, 736).
-next_change(close, dsr, 2, 3, stable, stable, 502).
-next_bias(close, 2377).
-next_before(grasp, contact, 1, 2, t, -546).
-next_before(grasp, contact, 1, 2, n, 922).
-next_before(grasp, ssr, 1, 2, above, 1242).
-next_before(grasp, dsr, 1, 2, getting_close, -365).
-next_before(grasp, dsr, 1, 2, moving_apart, 47).
-next_before(grasp, dsr, 1, 2, stable, 563).
-next_before(grasp, contact, 1, 3, n, 1077).
-next_before(grasp, dsr, 1, 3, getting_close, -476).
-next_before(grasp, dsr, 1, 3, stable, 546).
-next_before(grasp, contact, 2, 3, t, -537).
-next_before(grasp, contact, 2, 3, n, 585).
-next_before(grasp, ssr, 2, 3, on, -429).
-next_before(grasp, ssr, 2, 3, above, 585).
-next_before(grasp, dsr, 2, 3, stable, 321).
-next_pre(grasp, ssr, 1, 2, above, 1486).
-next_pre(grasp, ssr, 1, 2, below, 36).
-next_pre(grasp, ssr, 1, 2, around, -13).
-next_pre(grasp, ssr, 1, 2, none, -737).
-next_pre(grasp, dsr, 1, 2, getting_close, 361).
-next_pre(grasp, dsr, 1, 2, stable, 24).
-next_pre(grasp, contact, 1, 3, n, 1077).
-next_pre(grasp, dsr, 1, 3, getting_close, 123).
-next_pre(grasp, contact, 2, 3, t, 42).
-next_pre(grasp, ssr, 2, 3, on, 157).
-next_pre(grasp, dsr, 2, 3, stable, 859).
-next_change(grasp, contact, 1, 2, n, t, 229).
-next_change(grasp, contact, 1, 2, n, n, 36).
-next_change(grasp, ssr, 1, 2, above, above, 834).
-next_change(grasp, ssr, 1, 2, above, below, 275).
-next_change(grasp, ssr, 1, 2, none, above, 110).
-next_change(grasp, ssr, 1, 2, none, none, -79).
-next_change(grasp, dsr, 1, 2, getting_close, moving_apart, -45).
-next_change(grasp, dsr, 1, 2, moving_apart, getting_close, 291).
-next_change(grasp, dsr, 1, 2, stable, getting_close, -635).
-next_change(grasp, dsr, 1, 2, stable, moving_apart, 70).
-next_change(grasp, dsr, 1, 2, stable, stable, 1128).
-next_change(grasp, contact, 1, 3, n, n, 1077).
-next_change(grasp, dsr, 1, 3, moving_apart, moving_apart, 258).
-next_change(grasp, dsr, 1, 3, stable, getting_close, 411).
-next_change(grasp, dsr, 1, 3, stable, stable, 20).
-next_change(grasp, contact, 2, 3, n, t, 695).
-next_change(grasp, ssr, 2, 3, above, on, 695).
-next_change(grasp, dsr, 2, 3, stable, stable, 410).
-next_bias(grasp, 3482).
-next_before(insert, ssr, 1, 2, above, 497).
-next_before(insert, ssr, 1, 3, none, 578).
-next_before(insert, contact, 2, 3, t, -124).
-next_before(insert, contact, 2, 3, n, 355).
-next_before(insert, dsr, 2, 3, stable, -12).
-next_pre(insert, contact, 1, 2, t, 2).
-next_pre(insert, contact, 1, 2, n, -92).
-next_pre(insert, ssr, 1, 2, above, 528).
+next_bias(approach, 6408).
+next_before(close, contact, 1, 2, t, 635).
+next_before(close, contact, 1, 2, n, -381).
+next_before(close, ssr, 1, 2, on, 2343).
+next_before(close, ssr, 1, 2, above, 80).
+next_before(close, ssr, 1, 2, below, -226).
+next_before(close, ssr, 1, 2, none, -477).
+next_before(close, dsr, 1, 2, moving_apart, 1340).
+next_before(close, contact, 1, 3, n, 298).
+next_before(close, dsr, 1, 3, moving_apart, 335).
+next_before(close, contact, 2, 3, t, -550).
+next_before(close, contact, 2, 3, n, 650).
+next_before(close, ssr, 2, 3, on, -535).
+next_before(close, ssr, 2, 3, above, 650).
+next_before(close, dsr, 2, 3, stable, 406).
+next_pre(close, ssr, 1, 2, on, 695).
+next_pre(close, ssr, 1, 2, below, -551).
+next_pre(close, ssr, 1, 2, around, -12).
+next_pre(close, ssr, 1, 2, none, 721).
+next_pre(close, dsr, 1, 2, getting_close, 374).
+next_pre(close, dsr, 1, 2, stable, -24).
+next_pre(close, contact, 1, 3, n, 298).
+next_pre(close, dsr, 1, 3, getting_close, 414).
+next_pre(close, contact, 2, 3, t, -337).
+next_pre(close, contact, 2, 3, n, 468).
+next_pre(close, ssr, 2, 3, on, -316).
+next_pre(close, ssr, 2, 3, above, 460).
+next_pre(close, dsr, 2, 3, stable, 135).
+next_change(close, contact, 1, 2, t, n, 217).
+next_change(close, ssr, 1, 2, on, on, 719).
+next_change(close, ssr, 1, 2, on, above, 674).
+next_change(close, ssr, 1, 2, above, none, 1383).
+next_change(close, ssr, 1, 2, below, below, -20).
+next_change(close, ssr, 1, 2, none, above, -20).
+next_change(close, dsr, 1, 2, getting_close, getting_close, 500).
+next_change(close, dsr, 1, 2, getting_close, moving_apart, -137).
+next_change(close, dsr, 1, 2, moving_apart, getting_close, 847).
+next_change(close, dsr, 1, 2, stable, getting_close, -809).
+next_change(close, dsr, 1, 2, stable, moving_apart, 717).
+next_change(close, contact, 1, 3, n, n, 298).
+next_change(close, dsr, 1, 3, getting_close, moving_apart, -207).
+next_change(close, contact, 2, 3, t, t, -220).
+next_change(close, contact, 2, 3, n, n, 807).
+next_change(close, ssr, 2, 3, on, on, -206).
+next_change(close, ssr, 2, 3, above, above, 807).
+next_change(close, dsr, 2, 3, stable, stable, 584).
+next_bias(close, 2327).
+next_before(grasp, contact, 1, 2, t, -560).
+next_before(grasp, contact, 1, 2, n, 925).
+next_before(grasp, ssr, 1, 2, above, 1088).
+next_before(grasp, dsr, 1, 2, getting_close, -274).
+next_before(grasp, dsr, 1, 2, stable, 643).
+next_before(grasp, contact, 1, 3, n, 1056).
+next_before(grasp, dsr, 1, 3, getting_close, -427).
+next_before(grasp, dsr, 1, 3, stable, 542).
+next_before(grasp, contact, 2, 3, t, -525).
+next_before(grasp, contact, 2, 3, n, 573).
+next_before(grasp, ssr, 2, 3, on, -422).
+next_before(grasp, ssr, 2, 3, above, 573).
+next_before(grasp, dsr, 2, 3, stable, 292).
+next_pre(grasp, ssr, 1, 2, above, 1397).
+next_pre(grasp, ssr, 1, 2, below, 39).
+next_pre(grasp, ssr, 1, 2, none, -835).
+next_pre(grasp, dsr, 1, 2, getting_close, 455).
+next_pre(grasp, dsr, 1, 2, stable, 118).
+next_pre(grasp, contact, 1, 3, n, 1056).
+next_pre(grasp, dsr, 1, 3, getting_close, 167).
+next_pre(grasp, contact, 2, 3, t, 63).
+next_pre(grasp, contact, 2, 3, n, -2).
+next_pre(grasp, ssr, 2, 3, on, 172).
+next_pre(grasp, ssr, 2, 3, above, -2).
+next_pre(grasp, dsr, 2, 3, stable, 818).
+next_change(grasp, contact, 1, 2, n, t, 212).
+next_change(grasp, contact, 1, 2, n, n, 37).
+next_change(grasp, ssr, 1, 2, above, above, 1037).
+next_change(grasp, ssr, 1, 2, above, below, 242).
+next_change(grasp, dsr, 1, 2, getting_close, moving_apart, -109).
+next_change(grasp, dsr, 1, 2, moving_apart, getting_close, 352).
+next_change(grasp, dsr, 1, 2, stable, getting_close, -691).
+next_change(grasp, dsr, 1, 2, stable, moving_apart, 117).
+next_change(grasp, dsr, 1, 2, stable, stable, 1216).
+next_change(grasp, contact, 1, 3, n, n, 1056).
+next_change(grasp, dsr, 1, 3, getting_close, getting_close, -44).
+next_change(grasp, dsr, 1, 3, moving_apart, moving_apart, 240).
+next_change(grasp, dsr, 1, 3, stable, getting_close, 589).
+next_change(grasp, dsr, 1, 3, stable, moving_apart, -132).
+next_change(grasp, dsr, 1, 3, stable, stable, 83).
+next_change(grasp, contact, 2, 3, n, t, 733).
+next_change(grasp, ssr, 2, 3, above, on, 733).
+next_change(grasp, dsr, 2, 3, stable, stable, 393).
+next_bias(grasp, 3529).
+next_before(insert, ssr, 1, 2, above, 485).
+next_before(insert, ssr, 1, 3, none, 577).
+next_before(insert, contact, 2, 3, t, -131).
+next_before(insert, contact, 2, 3, n, 352).
+next_before(insert, dsr, 2, 3, stable, -26).
+next_pre(insert, contact, 1, 2, t, 8).
+next_pre(insert, contact, 1, 2, n, -102).
+next_pre(insert, ssr, 1, 2, above, 512).
 next_pre(insert, dsr, 1, 2, getting_close, -499).
-next_pre(insert, dsr, 1, 2, moving_together, 634).
+next_pre(insert, dsr, 1, 2, moving_together, 624).
 next_pre(insert, ssr, 1, 3, none, 565).
-next_pre(insert, dsr, 1, 3, getting_close, 109).
-next_pre(insert, contact, 2, 3, t, -299).
-next_pre(insert, contact, 2, 3, n, 521).
-next_pre(insert, ssr, 2, 3, around, 338).
+next_pre(insert, dsr, 1, 3, getting_close, 103).
+next_pre(insert, contact, 2, 3, t, -295).
+next_pre(insert, contact, 2, 3, n, 510).
+next_pre(insert, ssr, 2, 3, around, 328).
 next_pre(insert, ssr, 2, 3, none, -492).
 next_pre(insert, dsr, 2, 3, getting_close, 1014).
-next_pre(insert, dsr, 2, 3, stable, -509).
-next_change(insert, contact, 1, 2, n, t, 39).
-next_change(insert, ssr, 1, 2, above, above, 660).
-next_change(insert, ssr, 1, 3, none, none, 580).
-next_change(insert, contact, 2, 3, n, n, 271).
-next_change(insert, ssr, 2, 3, none, around, 18).
+next_pre(insert, dsr, 2, 3, stable, -511).
+next_change(insert, contact, 1, 2, n, t, 33).
+next_change(insert, contact, 1, 2, n, n, -3).
+next_change(insert, ssr, 1, 2, above, above, 668).
+next_change(insert, ssr, 1, 3, none, none, 579).
+next_change(insert, contact, 2, 3, t, t, -2).
+next_change(insert, contact, 2, 3, n, n, 260).
+next_change(insert, ssr, 2, 3, none, around, 5).
 next_change(insert, ssr, 2, 3, none, none, -1017).
-next_bias(insert, 938).
-next_before(lift, contact, 1, 2, t, -105).
-next_before(lift, contact, 1, 2, n, 486).
-next_before(lift, ssr, 1, 2, above, 614).
-next_before(lift, dsr, 1, 2, moving_apart, -272).
-next_before(lift, dsr, 1, 2, stable, 1169).
-next_before(lift, contact, 1, 3, n, 167).
-next_pre(lift, contact, 1, 2, t, 626).
-next_pre(lift, ssr, 1, 2, above, 576).
-next_pre(lift, ssr, 1, 2, below, 802).
-next_pre(lift, ssr, 1, 2, none, -529).
-next_pre(lift, dsr, 1, 2, stable, 1053).
-next_pre(lift, contact, 1, 3, n, 167).
-next_pre(lift, dsr, 1, 3, getting_close, 230).
-next_pre(lift, dsr, 1, 3, moving_apart, 18).
-next_pre(lift, dsr, 1, 3, stable, -61).
-next_pre(lift, contact, 2, 3, t, 128).
+next_bias(insert, 898).
+next_before(lift, contact, 1, 2, t, -114).
+next_before(lift, contact, 1, 2, n, 481).
+next_before(lift, ssr, 1, 2, above, 584).
+next_before(lift, dsr, 1, 2, moving_apart, -289).
+next_before(lift, dsr, 1, 2, stable, 1166).
+next_before(lift, contact, 1, 3, n, 141).
+next_pre(lift, contact, 1, 2, t, 638).
+next_pre(lift, ssr, 1, 2, above, 589).
+next_pre(lift, ssr, 1, 2, below, 783).
+next_pre(lift, ssr, 1, 2, none, -496).
+next_pre(lift, dsr, 1, 2, stable, 1080).
+next_pre(lift, contact, 1, 3, n, 141).
+next_pre(lift, dsr, 1, 3, getting_close, 273).
+next_pre(lift, dsr, 1, 3, stable, -13).
+next_pre(lift, contact, 2, 3, t, 127).
 next_pre(lift, contact, 2, 3, n, -34).
-next_pre(lift, ssr, 2, 3, on, 208).
-next_pre(lift, ssr, 2, 3, above, -42).
+next_pre(lift, ssr, 2, 3, on, 206).
+next_pre(lift, ssr, 2, 3, above, -44).
 next_change(lift, contact, 1, 2, n, t, 1345).
-next_change(lift, ssr, 1, 2, above, below, 854).
-next_change(lift, ssr, 1, 2, none, above, 187).
-next_change(lift, ssr, 1, 2, none, none, -464).
-next_change(lift, dsr, 1, 2, moving_apart, getting_close, -248).
-next_change(lift, dsr, 1, 2, stable, stable, 1143).
-next_change(lift, contact, 1, 3, n, n, 167).
-next_change(lift, dsr, 1, 3, stable, moving_apart, 790).
-next_change(lift, dsr, 1, 3, stable, stable, -53).
-next_change(lift, contact, 2, 3, t, t, 203).
-next_change(lift, ssr, 2, 3, on, on, 276).
-next_bias(lift, 2556).
-next_before(move, ssr, 1, 2, above, 521).
-next_before(move, ssr, 1, 2, below, 52).
-next_before(move, ssr, 1, 2, none, -1027).
-next_before(move, dsr, 1, 2, getting_close, 508).
-next_before(move, contact, 1, 3, n, 479).
-next_before(move, dsr, 1, 3, getting_close, 1039).
-next_before(move, dsr, 1, 3, moving_apart, -245).
-next_before(move, contact, 2, 3, t, 277).
-next_before(move, ssr, 2, 3, on, 388).
-next_before(move, dsr, 2, 3, getting_close, 435).
-next_before(move, dsr, 2, 3, stable, -497).
-next_pre(move, contact, 1, 2, n, 491).
-next_pre(move, ssr, 1, 2, below, 1138).
-next_pre(move, ssr, 1, 2, around, 37).
-next_pre(move, ssr, 1, 2, none, -629).
-next_pre(move, dsr, 1, 2, getting_close, -794).
-next_pre(move, dsr, 1, 2, moving_apart, -160).
-next_pre(move, dsr, 1, 2, halting_together, -349).
-next_pre(move, contact, 1, 3, n, 479).
-next_pre(move, dsr, 1, 3, moving_apart, 725).
-next_pre(move, contact, 2, 3, t, -194).
-next_pre(move, contact, 2, 3, n, 509).
-next_pre(move, ssr, 2, 3, on, -31).
-next_pre(move, ssr, 2, 3, above, 457).
-next_pre(move, dsr, 2, 3, stable, -744).
-next_change(move, contact, 1, 2, n, n, 705).
-next_change(move, ssr, 1, 2, above, above, 217).
-next_change(move, ssr, 1, 2, above, around, 842).
-next_change(move, ssr, 1, 2, below, below, 285).
-next_change(move, ssr, 1, 2, around, below, 720).
-next_change(move, ssr, 1, 2, none, none, -347).
-next_change(move, dsr, 1, 2, getting_close, getting_close, 743).
-next_change(move, dsr, 1, 2, getting_close, moving_together, 357).
-next_change(move, contact, 1, 3, n, n, 479).
-next_change(move, ssr, 1, 3, above, above, 49).
-next_change(move, dsr, 1, 3, getting_close, getting_close, 246).
-next_change(move, dsr, 1, 3, getting_close, moving_apart, 1148).
-next_change(move, contact, 2, 3, t, n, 1339).
-next_change(move, ssr, 2, 3, on, above, 1339).
-next_change(move, dsr, 2, 3, getting_close, moving_apart, 627).
-next_bias(move, 1350).
-next_before(open, contact, 1, 2, t, -1767).
-next_before(open, contact, 1, 2, n, 792).
-next_before(open, ssr, 1, 2, on, -8).
-next_before(open, ssr, 1, 2, above, 532).
-next_before(open, ssr, 1, 2, below, -86).
-next_before(open, dsr, 1, 2, moving_apart, -445).
-next_before(open, dsr, 1, 2, stable, 11).
-next_before(open, contact, 1, 3, n, -234).
-next_before(open, ssr, 1, 3, above, 3803).
-next_before(open, dsr, 1, 3, getting_close, -733).
-next_before(open, dsr, 1, 3, stable, -237).
-next_before(open, contact, 2, 3, t, -1618).
-next_before(open, ssr, 2, 3, on, -841).
-next_before(open, dsr, 2, 3, moving_apart, -477).
-next_pre(open, contact, 1, 2, t, -126).
-next_pre(open, contact, 1, 2, n, -423).
-next_pre(open, ssr, 1, 2, above, -625).
-next_pre(open, ssr, 1, 2, around, 416).
-next_pre(open, ssr, 1, 2, none, -113).
-next_pre(open, dsr, 1, 2, getting_close, -1442).
-next_pre(open, contact, 1, 3, n, -234).
-next_pre(open, ssr, 1, 3, above, 586).
-next_pre(open, dsr, 1, 3, getting_close, 224).
-next_pre(open, dsr, 1, 3, moving_apart, -488).
-next_pre(open, dsr, 1, 3, stable, -520).
-next_pre(open, contact, 2, 3, t, -199).
-next_pre(open, contact, 2, 3, n, 804).
-next_pre(open, ssr, 2, 3, on, -82).
-next_pre(open, ssr, 2, 3, above, 1464).
-next_pre(open, dsr, 2, 3, moving_apart, -667).
-next_pre(open, dsr, 2, 3, stable, 794).
-next_change(open, contact, 1, 2, t, t, -427).
-next_change(open, contact, 1, 2, n, t, -399).
-next_change(open, ssr, 1, 2, above, above, -67).
-next_change(open, ssr, 1, 2, around, none, 309).
-next_change(open, ssr, 1, 2, none, above, -492).
-next_change(open, ssr, 1, 2, none, around, 1670).
-next_change(open, ssr, 1, 2, none, none, -804).
-next_change(open, dsr, 1, 2, getting_close, getting_close, -769).
-next_change(open, dsr, 1, 2, getting_close, stable, 231).
-next_change(open, dsr, 1, 2, moving_apart, getting_close, -345).
-next_change(open, dsr, 1, 2, stable, getting_close, 1096).
-next_change(open, contact, 1, 3, n, n, -234).
-next_change(open, ssr, 1, 3, above, above, 18).
-next_change(open, dsr, 1, 3, getting_close, moving_apart, -471).
-next_change(open, dsr, 1, 3, stable, stable, -206).
-next_change(open, contact, 2, 3, t, t, -247).
-next_change(open, contact, 2, 3, t, n, -255).
-next_change(open, contact, 2, 3, n, n, 568).
-next_change(open, ssr, 2, 3, on, above, -255).
-next_change(open, ssr, 2, 3, above, above, 568).
+next_change(lift, ssr, 1, 2, above, below, 822).
+next_change(lift, ssr, 1, 2, none, above, 138).
+next_change(lift, ssr, 1, 2, none, none, -420).
+next_change(lift, dsr, 1, 2, moving_apart, getting_close, -260).
+next_change(lift, dsr, 1, 2, stable, stable, 1172).
+next_change(lift, contact, 1, 3, n, n, 141).
+next_change(lift, ssr, 1, 3, above, above, 1).
+next_change(lift, dsr, 1, 3, stable, moving_apart, 700).
+next_change(lift, dsr, 1, 3, stable, stable, -6).
+next_change(lift, contact, 2, 3, t, t, 201).
+next_change(lift, ssr, 2, 3, on, on, 271).
+next_bias(lift, 2557).
+next_before(move, ssr, 1, 2, above, 440).
+next_before(move, ssr, 1, 2, below, 74).
+next_before(move, ssr, 1, 2, around, 49).
+next_before(move, ssr, 1, 2, none, -1019).
+next_before(move, dsr, 1, 2, getting_close, 547).
+next_before(move, contact, 1, 3, n, 474).
+next_before(move, dsr, 1, 3, getting_close, 1048).
+next_before(move, dsr, 1, 3, moving_apart, -248).
+next_before(move, contact, 2, 3, t, 289).
+next_before(move, contact, 2, 3, n, -5).
+next_before(move, ssr, 2, 3, on, 396).
+next_before(move, ssr, 2, 3, above, -5).
+next_before(move, dsr, 2, 3, getting_close, 440).
+next_before(move, dsr, 2, 3, stable, -492).
+next_pre(move, contact, 1, 2, n, 472).
+next_pre(move, ssr, 1, 2, below, 1107).
+next_pre(move, ssr, 1, 2, around, 42).
+next_pre(move, ssr, 1, 2, none, -604).
+next_pre(move, dsr, 1, 2, getting_close, -772).
+next_pre(move, dsr, 1, 2, moving_apart, -217).
+next_pre(move, dsr, 1, 2, halting_together, -345).
+next_pre(move, contact, 1, 3, n, 474).
+next_pre(move, dsr, 1, 3, moving_apart, 666).
+next_pre(move, contact, 2, 3, t, -180).
+next_pre(move, contact, 2, 3, n, 502).
+next_pre(move, ssr, 2, 3, on, -22).
+next_pre(move, ssr, 2, 3, above, 451).
+next_pre(move, dsr, 2, 3, stable, -803).
+next_change(move, contact, 1, 2, n, n, 668).
+next_change(move, ssr, 1, 2, above, above, 266).
+next_change(move, ssr, 1, 2, above, around, 830).
+next_change(move, ssr, 1, 2, below, below, 293).
+next_change(move, ssr, 1, 2, around, below, 813).
+next_change(move, ssr, 1, 2, none, none, -314).
+next_change(move, dsr, 1, 2, getting_close, getting_close, 740).
+next_change(move, dsr, 1, 2, getting_close, moving_together, 377).
+next_change(move, contact, 1, 3, n, n, 474).
+next_change(move, ssr, 1, 3, above, above, 48).
+next_change(move, dsr, 1, 3, getting_close, getting_close, 212).
+next_change(move, dsr, 1, 3, getting_close, moving_apart, 1209).
+next_change(move, contact, 2, 3, t, n, 1359).
+next_change(move, ssr, 2, 3, on, above, 1359).
+next_change(move, dsr, 2, 3, getting_close, moving_apart, 616).
+next_bias(move, 1343).
+next_before(open, contact, 1, 2, t, -1694).
+next_before(open, contact, 1, 2, n, 841).
+next_before(open, ssr, 1, 2, above, 294).
+next_before(open, ssr, 1, 2, below, -47).
+next_before(open, dsr, 1, 2, moving_apart, -1035).
+next_before(open, dsr, 1, 2, stable, 141).
+next_before(open, contact, 1, 3, n, -258).
+next_before(open, ssr, 1, 3, above, 3855).
+next_before(open, dsr, 1, 3, getting_close, -249).
+next_before(open, contact, 2, 3, t, -1601).
+next_before(open, contact, 2, 3, n, 25).
+next_before(open, ssr, 2, 3, on, -829).
+next_before(open, ssr, 2, 3, above, 25).
+next_before(open, dsr, 2, 3, moving_apart, -405).
+next_pre(open, contact, 1, 2, t, -229).
+next_pre(open, contact, 1, 2, n, -449).
+next_pre(open, ssr, 1, 2, above, -198).
+next_pre(open, ssr, 1, 2, around, 382).
+next_pre(open, ssr, 1, 2, none, -650).
+next_pre(open, dsr, 1, 2, getting_close, -1463).
+next_pre(open, dsr, 1, 2, moving_apart, -317).
+next_pre(open, contact, 1, 3, n, -258).
+next_pre(open, ssr, 1, 3, above, 557).
+next_pre(open, dsr, 1, 3, getting_close, 243).
+next_pre(open, dsr, 1, 3, moving_apart, -757).
+next_pre(open, dsr, 1, 3, stable, -523).
+next_pre(open, contact, 2, 3, t, -148).
+next_pre(open, contact, 2, 3, n, 722).
+next_pre(open, ssr, 2, 3, on, -102).
+next_pre(open, ssr, 2, 3, above, 1449).
+next_pre(open, dsr, 2, 3, moving_apart, -627).
+next_pre(open, dsr, 2, 3, stable, 753).
+next_change(open, contact, 1, 2, t, t, -499).
+next_change(open, contact, 1, 2, n, t, -217).
+next_change(open, ssr, 1, 2, above, above, -367).
+next_change(open, ssr, 1, 2, above, none, -208).
+next_change(open, ssr, 1, 2, around, none, 436).
+next_change(open, ssr, 1, 2, none, around, 1501).
+next_change(open, ssr, 1, 2, none, none, -730).
+next_change(open, dsr, 1, 2, getting_close, getting_close, -1220).
+next_change(open, dsr, 1, 2, getting_close, moving_apart, 88).
+next_change(open, dsr, 1, 2, getting_close, stable, 609).
+next_change(open, dsr, 1, 2, moving_apart, moving_apart, -161).
+next_change(open, dsr, 1, 2, stable, getting_close, 1286).
+next_change(open, contact, 1, 3, n, n, -258).
+next_change(open, dsr, 1, 3, getting_close, moving_apart, -369).
+next_change(open, dsr, 1, 3, moving_apart, getting_close, 14).
+next_change(open, dsr, 1, 3, stable, stable, -191).
+next_change(open, contact, 2, 3, t, t, -238).
+next_change(open, contact, 2, 3, t, n, -184).
+next_change(open, contact, 2, 3, n, n, 721).
+next_change(open, ssr, 2, 3, on, above, -184).
+next_change(open, ssr, 2, 3, above, above, 721).
 next_bias(open, 500).
 next_before(place, contact, 1, 2, t, 183).
-next_before(place, contact, 1, 2, n, -186).
-next_before(place, ssr, 1, 2, above, 455).
-next_before(place, contact, 1, 3, n, -249).
-next_before(place, dsr, 1, 3, moving_apart, 676).
-next_before(place, contact, 2, 3, t, -379).
-next_before(place, contact, 2, 3, n, 434).
-next_before(place, ssr, 2, 3, on, -345).
-next_before(place, ssr, 2, 3, above, 434).
-next_before(place, dsr, 2, 3, moving_apart, 811).
-next_pre(place, contact, 1, 2, t, 219).
-next_pre(place, contact, 1, 2, n, -106).
-next_pre(place, ssr, 1, 2, above, 536).
-next_pre(place, dsr, 1, 2, moving_apart, 357).
-next_pre(place, contact, 1, 3, n, -249).
-next_pre(place, contact, 2, 3, t, -161).
-next_pre(place, contact, 2, 3, n, 469).
-next_pre(place, ssr, 2, 3, on, -120).
-next_pre(place, ssr, 2, 3, above, 463).
-next_pre(place, dsr, 2, 3, moving_apart, 699).
-next_change(place, contact, 1, 2, t, t, 352).
+next_before(place, contact, 1, 2, n, -190).
+next_before(place, ssr, 1, 2, above, 421).
+next_before(place, contact, 1, 3, n, -245).
+next_before(place, dsr, 1, 3, moving_apart, 652).
+next_before(place, contact, 2, 3, t, -373).
+next_before(place, contact, 2, 3, n, 426).
+next_before(place, ssr, 2, 3, on, -340).
+next_before(place, ssr, 2, 3, above, 426).
+next_before(place, dsr, 2, 3, moving_apart, 807).
+next_pre(place, contact, 1, 2, t, 234).
+next_pre(place, contact, 1, 2, n, -117).
+next_pre(place, ssr, 1, 2, above, 522).
+next_pre(place, dsr, 1, 2, moving_apart, 275).
+next_pre(place, contact, 1, 3, n, -245).
+next_pre(place, contact, 2, 3, t, -163).
+next_pre(place, contact, 2, 3, n, 475).
+next_pre(place, ssr, 2, 3, on, -123).
+next_pre(place, ssr, 2, 3, above, 468).
+next_pre(place, dsr, 2, 3, moving_apart, 687).
+next_change(place, contact, 1, 2, t, t, 362).
 next_change(place, ssr, 1, 2, above, above, 649).
-next_change(place, contact, 1, 3, n, n, -249).
-next_change(place, contact, 2, 3, t, t, -49).
-next_change(place, contact, 2, 3, n, n, 794).
-next_change(place, ssr, 2, 3, on, on, -14).
-next_change(place, ssr, 2, 3, above, above, 794).
-next_change(place, dsr, 2, 3, moving_apart, moving_apart, 992).
-next_bias(place, 2599).
-next_before(press, ssr, 1, 2, none, 595).
-next_before(press, dsr, 1, 2, stable, 207).
-next_before(press, contact, 1, 3, n, 36).
-next_before(press, dsr, 1, 3, getting_close, -379).
-next_before(press, dsr, 1, 3, stable, 709).
-next_before(press, contact, 2, 3, t, -430).
-next_before(press, contact, 2, 3, n, 549).
-next_before(press, ssr, 2, 3, on, -411).
-next_before(press, ssr, 2, 3, above, 549).
-next_before(press, dsr, 2, 3, stable, 106).
-next_pre(press, contact, 1, 2, n, 97).
-next_pre(press, ssr, 1, 2, above, 399).
-next_pre(press, dsr, 1, 2, getting_close, 38).
-next_pre(press, contact, 1, 3, n, 36).
-next_pre(press, contact, 2, 3, t, -402).
-next_pre(press, contact, 2, 3, n, 540).
-next_pre(press, ssr, 2, 3, on, -376).
-next_pre(press, ssr, 2, 3, above, 533).
-next_change(press, contact, 1, 2, n, n, 258).
-next_change(press, ssr, 1, 2, none, above, 1119).
-next_change(press, dsr, 1, 2, getting_close, getting_close, 252).
-next_change(press, contact, 1, 3, n, n, 36).
-next_change(press, dsr, 1, 3, getting_close, getting_close, -74).
-next_change(press, dsr, 1, 3, moving_apart, getting_close, 866).
-next_change(press, dsr, 1, 3, moving_apart, moving_apart, -220).
-next_change(press, contact, 2, 3, t, t, -258).
-next_change(press, contact, 2, 3, n, n, 720).
-next_change(press, ssr, 2, 3, on, on, -239).
-next_change(press, ssr, 2, 3, above, above, 720).
-next_change(press, dsr, 2, 3, stable, stable, 194).
-next_bias(press, 1889).
-next_before(release, contact, 1, 2, n, 363).
-next_before(release, ssr, 1, 2, above, 624).
-next_before(release, ssr, 1, 2, below, 1445).
-next_before(release, ssr, 1, 2, around, -749).
-next_before(release, ssr, 1, 2, none, 514).
-next_before(release, dsr, 1, 2, stable, -69).
-next_before(release, dsr, 1, 2, moving_together, 198).
-next_before(release, contact, 1, 3, n, 18).
-next_before(release, dsr, 1, 3, getting_close, 448).
-next_before(release, dsr, 1, 3, moving_apart, -842).
-next_before(release, ssr, 2, 3, on, 63).
-next_before(release, dsr, 2, 3, getting_close, -544).
-next_before(release, dsr, 2, 3, moving_apart, 421).
-next_before(release, dsr, 2, 3, stable, -174).
-next_pre(release, contact, 1, 2, t, 207).
-next_pre(release, contact, 1, 2, n, 92).
-next_pre(release, ssr, 1, 2, above, 54).
-next_pre(release, ssr, 1, 2, below, 1982).
-next_pre(release, dsr, 1, 2, getting_close, 883).
-next_pre(release, dsr, 1, 2, halting_together, 914).
-next_pre(release, dsr, 1, 2, moving_together, 1074).
-next_pre(release, contact, 1, 3, n, 18).
-next_pre(release, ssr, 1, 3, above, 341).
-next_pre(release, dsr, 1, 3, getting_close, -73).
-next_pre(release, dsr, 1, 3, moving_apart, -719).
-next_pre(release, dsr, 1, 3, stable, 294).
+next_change(place, contact, 1, 3, n, n, -245).
+next_change(place, contact, 2, 3, t, t, -47).
+next_change(place, contact, 2, 3, n, n, 795).
+next_change(place, ssr, 2, 3, on, on, -13).
+next_change(place, ssr, 2, 3, above, above, 795).
+next_change(place, dsr, 2, 3, moving_apart, moving_apart, 979).
+next_bias(place, 2582).
+next_before(press, ssr, 1, 2, none, 641).
+next_before(press, dsr, 1, 2, stable, 146).
+next_before(press, contact, 1, 3, n, 26).
+next_before(press, dsr, 1, 3, getting_close, -443).
+next_before(press, dsr, 1, 3, stable, 665).
+next_before(press, contact, 2, 3, t, -406).
+next_before(press, contact, 2, 3, n, 532).
+next_before(press, ssr, 2, 3, on, -388).
+next_before(press, ssr, 2, 3, above, 532).
+next_before(press, dsr, 2, 3, stable, 101).
+next_pre(press, contact, 1, 2, n, 73).
+next_pre(press, ssr, 1, 2, above, 131).
+next_pre(press, contact, 1, 3, n, 26).
+next_pre(press, contact, 2, 3, t, -397).
+next_pre(press, contact, 2, 3, n, 552).
+next_pre(press, ssr, 2, 3, on, -370).
+next_pre(press, ssr, 2, 3, above, 543).
+next_change(press, contact, 1, 2, n, n, 230).
+next_change(press, ssr, 1, 2, none, above, 850).
+next_change(press, dsr, 1, 2, getting_close, getting_close, 421).
+next_change(press, dsr, 1, 2, stable, stable, 72).
+next_change(press, contact, 1, 3, n, n, 26).
+next_change(press, dsr, 1, 3, getting_close, getting_close, -151).
+next_change(press, dsr, 1, 3, moving_apart, getting_close, 920).
+next_change(press, dsr, 1, 3, moving_apart, moving_apart, -181).
+next_change(press, contact, 2, 3, t, t, -247).
+next_change(press, contact, 2, 3, n, n, 713).
+next_change(press, ssr, 2, 3, on, on, -229).
+next_change(press, ssr, 2, 3, above, above, 713).
+next_change(press, dsr, 2, 3, stable, stable, 205).
+next_bias(press, 1750).
+next_before(release, contact, 1, 2, n, 314).
+next_before(release, ssr, 1, 2, above, 563).
+next_before(release, ssr, 1, 2, below, 1459).
+next_before(release, ssr, 1, 2, around, -701).
+next_before(release, ssr, 1, 2, none, 524).
+next_before(release, dsr, 1, 2, moving_apart, -11).
+next_before(release, dsr, 1, 2, stable, -42).
+next_before(release, dsr, 1, 2, moving_together, 195).
+next_before(release, contact, 1, 3, n, 19).
+next_before(release, dsr, 1, 3, getting_close, 445).
+next_before(release, dsr, 1, 3, moving_apart, -869).
+next_before(release, dsr, 1, 3, stable, 23).
+next_before(release, ssr, 2, 3, on, 81).
+next_before(release, dsr, 2, 3, getting_close, -543).
+next_before(release, dsr, 2, 3, moving_apart, 428).
+next_before(release, dsr, 2, 3, stable, -191).
+next_pre(release, contact, 1, 2, t, 193).
+next_pre(release, contact, 1, 2, n, 105).
+next_pre(release, ssr, 1, 2, above, 51).
+next_pre(release, ssr, 1, 2, below, 1985).
+next_pre(release, ssr, 1, 2, around, -11).
+next_pre(release, dsr, 1, 2, getting_close, 901).
+next_pre(release, dsr, 1, 2, halting_together, 935).
+next_pre(release, dsr, 1, 2, moving_together, 1083).
+next_pre(release, contact, 1, 3, n, 19).
+next_pre(release, ssr, 1, 3, above, 349).
+next_pre(release, dsr, 1, 3, getting_close, -35).
+next_pre(release, dsr, 1, 3, moving_apart, -734).
+next_pre(release, dsr, 1, 3, stable, 367).
 next_pre(release, contact, 2, 3, n, 925).
-next_pre(release, ssr, 2, 3, above, 828).
-next_pre(release, dsr, 2, 3, getting_close, 774).
-next_pre(release, dsr, 2, 3, stable, -1421).
-next_change(release, contact, 1, 2, t, t, 225).
-next_change(release, ssr, 1, 2, above, above, 189).
-next_change(release, ssr, 1, 2, above, below, 669).
-next_change(release, ssr, 1, 2, below, below, 1514).
-next_change(release, ssr, 1, 2, around, below, -162).
-next_change(release, dsr, 1, 2, getting_close, getting_close, -39).
-next_change(release, dsr, 1, 2, moving_together, moving_together, 263).
-next_change(release, contact, 1, 3, n, n, 18).
-next_change(release, ssr, 1, 3, above, above, 277).
-next_change(release, dsr, 1, 3, getting_close, getting_close, -34).
-next_change(release, dsr, 1, 3, moving_apart, getting_close, -258).
-next_change(release, dsr, 1, 3, moving_apart, moving_apart, -212).
-next_change(release, contact, 2, 3, t, n, 563).
-next_change(release, ssr, 2, 3, on, above, 563).
-next_change(release, dsr, 2, 3, getting_close, moving_apart, -503).
-next_change(release, dsr, 2, 3, moving_apart, stable, 443).
-next_change(release, dsr, 2, 3, stable, moving_apart, 301).
-next_change(release, dsr, 2, 3, stable, stable, -912).
+next_pre(release, ssr, 2, 3, above, 823).
+next_pre(release, dsr, 2, 3, getting_close, 795).
+next_pre(release, dsr, 2, 3, stable, -1434).
+next_change(release, contact, 1, 2, t, t, 273).
+next_change(release, ssr, 1, 2, above, above, 229).
+next_change(release, ssr, 1, 2, above, below, 616).
+next_change(release, ssr, 1, 2, below, below, 1520).
+next_change(release, ssr, 1, 2, around, below, -118).
+next_change(release, dsr, 1, 2, moving_together, moving_together, 252).
+next_change(release, contact, 1, 3, n, n, 19).
+next_change(release, ssr, 1, 3, above, above, 284).
+next_change(release, dsr, 1, 3, getting_close, getting_close, -57).
+next_change(release, dsr, 1, 3, moving_apart, getting_close, -257).
+next_change(release, dsr, 1, 3, moving_apart, moving_apart, -273).
+next_change(release, contact, 2, 3, t, n, 580).
+next_change(release, ssr, 2, 3, on, above, 580).
+next_change(release, dsr, 2, 3, getting_close, moving_apart, -502).
+next_change(release, dsr, 2, 3, moving_apart, stable, 449).
+next_change(release, dsr, 2, 3, stable, moving_apart, 329).
+next_change(release, dsr, 2, 3, stable, stable, -946).
 next_bias(release, 500).
-next_before(retreat, contact, 1, 2, t, 217).
-next_before(retreat, ssr, 1, 2, above, -393).
-next_before(retreat, ssr, 1, 2, below, 378).
-next_before(retreat, ssr, 1, 2, around, -1158).
-next_before(retreat, ssr, 1, 2, none, 48).
-next_before(retreat, dsr, 1, 2, moving_apart, 333).
-next_before(retreat, dsr, 1, 2, stable, -462).
-next_before(retreat, dsr, 1, 2, moving_together, 617).
-next_before(retreat, contact, 1, 3, n, -576).
-next_before(retreat, ssr, 1, 3, above, 1312).
-next_before(retreat, dsr, 1, 3, getting_close, 854).
-next_before(retreat, contact, 2, 3, n, 981).
-next_before(retreat, ssr, 2, 3, on, 291).
-next_before(retreat, ssr, 2, 3, above, 981).
-next_before(retreat, dsr, 2, 3, stable, 1391).
-next_pre(retreat, ssr, 1, 2, on, 304).
-next_pre(retreat, ssr, 1, 2, above, 277).
-next_pre(retreat, ssr, 1, 2, around, -598).
-next_pre(retreat, dsr, 1, 2, getting_close, 201).
-next_pre(retreat, dsr, 1, 2, moving_apart, 1274).
-next_pre(retreat, dsr, 1, 2, stable, -109).
+next_before(retreat, contact, 1, 2, t, 210).
+next_before(retreat, ssr, 1, 2, above, -748).
+next_before(retreat, ssr, 1, 2, below, 462).
+next_before(retreat, ssr, 1, 2, around, -956).
+next_before(retreat, dsr, 1, 2, moving_apart, 284).
+next_before(retreat, dsr, 1, 2, stable, -456).
+next_before(retreat, dsr, 1, 2, moving_together, 592).
+next_before(retreat, contact, 1, 3, n, -587).
+next_before(retreat, ssr, 1, 3, above, 1372).
+next_before(retreat, dsr, 1, 3, getting_close, 950).
+next_before(retreat, contact, 2, 3, n, 1000).
+next_before(retreat, ssr, 2, 3, on, 320).
+next_before(retreat, ssr, 2, 3, above, 1000).
+next_before(retreat, dsr, 2, 3, stable, 1401).
+next_pre(retreat, ssr, 1, 2, on, 295).
+next_pre(retreat, ssr, 1, 2, around, -621).
+next_pre(retreat, dsr, 1, 2, getting_close, 261).
+next_pre(retreat, dsr, 1, 2, moving_apart, 1288).
+next_pre(retreat, dsr, 1, 2, stable, -46).
 next_pre(retreat, dsr, 1, 2, moving_together, -966).
-next_pre(retreat, contact, 1, 3, n, -576).
-next_pre(retreat, ssr, 1, 3, above, 1856).
-next_pre(retreat, dsr, 1, 3, moving_apart, 167).
-next_pre(retreat, dsr, 1, 3, stable, 1343).
-next_pre(retreat, contact, 2, 3, t, -142).
-next_pre(retreat, contact, 2, 3, n, 352).
-next_pre(retreat, ssr, 2, 3, above, 481).
-next_pre(retreat, dsr, 2, 3, moving_apart, 471).
-next_pre(retreat, dsr, 2, 3, stable, -917).
-next_pre(retreat, dsr, 2, 3, halting_together, 172).
-next_change(retreat, contact, 1, 2, t, t, -197).
-next_change(retreat, contact, 1, 2, t, n, 1317).
-next_change(retreat, contact, 1, 2, n, t, 420).
-next_change(retreat, contact, 1, 2, n, n, -667).
-next_change(retreat, ssr, 1, 2, on, none, -403).
-next_change(retreat, ssr, 1, 2, above, above, -1494).
-next_change(retreat, ssr, 1, 2, below, around, 355).
-next_change(retreat, ssr, 1, 2, none, above, 824).
-next_change(retreat, dsr, 1, 2, getting_close, moving_apart, 273).
-next_change(retreat, dsr, 1, 2, getting_close, moving_together, -568).
-next_change(retreat, dsr, 1, 2, moving_apart, getting_close, 785).
-next_change(retreat, dsr, 1, 2, stable, getting_close, 619).
-next_change(retreat, dsr, 1, 2, stable, moving_apart, -18).
-next_change(retreat, dsr, 1, 2, stable, stable, -1062).
-next_change(retreat, contact, 1, 3, n, n, -576).
-next_change(retreat, ssr, 1, 3, above, above, 972).
-next_change(retreat, dsr, 1, 3, getting_close, getting_close, 253).
-next_change(retreat, dsr, 1, 3, getting_close, moving_apart, 185).
-next_change(retreat, dsr, 1, 3, moving_apart, moving_apart, 281).
-next_change(retreat, dsr, 1, 3, stable, getting_close, -365).
-next_change(retreat, dsr, 1, 3, stable, moving_apart, -508).
-next_change(retreat, dsr, 1, 3, stable, stable, 1312).
-next_change(retreat, contact, 2, 3, t, t, -546).
-next_change(retreat, contact, 2, 3, n, n, 72).
-next_change(retreat, ssr, 2, 3, above, above, 72).
-next_change(retreat, dsr, 2, 3, stable, getting_close, 1172).
-next_change(retreat, dsr, 2, 3, stable, moving_apart, 21).
-next_change(retreat, dsr, 2, 3, stable, stable, -810).
+next_pre(retreat, contact, 1, 3, n, -587).
+next_pre(retreat, ssr, 1, 3, above, 1866).
+next_pre(retreat, dsr, 1, 3, moving_apart, 94).
+next_pre(retreat, dsr, 1, 3, stable, 1357).
+next_pre(retreat, contact, 2, 3, t, -124).
+next_pre(retreat, contact, 2, 3, n, 410).
+next_pre(retreat, ssr, 2, 3, above, 510).
+next_pre(retreat, dsr, 2, 3, moving_apart, 458).
+next_pre(retreat, dsr, 2, 3, stable, -889).
+next_pre(retreat, dsr, 2, 3, halting_together, 205).
+next_change(retreat, contact, 1, 2, t, t, -264).
+next_change(retreat, contact, 1, 2, t, n, 1315).
+next_change(retreat, contact, 1, 2, n, t, 444).
+next_change(retreat, contact, 1, 2, n, n, -763).
+next_change(retreat, ssr, 1, 2, above, above, -1006).
+next_change(retreat, ssr, 1, 2, below, around, 305).
+next_change(retreat, ssr, 1, 2, none, above, 964).
+next_change(retreat, dsr, 1, 2, getting_close, moving_apart, 191).
+next_change(retreat, dsr, 1, 2, getting_close, moving_together, -616).
+next_change(retreat, dsr, 1, 2, moving_apart, getting_close, 773).
+next_change(retreat, dsr, 1, 2, stable, getting_close, 613).
+next_change(retreat, dsr, 1, 2, stable, moving_apart, -68).
+next_change(retreat, dsr, 1, 2, stable, stable, -1001).
+next_change(retreat, contact, 1, 3, n, n, -587).
+next_change(retreat, ssr, 1, 3, above, above, 978).
+next_change(retreat, dsr, 1, 3, getting_close, getting_close, 164).
+next_change(retreat, dsr, 1, 3, getting_close, moving_apart, 267).
+next_change(retreat, dsr, 1, 3, moving_apart, moving_apart, 212).
+next_change(retreat, dsr, 1, 3, stable, getting_close, -319).
+next_change(retreat, dsr, 1, 3, stable, moving_apart, -562).
+next_change(retreat, dsr, 1, 3, stable, stable, 1346).
+next_change(retreat, contact, 2, 3, t, t, -509).
+next_change(retreat, contact, 2, 3, n, n, 37).
+next_change(retreat, ssr, 2, 3, above, above, 37).
+next_change(retreat, dsr, 2, 3, stable, getting_close, 1211).
+next_change(retreat, dsr, 2, 3, stable, stable, -870).
 next_bias(retreat, 500).
-next_after(approach, close, 317).
-next_after(approach, grasp, 152).
-next_after(approach, open, 421).
-next_after(approach, press, 160).
-next_after(approach, retreat, 142).
-next_after(close, open, -70).
-next_after(close, retreat, 697).
+next_after(approach, close, 429).
+next_after(approach, grasp, 155).
+next_after(approach, open, 410).
+next_after(approach, press, 172).
+next_after(approach, retreat, 134).
+next_after(close, retreat, 647).
 next_after(grasp, move, 64).
-next_after(grasp, release, 218).
-next_after(grasp, retreat, -823).
-next_after(lift, move, 6).
-next_after(move, release, 283).
-next_after(move, retreat, -248).
-next_after(open, retreat, 1023).
+next_after(grasp, release, 217).
+next_after(grasp, retreat, -822).
+next_after(lift, move, 8).
+next_after(move, release, 310).
+next_after(move, retreat, -226).
+next_after(open, retreat, 1129).
 
-% ---- a learned margin is worth 1/D of a hand-written one: calibrated on the training chains (15 events
+% ---- a learned margin is worth 1/D of a hand-written one: calibrated on the training chains (17 events
 % decided right where a hand-written primitive was feasible too)
 margin_scale(6).
 
