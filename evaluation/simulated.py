@@ -112,10 +112,11 @@ _REASONERS: dict[tuple[str, ...], Reasoner] = {}
 
 
 def _reasoner(rules: tuple[str, ...] = ()) -> Reasoner:
-    """The tabletop reasoner, with the rule files ``rules`` (a learned library) added; one per process."""
+    """The tabletop reasoner of the written rules, with the rule files ``rules`` (a learned library)
+    added; one per process. Never the learned library the domain ships for grippers (KnowledgeBase.load):
+    the hand-written rows are the written rules', the learned rows the library this run learned."""
     if rules not in _REASONERS:
-        kb = KnowledgeBase.load("tabletop") if not rules else \
-            KnowledgeBase.from_files("tabletop", [*domain_files("tabletop"), *map(Path, rules)])
+        kb = KnowledgeBase.from_files("tabletop", [*domain_files("tabletop"), *map(Path, rules)])
         _REASONERS[rules] = Reasoner(kb)
     return _REASONERS[rules]
 

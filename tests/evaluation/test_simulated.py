@@ -66,3 +66,15 @@ def test_the_quick_protocol_learns_and_tests_another_camera_on_few_episodes():
     assert quick.learned and quick.camera and quick.camera != "front" and len(quick.camera_tasks) == 1
     assert not quick.time_learning and full.time_learning and full.camera_tasks is None
     assert "generalisation" in full.experiments and full.held_out is None and len(quick.held_out) == 1
+
+
+def test_the_hand_written_rows_are_the_written_rules_even_for_a_gripper():
+    """Meta-World's gripper is a `gripper`, for which the installed tabletop domain decides with its
+    shipped learned library; the evaluation's hand-written rows must not (they would equal the learned)."""
+    from evaluation.simulated import _reasoner
+    from kb import KnowledgeBase
+    from kb.knowledge import domain_files
+
+    written = _reasoner()
+    assert not written.kb.learned and KnowledgeBase.load("tabletop").learned
+    assert written.kb.files == tuple(domain_files("tabletop"))
