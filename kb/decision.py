@@ -195,6 +195,7 @@ class SessionDecision(EventDecision):
     """The answer to a session's append: the latest event's decision and the session's segments."""
 
     domain: str
+    library: str | None = Field(None, description="the learned library of the domain that decided it (as Decision's)")
     chain: dict[str, Any] | None = Field(None, description="the chain perceived so far (sessions fed detections)")
     session: str
     events: int

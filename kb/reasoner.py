@@ -349,7 +349,11 @@ class Reasoner:
         """The response of CONTRACT section 3 for the last event (`explanation` where asked for)."""
         decision, per_event = self.decide_tail(chain, 0 if options.per_event else len(chain.events) - 1, options)
         out = Decision(**decision.fields(), segments=segments(per_event), per_event=per_event, domain=chain.domain)
+        library = self.library_of(chain)
+        return out if library is None else out.model_copy(update={"library": library})
+
+    def library_of(self, chain: EventChain) -> str | None:
+        """The learned library the domain ships that decides ``chain`` (KB-root relative, as the
+        answer's `library` names it); None where the domain's own rules do (KnowledgeBase.for_chain)."""
         chosen = self.kb.for_chain(chain)
-        if chosen is not self.kb:  # a learned library the domain ships, KB-root relative
-            out = out.model_copy(update={"library": "/".join(chosen.files[-1].parts[-4:])})
-        return out
+        return None if chosen is self.kb else "/".join(chosen.files[-1].parts[-4:])

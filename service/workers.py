@@ -192,19 +192,21 @@ def decide_document(document: dict[str, Any], options: dict[str, Any], domain: s
 
 @task
 def decide_tail(document: dict[str, Any], options: dict[str, Any], from_k: int, first_k: int = 0
-                ) -> tuple[EventDecision, list[EventSummary], dict[str, Any] | None]:
-    """A session's append: the decision for the last event, current/next for events from_k on, and
-    the chain where it was perceived. An esec/1 ``document`` may start at event ``first_k``
-    (service.session_store.Session.tail): the events before it, which no decision from k-1 on reads,
-    are stood in for by empty placeholders here, so the server ships only the events it needs."""
+                ) -> tuple[EventDecision, list[EventSummary], dict[str, Any] | None, str | None]:
+    """A session's append: the decision for the last event, current/next for events from_k on, the
+    chain where it was perceived, and the learned library that decided (Reasoner.library_of). An
+    esec/1 ``document`` may start at event ``first_k`` (service.session_store.Session.tail): the
+    events before it, which no decision from k-1 on reads, are stood in for by empty placeholders
+    here, so the server ships only the events it needs."""
     from service.pipeline import read_document
     if first_k:
         document = {**document, "events": [{"k": i, "relations": []} for i in range(first_k)] + document["events"]}
     source = read_document(document, "session")
     if source.perceived:
         _perceiving()
-    decision, per_event = _reasoner(source.chain.domain).decide_tail(source.chain, from_k, options_of(options))
-    return decision, per_event, source.document if source.perceived else None
+    reasoner = _reasoner(source.chain.domain)
+    decision, per_event = reasoner.decide_tail(source.chain, from_k, options_of(options))
+    return decision, per_event, source.document if source.perceived else None, reasoner.library_of(source.chain)
 
 
 @task

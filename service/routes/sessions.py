@@ -92,7 +92,8 @@ async def _append(session, sid: str, body: dict[str, Any], state) -> SessionDeci
     from_k = 0 if session.frames else sizes[1]
     try:
         document, first_k = session.tail(from_k)
-        (decision, per_event, chain), _ = await state.submit(decide_tail, document, session.options, from_k, first_k)
+        (decision, per_event, chain, library), _ = await state.submit(decide_tail, document, session.options, from_k,
+                                                                      first_k)
     except ChainError as exc:
         session.rollback(*sizes)  # a rejected append leaves the session as it was
         key = "frames" if session.frames or "frames" in body else "events"
@@ -104,7 +105,8 @@ async def _append(session, sid: str, body: dict[str, Any], state) -> SessionDeci
     perceived = {"chain": chain} if chain is not None else {}  # left out for sessions fed events
     if chain is not None:
         session.perceived = chain
-    return SessionDecision(**decision.fields(), domain=session.domain, **perceived, session=sid,
+    learned = {"library": library} if library else {}
+    return SessionDecision(**decision.fields(), domain=session.domain, **learned, **perceived, session=sid,
                            events=len(session.per_event), segments=segments(session.per_event))
 
 
@@ -112,8 +114,9 @@ async def _answer_again(session, sid: str, k: int, state) -> SessionDecision:
     """The answer an append ending at event k had: the decision for k over the chain up to it."""
     document, first_k = session.tail(k)
     document = {**document, "events": document["events"][:k + 1 - first_k]} if "events" in document else document
-    (decision, _, _), _ = await state.submit(decide_tail, document, session.options, k, first_k)
-    return SessionDecision(**decision.fields(), domain=session.domain, session=sid, events=k + 1,
+    (decision, _, _, library), _ = await state.submit(decide_tail, document, session.options, k, first_k)
+    return SessionDecision(**decision.fields(), domain=session.domain, **({"library": library} if library else {}),
+                           session=sid, events=k + 1,
                            segments=segments(session.per_event[:k + 1]))
 
 

@@ -198,6 +198,17 @@ def test_a_session_grows_and_answers_the_latest_event(client):
     assert client.get(f"/v1/sessions/{sid}").status_code == 404
 
 
+def test_a_grippers_session_names_the_learned_library_that_decides_it(client):
+    gripper = [{**o, "category": "gripper"} if o["category"] == "hand" else o for o in CHAIN["objects"]]
+    answers = {}
+    for name, objects in (("hand", CHAIN["objects"]), ("gripper", gripper)):
+        sid = client.post("/v1/sessions", json={"domain": "tabletop", "horizon": 1}).json()["id"]
+        answers[name] = client.post(f"/v1/sessions/{sid}/events", json={"objects": objects, "events": CHAIN["events"]})
+        assert answers[name].status_code == 200
+    assert answers["gripper"].json()["library"] == "domains/tabletop/learned/metaworld.lp"
+    assert "library" not in answers["hand"].json()
+
+
 def test_sessions_are_bounded_and_validated(kb_copy):
     with TestClient(create_app(Settings(workers=1, kb_dir=kb_copy, max_sessions=1, max_session_events=2))) as c:
         assert c.post("/v1/sessions", json={"domain": "space"}).status_code == 422
