@@ -188,7 +188,7 @@ class KnowledgeBase:
     files: tuple[Path, ...]
     warnings: tuple[Diagnostic, ...]
     #: the knowledge bases of the domain's learned libraries: ``files`` plus one learned file each
-    learned: tuple[KnowledgeBase, ...] = ()
+    learned_libraries: tuple[KnowledgeBase, ...] = ()
 
     @classmethod
     def load(cls, domain: str, root: Path = DEFAULT_ROOT) -> KnowledgeBase:
@@ -218,12 +218,7 @@ class KnowledgeBase:
         """The knowledge base that decides ``chain``: the first learned library learned for a category
         of its objects, else this one."""
         categories = {category_constant(o.category) for o in chain.objects}
-        return next((kb for kb in self.learned if kb.library.learned_for & categories), self)
-
-    @property
-    def all_files(self) -> tuple[Path, ...]:
-        """Every file this knowledge base reads: its own, then its learned libraries'."""
-        return self.files + tuple(kb.files[-1] for kb in self.learned)
+        return next((kb for kb in self.learned_libraries if kb.library.learned_for & categories), self)
 
     @cached_property
     def library(self) -> Library:

@@ -227,7 +227,7 @@ def cmd_kb_check(args: argparse.Namespace) -> int:
     for domain, files in targets.items():
         try:
             kb = KnowledgeBase.from_files(domain, files, learned.get(domain, ()))
-            findings = [*kb.warnings, *(d for variant in kb.learned for d in variant.warnings)]
+            findings = [*kb.warnings, *(d for variant in kb.learned_libraries for d in variant.warnings)]
         except RuleError as exc:
             findings = exc.diagnostics
         for d in findings:

@@ -70,7 +70,7 @@ def _describe(root: Path) -> dict[str, Any]:
                                         for p, slots in sorted(lib.signatures.items())},
                          # the learned libraries it ships: each decides the chains of its manipulators
                          "learned": [{"file": str(v.files[-1].relative_to(root)), "for": sorted(v.library.learned_for),
-                                      "primitives": sorted(v.library.learned)} for v in kb.learned]}
+                                      "primitives": sorted(v.library.learned)} for v in kb.learned_libraries]}
     return domains
 
 

@@ -76,5 +76,5 @@ def test_the_hand_written_rows_are_the_written_rules_even_for_a_gripper():
     from kb.knowledge import domain_files
 
     written = _reasoner()
-    assert not written.kb.learned and KnowledgeBase.load("tabletop").learned
+    assert not written.kb.learned_libraries and KnowledgeBase.load("tabletop").learned_libraries
     assert written.kb.files == tuple(domain_files("tabletop"))

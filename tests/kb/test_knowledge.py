@@ -133,7 +133,7 @@ def test_tabletop_gripper_presses_a_button():
                       {"k": 1, "relations": [rel("contact", "gripper", "button", "T"),
                                              rel("dsr", "gripper", "button", "fixed_moving_together")]}]}
     # the hand-written press (the installed domain decides a gripper's chain with its learned library:
-    # tests/kb/test_learned_libraries.py)
+    # tests/kb/test_knowledge_learned.py)
     written = KnowledgeBase.from_files("tabletop", domain_files("tabletop"))
     decision = Reasoner(written).decide(parse_chain(doc), Options(horizon=1))
     assert instance(decision.current) == "press(gripper, button)"

@@ -35,10 +35,10 @@ def installed() -> KnowledgeBase:
 
 def test_the_tabletop_domain_ships_the_metaworld_library_for_grippers(installed):
     assert learned_files("tabletop") == [SHIPPED]
-    (learned,) = installed.learned
+    (learned,) = installed.learned_libraries
     assert learned.files == (*installed.files, SHIPPED) and learned.library.learned_for == {"gripper"}
     assert "grasp" in learned.library.learned and not installed.library.learned
-    assert all(not KnowledgeBase.load(d).learned for d in ("kitchen", "assembly"))
+    assert all(not KnowledgeBase.load(d).learned_libraries for d in ("kitchen", "assembly"))
 
 
 @pytest.mark.parametrize("scene", SCENES[:4], ids=lambda s: s.name)
@@ -81,7 +81,7 @@ def test_a_shipped_learned_file_that_names_no_manipulator_is_refused(tmp_path):
     with pytest.raises(RuleError, match=r"metaworld\.lp.*learned_for/1"):
         KnowledgeBase.load("tabletop", root)
     shutil.rmtree(learned.parent)  # without the folder the domain is its written files alone
-    assert not KnowledgeBase.load("tabletop", root).learned
+    assert not KnowledgeBase.load("tabletop", root).learned_libraries
 
 
 def test_a_broken_learned_file_is_a_rule_error_naming_it(tmp_path):

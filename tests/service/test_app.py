@@ -10,6 +10,7 @@ import threading
 import pytest
 from fastapi.testclient import TestClient
 
+from kb import KnowledgeBase
 from kb.testing.scenes import pick_and_place
 from service.app import create_app
 from service.settings import Settings
@@ -42,6 +43,10 @@ ENDPOINTS = [
     ("GET", "/readyz", None, 200, lambda r: r.json()["status"] == "ready" and r.json()["kb_version"]),
     ("GET", "/metrics", None, 200, lambda r: "esec_lam_requests_total" in r.text),
     ("GET", "/v1/kb", None, 200, lambda r: "grasp" in r.json()["domains"]["kitchen"]["primitives"]),
+    ("GET", "/v1/kb", None, 200, lambda r: r.json()["domains"]["tabletop"]["learned"] == [
+        {"file": "domains/tabletop/learned/metaworld.lp", "for": ["gripper"],
+         "primitives": sorted(KnowledgeBase.load("tabletop").learned_libraries[0].library.learned)}]
+     and r.json()["domains"]["kitchen"]["learned"] == []),
     ("GET", "/v1/schema/esec", None, 200, lambda r: "events" in r.json()["properties"]),
     ("GET", "/openapi.json", None, 200, lambda r: "EventChain" in r.json()["components"]["schemas"]),
     ("POST", "/v1/infer", CHAIN, 200, lambda r: r.json()["current"]["primitive"] == "retreat"),
