@@ -156,7 +156,7 @@ def scenario_table(rules: str, variants: tuple[str, ...] | None = None) -> dict[
         scenarios = _scenarios()
     except (ImportError, OSError) as exc:  # an installed package without the repository's tests
         return {"skipped": f"tests/kb/scenarios.py cannot be read here ({exc})"}
-    SCENES, VARIANTS, chain = scenarios.SCENES, scenarios.VARIANTS, scenarios.chain
+    SCENES, VARIANTS, chain, as_gripper = scenarios.SCENES, scenarios.VARIANTS, scenarios.chain, scenarios.as_gripper
     out: dict[str, Any] = {}
 
     def right(decided: Instance, expected: str) -> bool:
@@ -165,10 +165,6 @@ def scenario_table(rules: str, variants: tuple[str, ...] | None = None) -> dict[
         return decided.primitive == primitive and decided.args[:len(args)] == args
     options = Options(horizon=1)
     picked = variants or VARIANTS
-
-    def gripper(doc: dict[str, Any]) -> dict[str, Any]:
-        return {**doc, "objects": [{**o, "category": "gripper"} if o["category"] == "hand" else o
-                                   for o in doc["objects"]]}
 
     for domain in SCENARIO_DOMAINS:
         base = domain_files(domain)
@@ -181,7 +177,7 @@ def scenario_table(rules: str, variants: tuple[str, ...] | None = None) -> dict[
                 doc = {**chain(scene, variant), "domain": domain}
                 for name, reasoner in (("hand-written", hand), ("learned", learned)):
                     hits[name] += right(reasoner.decide_event(parse_chain(doc), 1, options).current, scene.current)
-                    on_gripper[name] += right(reasoner.decide_event(parse_chain(gripper(doc)), 1, options).current,
-                                              scene.current)
+                    grip = parse_chain(as_gripper(doc, domain))
+                    on_gripper[name] += right(reasoner.decide_event(grip, 1, options).current, scene.current)
         out[domain] = {**hits, "cases": len(SCENES) * len(picked), "variants": list(picked), "gripper": on_gripper}
     return out

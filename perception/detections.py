@@ -31,6 +31,12 @@ from perception.camera import Camera
 HAND = "hand"
 
 
+def is_manipulator(categories: np.ndarray) -> np.ndarray:
+    """Which of ``categories`` are a manipulator's: a hand, or a gripper (MANIPULATOR_CATEGORIES);
+    perception's hand rules serve them all."""
+    return np.isin(categories, list(MANIPULATOR_CATEGORIES))
+
+
 def _as(name: str, value: object, dtype: type, shape: tuple[int | None, ...]) -> np.ndarray:
     array = np.asarray(value, dtype=dtype)
     if array.ndim != len(shape) or any(s is not None and s != a for s, a in zip(shape, array.shape, strict=True)):
@@ -90,8 +96,8 @@ class Detections:
 
     @property
     def is_hand(self) -> np.ndarray:
-        """Rows of a manipulator: a hand, or a gripper (MANIPULATOR_CATEGORIES)."""
-        return np.isin(self.category, list(MANIPULATOR_CATEGORIES))
+        """Rows of a manipulator (is_manipulator)."""
+        return is_manipulator(self.category)
 
     @property
     def area(self) -> np.ndarray:

@@ -13,9 +13,8 @@ from dataclasses import dataclass
 import cv2
 import numpy as np
 
-from kb.vocabulary import MANIPULATOR_CATEGORIES
 from perception.depth import Space
-from perception.detections import Detections
+from perception.detections import Detections, is_manipulator
 
 MASK_SIDE = 160
 
@@ -59,8 +58,8 @@ class Tracks:
 
     @property
     def is_hand(self) -> np.ndarray:
-        """(M,) tracks of a manipulator: a hand, or a gripper (MANIPULATOR_CATEGORIES)."""
-        return np.isin(self.category, list(MANIPULATOR_CATEGORIES))
+        """(M,) tracks of a manipulator (perception.detections.is_manipulator)."""
+        return is_manipulator(self.category)
 
     @property
     def fps(self) -> float:

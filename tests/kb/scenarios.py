@@ -169,5 +169,11 @@ def chain(scene: Scene, variant: str = "clean") -> dict[str, Any]:
             "events": copy.deepcopy(events)}
 
 
+def as_gripper(doc: dict[str, Any], domain: str = "tabletop") -> dict[str, Any]:
+    """The document with its hands robot grippers (same ids, so the relations stand), in ``domain``."""
+    objects = [{**o, "category": "gripper"} if o["category"] == "hand" else o for o in doc["objects"]]
+    return {**doc, "objects": objects, "domain": domain}
+
+
 def instance(decision: Instance | Step) -> str:
     return f"{decision.primitive}({', '.join(decision.args)})" if decision.args else decision.primitive

@@ -16,16 +16,10 @@ from kb.facts import decision_facts
 from kb.knowledge import DEFAULT_ROOT, domain_files, learned_files
 from kb.schema import SymbolTable
 from tests.conftest import copy_kb
-from tests.kb.scenarios import SCENES, chain
+from tests.kb.scenarios import SCENES, as_gripper, chain
 
 REPO = Path(__file__).resolve().parents[2]
 SHIPPED = DEFAULT_ROOT / "domains" / "tabletop" / "learned" / "metaworld.lp"
-
-
-def _as_gripper(doc: dict) -> dict:
-    """The scene with its hand a robot gripper (same id, so the relations stand)."""
-    objects = [{**o, "category": "gripper"} if o["category"] == "hand" else o for o in doc["objects"]]
-    return {**doc, "objects": objects, "domain": "tabletop"}
 
 
 @pytest.fixture(scope="module")
@@ -43,7 +37,7 @@ def test_the_tabletop_domain_ships_the_metaworld_library_for_grippers(installed)
 
 @pytest.mark.parametrize("scene", SCENES[:4], ids=lambda s: s.name)
 def test_a_gripper_chain_is_decided_by_the_learned_library_a_hand_chain_by_the_written(installed, scene):
-    hand, gripper = (parse_chain(d) for d in ({**chain(scene), "domain": "tabletop"}, _as_gripper(chain(scene))))
+    hand, gripper = (parse_chain(d) for d in ({**chain(scene), "domain": "tabletop"}, as_gripper(chain(scene))))
     written = Reasoner(KnowledgeBase.from_files("tabletop", domain_files("tabletop")))
     learned = Reasoner(KnowledgeBase.from_files("tabletop", [*domain_files("tabletop"), SHIPPED]))
     reasoner, options = Reasoner(installed), Options(horizon=1)
@@ -56,7 +50,7 @@ def test_a_gripper_chain_is_decided_by_the_learned_library_a_hand_chain_by_the_w
 
 def test_plain_clingo_with_the_learned_file_gives_the_services_current(installed):
     """The expert's path for a gripper's chain: the domain's files and the learned one, as written."""
-    doc = parse_chain(_as_gripper(chain(SCENES[1])))
+    doc = parse_chain(as_gripper(chain(SCENES[1])))
     files = [str(p.relative_to(REPO)) for p in installed.for_chain(doc).files]
     out = subprocess.run([sys.executable, "-m", "clingo", *files, "-", "--outf=0", "-V0"],
                          input=decision_facts(doc, 1), capture_output=True, text=True, cwd=REPO, timeout=120)

@@ -15,6 +15,7 @@ from kb.testing.scenes import pick_and_place
 from service.app import create_app
 from service.settings import Settings
 from tests.conftest import copy_kb
+from tests.kb.scenarios import as_gripper
 from tests.service.test_cli import CARTOON_PROFILE
 
 TOKEN = "s3cret"
@@ -204,7 +205,7 @@ def test_a_session_grows_and_answers_the_latest_event(client):
 
 
 def test_a_grippers_session_names_the_learned_library_that_decides_it(client):
-    gripper = [{**o, "category": "gripper"} if o["category"] == "hand" else o for o in CHAIN["objects"]]
+    gripper = as_gripper(CHAIN)["objects"]
     answers = {}
     for name, objects in (("hand", CHAIN["objects"]), ("gripper", gripper)):
         sid = client.post("/v1/sessions", json={"domain": "tabletop", "horizon": 1}).json()["id"]

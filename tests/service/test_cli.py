@@ -12,7 +12,7 @@ import pytest
 from kb.knowledge import DEFAULT_ROOT
 from service.cli import main
 from tests.conftest import REPO, copy_kb
-from tests.kb.scenarios import SCENES, chain
+from tests.kb.scenarios import SCENES, as_gripper, chain
 
 
 def run(capsys, *argv: str) -> tuple[int, str, str]:
@@ -92,10 +92,7 @@ def test_kb_check_checks_the_learned_libraries_a_domain_ships(capsys, tmp_path):
 
 
 def test_infer_names_the_learned_library_that_decided_a_grippers_chain(capsys, tmp_path):
-    doc = json.loads((REPO / "kb" / "examples" / "pick_and_place.json").read_text())
-    doc["domain"] = "tabletop"
-    for o in doc["objects"]:
-        o["category"] = "gripper" if o["category"] == "hand" else o["category"]
+    doc = as_gripper(json.loads((REPO / "kb" / "examples" / "pick_and_place.json").read_text()))
     (tmp_path / "gripper.json").write_text(json.dumps(doc))
     code, out, _ = run(capsys, "infer", str(tmp_path / "gripper.json"))
     assert code == 0 and "domain tabletop (its learned library domains/tabletop/learned/metaworld.lp)" in out
