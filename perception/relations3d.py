@@ -21,10 +21,11 @@ came from (perception.depth: NONE = the image, DEPTH, BOX3D).
            around   centres within around_dist;
   DSR      from the distance and velocities of the motion centres (perception.depth_objects: sampled the
            same way at every frame; with a surface, a footprint at least surface_width wide, the
-           height difference alone) over the 2D rules' window, in m/s: moving (with hysteresis)
-           above move_speed; moving_together when both move with a relative speed under
-           together_speed plus together_share of the faster one's speed (what is seen of a moving
-           object changes as it moves: a held puck's centre drifts against the hand's);
+           height difference alone) over the 2D rules' window (the change over it, ``_trend``), in
+           m/s: moving (with hysteresis) above move_speed; moving_together when both move with a
+           relative speed under together_speed plus together_share of the faster one's speed (what
+           is seen of a moving object changes as it moves: a held puck's centre drifts against the
+           hand's);
            fixed_moving_together in contact with no hand;
            getting_close / moving_apart past approach_speed while one of them moves;
            halting_together as in 2D.
@@ -72,17 +73,17 @@ def _pair(a: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 
 
 def _trend(a: np.ndarray, lag: int, fps: float) -> np.ndarray:
-    """(T, ...) the rate of change of ``a`` per second at every frame: the least-squares slope over
-    the lag + 1 frames up to it (the mean rate over the window, as the end-point difference, but
-    robust to one frame's jitter: a hand covering part of a held puck moves its centre a few
-    millimetres). Before the lag-th frame the first frame stands for the ones before it (the
-    scene at rest until the recording starts); where the window has gaps, the end-point difference."""
+    """(T, ...) the rate of change of ``a`` per second at every frame: its change over the lag
+    frames up to it, per second (the mean rate over the window, as in the 2D rules and in DSR's
+    definition: how much the distance changed in the last window). A least-squares slope over the
+    window weights its middle most, so it lags a reversal by up to half a window (a hand that
+    turns from rising to falling reads as still rising a tenth of a second later), and buys
+    little: a centre's jitter of j metres at either end (a hand covering part of a held puck: a
+    few millimetres) moves the end-point rate by at most 2 j per window, 1.6 cm/s for 2 mm over
+    the default quarter second, well under approach_speed and move_speed. Before the lag-th frame
+    the first frame stands for the ones before it (the scene at rest until the recording starts)."""
     padded = np.concatenate([np.repeat(a[:1], lag, 0), a])
-    steps = np.arange(lag + 1) - lag / 2
-    weights = steps / (steps ** 2).sum()
-    windows = np.lib.stride_tricks.sliding_window_view(padded, lag + 1, axis=0)       # (T, ..., lag + 1)
-    slope = (windows @ weights) * fps
-    return np.where(np.isnan(slope), (padded[lag:] - padded[:-lag]) * fps / lag, slope)
+    return (padded[lag:] - padded[:-lag]) * fps / lag
 
 
 def _completed(lo: np.ndarray, hi: np.ndarray, hidden: np.ndarray, hand: np.ndarray,

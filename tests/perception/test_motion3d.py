@@ -100,3 +100,16 @@ def test_dsr_with_a_surface_is_the_height_over_it(width, dx, dz, expected):
     tracks = build_tracks(read_detections(_over(width, dx, dz)))
     rel = with_3d(tracks, extract(tracks))
     assert set(_dsr(tracks, rel, "hand", "table")[5:15]) == {expected}
+
+
+def test_the_trend_is_the_change_over_the_window():
+    # a height rising 1 cm a frame for 10 frames, then falling as fast: over a window of 4 frames at
+    # 10 fps the rate is the change over it (0.1 m/s rising, 0 where the window straddles the peak
+    # evenly, falling as soon as more of it falls than rises), as DSR's distance change reads it; the
+    # first frame stands for the ones before the recording
+    height = np.concatenate([np.arange(11), np.arange(9, -1, -1)]) * 0.01
+    rate = _trend(height[:, None], 4, 10.0)[:, 0]
+    assert rate[0] == 0.0 and rate[2] == pytest.approx(0.05)
+    assert rate[4:11] == pytest.approx(0.1)
+    assert rate[12] == pytest.approx(0.0) and rate[13] < 0
+    assert rate[14:] == pytest.approx(-0.1)
