@@ -224,6 +224,14 @@ def with_3d(tracks: Tracks, flat: Relations, config: PerceptionConfig = DEFAULT_
     lag = config.frames(config.window, fps)
     have = (kind != NONE)[..., None]
     centre = np.where(have, space.motion, np.nan)
+    # what occlusion hides is no motion: a door swinging out from behind its frame shows more of
+    # itself downwards, a hand reaching behind a drawer less of itself, and the centre of what is
+    # seen sinks or rises by centimetres. Where the foot or top is hidden, the centre's height is
+    # that of the bounds completed to the object's own height (``_completed``), for a hand too: a
+    # gripper's fingers close across, not up or down, and a hand's height changes far less than
+    # what an occluder cuts off it
+    whole_lo, whole_hi = _completed(space.lo, space.hi, space.hidden, np.zeros(m, bool))
+    centre[..., 2] += (whole_lo[..., 2] + whole_hi[..., 2] - space.lo[..., 2] - space.hi[..., 2]) / 2
     velocity = _trend(centre, lag, fps)                                              # (T, M, 3) m/s
     speed = np.linalg.norm(velocity, axis=-1)
     moving = _moving(speed, cfg.move_speed, config.rest_share)

@@ -10,6 +10,7 @@ import pytest
 
 from kb.vocabulary import RELATION_VALUES
 from perception.config3d import DEFAULT_3D
+from perception.depth_objects import HIDDEN_FOOT
 from perception.depth_points import lattice
 from perception.detections import Frame, Recording
 from perception.formats import read_detections
@@ -113,3 +114,21 @@ def test_the_trend_is_the_change_over_the_window():
     assert rate[4:11] == pytest.approx(0.1)
     assert rate[12] == pytest.approx(0.0) and rate[13] < 0
     assert rate[14:] == pytest.approx(-0.1)
+
+
+def test_what_an_occluder_hides_is_no_motion(scene):
+    # a block standing still behind a screen that rises 4 mm a frame in front of it: less and less of
+    # the block is in view from below, and the centre of what is seen rises at about 6 cm/s. Its foot
+    # is hidden (the screen cuts it off), so its height is that of its bounds completed to its own
+    # height: it stays still, stable against the table
+    frames = []
+    for t in range(16):
+        depth, labels = scene.render({"block": ([-0.05, 0.05, 0.0], [0.05, 0.12, 0.1]),
+                                      "screen": ([-0.2, 0.0, 0.0], [0.2, 0.01, 0.05 + 0.004 * t])})
+        frames.append(Frame(t, scene.detections(labels, ["block", "screen"], ["block", "screen"]), t / 30, depth))
+    tracks = build_tracks(Recording(scene.width, scene.height, frames, 30.0, "kitchen", scene.camera))
+    block = tracks.ids.index("block")
+    assert np.all(tracks.space.hidden[:, block] & HIDDEN_FOOT)
+    assert np.ptp(tracks.space.motion[:, block, 2]) > 0.02        # what is seen of it rises
+    rel = with_3d(tracks, extract(tracks))
+    assert set(_dsr(tracks, rel, "block", "table")) == {"stable"}
