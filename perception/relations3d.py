@@ -19,13 +19,14 @@ came from (perception.depth: NONE = the image, DEPTH, BOX3D).
            above    one's centre within the other's footprint, apart, i's bottom over j's top where
                     i is (less above_slack);
            around   centres within around_dist;
-  DSR      from the distance and velocities of the motion centres (perception.depth_objects: sampled the
-           same way at every frame; with a surface, a footprint at least surface_width wide, the
-           height difference alone) over the 2D rules' window (the change over it, ``_trend``), in
-           m/s: moving (with hysteresis) above move_speed; moving_together when both move with a
-           relative speed under together_speed plus together_share of the faster one's speed (what
-           is seen of a moving object changes as it moves: a held puck's centre drifts against the
-           hand's);
+  DSR      from the distance and velocities of the motion centres (perception.depth_objects: sampled
+           the same way at every frame; their height that of the bounds completed where occlusion
+           cuts them off, a hand's that of its lowest part, its grip; with a surface, a footprint at
+           least surface_width wide, the height difference alone) over the 2D rules' window (the
+           change over it, ``_trend``), in m/s: moving (with hysteresis) above move_speed;
+           moving_together when both move with a relative speed under together_speed plus
+           together_share of the faster one's speed (what is seen of a moving object changes as it
+           moves: a held puck's centre drifts against the hand's);
            fixed_moving_together in contact with no hand;
            getting_close / moving_apart past approach_speed while one of them moves;
            halting_together as in 2D.
@@ -229,9 +230,12 @@ def with_3d(tracks: Tracks, flat: Relations, config: PerceptionConfig = DEFAULT_
     # seen sinks or rises by centimetres. Where the foot or top is hidden, the centre's height is
     # that of the bounds completed to the object's own height (``_completed``), for a hand too: a
     # gripper's fingers close across, not up or down, and a hand's height changes far less than
-    # what an occluder cuts off it
+    # what an occluder cuts off it. A hand's height is that of its lowest part, as in SSR: it
+    # approaches an object with its grip, not with its wrist a hand's height above it (from which
+    # a grip coming in sideways at the object's height seems to near it at a fraction of its speed)
     whole_lo, whole_hi = _completed(space.lo, space.hi, space.hidden, np.zeros(m, bool))
-    centre[..., 2] += (whole_lo[..., 2] + whole_hi[..., 2] - space.lo[..., 2] - space.hi[..., 2]) / 2
+    height = np.where(hand, whole_lo[..., 2], (whole_lo[..., 2] + whole_hi[..., 2]) / 2)
+    centre[..., 2] += height - (space.lo[..., 2] + space.hi[..., 2]) / 2
     velocity = _trend(centre, lag, fps)                                              # (T, M, 3) m/s
     speed = np.linalg.norm(velocity, axis=-1)
     moving = _moving(speed, cfg.move_speed, config.rest_share)

@@ -132,3 +132,19 @@ def test_what_an_occluder_hides_is_no_motion(scene):
     assert np.ptp(tracks.space.motion[:, block, 2]) > 0.02        # what is seen of it rises
     rel = with_3d(tracks, extract(tracks))
     assert set(_dsr(tracks, rel, "block", "table")) == {"stable"}
+
+
+def test_a_hand_approaches_with_its_grip():
+    # a hand 40 cm tall (a forearm's box) coming in sideways at 7 cm/s, its lowest part level with a
+    # puck: its grip nears the puck at nearly that speed (getting_close), where its centre, 16 cm
+    # higher than the puck's, would near it at under approach_speed
+    frames = []
+    for t in range(20):
+        x = 0.7 - 0.007 * t                                # the hand's centre, the puck's at 0.54
+        frames.append({"frame": t, "detections": [
+            {"track": "hand", "category": "hand", "score": 0.9, "box3d": [x - 0.04, 0.0, 0.0, x + 0.04, 0.08, 0.4]},
+            {"track": "puck", "category": "puck", "score": 0.9, "box3d": [0.5, 0.0, 0.0, 0.58, 0.08, 0.08]}]})
+    recording = {"format": "detections/1", "domain": "kitchen", "fps": 10, "up": [0, 0, 1], "frames": frames}
+    tracks = build_tracks(read_detections(recording))
+    rel = with_3d(tracks, extract(tracks))
+    assert set(_dsr(tracks, rel, "hand", "puck")[9:15]) == {"getting_close"}
