@@ -468,8 +468,12 @@ def record_episode(task: str, seed: int, *, size: tuple[int, int] = (320, 240), 
             "intrinsics": trace["camera"]}
     if directory is not None:
         directory.mkdir(parents=True, exist_ok=True)
-        np.savez_compressed(directory / f".{key}.tmp.npz", rgb=np.stack(rgb), labels=np.stack(labels),
-                            depth=np.stack(depth))
-        (directory / f".{key}.tmp.npz").replace(directory / f"{key}.npz")
-        (directory / f"{key}.json").write_text(json.dumps(meta))
+        # a temporary name of this process's own: two processes recording one episode (evaluation
+        # workers, a benchmark beside them) each rename a whole file into place, never one another's
+        tmp = directory / f".{key}.{os.getpid()}.tmp.npz"
+        np.savez_compressed(tmp, rgb=np.stack(rgb), labels=np.stack(labels), depth=np.stack(depth))
+        tmp.replace(directory / f"{key}.npz")
+        meta_tmp = directory / f".{key}.{os.getpid()}.tmp.json"
+        meta_tmp.write_text(json.dumps(meta))
+        meta_tmp.replace(directory / f"{key}.json")
     return _episode(task, seed, camera, names, categories, rgb, labels, depth, meta)
