@@ -101,12 +101,17 @@ def context_of(chain: EventChain, supports: frozenset[str], fixtures: frozenset[
     """The object a widened primitive's context slot is bound to in ``chain``: of its objects of a
     support category (``supports``, category constants), the first of a fixture category
     (``fixtures``: the table, not a plate on it), else the first, in the order of the solver's
-    constants; None where the chain has none. kb/rules/roles.lp's context/1 is the same object, so the
-    rules bind the slot as the examples did."""
+    constants; where none is of a support category, the first that something rests on at some event
+    (ssr on and contact T: a support by behaviour); None where the chain has none. kb/rules/roles.lp's
+    context/1 is the same object, so the rules bind the slot as the examples did."""
     table = SymbolTable.of(chain)
-    of_support = [o for o in chain.objects if category_constant(o.category) in supports]
-    fixed = [o.id for o in of_support if category_constant(o.category) in fixtures]
-    return min(fixed or [o.id for o in of_support], key=table.to_asp.__getitem__, default=None)
+    of_support = [o.id for o in chain.objects if category_constant(o.category) in supports]
+    fixed = [o for o in of_support if category_constant(chain.object(o).category) in fixtures]
+    if not of_support:
+        states = [state_of(chain, k) for k in range(len(chain.events))]
+        of_support = sorted({o for state in states for (ty, x, o), (v, _) in state.items()
+                             if ty == "ssr" and v == "on" and state.get(("contact", x, o), ("",))[0] == "T"})
+    return min(fixed or of_support, key=table.to_asp.__getitem__, default=None)
 
 
 def collect(chains: list[EventChain], arity: int, manipulators: frozenset[str],

@@ -71,6 +71,10 @@ support_fixture(O) :- surface(O), fixture(O).
 fixed_support :- support_fixture(_).
 context(O) :- support_fixture(O), O = #min{ X : support_fixture(X) }.
 context(O) :- surface(O), not fixed_support, O = #min{ X : surface(X) }.
+% a scene with no object of a support category (categories without priors): the support by
+% behaviour, the first object something rests on (bears/1), as the hand-written slots bind it
+surfaced :- surface(_).
+context(O) :- bears(O), not surfaced, O = #min{ X : bears(X) }.
 fills(O, context) :- context(O).
 % ablation (roles=off, interface.lp): roles no longer decide who fills a slot
 fills(O, R) :- object(O), slot(_, _, R), roles = off.

@@ -350,10 +350,13 @@ def test_class_balance_weighs_rare_labels_up():
 @pytest.mark.parametrize("objects, expected", [
     ((("hand", "hand"), ("cup", "cup"), ("plate_1", "plate"), ("table", "table")), "table"),  # a fixture first
     ((("hand", "hand"), ("cup", "cup"), ("Plate 2", "plate"), ("plate_1", "plate")), "plate_1"),  # solver's order
-    ((("hand", "hand"), ("cup", "cup")), None)])
+    ((("hand", "hand"), ("cup", "cup")), None),
+    # no object of a support category: the first the cup rests on (a support by behaviour)
+    ((("hand", "hand"), ("cup", "widget"), ("slab", "slab"), ("ledge", "ledge")), "ledge")])
 def test_the_rules_bind_the_context_slot_as_the_examples_do(objects, expected):
     """context/1 (kb/rules/roles.lp) is kb learn's context_of: one object, though the cup rests on every
-    other object (each of them fills `support` by behaviour)."""
+    other object (each of them fills `support` by behaviour); where none is of a support category, the
+    first of those it rests on."""
     ids = [i for i, _ in objects]
     rests = [{"type": ty, "subject": "cup", "object": o, "value": v, "confidence": 0.9}
              for o in ids[2:] for ty, v in (("contact", "T"), ("ssr", "on"))]
@@ -369,3 +372,32 @@ def test_the_rules_bind_the_context_slot_as_the_examples_do(objects, expected):
     assert [str(a.arguments[0]) for a in answer.of("context")] == ([table.to_asp[expected]] if expected else [])
     fills = {str(a.arguments[0]) for a in answer.of("fills") if str(a.arguments[1]) == "support"}
     assert fills == {table.to_asp[i] for i in ids[2:]}
+
+
+def test_the_expert_prior_keeps_the_written_conditions_where_the_data_is_silent():
+    """kb.learn.model.Prior (induce_all's ``written``, ``prior``): pulled toward the hand-written lift, the
+    learned lift keeps every written condition with a positive weight, although the planted chains'
+    relations are random on all but the planted ones; without the pull (0) the same data keeps fewer of
+    them; a negative strength is refused."""
+    from kb.learn.library import learn
+    from kb.learn.model import Prior
+    rng = np.random.default_rng(7)
+    chains = [parse_chain(_planted_chain(rng)) for _ in range(6)]
+    base = domain_files("kitchen")
+    library = KnowledgeBase.from_files("kitchen", base).library
+    written = {(ph, ty, i, j, value_from_asp(v, ty)) for ph in ("pre", "post")
+               for ty, i, j, v in getattr(library, ph)["lift"]}
+
+    def kept(strength: float) -> set:
+        from kb.learn import model
+        before, model.PRIOR = model.PRIOR, strength
+        try:
+            lift = next(i for i in learn(chains, "kitchen", base, score=False).learned if i.primitive == "lift")
+        finally:
+            model.PRIOR = before
+        return {c for c, w, _, _ in lift.conditions if w > 0} & written
+
+    assert kept(1.0) == written
+    assert len(kept(0.0)) < len(written)
+    with pytest.raises(ValueError, match="strength must be at least 0"):
+        Prior((np.zeros(2),), -1.0)
