@@ -28,7 +28,7 @@ import numpy as np
 
 from evaluation.classical import ClassicalESEC
 from evaluation.datasets import metaworld as mw
-from evaluation.labelled import LEARN_L1, LEARN_NOISE, LEARN_THETA_MIN, NOISY_PATH, labelled_chain
+from evaluation.labelled import LEARN_L1, LEARN_NOISE, LEARN_PRIOR, LEARN_THETA_MIN, NOISY_PATH, labelled_chain
 from evaluation.learned import _scores, decide
 from evaluation.libraries import learn_library
 from evaluation.scoring import _next_baselines
@@ -82,7 +82,8 @@ def _chains(path: str, seeds: tuple[int, ...], noise: str) -> tuple[dict, ...]:
 def learned(train: list[dict], l1: float = LEARN_L1, theta_min: float = LEARN_THETA_MIN,
             scoring: str = DEFAULT_SCORING) -> KnowledgeBase:
     out = Path(tempfile.mkdtemp(prefix="esec-learned-")) / "learned.lp"
-    learn_library([t["chain"] for t in train], out, l1=l1, theta_min=theta_min, scoring=scoring)
+    learn_library([t["chain"] for t in train], out, l1=l1, theta_min=theta_min, scoring=scoring,
+                  prior=recognition.PRIOR)
     return KnowledgeBase.from_files("tabletop", [*domain_files("tabletop"), out])
 
 
@@ -111,10 +112,13 @@ def main() -> None:
     parser.add_argument("--next-target", type=int, choices=(0, 1), default=int(following.NEXT_TARGET))
     parser.add_argument("--balance", type=float, default=recognition.BALANCE,
                         help="the recognition model's class balance (kb.learn.model.BALANCE)")
+    parser.add_argument("--prior", type=float, default=LEARN_PRIOR,
+                        help="the expert prior's strength (evaluation.labelled.LEARN_PRIOR; 0: none)")
     parser.add_argument("--next-balance", type=float, default=following.NEXT_BALANCE,
                         help="the next model's class balance (kb.learn.following.NEXT_BALANCE)")
     args = parser.parse_args()
     recognition.BALANCE, following.NEXT_BALANCE = args.balance, args.next_balance
+    recognition.PRIOR = args.prior
     scorings = args.scoring or [DEFAULT_SCORING]
     following.NEXT_PHASES = tuple(args.next_phases.split(","))
     following.NEXT_AFTER, following.NEXT_BLANKED = bool(args.next_after), bool(args.next_blanked)

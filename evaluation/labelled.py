@@ -69,6 +69,8 @@ NOISY_PATH = "masks"
 #: the recognition model's L1 and bias floor for the tabletop library (kb.learn.model's defaults)
 LEARN_L1 = 0.001
 LEARN_THETA_MIN = 0.5
+#: the expert prior's strength for the tabletop library (kb/learn/induce.py; README, "The expert prior")
+LEARN_PRIOR = 0.0
 TRAIN_SEEDS = (0, 1)
 #: the tabletop domain's shipped learned library (`esec-lam kb learn --metaworld` writes it): the
 #: domain decides the chains of its manipulators (learned_for(gripper)) by it, kb/knowledge.py
@@ -77,7 +79,8 @@ SHIPPED_LIBRARY = DEFAULT_ROOT / "domains" / "tabletop" / "learned" / "metaworld
 
 def learn_tabletop(out: str | Path | None = None, report: str | Path | None = None, *,
                    tasks: list[str] | None = None, seeds: tuple[int, ...] = TRAIN_SEEDS,
-                   paths: tuple[str, ...] = LEARN_PATHS, noise: tuple[str, ...] = LEARN_NOISE):
+                   paths: tuple[str, ...] = LEARN_PATHS, noise: tuple[str, ...] = LEARN_NOISE,
+                   prior: float = LEARN_PRIOR):
     """`esec-lam kb learn --metaworld`: the tabletop library from the train seeds' labelled chains."""
     import tempfile
 
@@ -91,6 +94,6 @@ def learn_tabletop(out: str | Path | None = None, report: str | Path | None = No
         files += [f for level in noise for f in write_chains(tasks, list(seeds), NOISY_PATH, Path(tmp), level)]
         command = (f"esec-lam kb learn --metaworld: {len(tasks)} tasks, seeds {list(seeds)}, paths {list(paths)}, "
                    f"{NOISY_PATH} noise {list(noise) or 'none'}, context slot, L1 {LEARN_L1}, "
-                   f"theta_min {LEARN_THETA_MIN}, class balance {BALANCE}")
+                   f"theta_min {LEARN_THETA_MIN}, class balance {BALANCE}, expert prior {prior}")
         return learn_files(files, "tabletop", out, Path(report) if report else None, command=command,
-                           context=LEARN_CONTEXT, l1=LEARN_L1, theta_min=LEARN_THETA_MIN)
+                           context=LEARN_CONTEXT, l1=LEARN_L1, theta_min=LEARN_THETA_MIN, prior=prior)

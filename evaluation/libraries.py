@@ -30,6 +30,7 @@ from evaluation.labelled import (
     LEARN_L1,
     LEARN_NOISE,
     LEARN_PATHS,
+    LEARN_PRIOR,
     LEARN_THETA_MIN,
     NOISY_PATH,
     RGBD_LEARN_PATHS,
@@ -66,15 +67,17 @@ def learning_jobs(tasks: tuple[str, ...], seeds: tuple[int, ...],
 
 
 def learn_library(docs: list[dict[str, Any]], out: Path, score: bool = False, l1: float = LEARN_L1,
-                  theta_min: float = LEARN_THETA_MIN, scoring: str = DEFAULT_SCORING) -> tuple[str, float]:
+                  theta_min: float = LEARN_THETA_MIN, scoring: str = DEFAULT_SCORING,
+                  prior: float = LEARN_PRIOR) -> tuple[str, float]:
     """Learn the tabletop library from labelled chains ``docs`` and write it, checked, to ``out``
     (a pool job): (the file, seconds spent learning). ``score``: also decide the training chains for
     the file's precision and recall comments, as `esec-lam kb learn` does (what the timing aim times);
-    ``l1``, ``theta_min``, ``scoring`` (kb.scoring): the recipe's unless a variant is measured."""
+    ``l1``, ``theta_min``, ``scoring`` (kb.scoring), ``prior`` (the expert prior's strength): the
+    recipe's unless a variant is measured."""
     base = domain_files(DOMAIN)
     began = time.perf_counter()
     result = learn([parse_chain(d) for d in docs], DOMAIN, base, command="esec-lam eval", score=score,
-                   context=LEARN_CONTEXT, l1=l1, theta_min=theta_min, scoring=scoring)
+                   context=LEARN_CONTEXT, l1=l1, theta_min=theta_min, scoring=scoring, prior=prior)
     seconds = time.perf_counter() - began
     write_checked(result.text, out, DOMAIN, base)
     return str(out), seconds

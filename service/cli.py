@@ -142,7 +142,8 @@ def cmd_kb_learn(args: argparse.Namespace) -> int:
     if args.metaworld:  # the evaluation is a separate layer, imported on use
         from evaluation.labelled import learn_tabletop
 
-        result = learn_tabletop(args.output, args.report, **({"paths": tuple(args.paths)} if args.paths else {}))
+        result = learn_tabletop(args.output, args.report, **({"paths": tuple(args.paths)} if args.paths else {}),
+                                **({"prior": args.prior} if args.prior is not None else {}))
     else:
         if not args.chains or not args.domain or not args.output:
             raise ChainError([Problem("kb learn", "give CHAIN.json files, --domain and -o (or --metaworld)")])
@@ -150,7 +151,7 @@ def cmd_kb_learn(args: argparse.Namespace) -> int:
         result = learn_files([Path(c) for c in args.chains], args.domain, Path(args.output),
                              Path(args.report) if args.report else None, _root(args),
                              command="esec-lam kb learn " + " ".join(Path(c).name for c in args.chains),
-                             context=args.context)
+                             context=args.context, prior=args.prior)
     for item in result.learned:
         print(f"{item.primitive}: {item.examples} examples, {len(item.conditions)} conditions, "
               f"threshold {item.threshold / 1000:.2f}" + ("  (thin data)" if item.thin else ""), file=sys.stderr)
@@ -342,6 +343,9 @@ def parser() -> argparse.ArgumentParser:
     learn.add_argument("--context", action="store_true",
                        help="learn two-argument primitives with a third, context slot: the scene's support "
                             "(on with --metaworld; README, 'Learning the library')")
+    learn.add_argument("--prior", type=float, metavar="S",
+                       help="pull the learned weights toward the domain's hand-written definitions with strength S "
+                            "(0: none; default kb.learn.model.PRIOR; README, 'The expert prior')")
     learn.add_argument("--metaworld", action="store_true",
                        help="learn the tabletop library from the Meta-World train seeds (the `sim` extra); "
                             "-o defaults to kb/domains/tabletop/learned/metaworld.lp, the library the tabletop domain "

@@ -19,6 +19,11 @@ The method (a discriminative linear model; README, "Learning the library"):
   argues against it weighs less than 0). Each event weighs (events with its label)^-BALANCE in the
   loss (class balance: a rare primitive is not outweighed by approach and retreat). Weights are
   written in permille.
+* **the expert prior** (``expert_prior``, off where kb.learn.model.PRIOR is 0): the weights start
+  from the hand-written definition read as a linear score (a condition 1 / (2 |Pre|) or 1 / (2 |Post|)
+  times PRIOR_SCALE, as sigma shares it out) and are pulled back toward it, so that where
+  the demonstrations are silent (a relation they never show, a scene unlike theirs) the expert's
+  conditions still decide, and where they speak they move the weights.
 * **threshold**: the model's bias theta, fitted with it against the events labelled idle and at
   least THETA_MIN (an instance with nothing in its favour is not feasible: idle means nothing
   fits); threshold(P, T) with T = 500 theta, as decide.lp compares 2T with the weighted sum.
@@ -35,10 +40,11 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from kb.knowledge import Library
 from kb.learn import model as recognition
 from kb.learn.examples import CHANGE, Condition, Examples
-from kb.learn.model import fit, instances
-from kb.vocabulary import IDLE
+from kb.learn.model import Prior, fit, instances
+from kb.vocabulary import IDLE, value_from_asp
 
 THIN = 5             # fewer examples than this (or all from one chain): the report says the data is thin
 
@@ -110,18 +116,39 @@ def bindable(examples: dict[int, Examples], primitives: list[str], arities: dict
     return kinds, fitting, own
 
 
+def expert_prior(library: Library, primitives: list[str], examples: dict[int, Examples],
+                 arities: dict[str, int], strength: float, scale: float | None = None) -> Prior:
+    """The hand-written definitions of ``primitives`` as the model's prior (module doc): sigma's
+    mean over Pre and Post made a sum of weights, times ``scale`` (None: kb.learn.model.PRIOR_SCALE);
+    a primitive the library does not define has weights 0."""
+    scale = recognition.PRIOR_SCALE if scale is None else scale
+    weights = []
+    for p in primitives:
+        index = {c: n for n, c in enumerate(examples[arities[p]].conditions)}
+        w = np.zeros(len(index))
+        for phase, written in (("pre", library.pre.get(p, ())), ("post", library.post.get(p, ()))):
+            for ty, i, j, value in written:
+                w[index[(phase, ty, i, j, value_from_asp(value, ty))]] += scale / (2 * len(written))
+        weights.append(w)
+    return Prior(tuple(weights), strength)
+
+
 def induce_all(examples: dict[int, Examples], primitives: list[str], arities: dict[str, int],
                roles: dict[str, frozenset[str]], receiving: frozenset[str], l1: float | None = None,
                theta_min: float | None = None, balance: float | None = None,
-               widened: frozenset[str] = frozenset()) -> list[Learned]:
+               widened: frozenset[str] = frozenset(), written: Library | None = None,
+               prior: float | None = None) -> list[Learned]:
     """The definitions of ``primitives`` (each with examples), fitted jointly (module doc); ``l1``,
     ``theta_min``, ``balance``: the model's L1, bias floor and class balance (None: kb.learn.model.L1,
-    THETA_MIN, BALANCE); ``widened``: the primitives with a context slot."""
+    THETA_MIN, BALANCE); ``widened``: the primitives with a context slot; ``written``: the hand-written
+    library, the expert prior of strength ``prior`` (None: kb.learn.model.PRIOR; 0 or no library: none)."""
     kinds, fitting, own = bindable(examples, primitives, arities, roles, receiving, widened)
     features = {a: ex.features for a, ex in examples.items()}
     inst = instances(examples, primitives, arities, fitting)
+    strength = recognition.PRIOR if prior is None else prior
+    centre = expert_prior(written, primitives, examples, arities, strength) if written and strength > 0 else None
     model = fit(inst, features, l1, theta_min=theta_min,
-                balance=recognition.BALANCE if balance is None else balance)
+                balance=recognition.BALANCE if balance is None else balance, prior=centre)
     out = []
     for n, p in enumerate(primitives):
         ex = examples[arities[p]]

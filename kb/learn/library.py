@@ -238,11 +238,13 @@ def _report(domain: str, learned: list[Learned], kept: list[str], scores: Scores
 
 def learn(chains: list[EventChain], domain: str, base: list[Path], command: str = "", score: bool = True,
           context: bool = False, l1: float | None = None, theta_min: float | None = None,
-          scoring: str = DEFAULT_SCORING) -> Result:
+          scoring: str = DEFAULT_SCORING, prior: float | None = None) -> Result:
     """Induce the library of ``domain`` (its rule files ``base``) from labelled ``chains``; ``score``:
     decide the training chains with the learned file for the precision and recall of the comments;
     ``context``: the context slot (the comment above learn); ``l1``, ``theta_min``: the recognition
-    model's L1 and bias floor (None: kb.learn.model.L1, THETA_MIN); ``scoring``: how confidences are
+    model's L1 and bias floor (None: kb.learn.model.L1, THETA_MIN); ``prior``: the pull toward the
+    domain's hand-written definitions (kb/learn/induce.py, the expert prior; None: kb.learn.model.PRIOR,
+    0: none); ``scoring``: how confidences are
     scored (kb.scoring), in the features and in the reasoner that calibrates and scores the file: a
     file is to be used with the scoring it was learned with."""
     began = time.perf_counter()
@@ -262,7 +264,8 @@ def learn(chains: list[EventChain], domain: str, base: list[Path], command: str 
                 for n in sorted({arities[p] for p in labelled})}
     learned = induce_all(examples, [p for p in labelled
                                     if (examples[arities[p]].positive & (examples[arities[p]].label == p)).any()],
-                         arities, roles, receiving, l1, theta_min, widened=widened)
+                         arities, roles, receiving, l1, theta_min, widened=widened, written=library,
+                         prior=prior)
     names = {i.primitive for i in learned}
     _, fitting, _ = bindable(examples, [i.primitive for i in learned], arities, roles, receiving, widened)
     contexts = {c: context_of(chain, supports, fixtures) for c, chain in enumerate(chains)}
@@ -313,12 +316,12 @@ def write_checked(text: str, out: Path, domain: str, base: list[Path]) -> None:
 
 def learn_files(paths: list[Path], domain: str, out: Path, report: Path | None = None,
                 root: Path = DEFAULT_ROOT, command: str = "", context: bool = False,
-                l1: float | None = None, theta_min: float | None = None) -> Result:
+                l1: float | None = None, theta_min: float | None = None, prior: float | None = None) -> Result:
     """Read, learn, check and write (module doc); raises ChainError or RuleError with nothing written."""
     base = base_files(domain, out, root)
     library = KnowledgeBase.from_files(domain, base).library
     chains = read_chains(paths, domain, set(library.signatures))
-    result = learn(chains, domain, base, command, context=context, l1=l1, theta_min=theta_min)
+    result = learn(chains, domain, base, command, context=context, l1=l1, theta_min=theta_min, prior=prior)
     write_checked(result.text, out, domain, base)
     if report is not None:
         fd, tmp = tempfile.mkstemp(prefix=f".{report.name}.", suffix=".tmp", dir=report.parent)

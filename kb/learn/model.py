@@ -36,6 +36,11 @@ RATE = 0.5
 #: Meta-World train seeds, truth path: 0 / 0.25 / 0.5 / 0.75 / 1: 124 / 125 / 126 / 125 / 123 of 146
 #: events, masks 42 / 42 / 42 / 40 / 39 of 62 (README, "Learning the library from demonstrations")
 BALANCE = 0.5
+#: the expert prior (``Prior``): how strongly the weights are pulled toward the hand-written library's
+#: (an L2 penalty on w - w0, per event like the loss; 0: no prior, the weights shrink toward 0), and
+#: the hand-written conditions' worth in logits (a written sigma of 1 is PRIOR_SCALE)
+PRIOR = 0.0
+PRIOR_SCALE = 5.0
 
 
 @dataclass(frozen=True)
@@ -72,6 +77,24 @@ class Model:
     theta: np.ndarray                  # per primitive
 
 
+@dataclass(frozen=True)
+class Prior:
+    """What the weights are pulled toward where the data is silent: per primitive the weights w0 of
+    its hand-written definition read as a linear score (kb/learn/induce.py ``expert_prior``), and the
+    pull's ``strength`` (L2 on w - w0; the L1 then prices a condition's departure from w0, so a
+    hand-written condition is kept unless the data argues against it and a new one is added only
+    where the data argues for it). The bias is not pulled: the hand-written tau_feas is what fails
+    as confidences fall (README, "Scoring that degrades gracefully"), and where theta lies is what
+    the events labelled idle tell."""
+
+    weights: tuple[np.ndarray, ...]    # per primitive, over its arity's candidate conditions
+    strength: float
+
+    def __post_init__(self) -> None:
+        if self.strength < 0:
+            raise ValueError(f"a prior's strength must be at least 0, not {self.strength}")
+
+
 def _softmax_by_event(scores: np.ndarray, event: np.ndarray, events: int) -> np.ndarray:
     """Per instance its probability under the softmax within its event, idle (score 0) included."""
     top = np.zeros(events)
@@ -98,11 +121,11 @@ def event_weights(inst: Instances, balance: float) -> np.ndarray:
 
 
 def fit(inst: Instances, features: dict[int, np.ndarray], l1: float | None = None, steps: int = STEPS,
-        theta_min: float | None = None, balance: float = 0.0) -> Model:
+        theta_min: float | None = None, balance: float = 0.0, prior: Prior | None = None) -> Model:
     """The L1-regularised conditional logit of the module doc, by proximal gradient descent with
     momentum (FISTA) on the mean log-loss over the events (each weighed by ``event_weights``); ``l1``,
     ``theta_min``: None for L1, THETA_MIN; ``balance``: event_weights' exponent (the recognition model's
-    is BALANCE, kb/learn/induce.py)."""
+    is BALANCE, kb/learn/induce.py); ``prior``: the weights' centre and pull (``Prior``; None: 0, no pull)."""
     l1 = L1 if l1 is None else l1
     floor = THETA_MIN if theta_min is None else theta_min
     if floor <= 0:
@@ -120,7 +143,10 @@ def fit(inst: Instances, features: dict[int, np.ndarray], l1: float | None = Non
     prim = inst.primitive[keep]
     weigh = per_event[ev]
     order = {p: np.flatnonzero(prim == p) for p in range(len(inst.primitives))}
-    w = [np.zeros(x[p].shape[1]) for p in range(len(inst.primitives))]
+    primitives = range(len(inst.primitives))
+    w0 = prior.weights if prior else tuple(np.zeros(x[p].shape[1]) for p in primitives)
+    pull = prior.strength if prior else 0.0
+    w = [a.copy() for a in w0]
     theta = np.full(len(inst.primitives), floor)
     w_prev, theta_prev = [a.copy() for a in w], theta.copy()
     for step in range(1, steps + 1):
@@ -135,9 +161,9 @@ def fit(inst: Instances, features: dict[int, np.ndarray], l1: float | None = Non
         w, theta = [], vt.copy()
         for p, at in order.items():
             g = (prob[at] - y[p]) * weigh[at]
-            grad = x[p].T @ g / n + L2 * v[p]
-            step_w = v[p] - RATE * grad
-            w.append(np.sign(step_w) * np.maximum(np.abs(step_w) - RATE * l1, 0.0))
+            grad = x[p].T @ g / n + L2 * v[p] + pull * (v[p] - w0[p])
+            away = v[p] - RATE * grad - w0[p]
+            w.append(w0[p] + np.sign(away) * np.maximum(np.abs(away) - RATE * l1, 0.0))
             theta[p] = max(floor, vt[p] + RATE * g.sum() / n)
     return Model(inst.primitives, tuple(w), theta)
 
