@@ -70,7 +70,7 @@ NOISY_PATH = "masks"
 LEARN_L1 = 0.001
 LEARN_THETA_MIN = 0.5
 #: the expert prior's strength for the tabletop library (kb/learn/induce.py; README, "The expert prior")
-LEARN_PRIOR = 0.01
+LEARN_PRIOR = 0.0
 TRAIN_SEEDS = (0, 1)
 #: the tabletop domain's shipped learned library (`esec-lam kb learn --metaworld` writes it): the
 #: domain decides the chains of its manipulators (learned_for(gripper)) by it, kb/knowledge.py
