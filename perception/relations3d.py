@@ -19,14 +19,12 @@ came from (perception.depth: NONE = the image, DEPTH, BOX3D).
            above    one's centre within the other's footprint, apart, i's bottom over j's top where
                     i is (less above_slack);
            around   centres within around_dist;
-  DSR      from the distance and velocities of the motion centres (perception.depth_objects: sampled
-           the same way at every frame; their height that of the bounds completed where occlusion
-           cuts them off, a hand's that of its lowest part, its grip; with a surface, a footprint at
-           least surface_width wide, the height difference alone) over the 2D rules' window (the
-           change over it, ``_trend``), in m/s: moving (with hysteresis) above move_speed;
-           moving_together when both move with a relative speed under together_speed plus
-           together_share of the faster one's speed (what is seen of a moving object changes as it
-           moves: a held puck's centre drifts against the hand's);
+  DSR      from the distance and velocities of the motion centres (perception.depth_objects: sampled the
+           same way at every frame; with a surface, a footprint at least surface_width wide, the
+           height difference alone) over the 2D rules' window, in m/s: moving (with hysteresis)
+           above move_speed; moving_together when both move with a relative speed under
+           together_speed plus together_share of the faster one's speed (what is seen of a moving
+           object changes as it moves: a held puck's centre drifts against the hand's);
            fixed_moving_together in contact with no hand;
            getting_close / moving_apart past approach_speed while one of them moves;
            halting_together as in 2D.
@@ -74,17 +72,17 @@ def _pair(a: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 
 
 def _trend(a: np.ndarray, lag: int, fps: float) -> np.ndarray:
-    """(T, ...) the rate of change of ``a`` per second at every frame: its change over the lag
-    frames up to it, per second (the mean rate over the window, as in the 2D rules and in DSR's
-    definition: how much the distance changed in the last window). A least-squares slope over the
-    window weights its middle most, so it lags a reversal by up to half a window (a hand that
-    turns from rising to falling reads as still rising a tenth of a second later), and buys
-    little: a centre's jitter of j metres at either end (a hand covering part of a held puck: a
-    few millimetres) moves the end-point rate by at most 2 j per window, 1.6 cm/s for 2 mm over
-    the default quarter second, well under approach_speed and move_speed. Before the lag-th frame
-    the first frame stands for the ones before it (the scene at rest until the recording starts)."""
+    """(T, ...) the rate of change of ``a`` per second at every frame: the least-squares slope over
+    the lag + 1 frames up to it (the mean rate over the window, as the end-point difference, but
+    robust to one frame's jitter: a hand covering part of a held puck moves its centre a few
+    millimetres). Before the lag-th frame the first frame stands for the ones before it (the
+    scene at rest until the recording starts); where the window has gaps, the end-point difference."""
     padded = np.concatenate([np.repeat(a[:1], lag, 0), a])
-    return (padded[lag:] - padded[:-lag]) * fps / lag
+    steps = np.arange(lag + 1) - lag / 2
+    weights = steps / (steps ** 2).sum()
+    windows = np.lib.stride_tricks.sliding_window_view(padded, lag + 1, axis=0)       # (T, ..., lag + 1)
+    slope = (windows @ weights) * fps
+    return np.where(np.isnan(slope), (padded[lag:] - padded[:-lag]) * fps / lag, slope)
 
 
 def _completed(lo: np.ndarray, hi: np.ndarray, hidden: np.ndarray, hand: np.ndarray,
@@ -225,17 +223,6 @@ def with_3d(tracks: Tracks, flat: Relations, config: PerceptionConfig = DEFAULT_
     lag = config.frames(config.window, fps)
     have = (kind != NONE)[..., None]
     centre = np.where(have, space.motion, np.nan)
-    # what occlusion hides is no motion: a door swinging out from behind its frame shows more of
-    # itself downwards, a hand reaching behind a drawer less of itself, and the centre of what is
-    # seen sinks or rises by centimetres. Where the foot or top is hidden, the centre's height is
-    # that of the bounds completed to the object's own height (``_completed``), for a hand too: a
-    # gripper's fingers close across, not up or down, and a hand's height changes far less than
-    # what an occluder cuts off it. A hand's height is that of its lowest part, as in SSR: it
-    # approaches an object with its grip, not with its wrist a hand's height above it (from which
-    # a grip coming in sideways at the object's height seems to near it at a fraction of its speed)
-    whole_lo, whole_hi = _completed(space.lo, space.hi, space.hidden, np.zeros(m, bool))
-    height = np.where(hand, whole_lo[..., 2], (whole_lo[..., 2] + whole_hi[..., 2]) / 2)
-    centre[..., 2] += height - (space.lo[..., 2] + space.hi[..., 2]) / 2
     velocity = _trend(centre, lag, fps)                                              # (T, M, 3) m/s
     speed = np.linalg.norm(velocity, axis=-1)
     moving = _moving(speed, cfg.move_speed, config.rest_share)

@@ -10,7 +10,6 @@ import pytest
 
 from kb.vocabulary import RELATION_VALUES
 from perception.config3d import DEFAULT_3D
-from perception.depth_objects import HIDDEN_FOOT
 from perception.depth_points import lattice
 from perception.detections import Frame, Recording
 from perception.formats import read_detections
@@ -101,50 +100,3 @@ def test_dsr_with_a_surface_is_the_height_over_it(width, dx, dz, expected):
     tracks = build_tracks(read_detections(_over(width, dx, dz)))
     rel = with_3d(tracks, extract(tracks))
     assert set(_dsr(tracks, rel, "hand", "table")[5:15]) == {expected}
-
-
-def test_the_trend_is_the_change_over_the_window():
-    # a height rising 1 cm a frame for 10 frames, then falling as fast: over a window of 4 frames at
-    # 10 fps the rate is the change over it (0.1 m/s rising, 0 where the window straddles the peak
-    # evenly, falling as soon as more of it falls than rises), as DSR's distance change reads it; the
-    # first frame stands for the ones before the recording
-    height = np.concatenate([np.arange(11), np.arange(9, -1, -1)]) * 0.01
-    rate = _trend(height[:, None], 4, 10.0)[:, 0]
-    assert rate[0] == 0.0 and rate[2] == pytest.approx(0.05)
-    assert rate[4:11] == pytest.approx(0.1)
-    assert rate[12] == pytest.approx(0.0) and rate[13] < 0
-    assert rate[14:] == pytest.approx(-0.1)
-
-
-def test_what_an_occluder_hides_is_no_motion(scene):
-    # a block standing still behind a screen that rises 4 mm a frame in front of it: less and less of
-    # the block is in view from below, and the centre of what is seen rises at about 6 cm/s. Its foot
-    # is hidden (the screen cuts it off), so its height is that of its bounds completed to its own
-    # height: it stays still, stable against the table
-    frames = []
-    for t in range(16):
-        depth, labels = scene.render({"block": ([-0.05, 0.05, 0.0], [0.05, 0.12, 0.1]),
-                                      "screen": ([-0.2, 0.0, 0.0], [0.2, 0.01, 0.05 + 0.004 * t])})
-        frames.append(Frame(t, scene.detections(labels, ["block", "screen"], ["block", "screen"]), t / 30, depth))
-    tracks = build_tracks(Recording(scene.width, scene.height, frames, 30.0, "kitchen", scene.camera))
-    block = tracks.ids.index("block")
-    assert np.all(tracks.space.hidden[:, block] & HIDDEN_FOOT)
-    assert np.ptp(tracks.space.motion[:, block, 2]) > 0.02        # what is seen of it rises
-    rel = with_3d(tracks, extract(tracks))
-    assert set(_dsr(tracks, rel, "block", "table")) == {"stable"}
-
-
-def test_a_hand_approaches_with_its_grip():
-    # a hand 40 cm tall (a forearm's box) coming in sideways at 7 cm/s, its lowest part level with a
-    # puck: its grip nears the puck at nearly that speed (getting_close), where its centre, 16 cm
-    # higher than the puck's, would near it at under approach_speed
-    frames = []
-    for t in range(20):
-        x = 0.7 - 0.007 * t                                # the hand's centre, the puck's at 0.54
-        frames.append({"frame": t, "detections": [
-            {"track": "hand", "category": "hand", "score": 0.9, "box3d": [x - 0.04, 0.0, 0.0, x + 0.04, 0.08, 0.4]},
-            {"track": "puck", "category": "puck", "score": 0.9, "box3d": [0.5, 0.0, 0.0, 0.58, 0.08, 0.08]}]})
-    recording = {"format": "detections/1", "domain": "kitchen", "fps": 10, "up": [0, 0, 1], "frames": frames}
-    tracks = build_tracks(read_detections(recording))
-    rel = with_3d(tracks, extract(tracks))
-    assert set(_dsr(tracks, rel, "hand", "puck")[9:15]) == {"getting_close"}
