@@ -143,8 +143,7 @@ def fit(inst: Instances, features: dict[int, np.ndarray], l1: float | None = Non
     prim = inst.primitive[keep]
     weigh = per_event[ev]
     order = {p: np.flatnonzero(prim == p) for p in range(len(inst.primitives))}
-    primitives = range(len(inst.primitives))
-    w0 = prior.weights if prior else tuple(np.zeros(x[p].shape[1]) for p in primitives)
+    w0 = prior.weights if prior else tuple(np.zeros(x[p].shape[1]) for p in range(len(inst.primitives)))
     pull = prior.strength if prior else 0.0
     w = [a.copy() for a in w0]
     theta = np.full(len(inst.primitives), floor)
