@@ -2,6 +2,7 @@
 
     esec-lam eval all [--quick] [--test-seeds 2 3] [--out eval-report] [--data ../shared/data]
     esec-lam eval learned [--quick] [--test-seeds 2 3]     # the learned library's experiments only
+    esec-lam eval sequences [--quick] [--data ../shared/data]  # experiment 2 on the annotations, no simulator
 
 Runs experiment 2 on EPIC-100 / Assembly101 (evaluation.next_primitive) and every Meta-World
 experiment (evaluation.simulated), then writes ``report.md``, ``results.json`` and the PNG
@@ -72,15 +73,17 @@ def _table(head: list[str], rows: list[list[str]]) -> str:
 
 def run(out: Path, data: Path = DEFAULT_DATA, quick: bool = False, workers: int | None = None,
         experiments: tuple[str, ...] = EXPERIMENTS, test_seeds: tuple[int, ...] | None = None,
-        sequences: bool = True) -> dict[str, Any]:
+        sequences: bool = True, metaworld: bool = True) -> dict[str, Any]:
     """Run ``experiments`` (all by default) and write the report, the JSON and the plots into ``out``;
     ``test_seeds`` replace the protocol's Meta-World test seeds, ``sequences=False`` leaves out the
-    annotation sequences (EPIC-100, Assembly101, KIT) of experiment 2."""
+    annotation sequences (EPIC-100, Assembly101, KIT) of experiment 2, ``metaworld=False`` the
+    Meta-World episodes (`esec-lam eval sequences`: the real annotations alone, no `sim` extra)."""
     if unknown := sorted(set(experiments) - set(EXPERIMENTS)):
         raise ValueError(f"unknown experiment {', '.join(unknown)}; experiments: {', '.join(EXPERIMENTS)}")
     began = time.perf_counter()
     results: dict[str, Any] = {"quick": quick, "python": platform.python_version(), "skipped": {},
-                               "experiments": list(experiments), "sequences_run": sequences}
+                               "experiments": list(experiments), "sequences_run": sequences,
+                               "metaworld_run": metaworld}
     if "next" in experiments and sequences:
         try:
             results["sequences"] = next_primitive.run(data, quick=quick)
@@ -93,7 +96,8 @@ def run(out: Path, data: Path = DEFAULT_DATA, quick: bool = False, workers: int 
             raise ValueError(f"test seeds {overlap} are train seeds {list(protocol.train_seeds)}")
         protocol = replace(protocol, test_seeds=tuple(test_seeds))
     try:
-        results["metaworld"] = simulated.run(protocol)
+        if metaworld:
+            results["metaworld"] = simulated.run(protocol)
     except PerceptionError as exc:  # Meta-World not installed (DataMissing), or MuJoCo cannot render here
         results["skipped"]["Meta-World"] = str(exc)
     results["seconds"] = round(time.perf_counter() - began, 1)
@@ -109,6 +113,8 @@ def run(out: Path, data: Path = DEFAULT_DATA, quick: bool = False, workers: int 
 def _command(r: dict[str, Any]) -> str:
     """What wrote the report: `eval all`, or the experiments a narrower run chose (`eval learned`...)."""
     experiments = r.get("experiments", list(EXPERIMENTS))
+    if not r.get("metaworld_run", True):
+        return "`esec-lam eval sequences`"
     if list(experiments) == list(EXPERIMENTS) and r.get("sequences_run", True):
         return "`esec-lam eval all`"
     without = "" if r.get("sequences_run", True) else "; no annotation sequences"

@@ -36,6 +36,7 @@ import re
 from collections import defaultdict
 from collections.abc import Callable, Iterable
 from dataclasses import dataclass, field
+from functools import cached_property
 
 import clingo
 from clingo import ast
@@ -75,6 +76,11 @@ class _Rule:
     heads: set[Signature]
     body: set[Signature]
     choice: bool
+
+    @cached_property
+    def requested(self) -> bool:
+        """Whether the rule names a constant each request sets (it is dynamic whatever its body)."""
+        return bool(names(self.stm) & REQUEST_CONSTANTS)
 
 
 def _rules(statements: list[ast.AST]) -> list[_Rule]:
@@ -148,7 +154,7 @@ def compile_program(statements: list[ast.AST]) -> Compiled:
     while changed:
         changed = False
         for r in rules:
-            if (r.part != "base" or r.choice or r.body & dynamic or names(r.stm) & REQUEST_CONSTANTS) \
+            if (r.part != "base" or r.choice or r.body & dynamic or r.requested) \
                     and not r.heads <= dynamic:
                 dynamic |= r.heads
                 changed = True

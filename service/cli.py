@@ -358,7 +358,9 @@ def parser() -> argparse.ArgumentParser:
 
     evaluate = sub.add_parser("eval", help="the paper's experiments (Meta-World needs the `sim` extra)")
     evaluate.add_argument("experiment", choices=["all", "predicates", "recognition", "next", "robustness",
-                                                 "ablation", "explanation", "generalisation", "learned"])
+                                                 "ablation", "explanation", "generalisation", "learned", "sequences"],
+                          help="learned: the learned library's experiments; sequences: experiment 2 on the "
+                               "annotation sequences alone (EPIC-100, Assembly101, KIT), no Meta-World")
     evaluate.add_argument("--quick", action="store_true", help="a few episodes and a sample of sequences")
     evaluate.add_argument("--test-seeds", type=int, nargs="+",
                           help="the Meta-World test seeds (default 2-6; --quick: 1)")
@@ -381,12 +383,15 @@ def cmd_eval(args: argparse.Namespace) -> int:
     from evaluation.report import EXPERIMENTS, LEARNED_EXPERIMENTS, run
     from evaluation.sequences import DEFAULT_DATA
 
+    metaworld = True
     if args.experiment == "learned":  # the learned library's rows beside the hand-written (no EPIC-100 part)
         experiments, sequences = LEARNED_EXPERIMENTS, False
+    elif args.experiment == "sequences":  # the real annotations alone: no simulator needed
+        experiments, sequences, metaworld = ("next",), True, False
     else:
         experiments, sequences = (EXPERIMENTS if args.experiment == "all" else (args.experiment,)), True
     run(args.out, args.data or DEFAULT_DATA, quick=args.quick, workers=args.workers, experiments=experiments,
-        test_seeds=tuple(args.test_seeds) if args.test_seeds else None, sequences=sequences)
+        test_seeds=tuple(args.test_seeds) if args.test_seeds else None, sequences=sequences, metaworld=metaworld)
     print((args.out / "report.md").read_text())
     print(f"written: {args.out / 'report.md'}, {args.out / 'results.json'}", file=sys.stderr)
     return 0
