@@ -80,7 +80,8 @@ class _Rule:
     @cached_property
     def requested(self) -> bool:
         """Whether the rule names a constant each request sets (it is dynamic whatever its body)."""
-        return bool(names(self.stm) & REQUEST_CONSTANTS)
+        text = str(self.stm)  # printed in C++: most rules name none, and walking the tree is slow
+        return any(c in text for c in REQUEST_CONSTANTS) and bool(names(self.stm) & REQUEST_CONSTANTS)
 
 
 def _rules(statements: list[ast.AST]) -> list[_Rule]:

@@ -26,6 +26,7 @@ import clingo
 
 from kb.asp.syntax import parse_files
 from kb.compile import Compiled, compile_program
+from kb.contents import by_contents
 from kb.errors import Diagnostic, RuleError, UnknownDomain
 from kb.explain.explainer import Proofs
 from kb.lint import check_files, library_problems, located
@@ -200,7 +201,7 @@ class KnowledgeBase:
         """Check ``files`` (core rules first, the domain's last) and load them, with each of ``learned``
         on top of them as a learned library for the chains of its manipulators (module doc); raises
         RuleError."""
-        findings = check_files(files)
+        findings = list(_checked(files))
         if any(d.severity == "error" for d in findings):
             raise RuleError(findings)
         variants = tuple(cls.from_files(domain, [*files, path]) for path in learned)
@@ -222,13 +223,20 @@ class KnowledgeBase:
 
     @cached_property
     def library(self) -> Library:
-        return read_library(list(self.files))
+        return _library(self.files)
 
     @cached_property
     def proofs(self) -> Proofs:
         """The rewriting that explanations ground (made on the first explained decision)."""
-        return Proofs.of(self.compiled)
+        return _proofs(self.files)
 
     @cached_property
     def compiled(self) -> Compiled:
-        return compile_program(parse_files(self.files))
+        return _compiled(self.files)
+
+
+# what the files alone decide, once per process for the same contents (kb.contents)
+_checked = by_contents(lambda files: tuple(check_files(files)))
+_library = by_contents(read_library)
+_compiled = by_contents(lambda files: compile_program(parse_files(files)))
+_proofs = by_contents(lambda files: Proofs.of(_compiled(files)))
