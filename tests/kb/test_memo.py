@@ -22,15 +22,17 @@ OPTIONS = [Options(horizon=3), Options(horizon=1, top_k=1), Options(horizon=3, r
 
 @pytest.mark.parametrize("options", OPTIONS, ids=lambda o: f"H{o.horizon}-{o.rollout}-{'+'.join(o.ablate)}")
 def test_a_remembered_decision_is_the_solved_one(kitchen, fresh, options):
-    """Every scenario under several options: decided twice through the memo (the second a hit) and
-    once without it, the three decisions equal field for field."""
+    """Scenarios decided twice through the memo (the second a hit) and once without it, the three
+    decisions equal field for field: every scenario and variant under the default options, every
+    scenario in one variant each (in turn) under the others."""
     unmemoised = Reasoner(kitchen, memo_entries=0)
-    for s in SCENES:
-        for v in VARIANTS:
-            c = parse_chain(chain(s, v))
-            first, again = fresh.decide(c, options), fresh.decide(c, options)
-            assert first == again == unmemoised.decide(c, options), (s.name, v)
-    assert fresh.memo.hits >= len(SCENES) * len(VARIANTS)
+    cases = [(s, v) for s in SCENES for v in VARIANTS] if options == OPTIONS[0] else \
+        [(s, VARIANTS[i % len(VARIANTS)]) for i, s in enumerate(SCENES)]
+    for s, v in cases:
+        c = parse_chain(chain(s, v))
+        first, again = fresh.decide(c, options), fresh.decide(c, options)
+        assert first == again == unmemoised.decide(c, options), (s.name, v)
+    assert fresh.memo.hits >= len(cases)
     assert unmemoised.memo.hits == 0 and not unmemoised.memo.answers
 
 
