@@ -7,7 +7,8 @@ same files many times: every hot reload of an unchanged domain, every reasoner a
 builds, every test that loads a domain. Each result here is keyed by the files' paths (findings
 and proofs name them) and a digest of their bytes, so a file edited in place is never answered
 from a stale entry. At most :data:`ENTRIES` results of each kind are kept, the least recently used
-dropped first, so memory stays bounded; failures are not kept (the next call reports them afresh).
+dropped first, so memory stays bounded (the largest entry, the learned tabletop library's
+proofs, holds about 30 MB); failures are not kept (the next call reports them afresh).
 The results are shared: they are immutable, or (the look-ahead's steps, the proofs' rewritings)
 filled deterministically on first use.
 """
