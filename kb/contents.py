@@ -16,10 +16,11 @@ filled deterministically on first use.
 from __future__ import annotations
 
 import hashlib
+import threading
+from collections import OrderedDict
 from collections.abc import Callable, Sequence
-from functools import lru_cache
 from pathlib import Path
-from typing import TypeVar
+from typing import Generic, TypeVar
 
 T = TypeVar("T")
 Key = tuple[tuple[str, bytes], ...]
@@ -37,16 +38,28 @@ def contents_key(files: Sequence[Path]) -> Key | None:
         return None
 
 
-def by_contents(compute: Callable[[list[Path]], T]) -> Callable[[Sequence[Path]], T]:
-    """``compute`` of a list of files, remembered by the files' contents (module doc)."""
+class ByContents(Generic[T]):
+    """``compute`` of a list of files, remembered by the files' contents (module doc). A result is
+    kept only where the files read the same after it was computed as before (a file replaced
+    meanwhile, as an install does, would otherwise file the new contents' result under the old)."""
 
-    @lru_cache(maxsize=ENTRIES)
-    def remembered(key: Key) -> T:
-        return compute([Path(p) for p, _ in key])
+    def __init__(self, compute: Callable[[list[Path]], T], entries: int = ENTRIES) -> None:
+        self.compute, self.entries = compute, entries
+        self.results: OrderedDict[Key, T] = OrderedDict()
+        self.lock = threading.Lock()
 
-    def of(files: Sequence[Path]) -> T:
+    def __call__(self, files: Sequence[Path]) -> T:
         key = contents_key(files)
-        return compute(list(files)) if key is None else remembered(key)
-
-    of.cache_clear = remembered.cache_clear  # type: ignore[attr-defined]
-    return of
+        if key is None:
+            return self.compute(list(files))
+        with self.lock:
+            if key in self.results:
+                self.results.move_to_end(key)
+                return self.results[key]
+        result = self.compute(list(files))
+        if contents_key(files) == key:
+            with self.lock:
+                self.results[key] = result
+                while len(self.results) > self.entries:
+                    self.results.popitem(last=False)
+        return result

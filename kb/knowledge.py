@@ -26,7 +26,7 @@ import clingo
 
 from kb.asp.syntax import parse_files
 from kb.compile import Compiled, compile_program
-from kb.contents import by_contents
+from kb.contents import ByContents
 from kb.errors import Diagnostic, RuleError, UnknownDomain
 from kb.explain.explainer import Proofs
 from kb.lint import check_files, library_problems, located
@@ -236,7 +236,7 @@ class KnowledgeBase:
 
 
 # what the files alone decide, once per process for the same contents (kb.contents)
-_checked = by_contents(lambda files: tuple(check_files(files)))
-_library = by_contents(read_library)
-_compiled = by_contents(lambda files: compile_program(parse_files(files)))
-_proofs = by_contents(lambda files: Proofs.of(_compiled(files)))
+_checked: ByContents[tuple[Diagnostic, ...]] = ByContents(lambda files: tuple(check_files(files)))
+_library: ByContents[Library] = ByContents(read_library)
+_compiled: ByContents[Compiled] = ByContents(lambda files: compile_program(parse_files(files)))
+_proofs: ByContents[Proofs] = ByContents(lambda files: Proofs.of(_compiled(files)))

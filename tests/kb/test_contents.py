@@ -6,7 +6,7 @@ from pathlib import Path
 
 import pytest
 
-from kb.contents import ENTRIES, by_contents
+from kb.contents import ENTRIES, ByContents
 from kb.knowledge import KnowledgeBase, domain_files
 
 
@@ -18,7 +18,7 @@ def counted():
         calls.append([f.name for f in files])
         return "".join(f.read_text() for f in files)
 
-    return by_contents(compute), calls
+    return ByContents(compute), calls
 
 
 def test_the_same_contents_are_computed_once(tmp_path, counted):
@@ -77,3 +77,16 @@ def test_a_knowledge_base_edited_after_loading_is_evaluated_again(tmp_path):
     assert again is not first.compiled
     assert "category_note(plate)." in map(str, again.static)
     assert "category_note(cup)." in map(str, first.compiled.static)
+
+
+def test_a_file_replaced_while_it_was_computed_is_not_kept(tmp_path):
+    rules = tmp_path / "a.lp"
+    rules.write_text("p.")
+
+    def replaced_meanwhile(files: list[Path]) -> str:
+        text = files[0].read_text()
+        files[0].write_text("q.")  # as an install replacing the file would, between the key and the read
+        return text
+
+    of = ByContents(replaced_meanwhile)
+    assert of([rules]) == "p." and not of.results
