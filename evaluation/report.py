@@ -95,11 +95,11 @@ def run(out: Path, data: Path = DEFAULT_DATA, quick: bool = False, workers: int 
         if overlap := sorted(set(test_seeds) & set(protocol.train_seeds)):
             raise ValueError(f"test seeds {overlap} are train seeds {list(protocol.train_seeds)}")
         protocol = replace(protocol, test_seeds=tuple(test_seeds))
-    try:
-        if metaworld:
+    if metaworld:
+        try:
             results["metaworld"] = simulated.run(protocol)
-    except PerceptionError as exc:  # Meta-World not installed (DataMissing), or MuJoCo cannot render here
-        results["skipped"]["Meta-World"] = str(exc)
+        except PerceptionError as exc:  # Meta-World not installed (DataMissing), or MuJoCo cannot render here
+            results["skipped"]["Meta-World"] = str(exc)
     results["seconds"] = round(time.perf_counter() - began, 1)
     out.mkdir(parents=True, exist_ok=True)
     plots = _plots(results, out)
