@@ -23,54 +23,13 @@ from kb import ChainError, EsecError, KnowledgeBase, Options, Reasoner
 from kb.decision import Decision, Effect, Evidence, Instance, Segment, Step, to_json
 from kb.errors import Problem, RuleError, Unsatisfiable
 from kb.explain.supports import tree_size as proof_size
-from kb.facts import decision_facts
-from kb.knowledge import DEFAULT_ROOT, available_domains, domain_files, learned_files
-from kb.priors import write_generated
-from kb.schema import SymbolTable
+from kb.knowledge import domain_files, learned_files
 from kb.scoring import DEFAULT_SCORING, SCORINGS
 from service.batch.command import add_arguments as add_batch_arguments
 from service.batch.command import run_batch
-from service.pipeline import PerceptionOptions, read_input
+from service.cli_kb import add_kb_commands
+from service.cli_support import Progress, add_perception_arguments, kb_root, load_input, perception_options
 from service.render import render_input
-
-
-def _root(args: argparse.Namespace) -> Path:
-    return Path(args.kb) if args.kb else DEFAULT_ROOT
-
-
-class _Progress:
-    """A progress bar for perceiving a video (as `eval` has), on standard error where it is a terminal."""
-
-    def __init__(self, file=None, enabled: bool | None = None):
-        self.file = file or sys.stderr
-        self.enabled = self.file.isatty() if enabled is None else enabled
-        self.bar = None
-
-    def __call__(self, done: int, total: int | None) -> None:
-        if not self.enabled:
-            return
-        if self.bar is None:
-            from tqdm import tqdm
-            self.bar = tqdm(total=total, desc="perceiving", unit="frame", file=self.file, leave=False)
-        self.bar.update(done - self.bar.n)
-
-    def close(self) -> None:
-        if self.bar is not None:
-            self.bar.close()
-            self.bar = None
-
-
-def _perception(args: argparse.Namespace) -> PerceptionOptions:
-    return PerceptionOptions(stride=args.stride, fps=args.fps, profile=Path(args.profile) if args.profile else None,
-                             hands=args.hands)
-
-
-def _load(args: argparse.Namespace):
-    progress = _Progress()
-    try:
-        return read_input(args.file, _perception(args), getattr(args, "domain", None), progress=progress)
-    finally:
-        progress.close()
 
 
 def _instance(d: Instance | Step | Segment) -> str:
@@ -109,8 +68,8 @@ def render(decision: Decision, source: str) -> str:
 
 def cmd_infer(args: argparse.Namespace) -> int:
     if args.domain is not None:  # before any perception: a wrong name fails at once
-        domain_files(args.domain, _root(args))
-    source = _load(args)
+        domain_files(args.domain, kb_root(args))
+    source = load_input(args)
     options = Options(horizon=args.horizon, rollout=args.rollout, top_k=args.top_k, explain=args.explain,
                       scoring=args.scoring)
     decision = Reasoner(_with_rules(source.chain.domain, args)).decide(source.chain, options)
@@ -128,39 +87,16 @@ def _with_rules(domain: str, args: argparse.Namespace) -> KnowledgeBase:
     if missing:
         raise ChainError(missing)
     if not extra:
-        return KnowledgeBase.load(domain, _root(args))
+        return KnowledgeBase.load(domain, kb_root(args))
     try:
-        return KnowledgeBase.from_files(domain, [*domain_files(domain, _root(args)), *extra],
-                                        learned_files(domain, _root(args)))
+        return KnowledgeBase.from_files(domain, [*domain_files(domain, kb_root(args)), *extra],
+                                        learned_files(domain, kb_root(args)))
     except RuleError as exc:
         raise ChainError([Problem("--rules", str(d)) for d in exc.diagnostics if d.severity == "error"]) from exc
 
 
-def cmd_kb_learn(args: argparse.Namespace) -> int:
-    from kb.learn import learn_files
-
-    if args.metaworld:  # the evaluation is a separate layer, imported on use
-        from evaluation.labelled import learn_tabletop
-
-        result = learn_tabletop(args.output, args.report, **({"paths": tuple(args.paths)} if args.paths else {}),
-                                **({"prior": args.prior} if args.prior is not None else {}))
-    else:
-        if not args.chains or not args.domain or not args.output:
-            raise ChainError([Problem("kb learn", "give CHAIN.json files, --domain and -o (or --metaworld)")])
-        domain_files(args.domain, _root(args))
-        result = learn_files([Path(c) for c in args.chains], args.domain, Path(args.output),
-                             Path(args.report) if args.report else None, _root(args),
-                             command="esec-lam kb learn " + " ".join(Path(c).name for c in args.chains),
-                             context=args.context, prior=args.prior)
-    for item in result.learned:
-        print(f"{item.primitive}: {item.examples} examples, {len(item.conditions)} conditions, "
-              f"threshold {item.threshold / 1000:.2f}" + ("  (thin data)" if item.thin else ""), file=sys.stderr)
-    print(f"learned {len(result.learned)} primitives in {result.seconds:.1f} s", file=sys.stderr)
-    return 0
-
-
 def cmd_perceive(args: argparse.Namespace) -> int:
-    source = _load(args)
+    source = load_input(args)
     if not source.perceived:
         raise ChainError([Problem("INPUT", "already an esec/1 event chain: nothing to perceive")])
     document = source.document
@@ -178,8 +114,8 @@ def cmd_perceive(args: argparse.Namespace) -> int:
 
 
 def cmd_render(args: argparse.Namespace) -> int:
-    written = render_input(args.file, Path(args.output), _perception(args), args.domain, _root(args),
-                           Path(args.matrix) if args.matrix else None, progress=_Progress())
+    written = render_input(args.file, Path(args.output), perception_options(args), args.domain, kb_root(args),
+                           Path(args.matrix) if args.matrix else None, progress=Progress())
     for path in written:
         print(f"wrote {path}", file=sys.stderr)
     return 0
@@ -205,71 +141,7 @@ def cmd_serve(args: argparse.Namespace) -> int:
 
 
 def cmd_batch(args: argparse.Namespace) -> int:
-    return run_batch(args, _perception(args), _root(args))
-
-
-def cmd_kb_check(args: argparse.Namespace) -> int:
-    root = Path(args.dir) if args.dir else DEFAULT_ROOT
-    core = sorted((DEFAULT_ROOT / "rules").glob("*.lp"))
-    learned: dict[str, list[Path]] = {}  # a root's domains: their learned libraries, each checked on top
-    if (root / "rules").is_dir():
-        targets = {d: domain_files(d, root) for d in available_domains(root)}
-        learned = {d: learned_files(d, root) for d in targets}
-    elif root.is_file() and root.suffix == ".lp":  # one rule file: an overlay on the core rules
-        targets = {root.stem: [*core, root]}
-    elif root.is_dir() and list(root.glob("*.lp")):  # a folder of .lp files: a domain overlay on the core rules
-        targets = {root.name: core + sorted(root.glob("*.lp"))}
-    else:
-        print(f"esec-lam: {root}: not a knowledge base root (rules/ and domains/), a folder of .lp files or an "
-              f".lp file", file=sys.stderr)
-        return 2
-    status = 0
-    seen: set[str] = set()
-    for domain, files in targets.items():
-        try:
-            kb = KnowledgeBase.from_files(domain, files, learned.get(domain, ()))
-            findings = [*kb.warnings, *(d for variant in kb.learned_libraries for d in variant.warnings)]
-        except RuleError as exc:
-            findings = exc.diagnostics
-        for d in findings:
-            if str(d) not in seen:
-                seen.add(str(d))
-                print(d, file=sys.stderr)
-        errors = sum(d.severity == "error" for d in findings)
-        status = 2 if errors else status  # the files checked are the input: rejected like any input
-        extra = f" and {len(learned[domain])} learned" if learned.get(domain) else ""
-        print(f"{domain}: {len(files)} files{extra}, {errors} errors, {len(findings) - errors} warnings")
-    return status
-
-
-def cmd_kb_facts(args: argparse.Namespace) -> int:
-    loaded = _load(args)
-    chain, source = loaded.chain, loaded.name
-    k = len(chain.events) - 1 if args.event is None else args.event
-    if not 0 <= k < len(chain.events):
-        raise ChainError([Problem("--event", f"k={k} is not an event of the chain (0..{len(chain.events) - 1})")])
-    table = SymbolTable.of(chain)
-    print(f"% esec-lam facts for event k={k} of {source} (domain {chain.domain})")
-    print(f"% python -m clingo kb/rules/*.lp kb/domains/{chain.domain}/*.lp THIS_FILE")
-    print(decision_facts(chain, k, table), end="")
-    return 0
-
-
-def cmd_kb_priors(args: argparse.Namespace) -> int:
-    for path in write_generated(Path(args.data), _root(args)):
-        print(f"wrote {path}")
-    return 0
-
-
-def _perception_arguments(p: argparse.ArgumentParser) -> None:
-    group = p.add_argument_group("perception (video and detections input)")
-    sampling = group.add_mutually_exclusive_group()
-    sampling.add_argument("--stride", type=int, help="keep every n-th frame")
-    sampling.add_argument("--fps", type=float, help="sample this many frames per second")
-    group.add_argument("--profile", help="category profile (JSON colour ranges) for the object segmenter; without "
-                                         "one, objects are found by motion (the bundled example uses its own)")
-    group.add_argument("--hands", action=argparse.BooleanOptionalAction, default=True,
-                       help="detect hands with MediaPipe")
+    return run_batch(args, perception_options(args), kb_root(args))
 
 
 def parser() -> argparse.ArgumentParser:
@@ -294,14 +166,14 @@ def parser() -> argparse.ArgumentParser:
                                                         "(repeatable; e.g. one written by `kb learn`)")
     infer.add_argument("--explain", action=argparse.BooleanOptionalAction, default=True,
                        help="add the explanation: proof trees, saliency trace, text")
-    _perception_arguments(infer)
+    add_perception_arguments(infer)
     infer.set_defaults(run=cmd_infer)
 
     perceive = sub.add_parser("perceive", help="video or detections -> esec/1 event chain")
     perceive.add_argument("file", help="a video (mp4, avi, webm, mkv) or detections JSON")
     perceive.add_argument("-o", "--output", help="where to write the chain (default: standard output)")
     perceive.add_argument("--domain", help="the chain's domain (default: kitchen, or the detections' own)")
-    _perception_arguments(perceive)
+    add_perception_arguments(perceive)
     perceive.set_defaults(run=cmd_perceive)
 
     draw = sub.add_parser("render", help="draw boxes, tracks, keypoints, relations and primitives on the video")
@@ -309,7 +181,7 @@ def parser() -> argparse.ArgumentParser:
     draw.add_argument("-o", "--output", required=True, help="the annotated video (mp4, avi, mkv, webm)")
     draw.add_argument("--matrix", help="also write the eSEC matrix as a PNG here")
     draw.add_argument("--domain")
-    _perception_arguments(draw)
+    add_perception_arguments(draw)
     draw.set_defaults(run=cmd_render)
 
     serve = sub.add_parser("serve", help="the HTTP service (settings from ESEC_LAM_* variables)")
@@ -320,41 +192,10 @@ def parser() -> argparse.ArgumentParser:
 
     batch = sub.add_parser("batch", help="answer many recordings on Ray, one JSON line each (the `ray` extra)")
     add_batch_arguments(batch)
-    _perception_arguments(batch)
+    add_perception_arguments(batch)
     batch.set_defaults(run=cmd_batch)
 
-    kb = sub.add_parser("kb", help="knowledge base tools").add_subparsers(dest="kb_command", required=True)
-    check = kb.add_parser("check", help="parse and validate .lp rule files")
-    check.add_argument("dir", nargs="?", help="a knowledge base root, a folder of .lp files (a domain) or one "
-                                              ".lp file (default: the bundled rules)")
-    check.set_defaults(run=cmd_kb_check)
-    facts = kb.add_parser("facts", help="write the ASP facts of an event chain's decision")
-    facts.add_argument("file")
-    _perception_arguments(facts)
-    facts.add_argument("--event", type=int, help="event k (default: the last)")
-    facts.set_defaults(run=cmd_kb_facts)
-    priors = kb.add_parser("priors", help="regenerate the data-derived rule files")
-    priors.add_argument("--data", default="../shared/data")
-    learn = kb.add_parser("learn", help="learn a primitive library from labelled esec/1 chains")
-    learn.add_argument("chains", nargs="*", help="labelled esec/1 chains (CONTRACT section 5)")
-    learn.add_argument("--domain", help="the domain whose library is learned (the chains' domain)")
-    learn.add_argument("-o", "--output", help="the .lp file to write (checked first; never half-written)")
-    learn.add_argument("--report", help="also write a Markdown report here")
-    learn.add_argument("--context", action="store_true",
-                       help="learn two-argument primitives with a third, context slot: the scene's support "
-                            "(on with --metaworld; README, 'Learning the library')")
-    learn.add_argument("--prior", type=float, metavar="S",
-                       help="pull the learned weights toward the domain's hand-written definitions with strength S "
-                            "(0: none; default kb.learn.model.PRIOR; README, 'The expert prior')")
-    learn.add_argument("--metaworld", action="store_true",
-                       help="learn the tabletop library from the Meta-World train seeds (the `sim` extra); "
-                            "-o defaults to kb/domains/tabletop/learned/metaworld.lp, the library the tabletop domain "
-                            "decides gripper chains with")
-    learn.add_argument("--paths", nargs="+", choices=("truth", "masks", "rgbd"),
-                       help="with --metaworld: the paths whose chains are pooled (default truth masks; for an "
-                            "RGB-D camera's library: truth rgbd)")
-    learn.set_defaults(run=cmd_kb_learn)
-    priors.set_defaults(run=cmd_kb_priors)
+    add_kb_commands(sub)
 
     evaluate = sub.add_parser("eval", help="the paper's experiments (Meta-World needs the `sim` extra)")
     evaluate.add_argument("experiment", choices=["all", "predicates", "recognition", "next", "robustness",

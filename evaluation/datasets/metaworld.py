@@ -30,7 +30,7 @@ Per frame (every FRAME_STRIDE-th control step of 12.5 ms: 40 frames per simulate
   contacts   the entity pairs (sorted names) with a contact in ``data.contact`` (dist <= 1 mm)
   positions  entity centres, metres, world frame: the hand is Meta-World's tcp_center (between
              the pads), any other entity the mean centre of mass of its bodies
-  phases     the primitive the expert performs, from the simulator state (see ``_phases``)
+  phases     the primitive the expert performs, from the simulator state (evaluation.datasets.metaworld_phases)
 """
 
 from __future__ import annotations
@@ -43,6 +43,7 @@ from pathlib import Path
 
 import numpy as np
 
+from evaluation.datasets.metaworld_phases import expert_phases
 from kb.errors import PerceptionError
 from perception.camera import Camera
 from perception.config3d import DEFAULT_3D, Config3D
@@ -55,15 +56,6 @@ MAX_STEPS = 250
 RELEASE_STEPS, RETREAT_STEPS = 10, 30
 MIN_PIXELS = 4
 GRIPPER = "gripper"  # the category of the entity "hand"
-V_REST = 0.03        # m/s: an object slower than this rests
-V_PART = 0.1         # m/s: a part on a joint faster than this is being operated (slower: settling)
-LIFT_OFF = 0.003     # m above its resting height: a held object has left its support
-LIFT_HEIGHT = 0.04   # m above lift-off: lifting becomes moving
-LIFT_SHIFT = 0.02    # m sideways from lift-off: lifting becomes moving
-GRASP_DIST = 0.03    # m from the hand's centre: a closing gripper is grasping the object
-PLACE_HEIGHT = 0.04  # m above its resting height: a held object coming down is being placed
-HELD = ("grasp", "lift", "move", "place", "insert")
-MIN_RUN = 3          # control steps: shorter phase runs merge into the run before
 FRONT = {"lookat": (0.0, 0.65, 0.12), "azimuth": -60.0, "elevation": -30.0, "distance": 1.2}
 UPSIDE_DOWN = {"corner"}
 
@@ -352,79 +344,6 @@ def _intrinsics(gl_camera, fovy: float, width: int, height: int, flipped: bool) 
             "up": (up / np.linalg.norm(up)).tolist()}
 
 
-def _runs_merged(labels: list[str], min_run: int) -> list[str]:
-    """Runs shorter than ``min_run`` take the label of the run before them (the first run is kept)."""
-    out = list(labels)
-    i = 0
-    while i < len(out):
-        j = i
-        while j < len(out) and out[j] == out[i]:
-            j += 1
-        if i > 0 and j - i < min_run:
-            out[i:j] = [out[i - 1]] * (j - i)
-        i = j
-    return out
-
-
-def _phases(spec: TaskSpec, names: list[str], trace: dict, dt: float) -> list[str]:
-    """The expert's primitive at every control step, read from the simulator state.
-
-    free:  approach until the hand touches the object; grasp (the gripper closing within
-           GRASP_DIST of the object, or touching it, while it rests); push (touching, the object
-           sliding on the table); lift (held LIFT_OFF or more above its resting height, less than
-           LIFT_HEIGHT above and LIFT_SHIFT aside from where it left it); move (held off the
-           table); place (held, coming down, within PLACE_HEIGHT of its resting height); insert (held and
-           touching the recipient, or in the policy's insert stroke); release (the policy opens
-           the gripper on it). articulated: approach until the part moves with the hand
-           touching it (10 steps before to 5 after: contacts with a pushed handle flicker), then
-           the task's action (open, close, press). reach: approach. All: release and retreat
-           in the scripted tail; short runs merge into the run before.
-    """
-    k = names.index(spec.target)
-    pos, hand = np.array(trace["positions"])[:, k], np.array(trace["positions"])[:, 0]
-    speed = np.r_[0.0, np.linalg.norm(np.diff(pos, axis=0), axis=1) / dt]
-    vz = np.r_[0.0, np.diff(pos[:, 2]) / dt]
-    rest_z = pos[0, 2]
-    pair = tuple(sorted(("hand", spec.target)))
-    touched = np.array([pair in c for c in trace["contacts"]])
-    out, state, liftoff = [], "approach", None
-    for t, contacts in enumerate(trace["contacts"]):
-        touch = touched[t]
-        on_table = tuple(sorted(("table", spec.target))) in contacts
-        moving = speed[t] > V_REST
-        if trace["tail"][t]:
-            state = trace["tail"][t]
-        elif spec.kind == "free" and state == "approach" and trace["effort"][t] > 0 and not moving \
-                and np.linalg.norm(hand[t] - pos[t]) < GRASP_DIST:
-            state = "grasp"  # the gripper closes on the object before the pads touch it
-        elif spec.kind == "articulated":  # contacts with a pushed handle flicker: any touch close in time
-            operated = speed[t] > V_PART and touched[max(0, t - 10):t + 6].any()
-            state = spec.action if operated or state == spec.action else state
-        elif spec.kind == "free" and state in HELD and trace["effort"][t] <= 0:
-            state = "release"  # the policy opens the gripper itself
-        elif spec.kind == "free" and touch:
-            if (spec.recipient and tuple(sorted((spec.recipient, spec.target))) in contacts) or trace["insert"][t] \
-                    or state == "insert":
-                state = "insert"
-            elif pos[t, 2] - rest_z < LIFT_OFF and (state == "grasp" or (trace["effort"][t] > 0 and not moving)):
-                state = "grasp"  # closing fingers may roll or shift the object: still grasping
-            elif pos[t, 2] - rest_z < LIFT_OFF and on_table:
-                state = "push" if moving else state
-            else:
-                liftoff = pos[t] if liftoff is None else liftoff
-                if state in ("approach", "grasp", "push", "lift") and pos[t, 2] - liftoff[2] < LIFT_HEIGHT \
-                        and np.linalg.norm(pos[t, :2] - liftoff[:2]) < LIFT_SHIFT:
-                    state = "lift"
-                elif (vz[t] < -V_REST and pos[t, 2] - rest_z < PLACE_HEIGHT) or state == "place":
-                    state = "place"
-                else:
-                    state = "move"
-        if state == "approach":
-            rest_z = pos[t, 2]  # objects settle after the reset: their height when the hand gets there
-        out.append(state)
-    return _runs_merged(out, MIN_RUN)
-
-
 def _categories(spec: TaskSpec) -> list[str]:
     """The entities' categories, in the order of their names: the gripper is a ``gripper`` (the
     knowledge base's manipulator by prior; a library learned from these episodes is the gripper's).
@@ -458,7 +377,7 @@ def record_episode(task: str, seed: int, *, size: tuple[int, int] = (320, 240), 
             return _episode(task, seed, camera, meta["names"], _categories(spec), list(arrays["rgb"]),
                             list(arrays["labels"]), list(arrays["depth"]), meta)
     names, categories, rgb, labels, depth, trace, success, dt = _simulate(spec, seed, size, steps, camera)
-    phases = _phases(spec, names, trace, dt)[::FRAME_STRIDE]
+    phases = expert_phases(spec, names, trace, dt)[::FRAME_STRIDE]
     picked = slice(None, None, FRAME_STRIDE)
     positions = np.array(trace["positions"])[picked]
     meta = {"task": task, "seed": seed, "env": spec.env, "camera": camera, "fps": 1.0 / (dt * FRAME_STRIDE),

@@ -25,7 +25,8 @@ from typing import Any
 from kb.errors import ChainError, Problem
 from perception.detections import Recording
 from perception.formats.coco import read_coco_results
-from perception.formats.detections_json import FORMAT, load, read_detections_json, write_detections_json
+from perception.formats.common import load
+from perception.formats.detections_json import FORMAT, read_detections_json, write_detections_json
 from perception.formats.something_else import read_something_else
 from perception.formats.visor import read_visor, visor_contacts
 

@@ -27,16 +27,8 @@ from pydantic import Field, NonNegativeInt, field_validator
 from kb.errors import ChainError, Problem
 from kb.vocabulary import DEFAULT_DOMAIN
 from perception.detections import Frame, Recording
-from perception.formats.detections_json import (
-    Coordinate,
-    Lenient,
-    Rle,
-    Score,
-    decode_mask,
-    detections_of,
-    load,
-    validate,
-)
+from perception.formats.common import Coordinate, Lenient, detections_of, load, validate
+from perception.formats.detections_json import Rle, Score, decode_mask
 from perception.formats.masks import polygons_to_mask
 
 

@@ -22,18 +22,14 @@ optional. Frame numbers increase but may skip (frames without detections may be 
 frame's time is ``frame / fps`` where ``fps`` is given. Unknown fields are refused, so a typo is
 an error rather than a silently missing value.
 
-The readers of the other formats share :func:`load`, :func:`validate` and :func:`unique_tracks`.
+What every format's reader shares (load, validate, detections_of) is perception.formats.common.
 """
 
 from __future__ import annotations
 
-import json
 import os
-from collections import Counter
-from collections.abc import Iterable, Sequence
-from functools import cache
 from pathlib import Path
-from typing import Annotated, Any, Literal, TypeVar
+from typing import Annotated, Any, Literal
 
 import numpy as np
 from pydantic import (
@@ -42,8 +38,6 @@ from pydantic import (
     Field,
     NonNegativeInt,
     PositiveInt,
-    TypeAdapter,
-    ValidationError,
     field_validator,
     model_validator,
 )
@@ -53,72 +47,17 @@ from kb.vocabulary import DEFAULT_DOMAIN
 from perception.camera import Camera, gravity_basis, unit
 from perception.depth import DepthFileError, read_depth
 from perception.detections import Detections, Frame, Recording
+from perception.formats.common import Coordinate, detections_of, load, validate
 from perception.formats.masks import polygons_to_mask, rle_decode, rle_encode
 
 FORMAT = "detections/1"
-T = TypeVar("T")
-
-
-def load(source: Any) -> Any:
-    """Decoded JSON: a ``str`` or path is read as a file, anything else is taken as decoded already."""
-    if not isinstance(source, str | os.PathLike):
-        return source
-    try:
-        return json.loads(Path(source).read_text(encoding="utf-8"))
-    except OSError as exc:
-        raise ChainError([Problem(str(source), f"cannot be read: {exc.strerror or exc}")]) from exc
-    except ValueError as exc:  # JSONDecodeError, UnicodeDecodeError
-        raise ChainError([Problem(str(source), f"is not a JSON file: {exc}")]) from exc
-
-
-def _loc(parts: Iterable[Any], out: str = "") -> str:
-    """``frames[3].detections[1].box`` from pydantic's ``('frames', 3, 'detections', 1, 'box')``, after ``out``."""
-    for part in parts:
-        out += f"[{part}]" if isinstance(part, int) else (f".{part}" if out else str(part))
-    return out
-
-
-@cache
-def _adapter(kind: Any) -> TypeAdapter:
-    return TypeAdapter(kind)
-
-
-def validate(kind: type[T], data: Any, where: str = "") -> T:
-    """``data`` validated as ``kind`` (a model, or a type of them), or a ChainError naming each field under ``where``.
-
-    As in :func:`kb.schema.parse_chain`, pydantic's internal tags (``function-after[...]``) are
-    dropped from the location and the ``Value error,`` prefix from the message.
-    """
-    try:
-        return _adapter(kind).validate_python(data)
-    except ValidationError as exc:
-        problems = [Problem(_loc((p for p in err["loc"] if not (isinstance(p, str) and "[" in p)), where),
-                            err["msg"].removeprefix("Value error, ")) for err in exc.errors()]
-        raise ChainError(problems) from exc
-
-
-def unique_tracks(names: Iterable[str]) -> list[str]:
-    """``names`` with repeats numbered (``plate``, ``plate_2``), since track ids must differ within a frame."""
-    seen: Counter[str] = Counter()
-    out = []
-    for name in names:
-        seen[name] += 1
-        out.append(name if seen[name] == 1 else f"{name}_{seen[name]}")
-    return out
 
 
 class _Strict(BaseModel):
     model_config = ConfigDict(extra="forbid", frozen=True)
 
 
-class Lenient(BaseModel):
-    """Base of the dataset formats' models: their fields beyond those read are ignored, not refused."""
-
-    model_config = ConfigDict(extra="ignore", frozen=True)
-
-
 Score = Annotated[float, Field(ge=0.0, le=1.0)]
-Coordinate = Annotated[float, Field(allow_inf_nan=False)]
 
 
 class Rle(_Strict):
@@ -274,30 +213,6 @@ def _mask(det: Detection, height: int, width: int, where: str, problems: list[Pr
     if det.polygon is not None:
         return polygons_to_mask([det.polygon], height, width)
     return None if det.mask is None else decode_mask(det.mask, height, width, f"{where}.mask", problems)
-
-
-def detections_of(boxes: Sequence[Any], scores: Sequence[float], categories: Sequence[str], tracks: Sequence[str], *,
-                  masks: Sequence[np.ndarray | None] | None = None,
-                  keypoints: Sequence[Any] | None = None, box3d: np.ndarray | None = None) -> Detections:
-    """One frame's :class:`Detections` from per-detection lists; a mask or keypoints may be None.
-
-    Rows without a mask get an empty one and rows without keypoints NaN points, as long as any
-    row of the frame has them; the point count is the largest given.
-    """
-    if not boxes:
-        return Detections.empty()
-    mask = None
-    if masks is not None and any(m is not None for m in masks):
-        shape = next(m.shape for m in masks if m is not None)
-        mask = np.stack([np.zeros(shape, bool) if m is None else m for m in masks])
-    points = None
-    if keypoints is not None and any(k is not None and len(k) for k in keypoints):
-        points = np.full((len(boxes), max(len(k) for k in keypoints if k is not None), 3), np.nan, np.float32)
-        for row, given in zip(points, keypoints, strict=True):
-            if given is not None and len(given):
-                row[: len(given)] = given
-    return Detections(np.asarray(boxes, np.float32), np.asarray(scores, np.float32), np.asarray(categories, str),
-                      np.asarray(tracks, str), mask, points, box3d)
 
 
 def depth_path(base: Path | None, name: str) -> Path:

@@ -26,7 +26,8 @@ from pydantic import Field, model_validator
 
 from kb.errors import ChainError, Problem
 from perception.detections import Frame, Recording
-from perception.formats.detections_json import Lenient, detections_of, side_view, validate
+from perception.formats.common import Lenient, detections_of, validate
+from perception.formats.detections_json import side_view
 
 UP = (0.0, 1.0, 0.0)
 FRAME_FILE = re.compile(r"^frame_(\d+)\.json$")

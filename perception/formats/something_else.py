@@ -35,7 +35,7 @@ from pydantic import Field, model_validator
 from kb.errors import ChainError, Problem
 from kb.vocabulary import to_constant
 from perception.detections import HAND, Detections, Frame, Recording
-from perception.formats.detections_json import Coordinate, Lenient, detections_of, load, unique_tracks, validate
+from perception.formats.common import Coordinate, Lenient, detections_of, load, unique_tracks, validate
 
 FPS = 12.0
 HEIGHT = 240

@@ -31,7 +31,8 @@ import numpy as np
 from kb.errors import ChainError, Problem
 from perception.camera import Camera
 from perception.depth import DepthFileError, read_depth
-from perception.formats.detections_json import CameraSpec, depth_path, validate
+from perception.formats.common import validate
+from perception.formats.detections_json import CameraSpec, depth_path
 
 MAX_DIFFERENCE = 0.02
 

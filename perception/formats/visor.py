@@ -39,7 +39,7 @@ from pydantic import Field
 from kb.errors import ChainError, Problem
 from kb.vocabulary import DEFAULT_DOMAIN, to_constant
 from perception.detections import HAND, Detections, Frame, Recording
-from perception.formats.detections_json import Coordinate, Lenient, detections_of, load, unique_tracks, validate
+from perception.formats.common import Coordinate, Lenient, detections_of, load, unique_tracks, validate
 from perception.formats.masks import polygons_to_mask
 
 WIDTH, HEIGHT = 1920, 1080

@@ -243,7 +243,7 @@ def test_infer_help_shows_the_defaults(capsys):
 def test_perceiving_a_video_shows_a_progress_bar(capsys, cartoon, tmp_path):
     import io
 
-    from service.cli import _Progress
+    from service.cli_support import Progress as _Progress
     from service.pipeline import PerceptionOptions, read_input
     shown = io.StringIO()
     progress = _Progress(shown, enabled=True)
