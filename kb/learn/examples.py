@@ -9,7 +9,13 @@ post-condition in the event's own state. A *change* condition (phase ``change``,
 ``(v0, v1)``) is the transition of one relation: Ty(i, j) was v0 before and is v1 after (v0 = v1:
 it stayed), the core of an eSEC event, which a sum over pre and post separately cannot express;
 its feature is the product of the two confidences, in permille as kb/rules/decide.lp computes it
-(W0 * W1 / 1000, integer division).
+(W0 * W1 / 1000, integer division). An *affordance* condition (phase ``afford``, type F, slots
+i = j, value ``""``) is what the object in slot i affords: its feature is the prior strength of
+affordance F (kb/rules/affordances.lp: the object's own ``affordances`` where given, else its
+category's), in thousandths, so that the model can learn what a primitive is not done to (open: not
+to a puck) from what the objects afford rather than from their categories, which an unseen task
+does not share. Its weight is at most 0 (kb/learn/induce.py): what an object affords argues
+against a primitive, never makes one feasible alone.
 """
 
 from __future__ import annotations
@@ -26,19 +32,33 @@ from kb.vocabulary import RELATION_VALUES, SSR_CONVERSE, SYMMETRIC_TYPES
 
 PHASES = ("pre", "post")
 CHANGE = "change"
+AFFORD = "afford"
 Value = str | tuple[str, str]               # a relation's value; a change condition's (before, after)
 Condition = tuple[str, str, int, int, Value]  # (phase, type, slot i, slot j, value)
 State = dict[tuple[str, str, str], tuple[str, float]]
 
 
-def candidate_conditions(arity: int, changes: bool = True) -> list[Condition]:
+def candidate_conditions(arity: int, changes: bool = True, affordances: tuple[str, ...] = ()) -> list[Condition]:
     """Every condition a primitive of ``arity`` slots may have: one per phase, type, pair, value
-    (and with ``changes`` one per type, pair and pair of values, the change conditions)."""
+    (and with ``changes`` one per type, pair and pair of values, the change conditions; one per
+    object slot after the manipulator's and name of ``affordances``, the affordance conditions)."""
     pairs = list(combinations(range(1, arity + 1), 2))
     known = {ty: [v for v in values if v != "UNK"] for ty, values in RELATION_VALUES.items()}
     out: list[Condition] = [(ph, ty, i, j, v) for ph in PHASES for i, j in pairs for ty in known for v in known[ty]]
     if changes:
         out += [(CHANGE, ty, i, j, (v0, v1)) for i, j in pairs for ty in known for v0 in known[ty] for v1 in known[ty]]
+    out += [(AFFORD, f, i, i, "") for i in range(2, arity + 1) for f in affordances]
+    return out
+
+
+def affordances_of(chain: EventChain, priors: dict[str, dict[str, int]]) -> dict[str, dict[str, int]]:
+    """Per object of ``chain``, what it affords and how strongly (permille), as kb/rules/affordances.lp
+    derives affords/3: the object's own ``affordances`` where given, else its category's prior
+    (``priors``: category constant -> affordance -> permille, the library's category_affordances)."""
+    out = {}
+    for o in chain.objects:
+        own = {name: permille(p) for name, p in (o.affordances or {}).items()}
+        out[o.id] = priors.get(category_constant(o.category), {}) | own
     return out
 
 
@@ -117,14 +137,17 @@ def context_of(chain: EventChain, supports: frozenset[str], fixtures: frozenset[
 def collect(chains: list[EventChain], arity: int, manipulators: frozenset[str],
             arities: dict[str, int], changes: bool = True, widened: frozenset[str] = frozenset(),
             supports: frozenset[str] = frozenset(), scoring: str = DEFAULT_SCORING,
-            fixtures: frozenset[str] = frozenset()) -> Examples:
+            fixtures: frozenset[str] = frozenset(), affordances: dict[str, dict[str, int]] | None = None) -> Examples:
     """The examples of one arity over the labelled events of ``chains``. A label without
     arguments (or with another number of them) makes no positive example of this arity. A
     primitive of ``widened`` has a context slot after its labels' two arguments: the chain's
     support (``context_of``, of ``supports`` and ``fixtures``), so that its conditions may speak of how
     the target stands to it.
-    ``scoring``: how the features' confidences are scored (kb.scoring, as the rules will score them)."""
-    conditions = candidate_conditions(arity, changes)
+    ``scoring``: how the features' confidences are scored (kb.scoring, as the rules will score them).
+    ``affordances``: the domain's affordance priors by category (the library's category_affordances);
+    where given, the affordance conditions of every name they hold are candidates too."""
+    names = tuple(sorted({f for fs in (affordances or {}).values() for f in fs})) if affordances is not None else ()
+    conditions = candidate_conditions(arity, changes, names)
     index = {c: n for n, c in enumerate(conditions)}
     rows, labels, positive, which, ks, in_context, args, cats = [], [], [], [], [], [], [], []
     for c, chain in enumerate(chains):
@@ -132,6 +155,7 @@ def collect(chains: list[EventChain], arity: int, manipulators: frozenset[str],
         states = [state_of(chain, k, scoring) for k in range(len(chain.events))]
         tuples = bindings(chain, arity, manipulators)
         context = context_of(chain, supports, fixtures)
+        afforded = affordances_of(chain, affordances or {})
         for k, event in enumerate(chain.events):
             if event.label is None:
                 continue
@@ -151,6 +175,10 @@ def collect(chains: list[EventChain], arity: int, manipulators: frozenset[str],
                         if changes and was is not None and held is not None:
                             row[index[(CHANGE, ty, i, j, (was[0], held[0]))]] = \
                                 (round(was[1] * 1000) * round(held[1] * 1000) // 1000) / 1000
+                for i in range(2, arity + 1):
+                    for f, w in afforded[b[i - 1]].items():
+                        if (AFFORD, f, i, i, "") in index:
+                            row[index[(AFFORD, f, i, i, "")]] = w / 1000
                 rows.append(row)
                 labels.append(event.label.primitive)
                 positive.append(b == own and arities.get(event.label.primitive) == arity)

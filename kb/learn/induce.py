@@ -42,7 +42,7 @@ import numpy as np
 
 from kb.knowledge import Library
 from kb.learn import model as recognition
-from kb.learn.examples import CHANGE, Condition, Examples
+from kb.learn.examples import AFFORD, PHASES, Condition, Examples
 from kb.learn.model import Prior, fit, instances
 from kb.vocabulary import IDLE, value_from_asp
 
@@ -147,8 +147,11 @@ def induce_all(examples: dict[int, Examples], primitives: list[str], arities: di
     inst = instances(examples, primitives, arities, fitting)
     strength = recognition.PRIOR if prior is None else prior
     centre = expert_prior(written, primitives, examples, arities, strength) if written and strength > 0 else None
+    # an affordance only argues against a primitive (an instance is made feasible by what happened,
+    # never by what its objects afford alone: idle still means that nothing fits)
+    against_only = {a: np.array([c[0] == AFFORD for c in ex.conditions], bool) for a, ex in examples.items()}
     model = fit(inst, features, l1, theta_min=theta_min,
-                balance=recognition.BALANCE if balance is None else balance, prior=centre)
+                balance=recognition.BALANCE if balance is None else balance, prior=centre, nonpositive=against_only)
     out = []
     for n, p in enumerate(primitives):
         ex = examples[arities[p]]
@@ -156,7 +159,7 @@ def induce_all(examples: dict[int, Examples], primitives: list[str], arities: di
         f_pos = pos.mean(0) if len(pos) else np.zeros(len(ex.conditions))
         f_neg = neg.mean(0) if len(neg) else np.zeros(len(ex.conditions))
         w = np.round(1000 * model.weights[n]).astype(int)
-        plain = np.array([c[0] != CHANGE for c in ex.conditions])
+        plain = np.array([c[0] in PHASES for c in ex.conditions])
         if not (w[plain] > 0).any():  # the rules bind a primitive through a pre- or post-condition in its favour
             w[int(np.argmax(np.where(plain, f_pos - f_neg, -np.inf)))] = 1
         chosen = np.flatnonzero(w)

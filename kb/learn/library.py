@@ -23,7 +23,7 @@ from pathlib import Path
 
 from kb.errors import ChainError, Problem, RuleError
 from kb.knowledge import DEFAULT_ROOT, KnowledgeBase, Library, domain_files
-from kb.learn.examples import CHANGE, collect, context_of
+from kb.learn.examples import AFFORD, CHANGE, collect, context_of
 from kb.learn.following import NextModel, fit_next, following
 from kb.learn.induce import Learned, bindable, induce_all, transition_prior
 from kb.schema import EventChain, category_constant, label_problems, parse_chain
@@ -37,6 +37,9 @@ from kb.vocabulary import IDLE, value_to_asp
 #: two (a library learned from the KB scenario table decides 58 of its 64 cases with it, 64 without)
 #: change conditions (kb/learn/examples.py): Ty(i, j) went from v0 to v1
 CHANGES = True
+#: affordance conditions (kb/learn/examples.py): a weight per object slot and affordance the object
+#: has, the domain's priors (README, "Learning the library")
+AFFORDANCES = True
 #: the fact of a next-model state condition per phase (the state S_k reached; the one before it)
 NEXT_FACT = {"post": "next_pre", "pre": "next_before"}
 
@@ -112,6 +115,10 @@ def _block(item: Learned, precision: float | None, recall: float | None) -> str:
              f"learned({p})."]
     lines += [f"bind({p}, {i}, {kind})." for i, kind in enumerate(item.slots, start=1)]
     for (phase, ty, i, j, v), w, fp, fn in item.conditions:
+        if phase == AFFORD:  # ty is the affordance, i the slot: afford(P, I, F, W)
+            lines.append(f"afford({p}, {i}, {ty}, {w}).".ljust(48)
+                         + f"% mean strength {fp:.2f} on the examples, {fn:.2f} on the others")
+            continue
         value = ", ".join(value_to_asp(x) for x in v) if phase == CHANGE else value_to_asp(str(v))
         lines.append(f"{phase}({p}, {ty}, {i}, {j}, {value}, {w}).".ljust(48)
                      + f"% held on {fp:.0%} of the examples, {fn:.0%} of the others")
@@ -218,13 +225,14 @@ Scores = dict[str, tuple[float | None, float | None]]
 def _report(domain: str, learned: list[Learned], kept: list[str], scores: Scores, n_chains: int,
             seconds: float) -> str:
     lines = [f"# Library learned for `{domain}` from {n_chains} labelled chains", "",
-             "| primitive | examples | chains | slots | conditions (pre / post) | threshold | precision | recall |"
-             " data |", "|---|---|---|---|---|---|---|---|---|"]
+             "| primitive | examples | chains | slots | conditions (pre / post / change / affordance) | threshold |"
+             " precision | recall | data |", "|---|---|---|---|---|---|---|---|---|"]
     for item in learned:
         precision, recall = scores.get(item.primitive, (None, None))
-        pre = sum(c[0][0] == "pre" for c in item.conditions)
+        kinds = Counter(c[0][0] for c in item.conditions)
         lines.append(f"| {item.primitive} | {item.examples} | {item.chains} | {', '.join(item.slots)} | "
-                     f"{pre} / {len(item.conditions) - pre} | {item.threshold / 1000:.2f} | "
+                     f"{' / '.join(str(kinds[k]) for k in ('pre', 'post', CHANGE, AFFORD))} | "
+                     f"{item.threshold / 1000:.2f} | "
                      f"{'-' if precision is None else f'{precision:.2f}'} | "
                      f"{'-' if recall is None else f'{recall:.2f}'} | {'thin' if item.thin else 'ok'} |")
     thin = [i.primitive for i in learned if i.thin]
@@ -260,7 +268,8 @@ def learn(chains: list[EventChain], domain: str, base: list[Path], command: str 
     widened = frozenset(p for p in labelled if arities[p] == 2) if context and any(
         context_of(c, supports, fixtures) is not None for c in chains) else frozenset()
     arities |= {p: 3 for p in widened}
-    examples = {n: collect(chains, n, manipulators, arities, CHANGES, widened, supports, scoring, fixtures)
+    examples = {n: collect(chains, n, manipulators, arities, CHANGES, widened, supports, scoring, fixtures,
+                           library.category_affordances if AFFORDANCES else None)
                 for n in sorted({arities[p] for p in labelled})}
     learned = induce_all(examples, [p for p in labelled
                                     if (examples[arities[p]].positive & (examples[arities[p]].label == p)).any()],

@@ -121,11 +121,14 @@ def event_weights(inst: Instances, balance: float) -> np.ndarray:
 
 
 def fit(inst: Instances, features: dict[int, np.ndarray], l1: float | None = None, steps: int = STEPS,
-        theta_min: float | None = None, balance: float = 0.0, prior: Prior | None = None) -> Model:
+        theta_min: float | None = None, balance: float = 0.0, prior: Prior | None = None,
+        nonpositive: dict[int, np.ndarray] | None = None) -> Model:
     """The L1-regularised conditional logit of the module doc, by proximal gradient descent with
     momentum (FISTA) on the mean log-loss over the events (each weighed by ``event_weights``); ``l1``,
     ``theta_min``: None for L1, THETA_MIN; ``balance``: event_weights' exponent (the recognition model's
-    is BALANCE, kb/learn/induce.py); ``prior``: the weights' centre and pull (``Prior``; None: 0, no pull)."""
+    is BALANCE, kb/learn/induce.py); ``prior``: the weights' centre and pull (``Prior``; None: 0, no pull);
+    ``nonpositive``: per arity, the conditions whose weights may only argue against a primitive (at most
+    0: the prox of the L1 and that bound is the soft threshold clipped at 0)."""
     l1 = L1 if l1 is None else l1
     floor = THETA_MIN if theta_min is None else theta_min
     if floor <= 0:
@@ -146,6 +149,7 @@ def fit(inst: Instances, features: dict[int, np.ndarray], l1: float | None = Non
     w0 = prior.weights if prior else tuple(np.zeros(x[p].shape[1]) for p in range(len(inst.primitives)))
     pull = prior.strength if prior else 0.0
     w = [a.copy() for a in w0]
+    capped = [np.zeros(len(a), bool) if nonpositive is None else nonpositive[inst.arity[p]] for p, a in enumerate(w0)]
     theta = np.full(len(inst.primitives), floor)
     w_prev, theta_prev = [a.copy() for a in w], theta.copy()
     for step in range(1, steps + 1):
@@ -162,7 +166,8 @@ def fit(inst: Instances, features: dict[int, np.ndarray], l1: float | None = Non
             g = (prob[at] - y[p]) * weigh[at]
             grad = x[p].T @ g / n + L2 * v[p] + pull * (v[p] - w0[p])
             away = v[p] - RATE * grad - w0[p]
-            w.append(w0[p] + np.sign(away) * np.maximum(np.abs(away) - RATE * l1, 0.0))
+            shrunk = w0[p] + np.sign(away) * np.maximum(np.abs(away) - RATE * l1, 0.0)
+            w.append(np.where(capped[p], np.minimum(shrunk, 0.0), shrunk))
             theta[p] = max(floor, vt[p] + RATE * g.sum() / n)
     return Model(inst.primitives, tuple(w), theta)
 

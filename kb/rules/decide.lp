@@ -27,6 +27,8 @@ unit(P, Ph, Ty, I, J, V, sigma_unit * W / 1000) :- weight(P, Ph, Ty, I, J, V, W)
 unit(P, Ph, Ty, I, J, V, -sigma_unit * W / 1000) :- against(P, Ph, Ty, I, J, V, W).
 change_unit(P, Ty, I, J, V0, V1, sigma_unit * W / 1000) :- change_weight(P, Ty, I, J, V0, V1, W), W > 0.
 change_unit(P, Ty, I, J, V0, V1, -sigma_unit * -W / 1000) :- change_weight(P, Ty, I, J, V0, V1, W), W < 0.
+afford_unit(P, I, F, sigma_unit * W / 1000) :- afford_weight(P, I, F, W), W > 0.
+afford_unit(P, I, F, -sigma_unit * -W / 1000) :- afford_weight(P, I, F, W), W < 0.
 % (a learned primitive's model is its score: the cues of a hand-written definition it replaced
 % do not bias it)
 cue_of(P, I, F) :- cue(P, I, F), not learned(P).
@@ -54,19 +56,25 @@ contrary(P, Args, post, Ty, A, B, V, W) :- instance(P, Args), against(P, post, T
 % (before) to V1 (at k); W the product of the two confidences, permille
 turned(P, Args, Ty, A, B, V0, V1, W0 * W1 / 1000) :- instance(P, Args), change_weight(P, Ty, I, J, V0, V1, _),
     pair_of(Args, I, J, A, B), before(S), holds(S, Ty, A, B, V0, W0), holds(0, Ty, A, B, V1, W1).
+% afforded(P, Args, I, F, W): the object in slot I of a learned P affords F (strength W, permille), a
+% weight of P's model (library.lp, afford_weight/4)
+afforded(P, Args, I, F, W) :- instance(P, Args), afford_weight(P, I, F, _), pos(Args, I, O), affords(O, F, W).
 % candidate(P, Args, X, Y): X = sigma_pre + sigma_post (twice the mean), Y = alpha * A_u
 % (phase(Ph, F): phase Ph counts F times; with reasoning=off only the post-conditions count)
 phase(pre, 1) :- reasoning != off.
 phase(post, 1) :- reasoning != off.
 phase(post, 2) :- reasoning = off.
 phase(change, 1) :- reasoning != off.
+% (a learned affordance weight is the learned counterpart of the cue term: off with it, alpha = 0)
+phase(afford, 1) :- alpha != 0.
 candidate(P, Args, X, Y) :- instance(P, Args), affordance_term(P, Args, Y),
     X = #sum{ W * U * F, Ph, Ty, A, B, V : transition(P, Args, Ph, Ty, A, B, V, W), pair_of(Args, I, J, A, B),
                                            unit(P, Ph, Ty, I, J, V, U), phase(Ph, F);
               W * U * F, Ph, Ty, A, B, V, against : contrary(P, Args, Ph, Ty, A, B, V, W), pair_of(Args, I, J, A, B),
                                            unit(P, Ph, Ty, I, J, V, U), phase(Ph, F), U < 0;
               W * U * F, change, Ty, A, B, V0, V1 : turned(P, Args, Ty, A, B, V0, V1, W), pair_of(Args, I, J, A, B),
-                                           change_unit(P, Ty, I, J, V0, V1, U), phase(change, F) },
+                                           change_unit(P, Ty, I, J, V0, V1, U), phase(change, F);
+              W * U * F, afford, I, Fa : afforded(P, Args, I, Fa, W), afford_unit(P, I, Fa, U), phase(afford, F) },
     tau(P, T), X >= 2 * T * sigma_unit.
 
 % ---- the choice ------------------------------------------------------------------------

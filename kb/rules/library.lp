@@ -12,6 +12,11 @@
 %   change(P, Ty, I, J, V0, V1, W)  a transition of weight W (W < 0: against P): Ty(I, J) was V0
 %                               before and is V1 after (V0 = V1: it stayed), worth W times the
 %                               product of the two confidences (change_weight/7)
+%   afford(P, I, F, W)          a weight W where the object in slot I affords F, worth W times the
+%                               affordance's strength (affords/3, affordances.lp; afford_weight/4):
+%                               `kb learn` writes W < 0 only, what P is not done to (open: not to
+%                               what is graspable), so that what an object affords never makes an
+%                               instance feasible alone; no binding, no effect
 %   threshold(P, T)             P is feasible from sigma >= T (permille); any P may have one
 %   learned_for(C)              the manipulator categories of the demonstrations: a learned file a
 %                               domain ships (domains/D/learned/) decides the chains with an object of
@@ -35,7 +40,7 @@
 %   next_trust(T)               next's weight after the current counts only where the current leads
 %                               every other primitive by T permille of a decision score (next_gate/1)
 % The other rules read only what this file derives: primitive/1, arity/2, slot/3,
-% cond/6, weight/7, against/7, change_weight/7, tau/2, scale/2, psi/3 and next_model/0,
+% cond/6, weight/7, against/7, change_weight/7, afford_weight/4, tau/2, scale/2, psi/3 and next_model/0,
 % next_weight/6, next_before_weight/6, next_change_weight/7, next_history/0, next_follow/3, next_object/3,
 % next_offset/2, next_gate/1.
 % =============================================================================
@@ -45,6 +50,7 @@
 #defined post/6.
 #defined threshold/2.
 #defined change/7.
+#defined afford/4.
 #defined learned_prior/3.
 #defined margin_scale/1.
 #defined next_pre/6.
@@ -85,6 +91,7 @@ against(P, pre, Ty, I, J, V, -W)  :- pre(P, Ty, I, J, V, W), learned(P), W < 0.
 against(P, post, Ty, I, J, V, -W) :- post(P, Ty, I, J, V, W), learned(P), W < 0.
 % (a change binds P along its pair where it happened, candidates.lp; it is no effect)
 change_weight(P, Ty, I, J, V0, V1, W) :- change(P, Ty, I, J, V0, V1, W), learned(P), W != 0.
+afford_weight(P, I, F, W) :- afford(P, I, F, W), learned(P), W != 0.
 
 % ---- feasibility threshold and transition prior ------------------------------------------
 tau(P, T) :- primitive(P), threshold(P, T).
@@ -106,8 +113,10 @@ best_value(P, Ph, Ty, I, J, M) :- learned(P), weight(P, Ph, Ty, I, J, _, _),
     M = #max{ W, V : weight(P, Ph, Ty, I, J, V, W) }.
 best_change(P, Ty, I, J, M) :- change_weight(P, Ty, I, J, _, _, _),
     M = #max{ W, V0, V1 : change_weight(P, Ty, I, J, V0, V1, W) }.
+% (an object affords several things at once: every positive affordance weight of a slot may count)
 reach(P, S - 2 * T) :- learned(P), tau(P, T), S = #sum{ M, Ph, Ty, I, J : best_value(P, Ph, Ty, I, J, M);
-                                                       M, change, Ty, I, J : best_change(P, Ty, I, J, M), M > 0 }.
+                                                       M, change, Ty, I, J : best_change(P, Ty, I, J, M), M > 0;
+                                                       W, afford, I, F : afford_weight(P, I, F, W), W > 0 }.
 learned_reach(R) :- learned(_), R = #max{ S : reach(_, S) }.
 headroom(2 * (1000 - tau_feas)).
 % `kb learn` calibrates D on its training chains (margin_scale/1, kb/learn/library.py): the largest

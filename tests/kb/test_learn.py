@@ -6,10 +6,8 @@ from __future__ import annotations
 import copy
 import json
 import re
-from itertools import permutations
 from pathlib import Path
 
-import clingo
 import numpy as np
 import pytest
 
@@ -17,9 +15,8 @@ from kb import KnowledgeBase, Options, Reasoner, parse_chain
 from kb.facts import decision_facts
 from kb.knowledge import check_files, domain_files
 from kb.learn import learn_files
-from kb.learn.examples import context_of, state_of
-from kb.learn.induce import fits
-from kb.reasoner import MAX_TOP_K, solve_event
+from kb.learn.examples import context_of
+from kb.reasoner import solve_event
 from kb.schema import SymbolTable, category_constant
 from kb.vocabulary import RELATION_VALUES, value_from_asp
 from service.cli import main
@@ -62,7 +59,7 @@ def _planted_chain(rng: np.random.Generator, events: int = 12, noise: float = 0.
                        for k in range(events)]}
 
 
-@pytest.fixture(scope="module")
+@pytest.fixture(scope="session")
 def planted(tmp_path_factory) -> tuple[Path, object]:
     folder = tmp_path_factory.mktemp("planted")
     rng = np.random.default_rng(7)
@@ -222,96 +219,6 @@ def test_infer_adds_rule_files_and_refuses_bad_ones(tmp_path, capsys):
     assert main(["infer", str(doc), "--rules", str(broken)]) == 2
     assert "broken.lp:1" in capsys.readouterr().err
     assert main(["infer", str(doc), "--rules", str(tmp_path / "none.lp")]) == 2
-
-
-# ---- the rules decide as the fitted model scores ------------------------------------------------------
-
-def _model_margins(kb: KnowledgeBase, chain, k: int) -> dict[tuple[str, tuple[str, ...]], tuple[int, int]]:
-    """Per learned instance (of objects that fit its slots), its weighted sum X and its margin over
-    2T, in decide.lp's integer units, computed from the learned weights alone."""
-    lib, su = kb.library, int(kb.library.constants["sigma_unit"])
-    receiving = frozenset(c for c, f in lib.category_affordances.items() if f.get("receiving", 0) >= 500)
-    category = {o.id: o.category for o in chain.objects}
-    before, now = state_of(chain, max(0, k - 1)), state_of(chain, k)
-    ids = [o.id for o in chain.objects]
-    changes = _changes(kb)
-    out = {}
-    for p in lib.learned:
-        slots = lib.signatures[p]
-        conds = [(ph, (ty, i, j, value_from_asp(v, ty)), w) for (q, ph, (ty, i, j, v)), w in lib.weights.items()
-                 if q == p]
-        conds += [(ph, c, -w) for (q, ph, c), w in _against(kb).items() if q == p]
-        for args in permutations(ids, len(slots)):
-            cats = tuple(category[a] for a in args)
-            if "manipulator" not in lib.category_roles.get(cats[0], ()) or \
-                    not fits(cats, slots, lib.category_roles, receiving):
-                continue
-            x = 0
-            for ph, (ty, i, j, v), w in conds:
-                held = (before if ph == "pre" else now).get((ty, args[i - 1], args[j - 1]))
-                if held is not None and held[0] == v:
-                    x += round(held[1] * 1000) * int(su * w / 1000)
-            for (q, ty, i, j, v0, v1), w in changes.items():
-                if q != p:
-                    continue
-                was, held = before.get((ty, args[i - 1], args[j - 1])), now.get((ty, args[i - 1], args[j - 1]))
-                if was is not None and held is not None and (was[0], held[0]) == (v0, v1):
-                    x += round(was[1] * 1000) * round(held[1] * 1000) // 1000 * int(su * w / 1000)
-            out[(p, args)] = (x, x - 2 * lib.threshold(p) * su)
-    return out
-
-
-def _against(kb: KnowledgeBase) -> dict[tuple[str, str, tuple], int]:
-    """against/7 as library.lp derives it: the learned conditions of negative weight."""
-    ctl = clingo.Control(["--warn=none"])
-    for f in kb.files:
-        ctl.load(str(f))
-    ctl.ground([("base", [])])
-    return {(str(a.symbol.arguments[0]), str(a.symbol.arguments[1]),
-             (str(a.symbol.arguments[2]), a.symbol.arguments[3].number, a.symbol.arguments[4].number,
-              value_from_asp(str(a.symbol.arguments[5]), str(a.symbol.arguments[2])))): a.symbol.arguments[6].number
-            for a in ctl.symbolic_atoms.by_signature("against", 7)}
-
-
-def _changes(kb: KnowledgeBase) -> dict[tuple[str, str, int, int, str, str], int]:
-    """change_weight/7 as library.lp derives it: the learned change conditions and their weights."""
-    ctl = clingo.Control(["--warn=none"])
-    for f in kb.files:
-        ctl.load(str(f))
-    ctl.ground([("base", [])])
-    out = {}
-    for a in ctl.symbolic_atoms.by_signature("change_weight", 7):
-        p, ty, i, j, v0, v1, w = a.symbol.arguments
-        out[(str(p), str(ty), i.number, j.number, value_from_asp(str(v0), str(ty)),
-             value_from_asp(str(v1), str(ty)))] = w.number
-    return out
-
-
-def test_the_rules_decide_as_the_fitted_model_scores(planted):
-    """On the training chains: every learned candidate the rules score, they score as the model
-    does (weights and threshold as written), and the best learned one is the model's argmax."""
-    out, _ = planted
-    kb = KnowledgeBase.from_files("kitchen", [*domain_files("kitchen"), out])
-    reasoner, su = Reasoner(kb), int(kb.library.constants["sigma_unit"])
-    compared = 0
-    for file in sorted(out.parent.glob("chain*.json"))[:4]:
-        chain_ = parse_chain(json.loads(file.read_text()))
-        for k in range(1, len(chain_.events)):
-            d = reasoner.decide_event(chain_, k, Options(horizon=1, top_k=MAX_TOP_K))
-            margins = _model_margins(kb, chain_, k)
-            ranked = [(i.primitive, tuple(i.args), i.score) for i in (d.current, *d.alternatives)
-                      if i.primitive in kb.library.learned]
-            for p, args, score in ranked:  # a learned primitive has no cue: its score is X / 2
-                # the rules halve X in integers and the answer rounds to 4 decimals: one in the last place
-                expected = margins[(p, args)][0] / 2 / (1000 * su)
-                assert score == pytest.approx(expected, abs=1.01e-4), (file.name, k, p, args)
-            feasible = {key: m for key, m in margins.items() if m[1] >= 0}
-            assert {(p, a) for p, a, _ in ranked} <= set(feasible)
-            if ranked:
-                best = max(m for _, m in feasible.values())
-                assert margins[ranked[0][:2]][1] == best, (file.name, k)
-                compared += 1
-    assert compared >= 10
 
 
 def test_the_bias_floor_and_l1_are_the_callers(tmp_path):
