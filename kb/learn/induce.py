@@ -47,6 +47,8 @@ from kb.learn.model import Prior, fit, instances
 from kb.vocabulary import IDLE, value_from_asp
 
 THIN = 5             # fewer examples than this (or all from one chain): the report says the data is thin
+#: an affordance condition's weight is at most 0 (README, "Learning the library": measured both ways)
+AFFORD_AGAINST_ONLY = True
 
 
 @dataclass(frozen=True)
@@ -149,7 +151,8 @@ def induce_all(examples: dict[int, Examples], primitives: list[str], arities: di
     centre = expert_prior(written, primitives, examples, arities, strength) if written and strength > 0 else None
     # an affordance only argues against a primitive (an instance is made feasible by what happened,
     # never by what its objects afford alone: idle still means that nothing fits)
-    against_only = {a: np.array([c[0] == AFFORD for c in ex.conditions], bool) for a, ex in examples.items()}
+    against_only = {a: np.array([c[0] == AFFORD and AFFORD_AGAINST_ONLY for c in ex.conditions], bool)
+                    for a, ex in examples.items()}
     model = fit(inst, features, l1, theta_min=theta_min,
                 balance=recognition.BALANCE if balance is None else balance, prior=centre, nonpositive=against_only)
     out = []

@@ -15,72 +15,72 @@
 % (kb/knowledge.py)
 learned_for(gripper).
 
-% ---- approach(M, O, X): 134 examples in 48 chains, 300 other bindings; training chains: precision 0.99, recall 0.92
+% ---- approach(M, O, X): 134 examples in 48 chains, 300 other bindings; training chains: precision 1.00, recall 0.93
 learned(approach).
 bind(approach, 1, manipulator).
 bind(approach, 2, target).
 bind(approach, 3, context).
-pre(approach, contact, 1, 2, t, -382).          % held on 6% of the examples, 26% of the others
-pre(approach, contact, 1, 2, n, 891).           % held on 84% of the examples, 67% of the others
-pre(approach, ssr, 1, 2, on, 982).              % held on 5% of the examples, 1% of the others
-pre(approach, ssr, 1, 2, above, 428).           % held on 40% of the examples, 27% of the others
-pre(approach, ssr, 1, 2, below, -882).          % held on 0% of the examples, 13% of the others
-pre(approach, ssr, 1, 2, around, -1057).        % held on 1% of the examples, 7% of the others
-pre(approach, ssr, 1, 2, none, 214).            % held on 45% of the examples, 45% of the others
-pre(approach, dsr, 1, 2, getting_close, -124).  % held on 18% of the examples, 37% of the others
-pre(approach, dsr, 1, 2, moving_apart, -248).   % held on 6% of the examples, 25% of the others
-pre(approach, dsr, 1, 2, stable, 903).          % held on 40% of the examples, 12% of the others
-pre(approach, contact, 1, 3, n, -295).          % held on 60% of the examples, 70% of the others
-pre(approach, ssr, 1, 3, above, 2867).          % held on 92% of the examples, 92% of the others
-pre(approach, dsr, 1, 3, getting_close, -1540). % held on 7% of the examples, 34% of the others
-pre(approach, dsr, 1, 3, moving_apart, -59).    % held on 19% of the examples, 36% of the others
-pre(approach, dsr, 1, 3, stable, 602).          % held on 38% of the examples, 15% of the others
-pre(approach, contact, 2, 3, t, -445).          % held on 54% of the examples, 70% of the others
-pre(approach, ssr, 2, 3, inside, -65).          % held on 0% of the examples, 2% of the others
-pre(approach, dsr, 2, 3, moving_apart, -1247).  % held on 0% of the examples, 12% of the others
-pre(approach, dsr, 2, 3, stable, -48).          % held on 63% of the examples, 68% of the others
-post(approach, ssr, 1, 2, on, 92).              % held on 3% of the examples, 0% of the others
-post(approach, ssr, 1, 2, above, 325).          % held on 48% of the examples, 26% of the others
-post(approach, ssr, 1, 2, below, -609).         % held on 3% of the examples, 13% of the others
-post(approach, ssr, 1, 2, around, -254).        % held on 4% of the examples, 5% of the others
-post(approach, dsr, 1, 2, moving_apart, -474).  % held on 13% of the examples, 44% of the others
-post(approach, dsr, 1, 2, stable, 706).         % held on 22% of the examples, 8% of the others
-post(approach, dsr, 1, 2, halting_together, -102).% held on 1% of the examples, 1% of the others
-post(approach, contact, 1, 3, n, -295).         % held on 60% of the examples, 70% of the others
-post(approach, ssr, 1, 3, above, 1215).         % held on 91% of the examples, 93% of the others
-post(approach, dsr, 1, 3, getting_close, 346).  % held on 31% of the examples, 23% of the others
-post(approach, dsr, 1, 3, moving_apart, -245).  % held on 27% of the examples, 57% of the others
-post(approach, contact, 2, 3, t, -406).         % held on 49% of the examples, 73% of the others
-post(approach, contact, 2, 3, n, 1220).         % held on 45% of the examples, 24% of the others
-post(approach, ssr, 2, 3, inside, -65).         % held on 0% of the examples, 2% of the others
-post(approach, ssr, 2, 3, above, 728).          % held on 46% of the examples, 25% of the others
-post(approach, dsr, 2, 3, getting_close, -426). % held on 4% of the examples, 7% of the others
-post(approach, dsr, 2, 3, moving_apart, -421).  % held on 7% of the examples, 10% of the others
-change(approach, contact, 1, 2, t, t, -384).    % held on 3% of the examples, 12% of the others
-change(approach, contact, 1, 2, t, n, 5).       % held on 3% of the examples, 11% of the others
-change(approach, ssr, 1, 2, on, above, 675).    % held on 3% of the examples, 0% of the others
-change(approach, ssr, 1, 2, above, around, -81).% held on 0% of the examples, 2% of the others
-change(approach, ssr, 1, 2, above, none, 937).  % held on 3% of the examples, 4% of the others
-change(approach, ssr, 1, 2, below, below, -87). % held on 0% of the examples, 8% of the others
-change(approach, ssr, 1, 2, around, above, -152).% held on 0% of the examples, 3% of the others
-change(approach, ssr, 1, 2, around, around, -333).% held on 0% of the examples, 1% of the others
-change(approach, ssr, 1, 2, around, none, 598). % held on 1% of the examples, 1% of the others
-change(approach, ssr, 1, 2, none, above, 993).  % held on 12% of the examples, 1% of the others
-change(approach, ssr, 1, 2, none, around, 256). % held on 3% of the examples, 0% of the others
-change(approach, ssr, 1, 2, none, none, -876).  % held on 30% of the examples, 42% of the others
-change(approach, dsr, 1, 2, getting_close, getting_close, -169).% held on 10% of the examples, 17% of the others
-change(approach, dsr, 1, 2, getting_close, stable, 12).% held on 2% of the examples, 1% of the others
-change(approach, dsr, 1, 2, moving_apart, getting_close, 370).% held on 4% of the examples, 3% of the others
-change(approach, dsr, 1, 2, moving_apart, moving_apart, -828).% held on 1% of the examples, 20% of the others
-change(approach, dsr, 1, 2, stable, stable, 52).% held on 19% of the examples, 6% of the others
-change(approach, contact, 1, 3, n, n, -295).    % held on 60% of the examples, 70% of the others
-change(approach, ssr, 1, 3, above, above, 944). % held on 85% of the examples, 87% of the others
-change(approach, dsr, 1, 3, getting_close, getting_close, -314).% held on 4% of the examples, 13% of the others
-change(approach, dsr, 1, 3, moving_apart, getting_close, 789).% held on 14% of the examples, 6% of the others
-change(approach, dsr, 1, 3, stable, stable, 134).% held on 22% of the examples, 6% of the others
-change(approach, contact, 2, 3, t, t, -1033).   % held on 44% of the examples, 65% of the others
-change(approach, ssr, 2, 3, inside, inside, -65).% held on 0% of the examples, 2% of the others
-change(approach, dsr, 2, 3, moving_apart, moving_apart, -282).% held on 0% of the examples, 5% of the others
+pre(approach, contact, 1, 2, t, -392).          % held on 6% of the examples, 26% of the others
+pre(approach, contact, 1, 2, n, 886).           % held on 84% of the examples, 67% of the others
+pre(approach, ssr, 1, 2, on, 1018).             % held on 5% of the examples, 1% of the others
+pre(approach, ssr, 1, 2, above, 427).           % held on 40% of the examples, 27% of the others
+pre(approach, ssr, 1, 2, below, -921).          % held on 0% of the examples, 13% of the others
+pre(approach, ssr, 1, 2, around, -1110).        % held on 1% of the examples, 7% of the others
+pre(approach, ssr, 1, 2, none, 185).            % held on 45% of the examples, 45% of the others
+pre(approach, dsr, 1, 2, getting_close, -139).  % held on 18% of the examples, 37% of the others
+pre(approach, dsr, 1, 2, moving_apart, -258).   % held on 6% of the examples, 25% of the others
+pre(approach, dsr, 1, 2, stable, 869).          % held on 40% of the examples, 12% of the others
+pre(approach, contact, 1, 3, n, -277).          % held on 60% of the examples, 70% of the others
+pre(approach, ssr, 1, 3, above, 2864).          % held on 92% of the examples, 92% of the others
+pre(approach, dsr, 1, 3, getting_close, -1577). % held on 7% of the examples, 34% of the others
+pre(approach, dsr, 1, 3, moving_apart, -50).    % held on 19% of the examples, 36% of the others
+pre(approach, dsr, 1, 3, stable, 544).          % held on 38% of the examples, 15% of the others
+pre(approach, contact, 2, 3, t, -510).          % held on 54% of the examples, 70% of the others
+pre(approach, ssr, 2, 3, inside, -51).          % held on 0% of the examples, 2% of the others
+pre(approach, dsr, 2, 3, moving_apart, -1327).  % held on 0% of the examples, 12% of the others
+pre(approach, dsr, 2, 3, stable, -49).          % held on 63% of the examples, 68% of the others
+post(approach, ssr, 1, 2, on, 83).              % held on 3% of the examples, 0% of the others
+post(approach, ssr, 1, 2, above, 308).          % held on 48% of the examples, 26% of the others
+post(approach, ssr, 1, 2, below, -659).         % held on 3% of the examples, 13% of the others
+post(approach, ssr, 1, 2, around, -280).        % held on 4% of the examples, 5% of the others
+post(approach, dsr, 1, 2, moving_apart, -493).  % held on 13% of the examples, 44% of the others
+post(approach, dsr, 1, 2, stable, 699).         % held on 22% of the examples, 8% of the others
+post(approach, dsr, 1, 2, halting_together, -110).% held on 1% of the examples, 1% of the others
+post(approach, contact, 1, 3, n, -277).         % held on 60% of the examples, 70% of the others
+post(approach, ssr, 1, 3, above, 1229).         % held on 91% of the examples, 93% of the others
+post(approach, dsr, 1, 3, getting_close, 336).  % held on 31% of the examples, 23% of the others
+post(approach, dsr, 1, 3, moving_apart, -233).  % held on 27% of the examples, 57% of the others
+post(approach, contact, 2, 3, t, -375).         % held on 49% of the examples, 73% of the others
+post(approach, contact, 2, 3, n, 1257).         % held on 45% of the examples, 24% of the others
+post(approach, ssr, 2, 3, inside, -51).         % held on 0% of the examples, 2% of the others
+post(approach, ssr, 2, 3, above, 776).          % held on 46% of the examples, 25% of the others
+post(approach, dsr, 2, 3, getting_close, -488). % held on 4% of the examples, 7% of the others
+post(approach, dsr, 2, 3, moving_apart, -516).  % held on 7% of the examples, 10% of the others
+change(approach, contact, 1, 2, t, t, -427).    % held on 3% of the examples, 12% of the others
+change(approach, contact, 1, 2, t, n, 44).      % held on 3% of the examples, 11% of the others
+change(approach, ssr, 1, 2, on, above, 709).    % held on 3% of the examples, 0% of the others
+change(approach, ssr, 1, 2, above, above, -18). % held on 31% of the examples, 17% of the others
+change(approach, ssr, 1, 2, above, around, -73).% held on 0% of the examples, 2% of the others
+change(approach, ssr, 1, 2, above, none, 1015). % held on 3% of the examples, 4% of the others
+change(approach, ssr, 1, 2, below, below, -113).% held on 0% of the examples, 8% of the others
+change(approach, ssr, 1, 2, around, above, -215).% held on 0% of the examples, 3% of the others
+change(approach, ssr, 1, 2, around, around, -351).% held on 0% of the examples, 1% of the others
+change(approach, ssr, 1, 2, around, none, 589). % held on 1% of the examples, 1% of the others
+change(approach, ssr, 1, 2, none, above, 974).  % held on 12% of the examples, 1% of the others
+change(approach, ssr, 1, 2, none, around, 242). % held on 3% of the examples, 0% of the others
+change(approach, ssr, 1, 2, none, none, -880).  % held on 30% of the examples, 42% of the others
+change(approach, dsr, 1, 2, getting_close, getting_close, -223).% held on 10% of the examples, 17% of the others
+change(approach, dsr, 1, 2, moving_apart, getting_close, 324).% held on 4% of the examples, 3% of the others
+change(approach, dsr, 1, 2, moving_apart, moving_apart, -816).% held on 1% of the examples, 20% of the others
+change(approach, dsr, 1, 2, stable, stable, 49).% held on 19% of the examples, 6% of the others
+change(approach, contact, 1, 3, n, n, -277).    % held on 60% of the examples, 70% of the others
+change(approach, ssr, 1, 3, above, above, 916). % held on 85% of the examples, 87% of the others
+change(approach, dsr, 1, 3, getting_close, getting_close, -271).% held on 4% of the examples, 13% of the others
+change(approach, dsr, 1, 3, moving_apart, getting_close, 772).% held on 14% of the examples, 6% of the others
+change(approach, dsr, 1, 3, stable, stable, 124).% held on 22% of the examples, 6% of the others
+change(approach, contact, 2, 3, t, t, -1017).   % held on 44% of the examples, 65% of the others
+change(approach, ssr, 2, 3, inside, inside, -51).% held on 0% of the examples, 2% of the others
+change(approach, dsr, 2, 3, moving_apart, moving_apart, -337).% held on 0% of the examples, 5% of the others
 threshold(approach, 250).
 
 % ---- close(M, O, X): 4 examples in 2 chains, 430 other bindings; training chains: precision 0.80, recall 1.00; THIN DATA
@@ -88,194 +88,192 @@ learned(close).
 bind(close, 1, manipulator).
 bind(close, 2, target).
 bind(close, 3, context).
-pre(close, ssr, 1, 2, around, -87).             % held on 0% of the examples, 5% of the others
-pre(close, ssr, 1, 2, none, 1169).              % held on 100% of the examples, 45% of the others
-pre(close, dsr, 1, 2, getting_close, 1202).     % held on 100% of the examples, 30% of the others
-pre(close, dsr, 1, 2, moving_apart, -386).      % held on 0% of the examples, 19% of the others
-pre(close, dsr, 1, 3, getting_close, 971).      % held on 100% of the examples, 25% of the others
-pre(close, dsr, 1, 3, moving_apart, -220).      % held on 0% of the examples, 31% of the others
-pre(close, contact, 2, 3, t, -354).             % held on 0% of the examples, 66% of the others
-pre(close, contact, 2, 3, n, 396).              % held on 100% of the examples, 31% of the others
-pre(close, ssr, 2, 3, on, -337).                % held on 0% of the examples, 64% of the others
-pre(close, ssr, 2, 3, above, 392).              % held on 100% of the examples, 31% of the others
-post(close, ssr, 1, 2, none, 778).              % held on 100% of the examples, 44% of the others
-post(close, contact, 2, 3, t, -382).            % held on 0% of the examples, 66% of the others
-post(close, contact, 2, 3, n, 533).             % held on 100% of the examples, 30% of the others
-post(close, ssr, 2, 3, on, -356).               % held on 0% of the examples, 63% of the others
-post(close, ssr, 2, 3, above, 519).             % held on 100% of the examples, 31% of the others
-change(close, contact, 1, 2, n, n, 64).         % held on 100% of the examples, 61% of the others
-change(close, ssr, 1, 2, none, none, 1810).     % held on 100% of the examples, 38% of the others
-change(close, dsr, 1, 2, getting_close, getting_close, 403).% held on 50% of the examples, 15% of the others
-change(close, dsr, 1, 2, getting_close, moving_apart, 564).% held on 50% of the examples, 11% of the others
-change(close, dsr, 1, 2, moving_apart, moving_apart, -267).% held on 0% of the examples, 14% of the others
-change(close, dsr, 1, 3, getting_close, moving_apart, 768).% held on 50% of the examples, 14% of the others
-change(close, contact, 2, 3, t, t, -235).       % held on 0% of the examples, 59% of the others
-change(close, contact, 2, 3, n, n, 643).        % held on 100% of the examples, 23% of the others
-change(close, ssr, 2, 3, on, on, -219).         % held on 0% of the examples, 57% of the others
-change(close, ssr, 2, 3, above, above, 641).    % held on 100% of the examples, 24% of the others
-threshold(close, 1853).
+pre(close, ssr, 1, 2, around, -45).             % held on 0% of the examples, 5% of the others
+pre(close, ssr, 1, 2, none, 1177).              % held on 100% of the examples, 45% of the others
+pre(close, dsr, 1, 2, getting_close, 1201).     % held on 100% of the examples, 30% of the others
+pre(close, dsr, 1, 2, moving_apart, -370).      % held on 0% of the examples, 19% of the others
+pre(close, dsr, 1, 3, getting_close, 976).      % held on 100% of the examples, 25% of the others
+pre(close, dsr, 1, 3, moving_apart, -200).      % held on 0% of the examples, 31% of the others
+pre(close, contact, 2, 3, t, -361).             % held on 0% of the examples, 66% of the others
+pre(close, contact, 2, 3, n, 403).              % held on 100% of the examples, 31% of the others
+pre(close, ssr, 2, 3, on, -346).                % held on 0% of the examples, 64% of the others
+pre(close, ssr, 2, 3, above, 400).              % held on 100% of the examples, 31% of the others
+post(close, ssr, 1, 2, none, 799).              % held on 100% of the examples, 44% of the others
+post(close, contact, 2, 3, t, -377).            % held on 0% of the examples, 66% of the others
+post(close, contact, 2, 3, n, 531).             % held on 100% of the examples, 30% of the others
+post(close, ssr, 2, 3, on, -354).               % held on 0% of the examples, 63% of the others
+post(close, ssr, 2, 3, above, 520).             % held on 100% of the examples, 31% of the others
+change(close, contact, 1, 2, n, n, 105).        % held on 100% of the examples, 61% of the others
+change(close, ssr, 1, 2, none, none, 1819).     % held on 100% of the examples, 38% of the others
+change(close, dsr, 1, 2, getting_close, getting_close, 396).% held on 50% of the examples, 15% of the others
+change(close, dsr, 1, 2, getting_close, moving_apart, 578).% held on 50% of the examples, 11% of the others
+change(close, dsr, 1, 2, moving_apart, moving_apart, -248).% held on 0% of the examples, 14% of the others
+change(close, dsr, 1, 3, getting_close, moving_apart, 749).% held on 50% of the examples, 14% of the others
+change(close, contact, 2, 3, t, t, -233).       % held on 0% of the examples, 59% of the others
+change(close, contact, 2, 3, n, n, 650).        % held on 100% of the examples, 23% of the others
+change(close, ssr, 2, 3, on, on, -220).         % held on 0% of the examples, 57% of the others
+change(close, ssr, 2, 3, above, above, 648).    % held on 100% of the examples, 24% of the others
+change(close, dsr, 2, 3, stable, stable, 11).   % held on 100% of the examples, 60% of the others
+threshold(close, 1910).
 
-% ---- grasp(M, O, X): 16 examples in 12 chains, 418 other bindings; training chains: precision 0.93, recall 0.88
+% ---- grasp(M, O, X): 16 examples in 12 chains, 418 other bindings; training chains: precision 1.00, recall 0.88
 learned(grasp).
 bind(grasp, 1, manipulator).
 bind(grasp, 2, target).
 bind(grasp, 3, context).
-pre(grasp, ssr, 1, 2, above, 481).              % held on 69% of the examples, 29% of the others
-pre(grasp, ssr, 1, 2, none, -348).              % held on 0% of the examples, 47% of the others
-pre(grasp, dsr, 1, 2, getting_close, 1068).     % held on 100% of the examples, 28% of the others
-pre(grasp, contact, 1, 3, n, 601).              % held on 94% of the examples, 66% of the others
-pre(grasp, dsr, 1, 3, getting_close, 1340).     % held on 100% of the examples, 23% of the others
-pre(grasp, contact, 2, 3, t, 368).              % held on 100% of the examples, 64% of the others
-pre(grasp, contact, 2, 3, n, -311).             % held on 0% of the examples, 33% of the others
-pre(grasp, ssr, 2, 3, on, 390).                 % held on 100% of the examples, 62% of the others
-pre(grasp, ssr, 2, 3, above, -315).             % held on 0% of the examples, 33% of the others
-post(grasp, contact, 1, 2, t, 800).             % held on 81% of the examples, 17% of the others
-post(grasp, contact, 1, 2, n, -132).            % held on 19% of the examples, 74% of the others
-post(grasp, ssr, 1, 2, above, -308).            % held on 6% of the examples, 34% of the others
-post(grasp, ssr, 1, 2, below, 982).             % held on 75% of the examples, 7% of the others
-post(grasp, ssr, 1, 2, around, 365).            % held on 19% of the examples, 4% of the others
-post(grasp, ssr, 1, 2, none, -298).             % held on 0% of the examples, 46% of the others
-post(grasp, dsr, 1, 2, moving_apart, -134).     % held on 0% of the examples, 35% of the others
-post(grasp, dsr, 1, 2, halting_together, 404).  % held on 4% of the examples, 1% of the others
-post(grasp, contact, 1, 3, n, 601).             % held on 94% of the examples, 66% of the others
-post(grasp, dsr, 1, 3, moving_apart, -462).     % held on 19% of the examples, 49% of the others
-post(grasp, contact, 2, 3, n, 106).             % held on 69% of the examples, 29% of the others
-post(grasp, ssr, 2, 3, above, 85).              % held on 69% of the examples, 30% of the others
-post(grasp, dsr, 2, 3, moving_apart, 173).      % held on 55% of the examples, 7% of the others
-change(grasp, contact, 1, 2, n, t, 193).        % held on 62% of the examples, 6% of the others
-change(grasp, ssr, 1, 2, above, below, 114).    % held on 44% of the examples, 1% of the others
-change(grasp, ssr, 1, 2, above, around, 700).   % held on 19% of the examples, 0% of the others
-change(grasp, ssr, 1, 2, around, below, 90).    % held on 19% of the examples, 0% of the others
-change(grasp, ssr, 1, 2, none, none, -135).     % held on 0% of the examples, 40% of the others
-change(grasp, dsr, 1, 2, getting_close, halting_together, 443).% held on 4% of the examples, 0% of the others
-change(grasp, contact, 1, 3, n, n, 601).        % held on 94% of the examples, 66% of the others
-change(grasp, dsr, 1, 3, getting_close, getting_close, 377).% held on 75% of the examples, 8% of the others
-change(grasp, dsr, 1, 3, getting_close, moving_apart, -63).% held on 19% of the examples, 14% of the others
-change(grasp, contact, 2, 3, t, n, 1191).       % held on 69% of the examples, 4% of the others
-change(grasp, contact, 2, 3, n, n, -87).        % held on 0% of the examples, 25% of the others
-change(grasp, ssr, 2, 3, on, above, 1191).      % held on 69% of the examples, 4% of the others
-change(grasp, ssr, 2, 3, above, above, -90).    % held on 0% of the examples, 26% of the others
-change(grasp, dsr, 2, 3, stable, moving_apart, 112).% held on 43% of the examples, 2% of the others
-threshold(grasp, 1570).
+pre(grasp, ssr, 1, 2, above, 467).              % held on 69% of the examples, 29% of the others
+pre(grasp, ssr, 1, 2, none, -356).              % held on 0% of the examples, 47% of the others
+pre(grasp, dsr, 1, 2, getting_close, 1044).     % held on 100% of the examples, 28% of the others
+pre(grasp, contact, 1, 3, n, 591).              % held on 94% of the examples, 66% of the others
+pre(grasp, dsr, 1, 3, getting_close, 1302).     % held on 100% of the examples, 23% of the others
+pre(grasp, contact, 2, 3, t, 328).              % held on 100% of the examples, 64% of the others
+pre(grasp, contact, 2, 3, n, -265).             % held on 0% of the examples, 33% of the others
+pre(grasp, ssr, 2, 3, on, 348).                 % held on 100% of the examples, 62% of the others
+pre(grasp, ssr, 2, 3, above, -269).             % held on 0% of the examples, 33% of the others
+post(grasp, contact, 1, 2, t, 754).             % held on 81% of the examples, 17% of the others
+post(grasp, contact, 1, 2, n, -114).            % held on 19% of the examples, 74% of the others
+post(grasp, ssr, 1, 2, above, -275).            % held on 6% of the examples, 34% of the others
+post(grasp, ssr, 1, 2, below, 947).             % held on 75% of the examples, 7% of the others
+post(grasp, ssr, 1, 2, around, 339).            % held on 19% of the examples, 4% of the others
+post(grasp, ssr, 1, 2, none, -294).             % held on 0% of the examples, 46% of the others
+post(grasp, dsr, 1, 2, moving_apart, -162).     % held on 0% of the examples, 35% of the others
+post(grasp, dsr, 1, 2, halting_together, 332).  % held on 4% of the examples, 1% of the others
+post(grasp, contact, 1, 3, n, 591).             % held on 94% of the examples, 66% of the others
+post(grasp, dsr, 1, 3, moving_apart, -499).     % held on 19% of the examples, 49% of the others
+post(grasp, contact, 2, 3, n, 137).             % held on 69% of the examples, 29% of the others
+post(grasp, ssr, 2, 3, above, 118).             % held on 69% of the examples, 30% of the others
+post(grasp, dsr, 2, 3, moving_apart, 162).      % held on 55% of the examples, 7% of the others
+change(grasp, contact, 1, 2, n, t, 207).        % held on 62% of the examples, 6% of the others
+change(grasp, ssr, 1, 2, above, below, 74).     % held on 44% of the examples, 1% of the others
+change(grasp, ssr, 1, 2, above, around, 695).   % held on 19% of the examples, 0% of the others
+change(grasp, ssr, 1, 2, around, below, 16).    % held on 19% of the examples, 0% of the others
+change(grasp, ssr, 1, 2, none, none, -126).     % held on 0% of the examples, 40% of the others
+change(grasp, dsr, 1, 2, getting_close, halting_together, 371).% held on 4% of the examples, 0% of the others
+change(grasp, contact, 1, 3, n, n, 591).        % held on 94% of the examples, 66% of the others
+change(grasp, dsr, 1, 3, getting_close, getting_close, 466).% held on 75% of the examples, 8% of the others
+change(grasp, dsr, 1, 3, getting_close, moving_apart, -88).% held on 19% of the examples, 14% of the others
+change(grasp, contact, 2, 3, t, n, 1171).       % held on 69% of the examples, 4% of the others
+change(grasp, contact, 2, 3, n, n, -37).        % held on 0% of the examples, 25% of the others
+change(grasp, ssr, 2, 3, on, above, 1171).      % held on 69% of the examples, 4% of the others
+change(grasp, ssr, 2, 3, above, above, -40).    % held on 0% of the examples, 26% of the others
+change(grasp, dsr, 2, 3, stable, moving_apart, 132).% held on 43% of the examples, 2% of the others
+afford(grasp, 2, openable, -41).                % mean strength 0.00 on the examples, 0.25 on the others
+afford(grasp, 2, pressable, -505).              % mean strength 0.00 on the examples, 0.08 on the others
+threshold(grasp, 1550).
 
 % ---- insert(M, O, X): 1 examples in 1 chains, 110 other bindings; training chains: precision 1.00, recall 1.00; THIN DATA
 learned(insert).
 bind(insert, 1, manipulator).
 bind(insert, 2, target).
 bind(insert, 3, recipient).
-pre(insert, contact, 1, 2, t, 151).             % held on 90% of the examples, 18% of the others
-pre(insert, contact, 1, 2, n, -222).            % held on 0% of the examples, 78% of the others
-pre(insert, ssr, 1, 2, above, 249).             % held on 100% of the examples, 29% of the others
-pre(insert, dsr, 1, 2, getting_close, -166).    % held on 0% of the examples, 35% of the others
-pre(insert, dsr, 1, 2, moving_together, 678).   % held on 68% of the examples, 6% of the others
-pre(insert, ssr, 1, 3, none, 393).              % held on 92% of the examples, 57% of the others
-pre(insert, dsr, 1, 3, getting_close, 133).     % held on 100% of the examples, 34% of the others
-pre(insert, contact, 2, 3, t, -114).            % held on 0% of the examples, 16% of the others
-pre(insert, contact, 2, 3, n, 240).             % held on 90% of the examples, 74% of the others
-pre(insert, ssr, 2, 3, around, 911).            % held on 91% of the examples, 19% of the others
-pre(insert, ssr, 2, 3, none, -41).              % held on 0% of the examples, 58% of the others
-pre(insert, dsr, 2, 3, getting_close, 796).     % held on 100% of the examples, 19% of the others
-post(insert, ssr, 1, 2, above, 152).            % held on 100% of the examples, 29% of the others
-post(insert, dsr, 1, 2, moving_apart, 325).     % held on 100% of the examples, 31% of the others
-post(insert, ssr, 1, 3, above, 299).            % held on 100% of the examples, 23% of the others
-post(insert, dsr, 1, 3, moving_apart, 302).     % held on 100% of the examples, 34% of the others
-post(insert, contact, 2, 3, t, 72).             % held on 90% of the examples, 20% of the others
-post(insert, contact, 2, 3, n, -19).            % held on 0% of the examples, 71% of the others
-post(insert, ssr, 2, 3, above, 432).            % held on 75% of the examples, 3% of the others
-post(insert, dsr, 2, 3, halting_together, 166). % held on 63% of the examples, 4% of the others
-change(insert, contact, 1, 2, t, n, 401).       % held on 81% of the examples, 8% of the others
-change(insert, contact, 1, 2, n, n, -4).        % held on 0% of the examples, 66% of the others
-change(insert, ssr, 1, 2, above, above, 437).   % held on 100% of the examples, 22% of the others
-change(insert, dsr, 1, 2, moving_together, moving_apart, 679).% held on 68% of the examples, 4% of the others
-change(insert, ssr, 1, 3, none, above, 1325).   % held on 92% of the examples, 4% of the others
-change(insert, dsr, 1, 3, getting_close, moving_apart, 710).% held on 100% of the examples, 14% of the others
-change(insert, contact, 2, 3, n, t, 1020).      % held on 81% of the examples, 3% of the others
-change(insert, ssr, 2, 3, around, above, 903).  % held on 68% of the examples, 0% of the others
-change(insert, dsr, 2, 3, getting_close, halting_together, 314).% held on 63% of the examples, 3% of the others
-threshold(insert, 749).
+pre(insert, contact, 1, 2, t, 156).             % held on 90% of the examples, 18% of the others
+pre(insert, contact, 1, 2, n, -212).            % held on 0% of the examples, 78% of the others
+pre(insert, ssr, 1, 2, above, 214).             % held on 100% of the examples, 29% of the others
+pre(insert, dsr, 1, 2, getting_close, -129).    % held on 0% of the examples, 35% of the others
+pre(insert, dsr, 1, 2, moving_together, 667).   % held on 68% of the examples, 6% of the others
+pre(insert, ssr, 1, 3, none, 364).              % held on 92% of the examples, 57% of the others
+pre(insert, dsr, 1, 3, getting_close, 107).     % held on 100% of the examples, 34% of the others
+pre(insert, contact, 2, 3, t, -109).            % held on 0% of the examples, 16% of the others
+pre(insert, contact, 2, 3, n, 234).             % held on 90% of the examples, 74% of the others
+pre(insert, ssr, 2, 3, around, 931).            % held on 91% of the examples, 19% of the others
+pre(insert, ssr, 2, 3, none, -45).              % held on 0% of the examples, 58% of the others
+pre(insert, dsr, 2, 3, getting_close, 809).     % held on 100% of the examples, 19% of the others
+post(insert, ssr, 1, 2, above, 165).            % held on 100% of the examples, 29% of the others
+post(insert, dsr, 1, 2, moving_apart, 318).     % held on 100% of the examples, 31% of the others
+post(insert, ssr, 1, 3, above, 300).            % held on 100% of the examples, 23% of the others
+post(insert, dsr, 1, 3, moving_apart, 314).     % held on 100% of the examples, 34% of the others
+post(insert, contact, 2, 3, t, 64).             % held on 90% of the examples, 20% of the others
+post(insert, contact, 2, 3, n, -1).             % held on 0% of the examples, 71% of the others
+post(insert, ssr, 2, 3, above, 405).            % held on 75% of the examples, 3% of the others
+post(insert, dsr, 2, 3, halting_together, 155). % held on 63% of the examples, 4% of the others
+change(insert, contact, 1, 2, t, n, 395).       % held on 81% of the examples, 8% of the others
+change(insert, ssr, 1, 2, above, above, 421).   % held on 100% of the examples, 22% of the others
+change(insert, dsr, 1, 2, moving_together, moving_apart, 669).% held on 68% of the examples, 4% of the others
+change(insert, ssr, 1, 3, none, above, 1298).   % held on 92% of the examples, 4% of the others
+change(insert, dsr, 1, 3, getting_close, moving_apart, 700).% held on 100% of the examples, 14% of the others
+change(insert, contact, 2, 3, n, t, 998).       % held on 81% of the examples, 3% of the others
+change(insert, ssr, 2, 3, around, above, 885).  % held on 68% of the examples, 0% of the others
+change(insert, dsr, 2, 3, getting_close, halting_together, 290).% held on 63% of the examples, 3% of the others
+threshold(insert, 776).
 
 % ---- lift(M, O, X): 3 examples in 3 chains, 431 other bindings; training chains: precision 0.60, recall 1.00; THIN DATA
 learned(lift).
 bind(lift, 1, manipulator).
 bind(lift, 2, target).
 bind(lift, 3, support).
-pre(lift, contact, 1, 2, t, 657).               % held on 97% of the examples, 19% of the others
-pre(lift, contact, 1, 2, n, -246).              % held on 0% of the examples, 73% of the others
-pre(lift, ssr, 1, 2, below, 182).               % held on 67% of the examples, 9% of the others
-pre(lift, dsr, 1, 2, getting_close, 183).       % held on 100% of the examples, 31% of the others
-pre(lift, dsr, 1, 3, getting_close, 67).        % held on 100% of the examples, 25% of the others
-pre(lift, ssr, 2, 3, on, 13).                   % held on 100% of the examples, 63% of the others
-post(lift, contact, 1, 2, t, 174).              % held on 97% of the examples, 19% of the others
-post(lift, dsr, 1, 2, getting_close, 91).       % held on 25% of the examples, 31% of the others
-post(lift, dsr, 1, 2, moving_together, 318).    % held on 67% of the examples, 4% of the others
-post(lift, dsr, 1, 3, moving_apart, 873).       % held on 100% of the examples, 47% of the others
-post(lift, contact, 2, 3, t, -183).             % held on 0% of the examples, 66% of the others
-post(lift, contact, 2, 3, n, 417).              % held on 100% of the examples, 30% of the others
-post(lift, ssr, 2, 3, on, -118).                % held on 0% of the examples, 63% of the others
-post(lift, ssr, 2, 3, above, 368).              % held on 100% of the examples, 31% of the others
-post(lift, dsr, 2, 3, moving_apart, 627).       % held on 100% of the examples, 8% of the others
-change(lift, contact, 1, 2, t, t, 986).         % held on 94% of the examples, 9% of the others
-change(lift, ssr, 1, 2, below, below, 226).     % held on 67% of the examples, 5% of the others
-change(lift, dsr, 1, 2, getting_close, getting_close, 222).% held on 25% of the examples, 15% of the others
-change(lift, dsr, 1, 2, getting_close, moving_together, 367).% held on 67% of the examples, 1% of the others
-change(lift, dsr, 1, 3, getting_close, moving_apart, 1269).% held on 100% of the examples, 13% of the others
-change(lift, contact, 2, 3, t, t, -37).         % held on 0% of the examples, 59% of the others
-change(lift, contact, 2, 3, t, n, 1092).        % held on 100% of the examples, 6% of the others
-change(lift, ssr, 2, 3, on, on, -6).            % held on 0% of the examples, 57% of the others
-change(lift, ssr, 2, 3, on, above, 1092).       % held on 100% of the examples, 6% of the others
+pre(lift, contact, 1, 2, t, 649).               % held on 97% of the examples, 19% of the others
+pre(lift, contact, 1, 2, n, -274).              % held on 0% of the examples, 73% of the others
+pre(lift, ssr, 1, 2, below, 191).               % held on 67% of the examples, 9% of the others
+pre(lift, dsr, 1, 2, getting_close, 148).       % held on 100% of the examples, 31% of the others
+pre(lift, dsr, 1, 3, getting_close, 43).        % held on 100% of the examples, 25% of the others
+pre(lift, ssr, 2, 3, on, 12).                   % held on 100% of the examples, 63% of the others
+post(lift, contact, 1, 2, t, 169).              % held on 97% of the examples, 19% of the others
+post(lift, dsr, 1, 2, getting_close, 105).      % held on 25% of the examples, 31% of the others
+post(lift, dsr, 1, 2, moving_together, 313).    % held on 67% of the examples, 4% of the others
+post(lift, dsr, 1, 3, moving_apart, 858).       % held on 100% of the examples, 47% of the others
+post(lift, contact, 2, 3, t, -169).             % held on 0% of the examples, 66% of the others
+post(lift, contact, 2, 3, n, 397).              % held on 100% of the examples, 30% of the others
+post(lift, ssr, 2, 3, on, -111).                % held on 0% of the examples, 63% of the others
+post(lift, ssr, 2, 3, above, 354).              % held on 100% of the examples, 31% of the others
+post(lift, dsr, 2, 3, moving_apart, 606).       % held on 100% of the examples, 8% of the others
+change(lift, contact, 1, 2, t, t, 985).         % held on 94% of the examples, 9% of the others
+change(lift, ssr, 1, 2, below, below, 230).     % held on 67% of the examples, 5% of the others
+change(lift, dsr, 1, 2, getting_close, getting_close, 229).% held on 25% of the examples, 15% of the others
+change(lift, dsr, 1, 2, getting_close, moving_together, 366).% held on 67% of the examples, 1% of the others
+change(lift, dsr, 1, 3, getting_close, moving_apart, 1251).% held on 100% of the examples, 13% of the others
+change(lift, contact, 2, 3, t, t, -30).         % held on 0% of the examples, 59% of the others
+change(lift, contact, 2, 3, t, n, 1078).        % held on 100% of the examples, 6% of the others
+change(lift, ssr, 2, 3, on, on, -3).            % held on 0% of the examples, 57% of the others
+change(lift, ssr, 2, 3, on, above, 1078).       % held on 100% of the examples, 6% of the others
 change(lift, dsr, 2, 3, stable, moving_apart, 844).% held on 97% of the examples, 3% of the others
-threshold(lift, 1520).
+threshold(lift, 1546).
 
 % ---- move(M, O, X): 23 examples in 12 chains, 411 other bindings; training chains: precision 1.00, recall 1.00
 learned(move).
 bind(move, 1, manipulator).
 bind(move, 2, target).
 bind(move, 3, context).
-pre(move, contact, 1, 2, t, 1133).              % held on 98% of the examples, 15% of the others
-pre(move, contact, 1, 2, n, -317).              % held on 0% of the examples, 76% of the others
-pre(move, ssr, 1, 2, below, 905).               % held on 78% of the examples, 5% of the others
-pre(move, dsr, 1, 2, getting_close, -53).       % held on 29% of the examples, 31% of the others
-pre(move, dsr, 1, 2, moving_apart, -130).       % held on 0% of the examples, 20% of the others
-pre(move, dsr, 1, 2, halting_together, -339).   % held on 0% of the examples, 1% of the others
-pre(move, dsr, 1, 3, moving_apart, 855).        % held on 65% of the examples, 29% of the others
-pre(move, dsr, 1, 3, stable, 90).               % held on 13% of the examples, 22% of the others
-pre(move, dsr, 1, 3, halting_together, -164).   % held on 0% of the examples, 0% of the others
-pre(move, contact, 2, 3, t, -669).              % held on 0% of the examples, 69% of the others
-pre(move, contact, 2, 3, n, 1140).              % held on 100% of the examples, 28% of the others
-pre(move, ssr, 2, 3, on, -564).                 % held on 0% of the examples, 67% of the others
-pre(move, ssr, 2, 3, above, 1049).              % held on 100% of the examples, 28% of the others
-pre(move, dsr, 2, 3, moving_apart, 1313).       % held on 78% of the examples, 5% of the others
-pre(move, dsr, 2, 3, stable, -69).              % held on 17% of the examples, 70% of the others
-post(move, contact, 1, 2, t, 206).              % held on 81% of the examples, 16% of the others
-post(move, ssr, 1, 2, above, -641).             % held on 15% of the examples, 34% of the others
-post(move, dsr, 1, 2, moving_apart, -624).      % held on 15% of the examples, 35% of the others
-post(move, dsr, 1, 2, stable, 295).             % held on 4% of the examples, 13% of the others
-post(move, dsr, 1, 2, moving_together, 1305).   % held on 65% of the examples, 1% of the others
-post(move, dsr, 1, 3, moving_apart, -137).      % held on 52% of the examples, 47% of the others
-post(move, dsr, 1, 3, halting_together, -195).  % held on 3% of the examples, 0% of the others
-post(move, contact, 2, 3, t, -597).             % held on 4% of the examples, 69% of the others
-post(move, ssr, 2, 3, on, -402).                % held on 4% of the examples, 66% of the others
-post(move, dsr, 2, 3, getting_close, 212).      % held on 17% of the examples, 5% of the others
-post(move, dsr, 2, 3, moving_apart, 784).       % held on 54% of the examples, 6% of the others
-post(move, dsr, 2, 3, stable, -432).            % held on 22% of the examples, 72% of the others
-change(move, contact, 1, 2, t, t, 544).         % held on 80% of the examples, 5% of the others
-change(move, ssr, 1, 2, above, above, -57).     % held on 15% of the examples, 22% of the others
-change(move, ssr, 1, 2, above, none, 674).      % held on 4% of the examples, 4% of the others
-change(move, ssr, 1, 2, below, below, 230).     % held on 70% of the examples, 2% of the others
-change(move, dsr, 1, 2, getting_close, moving_apart, -622).% held on 0% of the examples, 12% of the others
-change(move, dsr, 1, 2, getting_close, stable, 620).% held on 4% of the examples, 1% of the others
-change(move, dsr, 1, 2, getting_close, halting_together, -36).% held on 2% of the examples, 0% of the others
-change(move, dsr, 1, 2, halting_together, moving_apart, -339).% held on 0% of the examples, 1% of the others
-change(move, dsr, 1, 2, moving_together, moving_together, 307).% held on 43% of the examples, 0% of the others
-change(move, dsr, 1, 3, getting_close, getting_close, -119).% held on 0% of the examples, 11% of the others
-change(move, dsr, 1, 3, getting_close, stable, 742).% held on 4% of the examples, 0% of the others
-change(move, dsr, 1, 3, moving_apart, getting_close, 14).% held on 4% of the examples, 9% of the others
-change(move, dsr, 1, 3, moving_apart, stable, -336).% held on 17% of the examples, 1% of the others
-change(move, contact, 2, 3, n, n, 375).         % held on 87% of the examples, 20% of the others
-change(move, ssr, 2, 3, above, above, 231).     % held on 87% of the examples, 21% of the others
-change(move, dsr, 2, 3, moving_apart, getting_close, 593).% held on 9% of the examples, 1% of the others
-change(move, dsr, 2, 3, moving_apart, moving_apart, 374).% held on 50% of the examples, 0% of the others
-change(move, dsr, 2, 3, stable, stable, -248).  % held on 4% of the examples, 64% of the others
+pre(move, contact, 1, 2, t, 1153).              % held on 98% of the examples, 15% of the others
+pre(move, contact, 1, 2, n, -306).              % held on 0% of the examples, 76% of the others
+pre(move, ssr, 1, 2, below, 669).               % held on 78% of the examples, 5% of the others
+pre(move, dsr, 1, 2, halting_together, -350).   % held on 0% of the examples, 1% of the others
+pre(move, dsr, 1, 3, moving_apart, 886).        % held on 65% of the examples, 29% of the others
+pre(move, dsr, 1, 3, stable, 1).                % held on 13% of the examples, 22% of the others
+pre(move, dsr, 1, 3, halting_together, -191).   % held on 0% of the examples, 0% of the others
+pre(move, contact, 2, 3, t, -508).              % held on 0% of the examples, 69% of the others
+pre(move, contact, 2, 3, n, 1264).              % held on 100% of the examples, 28% of the others
+pre(move, ssr, 2, 3, on, -458).                 % held on 0% of the examples, 67% of the others
+pre(move, ssr, 2, 3, above, 1232).              % held on 100% of the examples, 28% of the others
+pre(move, dsr, 2, 3, moving_apart, 1048).       % held on 78% of the examples, 5% of the others
+post(move, contact, 1, 2, t, 154).              % held on 81% of the examples, 16% of the others
+post(move, ssr, 1, 2, above, -552).             % held on 15% of the examples, 34% of the others
+post(move, dsr, 1, 2, moving_apart, -697).      % held on 15% of the examples, 35% of the others
+post(move, dsr, 1, 2, stable, 194).             % held on 4% of the examples, 13% of the others
+post(move, dsr, 1, 2, moving_together, 963).    % held on 65% of the examples, 1% of the others
+post(move, dsr, 1, 3, moving_apart, -83).       % held on 52% of the examples, 47% of the others
+post(move, dsr, 1, 3, halting_together, -258).  % held on 3% of the examples, 0% of the others
+post(move, contact, 2, 3, t, -592).             % held on 4% of the examples, 69% of the others
+post(move, ssr, 2, 3, on, -516).                % held on 4% of the examples, 66% of the others
+post(move, dsr, 2, 3, getting_close, 182).      % held on 17% of the examples, 5% of the others
+post(move, dsr, 2, 3, moving_apart, 562).       % held on 54% of the examples, 6% of the others
+post(move, dsr, 2, 3, stable, -287).            % held on 22% of the examples, 72% of the others
+change(move, contact, 1, 2, t, t, 623).         % held on 80% of the examples, 5% of the others
+change(move, ssr, 1, 2, above, above, -256).    % held on 15% of the examples, 22% of the others
+change(move, ssr, 1, 2, above, none, 602).      % held on 4% of the examples, 4% of the others
+change(move, ssr, 1, 2, below, below, 323).     % held on 70% of the examples, 2% of the others
+change(move, dsr, 1, 2, getting_close, moving_apart, -505).% held on 0% of the examples, 12% of the others
+change(move, dsr, 1, 2, getting_close, stable, 500).% held on 4% of the examples, 1% of the others
+change(move, dsr, 1, 2, halting_together, moving_apart, -350).% held on 0% of the examples, 1% of the others
+change(move, dsr, 1, 2, moving_together, moving_together, 187).% held on 43% of the examples, 0% of the others
+change(move, dsr, 1, 3, getting_close, getting_close, -100).% held on 0% of the examples, 11% of the others
+change(move, dsr, 1, 3, getting_close, stable, 563).% held on 4% of the examples, 0% of the others
+change(move, dsr, 1, 3, moving_apart, stable, -77).% held on 17% of the examples, 1% of the others
+change(move, dsr, 1, 3, halting_together, halting_together, -14).% held on 0% of the examples, 0% of the others
+change(move, contact, 2, 3, n, n, 349).         % held on 87% of the examples, 20% of the others
+change(move, ssr, 2, 3, above, above, 301).     % held on 87% of the examples, 21% of the others
+change(move, dsr, 2, 3, moving_apart, getting_close, 631).% held on 9% of the examples, 1% of the others
+change(move, dsr, 2, 3, moving_apart, moving_apart, 349).% held on 50% of the examples, 0% of the others
+afford(move, 2, openable, -1513).               % mean strength 0.00 on the examples, 0.26 on the others
 threshold(move, 250).
 
 % ---- open(M, O, X): 17 examples in 11 chains, 417 other bindings; training chains: precision 0.85, recall 1.00
@@ -283,51 +281,50 @@ learned(open).
 bind(open, 1, manipulator).
 bind(open, 2, target).
 bind(open, 3, context).
-pre(open, contact, 1, 2, n, -295).              % held on 47% of the examples, 73% of the others
-pre(open, ssr, 1, 2, above, -1115).             % held on 5% of the examples, 32% of the others
-pre(open, ssr, 1, 2, around, 269).              % held on 18% of the examples, 5% of the others
-pre(open, ssr, 1, 2, none, -935).               % held on 18% of the examples, 46% of the others
-pre(open, dsr, 1, 2, getting_close, -1570).     % held on 24% of the examples, 31% of the others
-pre(open, dsr, 1, 2, moving_apart, 779).        % held on 47% of the examples, 18% of the others
-pre(open, dsr, 1, 2, moving_together, -134).    % held on 0% of the examples, 5% of the others
-pre(open, contact, 1, 3, n, -155).              % held on 71% of the examples, 67% of the others
-pre(open, ssr, 1, 3, above, -17).               % held on 85% of the examples, 93% of the others
-pre(open, dsr, 1, 3, getting_close, 1518).      % held on 76% of the examples, 24% of the others
-pre(open, dsr, 1, 3, stable, -523).             % held on 0% of the examples, 23% of the others
-pre(open, contact, 2, 3, n, 51).                % held on 76% of the examples, 30% of the others
-pre(open, ssr, 2, 3, above, 1073).              % held on 82% of the examples, 30% of the others
-pre(open, dsr, 2, 3, moving_apart, -651).       % held on 0% of the examples, 9% of the others
-pre(open, dsr, 2, 3, stable, 874).              % held on 82% of the examples, 66% of the others
-post(open, ssr, 1, 2, none, -462).              % held on 24% of the examples, 46% of the others
-post(open, dsr, 1, 2, moving_apart, 1005).      % held on 63% of the examples, 33% of the others
-post(open, dsr, 1, 2, halting_together, 325).   % held on 12% of the examples, 1% of the others
-post(open, dsr, 1, 2, moving_together, -928).   % held on 0% of the examples, 5% of the others
-post(open, contact, 1, 3, n, -155).             % held on 71% of the examples, 67% of the others
-post(open, dsr, 1, 3, moving_apart, -309).      % held on 46% of the examples, 48% of the others
-post(open, dsr, 1, 3, stable, 626).             % held on 12% of the examples, 13% of the others
-post(open, ssr, 2, 3, on, -560).                % held on 8% of the examples, 65% of the others
-post(open, ssr, 2, 3, above, 1162).             % held on 85% of the examples, 30% of the others
-post(open, dsr, 2, 3, moving_apart, 449).       % held on 12% of the examples, 9% of the others
-post(open, dsr, 2, 3, halting_together, 520).   % held on 10% of the examples, 4% of the others
-change(open, contact, 1, 2, t, n, -22).         % held on 11% of the examples, 9% of the others
-change(open, ssr, 1, 2, above, above, -472).    % held on 3% of the examples, 22% of the others
-change(open, ssr, 1, 2, below, below, 544).     % held on 24% of the examples, 5% of the others
-change(open, ssr, 1, 2, none, below, -362).     % held on 0% of the examples, 0% of the others
-change(open, dsr, 1, 2, getting_close, getting_close, -483).% held on 0% of the examples, 16% of the others
-change(open, dsr, 1, 2, getting_close, halting_together, 591).% held on 6% of the examples, 0% of the others
-change(open, dsr, 1, 2, getting_close, moving_together, -331).% held on 0% of the examples, 2% of the others
-change(open, dsr, 1, 2, moving_apart, moving_apart, 468).% held on 29% of the examples, 13% of the others
-change(open, contact, 1, 3, n, n, -155).        % held on 71% of the examples, 67% of the others
-change(open, dsr, 1, 3, getting_close, moving_apart, 858).% held on 46% of the examples, 13% of the others
-change(open, dsr, 1, 3, moving_apart, moving_apart, -1021).% held on 0% of the examples, 20% of the others
-change(open, dsr, 1, 3, moving_apart, stable, 1237).% held on 12% of the examples, 1% of the others
-change(open, contact, 2, 3, t, n, -97).         % held on 0% of the examples, 6% of the others
-change(open, contact, 2, 3, n, n, 844).         % held on 76% of the examples, 22% of the others
-change(open, ssr, 2, 3, on, on, -14).           % held on 8% of the examples, 59% of the others
-change(open, ssr, 2, 3, on, above, -97).        % held on 0% of the examples, 6% of the others
-change(open, ssr, 2, 3, above, above, 1306).    % held on 80% of the examples, 22% of the others
-change(open, dsr, 2, 3, getting_close, getting_close, 288).% held on 6% of the examples, 1% of the others
-change(open, dsr, 2, 3, stable, moving_apart, 1291).% held on 12% of the examples, 3% of the others
+pre(open, contact, 1, 2, n, -174).              % held on 47% of the examples, 73% of the others
+pre(open, ssr, 1, 2, above, -948).              % held on 5% of the examples, 32% of the others
+pre(open, ssr, 1, 2, around, 386).              % held on 18% of the examples, 5% of the others
+pre(open, ssr, 1, 2, none, -991).               % held on 18% of the examples, 46% of the others
+pre(open, dsr, 1, 2, getting_close, -1559).     % held on 24% of the examples, 31% of the others
+pre(open, dsr, 1, 2, moving_apart, 717).        % held on 47% of the examples, 18% of the others
+pre(open, dsr, 1, 3, getting_close, 1607).      % held on 76% of the examples, 24% of the others
+pre(open, dsr, 1, 3, stable, -329).             % held on 0% of the examples, 23% of the others
+pre(open, contact, 2, 3, n, 93).                % held on 76% of the examples, 30% of the others
+pre(open, ssr, 2, 3, above, 1031).              % held on 82% of the examples, 30% of the others
+pre(open, dsr, 2, 3, moving_apart, -165).       % held on 0% of the examples, 9% of the others
+pre(open, dsr, 2, 3, stable, 657).              % held on 82% of the examples, 66% of the others
+post(open, ssr, 1, 2, below, 98).               % held on 35% of the examples, 9% of the others
+post(open, ssr, 1, 2, none, -421).              % held on 24% of the examples, 46% of the others
+post(open, dsr, 1, 2, getting_close, -15).      % held on 12% of the examples, 32% of the others
+post(open, dsr, 1, 2, moving_apart, 1016).      % held on 63% of the examples, 33% of the others
+post(open, dsr, 1, 2, halting_together, 289).   % held on 12% of the examples, 1% of the others
+post(open, dsr, 1, 2, moving_together, -438).   % held on 0% of the examples, 5% of the others
+post(open, dsr, 1, 3, moving_apart, -191).      % held on 46% of the examples, 48% of the others
+post(open, dsr, 1, 3, stable, 697).             % held on 12% of the examples, 13% of the others
+post(open, ssr, 2, 3, on, -375).                % held on 8% of the examples, 65% of the others
+post(open, ssr, 2, 3, above, 1120).             % held on 85% of the examples, 30% of the others
+post(open, dsr, 2, 3, moving_apart, 730).       % held on 12% of the examples, 9% of the others
+post(open, dsr, 2, 3, stable, -80).             % held on 71% of the examples, 69% of the others
+post(open, dsr, 2, 3, halting_together, 467).   % held on 10% of the examples, 4% of the others
+change(open, contact, 1, 2, t, t, 143).         % held on 22% of the examples, 9% of the others
+change(open, ssr, 1, 2, above, above, -210).    % held on 3% of the examples, 22% of the others
+change(open, ssr, 1, 2, below, below, 665).     % held on 24% of the examples, 5% of the others
+change(open, ssr, 1, 2, none, below, -341).     % held on 0% of the examples, 0% of the others
+change(open, dsr, 1, 2, getting_close, getting_close, -427).% held on 0% of the examples, 16% of the others
+change(open, dsr, 1, 2, getting_close, moving_apart, -24).% held on 18% of the examples, 11% of the others
+change(open, dsr, 1, 2, getting_close, halting_together, 529).% held on 6% of the examples, 0% of the others
+change(open, dsr, 1, 2, getting_close, moving_together, -96).% held on 0% of the examples, 2% of the others
+change(open, dsr, 1, 2, moving_apart, moving_apart, 578).% held on 29% of the examples, 13% of the others
+change(open, dsr, 1, 3, getting_close, moving_apart, 785).% held on 46% of the examples, 13% of the others
+change(open, dsr, 1, 3, moving_apart, moving_apart, -864).% held on 0% of the examples, 20% of the others
+change(open, dsr, 1, 3, moving_apart, stable, 1037).% held on 12% of the examples, 1% of the others
+change(open, contact, 2, 3, n, n, 704).         % held on 76% of the examples, 22% of the others
+change(open, ssr, 2, 3, on, on, -27).           % held on 8% of the examples, 59% of the others
+change(open, ssr, 2, 3, above, above, 1073).    % held on 80% of the examples, 22% of the others
+change(open, dsr, 2, 3, getting_close, getting_close, 148).% held on 6% of the examples, 1% of the others
+change(open, dsr, 2, 3, stable, moving_apart, 1260).% held on 12% of the examples, 3% of the others
+afford(open, 2, graspable, -2058).              % mean strength 0.00 on the examples, 0.40 on the others
+afford(open, 2, pressable, -270).               % mean strength 0.00 on the examples, 0.08 on the others
 threshold(open, 250).
 
 % ---- place(M, O, X): 2 examples in 2 chains, 432 other bindings; training chains: precision 1.00, recall 1.00; THIN DATA
@@ -335,189 +332,190 @@ learned(place).
 bind(place, 1, manipulator).
 bind(place, 2, target).
 bind(place, 3, support).
-pre(place, contact, 1, 2, t, 672).              % held on 90% of the examples, 19% of the others
-pre(place, contact, 1, 2, n, -354).             % held on 0% of the examples, 72% of the others
-pre(place, ssr, 1, 2, above, 363).              % held on 100% of the examples, 30% of the others
-pre(place, dsr, 1, 2, getting_close, -463).     % held on 0% of the examples, 31% of the others
-pre(place, dsr, 1, 2, moving_apart, 1106).      % held on 47% of the examples, 19% of the others
-pre(place, dsr, 1, 2, halting_together, 491).   % held on 35% of the examples, 1% of the others
-pre(place, dsr, 1, 3, getting_close, -198).     % held on 0% of the examples, 26% of the others
-pre(place, contact, 2, 3, t, -251).             % held on 0% of the examples, 66% of the others
-pre(place, contact, 2, 3, n, 719).              % held on 100% of the examples, 31% of the others
-pre(place, ssr, 2, 3, on, -178).                % held on 0% of the examples, 64% of the others
-pre(place, ssr, 2, 3, above, 668).              % held on 100% of the examples, 32% of the others
-pre(place, dsr, 2, 3, moving_apart, 1125).      % held on 100% of the examples, 8% of the others
-post(place, contact, 1, 2, t, 211).             % held on 45% of the examples, 20% of the others
-post(place, contact, 1, 2, n, -78).             % held on 45% of the examples, 72% of the others
-post(place, ssr, 1, 2, above, 310).             % held on 100% of the examples, 33% of the others
-post(place, dsr, 1, 2, moving_apart, 782).      % held on 100% of the examples, 34% of the others
-post(place, dsr, 1, 3, moving_apart, -363).     % held on 50% of the examples, 47% of the others
-post(place, dsr, 1, 3, halting_together, 1528). % held on 44% of the examples, 0% of the others
-post(place, contact, 2, 3, n, 227).             % held on 50% of the examples, 31% of the others
-post(place, dsr, 2, 3, getting_close, 298).     % held on 38% of the examples, 6% of the others
-post(place, dsr, 2, 3, moving_apart, 34).       % held on 50% of the examples, 9% of the others
-post(place, dsr, 2, 3, stable, -378).           % held on 0% of the examples, 70% of the others
-post(place, dsr, 2, 3, halting_together, -327). % held on 0% of the examples, 4% of the others
-change(place, contact, 1, 2, t, t, 181).        % held on 41% of the examples, 9% of the others
-change(place, contact, 1, 2, n, n, -225).       % held on 0% of the examples, 62% of the others
-change(place, ssr, 1, 2, above, above, 862).    % held on 100% of the examples, 21% of the others
-change(place, dsr, 1, 2, getting_close, moving_apart, -88).% held on 0% of the examples, 11% of the others
-change(place, dsr, 1, 2, moving_apart, moving_apart, 1219).% held on 47% of the examples, 14% of the others
-change(place, dsr, 1, 2, halting_together, moving_apart, 491).% held on 35% of the examples, 1% of the others
-change(place, dsr, 1, 3, getting_close, moving_apart, -26).% held on 0% of the examples, 14% of the others
-change(place, dsr, 1, 3, moving_apart, moving_apart, 605).% held on 50% of the examples, 19% of the others
-change(place, dsr, 1, 3, halting_together, moving_apart, -184).% held on 0% of the examples, 0% of the others
-change(place, dsr, 1, 3, halting_together, halting_together, 723).% held on 28% of the examples, 0% of the others
-change(place, contact, 2, 3, t, t, -136).       % held on 0% of the examples, 59% of the others
-change(place, contact, 2, 3, n, t, 181).        % held on 43% of the examples, 6% of the others
-change(place, contact, 2, 3, n, n, 274).        % held on 50% of the examples, 24% of the others
-change(place, ssr, 2, 3, on, on, -68).          % held on 0% of the examples, 57% of the others
-change(place, ssr, 2, 3, above, on, 381).       % held on 43% of the examples, 6% of the others
-change(place, ssr, 2, 3, above, above, 26).     % held on 50% of the examples, 24% of the others
-change(place, dsr, 2, 3, moving_apart, getting_close, 610).% held on 38% of the examples, 1% of the others
-change(place, dsr, 2, 3, moving_apart, moving_apart, 275).% held on 50% of the examples, 3% of the others
-change(place, dsr, 2, 3, moving_apart, halting_together, -93).% held on 0% of the examples, 1% of the others
-threshold(place, 1336).
+pre(place, contact, 1, 2, t, 663).              % held on 90% of the examples, 19% of the others
+pre(place, contact, 1, 2, n, -385).             % held on 0% of the examples, 72% of the others
+pre(place, ssr, 1, 2, above, 323).              % held on 100% of the examples, 30% of the others
+pre(place, dsr, 1, 2, getting_close, -455).     % held on 0% of the examples, 31% of the others
+pre(place, dsr, 1, 2, moving_apart, 1130).      % held on 47% of the examples, 19% of the others
+pre(place, dsr, 1, 2, halting_together, 462).   % held on 35% of the examples, 1% of the others
+pre(place, dsr, 1, 3, getting_close, -210).     % held on 0% of the examples, 26% of the others
+pre(place, contact, 2, 3, t, -261).             % held on 0% of the examples, 66% of the others
+pre(place, contact, 2, 3, n, 747).              % held on 100% of the examples, 31% of the others
+pre(place, ssr, 2, 3, on, -193).                % held on 0% of the examples, 64% of the others
+pre(place, ssr, 2, 3, above, 699).              % held on 100% of the examples, 32% of the others
+pre(place, dsr, 2, 3, moving_apart, 1015).      % held on 100% of the examples, 8% of the others
+post(place, contact, 1, 2, t, 182).             % held on 45% of the examples, 20% of the others
+post(place, contact, 1, 2, n, -55).             % held on 45% of the examples, 72% of the others
+post(place, ssr, 1, 2, above, 314).             % held on 100% of the examples, 33% of the others
+post(place, dsr, 1, 2, moving_apart, 714).      % held on 100% of the examples, 34% of the others
+post(place, dsr, 1, 3, moving_apart, -347).     % held on 50% of the examples, 47% of the others
+post(place, dsr, 1, 3, halting_together, 1463). % held on 44% of the examples, 0% of the others
+post(place, contact, 2, 3, n, 202).             % held on 50% of the examples, 31% of the others
+post(place, dsr, 2, 3, getting_close, 273).     % held on 38% of the examples, 6% of the others
+post(place, dsr, 2, 3, moving_apart, 30).       % held on 50% of the examples, 9% of the others
+post(place, dsr, 2, 3, stable, -367).           % held on 0% of the examples, 70% of the others
+post(place, dsr, 2, 3, halting_together, -309). % held on 0% of the examples, 4% of the others
+change(place, contact, 1, 2, t, t, 151).        % held on 41% of the examples, 9% of the others
+change(place, contact, 1, 2, n, n, -251).       % held on 0% of the examples, 62% of the others
+change(place, ssr, 1, 2, above, above, 803).    % held on 100% of the examples, 21% of the others
+change(place, dsr, 1, 2, getting_close, moving_apart, -83).% held on 0% of the examples, 11% of the others
+change(place, dsr, 1, 2, moving_apart, moving_apart, 1234).% held on 47% of the examples, 14% of the others
+change(place, dsr, 1, 2, halting_together, moving_apart, 462).% held on 35% of the examples, 1% of the others
+change(place, dsr, 1, 3, getting_close, moving_apart, -32).% held on 0% of the examples, 14% of the others
+change(place, dsr, 1, 3, moving_apart, moving_apart, 627).% held on 50% of the examples, 19% of the others
+change(place, dsr, 1, 3, halting_together, moving_apart, -177).% held on 0% of the examples, 0% of the others
+change(place, dsr, 1, 3, halting_together, halting_together, 673).% held on 28% of the examples, 0% of the others
+change(place, contact, 2, 3, t, t, -143).       % held on 0% of the examples, 59% of the others
+change(place, contact, 2, 3, n, t, 188).        % held on 43% of the examples, 6% of the others
+change(place, contact, 2, 3, n, n, 251).        % held on 50% of the examples, 24% of the others
+change(place, ssr, 2, 3, on, on, -79).          % held on 0% of the examples, 57% of the others
+change(place, ssr, 2, 3, above, on, 351).       % held on 43% of the examples, 6% of the others
+change(place, ssr, 2, 3, above, above, 43).     % held on 50% of the examples, 24% of the others
+change(place, dsr, 2, 3, moving_apart, getting_close, 584).% held on 38% of the examples, 1% of the others
+change(place, dsr, 2, 3, moving_apart, moving_apart, 234).% held on 50% of the examples, 3% of the others
+change(place, dsr, 2, 3, moving_apart, halting_together, -95).% held on 0% of the examples, 1% of the others
+afford(place, 2, openable, -64).                % mean strength 0.00 on the examples, 0.24 on the others
+threshold(place, 1309).
 
 % ---- press(M, O, X): 1 examples in 1 chains, 433 other bindings; training chains: precision 1.00, recall 1.00; THIN DATA
 learned(press).
 bind(press, 1, manipulator).
 bind(press, 2, target).
 bind(press, 3, context).
-pre(press, ssr, 1, 2, above, 231).              % held on 100% of the examples, 31% of the others
-pre(press, dsr, 1, 2, getting_close, 61).       % held on 100% of the examples, 31% of the others
-pre(press, dsr, 1, 3, getting_close, 441).      % held on 100% of the examples, 26% of the others
-pre(press, contact, 2, 3, t, -252).             % held on 0% of the examples, 66% of the others
+pre(press, ssr, 1, 2, above, 222).              % held on 100% of the examples, 31% of the others
+pre(press, dsr, 1, 2, getting_close, 56).       % held on 100% of the examples, 31% of the others
+pre(press, dsr, 1, 3, getting_close, 433).      % held on 100% of the examples, 26% of the others
+pre(press, contact, 2, 3, t, -251).             % held on 0% of the examples, 66% of the others
 pre(press, contact, 2, 3, n, 362).              % held on 100% of the examples, 31% of the others
 pre(press, ssr, 2, 3, on, -231).                % held on 0% of the examples, 63% of the others
 pre(press, ssr, 2, 3, above, 353).              % held on 100% of the examples, 32% of the others
-post(press, contact, 1, 2, t, 315).             % held on 100% of the examples, 19% of the others
-post(press, contact, 1, 2, n, -78).             % held on 0% of the examples, 73% of the others
-post(press, ssr, 1, 2, below, 603).             % held on 100% of the examples, 9% of the others
-post(press, dsr, 1, 2, getting_close, 292).     % held on 100% of the examples, 31% of the others
-post(press, dsr, 1, 3, getting_close, 57).      % held on 100% of the examples, 26% of the others
-post(press, contact, 2, 3, t, -107).            % held on 0% of the examples, 66% of the others
-post(press, contact, 2, 3, n, 250).             % held on 100% of the examples, 30% of the others
-post(press, ssr, 2, 3, on, -67).                % held on 0% of the examples, 63% of the others
-post(press, ssr, 2, 3, above, 220).             % held on 100% of the examples, 32% of the others
-post(press, dsr, 2, 3, getting_close, 1017).    % held on 100% of the examples, 6% of the others
-post(press, dsr, 2, 3, stable, -337).           % held on 0% of the examples, 69% of the others
-change(press, contact, 1, 2, n, t, 761).        % held on 100% of the examples, 8% of the others
-change(press, ssr, 1, 2, above, below, 900).    % held on 100% of the examples, 3% of the others
-change(press, dsr, 1, 2, getting_close, getting_close, 426).% held on 100% of the examples, 15% of the others
-change(press, dsr, 1, 3, getting_close, getting_close, 825).% held on 100% of the examples, 10% of the others
-change(press, contact, 2, 3, n, n, 526).        % held on 100% of the examples, 24% of the others
-change(press, ssr, 2, 3, above, above, 516).    % held on 100% of the examples, 24% of the others
-change(press, dsr, 2, 3, stable, getting_close, 1216).% held on 100% of the examples, 2% of the others
-change(press, dsr, 2, 3, stable, stable, -222). % held on 0% of the examples, 61% of the others
-threshold(press, 1258).
+post(press, contact, 1, 2, t, 302).             % held on 100% of the examples, 19% of the others
+post(press, contact, 1, 2, n, -64).             % held on 0% of the examples, 73% of the others
+post(press, ssr, 1, 2, below, 602).             % held on 100% of the examples, 9% of the others
+post(press, dsr, 1, 2, getting_close, 294).     % held on 100% of the examples, 31% of the others
+post(press, dsr, 1, 3, getting_close, 59).      % held on 100% of the examples, 26% of the others
+post(press, contact, 2, 3, t, -104).            % held on 0% of the examples, 66% of the others
+post(press, contact, 2, 3, n, 247).             % held on 100% of the examples, 30% of the others
+post(press, ssr, 2, 3, on, -64).                % held on 0% of the examples, 63% of the others
+post(press, ssr, 2, 3, above, 219).             % held on 100% of the examples, 32% of the others
+post(press, dsr, 2, 3, getting_close, 1008).    % held on 100% of the examples, 6% of the others
+post(press, dsr, 2, 3, stable, -324).           % held on 0% of the examples, 69% of the others
+change(press, contact, 1, 2, n, t, 760).        % held on 100% of the examples, 8% of the others
+change(press, ssr, 1, 2, above, below, 902).    % held on 100% of the examples, 3% of the others
+change(press, dsr, 1, 2, getting_close, getting_close, 420).% held on 100% of the examples, 15% of the others
+change(press, dsr, 1, 3, getting_close, getting_close, 826).% held on 100% of the examples, 10% of the others
+change(press, contact, 2, 3, n, n, 523).        % held on 100% of the examples, 24% of the others
+change(press, ssr, 2, 3, above, above, 513).    % held on 100% of the examples, 24% of the others
+change(press, dsr, 2, 3, stable, getting_close, 1207).% held on 100% of the examples, 2% of the others
+change(press, dsr, 2, 3, stable, stable, -210). % held on 0% of the examples, 61% of the others
+afford(press, 2, graspable, -155).              % mean strength 0.00 on the examples, 0.38 on the others
+threshold(press, 1268).
 
-% ---- release(M, O, X): 16 examples in 16 chains, 418 other bindings; training chains: precision 0.89, recall 1.00
+% ---- release(M, O, X): 16 examples in 16 chains, 418 other bindings; training chains: precision 0.94, recall 1.00
 learned(release).
 bind(release, 1, manipulator).
 bind(release, 2, target).
 bind(release, 3, context).
-pre(release, contact, 1, 2, t, 525).            % held on 96% of the examples, 17% of the others
-pre(release, contact, 1, 2, n, -91).            % held on 0% of the examples, 75% of the others
-pre(release, ssr, 1, 2, below, 943).            % held on 62% of the examples, 7% of the others
-pre(release, dsr, 1, 2, moving_apart, -483).    % held on 0% of the examples, 20% of the others
-pre(release, dsr, 1, 2, halting_together, 810). % held on 9% of the examples, 0% of the others
-pre(release, dsr, 1, 2, moving_together, 1107). % held on 50% of the examples, 3% of the others
-pre(release, contact, 1, 3, n, 145).            % held on 62% of the examples, 67% of the others
-pre(release, dsr, 1, 3, getting_close, -216).   % held on 42% of the examples, 25% of the others
-pre(release, contact, 2, 3, t, -396).           % held on 0% of the examples, 68% of the others
-pre(release, contact, 2, 3, n, 637).            % held on 100% of the examples, 29% of the others
-pre(release, ssr, 2, 3, on, -282).              % held on 0% of the examples, 66% of the others
-pre(release, ssr, 2, 3, above, 536).            % held on 100% of the examples, 29% of the others
-pre(release, dsr, 2, 3, getting_close, 708).    % held on 24% of the examples, 3% of the others
-pre(release, dsr, 2, 3, stable, -610).          % held on 12% of the examples, 69% of the others
-post(release, contact, 1, 2, n, 384).           % held on 96% of the examples, 71% of the others
-post(release, ssr, 1, 2, around, 207).          % held on 25% of the examples, 4% of the others
-post(release, ssr, 1, 2, none, -494).           % held on 0% of the examples, 46% of the others
-post(release, dsr, 1, 2, moving_apart, 396).    % held on 88% of the examples, 32% of the others
-post(release, contact, 1, 3, n, 145).           % held on 62% of the examples, 67% of the others
-post(release, dsr, 1, 3, moving_apart, 1345).   % held on 94% of the examples, 46% of the others
-post(release, dsr, 1, 3, stable, -67).          % held on 0% of the examples, 13% of the others
-post(release, dsr, 2, 3, getting_close, 481).   % held on 30% of the examples, 5% of the others
-post(release, dsr, 2, 3, moving_apart, 71).     % held on 6% of the examples, 9% of the others
-post(release, dsr, 2, 3, stable, -251).         % held on 37% of the examples, 70% of the others
-post(release, dsr, 2, 3, halting_together, 153).% held on 22% of the examples, 3% of the others
-change(release, contact, 1, 2, t, n, 1525).     % held on 93% of the examples, 6% of the others
-change(release, ssr, 1, 2, below, around, 263). % held on 25% of the examples, 0% of the others
-change(release, dsr, 1, 2, getting_close, moving_apart, 793).% held on 36% of the examples, 10% of the others
-change(release, dsr, 1, 2, moving_apart, moving_apart, -466).% held on 0% of the examples, 15% of the others
-change(release, dsr, 1, 2, halting_together, moving_apart, 810).% held on 9% of the examples, 0% of the others
-change(release, dsr, 1, 2, moving_together, moving_apart, 478).% held on 38% of the examples, 1% of the others
-change(release, contact, 1, 3, n, n, 145).      % held on 62% of the examples, 67% of the others
-change(release, dsr, 1, 3, moving_apart, moving_apart, 537).% held on 38% of the examples, 18% of the others
-change(release, contact, 2, 3, t, t, -263).     % held on 0% of the examples, 61% of the others
-change(release, contact, 2, 3, n, t, 367).      % held on 71% of the examples, 4% of the others
-change(release, ssr, 2, 3, on, on, -190).       % held on 0% of the examples, 59% of the others
-change(release, ssr, 2, 3, above, on, 457).     % held on 71% of the examples, 3% of the others
-change(release, dsr, 2, 3, getting_close, getting_close, 121).% held on 11% of the examples, 1% of the others
-change(release, dsr, 2, 3, getting_close, stable, -167).% held on 0% of the examples, 0% of the others
-change(release, dsr, 2, 3, getting_close, halting_together, 199).% held on 11% of the examples, 1% of the others
-change(release, dsr, 2, 3, moving_apart, moving_apart, 320).% held on 6% of the examples, 3% of the others
-change(release, dsr, 2, 3, moving_apart, stable, 881).% held on 36% of the examples, 1% of the others
-change(release, dsr, 2, 3, stable, stable, -940).% held on 0% of the examples, 63% of the others
-threshold(release, 925).
+pre(release, contact, 1, 2, t, 488).            % held on 96% of the examples, 17% of the others
+pre(release, contact, 1, 2, n, -107).           % held on 0% of the examples, 75% of the others
+pre(release, ssr, 1, 2, below, 947).            % held on 62% of the examples, 7% of the others
+pre(release, dsr, 1, 2, moving_apart, -382).    % held on 0% of the examples, 20% of the others
+pre(release, dsr, 1, 2, halting_together, 607). % held on 9% of the examples, 0% of the others
+pre(release, dsr, 1, 2, moving_together, 1079). % held on 50% of the examples, 3% of the others
+pre(release, contact, 1, 3, n, 160).            % held on 62% of the examples, 67% of the others
+pre(release, contact, 2, 3, t, -453).           % held on 0% of the examples, 68% of the others
+pre(release, contact, 2, 3, n, 704).            % held on 100% of the examples, 29% of the others
+pre(release, ssr, 2, 3, on, -330).              % held on 0% of the examples, 66% of the others
+pre(release, ssr, 2, 3, above, 595).            % held on 100% of the examples, 29% of the others
+pre(release, dsr, 2, 3, getting_close, 427).    % held on 24% of the examples, 3% of the others
+pre(release, dsr, 2, 3, stable, -667).          % held on 12% of the examples, 69% of the others
+post(release, contact, 1, 2, t, -20).           % held on 0% of the examples, 20% of the others
+post(release, contact, 1, 2, n, 446).           % held on 96% of the examples, 71% of the others
+post(release, ssr, 1, 2, around, 193).          % held on 25% of the examples, 4% of the others
+post(release, ssr, 1, 2, none, -333).           % held on 0% of the examples, 46% of the others
+post(release, dsr, 1, 2, moving_apart, 412).    % held on 88% of the examples, 32% of the others
+post(release, contact, 1, 3, n, 160).           % held on 62% of the examples, 67% of the others
+post(release, dsr, 1, 3, moving_apart, 1471).   % held on 94% of the examples, 46% of the others
+post(release, dsr, 1, 3, stable, -137).         % held on 0% of the examples, 13% of the others
+post(release, dsr, 2, 3, getting_close, 235).   % held on 30% of the examples, 5% of the others
+post(release, dsr, 2, 3, stable, -158).         % held on 37% of the examples, 70% of the others
+post(release, dsr, 2, 3, halting_together, 139).% held on 22% of the examples, 3% of the others
+change(release, contact, 1, 2, t, n, 1587).     % held on 93% of the examples, 6% of the others
+change(release, contact, 1, 2, n, n, -25).      % held on 0% of the examples, 64% of the others
+change(release, ssr, 1, 2, below, around, 246). % held on 25% of the examples, 0% of the others
+change(release, dsr, 1, 2, getting_close, moving_apart, 1070).% held on 36% of the examples, 10% of the others
+change(release, dsr, 1, 2, moving_apart, moving_apart, -366).% held on 0% of the examples, 15% of the others
+change(release, dsr, 1, 2, halting_together, moving_apart, 607).% held on 9% of the examples, 0% of the others
+change(release, dsr, 1, 2, moving_together, moving_apart, 439).% held on 38% of the examples, 1% of the others
+change(release, contact, 1, 3, n, n, 160).      % held on 62% of the examples, 67% of the others
+change(release, dsr, 1, 3, moving_apart, moving_apart, 226).% held on 38% of the examples, 18% of the others
+change(release, contact, 2, 3, t, t, -306).     % held on 0% of the examples, 61% of the others
+change(release, contact, 2, 3, n, t, 262).      % held on 71% of the examples, 4% of the others
+change(release, ssr, 2, 3, on, on, -228).       % held on 0% of the examples, 59% of the others
+change(release, ssr, 2, 3, above, on, 309).     % held on 71% of the examples, 3% of the others
+change(release, dsr, 2, 3, moving_apart, moving_apart, 145).% held on 6% of the examples, 3% of the others
+change(release, dsr, 2, 3, moving_apart, stable, 675).% held on 36% of the examples, 1% of the others
+change(release, dsr, 2, 3, stable, stable, -1036).% held on 0% of the examples, 63% of the others
+afford(release, 2, openable, -302).             % mean strength 0.00 on the examples, 0.25 on the others
+afford(release, 2, pressable, -1694).           % mean strength 0.00 on the examples, 0.08 on the others
+threshold(release, 906).
 
-% ---- retreat(M, O, X): 45 examples in 35 chains, 389 other bindings; training chains: precision 0.95, recall 0.93
+% ---- retreat(M, O, X): 45 examples in 35 chains, 389 other bindings; training chains: precision 0.96, recall 0.98
 learned(retreat).
 bind(retreat, 1, manipulator).
 bind(retreat, 2, target).
 bind(retreat, 3, context).
-pre(retreat, ssr, 1, 2, around, 510).           % held on 13% of the examples, 4% of the others
-pre(retreat, ssr, 1, 2, none, -2).              % held on 24% of the examples, 48% of the others
-pre(retreat, dsr, 1, 2, moving_apart, 1862).    % held on 72% of the examples, 13% of the others
-pre(retreat, dsr, 1, 2, moving_together, -386). % held on 2% of the examples, 5% of the others
-pre(retreat, contact, 1, 3, n, 389).            % held on 73% of the examples, 66% of the others
-pre(retreat, dsr, 1, 3, getting_close, -527).   % held on 18% of the examples, 27% of the others
-pre(retreat, dsr, 1, 3, stable, 40).            % held on 11% of the examples, 23% of the others
-pre(retreat, dsr, 1, 3, halting_together, 270). % held on 2% of the examples, 0% of the others
-pre(retreat, contact, 2, 3, t, -440).           % held on 38% of the examples, 69% of the others
-pre(retreat, contact, 2, 3, n, 73).             % held on 55% of the examples, 29% of the others
-pre(retreat, ssr, 2, 3, on, -489).              % held on 36% of the examples, 67% of the others
-pre(retreat, ssr, 2, 3, above, 412).            % held on 57% of the examples, 29% of the others
-pre(retreat, dsr, 2, 3, getting_close, 707).    % held on 22% of the examples, 2% of the others
-pre(retreat, dsr, 2, 3, moving_apart, 552).     % held on 14% of the examples, 8% of the others
-pre(retreat, dsr, 2, 3, halting_together, 688). % held on 8% of the examples, 0% of the others
-post(retreat, contact, 1, 2, t, -539).          % held on 6% of the examples, 21% of the others
-post(retreat, contact, 1, 2, n, 86).            % held on 87% of the examples, 71% of the others
-post(retreat, ssr, 1, 2, above, 264).           % held on 36% of the examples, 33% of the others
-post(retreat, dsr, 1, 2, getting_close, -1000). % held on 0% of the examples, 35% of the others
-post(retreat, contact, 1, 3, n, 389).           % held on 73% of the examples, 66% of the others
-post(retreat, ssr, 1, 3, above, 1561).          % held on 95% of the examples, 92% of the others
-post(retreat, dsr, 1, 3, getting_close, -543).  % held on 0% of the examples, 29% of the others
-post(retreat, dsr, 1, 3, moving_apart, 2271).   % held on 95% of the examples, 42% of the others
-post(retreat, contact, 2, 3, t, -251).          % held on 54% of the examples, 67% of the others
-post(retreat, ssr, 2, 3, on, -493).             % held on 48% of the examples, 64% of the others
-post(retreat, dsr, 2, 3, moving_apart, -655).   % held on 2% of the examples, 10% of the others
-post(retreat, dsr, 2, 3, stable, -425).         % held on 47% of the examples, 72% of the others
-post(retreat, dsr, 2, 3, halting_together, 950).% held on 24% of the examples, 2% of the others
-change(retreat, ssr, 1, 2, above, none, -198).  % held on 19% of the examples, 2% of the others
-change(retreat, ssr, 1, 2, below, above, 633).  % held on 7% of the examples, 1% of the others
-change(retreat, ssr, 1, 2, below, below, -133). % held on 0% of the examples, 6% of the others
-change(retreat, ssr, 1, 2, below, none, 159).   % held on 2% of the examples, 0% of the others
-change(retreat, ssr, 1, 2, none, below, 721).   % held on 2% of the examples, 0% of the others
-change(retreat, ssr, 1, 2, none, none, -835).   % held on 22% of the examples, 40% of the others
-change(retreat, dsr, 1, 2, moving_apart, moving_apart, 537).% held on 67% of the examples, 8% of the others
-change(retreat, dsr, 1, 2, stable, moving_apart, 206).% held on 4% of the examples, 3% of the others
-change(retreat, dsr, 1, 2, moving_together, moving_apart, -186).% held on 2% of the examples, 2% of the others
-change(retreat, contact, 1, 3, n, n, 389).      % held on 73% of the examples, 66% of the others
-change(retreat, dsr, 1, 3, getting_close, getting_close, -60).% held on 0% of the examples, 12% of the others
-change(retreat, dsr, 1, 3, stable, moving_apart, 325).% held on 11% of the examples, 10% of the others
-change(retreat, dsr, 1, 3, halting_together, moving_apart, 329).% held on 2% of the examples, 0% of the others
-change(retreat, contact, 2, 3, n, t, -202).     % held on 14% of the examples, 5% of the others
-change(retreat, ssr, 2, 3, on, on, -100).       % held on 35% of the examples, 59% of the others
-change(retreat, ssr, 2, 3, above, on, -769).    % held on 11% of the examples, 5% of the others
-change(retreat, ssr, 2, 3, above, above, 564).  % held on 40% of the examples, 23% of the others
-change(retreat, dsr, 2, 3, getting_close, stable, 1038).% held on 4% of the examples, 0% of the others
-change(retreat, dsr, 2, 3, moving_apart, moving_apart, -260).% held on 0% of the examples, 3% of the others
-change(retreat, dsr, 2, 3, moving_apart, stable, -170).% held on 0% of the examples, 2% of the others
-change(retreat, dsr, 2, 3, moving_apart, halting_together, 957).% held on 5% of the examples, 0% of the others
-change(retreat, dsr, 2, 3, stable, stable, -452).% held on 42% of the examples, 63% of the others
-change(retreat, dsr, 2, 3, halting_together, halting_together, 628).% held on 8% of the examples, 0% of the others
+pre(retreat, ssr, 1, 2, around, 533).           % held on 13% of the examples, 4% of the others
+pre(retreat, dsr, 1, 2, moving_apart, 1861).    % held on 72% of the examples, 13% of the others
+pre(retreat, dsr, 1, 2, moving_together, -367). % held on 2% of the examples, 5% of the others
+pre(retreat, contact, 1, 3, n, 425).            % held on 73% of the examples, 66% of the others
+pre(retreat, dsr, 1, 3, getting_close, -703).   % held on 18% of the examples, 27% of the others
+pre(retreat, dsr, 1, 3, stable, 62).            % held on 11% of the examples, 23% of the others
+pre(retreat, dsr, 1, 3, halting_together, 303). % held on 2% of the examples, 0% of the others
+pre(retreat, contact, 2, 3, t, -406).           % held on 38% of the examples, 69% of the others
+pre(retreat, contact, 2, 3, n, 65).             % held on 55% of the examples, 29% of the others
+pre(retreat, ssr, 2, 3, on, -475).              % held on 36% of the examples, 67% of the others
+pre(retreat, ssr, 2, 3, above, 407).            % held on 57% of the examples, 29% of the others
+pre(retreat, dsr, 2, 3, getting_close, 808).    % held on 22% of the examples, 2% of the others
+pre(retreat, dsr, 2, 3, moving_apart, 625).     % held on 14% of the examples, 8% of the others
+pre(retreat, dsr, 2, 3, halting_together, 653). % held on 8% of the examples, 0% of the others
+post(retreat, contact, 1, 2, t, -401).          % held on 6% of the examples, 21% of the others
+post(retreat, contact, 1, 2, n, 223).           % held on 87% of the examples, 71% of the others
+post(retreat, ssr, 1, 2, above, 236).           % held on 36% of the examples, 33% of the others
+post(retreat, dsr, 1, 2, getting_close, -995).  % held on 0% of the examples, 35% of the others
+post(retreat, contact, 1, 3, n, 425).           % held on 73% of the examples, 66% of the others
+post(retreat, ssr, 1, 3, above, 1550).          % held on 95% of the examples, 92% of the others
+post(retreat, dsr, 1, 3, getting_close, -463).  % held on 0% of the examples, 29% of the others
+post(retreat, dsr, 1, 3, moving_apart, 2373).   % held on 95% of the examples, 42% of the others
+post(retreat, contact, 2, 3, t, -283).          % held on 54% of the examples, 67% of the others
+post(retreat, ssr, 2, 3, on, -411).             % held on 48% of the examples, 64% of the others
+post(retreat, dsr, 2, 3, moving_apart, -597).   % held on 2% of the examples, 10% of the others
+post(retreat, dsr, 2, 3, stable, -484).         % held on 47% of the examples, 72% of the others
+post(retreat, dsr, 2, 3, halting_together, 967).% held on 24% of the examples, 2% of the others
+change(retreat, ssr, 1, 2, above, none, -28).   % held on 19% of the examples, 2% of the others
+change(retreat, ssr, 1, 2, below, above, 567).  % held on 7% of the examples, 1% of the others
+change(retreat, ssr, 1, 2, below, below, -74).  % held on 0% of the examples, 6% of the others
+change(retreat, ssr, 1, 2, below, none, 83).    % held on 2% of the examples, 0% of the others
+change(retreat, ssr, 1, 2, none, below, 728).   % held on 2% of the examples, 0% of the others
+change(retreat, ssr, 1, 2, none, none, -872).   % held on 22% of the examples, 40% of the others
+change(retreat, dsr, 1, 2, moving_apart, moving_apart, 553).% held on 67% of the examples, 8% of the others
+change(retreat, dsr, 1, 2, stable, moving_apart, 315).% held on 4% of the examples, 3% of the others
+change(retreat, dsr, 1, 2, moving_together, moving_apart, -148).% held on 2% of the examples, 2% of the others
+change(retreat, contact, 1, 3, n, n, 425).      % held on 73% of the examples, 66% of the others
+change(retreat, ssr, 1, 3, above, above, 86).   % held on 89% of the examples, 86% of the others
+change(retreat, dsr, 1, 3, getting_close, getting_close, -12).% held on 0% of the examples, 12% of the others
+change(retreat, dsr, 1, 3, stable, moving_apart, 292).% held on 11% of the examples, 10% of the others
+change(retreat, dsr, 1, 3, halting_together, moving_apart, 357).% held on 2% of the examples, 0% of the others
+change(retreat, contact, 2, 3, n, t, -119).     % held on 14% of the examples, 5% of the others
+change(retreat, ssr, 2, 3, on, on, -144).       % held on 35% of the examples, 59% of the others
+change(retreat, ssr, 2, 3, above, on, -566).    % held on 11% of the examples, 5% of the others
+change(retreat, ssr, 2, 3, above, above, 418).  % held on 40% of the examples, 23% of the others
+change(retreat, dsr, 2, 3, getting_close, stable, 819).% held on 4% of the examples, 0% of the others
+change(retreat, dsr, 2, 3, moving_apart, moving_apart, -155).% held on 0% of the examples, 3% of the others
+change(retreat, dsr, 2, 3, moving_apart, halting_together, 728).% held on 5% of the examples, 0% of the others
+change(retreat, dsr, 2, 3, stable, stable, -487).% held on 42% of the examples, 63% of the others
+change(retreat, dsr, 2, 3, halting_together, halting_together, 595).% held on 8% of the examples, 0% of the others
+afford(retreat, 2, graspable, -797).            % mean strength 0.49 on the examples, 0.37 on the others
 threshold(retreat, 250).
 
 % ---- next (kb/learn/following.py): the following phase scored from the state S_k reached, per
