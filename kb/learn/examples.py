@@ -146,7 +146,7 @@ def collect(chains: list[EventChain], arity: int, manipulators: frozenset[str],
     ``scoring``: how the features' confidences are scored (kb.scoring, as the rules will score them).
     ``affordances``: the domain's affordance priors by category (the library's category_affordances);
     where given, the affordance conditions of every name they hold are candidates too."""
-    names = tuple(sorted({f for fs in (affordances or {}).values() for f in fs})) if affordances is not None else ()
+    names = tuple(sorted({f for fs in affordances.values() for f in fs})) if affordances is not None else ()
     conditions = candidate_conditions(arity, changes, names)
     index = {c: n for n, c in enumerate(conditions)}
     rows, labels, positive, which, ks, in_context, args, cats = [], [], [], [], [], [], [], []

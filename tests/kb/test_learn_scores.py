@@ -4,8 +4,10 @@ argues only against a primitive."""
 
 from __future__ import annotations
 
+import functools
 import json
 from itertools import permutations
+from pathlib import Path
 
 import clingo
 import numpy as np
@@ -30,15 +32,14 @@ def _model_margins(kb: KnowledgeBase, chain, k: int) -> dict[tuple[str, tuple[st
     category = {o.id: o.category for o in chain.objects}
     before, now = state_of(chain, max(0, k - 1)), state_of(chain, k)
     ids = [o.id for o in chain.objects]
-    changes = _changes(kb)
-    affords = _affords(kb)
+    changes, affords, against = _changes(kb), _affords(kb), _against(kb)
     afforded = affordances_of(chain, lib.category_affordances)
     out = {}
     for p in lib.learned:
         slots = lib.signatures[p]
         conds = [(ph, (ty, i, j, value_from_asp(v, ty)), w) for (q, ph, (ty, i, j, v)), w in lib.weights.items()
                  if q == p]
-        conds += [(ph, c, -w) for (q, ph, c), w in _against(kb).items() if q == p]
+        conds += [(ph, c, -w) for (q, ph, c), w in against.items() if q == p]
         for args in permutations(ids, len(slots)):
             cats = tuple(category[a] for a in args)
             if "manipulator" not in lib.category_roles.get(cats[0], ()) or \
@@ -62,40 +63,33 @@ def _model_margins(kb: KnowledgeBase, chain, k: int) -> dict[tuple[str, tuple[st
     return out
 
 
-def _against(kb: KnowledgeBase) -> dict[tuple[str, str, tuple], int]:
-    """against/7 as library.lp derives it: the learned conditions of negative weight."""
+@functools.cache
+def _derived(files: tuple[Path, ...]) -> dict[str, list]:
+    """The arguments of what library.lp derives from a learned file (against/7, change_weight/7,
+    afford_weight/4), the files grounded once."""
     ctl = clingo.Control(["--warn=none"])
-    for f in kb.files:
+    for f in files:
         ctl.load(str(f))
     ctl.ground([("base", [])])
-    return {(str(a.symbol.arguments[0]), str(a.symbol.arguments[1]),
-             (str(a.symbol.arguments[2]), a.symbol.arguments[3].number, a.symbol.arguments[4].number,
-              value_from_asp(str(a.symbol.arguments[5]), str(a.symbol.arguments[2])))): a.symbol.arguments[6].number
-            for a in ctl.symbolic_atoms.by_signature("against", 7)}
+    return {name: [a.symbol.arguments for a in ctl.symbolic_atoms.by_signature(name, arity)]
+            for name, arity in (("against", 7), ("change_weight", 7), ("afford_weight", 4))}
+
+
+def _against(kb: KnowledgeBase) -> dict[tuple[str, str, tuple], int]:
+    """against/7: the learned conditions of negative weight."""
+    return {(str(p), str(ph), (str(ty), i.number, j.number, value_from_asp(str(v), str(ty)))): w.number
+            for p, ph, ty, i, j, v, w in _derived(tuple(kb.files))["against"]}
 
 
 def _affords(kb: KnowledgeBase) -> dict[tuple[str, int, str], int]:
-    """afford_weight/4 as library.lp derives it: the learned affordance weights."""
-    ctl = clingo.Control(["--warn=none"])
-    for f in kb.files:
-        ctl.load(str(f))
-    ctl.ground([("base", [])])
-    return {(str(p), i.number, str(f)): w.number
-            for p, i, f, w in (a.symbol.arguments for a in ctl.symbolic_atoms.by_signature("afford_weight", 4))}
+    """afford_weight/4: the learned affordance weights."""
+    return {(str(p), i.number, str(f)): w.number for p, i, f, w in _derived(tuple(kb.files))["afford_weight"]}
 
 
 def _changes(kb: KnowledgeBase) -> dict[tuple[str, str, int, int, str, str], int]:
-    """change_weight/7 as library.lp derives it: the learned change conditions and their weights."""
-    ctl = clingo.Control(["--warn=none"])
-    for f in kb.files:
-        ctl.load(str(f))
-    ctl.ground([("base", [])])
-    out = {}
-    for a in ctl.symbolic_atoms.by_signature("change_weight", 7):
-        p, ty, i, j, v0, v1, w = a.symbol.arguments
-        out[(str(p), str(ty), i.number, j.number, value_from_asp(str(v0), str(ty)),
-             value_from_asp(str(v1), str(ty)))] = w.number
-    return out
+    """change_weight/7: the learned change conditions and their weights."""
+    return {(str(p), str(ty), i.number, j.number, value_from_asp(str(v0), str(ty)), value_from_asp(str(v1), str(ty))):
+            w.number for p, ty, i, j, v0, v1, w in _derived(tuple(kb.files))["change_weight"]}
 
 
 def test_the_rules_decide_as_the_fitted_model_scores(planted):  # noqa: F811
@@ -123,8 +117,6 @@ def test_the_rules_decide_as_the_fitted_model_scores(planted):  # noqa: F811
                 assert margins[ranked[0][:2]][1] == best, (file.name, k)
                 compared += 1
     assert compared >= 10
-
-
 
 
 def test_an_affordance_weight_only_argues_against_a_primitive():

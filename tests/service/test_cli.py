@@ -243,10 +243,10 @@ def test_infer_help_shows_the_defaults(capsys):
 def test_perceiving_a_video_shows_a_progress_bar(capsys, cartoon, tmp_path):
     import io
 
-    from service.cli_support import Progress as _Progress
+    from service.cli_support import Progress
     from service.pipeline import PerceptionOptions, read_input
     shown = io.StringIO()
-    progress = _Progress(shown, enabled=True)
+    progress = Progress(shown, enabled=True)
     read_input(cartoon[0], PerceptionOptions(profile=cartoon[1], hands=False), progress=progress)
     progress.close()
     assert "perceiving" in shown.getvalue() and "frame" in shown.getvalue()
