@@ -28,7 +28,15 @@ import numpy as np
 
 from evaluation.classical import ClassicalESEC
 from evaluation.datasets import metaworld as mw
-from evaluation.labelled import LEARN_L1, LEARN_NOISE, LEARN_PRIOR, LEARN_THETA_MIN, NOISY_PATH, labelled_chain
+from evaluation.labelled import (
+    LEARN_L1,
+    LEARN_NOISE,
+    LEARN_PRIOR,
+    LEARN_THETA_MIN,
+    NOISY_PATH,
+    TRAIN_SEEDS,
+    labelled_chain,
+)
 from evaluation.learned import _scores, decide
 from evaluation.libraries import learn_library
 from evaluation.scoring import _next_baselines
@@ -97,6 +105,8 @@ def row(name: str, results: list[dict]) -> str:
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--test-seeds", type=int, nargs="+", default=[2, 3])
+    parser.add_argument("--train-seeds", type=int, nargs="+", default=list(TRAIN_SEEDS),
+                        help="the seeds learned from (and, with --loso / --loto, the only ones read)")
     parser.add_argument("--loso", action="store_true")
     parser.add_argument("--loto", action="store_true")
     parser.add_argument("--scoring", action="append", choices=SCORINGS, default=[],
@@ -126,9 +136,10 @@ def main() -> None:
     following.NEXT_TARGET = bool(args.next_target)
     hand = KnowledgeBase.from_files("tabletop", domain_files("tabletop"))
     primitives = sorted(set(hand.library.signatures) | {"idle"})
-    splits = [({0}, {1}), ({1}, {0})] if args.loso else [({0, 1}, set(args.test_seeds))]
+    seeds = set(args.train_seeds)
+    splits = [(seeds - {s}, {s}) for s in sorted(seeds)] if args.loso else [(seeds, set(args.test_seeds))]
     if args.loto:
-        loto(args.levels, scorings[0])
+        loto(seeds, args.levels, scorings[0])
         return
     cases = (("truth", "clean"), ("masks", "clean"), *(("masks", level) for level in args.levels))
     names = [f"{lib} {s}" if len(scorings) > 1 else lib for s in scorings for lib in ("hand-written", "learned")]
@@ -163,9 +174,8 @@ def main() -> None:
     print(f"(load {os.getloadavg()[0]:.1f})")
 
 
-def loto(levels: list[str], scoring: str) -> None:
+def loto(seeds: set[int], levels: list[str], scoring: str) -> None:
     """``--loto`` (module doc): the learned rows per path, pooled over the twelve held-out tasks."""
-    seeds = {0, 1}
     cases = (("truth", "clean"), ("masks", "clean"), *(("masks", level) for level in levels))
     got: dict[tuple[str, str], list] = {c: [] for c in cases}
     for task in mw.TASKS:
@@ -177,7 +187,7 @@ def loto(levels: list[str], scoring: str) -> None:
             got[(path, noise)] += [{**t, **decide(kb, t["chain"], scoring)} for t in chains(path, seeds, noise)
                                    if t["task"] == task]
     for (path, noise), results in got.items():
-        print(f"{path}, {noise}, leave-one-task-out (train seeds 0-1):")
+        print(f"{path}, {noise}, leave-one-task-out (train seeds {sorted(seeds)}):")
         print(row("learned", results))
     print(f"(load {os.getloadavg()[0]:.1f})")
 

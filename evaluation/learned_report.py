@@ -48,8 +48,8 @@ def generalisation_section(m: dict[str, Any]) -> list[str]:
                   f"on the other tasks' train chains; held out: {', '.join(held)}):", "",
                   _table(head, [_row(name, s) for name, s in rows.items()]), ""]
     for path, rows in g["learning curve"].items():
-        lines += [f"**Learning curve, {path} path** (train seeds per task; the protocol has "
-                  f"{len(p['train_seeds'])}: {p['train_seeds']}, so the curve stops there):", "",
+        lines += [f"**Learning curve, {path} path** (libraries of the first n train seeds of every task; the "
+                  f"protocol's: {p['train_seeds']}):", "",
                   _table(head, [_row(f"{n} train seed(s)", s) for n, s in rows.items()]), ""]
     camera = g["camera"].get("camera")
     paths = [k for k in g["camera"] if k != "camera"]

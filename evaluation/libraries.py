@@ -49,6 +49,13 @@ TIMED_CHAINS = 10
 SCENARIO_DOMAINS = ("tabletop",)
 #: the library the `rgbd` path's learned rows are decided with (plan)
 RGBD_LIBRARY = "learned rgbd"
+#: the learning curve's points below all the train seeds (issue 13: 1, 2, 5 and all of them)
+CURVE = (1, 2, 5)
+
+
+def curve(train_seeds: tuple[int, ...]) -> list[int]:
+    """The learning curve's sizes below len(train_seeds): each a library of the first n train seeds."""
+    return [n for n in CURVE if n < len(train_seeds)]
 
 
 def labelled(task: str, seed: int, path: str, camera: str = "front", noise: str = "clean") -> dict[str, Any]:
@@ -93,14 +100,14 @@ def plan(tasks: tuple[str, ...], train_seeds: tuple[int, ...], folder: Path,
     same on RGBD_LEARN_PATHS (the library the `rgbd` path's learned rows use: learned from the depth
     sensor's own chains). With ``generalisation``: ``loto <task>`` (every task but that one, for each
     task of ``held_out``, None: every task) and ``seeds <n>`` (the first n train seeds of every task,
-    n < all)."""
+    n in curve(train_seeds))."""
     everything = [(t, s) for t in tasks for s in train_seeds]
     out = {"learned": everything} | ({RGBD_LIBRARY: everything} if rgbd else {})
     if generalisation:
         out |= {f"loto {task}": [(t, s) for t, s in everything if t != task] for task in tasks
                 if len(tasks) > 1 and task in (held_out or tasks)}
         out |= {f"seeds {n}": [(t, s) for t, s in everything if s in train_seeds[:n]]
-                for n in range(1, len(train_seeds))}
+                for n in curve(train_seeds)}
     return {name: {"file": str(folder / f"{name.replace(' ', '_')}.lp"), "episodes": eps,
                    "paths": list(RGBD_LEARN_PATHS if name == RGBD_LIBRARY else LEARN_PATHS)}
             for name, eps in out.items()}

@@ -8,6 +8,7 @@ from typing import Any
 
 from evaluation.baselines import Bigram, Majority, Trigram
 from evaluation.classical import ClassicalESEC
+from evaluation.libraries import curve
 
 HAND, LEARNED = "esec-lam", "esec-lam learned"  # the two libraries' rows
 
@@ -131,9 +132,8 @@ def generalisation(tasks: tuple[str, ...], held_out: tuple[str, ...], train_seed
                                             "learned on every task": scores(same("learned")),
                                             "hand-written": scores(same("hand"))}
             out["leave-one-task-out"]["held out"] = list(held_out)
-        n_all = len(train_seeds)
-        out["learning curve"][p] = {**{str(n): scores(pick(p, tests, library=f"seeds {n}")) for n in range(1, n_all)},
-                                    str(n_all): scores(pick(p, tests, library="learned"))}
+        sizes = {str(n): f"seeds {n}" for n in curve(train_seeds)} | {str(len(train_seeds)): "learned"}
+        out["learning curve"][p] = {n: scores(pick(p, tests, library=library)) for n, library in sizes.items()}
     for p in camera_paths:
         moved = pick(p, tests, cam=camera)
         seen = {(r["task"], r["seed"]) for r in moved}

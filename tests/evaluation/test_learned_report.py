@@ -6,7 +6,7 @@ import pytest
 
 from evaluation.classical import ClassicalESEC
 from evaluation.learned_report import aims, aims_section
-from evaluation.libraries import RGBD_LIBRARY, chains_for, learning_jobs, plan
+from evaluation.libraries import RGBD_LIBRARY, chains_for, curve, learning_jobs, plan
 from kb.testing.scenes import pick_and_place
 
 
@@ -55,6 +55,16 @@ def test_the_plan_holds_every_task_out_once_and_grows_the_seeds(tmp_path):
     assert libs["seeds 1"]["episodes"] == [("push", 0), ("reach", 0), ("sweep", 0)]
     assert set(libs) == {"learned", "loto push", "loto reach", "loto sweep", "seeds 1"}
     assert set(plan(("push",), (0,), tmp_path, generalisation=False)) == {"learned"}
+
+
+@pytest.mark.parametrize(("seeds", "sizes"), [(1, []), (2, [1]), (5, [1, 2]), (8, [1, 2, 5]), (10, [1, 2, 5])])
+def test_the_learning_curve_is_1_2_5_and_all_the_train_seeds(tmp_path, seeds, sizes):
+    train = tuple(range(seeds))
+    assert curve(train) == sizes
+    libs = plan(("push", "reach"), train, tmp_path, generalisation=True)
+    assert sorted(n for n in libs if n.startswith("seeds")) == [f"seeds {n}" for n in sizes]
+    for n in sizes:
+        assert {s for _, s in libs[f"seeds {n}"]["episodes"]} == set(train[:n])
 
 
 def test_the_rgbd_path_gets_a_library_of_its_own_sensor(tmp_path):

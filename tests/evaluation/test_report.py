@@ -6,6 +6,7 @@ import json
 
 import pytest
 
+from evaluation.libraries import curve
 from evaluation.report import EXPERIMENTS, markdown, run
 from service.cli import main
 
@@ -52,7 +53,7 @@ def _the_learned_rows_are_there(m: dict, text: str) -> None:
     held = g["leave-one-task-out"]["truth"]
     n = held["learned on the other tasks"]["n"]
     assert 0 < n == held["learned on every task"]["n"] == held["hand-written"]["n"]  # the same held-out chains
-    assert list(g["learning curve"]["truth"]) == [str(n) for n in range(1, len(p["train_seeds"]) + 1)]
+    assert list(g["learning curve"]["truth"]) == [str(n) for n in (*curve(p["train_seeds"]), len(p["train_seeds"]))]
     assert g["camera"]["camera"] == "corner" and g["camera"]["masks"]["events"] > 0
     table = m["learning"]["scenario_table"]
     assert "skipped" in table or table["tabletop"]["hand-written"] == table["tabletop"]["cases"] == 16  # clean
