@@ -1,16 +1,17 @@
-"""Error analysis of the learned tabletop library, leave-one-seed-out on the train seeds (0 <-> 1).
+"""Error analysis of the learned tabletop library, leave-one-seed-out on the train seeds.
 
     python benchmarks/learned_errors.py [--path truth] [--learn-paths truth,masks] [--balance B]
-                                        [--sample 12] [--json errors.json] [--test-seeds 2 3]
+                                        [--sample 12] [--json errors.json] [--test-seeds 10 11 12]
 
-Learns on one train seed (truth and masks chains pooled, as `kb learn --metaworld`; ``--learn-paths``
-another pool, e.g. truth,rgbd for the rgbd path's library), decides the
-other seed's chains of ``--path`` with the real reasoner and prints: the confusion of label vs
-decision (pooled over both folds and per task), and for a sample of wrong events the labelled and
-decided instances, the reasoner's scores of both (its ranked alternatives; None where the labelled
-instance was not feasible) and the model's own score of the labelled instance (w . f - theta, which
-is also defined where it is not feasible), with the relations of the event's states. The test seeds
-are not read unless ``--test-seeds`` names them (learned on train seeds 0-1; to report, once).
+Learns on all train seeds but one (evaluation.labelled.TRAIN_SEEDS; truth and masks chains pooled,
+as `kb learn --metaworld`; ``--learn-paths`` another pool, e.g. truth,rgbd for the rgbd path's
+library), decides the held-out seed's chains of ``--path`` with the real reasoner, every seed in
+turn, and prints: the confusion of label vs decision (pooled over the folds and per task), and for a
+sample of wrong events the labelled and decided instances, the reasoner's scores of both (its ranked
+alternatives; None where the labelled instance was not feasible) and the model's own score of the
+labelled instance (w . f - theta, which is also defined where it is not feasible), with the
+relations of the event's states. ``--test-seeds``: learned on every train seed, these decided
+instead (the validation seeds, 10-12; the evaluation's test seeds 2-6 only to report, once).
 """
 
 from __future__ import annotations
@@ -29,7 +30,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 
 from benchmarks.learned_library import chains
 from evaluation.classical import ClassicalESEC
-from evaluation.labelled import LEARN_CONTEXT, LEARN_L1, LEARN_THETA_MIN
+from evaluation.labelled import LEARN_CONTEXT, LEARN_L1, LEARN_THETA_MIN, TRAIN_SEEDS
 from evaluation.scoring import classical_top1
 from kb import KnowledgeBase, Options, Reasoner, parse_chain
 from kb.knowledge import domain_files
@@ -88,14 +89,15 @@ def main() -> None:
     parser.add_argument("--json", type=Path)
     parser.add_argument("--learn-paths", default="truth,masks", help="the paths whose train chains it learns from")
     parser.add_argument("--test-seeds", type=int, nargs="*", default=[],
-                        help="learn on train seeds 0-1 and decide these instead (read once, at the end)")
+                        help="learn on every train seed and decide these instead")
     parser.add_argument("--balance", type=float, default=model.BALANCE, help="kb.learn.model.BALANCE")
     args = parser.parse_args()
     model.BALANCE = args.balance
     base = domain_files(DOMAIN)
     rows: list[dict[str, Any]] = []
     classical = []
-    splits = [({0, 1}, set(args.test_seeds))] if args.test_seeds else [({0}, {1}), ({1}, {0})]
+    seeds = set(TRAIN_SEEDS)
+    splits = [(seeds, set(args.test_seeds))] if args.test_seeds else [(seeds - {s}, {s}) for s in sorted(seeds)]
     for train_seeds, test_seeds in splits:
         fitted = ClassicalESEC().fit((t["chain"], t["labels"]) for t in chains(args.path, train_seeds))
         classical.append(100 * classical_top1(fitted, chains(args.path, test_seeds, args.noise))["top1"])

@@ -1,18 +1,20 @@
 """The learned tabletop library against the hand-written one and the classical eSEC, from the cache.
 
-    python benchmarks/learned_library.py [--test-seeds 2 3] [--loso]
+    python benchmarks/learned_library.py [--train-seeds 0 1 7 8 9] [--test-seeds 10 11 12] [--loso | --loto]
 
 What `esec-lam eval learned` measures, on the episodes already in the Meta-World cache
 (~/.cache/esec-lam/metaworld) of any recorded version: the truth and masks paths need no depth, so
 episodes recorded before depth was (cache v1) serve as they are and nothing is simulated again.
-Learned on train seeds 0-1, truth and masks chains pooled with the masks chains' noisy copies
-(evaluation.labelled.LEARN_NOISE; as `esec-lam kb learn --metaworld`);
+Learned on the train seeds (evaluation.labelled.TRAIN_SEEDS), truth and masks chains pooled with the
+masks chains' noisy copies (evaluation.labelled.LEARN_NOISE; as `esec-lam kb learn --metaworld`), and
+decided on the validation seeds (VALIDATION_SEEDS: the learner's choices are made there, never on the
+evaluation's test seeds 2-6);
 rows per path: hand-written, learned (recognition and next, Top-1 and Top-5), classical eSEC
 (templates of the same path's train chains), the bigram and trigram (next, given the true history).
-``--loso``: leave-one-seed-out on the train seeds instead (0 <-> 1), the protocol the learner's
-choices were made with; ``--loto``: leave-one-task-out on the train seeds (learned on the other 11
-tasks' seeds 0-1, decided on the held-out task's, every task in turn; no classical rows); the test
-seeds are then not read. Prints figures.
+``--loso``: leave-one-seed-out on the train seeds instead (each in turn decided by a library of the
+others); ``--loto``: leave-one-task-out on the train seeds (learned on the other 11 tasks' train seeds,
+decided on the held-out task's, every task in turn; no classical rows); no other seed is then read.
+Prints figures.
 """
 
 from __future__ import annotations
@@ -35,6 +37,7 @@ from evaluation.labelled import (
     LEARN_THETA_MIN,
     NOISY_PATH,
     TRAIN_SEEDS,
+    VALIDATION_SEEDS,
     labelled_chain,
 )
 from evaluation.learned import _scores, decide
@@ -104,7 +107,8 @@ def row(name: str, results: list[dict]) -> str:
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--test-seeds", type=int, nargs="+", default=[2, 3])
+    parser.add_argument("--test-seeds", type=int, nargs="+", default=list(VALIDATION_SEEDS),
+                        help="the seeds decided (default: the validation seeds; the evaluation's test seeds are 2-6)")
     parser.add_argument("--train-seeds", type=int, nargs="+", default=list(TRAIN_SEEDS),
                         help="the seeds learned from (and, with --loso / --loto, the only ones read)")
     parser.add_argument("--loso", action="store_true")

@@ -61,17 +61,21 @@ RGBD_LEARN_PATHS = ("truth", "rgbd")
 LEARN_CONTEXT = True  # the context slot, chosen by leave-one-seed-out (README, "Learning the library")
 #: noisy copies of the train chains to learn from besides the clean ones: the evaluation's own noise
 #: family (perception.noise, as experiment 3 applies it to the masks path's detections, drawn with the
-#: episode's seed), at the levels named, on NOISY_PATH. None for the shipped library: the best variant
-#: measured (low + medium, L1 0.002, floor 0.1) gained 3 of 56 high-noise events in leave-one-seed-out
-#: and cost 2 of 146 truth events, within the spread of reruns (README, "Learning the library")
-LEARN_NOISE: tuple[str, ...] = ()
+#: episode's seed), at the levels named, on NOISY_PATH. Chosen on the validation seeds (train seeds
+#: 0, 1, 7, 8, 9; README, "Learning the library"): medium alone kept truth and masks (-0.7 / +1.0) and
+#: gained 8.0 at high noise; low + medium and low + medium + high cost more on the clean paths
+LEARN_NOISE: tuple[str, ...] = ("medium",)
 NOISY_PATH = "masks"
 #: the recognition model's L1 and bias floor for the tabletop library (kb.learn.model's defaults)
 LEARN_L1 = 0.001
 LEARN_THETA_MIN = 0.5
 #: the expert prior's strength for the tabletop library (kb/learn/induce.py; README, "The expert prior")
 LEARN_PRIOR = 0.0
-TRAIN_SEEDS = (0, 1)
+#: the Meta-World seeds learned from (every task's expert episode of each); the evaluation's test seeds
+#: are 2-6 (evaluation.simulated.Protocol.full), and the learner's choices are made on VALIDATION_SEEDS,
+#: neither learned from nor reported (benchmarks/learned_library.py; README, "Learning the library")
+TRAIN_SEEDS = (0, 1, 7, 8, 9)
+VALIDATION_SEEDS = (10, 11, 12)
 #: the tabletop domain's shipped learned library (`esec-lam kb learn --metaworld` writes it): the
 #: domain decides the chains of its manipulators (learned_for(gripper)) by it, kb/knowledge.py
 SHIPPED_LIBRARY = DEFAULT_ROOT / "domains" / "tabletop" / "learned" / "metaworld.lp"

@@ -7,7 +7,8 @@ Every learned row of the report is a library learned here, from the protocol's t
 kb.learn's public path (``learn`` then ``write_checked``: checked with the domain before it is
 written), on the paths `esec-lam kb learn --metaworld` pools (evaluation.labelled.LEARN_PATHS). So a
 run measures the learner as it is when the run starts, never a copy of it or a stale file; the
-shipped kb/domains/tabletop/learned/metaworld.lp is the same recipe on train seeds 0-1 of all twelve tasks.
+shipped kb/domains/tabletop/learned/metaworld.lp is the same recipe on the train seeds
+(evaluation.labelled.TRAIN_SEEDS) of all twelve tasks.
 
 Also the two aims of issue 13 that are not Meta-World scores: the KB scenario table (tests/kb/
 scenarios.py, 16 primitives x 4 variants) decided with and without a learned file, and the time

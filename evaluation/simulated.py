@@ -48,6 +48,7 @@ from evaluation import libraries
 from evaluation.classical import ClassicalESEC
 from evaluation.datasets import metaworld as mw
 from evaluation.episodes import event_chain_of, event_labels, fit_profile
+from evaluation.labelled import TRAIN_SEEDS
 from evaluation.predicates import PATHS as PREDICATE_PATHS
 from evaluation.predicates import confusions, summarise
 from evaluation.scoring import (
@@ -97,7 +98,7 @@ class Protocol:
 
     @classmethod
     def full(cls) -> Protocol:
-        return cls(tuple(mw.TASKS), (0, 1), (2, 3, 4, 5, 6))
+        return cls(tuple(mw.TASKS), TRAIN_SEEDS, (2, 3, 4, 5, 6))
 
     @classmethod
     def quick(cls) -> Protocol:

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import pytest
 
+from evaluation.labelled import TRAIN_SEEDS, VALIDATION_SEEDS
 from evaluation.simulated import Protocol, _next_baselines, top1
 
 RESULTS = [
@@ -41,6 +42,7 @@ def test_protocols():
     full, quick = Protocol.full(), Protocol.quick()
     assert len(full.tasks) >= 10 and len(full.test_seeds) == 5
     assert not set(full.train_seeds) & set(full.test_seeds) and not set(quick.train_seeds) & set(quick.test_seeds)
+    assert full.train_seeds == TRAIN_SEEDS and not set(VALIDATION_SEEDS) & {*full.train_seeds, *full.test_seeds}
     assert quick.label == "quick" and len(quick.tasks) < len(full.tasks)
 
 
