@@ -230,9 +230,12 @@ def _why(m: dict[str, Any]) -> list[str]:
     """Why the aims are missed: the measured confusions, and what the other experiments show."""
     lines = ["## Why the aims are missed", ""]
     for path, v in m.get("recognition", {}).items():
-        cells = "; ".join(f"{gold} read as {got} {c}/{total}" for gold, got, c, total
-                          in _top_confusions(v["esec-lam"]["confusion"]))
-        lines.append(f"- Recognition, {path} path, the largest confusions: {cells}.")
+        for name in (HAND, LEARNED):
+            if "confusion" not in v.get(name, {}):
+                continue
+            if cells := "; ".join(f"{gold} read as {got} {c}/{total}" for gold, got, c, total
+                                  in _top_confusions(v[name]["confusion"])):
+                lines.append(f"- Recognition, {path} path, `{name}`, the largest confusions: {cells}.")
     rec = m.get("recognition", {})
     if "truth" in rec:
         lines.append(f"- Even with the simulator's relations (truth path) esec-lam reaches "
