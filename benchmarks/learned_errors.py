@@ -28,7 +28,7 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 
-from benchmarks.learned_library import chains
+from benchmarks.learned_library import chains, leave_one_seed_out
 from evaluation.classical import ClassicalESEC
 from evaluation.labelled import LEARN_CONTEXT, LEARN_L1, LEARN_THETA_MIN, TRAIN_SEEDS
 from evaluation.scoring import classical_top1
@@ -97,7 +97,7 @@ def main() -> None:
     rows: list[dict[str, Any]] = []
     classical = []
     seeds = set(TRAIN_SEEDS)
-    splits = [(seeds, set(args.test_seeds))] if args.test_seeds else [(seeds - {s}, {s}) for s in sorted(seeds)]
+    splits = [(seeds, set(args.test_seeds))] if args.test_seeds else leave_one_seed_out(seeds)
     for train_seeds, test_seeds in splits:
         fitted = ClassicalESEC().fit((t["chain"], t["labels"]) for t in chains(args.path, train_seeds))
         classical.append(100 * classical_top1(fitted, chains(args.path, test_seeds, args.noise))["top1"])

@@ -90,6 +90,11 @@ def _chains(path: str, seeds: tuple[int, ...], noise: str) -> tuple[dict, ...]:
     return tuple(out)
 
 
+def leave_one_seed_out(seeds: set[int]) -> list[tuple[set[int], set[int]]]:
+    """(train, test) folds: each seed decided by the others."""
+    return [(seeds - {s}, {s}) for s in sorted(seeds)]
+
+
 def learned(train: list[dict], l1: float = LEARN_L1, theta_min: float = LEARN_THETA_MIN,
             scoring: str = DEFAULT_SCORING) -> KnowledgeBase:
     out = Path(tempfile.mkdtemp(prefix="esec-learned-")) / "learned.lp"
@@ -141,7 +146,7 @@ def main() -> None:
     hand = KnowledgeBase.from_files("tabletop", domain_files("tabletop"))
     primitives = sorted(set(hand.library.signatures) | {"idle"})
     seeds = set(args.train_seeds)
-    splits = [(seeds - {s}, {s}) for s in sorted(seeds)] if args.loso else [(seeds, set(args.test_seeds))]
+    splits = leave_one_seed_out(seeds) if args.loso else [(seeds, set(args.test_seeds))]
     if args.loto:
         loto(seeds, args.levels, scorings[0])
         return

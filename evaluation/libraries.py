@@ -37,6 +37,7 @@ from evaluation.labelled import (
     RGBD_LEARN_PATHS,
     labelled_chain,
 )
+from evaluation.scoring import curve
 from kb import KnowledgeBase, Options, Reasoner, parse_chain
 from kb.decision import Instance
 from kb.knowledge import domain_files
@@ -50,13 +51,6 @@ TIMED_CHAINS = 10
 SCENARIO_DOMAINS = ("tabletop",)
 #: the library the `rgbd` path's learned rows are decided with (plan)
 RGBD_LIBRARY = "learned rgbd"
-#: the learning curve's points below all the train seeds (issue 13: 1, 2, 5 and all of them)
-CURVE = (1, 2, 5)
-
-
-def curve(train_seeds: tuple[int, ...]) -> list[int]:
-    """The learning curve's sizes below len(train_seeds): each a library of the first n train seeds."""
-    return [n for n in CURVE if n < len(train_seeds)]
 
 
 def labelled(task: str, seed: int, path: str, camera: str = "front", noise: str = "clean") -> dict[str, Any]:

@@ -8,9 +8,16 @@ from typing import Any
 
 from evaluation.baselines import Bigram, Majority, Trigram
 from evaluation.classical import ClassicalESEC
-from evaluation.libraries import curve
 
 HAND, LEARNED = "esec-lam", "esec-lam learned"  # the two libraries' rows
+#: the learning curve's points below all the train seeds (issue 13: 1, 2, 5 and all of them)
+CURVE = (1, 2, 5)
+
+
+def curve(train_seeds: tuple[int, ...]) -> list[int]:
+    """The learning curve's sizes below len(train_seeds): each a library of the first n train seeds
+    (evaluation.libraries.plan learns them, generalisation scores them)."""
+    return [n for n in CURVE if n < len(train_seeds)]
 
 
 def _next_targets(labels: list[str]) -> list[tuple[int, str]]:

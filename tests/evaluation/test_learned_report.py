@@ -6,7 +6,8 @@ import pytest
 
 from evaluation.classical import ClassicalESEC
 from evaluation.learned_report import aims, aims_section
-from evaluation.libraries import RGBD_LIBRARY, chains_for, curve, learning_jobs, plan
+from evaluation.libraries import RGBD_LIBRARY, chains_for, learning_jobs, plan
+from evaluation.scoring import curve
 from kb.testing.scenes import pick_and_place
 
 

@@ -6,8 +6,8 @@ import json
 
 import pytest
 
-from evaluation.libraries import curve
 from evaluation.report import EXPERIMENTS, _why, markdown, run
+from evaluation.scoring import curve
 from service.cli import main
 
 
