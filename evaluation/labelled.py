@@ -89,6 +89,7 @@ def learn_tabletop(out: str | Path | None = None, report: str | Path | None = No
     import tempfile
 
     from kb.learn import learn_files
+    from kb.learn.library import HISTORY
     from kb.learn.model import BALANCE
 
     out = Path(out) if out else SHIPPED_LIBRARY
@@ -96,8 +97,9 @@ def learn_tabletop(out: str | Path | None = None, report: str | Path | None = No
     with tempfile.TemporaryDirectory() as tmp:
         files = [f for path in paths for f in write_chains(tasks, list(seeds), path, Path(tmp))]
         files += [f for level in noise for f in write_chains(tasks, list(seeds), NOISY_PATH, Path(tmp), level)]
+        history = "history conditions, " if HISTORY else ""
         command = (f"esec-lam kb learn --metaworld: {len(tasks)} tasks, seeds {list(seeds)}, paths {list(paths)}, "
-                   f"{NOISY_PATH} noise {list(noise) or 'none'}, context slot, L1 {LEARN_L1}, "
+                   f"{NOISY_PATH} noise {list(noise) or 'none'}, context slot, {history}L1 {LEARN_L1}, "
                    f"theta_min {LEARN_THETA_MIN}, class balance {BALANCE}, expert prior {prior}")
         return learn_files(files, "tabletop", out, Path(report) if report else None, command=command,
                            context=LEARN_CONTEXT, l1=LEARN_L1, theta_min=LEARN_THETA_MIN, prior=prior)

@@ -45,7 +45,7 @@ from kb.asp.syntax import Signature, add, constant, names, parse, positive, pred
 
 INPUTS: frozenset[Signature] = frozenset({
     ("event", 2), ("object", 1), ("category", 2), ("score", 2), ("rel", 6),
-    ("affordance_given", 3),
+    ("affordance_given", 3), ("past", 5),
 })
 #: constants a request may set with -c; rules naming them are dynamic
 REQUEST_CONSTANTS: frozenset[str] = frozenset({"rollout", "alpha", "roles", "reasoning"})

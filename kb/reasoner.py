@@ -37,7 +37,7 @@ from kb.errors import GroundTimeout, SolveError, SolveTimeout, Unsatisfiable
 from kb.explain.explainer import explain
 from kb.explain.proof import ProofProgram
 from kb.explain.supports import Supports
-from kb.facts import decision_facts
+from kb.facts import Past, decision_facts, past_of
 from kb.knowledge import KnowledgeBase
 from kb.memo import DEFAULT_ENTRIES, Memo, memo_key
 from kb.schema import EventChain, SymbolTable, category_constant
@@ -313,12 +313,14 @@ class Reasoner:
         self.memo = Memo(memo_entries)
 
     def decide_event(self, chain: EventChain, k: int, options: Options = Options(),
-                     table: SymbolTable | None = None) -> EventDecision:
+                     table: SymbolTable | None = None, past: Past | None = None) -> EventDecision:
+        """Event ``k``'s decision; ``past``: the summary of events 0..k-2 (kb.facts.past_of) where the
+        caller has it, made here otherwise."""
         table = table or SymbolTable.of(chain)
         kb = self.kb.for_chain(chain)  # its facts name the categories that chose it: the memo keys hold
         categories = {category_constant(o.category) for o in chain.objects}
         rollout = "greedy" if len(chain.objects) > options.joint_limit else options.rollout
-        facts = decision_facts(chain, k, table, confidence="confidence" not in options.ablate)
+        facts = decision_facts(chain, k, table, confidence="confidence" not in options.ablate, past=past)
         # the categories are in the facts; the explained answers are never kept
         key = None if options.explain else memo_key(facts, options.steps, rollout, sorted(options.ablate),
                                                     options.scoring)
@@ -341,9 +343,15 @@ class Reasoner:
         table = table or SymbolTable.of(chain)
         last = len(chain.events) - 1
         early = options.early
-        summaries = [self.decide_event(chain, k, early, table).summary() for k in range(min(from_k, last), last)]
-        decision = self.decide_event(chain, last, options, table)
-        return decision, [*summaries, decision.summary()]
+        confidence = "confidence" not in options.ablate
+        first, summaries = min(from_k, last), []
+        past: Past = {}
+        for k in range(first, last + 1):
+            # the summary of the events before k-1, made whole at the first and extended by one event a step
+            past = past_of(chain, k, confidence, upto=past, start=0 if k == first else max(0, k - 2))
+            decision = self.decide_event(chain, k, early if k < last else options, table, past)
+            summaries.append(decision.summary())
+        return decision, summaries
 
     def decide(self, chain: EventChain, options: Options = Options()) -> Decision:
         """The response of CONTRACT section 3 for the last event (`explanation` where asked for)."""

@@ -15,7 +15,11 @@ affordance F (kb/rules/affordances.lp: the object's own ``affordances`` where gi
 category's), in thousandths, so that the model can learn what a primitive is not done to (open: not
 to a puck) from what the objects afford rather than from their categories, which an unseen task
 does not share. Its weight is at most 0 (kb/learn/induce.py): what an object affords argues
-against a primitive, never makes one feasible alone.
+against a primitive, never makes one feasible alone. A *history* condition (phase ``history``) is
+a relation value that held at some event before the state before (events 0..k-2, the chain so far:
+nothing touched yet before an approach, a release before a retreat): its feature is the highest
+confidence it held with there, scored as the rules score that summary (kb/rules/state.lp,
+held_earlier/5; ``history_of``).
 """
 
 from __future__ import annotations
@@ -25,7 +29,7 @@ from itertools import combinations, permutations
 
 import numpy as np
 
-from kb.facts import permille
+from kb.facts import past_of, permille
 from kb.schema import EventChain, SymbolTable, category_constant
 from kb.scoring import DEFAULT_SCORING, credit
 from kb.vocabulary import RELATION_VALUES, SSR_CONVERSE, SYMMETRIC_TYPES
@@ -33,21 +37,26 @@ from kb.vocabulary import RELATION_VALUES, SSR_CONVERSE, SYMMETRIC_TYPES
 PHASES = ("pre", "post")
 CHANGE = "change"
 AFFORD = "afford"
+HISTORY = "history"
 Value = str | tuple[str, str]               # a relation's value; a change condition's (before, after)
 Condition = tuple[str, str, int, int, Value]  # (phase, type, slot i, slot j, value)
 State = dict[tuple[str, str, str], tuple[str, float]]
 
 
-def candidate_conditions(arity: int, changes: bool = True, affordances: tuple[str, ...] = ()) -> list[Condition]:
+def candidate_conditions(arity: int, changes: bool = True, affordances: tuple[str, ...] = (),
+                         history: bool = False) -> list[Condition]:
     """Every condition a primitive of ``arity`` slots may have: one per phase, type, pair, value
     (and with ``changes`` one per type, pair and pair of values, the change conditions; one per
-    object slot after the manipulator's and name of ``affordances``, the affordance conditions)."""
+    object slot after the manipulator's and name of ``affordances``, the affordance conditions; with
+    ``history`` one per type, pair and value, the history conditions)."""
     pairs = list(combinations(range(1, arity + 1), 2))
     known = {ty: [v for v in values if v != "UNK"] for ty, values in RELATION_VALUES.items()}
     out: list[Condition] = [(ph, ty, i, j, v) for ph in PHASES for i, j in pairs for ty in known for v in known[ty]]
     if changes:
         out += [(CHANGE, ty, i, j, (v0, v1)) for i, j in pairs for ty in known for v0 in known[ty] for v1 in known[ty]]
     out += [(AFFORD, f, i, i, "") for i in range(2, arity + 1) for f in affordances]
+    if history:
+        out += [(HISTORY, ty, i, j, v) for i, j in pairs for ty in known for v in known[ty]]
     return out
 
 
@@ -79,6 +88,25 @@ def state_of(chain: EventChain, k: int, scoring: str = DEFAULT_SCORING) -> State
         if converse is not None and (r.type, r.object, r.subject) not in given:
             state[(r.type, r.object, r.subject)] = (converse, confidence)
     return state
+
+
+def history_of(chain: EventChain, k: int, scoring: str = DEFAULT_SCORING
+               ) -> dict[tuple[str, str, str, str], float]:
+    """What held before the state before event ``k`` (kb.facts.past_of: each value observed at
+    events 0..k-2, its highest confidence), completed and scored as kb/rules/state.lp's
+    held_earlier/5 does: (type, a, b, value) -> confidence; several values of a pair may have held."""
+    past = past_of(chain, k)
+    scored = credit(list(past.values()), scoring)
+    given = {(a, b) for (ty, a, b, _) in past if ty == "ssr"}
+    out: dict[tuple[str, str, str, str], float] = {}
+    for (ty, a, b, v), w in zip(past, scored):
+        found = [((ty, a, b, v), w)]
+        converse = v if ty in SYMMETRIC_TYPES else SSR_CONVERSE.get(v)
+        if converse is not None and not (ty == "ssr" and (b, a) in given):
+            found.append(((ty, b, a, converse), w))
+        for key, c in found:
+            out[key] = max(out.get(key, 0.0), c / 1000)
+    return out
 
 
 @dataclass(frozen=True)
@@ -137,7 +165,8 @@ def context_of(chain: EventChain, supports: frozenset[str], fixtures: frozenset[
 def collect(chains: list[EventChain], arity: int, manipulators: frozenset[str],
             arities: dict[str, int], changes: bool = True, widened: frozenset[str] = frozenset(),
             supports: frozenset[str] = frozenset(), scoring: str = DEFAULT_SCORING,
-            fixtures: frozenset[str] = frozenset(), affordances: dict[str, dict[str, int]] | None = None) -> Examples:
+            fixtures: frozenset[str] = frozenset(), affordances: dict[str, dict[str, int]] | None = None,
+            history: bool = False) -> Examples:
     """The examples of one arity over the labelled events of ``chains``. A label without
     arguments (or with another number of them) makes no positive example of this arity. A
     primitive of ``widened`` has a context slot after its labels' two arguments: the chain's
@@ -145,9 +174,10 @@ def collect(chains: list[EventChain], arity: int, manipulators: frozenset[str],
     the target stands to it.
     ``scoring``: how the features' confidences are scored (kb.scoring, as the rules will score them).
     ``affordances``: the domain's affordance priors by category (the library's category_affordances);
-    where given, the affordance conditions of every name they hold are candidates too."""
+    where given, the affordance conditions of every name they hold are candidates too. ``history``:
+    the history conditions too."""
     names = tuple(sorted({f for fs in affordances.values() for f in fs})) if affordances is not None else ()
-    conditions = candidate_conditions(arity, changes, names)
+    conditions = candidate_conditions(arity, changes, names, history)
     index = {c: n for n, c in enumerate(conditions)}
     rows, labels, positive, which, ks, in_context, args, cats = [], [], [], [], [], [], [], []
     for c, chain in enumerate(chains):
@@ -160,6 +190,7 @@ def collect(chains: list[EventChain], arity: int, manipulators: frozenset[str],
             if event.label is None:
                 continue
             before, now = states[max(0, k - 1)], states[k]
+            earlier = history_of(chain, k, scoring) if history else {}
             own = tuple(event.label.args or ())
             if event.label.primitive in widened and len(own) == 2 and context is not None and context not in own:
                 own = (*own, context)
@@ -175,6 +206,9 @@ def collect(chains: list[EventChain], arity: int, manipulators: frozenset[str],
                         if changes and was is not None and held is not None:
                             row[index[(CHANGE, ty, i, j, (was[0], held[0]))]] = \
                                 (round(was[1] * 1000) * round(held[1] * 1000) // 1000) / 1000
+                for (ty, x, y, v), w in earlier.items():
+                    if x in b and y in b and (i := b.index(x) + 1) < (j := b.index(y) + 1):
+                        row[index[(HISTORY, ty, i, j, v)]] = w
                 for i in range(2, arity + 1):
                     for f, w in afforded[b[i - 1]].items():
                         if (AFFORD, f, i, i, "") in index:

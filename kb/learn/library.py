@@ -37,6 +37,9 @@ from kb.vocabulary import IDLE, value_to_asp
 #: two (a library learned from the KB scenario table decides 58 of its 64 cases with it, 64 without)
 #: change conditions (kb/learn/examples.py): Ty(i, j) went from v0 to v1
 CHANGES = True
+#: history conditions (kb/learn/examples.py): what held at events before the state before, the chain
+#: so far (README, "Learning the library": validation seeds, truth 87.3 -> 90.8 % in the first measure)
+HISTORY = True
 #: affordance conditions (kb/learn/examples.py): a weight per object slot and affordance the object
 #: has, the domain's priors (README, "Learning the library")
 AFFORDANCES = True
@@ -269,7 +272,7 @@ def learn(chains: list[EventChain], domain: str, base: list[Path], command: str 
         context_of(c, supports, fixtures) is not None for c in chains) else frozenset()
     arities |= {p: 3 for p in widened}
     examples = {n: collect(chains, n, manipulators, arities, CHANGES, widened, supports, scoring, fixtures,
-                           library.category_affordances if AFFORDANCES else None)
+                           library.category_affordances if AFFORDANCES else None, HISTORY)
                 for n in sorted({arities[p] for p in labelled})}
     learned = induce_all(examples, [p for p in labelled
                                     if (examples[arities[p]].positive & (examples[arities[p]].label == p)).any()],

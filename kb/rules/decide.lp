@@ -27,6 +27,8 @@ unit(P, Ph, Ty, I, J, V, sigma_unit * W / 1000) :- weight(P, Ph, Ty, I, J, V, W)
 unit(P, Ph, Ty, I, J, V, -sigma_unit * W / 1000) :- against(P, Ph, Ty, I, J, V, W).
 change_unit(P, Ty, I, J, V0, V1, sigma_unit * W / 1000) :- change_weight(P, Ty, I, J, V0, V1, W), W > 0.
 change_unit(P, Ty, I, J, V0, V1, -sigma_unit * -W / 1000) :- change_weight(P, Ty, I, J, V0, V1, W), W < 0.
+history_unit(P, Ty, I, J, V, sigma_unit * W / 1000) :- history_weight(P, Ty, I, J, V, W), W > 0.
+history_unit(P, Ty, I, J, V, -sigma_unit * -W / 1000) :- history_weight(P, Ty, I, J, V, W), W < 0.
 afford_unit(P, I, F, sigma_unit * W / 1000) :- afford_weight(P, I, F, W), W > 0.
 afford_unit(P, I, F, -sigma_unit * -W / 1000) :- afford_weight(P, I, F, W), W < 0.
 % (a learned primitive's model is its score: the cues of a hand-written definition it replaced
@@ -56,6 +58,10 @@ contrary(P, Args, post, Ty, A, B, V, W) :- instance(P, Args), against(P, post, T
 % (before) to V1 (at k); W the product of the two confidences, permille
 turned(P, Args, Ty, A, B, V0, V1, W0 * W1 / 1000) :- instance(P, Args), change_weight(P, Ty, I, J, V0, V1, _),
     pair_of(Args, I, J, A, B), before(S), holds(S, Ty, A, B, V0, W0), holds(0, Ty, A, B, V1, W1).
+% remembered(P, Args, Ty, A, B, V, W): a history condition of a learned P held before k-1 on its
+% pair (confidence W, permille, as the summary scores it)
+remembered(P, Args, Ty, A, B, V, W) :- instance(P, Args), history_weight(P, Ty, I, J, V, _),
+    pair_of(Args, I, J, A, B), held_earlier(Ty, A, B, V, W).
 % afforded(P, Args, I, F, W): the object in slot I of a learned P affords F (strength W, permille), a
 % weight of P's model (library.lp, afford_weight/4)
 afforded(P, Args, I, F, W) :- instance(P, Args), afford_weight(P, I, F, _), pos(Args, I, O), affords(O, F, W).
@@ -65,6 +71,7 @@ phase(pre, 1) :- reasoning != off.
 phase(post, 1) :- reasoning != off.
 phase(post, 2) :- reasoning = off.
 phase(change, 1) :- reasoning != off.
+phase(history, 1) :- reasoning != off.
 % (a learned affordance weight is the learned counterpart of the cue term: off with it, alpha = 0)
 phase(afford, 1) :- alpha != 0.
 candidate(P, Args, X, Y) :- instance(P, Args), affordance_term(P, Args, Y),
@@ -74,6 +81,8 @@ candidate(P, Args, X, Y) :- instance(P, Args), affordance_term(P, Args, Y),
                                            unit(P, Ph, Ty, I, J, V, U), phase(Ph, F), U < 0;
               W * U * F, change, Ty, A, B, V0, V1 : turned(P, Args, Ty, A, B, V0, V1, W), pair_of(Args, I, J, A, B),
                                            change_unit(P, Ty, I, J, V0, V1, U), phase(change, F);
+              W * U * F, history, Ty, A, B, V : remembered(P, Args, Ty, A, B, V, W), pair_of(Args, I, J, A, B),
+                                           history_unit(P, Ty, I, J, V, U), phase(history, F);
               W * U * F, afford, I, Fa : afforded(P, Args, I, Fa, W), afford_unit(P, I, Fa, U), phase(afford, F) },
     tau(P, T), X >= 2 * T * sigma_unit.
 

@@ -17,12 +17,16 @@
 %                            Ty in {contact, ssr, dsr}; contact values are t / n / unk.
 %                            An absent relation is UNK with confidence 0.
 %   affordance_given(O, F, W)  the caller overrides affordance F of O (permille)
+%   past(Ty, A, B, V, W)     Ty(A, B) = V was observed at some event before k-1 (events
+%                            0..k-2), W its highest confidence there (permille); what a learned
+%                            library's history conditions read (state.lp, held_earlier/5)
 #defined event/2.
 #defined object/1.
 #defined category/2.
 #defined score/2.
 #defined rel/6.
 #defined affordance_given/3.
+#defined past/5.
 
 % ---- knowledge written by experts (core files and domain overlays) ----------
 %   signature(P, R1, R2) / signature(P, R1, R2, R3)  primitive P and the role of each argument

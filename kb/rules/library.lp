@@ -12,6 +12,10 @@
 %   change(P, Ty, I, J, V0, V1, W)  a transition of weight W (W < 0: against P): Ty(I, J) was V0
 %                               before and is V1 after (V0 = V1: it stayed), worth W times the
 %                               product of the two confidences (change_weight/7)
+%   history(P, Ty, I, J, V, W)  a weight W where Ty(I, J) = V held at some event before k-1 (the
+%                               chain so far: an approach comes before anything was touched, a
+%                               retreat after), worth W times its confidence there (held_earlier/5,
+%                               state.lp; history_weight/6)
 %   afford(P, I, F, W)          a weight W where the object in slot I affords F, worth W times the
 %                               affordance's strength (affords/3, affordances.lp; afford_weight/4):
 %                               `kb learn` writes W < 0 only, what P is not done to (open: not to
@@ -40,7 +44,7 @@
 %   next_trust(T)               next's weight after the current counts only where the current leads
 %                               every other primitive by T permille of a decision score (next_gate/1)
 % The other rules read only what this file derives: primitive/1, arity/2, slot/3,
-% cond/6, weight/7, against/7, change_weight/7, afford_weight/4, tau/2, scale/2, psi/3 and next_model/0,
+% cond/6, weight/7, against/7, change_weight/7, history_weight/6, recalling/0, afford_weight/4, tau/2, scale/2, psi/3 and next_model/0,
 % next_weight/6, next_before_weight/6, next_change_weight/7, next_history/0, next_follow/3, next_object/3,
 % next_offset/2, next_gate/1.
 % =============================================================================
@@ -50,6 +54,7 @@
 #defined post/6.
 #defined threshold/2.
 #defined change/7.
+#defined history/6.
 #defined afford/4.
 #defined learned_prior/3.
 #defined margin_scale/1.
@@ -92,6 +97,9 @@ against(P, post, Ty, I, J, V, -W) :- post(P, Ty, I, J, V, W), learned(P), W < 0.
 % (a change binds P along its pair where it happened, candidates.lp; it is no effect)
 change_weight(P, Ty, I, J, V0, V1, W) :- change(P, Ty, I, J, V0, V1, W), learned(P), W != 0.
 afford_weight(P, I, F, W) :- afford(P, I, F, W), learned(P), W != 0.
+history_weight(P, Ty, I, J, V, W) :- history(P, Ty, I, J, V, W), learned(P), W != 0.
+% (where no primitive reads the chain's history, state.lp grounds none of it)
+recalling :- history_weight(_, _, _, _, _, _).
 
 % ---- feasibility threshold and transition prior ------------------------------------------
 tau(P, T) :- primitive(P), threshold(P, T).
@@ -114,8 +122,10 @@ best_value(P, Ph, Ty, I, J, M) :- learned(P), weight(P, Ph, Ty, I, J, _, _),
 best_change(P, Ty, I, J, M) :- change_weight(P, Ty, I, J, _, _, _),
     M = #max{ W, V0, V1 : change_weight(P, Ty, I, J, V0, V1, W) }.
 % (an object affords several things at once: every positive affordance weight of a slot may count)
+% (several values of one pair may have held before k-1: every positive history weight may count)
 reach(P, S - 2 * T) :- learned(P), tau(P, T), S = #sum{ M, Ph, Ty, I, J : best_value(P, Ph, Ty, I, J, M);
                                                        M, change, Ty, I, J : best_change(P, Ty, I, J, M), M > 0;
+                                                       W, history, Ty, I, J, V : history_weight(P, Ty, I, J, V, W), W > 0;
                                                        W, afford, I, F : afford_weight(P, I, F, W), W > 0 }.
 learned_reach(R) :- learned(_), R = #max{ S : reach(_, S) }.
 headroom(2 * (1000 - tau_feas)).

@@ -57,3 +57,24 @@ shows(Ty, A, B, V) :- holds(_, Ty, A, B, V, _).
 has_previous :- event(-1, _).
 before(-1) :- has_previous.
 before(0)  :- not has_previous.
+
+% ---- what held before the previous state -----------------------------------------
+% held_earlier(Ty, A, B, V, C): V was observed at some event before k-1 (past/5, one value per
+% pair and value with its highest confidence), completed and scored as a state is: the summary's
+% level is its most confident value. Grounded only where a learned library has history conditions
+% (library.lp, recalling/0); kb/learn/examples.py (history_of) computes the same arithmetic.
+past_scale(1, 1) :- recalling, scoring = paper, past(_, _, _, _, _).
+past_level(L) :- recalling, L = #max{ W : past(_, _, _, V, W), W > 0, V != unk }, L > 0.
+past_scale(1000, L) :- past_level(L), scoring = relative.
+past_mean(M / N) :- recalling, scoring = mean, M = #sum{ W, Ty, A, B, V : past(Ty, A, B, V, W), W > 0, V != unk },
+    N = #count{ Ty, A, B, V : past(Ty, A, B, V, W), W > 0, V != unk }, N > 0.
+past_scale(1000, L) :- past_mean(L), scoring = mean.
+past_given(ssr, A, B) :- past(ssr, A, B, _, _), recalling.
+recalled(Ty, A, B, V, W * N / D) :- past(Ty, A, B, V, W), W > 0, V != unk, past_scale(N, D), W * N <= 1000 * D.
+recalled(Ty, A, B, V, 1000)      :- past(Ty, A, B, V, W), W > 0, V != unk, past_scale(N, D), W * N > 1000 * D.
+recalled(Ty, B, A, V2, W * N / D) :- past(Ty, A, B, V, W), W > 0, V != unk, converse(Ty, V, V2), past_scale(N, D),
+                                     W * N <= 1000 * D, not past_given(Ty, B, A).
+recalled(Ty, B, A, V2, 1000)      :- past(Ty, A, B, V, W), W > 0, V != unk, converse(Ty, V, V2), past_scale(N, D),
+                                     W * N > 1000 * D, not past_given(Ty, B, A).
+% (a value recalled both as given and as the converse of the other order counts once, at its best)
+held_earlier(Ty, A, B, V, M) :- recalled(Ty, A, B, V, _), M = #max{ W : recalled(Ty, A, B, V, W) }.

@@ -1,5 +1,5 @@
 """The learned file's arithmetic: on the training chains the rules score every learned candidate
-as the fitted model does (conditions, changes, affordances, threshold), and an affordance weight
+as the fitted model does (conditions, changes, history, affordances, threshold), and an affordance weight
 argues only against a primitive."""
 
 from __future__ import annotations
@@ -15,7 +15,7 @@ import pytest
 
 from kb import KnowledgeBase, Options, Reasoner, parse_chain
 from kb.knowledge import domain_files
-from kb.learn.examples import affordances_of, state_of
+from kb.learn.examples import affordances_of, history_of, state_of
 from kb.learn.induce import fits
 from kb.learn.model import Instances, fit
 from kb.reasoner import MAX_TOP_K
@@ -32,7 +32,8 @@ def _model_margins(kb: KnowledgeBase, chain, k: int) -> dict[tuple[str, tuple[st
     category = {o.id: o.category for o in chain.objects}
     before, now = state_of(chain, max(0, k - 1)), state_of(chain, k)
     ids = [o.id for o in chain.objects]
-    changes, affords, against = _changes(kb), _affords(kb), _against(kb)
+    changes, affords, against, histories = _changes(kb), _affords(kb), _against(kb), _histories(kb)
+    earlier = history_of(chain, k)
     afforded = affordances_of(chain, lib.category_affordances)
     out = {}
     for p in lib.learned:
@@ -56,6 +57,10 @@ def _model_margins(kb: KnowledgeBase, chain, k: int) -> dict[tuple[str, tuple[st
                 was, held = before.get((ty, args[i - 1], args[j - 1])), now.get((ty, args[i - 1], args[j - 1]))
                 if was is not None and held is not None and (was[0], held[0]) == (v0, v1):
                     x += round(was[1] * 1000) * round(held[1] * 1000) // 1000 * int(su * w / 1000)
+            for (q, ty, i, j, v), w in histories.items():
+                held_then = earlier.get((ty, args[i - 1], args[j - 1], v)) if q == p else None
+                if held_then is not None:
+                    x += round(held_then * 1000) * int(su * w / 1000)
             for (q, i, f), w in affords.items():
                 if q == p and f in afforded[args[i - 1]]:
                     x += afforded[args[i - 1]][f] * int(su * w / 1000)
@@ -66,13 +71,14 @@ def _model_margins(kb: KnowledgeBase, chain, k: int) -> dict[tuple[str, tuple[st
 @functools.cache
 def _derived(files: tuple[Path, ...]) -> dict[str, list]:
     """The arguments of what library.lp derives from a learned file (against/7, change_weight/7,
-    afford_weight/4), the files grounded once."""
+    history_weight/6, afford_weight/4), the files grounded once."""
     ctl = clingo.Control(["--warn=none"])
     for f in files:
         ctl.load(str(f))
     ctl.ground([("base", [])])
     return {name: [a.symbol.arguments for a in ctl.symbolic_atoms.by_signature(name, arity)]
-            for name, arity in (("against", 7), ("change_weight", 7), ("afford_weight", 4))}
+            for name, arity in (("against", 7), ("change_weight", 7), ("history_weight", 6),
+                                                     ("afford_weight", 4))}
 
 
 def _against(kb: KnowledgeBase) -> dict[tuple[str, str, tuple], int]:
@@ -84,6 +90,12 @@ def _against(kb: KnowledgeBase) -> dict[tuple[str, str, tuple], int]:
 def _affords(kb: KnowledgeBase) -> dict[tuple[str, int, str], int]:
     """afford_weight/4: the learned affordance weights."""
     return {(str(p), i.number, str(f)): w.number for p, i, f, w in _derived(tuple(kb.files))["afford_weight"]}
+
+
+def _histories(kb: KnowledgeBase) -> dict[tuple[str, str, int, int, str], int]:
+    """history_weight/6: the learned history conditions and their weights."""
+    return {(str(p), str(ty), i.number, j.number, value_from_asp(str(v), str(ty))): w.number
+            for p, ty, i, j, v, w in _derived(tuple(kb.files))["history_weight"]}
 
 
 def _changes(kb: KnowledgeBase) -> dict[tuple[str, str, int, int, str, str], int]:
