@@ -39,10 +39,11 @@ def past_of(chain: EventChain, k: int, confidence: bool = True, upto: Past | Non
 
 
 def decision_facts(chain: EventChain, k: int, table: SymbolTable | None = None, confidence: bool = True,
-                   past: Past | None = None) -> str:
+                   past: Past | None = None, with_past: bool = True) -> str:
     """The facts (one per line) that the rules need to decide event ``k`` of ``chain``; without
     ``confidence`` (an ablation) every observed relation and object weighs 1000. ``past``: the
-    summary of events 0..k-2 (past_of) where the caller has it."""
+    summary of events 0..k-2 (past_of) where the caller has it; without ``with_past`` none (the
+    reasoner leaves it out where no rule reads it: the answer is the same)."""
     weight = permille if confidence else (lambda p: 1000 if p > 0 else 0)
     if not 0 <= k < len(chain.events):
         raise IndexError(f"event k={k} is not in the chain (0..{len(chain.events) - 1})")
@@ -65,7 +66,7 @@ def decision_facts(chain: EventChain, k: int, table: SymbolTable | None = None, 
         for rel in event.relations:
             lines.append(f"rel({state}, {rel.type}, {asp[rel.subject]}, {asp[rel.object]}, "
                          f"{value_to_asp(rel.value)}, {weight(rel.confidence)}).")
-    if k >= 2:
+    if k >= 2 and with_past:
         summary = past_of(chain, k, confidence) if past is None else past
         lines.append(f"% before state -1: events k=0..{k - 2}, each value observed with its highest confidence")
         lines += [f"past({ty}, {asp[a]}, {asp[b]}, {value_to_asp(v)}, {w})." for (ty, a, b, v), w in summary.items()]

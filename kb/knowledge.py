@@ -83,6 +83,8 @@ class Library:
     log_priors: bool = False                                  # a learned file's priors: 1000 ln psi
     #: the manipulator categories a learned file was learned for (learned_for/1)
     learned_for: frozenset[str] = frozenset()
+    #: whether a learned primitive weighs history conditions (recalling/0): the decisions read past/5
+    recalls_history: bool = False
 
     def threshold(self, primitive: str) -> int:
         return self.thresholds.get(primitive, int(self.constants.get("tau_feas", 600)))
@@ -164,6 +166,7 @@ def read_library(paths: list[Path]) -> Library:
         learned=frozenset(p for (p,) in atoms("learned", 1)),
         scales={p: d for p, d in atoms("scale", 2)},
         learned_for=frozenset(c for (c,) in atoms("learned_for", 1)),
+        recalls_history=any(a.is_fact for a in ctl.symbolic_atoms.by_signature("recalling", 0)),
     )
     if wrong:
         raise RuleError([Diagnostic(str(paths[-1]), 0, 0, w) for w in wrong[:20]])

@@ -320,7 +320,8 @@ class Reasoner:
         kb = self.kb.for_chain(chain)  # its facts name the categories that chose it: the memo keys hold
         categories = {category_constant(o.category) for o in chain.objects}
         rollout = "greedy" if len(chain.objects) > options.joint_limit else options.rollout
-        facts = decision_facts(chain, k, table, confidence="confidence" not in options.ablate, past=past)
+        facts = decision_facts(chain, k, table, confidence="confidence" not in options.ablate, past=past,
+                               with_past=kb.library.recalls_history)
         # the categories are in the facts; the explained answers are never kept
         key = None if options.explain else memo_key(facts, options.steps, rollout, sorted(options.ablate),
                                                     options.scoring)
@@ -344,11 +345,13 @@ class Reasoner:
         last = len(chain.events) - 1
         early = options.early
         confidence = "confidence" not in options.ablate
+        recalls = self.kb.for_chain(chain).library.recalls_history
         first, summaries = min(from_k, last), []
         past: Past = {}
         for k in range(first, last + 1):
             # the summary of the events before k-1, made whole at the first and extended by one event a step
-            past = past_of(chain, k, confidence, upto=past, start=0 if k == first else max(0, k - 2))
+            if recalls:
+                past = past_of(chain, k, confidence, upto=past, start=0 if k == first else max(0, k - 2))
             decision = self.decide_event(chain, k, early if k < last else options, table, past)
             summaries.append(decision.summary())
         return decision, summaries

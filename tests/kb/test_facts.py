@@ -56,3 +56,16 @@ def test_a_chain_decided_in_order_is_decided_as_each_event_alone(tmp_path):
     alone = [reasoner.decide_event(chain, k, options).summary() for k in range(len(chain.events))]
     assert [(s.current, s.next) for s in whole] == [(s.current, s.next) for s in alone]
     assert reasoner.library_of(chain) is not None  # decided by the learned library, which reads the past
+
+
+@pytest.mark.parametrize(("domain", "gripper", "recalls"), [("kitchen", False, False), ("tabletop", False, False),
+                                                            ("tabletop", True, True)])
+def test_only_a_library_with_history_conditions_reads_the_past(domain, gripper, recalls):
+    """The hand-written libraries read no past/5 (the reasoner leaves it out of their facts); the
+    shipped learned tabletop library, which decides a gripper's chains, does."""
+    doc = pick_and_place(n=3, events=5)
+    doc["domain"] = domain
+    if gripper:
+        doc["objects"][0]["category"] = "gripper"
+    chain = parse_chain(doc)
+    assert KnowledgeBase.load(domain).for_chain(chain).library.recalls_history is recalls
