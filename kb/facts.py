@@ -22,7 +22,7 @@ def permille(p: float) -> int:
 
 
 def past_of(chain: EventChain, k: int, confidence: bool = True, upto: Past | None = None,
-                 start: int = 0) -> Past:
+            start: int = 0) -> Past:
     """The summary of the events before k-1 (0..k-2): every observed relation value (UNK and
     confidence 0 left out) with its highest confidence, permille, in the order first observed.
     ``upto``: the summary of events 0..start-1 already made, extended here (a chain's events decided
