@@ -1,7 +1,9 @@
 """The reasoner: an event chain in, a decision out (CONTRACT section 3).
 
 Each event is decided by a fresh ``clingo.Control`` that sees only the states of
-events k-1 and k, so the cost of an event does not grow with the chain (a single
+events k-1 and k (and, for a learned library with history conditions, a summary of the events
+before them, one fact per relation value: kb.facts.past_of), so the solver's cost of an event does
+not grow with the chain (a single
 long-lived Control accumulating events slows down and grows without bound). Within
 one decision the look-ahead (parts ``step(i, h)`` and ``carry(i)`` of lookahead.lp,
 unrolled by kb.compile) is grounded with the base program in one call and solved once.
