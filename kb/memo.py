@@ -1,7 +1,8 @@
 """Decisions remembered on the exact facts they were solved from: a bounded LRU of answers.
 
 A decision is a function of its facts (kb.facts: the objects and the states of events k-1 and k,
-the event numbers included, and the summary of the events before them where the rules read it), of the look-ahead's steps, the rollout mode and the ablations: the
+the event numbers included, and the summary of the events before them where the rules read it),
+of the look-ahead's steps, the rollout mode and the ablations: the
 same input grounds the same program and clingo solves it the same way. Events are decided again
 with the same facts whenever a chain is re-sent with one more event (``/v1/infer`` of a growing
 chain decides every event of it), a session's append is retried, or an evaluation runs several
