@@ -43,6 +43,11 @@ Condition = tuple[str, str, int, int, Value]  # (phase, type, slot i, slot j, va
 State = dict[tuple[str, str, str], tuple[str, float]]
 
 
+def _converse(ty: str, value: str) -> str | None:
+    """The value of (b, a) that ``value`` of (a, b) implies, as kb/rules/state.lp's converse/3."""
+    return value if ty in SYMMETRIC_TYPES else SSR_CONVERSE.get(value)
+
+
 def candidate_conditions(arity: int, changes: bool = True, affordances: tuple[str, ...] = (),
                          history: bool = False) -> list[Condition]:
     """Every condition a primitive of ``arity`` slots may have: one per phase, type, pair, value
@@ -84,7 +89,7 @@ def state_of(chain: EventChain, k: int, scoring: str = DEFAULT_SCORING) -> State
         confidences = [w / 1000 for w in credit([permille(r.confidence) for r in observed], scoring)]
     for r, confidence in zip(observed, confidences):
         state[(r.type, r.subject, r.object)] = (r.value, confidence)
-        converse = r.value if r.type in SYMMETRIC_TYPES else SSR_CONVERSE.get(r.value)
+        converse = _converse(r.type, r.value)
         if converse is not None and (r.type, r.object, r.subject) not in given:
             state[(r.type, r.object, r.subject)] = (converse, confidence)
     return state
@@ -101,7 +106,7 @@ def history_of(chain: EventChain, k: int, scoring: str = DEFAULT_SCORING
     out: dict[tuple[str, str, str, str], float] = {}
     for (ty, a, b, v), w in zip(past, scored):
         found = [((ty, a, b, v), w)]
-        converse = v if ty in SYMMETRIC_TYPES else SSR_CONVERSE.get(v)
+        converse = _converse(ty, v)
         if converse is not None and not (ty == "ssr" and (b, a) in given):
             found.append(((ty, b, a, converse), w))
         for key, c in found:

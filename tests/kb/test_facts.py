@@ -41,7 +41,7 @@ def test_a_running_past_is_the_past_made_whole():
         assert decision_facts(chain, k, past=past) == decision_facts(chain, k)
 
 
-def test_a_chain_decided_in_order_is_decided_as_each_event_alone(tmp_path):
+def test_a_chain_decided_in_order_is_decided_as_each_event_alone():
     """Reasoner.decide shares one running summary over the events; each event decided on its own
     makes its own: the answers are the same."""
     kb = KnowledgeBase.load("tabletop")
